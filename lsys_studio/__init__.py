@@ -1,0 +1,6 @@
+"""LSys Studio engine: grow music and form from L-systems and developmental cell programs.
+
+The engine never imports Qt; the GUI in ``ui/`` drives it through this public API.
+"""
+
+__version__ = "0.1.0"
