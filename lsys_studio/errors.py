@@ -1,0 +1,88 @@
+"""The project's error and warning types, shared by every language, engine and front end.
+
+Import-free on purpose: any module may raise these without pulling in the rest of the engine.
+Every problem in a program text is a :class:`Diagnostic` (file, line, column, message, caret
+excerpt); the CLI prints it as ``file:line:col: error: message`` and the GUI underlines the same
+position in the editor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    "Diagnostic",
+    "LSysError",
+    "SourceError",
+    "GrowthLimitError",
+    "EvaluationError",
+    "UsageError",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostic:
+    """One problem (or warning) at a place in a program text; line and column are 1-based."""
+
+    message: str
+    file: str = "<string>"
+    line: int = 1
+    column: int = 1
+    source_line: str = ""
+    length: int = 1
+    severity: str = "error"  # "error" | "warning"
+
+    def format(self) -> str:
+        """``file:line:col: severity: message``, then the source line and a caret under the column."""
+        head = f"{self.file}:{self.line}:{self.column}: {self.severity}: {self.message}"
+        if not self.source_line:
+            return head
+        text = self.source_line.rstrip("\n").expandtabs(1)
+        caret = " " * (self.column - 1) + "^" + "~" * max(0, min(self.length, len(text) - self.column + 1) - 1)
+        return f"{head}\n    {text}\n    {caret}"
+
+    def __str__(self) -> str:
+        return self.format()
+
+
+class LSysError(Exception):
+    """Root of every error LSys Studio raises on purpose."""
+
+
+class UsageError(LSysError):
+    """Bad use of an API or a command line (exit code 2), not a problem inside a program text."""
+
+
+class SourceError(LSysError):
+    """One or more problems in a program text, each a :class:`Diagnostic`."""
+
+    def __init__(self, diagnostics: Diagnostic | list[Diagnostic] | tuple[Diagnostic, ...]):
+        if isinstance(diagnostics, Diagnostic):
+            diagnostics = [diagnostics]
+        self.diagnostics: tuple[Diagnostic, ...] = tuple(diagnostics)
+        super().__init__("\n".join(d.format() for d in self.diagnostics))
+
+    @property
+    def first(self) -> Diagnostic:
+        return self.diagnostics[0]
+
+    # Convenience accessors for the (usual) single-problem case.
+    @property
+    def message(self) -> str:
+        return self.first.message
+
+    @property
+    def line(self) -> int:
+        return self.first.line
+
+    @property
+    def column(self) -> int:
+        return self.first.column
+
+
+class EvaluationError(SourceError):
+    """An expression failed while developing (division by zero, overflow, bad data file...)."""
+
+
+class GrowthLimitError(SourceError):
+    """Development stopped because a word or pool would exceed its size limit."""
