@@ -3,6 +3,14 @@
 Musical time is exact (``Fraction`` beats); real time is integer nanoseconds on a monotonic clock.
 """
 
+from lsys_studio.timing.smpte import (
+    SUBFRAMES_PER_FRAME,
+    FrameRate,
+    Timecode,
+    frames_to_hmsf,
+    hmsf_to_frames,
+    parse_timecode,
+)
 from lsys_studio.timing.tempo import (
     DEFAULT_BPM,
     NS_PER_SECOND,
@@ -21,14 +29,20 @@ from lsys_studio.timing.tempo import (
 __all__ = [
     "DEFAULT_BPM",
     "NS_PER_SECOND",
+    "SUBFRAMES_PER_FRAME",
     "TICKS_PER_BEAT",
+    "FrameRate",
     "Meter",
     "TempoChange",
     "TempoMap",
     "TimeSignature",
+    "Timecode",
     "as_fraction",
     "format_bbt",
+    "frames_to_hmsf",
+    "hmsf_to_frames",
     "ns_to_seconds",
     "parse_bbt",
+    "parse_timecode",
     "seconds_to_ns",
 ]
