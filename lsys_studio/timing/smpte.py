@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from enum import Enum
 from fractions import Fraction
 
-from lsys_studio.timing.tempo import Number, as_fraction
+from lsys_studio.timing.tempo import Number, TimingError, as_fraction
 
 __all__ = [
     "SUBFRAMES_PER_FRAME",
@@ -65,7 +65,7 @@ class FrameRate(Enum):
             if rate.label == key:
                 return rate
         labels = ", ".join(r.label for r in cls)
-        raise ValueError(f"unknown frame rate {text!r}; choose one of {labels}")
+        raise TimingError(f"unknown frame rate {text!r}; choose one of {labels}")
 
     def __str__(self) -> str:
         return self.label
@@ -110,9 +110,9 @@ class Timecode:
     def __post_init__(self) -> None:
         if not (0 <= self.hours < 24 and 0 <= self.minutes < 60 and 0 <= self.seconds < 60
                 and 0 <= self.frames < self.rate.nominal and 0 <= self.subframes < SUBFRAMES_PER_FRAME):
-            raise ValueError(f"timecode {self._text(True)} is out of range at {self.rate} fps")
+            raise TimingError(f"timecode {self._text(True)} is out of range at {self.rate} fps")
         if self.rate.drop and self.seconds == 0 and self.frames < 2 and self.minutes % 10:
-            raise ValueError(f"timecode {self._text(True)} does not exist in drop-frame (frames 0 and 1 "
+            raise TimingError(f"timecode {self._text(True)} does not exist in drop-frame (frames 0 and 1 "
                              "are skipped at each minute not divisible by ten)")
 
     # --- conversions -------------------------------------------------------------------------------
@@ -150,7 +150,7 @@ class Timecode:
     def __sub__(self, other: int | Timecode) -> Timecode | int:
         if isinstance(other, Timecode):
             if other.rate is not self.rate:
-                raise ValueError("cannot subtract timecodes at different frame rates")
+                raise TimingError("cannot subtract timecodes at different frame rates")
             return self.frame_count - other.frame_count
         if isinstance(other, int):
             return self + (-other)
@@ -190,7 +190,7 @@ def parse_timecode(text: str, rate: FrameRate | str | None = None) -> Timecode:
     """
     match = _TC.fullmatch(text)
     if not match:
-        raise ValueError(f"not a timecode: {text!r} (expected hh:mm:ss:ff, or hh:mm:ss;ff for drop-frame)")
+        raise TimingError(f"not a timecode: {text!r} (expected hh:mm:ss:ff, or hh:mm:ss;ff for drop-frame)")
     h, m, s, sep, f, sf = match.groups()
     drop_sign = sep == ";"
     if rate is None:
@@ -198,5 +198,5 @@ def parse_timecode(text: str, rate: FrameRate | str | None = None) -> Timecode:
     else:
         fr = rate if isinstance(rate, FrameRate) else FrameRate.parse(rate)
         if drop_sign and not fr.drop:
-            raise ValueError(f"{text!r} is a drop-frame label (';') but the rate is {fr}")
+            raise TimingError(f"{text!r} is a drop-frame label (';') but the rate is {fr}")
     return Timecode(int(h), int(m), int(s), int(f), int(sf or 0), fr)

@@ -15,11 +15,14 @@ from decimal import Decimal
 from fractions import Fraction
 from numbers import Rational
 
+from lsys_studio.errors import UsageError
+
 __all__ = [
     "DEFAULT_BPM",
     "NS_PER_SECOND",
     "TICKS_PER_BEAT",
     "Meter",
+    "TimingError",
     "TempoChange",
     "TempoMap",
     "TimeSignature",
@@ -37,6 +40,10 @@ TICKS_PER_BEAT = 480
 Number = int | float | Fraction | Decimal | str
 
 
+class TimingError(UsageError, ValueError):
+    """A time value, tempo, signature or timecode that makes no sense (also a ``ValueError``)."""
+
+
 def as_fraction(value: Number) -> Fraction:
     """Exact ``Fraction`` of a number; a float is read by its shortest decimal form (0.1 -> 1/10)."""
     if isinstance(value, Fraction):
@@ -47,7 +54,7 @@ def as_fraction(value: Number) -> Fraction:
         return Fraction(value)
     if isinstance(value, float):
         if value != value or value in (float("inf"), float("-inf")):
-            raise ValueError(f"not a finite time value: {value!r}")
+            raise TimingError(f"not a finite time value: {value!r}")
         return Fraction(repr(value))
     return Fraction(value)
 
@@ -89,7 +96,7 @@ class TempoMap:
                 beat, bpm = change.start_beats, change.bpm  # type: ignore[attr-defined]
             beat = as_fraction(beat)
             if beat < 0:
-                raise ValueError(f"tempo change at negative beat {beat}")
+                raise TimingError(f"tempo change at negative beat {beat}")
             by_beat[beat] = _positive_bpm(bpm)
         beats = sorted(by_beat)
         self._changes = tuple(TempoChange(b, by_beat[b]) for b in beats)
@@ -147,7 +154,7 @@ class TempoMap:
 def _positive_bpm(bpm: Number) -> Fraction:
     value = as_fraction(bpm)
     if value <= 0:
-        raise ValueError(f"tempo must be positive, got {bpm!r} bpm")
+        raise TimingError(f"tempo must be positive, got {bpm!r} bpm")
     return value
 
 
@@ -160,7 +167,7 @@ class TimeSignature:
 
     def __post_init__(self) -> None:
         if self.numerator < 1 or self.denominator < 1 or self.denominator & (self.denominator - 1):
-            raise ValueError(f"bad time signature {self.numerator}/{self.denominator}")
+            raise TimingError(f"bad time signature {self.numerator}/{self.denominator}")
 
     @property
     def beat_length(self) -> Fraction:
@@ -189,12 +196,12 @@ class Meter:
             by_beat[as_fraction(beat)] = sig
         starts = sorted(by_beat)
         if starts[0] < 0:
-            raise ValueError("time signature change at a negative beat")
+            raise TimingError("time signature change at a negative beat")
         bars = [0]
         for i in range(1, len(starts)):
             count = (starts[i] - starts[i - 1]) / by_beat[starts[i - 1]].bar_length
             if count.denominator != 1:
-                raise ValueError(f"time signature change at beat {starts[i]} is not on a bar line")
+                raise TimingError(f"time signature change at beat {starts[i]} is not on a bar line")
             bars.append(bars[-1] + int(count))
         self._starts = starts
         self._sigs = [by_beat[b] for b in starts]
@@ -208,7 +215,7 @@ class Meter:
         """0-based bar index, offset into that bar (quarter notes) and signature at ``beats`` >= 0."""
         b = as_fraction(beats)
         if b < 0:
-            raise ValueError(f"bars:beats:ticks has no negative positions ({b} beats)")
+            raise TimingError(f"bars:beats:ticks has no negative positions ({b} beats)")
         i = TempoMap._segment(self._starts, b)
         sig = self._sigs[i]
         whole, offset = divmod(b - self._starts[i], sig.bar_length)
@@ -217,7 +224,7 @@ class Meter:
     def bar_start(self, bar_index: int) -> tuple[Fraction, TimeSignature]:
         """Beat at which 0-based ``bar_index`` starts, and its signature."""
         if bar_index < 0:
-            raise ValueError("bars are counted from 1")
+            raise TimingError("bars are counted from 1")
         i = bisect.bisect_right(self._bars, bar_index) - 1
         sig = self._sigs[i]
         return self._starts[i] + (bar_index - self._bars[i]) * sig.bar_length, sig
@@ -247,12 +254,12 @@ def parse_bbt(text: str, meter: Meter | TimeSignature | None = None) -> Fraction
     """Beats of ``bar[:beat[:tick]]`` (``.`` also separates); inverse of :func:`format_bbt`."""
     match = _BBT.fullmatch(text)
     if not match:
-        raise ValueError(f"not a bars:beats:ticks position: {text!r} (expected e.g. 3:2:240)")
+        raise TimingError(f"not a bars:beats:ticks position: {text!r} (expected e.g. 3:2:240)")
     bar_s, beat_s, tick_s = match.groups()
     bar_n, beat_n, tick_n = int(bar_s), int(beat_s or 1), int(tick_s or 0)
     if bar_n < 1 or beat_n < 1:
-        raise ValueError(f"bars and beats count from 1: {text!r}")
+        raise TimingError(f"bars and beats count from 1: {text!r}")
     start, sig = _as_meter(meter).bar_start(bar_n - 1)
     if beat_n > sig.numerator or tick_n >= TICKS_PER_BEAT:
-        raise ValueError(f"{text!r} is outside a {sig} bar of {TICKS_PER_BEAT} ticks per beat")
+        raise TimingError(f"{text!r} is outside a {sig} bar of {TICKS_PER_BEAT} ticks per beat")
     return start + (beat_n - 1 + Fraction(tick_n, TICKS_PER_BEAT)) * sig.beat_length
