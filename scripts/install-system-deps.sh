@@ -33,7 +33,7 @@ PACKAGES=(
     musescore3
 )
 if [[ "${1:-}" == "--rtmidi-build" ]]; then
-    PACKAGES+=(libjack-jackd2-dev libasound2-dev pkg-config)
+    PACKAGES+=(libjack-jackd2-dev libasound2-dev pkg-config g++ python3-dev)
 fi
 
 if [[ "$(id -u)" -ne 0 ]]; then

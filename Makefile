@@ -1,0 +1,68 @@
+# LSys Studio: set-up, test and housekeeping. The README's two commands are `make demo` and `make test`.
+PY ?= python3
+VENV ?= .venv
+PYTEST_ARGS ?=
+BIN := $(VENV)/bin
+LINT_PATHS := lsys_studio ui tests benchmarks
+
+# Stamp files: the venv is (re)installed only when pyproject.toml is newer than the last install.
+STAMP_RUN := $(VENV)/.installed-run
+STAMP_TEST := $(VENV)/.installed-test
+
+.PHONY: demo test lint bench clean distclean system-deps rtmidi-jack
+
+## demo: create the venv, install the project, render the bundled default composition (GUI if a display exists)
+demo: $(STAMP_RUN)
+	$(BIN)/lsys-studio demo
+
+## test: system packages (as root), venv with test extras, ruff, then the whole pytest suite
+test: system-deps $(STAMP_TEST) lint
+	@$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; fi; \
+	exit $$rc
+
+## lint: ruff over the code
+lint: $(STAMP_TEST)
+	$(BIN)/ruff check $(LINT_PATHS)
+
+## bench: run every benchmarks/*.py
+bench: $(STAMP_RUN)
+	@set -e; files="$(wildcard benchmarks/*.py)"; \
+	if [ -z "$$files" ]; then echo "make bench: no benchmarks/*.py yet"; exit 0; fi; \
+	for f in $$files; do echo "== $$f"; $(BIN)/python "$$f"; done
+
+## clean: caches, build output and artifacts/ (keeps the venv; `make distclean` removes it too)
+clean:
+	rm -rf artifacts build dist .pytest_cache .ruff_cache .hypothesis *.egg-info
+	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)
+
+# System packages come only from scripts/install-system-deps.sh (fast no-op when all are installed).
+system-deps:
+	@if [ "$$(id -u)" -eq 0 ]; then scripts/install-system-deps.sh; \
+	else echo "make: not root, not installing system packages (see scripts/install-system-deps.sh)"; fi
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV) || { echo "make: '$(PY) -m venv' failed; on Debian: apt-get install python3-venv" >&2; exit 1; }
+
+$(STAMP_RUN): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -e .
+	touch $@
+
+$(STAMP_TEST): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -e '.[test]'
+	$(MAKE) --no-print-directory rtmidi-jack
+	touch $@ $(STAMP_RUN)
+
+# The tests exchange MIDI through JACK (no ALSA sequencer on headless machines). python-rtmidi's PyPI wheels
+# for Linux x86_64 are built with JACK (loaded at run time from libjack, which jackd2 brings). Where a wheel
+# lacks it (another platform, a source-only release), rebuild it from source against libjack-jackd2-dev.
+RTMIDI_HAS_JACK := $(BIN)/python -c 'import rtmidi, sys; sys.exit(rtmidi.API_UNIX_JACK not in rtmidi.get_compiled_api())'
+rtmidi-jack:
+	@if $(RTMIDI_HAS_JACK); then echo "python-rtmidi: JACK API present"; else \
+	  echo "python-rtmidi: wheel lacks the JACK API; building it from source against libjack"; \
+	  if [ "$$(id -u)" -eq 0 ]; then scripts/install-system-deps.sh --rtmidi-build; fi; \
+	  $(BIN)/python -m pip install --force-reinstall --no-deps --no-binary python-rtmidi python-rtmidi && \
+	  $(RTMIDI_HAS_JACK) || { echo "python-rtmidi still has no JACK API" >&2; exit 1; }; fi
