@@ -3,7 +3,7 @@ PY ?= python3
 VENV ?= .venv
 PYTEST_ARGS ?=
 BIN := $(VENV)/bin
-LINT_PATHS := lsys_studio ui tests benchmarks
+LINT_PATHS := $(wildcard lsys_studio ui tests benchmarks)
 
 # Stamp files: the venv is (re)installed only when pyproject.toml is newer than the last install.
 STAMP_RUN := $(VENV)/.installed-run
