@@ -105,6 +105,8 @@ def jack_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[JackServer
             yield JackServer(name=name, sample_rate=rate, period=period, log=log)
         finally:
             _stop(proc)
+            for sem in Path("/dev/shm").glob(f"jack_sem.*_{name}_*"):  # jackd2 leaves its clients' semaphores
+                sem.unlink(missing_ok=True)
 
 
 @pytest.fixture(scope="session")
