@@ -1,0 +1,405 @@
+"""Discrete development of an L-system: parallel rewriting, mu_0 => mu_1 => ... => mu_n (thesis 5.3).
+
+Covers D0L, stochastic (one seeded choice per occurrence), (m,n) context-sensitive with the four
+resolution strategies of 5.3.3, and parametric systems with conditions. Productions are compiled
+once to Python functions generated from the validated expression AST; a D0L system without
+parameters is rewritten with a single ``str.translate`` per step.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from bisect import bisect_right
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from ..errors import EvaluationError, GrowthLimitError
+from ..lang.expr import evaluate, is_boolean, runtime_namespace, to_python
+from ..lang.functions import Env, FunctionError
+from ..lang.model import LSystem, Production
+from .word import Alphabet, Word
+
+__all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
+
+DEFAULT_SEED = 1
+_RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
+
+
+@dataclass(slots=True)
+class _Member:
+    weight: float
+    codes: str
+    length: int
+    succ: object  # callable(mkey, *values) -> list of params, or a constant list
+    constant: bool
+    production: Production
+
+
+@dataclass(slots=True)
+class _Unit:
+    """One choice point: a predecessor with its context and condition, and its weighted successors."""
+
+    code: str
+    arity: int
+    left: tuple[tuple[str, int], ...]
+    right: tuple[tuple[str, int], ...]
+    cond: object  # callable(mkey, *values) -> truthy, or None
+    members: list[_Member]
+    cumulative: list[float]
+    keyed: bool
+    context_length: int
+    production: Production
+
+
+def bracket_matches(codes: str, open_code: str, close_code: str) -> list[int]:
+    """For each bracket position, the position of its partner (-1 elsewhere or when unmatched)."""
+    match = [-1] * len(codes)
+    stack: list[int] = []
+    find = codes.find
+    pos = 0
+    while True:
+        o = find(open_code, pos)
+        c = find(close_code, pos)
+        if o < 0 and c < 0:
+            break
+        if c < 0 or (0 <= o < c):
+            stack.append(o)
+            pos = o + 1
+        else:
+            if stack:
+                j = stack.pop()
+                match[j], match[c] = c, j
+            pos = c + 1
+    return match
+
+
+def _uses_keyed(expr) -> bool:
+    from ..lang.expr import Binary, Call, Unary
+    from ..lang.functions import FUNCTIONS
+
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Call):
+            if FUNCTIONS[e.name].keyed_module:
+                return True
+            stack.extend(e.args)
+        elif isinstance(e, Unary):
+            stack.append(e.operand)
+        elif isinstance(e, Binary):
+            stack.extend((e.left, e.right))
+    return False
+
+
+class CompiledLSystem:
+    """An LSystem ready to derive; create with :func:`compile_lsystem`."""
+
+    def __init__(self, model: LSystem, size_limit: int | None = None):
+        self.model = model
+        self.size_limit = size_limit if size_limit is not None else model.size_limit
+        names = ["[", "]", "(", ")"]
+        names += [m.name for m in model.axiom]
+        for p in model.productions:
+            names += [q.name for q in (*p.left, p.strict, *p.right)]
+            names += [m.name for m in p.successor]
+        for base, aliases in model.equiv:
+            names += [base, *aliases]
+        names += list(model.ignore)
+        self.alphabet = Alphabet(names)
+        self.env = Env(folder=model.folder)
+        self._ns = runtime_namespace(self.env)
+        self._ignore = frozenset(self.alphabet.code(s) for s in model.ignore)
+        self._lb, self._rb = self.alphabet.code("["), self.alphabet.code("]")
+        self.units: dict[str, list[_Unit]] = {}
+        self._compile_units()
+        all_units = [u for us in self.units.values() for u in us]
+        self.has_context = any(u.left or u.right for u in all_units)
+        self.parametric = any(m.args is not None for m in model.axiom) or any(
+            t.args is not None for p in model.productions for t in p.successor)
+        self.stochastic = any(len(u.members) > 1 for u in all_units)
+        simple = all(u.cond is None and not u.left and not u.right and u.arity == 0 for u in all_units)
+        self.is_d0l = simple and not self.parametric and not self.stochastic and all(
+            len(us) == 1 for us in self.units.values())
+        if self.is_d0l:
+            self._table = {ord(c): us[0].members[0].codes for c, us in self.units.items()}
+            self._growth = {c: us[0].members[0].length - 1 for c, us in self.units.items()}
+
+    # ---- compilation
+    def _compile_fn(self, prod: Production, body: str, tag: str):
+        formals = prod.formal_names()
+        local = {name: f"v{i}" for i, name in enumerate(formals)}
+        args = ", ".join(["_mkey", *local.values()])
+        src = f"def {tag}({args}):\n    return {body(local)}\n"
+        code = compile(src, f"<production line {prod.line}>", "exec")
+        ns = dict(self._ns)
+        exec(code, ns)  # generated from our validated AST only: no user text reaches here
+        return ns[tag]
+
+    def _compile_units(self) -> None:
+        groups: dict[tuple, list[Production]] = {}
+        for p in self.model.productions:
+            groups.setdefault(p.group_key(), []).append(p)
+        code_of = self.alphabet.code
+        for members in groups.values():
+            first = members[0]
+            cond = None
+            keyed = False
+            if first.condition is not None:
+                c = first.condition
+                keyed = keyed or _uses_keyed(c)
+                cond = self._compile_fn(first, lambda names, c=c: to_python(c, names), "_cond")
+            compiled: list[_Member] = []
+            for p in members:
+                codes = "".join(code_of(t.name) for t in p.successor)
+                if all(t.args is None for t in p.successor):
+                    succ, constant = [None] * len(p.successor), True
+                else:
+                    def body(names, p=p):
+                        parts = []
+                        for t in p.successor:
+                            if t.args is None:
+                                parts.append("None")
+                            else:
+                                items = [f"float({to_python(a, names)})" if is_boolean(a) else to_python(a, names)
+                                         for a in t.args]
+                                parts.append("(" + "".join(x + ", " for x in items) + ")")
+                        return "[" + ", ".join(parts) + "]"
+
+                    keyed = keyed or any(_uses_keyed(a) for t in p.successor for a in t.args or ())
+                    succ, constant = self._compile_fn(p, body, "_succ"), False
+                compiled.append(_Member(p.weight if p.weight is not None else 1.0, codes, len(codes), succ,
+                                        constant, p))
+            total, cum = 0.0, []
+            for m in compiled:
+                total += m.weight
+                cum.append(total)
+            cum[-1] = math.inf  # guard against rounding: the last member always catches
+            unit = _Unit(code_of(first.strict.name), first.strict.arity,
+                         tuple((code_of(q.name), q.arity) for q in first.left),
+                         tuple((code_of(q.name), q.arity) for q in first.right),
+                         cond, compiled, cum, keyed, first.context_length, first)
+            self.units.setdefault(unit.code, []).append(unit)
+
+    # ---- development
+    def axiom_word(self) -> Word:
+        env = self.env
+        modules = []
+        for t in self.model.axiom:
+            if t.args is None:
+                modules.append((t.name, None))
+            else:
+                modules.append((t.name, tuple(float(evaluate(a, self.model.settings_dict, env)) for a in t.args)))
+        word = Word.from_modules(self.alphabet, modules)
+        if self.parametric and word.params is None:
+            word.params = [None] * len(word)
+        return word
+
+    def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]:
+        """Yield mu_0 ... mu_n."""
+        if n < 0:
+            raise ValueError("the number of derivation steps must be >= 0")
+        seed = seed if seed is not None else (self.model.seed if self.model.seed is not None else DEFAULT_SEED)
+        self.env.rng = random.Random(seed)
+        self.env.seed = seed
+        word = self.axiom_word()
+        yield word
+        for step in range(1, n + 1):
+            word = self.step(word, step)
+            yield word
+
+    def derive(self, n: int, seed: int | None = None) -> Word:
+        return deque(self.derivation(n, seed), maxlen=1)[0]
+
+    def step(self, word: Word, step: int = 0) -> Word:
+        """One parallel rewriting step mu_i => mu_(i+1)."""
+        if self.is_d0l:
+            return self._step_d0l(word, step)
+        return self._step_general(word, step)
+
+    def _limit_error(self, size: int, step: int) -> GrowthLimitError:
+        return GrowthLimitError(_diag(
+            self.model, f"derivation step {step} would make a word of {size:,} modules, more than the limit of "
+            f"{self.size_limit:,} (raise it with size_limit= or --max-modules)"))
+
+    def _step_d0l(self, word: Word, step: int) -> Word:
+        codes = word.codes
+        size = len(codes) + sum(codes.count(c) * g for c, g in self._growth.items() if g)
+        if size > self.size_limit:
+            raise self._limit_error(size, step)
+        return Word(self.alphabet, codes.translate(self._table))
+
+    def _step_general(self, word: Word, step: int) -> Word:
+        codes = word.codes
+        n = len(codes)
+        params = word.params if word.params is not None else [None] * n
+        parametric = self.parametric
+        units_by = self.units
+        match = bracket_matches(codes, self._lb, self._rb) if self.has_context else None
+        strategy = self.model.resolve
+        rng = self.env.rng
+        limit = self.size_limit
+        out_codes: list[str] = []
+        out_params: list = []
+        append_c = out_codes.append
+        append_p = out_params.append
+        extend_p = out_params.extend
+        size = 0
+        for i in range(n):
+            c = codes[i]
+            units = units_by.get(c)
+            if units is None:
+                append_c(c)
+                if parametric:
+                    append_p(params[i])
+                size += 1
+                continue
+            p = params[i]
+            arity = len(p) if p is not None else 0
+            chosen = None
+            values: tuple = ()
+            candidates = None
+            for u in units:
+                if u.arity != arity:
+                    continue
+                if u.left or u.right:
+                    ctx = self._context(codes, params, match, i, u)
+                    if ctx is None:
+                        continue
+                    vals = ctx
+                else:
+                    vals = p if p is not None else ()
+                if u.cond is not None:
+                    try:
+                        ok = u.cond((float(ord(c)), *p) if u.keyed and p else None, *vals)
+                    except _RUNTIME_ERRORS as exc:
+                        raise self._eval_error(u.production, exc, c, p, step) from None
+                    if not ok:
+                        continue
+                if strategy == "first":
+                    chosen, values = u, vals
+                    break
+                if candidates is None:
+                    candidates = []
+                candidates.append((u, vals))
+            if candidates:
+                if strategy in ("specific", "specific-random"):
+                    best = max(u.context_length for u, _ in candidates)
+                    candidates = [cv for cv in candidates if cv[0].context_length == best]
+                    chosen, values = candidates[0] if strategy == "specific" or len(candidates) == 1 \
+                        else candidates[int(rng.random() * len(candidates))]
+                else:  # random
+                    chosen, values = candidates[int(rng.random() * len(candidates))] if len(candidates) > 1 \
+                        else candidates[0]
+            if chosen is None:
+                append_c(c)
+                if parametric:
+                    append_p(p)
+                size += 1
+                continue
+            members = chosen.members
+            if len(members) == 1:
+                m = members[0]
+            else:
+                m = members[bisect_right(chosen.cumulative, rng.random())]
+            append_c(m.codes)
+            size += m.length
+            if size > limit:
+                raise self._limit_error(size, step)
+            if parametric:
+                if m.constant:
+                    extend_p(m.succ)
+                else:
+                    try:
+                        extend_p(m.succ((float(ord(c)), *p) if chosen.keyed and p else None, *values))
+                    except _RUNTIME_ERRORS as exc:
+                        raise self._eval_error(m.production, exc, c, p, step) from None
+        return Word(self.alphabet, "".join(out_codes), out_params if parametric else None)
+
+    def _context(self, codes: str, params: list, match: list[int], i: int, u: _Unit) -> tuple | None:
+        """Parameter values of left context, strict predecessor and right context, or None if no match.
+
+        Bracket-aware (cpfg/L-Py): looking left, a whole branch ``[...]`` is skipped and a ``[`` is
+        stepped over to the parent; looking right, a branch is skipped and a ``]`` ends the search.
+        """
+        ignore, lb, rb = self._ignore, self._lb, self._rb
+        left_vals: list = []
+        if u.left:
+            j = i - 1
+            k = len(u.left) - 1
+            while k >= 0:
+                if j < 0:
+                    return None
+                cj = codes[j]
+                if cj in ignore:
+                    j -= 1
+                    continue
+                want, arity = u.left[k]
+                if cj == rb and want != rb:
+                    j = match[j] - 1 if match[j] >= 0 else j - 1
+                    continue
+                if cj == lb and want != lb:
+                    j -= 1
+                    continue
+                pj = params[j]
+                if cj != want or (len(pj) if pj is not None else 0) != arity:
+                    return None
+                if pj:
+                    left_vals.append(pj)
+                k -= 1
+                j -= 1
+            left_vals.reverse()
+        right_vals: list = []
+        if u.right:
+            j = i + 1
+            n = len(codes)
+            for want, arity in u.right:
+                while True:
+                    if j >= n:
+                        return None
+                    cj = codes[j]
+                    if cj in ignore:
+                        j += 1
+                        continue
+                    if cj == lb and want != lb:
+                        j = match[j] + 1 if match[j] >= 0 else j + 1
+                        continue
+                    break
+                if cj == rb and want != rb:
+                    return None
+                pj = params[j]
+                if cj != want or (len(pj) if pj is not None else 0) != arity:
+                    return None
+                if pj:
+                    right_vals.append(pj)
+                j += 1
+        p = params[i]
+        vals: list = []
+        for t in left_vals:
+            vals.extend(t)
+        if p:
+            vals.extend(p)
+        for t in right_vals:
+            vals.extend(t)
+        return tuple(vals)
+
+    def _eval_error(self, prod: Production, exc: Exception, code: str, p, step: int) -> EvaluationError:
+        from .word import Module
+
+        what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
+        module = Module(self.alphabet.name(code), p)
+        return EvaluationError(_diag(self.model, f"{what} (rewriting {module} at derivation step {step})",
+                                     prod.line, prod.column))
+
+
+def _diag(model: LSystem, message: str, line: int = 0, column: int = 0):
+    from ..errors import Diagnostic
+
+    lines = model.source_text.splitlines()
+    source_line = lines[line - 1] if 1 <= line <= len(lines) else ""
+    return Diagnostic(message, model.name, max(1, line), max(1, column), source_line)
+
+
+def compile_lsystem(model: LSystem, size_limit: int | None = None) -> CompiledLSystem:
+    return CompiledLSystem(model, size_limit)

@@ -1,0 +1,74 @@
+"""Atomic file replacement: an existing output is replaced only by a completely written new file.
+
+The new content goes to a temporary file in the target's directory (same file system, so ``os.replace``
+is atomic), is flushed and fsynced, and only then renamed over the target. On any error the temporary
+file is removed and the old output is left untouched.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import stat
+import tempfile
+from collections.abc import Iterator
+from typing import IO
+
+__all__ = ["atomic_path", "atomic_write"]
+
+
+def _final_mode(path: str) -> int:
+    """Keep an existing file's permissions; a new file gets the usual 0666 minus the umask."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _fsync_dir(directory: str) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[str]:
+    """Yield a temporary path beside ``path`` (same extension, for tools that look at it) for a writer
+    (music21, fluidsynth) to fill; on success it is fsynced and renamed over ``path``."""
+    target = os.path.abspath(os.fspath(path))
+    directory, name = os.path.split(target)
+    ext = os.path.splitext(name)[1]
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{name}.", suffix=f".tmp{ext}")
+    os.close(fd)
+    try:
+        yield tmp
+        if not os.path.isfile(tmp) or os.path.getsize(tmp) == 0:
+            raise OSError(f"writing {target} produced no data")
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.chmod(tmp, _final_mode(target))
+        os.replace(tmp, target)
+        _fsync_dir(directory)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "wb", encoding: str | None = None) -> Iterator[IO]:
+    """Open a temporary file beside ``path`` for writing; on success it replaces ``path`` atomically."""
+    if mode not in ("w", "wb", "wt"):
+        raise ValueError(f"atomic_write mode must be 'w', 'wt' or 'wb', not {mode!r}")
+    with atomic_path(path) as tmp, open(tmp, mode, encoding=encoding) as f:
+        yield f
+        f.flush()

@@ -1,0 +1,147 @@
+"""MusicXML export: the notation passes' score built as music21 measures and written without
+``makeNotation`` (the passes already did it, and music21's own pass is slow and rejects odd durations).
+
+One part per player with the music21 instrument of its GM program (drums on channel 10 get a percussion
+part), key and time signatures, tempo marks and markers on the first part, the title in the metadata.
+"""
+
+from __future__ import annotations
+
+import os
+from fractions import Fraction
+
+from lsys_studio.export.atomic import atomic_path
+from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, notate
+from lsys_studio.music import gm
+from lsys_studio.music.events import Marker, Performance
+
+__all__ = ["write_musicxml", "to_music21", "score_to_music21"]
+
+_SHARP_SPELLING = ("C", "C#", "D", "D#", "E", "F", "F#", "G", "G#", "A", "A#", "B")
+_FLAT_SPELLING = ("C", "D-", "D", "E-", "E", "F", "G-", "G", "A-", "A", "B-", "B")
+
+
+def _pitch_name(midi: int, flats: bool) -> str:
+    return f"{(_FLAT_SPELLING if flats else _SHARP_SPELLING)[midi % 12]}{midi // 12 - 1}"
+
+
+def _tempo_number(bpm: float) -> float | int:
+    return int(round(bpm)) if abs(bpm - round(bpm)) < 1e-6 else round(bpm, 2)
+
+
+class _Builder:
+    """Turns notated elements into music21 objects (imports music21 once, caches nothing mutable)."""
+
+    def __init__(self) -> None:
+        from music21 import chord, clef, duration, expressions, key, meter, note, stream, tempo, tie
+        self.chord, self.clef, self.duration, self.expressions = chord, clef, duration, expressions
+        self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
+
+    def element(self, el: Element, flats: bool):
+        d = self.duration.Duration(type=el.type, dots=el.dots)
+        if el.tuplet:
+            t = self.duration.Tuplet(3, 2, "eighth")
+            if el.bracket:
+                t.type = el.bracket
+            d.appendTuplet(t)
+        if not el.pitches:
+            obj = self.note.Rest(duration=d)
+            if el.hidden:
+                obj.style.hideObjectOnPrint = True
+            return obj
+        if len(el.pitches) == 1:
+            obj = self.note.Note(_pitch_name(el.pitches[0], flats), duration=d)
+        else:
+            obj = self.chord.Chord([_pitch_name(p, flats) for p in el.pitches], duration=d)
+        if el.tie:
+            obj.tie = self.tie.Tie(el.tie)
+        return obj
+
+    def clef_for(self, part: NotatedPart):
+        if part.is_drums:
+            return self.clef.PercussionClef()
+        if part.lowest is not None and (part.lowest + part.highest) / 2 < 57:
+            return self.clef.BassClef()
+        return self.clef.TrebleClef()
+
+    def part(self, score: NotatedScore, part: NotatedPart, index: int, conductor: bool):
+        info = part.info
+        p = self.stream.Part(id=f"P{index + 1}")
+        name = info.name or f"Player {index + 1}"
+        p.partName = name
+        inst = (gm.drum_instrument(info.channel, name) if part.is_drums
+                else gm.music21_instrument(info.program, info.channel, name))
+        p.insert(0, inst)
+        keys = {k.measure: k.event for k in part.keys}
+        flats = False
+        tempos = _by_measure(score.tempos) if conductor else {}
+        markers = _by_measure(score.markers) if conductor else {}
+        for i, nm in enumerate(part.measures):
+            span = nm.span
+            m = self.stream.Measure(number=span.number)
+            if i == 0:
+                m.insert(0, self.clef_for(part))
+            if i in keys or i == 0:
+                ks = keys.get(i)
+                sharps, mode = (ks.sharps, ks.mode) if ks else (0, "major")
+                flats = sharps < 0
+                m.insert(0, self.key.KeySignature(sharps).asKey(mode))
+            if span.new_time:
+                m.insert(0, self.meter.TimeSignature(f"{span.numerator}/{span.denominator}"))
+            for offset, ev in tempos.get(i, ()):
+                mark = self.tempo.MetronomeMark(number=_tempo_number(ev.bpm), referent=1.0)
+                m.insert(offset, mark)
+            for offset, ev in markers.get(i, ()):
+                m.insert(offset, self.marker(ev))
+            if len(nm.voices) == 1 and nm.voices[0][0] == 1:
+                for el in nm.voices[0][1]:
+                    m.insert(el.offset, self.element(el, flats))
+            else:
+                for number, els in nm.voices:
+                    v = self.stream.Voice(id=str(number))
+                    for el in els:
+                        v.insert(el.offset, self.element(el, flats))
+                    m.insert(0, v)
+            p.insert(Fraction(span.start, score.grid.unit), m)
+        return p
+
+    def marker(self, ev: Marker):
+        if ev.kind == "section":
+            return self.expressions.RehearsalMark(ev.text)
+        return self.expressions.TextExpression(ev.text)
+
+
+def _by_measure(placed) -> dict[int, list]:
+    out: dict[int, list] = {}
+    for p in placed:
+        out.setdefault(p.measure, []).append((p.offset, p.event))
+    return out
+
+
+def score_to_music21(score: NotatedScore):
+    """A music21 ``Score`` of an already notated score (measures, voices, ties and tuplets as given)."""
+    from music21 import metadata, stream
+
+    b = _Builder()
+    s = stream.Score()
+    md = metadata.Metadata()
+    md.title = score.title or "Untitled"
+    md.movementName = score.title or "Untitled"
+    md.composer = "LSys Studio"
+    s.insert(0, md)
+    for i, part in enumerate(score.parts):
+        s.insert(0, b.part(score, part, i, conductor=(i == 0)))
+    return s
+
+
+def to_music21(performance: Performance, grid: Grid = DEFAULT_GRID):
+    """The notation passes plus :func:`score_to_music21`."""
+    return score_to_music21(notate(performance, grid))
+
+
+def write_musicxml(performance: Performance, path: str | os.PathLike, grid: Grid = DEFAULT_GRID) -> str:
+    """Write ``performance`` as uncompressed MusicXML at ``path`` (replaced only once fully written)."""
+    score = to_music21(performance, grid)
+    with atomic_path(path) as tmp:
+        score.write("musicxml", fp=tmp, makeNotation=False)
+    return os.fspath(path)

@@ -1,0 +1,417 @@
+"""Pure notation passes between events and a score writer: measures, quantisation, voices, ties.
+
+Every duration that leaves this module is one a notation program can write: a plain, dotted or
+double-dotted value, or a value inside a 3:2 triplet that fills exactly one beat. Time inside the pass is
+an integer count of grid units, so nothing is lost to float error; offsets come out as Fractions of beats.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+
+from lsys_studio.music.events import KeySignature, Marker, Note, Performance, PlayerInfo, Tempo, TimeSignature
+
+__all__ = ["Grid", "MeasureSpan", "Element", "NotatedMeasure", "NotatedPart", "NotatedScore",
+           "Placed", "layout_measures", "notate", "notate_part", "DEFAULT_GRID"]
+
+# (type name, length in beats) from the longest; dots are added below.
+_TYPES = (("breve", Fraction(8)), ("whole", Fraction(4)), ("half", Fraction(2)), ("quarter", Fraction(1)),
+          ("eighth", Fraction(1, 2)), ("16th", Fraction(1, 4)), ("32nd", Fraction(1, 8)),
+          ("64th", Fraction(1, 16)))
+_TRIPLET = Fraction(2, 3)
+
+
+@dataclass(frozen=True, slots=True)
+class Grid:
+    """Quantisation grid. ``duple``: divisions of a beat in straight time (8 = thirty-second notes);
+    ``triplet``: divisions of a beat that is written as a triplet (3 = triplet eighths, 6 = triplet
+    sixteenths, 0 = never); ``max_voices``: voices per part before overlapping notes get shortened."""
+
+    duple: int = 8
+    triplet: int = 3
+    max_voices: int = 4
+
+    def __post_init__(self) -> None:
+        if self.duple not in (1, 2, 4, 8, 16):
+            raise ValueError(f"duple grid must be 1, 2, 4, 8 or 16 divisions per beat, not {self.duple}")
+        if self.triplet not in (0, 3, 6, 12):
+            raise ValueError(f"triplet grid must be 0, 3, 6 or 12 divisions per beat, not {self.triplet}")
+        if not 1 <= self.max_voices <= 4:
+            raise ValueError(f"max_voices must be in 1..4, not {self.max_voices}")
+
+    @property
+    def unit(self) -> int:
+        """Grid units per beat: a multiple of both grids and of 16 (time signatures down to x/64)."""
+        return math.lcm(self.duple, self.triplet or 1, 16)
+
+    def values(self, in_triplet: bool) -> tuple[tuple[int, str, int, int], ...]:
+        """Writable (length in units, type, dots, undotted length), longest first, on this grid's steps."""
+        unit = self.unit
+        step = unit // (self.triplet if in_triplet else self.duple)
+        out = []
+        for name, beats in _TYPES:
+            for dots in (0, 1, 2):
+                length = beats * (2 - Fraction(1, 2 ** dots)) * unit * (_TRIPLET if in_triplet else 1)
+                if length.denominator == 1 and length % step == 0 and (not in_triplet or length < unit):
+                    out.append((int(length), name, dots, int(beats * unit)))
+        return tuple(sorted(out, reverse=True))
+
+
+DEFAULT_GRID = Grid()
+
+
+@dataclass(frozen=True, slots=True)
+class MeasureSpan:
+    """One bar: ``number`` from 1, ``start`` and ``length`` in grid units, its time signature and
+    whether that signature is new here."""
+
+    number: int
+    start: int
+    length: int
+    numerator: int
+    denominator: int
+    new_time: bool
+
+    @property
+    def end(self) -> int:
+        return self.start + self.length
+
+
+@dataclass(frozen=True, slots=True)
+class Element:
+    """A written note, chord or rest (``pitches`` empty) at ``offset`` beats into its measure.
+
+    ``tuplet`` is 3 inside a 3:2 triplet (``bracket`` "start"/"stop" on its ends), ``tie`` is "start",
+    "continue" or "stop" on pieces of one split note, ``hidden`` marks filler rests of voices 2–4.
+    """
+
+    offset: Fraction
+    duration: Fraction
+    pitches: tuple[int, ...]
+    type: str
+    dots: int = 0
+    tuplet: int = 0
+    bracket: str | None = None
+    tie: str | None = None
+    hidden: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class NotatedMeasure:
+    span: MeasureSpan
+    voices: tuple[tuple[int, tuple[Element, ...]], ...]  # (voice number from 1, elements)
+
+
+@dataclass(frozen=True, slots=True)
+class Placed:
+    """A conductor item placed in the score: measure index, ``offset`` beats into it, and the event."""
+
+    measure: int
+    offset: Fraction
+    event: Tempo | Marker | KeySignature
+
+
+@dataclass(frozen=True, slots=True)
+class NotatedPart:
+    info: PlayerInfo
+    measures: tuple[NotatedMeasure, ...]
+    keys: tuple[Placed, ...]  # key signatures, each at the start of a measure
+    lowest: int | None  # lowest and highest pitch (for a clef), None when the part has no notes
+    highest: int | None
+
+    @property
+    def is_drums(self) -> bool:
+        return self.info.is_drums
+
+
+@dataclass(frozen=True, slots=True)
+class NotatedScore:
+    title: str
+    grid: Grid
+    measures: tuple[MeasureSpan, ...]
+    parts: tuple[NotatedPart, ...]
+    tempos: tuple[Placed, ...]
+    markers: tuple[Placed, ...]
+
+
+# --- measures -------------------------------------------------------------------------------------
+
+def layout_measures(time_signatures: Iterable[TimeSignature], end_beats: float,
+                    grid: Grid = DEFAULT_GRID) -> tuple[MeasureSpan, ...]:
+    """Bars from beat 0 until ``end_beats`` is covered (at least one bar). A time signature takes effect
+    at the first barline at or after its start (a change inside a bar waits for the next bar)."""
+    unit = grid.unit
+    pending = sorted(time_signatures, key=lambda t: t.start_beats)
+    # an end within half a straight grid step of a barline snaps onto it: no empty bar after it
+    end = max(1, math.ceil(end_beats * unit - unit / grid.duple / 2))
+    num, den, i, pos, out = 4, 4, 0, 0, []
+    while pos < end or not out:
+        new = not out
+        while i < len(pending) and round(pending[i].start_beats * unit) <= pos:
+            if (pending[i].numerator, pending[i].denominator) != (num, den):
+                num, den, new = pending[i].numerator, pending[i].denominator, True
+            i += 1
+        length = num * 4 * unit // den
+        out.append(MeasureSpan(len(out) + 1, pos, length, num, den, new))
+        pos += length
+    return tuple(out)
+
+
+class _Layout:
+    """Measure lookup and the beat regions (one beat each, from the barline) a grid is chosen for."""
+
+    def __init__(self, measures: Sequence[MeasureSpan], grid: Grid) -> None:
+        self.measures = measures
+        self.grid = grid
+        self.unit = grid.unit
+        self.starts = [m.start for m in measures]
+        self.end = measures[-1].end
+
+    def measure_index(self, units: float) -> int:
+        return max(0, bisect.bisect_right(self.starts, units) - 1)
+
+    def region(self, units: float) -> tuple[int, int]:
+        """(start, length) in units of the beat region holding position ``units``."""
+        m = self.measures[self.measure_index(units)]
+        r = min(int((units - m.start) // self.unit), (m.length - 1) // self.unit)
+        start = m.start + max(0, r) * self.unit
+        return start, min(self.unit, m.end - start)
+
+
+# --- quantisation and voices ----------------------------------------------------------------------
+
+def _choose_triplet_regions(lay: _Layout, points: Iterable[float]) -> set[int]:
+    """Beat regions where snapping the boundaries to the triplet grid errs less than the straight grid."""
+    grid, unit = lay.grid, lay.unit
+    if not grid.triplet:
+        return set()
+    errors: dict[int, list[float]] = {}
+    for b in points:
+        u = b * unit
+        start, length = lay.region(u)
+        if length != unit:
+            continue
+        x = (u - start) / unit
+        err = errors.setdefault(start, [0.0, 0.0])
+        err[0] += abs(x * grid.duple - round(x * grid.duple)) / grid.duple
+        err[1] += abs(x * grid.triplet - round(x * grid.triplet)) / grid.triplet
+    return {start for start, (duple, trip) in errors.items() if trip < duple - 1e-9}
+
+
+def _quantiser(lay: _Layout, triplets: set[int]):
+    unit, grid = lay.unit, lay.grid
+
+    def step_at(start: int) -> int:
+        return unit // (grid.triplet if start in triplets else grid.duple)
+
+    def snap(b: float) -> tuple[int, int]:
+        u = b * unit
+        start, _length = lay.region(u)
+        step = step_at(start)
+        return start + round((u - start) / step) * step, step
+
+    return snap
+
+
+def _quantise(notes: Sequence[Note], lay: _Layout, triplets: set[int]) -> dict[tuple[int, int], set[int]]:
+    """Chords keyed by quantised (start, end); a note that would vanish keeps one grid step."""
+    snap = _quantiser(lay, triplets)
+    chords: dict[tuple[int, int], set[int]] = {}
+    for n in notes:
+        s, step = snap(n.start_beats)
+        e, _ = snap(n.end_beats)
+        if e <= s:
+            e = s + step
+        chords.setdefault((s, e), set()).add(n.pitch)
+    return chords
+
+
+def _assign_voices(chords: dict[tuple[int, int], set[int]], max_voices: int) -> list[list[list]]:
+    """First-fit interval partitioning into at most ``max_voices`` voices of non-overlapping chords.
+    Beyond that, the voice that frees first has its last chord cut short (or merged when it starts
+    together with the new one): notation only, the MIDI file keeps every note as played."""
+    voices: list[list[list]] = []
+    for (s, e) in sorted(chords):
+        pitches = chords[(s, e)]
+        for v in voices:
+            if v[-1][1] <= s:
+                v.append([s, e, pitches])
+                break
+        else:
+            if len(voices) < max_voices:
+                voices.append([[s, e, pitches]])
+                continue
+            v = min(voices, key=lambda v: v[-1][1])
+            last = v[-1]
+            if last[0] < s:
+                last[1] = s
+                v.append([s, e, pitches])
+            else:
+                last[2] = last[2] | pitches
+    return voices
+
+
+# --- writing durations ----------------------------------------------------------------------------
+
+def _voice_triplets(lay: _Layout, chords: Sequence[list]) -> set[int]:
+    """Regions this voice writes as triplets: those holding a boundary off the straight grid."""
+    step = lay.unit // lay.grid.duple
+    out = set()
+    for s, e, _p in chords:
+        for u in (s, e):
+            start, _length = lay.region(u)
+            if (u - start) % step:
+                out.add(start)
+    return out
+
+
+def _pieces(s: int, e: int, lay: _Layout, triplets: set[int], values: dict[bool, tuple],
+            aligned: bool) -> list[tuple]:
+    """Split [s, e) at barlines and triplet-region edges, then into writable values (greedy, longest
+    first; with ``aligned``, as rests are written, a value starts on a multiple of itself or of the beat).
+    Returns (start, length, type, dots, in_triplet)."""
+    unit, out, pos = lay.unit, [], s
+    while pos < e:
+        m = lay.measures[lay.measure_index(pos)]
+        r_start, r_len = lay.region(pos)
+        in_trip = r_start in triplets
+        if in_trip:
+            stop = min(e, r_start + r_len)
+        else:
+            stop = min(e, m.end)
+            nxt = r_start + r_len
+            while nxt < stop and nxt not in triplets:
+                nxt += unit
+            stop = min(stop, nxt)
+        while pos < stop:
+            for length, name, dots, base in values[in_trip]:
+                if length <= stop - pos and not (aligned and not in_trip
+                                                 and (pos - m.start) % min(base, unit)):
+                    out.append((pos, length, name, dots, in_trip))
+                    pos += length
+                    break
+            else:  # cannot happen on the grid; keep the pass total rather than loop forever
+                raise AssertionError(f"no writable duration for {stop - pos} units")
+    return out
+
+
+def _write_voice(chords: Sequence[list], cover: Sequence[tuple[int, int]], lay: _Layout,
+                 hidden_rests: bool) -> list[tuple[int, Element]]:
+    """Notes of one voice plus rests filling ``cover`` (unit intervals), as (start units, Element)."""
+    unit, grid = lay.unit, lay.grid
+    triplets = _voice_triplets(lay, chords)
+    values = {False: grid.values(False), True: grid.values(True)}
+    items: list[tuple[int, int, tuple[int, ...]]] = [(s, e, tuple(sorted(p))) for s, e, p in chords]
+    gaps, i = [], 0
+    for c0, c1 in cover:  # rests in the gaps of each covered interval (intervals sorted, disjoint)
+        pos = c0
+        while i < len(items) and items[i][1] <= c0:
+            i += 1
+        while pos < c1:
+            if i < len(items) and items[i][0] < c1:
+                if items[i][0] > pos:
+                    gaps.append((pos, items[i][0], ()))
+                pos = max(pos, items[i][1])
+                i += 1
+            else:
+                gaps.append((pos, c1, ()))
+                pos = c1
+    items = sorted(items + gaps)
+    out: list[tuple[int, Element]] = []
+    for s, e, pitches in items:
+        pieces = _pieces(s, e, lay, triplets, values, aligned=not pitches)
+        last = len(pieces) - 1
+        for k, (ps, length, name, dots, in_trip) in enumerate(pieces):
+            tie = None
+            if pitches and last:
+                tie = "start" if k == 0 else ("stop" if k == last else "continue")
+            m = lay.measures[lay.measure_index(ps)]
+            out.append((ps, Element(Fraction(ps - m.start, unit), Fraction(length, unit), pitches, name, dots,
+                                    3 if in_trip else 0, None, tie, hidden_rests and not pitches)))
+    return _bracket_triplets(out, lay)
+
+
+def _bracket_triplets(items: list[tuple[int, Element]], lay: _Layout) -> list[tuple[int, Element]]:
+    """Mark the first and last element of each one-beat triplet group."""
+    from dataclasses import replace
+
+    groups: dict[int, list[int]] = {}
+    for i, (ps, el) in enumerate(items):
+        if el.tuplet:
+            groups.setdefault(lay.region(ps)[0], []).append(i)
+    for idx in groups.values():
+        items[idx[0]] = (items[idx[0]][0], replace(items[idx[0]][1], bracket="start"))
+        items[idx[-1]] = (items[idx[-1]][0], replace(items[idx[-1]][1], bracket="stop"))
+    return items
+
+
+# --- parts and scores -----------------------------------------------------------------------------
+
+def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID
+                ) -> tuple[NotatedMeasure, ...]:
+    """One player's notes as measures of voices (voice 1 filled with rests throughout)."""
+    lay = _Layout(measures, grid)
+    triplets = _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats, n.end_beats)))
+    voices = _assign_voices(_quantise(notes, lay, triplets), grid.max_voices) or [[]]
+    per_measure: list[dict[int, list[Element]]] = [{} for _ in measures]
+    for number, chords in enumerate(voices, start=1):
+        if number == 1:
+            cover = [(0, lay.end)]
+        else:
+            touched = sorted({i for s, e, _p in chords
+                              for i in range(lay.measure_index(s), lay.measure_index(e - 1) + 1)})
+            cover = _merge([(measures[i].start, measures[i].end) for i in touched])
+        for ps, el in _write_voice(chords, cover, lay, hidden_rests=number > 1):
+            per_measure[lay.measure_index(ps)].setdefault(number, []).append(el)
+    return tuple(NotatedMeasure(span, tuple((v, tuple(els)) for v, els in sorted(d.items())))
+                 for span, d in zip(measures, per_measure, strict=True))
+
+
+def _merge(intervals: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Join touching or overlapping sorted intervals."""
+    out: list[tuple[int, int]] = []
+    for a, b in intervals:
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _place(events: Iterable, lay: _Layout, at_barline: bool) -> tuple[Placed, ...]:
+    out = []
+    for ev in events:
+        u = round(ev.start_beats * lay.unit)
+        if at_barline:
+            i = bisect.bisect_left(lay.starts, u)
+            if i < len(lay.measures):
+                out.append(Placed(i, Fraction(0), ev))
+        elif u < lay.end:
+            i = lay.measure_index(u)
+            out.append(Placed(i, Fraction(u - lay.measures[i].start, lay.unit), ev))
+    return tuple(out)
+
+
+def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
+    """Run every pass over a performance: one notated part per player, conductor items placed."""
+    measures = layout_measures(performance.of_type(TimeSignature), performance.end_beats, grid)
+    lay = _Layout(measures, grid)
+    global_keys = [e for e in performance.of_type(KeySignature) if not e.player]
+    parts = []
+    by_player = performance.by_player()
+    for name in performance.player_names():
+        events = by_player.get(name, ())
+        notes = [e for e in events if isinstance(e, Note)]
+        own_keys = [e for e in events if isinstance(e, KeySignature)]
+        keys = _place(sorted(global_keys + own_keys, key=lambda k: k.start_beats), lay, at_barline=True)
+        keys = tuple({p.measure: p for p in keys}.values())  # the last change at a barline wins
+        pitches = [n.pitch for n in notes]
+        parts.append(NotatedPart(performance.player_info(name), notate_part(notes, measures, grid), keys,
+                                 min(pitches, default=None), max(pitches, default=None)))
+    return NotatedScore(performance.title, grid, measures, tuple(parts),
+                        _place(performance.of_type(Tempo), lay, at_barline=False),
+                        _place(performance.of_type(Marker), lay, at_barline=False))

@@ -1,0 +1,319 @@
+"""Expressions: our own AST (user text is never eval'd), name/arity checking, evaluation, compilation.
+
+Trees from ``expr.lark`` become :class:`Expr` nodes. Conditions and successor parameters are
+compiled to Python source generated *from the validated AST* (only whitelisted names: bound
+variables, constants and the functions of :mod:`functions`), which is what makes derivation fast.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from lark import Token, Tree
+
+from .functions import CONSTANTS, FUNCTIONS, Env, FunctionError, power
+from .source import Source
+
+__all__ = [
+    "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",
+    "from_tree", "check_expr", "evaluate", "to_python", "runtime_namespace", "is_boolean",
+    "fold_constant", "expr_text",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Expr:
+    line: int
+    column: int
+
+
+@dataclass(frozen=True, slots=True)
+class Num(Expr):
+    value: float
+
+
+@dataclass(frozen=True, slots=True)
+class Str(Expr):
+    value: str
+
+
+@dataclass(frozen=True, slots=True)
+class Var(Expr):
+    name: str
+
+
+@dataclass(frozen=True, slots=True)
+class Unary(Expr):
+    op: str
+    operand: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Binary(Expr):
+    op: str
+    left: Expr
+    right: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Call(Expr):
+    name: str
+    args: tuple[Expr, ...]
+
+
+_BOOL_OPS = {"||", "|", "&&", "&", "==", "!=", "<", ">", "<=", ">="}
+
+
+def _rule(tree: Tree) -> str:
+    name = tree.data if isinstance(tree.data, str) else tree.data.value
+    return name.rsplit("__", 1)[-1]
+
+
+def from_tree(node: Tree | Token) -> Expr:
+    """Convert a parse tree of ``expr.lark`` into an :class:`Expr` (iteration depth is bounded by the
+    preprocessor's nesting limit)."""
+    if isinstance(node, Token):
+        raise TypeError(f"unexpected token {node!r}")
+    kind = _rule(node)
+    ch = node.children
+    line, col = node.meta.line, node.meta.column
+    if kind == "number":
+        return Num(line, col, float(ch[0]))
+    if kind == "string":
+        return Str(line, col, str(ch[0])[1:-1])
+    if kind == "var":
+        return Var(line, col, str(ch[0]))
+    if kind == "binop":
+        return Binary(line, col, str(ch[1]), from_tree(ch[0]), from_tree(ch[2]))
+    if kind == "unop":
+        return Unary(line, col, str(ch[0]), from_tree(ch[1]))
+    if kind == "call":
+        args_tree = ch[2]
+        args = tuple(from_tree(a) for a in args_children(args_tree)) if args_tree is not None else ()
+        return Call(line, col, str(ch[0]), args)
+    if kind == "atom":  # parenthesised
+        return from_tree(ch[1])
+    raise TypeError(f"unknown expression node {kind}")
+
+
+def args_children(args_tree: Tree | None) -> list[Tree]:
+    """The expression subtrees of an ``args`` node (commas dropped)."""
+    if args_tree is None:
+        return []
+    return [c for c in args_tree.children if not isinstance(c, Token)]
+
+
+def _suggest(name: str, options) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(options), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def check_expr(expr: Expr, src: Source, names: Mapping[str, object], context: str = "") -> None:
+    """Raise SourceError for an unknown name, unknown function or wrong arity anywhere in ``expr``."""
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Var):
+            if e.name not in names and e.name not in CONSTANTS:
+                known = ", ".join(sorted(names)) if names else "none"
+                raise src.error(f"unknown name '{e.name}'{_suggest(e.name, list(names) + list(CONSTANTS))}"
+                                f" (names available{context}: {known})", e.line, e.column, len(e.name))
+        elif isinstance(e, Call):
+            fn = FUNCTIONS.get(e.name)
+            if fn is None:
+                raise src.error(f"unknown function '{e.name}'{_suggest(e.name, FUNCTIONS)}", e.line, e.column,
+                                len(e.name))
+            n = len(e.args)
+            if n < fn.min_args or (fn.max_args is not None and n > fn.max_args):
+                raise src.error(f"function '{e.name}' takes {fn.arity_text()} argument(s), got {n}",
+                                e.line, e.column, len(e.name))
+            if e.name == "data" and not isinstance(e.args[0], Str):
+                raise src.error("data() needs a file name in double quotes as its first argument",
+                                e.args[0].line, e.args[0].column)
+            for a in e.args:
+                if isinstance(a, Str) and not (e.name == "data" and a is e.args[0]):
+                    raise src.error("a string is only allowed as the file name of data()", a.line, a.column)
+            stack.extend(e.args)
+        elif isinstance(e, Str):
+            raise src.error("a string is only allowed as the file name of data()", e.line, e.column)
+        elif isinstance(e, Unary):
+            stack.append(e.operand)
+        elif isinstance(e, Binary):
+            stack.extend((e.left, e.right))
+
+
+def is_boolean(expr: Expr) -> bool:
+    """True when the expression's value is a truth value (relational or logical at the top)."""
+    return (isinstance(expr, Binary) and expr.op in _BOOL_OPS) or (isinstance(expr, Unary) and expr.op == "!")
+
+
+def is_constant(expr: Expr) -> bool:
+    """No variables and no impure (random, data) calls: the value can be folded at load time."""
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Var) and e.name not in CONSTANTS:
+            return False
+        if isinstance(e, Call):
+            if FUNCTIONS[e.name].uses_env:
+                return False
+            stack.extend(e.args)
+        elif isinstance(e, Unary):
+            stack.append(e.operand)
+        elif isinstance(e, Binary):
+            stack.extend((e.left, e.right))
+    return True
+
+
+def _binary(op: str, a, b):
+    if op == "+":
+        return a + b
+    if op == "-":
+        return a - b
+    if op == "*":
+        return a * b
+    if op == "/":
+        return a / b
+    if op == "%":
+        return math.fmod(a, b)
+    if op == "^":
+        return power(a, b)
+    if op == "<":
+        return float(a < b)
+    if op == ">":
+        return float(a > b)
+    if op == "<=":
+        return float(a <= b)
+    if op == ">=":
+        return float(a >= b)
+    if op == "==":
+        return float(a == b)
+    if op == "!=":
+        return float(a != b)
+    raise ValueError(op)
+
+
+def evaluate(expr: Expr, bindings: Mapping[str, float], env: Env | None = None, module_key: tuple = ()) -> float:
+    """Evaluate by walking the tree (used for constants and as the readable reference semantics)."""
+    if isinstance(expr, Num):
+        return expr.value
+    if isinstance(expr, Var):
+        if expr.name in bindings:
+            return bindings[expr.name]
+        return CONSTANTS[expr.name]
+    if isinstance(expr, Str):
+        return expr.value  # type: ignore[return-value]
+    if isinstance(expr, Unary):
+        v = evaluate(expr.operand, bindings, env, module_key)
+        return -v if expr.op == "-" else (v if expr.op == "+" else float(v == 0))
+    if isinstance(expr, Binary):
+        if expr.op in ("&&", "&"):
+            return float(evaluate(expr.left, bindings, env, module_key) != 0
+                         and evaluate(expr.right, bindings, env, module_key) != 0)
+        if expr.op in ("||", "|"):
+            return float(evaluate(expr.left, bindings, env, module_key) != 0
+                         or evaluate(expr.right, bindings, env, module_key) != 0)
+        return _binary(expr.op, evaluate(expr.left, bindings, env, module_key),
+                       evaluate(expr.right, bindings, env, module_key))
+    if isinstance(expr, Call):
+        fn = FUNCTIONS[expr.name]
+        args = [evaluate(a, bindings, env, module_key) for a in expr.args]
+        if fn.keyed_module:
+            return fn.impl(env or Env(), module_key, *args)
+        if fn.uses_env:
+            return fn.impl(env or Env(), *args)
+        return fn.impl(*args)
+    raise TypeError(expr)
+
+
+def fold_constant(expr: Expr, src: Source, what: str = "expression") -> float:
+    """Evaluate a constant expression at load time, turning arithmetic failures into SourceErrors."""
+    try:
+        value = evaluate(expr, {})
+    except ZeroDivisionError:
+        raise src.error(f"division by zero in {what}", expr.line, expr.column) from None
+    except (FunctionError, OverflowError, ValueError) as exc:
+        raise src.error(f"{exc} in {what}", expr.line, expr.column) from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise src.error(f"{what} is not a finite number", expr.line, expr.column)
+    return value
+
+
+_PY_BIN = {"+": "+", "-": "-", "*": "*", "/": "/", "<": "<", ">": ">", "<=": "<=", ">=": ">=",
+           "==": "==", "!=": "!="}
+
+
+def to_python(expr: Expr, names: Mapping[str, str]) -> str:
+    """Python source for ``expr``; ``names`` maps each bound variable to a safe local identifier."""
+    if isinstance(expr, Num):
+        return repr(expr.value)
+    if isinstance(expr, Var):
+        if expr.name in names:
+            return names[expr.name]
+        return repr(CONSTANTS[expr.name])
+    if isinstance(expr, Str):
+        return repr(expr.value)
+    if isinstance(expr, Unary):
+        inner = to_python(expr.operand, names)
+        if expr.op == "!":
+            return f"(not {inner})"
+        return f"({expr.op}{inner})"
+    if isinstance(expr, Binary):
+        a, b = to_python(expr.left, names), to_python(expr.right, names)
+        if expr.op in ("&&", "&"):
+            return f"(({a}) != 0 and ({b}) != 0)"
+        if expr.op in ("||", "|"):
+            return f"(({a}) != 0 or ({b}) != 0)"
+        if expr.op == "^":
+            return f"_pow({a}, {b})"
+        if expr.op == "%":
+            return f"_fmod({a}, {b})"
+        return f"({a} {_PY_BIN[expr.op]} {b})"
+    if isinstance(expr, Call):
+        fn = FUNCTIONS[expr.name]
+        args = [to_python(a, names) for a in expr.args]
+        if fn.keyed_module:
+            args = ["_env", "_mkey", *args]
+        elif fn.uses_env:
+            args = ["_env", *args]
+        return f"_f_{expr.name}({', '.join(args)})"
+    raise TypeError(expr)
+
+
+def runtime_namespace(env: Env) -> dict[str, Callable | object]:
+    """Globals for generated code: only our helpers, the function table and the environment."""
+    ns: dict[str, object] = {"__builtins__": {}, "_pow": power, "_fmod": math.fmod, "_env": env}
+    for name, fn in FUNCTIONS.items():
+        ns[f"_f_{name}"] = fn.impl
+    return ns
+
+
+_PREC = {"||": 1, "|": 1, "&&": 2, "&": 2, "==": 3, "!=": 3, "<": 4, ">": 4, "<=": 4, ">=": 4,
+         "+": 5, "-": 5, "*": 6, "/": 6, "%": 6, "^": 8}
+
+
+def expr_text(expr: Expr, parent: int = 0) -> str:
+    """Print an expression back as program text (minimal parentheses, same meaning)."""
+    if isinstance(expr, Num):
+        v = expr.value
+        return str(int(v)) if v.is_integer() and abs(v) < 1e15 else repr(v)
+    if isinstance(expr, Var):
+        return expr.name
+    if isinstance(expr, Str):
+        return f'"{expr.value}"'
+    if isinstance(expr, Unary):
+        return f"{expr.op}{expr_text(expr.operand, 7)}"
+    if isinstance(expr, Binary):
+        p = _PREC[expr.op]
+        if expr.op == "^":
+            text = f"{expr_text(expr.left, 9)}^{expr_text(expr.right, 7)}"
+        else:
+            text = f"{expr_text(expr.left, p)} {expr.op} {expr_text(expr.right, p + 1)}"
+        return f"({text})" if p < parent else text
+    if isinstance(expr, Call):
+        return f"{expr.name}({', '.join(expr_text(a) for a in expr.args)})"
+    raise TypeError(expr)

@@ -1,0 +1,392 @@
+"""Parse ``.lsys`` text into an :class:`~lsys_studio.lang.model.LSystem` (grammar: ``lsys.lark``).
+
+Words are lexed as runs of letters; a run is split here into modules: a declared multi-character
+name is one module, a note name (``C#4``, ``e&``) is one module, any other letter is a module of
+its own. Every problem becomes a :class:`~lsys_studio.errors.SourceError` with a caret; lark's own
+exceptions never escape.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+from lark import Lark, Token, Tree
+from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from ..errors import Diagnostic, SourceError
+from .expr import Expr, args_children, check_expr, fold_constant, from_tree, is_constant
+from .model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
+from .source import Source, preprocess
+
+__all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
+
+NOTE_LETTERS = frozenset("ABCDEFGabcdefg")
+_ACCIDENTALS = "#&@"
+_WEIGHT_TOLERANCE = 1e-6
+
+_TERMINAL_TEXT = {
+    "SEMI": "';'", "ARROW": "'->'", "LT": "'<'", "GT": "'>'", "COLON": "':'", "LPAR": "'('", "RPAR": "')'",
+    "COMMA": "','", "EQUAL": "'='", "RUN": "a module", "SYMCHAR": "a symbol", "CALL_OPEN": "a module with parameters",
+    "NAME": "a name", "NUMBER": "a number", "STRING": "a string", "STRATEGY": "a strategy "
+    "(first, random, specific or specific-random)", "$END": "end of file",
+}
+
+
+@functools.cache
+def _parser() -> Lark:
+    return Lark.open(str(Path(__file__).with_name("lsys.lark")), parser="lalr", lexer="contextual",
+                     propagate_positions=True, maybe_placeholders=True)
+
+
+def _describe(terminals) -> str:
+    names = []
+    for t in sorted(set(terminals)):
+        base = t.rsplit("__", 1)[-1]
+        if base in ("OROP", "ANDOP", "EQOP", "RELOP", "ADDOP", "MULOP", "POWOP", "UNOP"):
+            base = "an operator"
+        else:
+            base = _TERMINAL_TEXT.get(base, f"'{base.lower()}'" if base.isupper() and len(base) < 8 else base)
+        if base not in names:
+            names.append(base)
+    if len(names) > 6:
+        names = names[:6] + ["..."]
+    return ", ".join(names)
+
+
+def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program") -> Diagnostic:
+    """Turn a lark exception into our Diagnostic, with a message a composer can act on."""
+    if isinstance(exc, UnexpectedCharacters):
+        ch = src.expanded.splitlines()[exc.line - 1][exc.column - 1:exc.column] if exc.line > 0 else "?"
+        if ch == "_":
+            return src.diag("names may not start with '_'", exc.line, exc.column)
+        return src.diag(f"unexpected character '{ch}'", exc.line, exc.column)
+    if isinstance(exc, UnexpectedToken):
+        tok = exc.token
+        expected = set(exc.expected)
+        prev = getattr(exc, "token_history", None)
+        prev_tok = prev[-1] if prev else None
+        if tok.type == "$END":
+            lines = src.expanded.splitlines() or [""]
+            line = len(lines)
+            if prev_tok is not None:
+                line, col = prev_tok.end_line, prev_tok.end_column
+            else:
+                col = len(lines[-1]) + 1
+            if "SEMI" in expected:
+                return src.diag("missing ';' at the end of the statement", line, col)
+            return src.diag(f"unexpected end of {what}; expected {_describe(expected)}", line, col)
+        if "SEMI" in expected and prev_tok is not None and tok.line > prev_tok.end_line:
+            return src.diag("missing ';' at the end of the statement", prev_tok.end_line, prev_tok.end_column)
+        if tok.type == "ARROW" and "SEMI" in expected:
+            lines = src.expanded.splitlines()
+            before = lines[tok.line - 1][:tok.column - 1]
+            k = tok.line - 2
+            while k >= 0 and not lines[k].strip():
+                k -= 1
+            if k >= 0 and before.strip():
+                return src.diag("missing ';' at the end of the statement", k + 1, len(lines[k].rstrip()) + 1)
+            return src.diag("unexpected '->': is a ';' missing before this production?", tok.line, tok.column, 2)
+        if tok.type == "SEMI" and "ARROW" in expected:
+            return src.diag("missing '->' between predecessor and successor", tok.line, tok.column)
+        if tok.type == "RPAR" and "RPAR" not in expected:
+            return src.diag("unmatched ')'", tok.line, tok.column)
+        if "RPAR" in expected and tok.type in ("SEMI", "ARROW"):
+            return src.diag("missing ')'", tok.line, tok.column)
+        text = str(tok.value)
+        return src.diag(f"unexpected '{text}'; expected {_describe(expected)}", tok.line, tok.column, len(text))
+    if isinstance(exc, UnexpectedEOF):
+        return src.diag(f"unexpected end of {what}", max(1, len(src.expanded.splitlines())), 1)
+    if isinstance(exc, UnexpectedInput):
+        return src.diag(f"cannot parse {what} here", getattr(exc, "line", 1) or 1, getattr(exc, "column", 1) or 1)
+    return src.diag(f"cannot parse {what}: {exc.__class__.__name__}", 1, 1)
+
+
+def split_run(text: str, declared: frozenset[str] | set[str]) -> list[tuple[str, int]]:
+    """Split a lexed run into (module name, offset) pairs; raises ValueError(message, offset)."""
+    if text in declared:
+        return [(text, 0)]
+    out: list[tuple[str, int]] = []
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c in NOTE_LETTERS:
+            j = i + 1
+            while j < n and text[j] in _ACCIDENTALS:
+                j += 1
+            if j < n and text[j].isdigit():
+                j += 1
+            out.append((text[i:j], i))
+            i = j
+        elif c.isalpha() or c in _ACCIDENTALS:
+            out.append((c, i))
+            i += 1
+        else:
+            raise ValueError(f"'{text}' is not a declared module, and '{c}' cannot stand alone as a module; "
+                             f"declare it with 'module {text};'", i)
+    return out
+
+
+class _Builder:
+    """Walks the parse tree and builds the model, checking as it goes."""
+
+    def __init__(self, src: Source):
+        self.src = src
+        self.declared: list[str] = []
+        self.warnings: list[Diagnostic] = []
+
+    # ---- words
+    def _pos(self, node) -> tuple[int, int]:
+        if isinstance(node, Token):
+            return node.line, node.column
+        return node.meta.line, node.meta.column
+
+    def _run_modules(self, tok: Token, with_params: bool) -> list[tuple[str, int]]:
+        text = str(tok)
+        declared = frozenset(self.declared)
+        try:
+            parts = split_run(text, declared)
+        except ValueError as exc:
+            msg, offset = exc.args
+            raise self.src.error(msg, tok.line, tok.column + offset, len(text)) from None
+        if with_params and len(parts) > 1:
+            last = parts[-1][0]
+            raise self.src.error(
+                f"'{text}' is not a declared module name, so '{text}(' would read as "
+                f"{' '.join(p for p, _ in parts[:-1])} {last}(...); declare it with 'module {text};' "
+                f"or put spaces between the modules", tok.line, tok.column, len(text))
+        if len(parts) > 1:
+            flats = [p for p, _ in parts if "&" in p]
+            if flats:
+                self.warnings.append(self.src.diag(
+                    f"'{text}' reads as {' '.join(p for p, _ in parts)} ('{flats[0]}' is a flat note); "
+                    f"for the turtle's pitch-down write spaces, e.g. '{flats[0][0]} & {flats[0][1:] or ''}'".rstrip(),
+                    tok.line, tok.column, len(text), "warning"))
+            lowers = [p for p, _ in parts if p.islower()]
+            if len(lowers) >= 2 and any(p not in NOTE_LETTERS for p in lowers):
+                self.warnings.append(self.src.diag(
+                    f"'{text}' is not declared, so it reads as {len(parts)} modules "
+                    f"({' '.join(p for p, _ in parts)}); declare it with 'module {text};' if it is one name",
+                    tok.line, tok.column, len(text), "warning"))
+        elif text in ("F&", "f&"):
+            self.warnings.append(self.src.diag(
+                f"'{text}' is the note {text[0]}-flat; for the turtle's F then pitch-down write '{text[0]} &'",
+                tok.line, tok.column, len(text), "warning"))
+        return parts
+
+    def word(self, tree: Tree | None, *, pattern: bool = False) -> list:
+        """Templates (or patterns) for a ``word`` subtree; groups become '(' and ')' modules."""
+        if tree is None:
+            return []
+        out: list = []
+        stack: list = [iter(tree.children)]
+        while stack:
+            try:
+                node = next(stack[-1])
+            except StopIteration:
+                stack.pop()
+                continue
+            if isinstance(node, Token):  # group parentheses
+                if node.type.endswith("LPAR"):
+                    if pattern:
+                        raise self.src.error("chords '( ... )' cannot be used in a predecessor here",
+                                             node.line, node.column)
+                    out.append(ModuleTemplate("(", None, node.line, node.column))
+                elif node.type.endswith("RPAR"):
+                    out.append(ModuleTemplate(")", None, node.line, node.column))
+                continue
+            kind = node.data
+            if kind == "group":
+                stack.append(iter(node.children))
+                continue
+            if kind == "run":
+                tok = node.children[0]
+                for name, off in self._run_modules(tok, False):
+                    out.append(self._make(name, None, tok.line, tok.column + off, pattern))
+            elif kind == "sym":
+                tok = node.children[0]
+                out.append(self._make(str(tok), None, tok.line, tok.column, pattern))
+            elif kind == "call_module":
+                tok, args_tree = node.children[0], node.children[1]
+                head = str(tok)[:-1]
+                head_tok = Token(tok.type, head, line=tok.line, column=tok.column)
+                if head[0].isalpha():
+                    parts = self._run_modules(head_tok, True)
+                    name = parts[0][0]
+                else:
+                    name = head
+                args = tuple(from_tree(a) for a in args_children(args_tree))
+                out.append(self._make(name, args, tok.line, tok.column, pattern))
+        if not pattern:
+            self._check_brackets(out)
+        return out
+
+    def _make(self, name: str, args: tuple[Expr, ...] | None, line: int, col: int, pattern: bool):
+        if not pattern:
+            return ModuleTemplate(name, args, line, col)
+        params: list[str] = []
+        for a in args or ():
+            from .expr import Var
+
+            if not isinstance(a, Var):
+                raise self.src.error("formal parameters in a predecessor must be names, like A(x, y)",
+                                     a.line, a.column)
+            params.append(a.name)
+        return Pattern(name, tuple(params) if args is not None else None, line, col)
+
+    def _check_brackets(self, modules: list[ModuleTemplate]) -> None:
+        for open_, close, what in (("[", "]", "branch"), ("(", ")", "chord")):
+            stack = []
+            for m in modules:
+                if m.name == open_:
+                    stack.append(m)
+                elif m.name == close:
+                    if not stack:
+                        raise self.src.error(f"unbalanced '{close}': no '{open_}' opens this {what}", m.line,
+                                             m.column)
+                    stack.pop()
+            if stack:
+                m = stack[-1]
+                raise self.src.error(f"unbalanced '{open_}': this {what} is never closed with '{close}'",
+                                     m.line, m.column)
+
+    # ---- statements
+    def build(self, tree: Tree) -> LSystem:
+        stmts = tree.children
+        for st in stmts:
+            if st.data == "module_stmt":
+                self.declared.extend(str(t) for t in st.children if isinstance(t, Token) and t.type.endswith("NAME"))
+            elif st.data == "equiv_stmt":
+                self.declared.extend(str(t) for t in st.children if t.type == "RUN" and len(str(t)) > 1)
+        axiom: list[ModuleTemplate] | None = None
+        axiom_pos = None
+        productions: list[Production] = []
+        equiv: list[tuple[str, tuple[str, ...]]] = []
+        ignore: list[str] = []
+        resolve = "first"
+        seed = None
+        settings: dict[str, float] = {}
+        for st in stmts:
+            kind = st.data
+            if kind == "axiom_stmt":
+                if axiom is not None:
+                    raise self.src.error(f"a second axiom (the first is on line {axiom_pos[0]})",
+                                         st.meta.line, st.meta.column, 5)
+                axiom = self.word(st.children[0])
+                axiom_pos = (st.meta.line, st.meta.column)
+                for m in axiom:
+                    for a in m.args or ():
+                        check_expr(a, self.src, settings, " in an axiom")
+            elif kind == "seed_stmt":
+                e = from_tree(st.children[0])
+                check_expr(e, self.src, {}, "")
+                value = fold_constant(e, self.src, "seed")
+                if not float(value).is_integer():
+                    raise self.src.error("seed must be a whole number", e.line, e.column)
+                seed = int(value)
+            elif kind == "resolve_stmt":
+                strategy = str(st.children[0])
+                assert strategy in RESOLVE_STRATEGIES
+                resolve = strategy
+            elif kind == "equiv_stmt":
+                syms = [str(t) for t in st.children if t.type in ("RUN", "SYMCHAR")]
+                equiv.append((syms[0], tuple(syms[1:])))
+            elif kind == "ignore_stmt":
+                ignore.extend(str(t) for t in st.children if t.type in ("RUN", "SYMCHAR"))
+            elif kind == "set_stmt":
+                name_tok = st.children[0]
+                e = from_tree(st.children[1])
+                check_expr(e, self.src, settings, "")
+                settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}")
+            elif kind == "production":
+                productions.append(self.production(st, settings))
+        if axiom is None:
+            lines = self.src.text.splitlines() or [""]
+            raise self.src.error("the program has no axiom: add a line like 'axiom: F;'", len(lines),
+                                 len(lines[-1]) + 1, expanded=False)
+        self._check_weights(productions)
+        return LSystem(axiom=tuple(axiom), productions=tuple(productions), declared=tuple(dict.fromkeys(self.declared)),
+                       equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
+                       settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
+                       warnings=tuple(self.warnings), source_text=self.src.text)
+
+    def production(self, st: Tree, settings: dict[str, float]) -> Production:
+        pred, cond_tree, _arrow, succ_tree, weight_tree, _semi = st.children
+        words = [c for c in pred.children if isinstance(c, Tree)]
+        parts = [self.word(w, pattern=True) for w in words]
+        left: list[Pattern] = []
+        right: list[Pattern] = []
+        if pred.data == "pred_plain":
+            strict_w = parts[0]
+        elif pred.data == "pred_left":
+            left, strict_w = parts
+        elif pred.data == "pred_right":
+            strict_w, right = parts
+        else:
+            left, strict_w, right = parts
+        if len(strict_w) != 1:
+            extra = strict_w[1]
+            raise self.src.error("the predecessor must be one module; write context with '<' (left) and '>' "
+                                 "(right), e.g. 'A > B -> C'", extra.line, extra.column)
+        strict = strict_w[0]
+        seen: dict[str, Pattern] = {}
+        for p in (*left, strict, *right):
+            for name in p.params or ():
+                if name in seen:
+                    raise self.src.error(f"formal parameter '{name}' appears twice in this predecessor",
+                                         p.line, p.column)
+                seen[name] = p
+        names = dict.fromkeys([*settings, *seen])
+        condition = None
+        if cond_tree is not None:
+            condition = from_tree(cond_tree)
+            check_expr(condition, self.src, names, " in this production")
+        successor = self.word(succ_tree) if succ_tree is not None else []
+        for m in successor:
+            for a in m.args or ():
+                check_expr(a, self.src, names, " in this production")
+        weight = None
+        if weight_tree is not None:
+            we = from_tree(weight_tree)
+            check_expr(we, self.src, settings, " in a weight")
+            if not is_constant(we):
+                raise self.src.error("a production weight must be a constant number", we.line, we.column)
+            weight = fold_constant(we, self.src, "weight")
+            if not (0 < weight <= 1):
+                raise self.src.error(f"a production weight must be in (0, 1], not {weight:g}", we.line, we.column)
+        return Production(strict=strict, successor=tuple(successor), left=tuple(left), right=tuple(right),
+                          condition=condition, weight=weight, line=st.meta.line, column=st.meta.column)
+
+    def _check_weights(self, productions: list[Production]) -> None:
+        groups: dict[tuple, list[Production]] = {}
+        for p in productions:
+            groups.setdefault(p.group_key(), []).append(p)
+        for members in groups.values():
+            weighted = [p for p in members if p.weight is not None]
+            if not weighted:
+                continue
+            if len(weighted) != len(members):
+                bare = next(p for p in members if p.weight is None)
+                raise self.src.error(
+                    f"this production for '{bare.strict.name}' has no weight, but other productions with the "
+                    f"same predecessor and context have weights; give it one (after the successor: ': 1/2')",
+                    bare.line, bare.column)
+            total = math.fsum(p.weight for p in weighted)
+            if abs(total - 1.0) > _WEIGHT_TOLERANCE:
+                first = weighted[0]
+                raise self.src.error(
+                    f"the weights of the {len(weighted)} productions for '{first.strict.name}' sum to "
+                    f"{total:.6g}; they must sum to 1", first.line, first.column, len(first.strict.name))
+
+
+def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
+    """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem."""
+    src = preprocess(text, name, folder)
+    try:
+        tree = _parser().parse(src.expanded)
+    except LarkError as exc:
+        raise SourceError(lark_error_to_diagnostic(src, exc)) from None
+    except RecursionError:
+        raise src.error("program nested too deeply", 1, 1) from None
+    return _Builder(src).build(tree)

@@ -1,0 +1,162 @@
+"""The immutable model of an ``.lsys`` program: axiom, productions, directives (thesis 5.3, 6.1-6.2).
+
+A model is what the parser produces and what editors, mutation operators and developments
+consume. It never changes; an edit makes a new model. :meth:`LSystem.to_text` prints it back as
+a program that parses to the same model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..errors import Diagnostic
+from .expr import Expr, expr_text
+
+__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "RESOLVE_STRATEGIES", "module_text"]
+
+RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
+
+
+@dataclass(frozen=True, slots=True)
+class ModuleTemplate:
+    """A module written in an axiom or successor: a name and parameter expressions."""
+
+    name: str
+    args: tuple[Expr, ...] | None = None  # None: written without parentheses
+    line: int = 0
+    column: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Pattern:
+    """A module written in a predecessor or context: a name and formal parameter names."""
+
+    name: str
+    params: tuple[str, ...] | None = None
+    line: int = 0
+    column: int = 0
+
+    @property
+    def arity(self) -> int:
+        return len(self.params) if self.params else 0
+
+
+@dataclass(frozen=True, slots=True)
+class Production:
+    """``left < strict > right : condition -> successor : weight``."""
+
+    strict: Pattern
+    successor: tuple[ModuleTemplate, ...]
+    left: tuple[Pattern, ...] = ()
+    right: tuple[Pattern, ...] = ()
+    condition: Expr | None = None
+    weight: float | None = None
+    line: int = 0
+    column: int = 0
+
+    @property
+    def context_length(self) -> int:
+        """m + n of an (m,n) production: how specific it is (resolution strategies 3 and 4)."""
+        return len(self.left) + len(self.right)
+
+    def formal_names(self) -> tuple[str, ...]:
+        names: list[str] = []
+        for p in (*self.left, self.strict, *self.right):
+            names.extend(p.params or ())
+        return tuple(names)
+
+    def group_key(self) -> tuple:
+        """Productions with the same key are alternatives of one stochastic choice."""
+        return (tuple((p.name, p.arity) for p in self.left), (self.strict.name, self.strict.arity),
+                tuple((p.name, p.arity) for p in self.right),
+                expr_text(self.condition) if self.condition is not None else None)
+
+    def to_text(self) -> str:
+        pred = _patterns_text((self.strict,))
+        if self.left:
+            pred = f"{_patterns_text(self.left)} < {pred}"
+        if self.right:
+            pred = f"{pred} > {_patterns_text(self.right)}"
+        cond = f" : {expr_text(self.condition)}" if self.condition is not None else ""
+        succ = word_text(self.successor)
+        weight = f" : {self.weight!r}" if self.weight is not None else ""
+        return f"{pred}{cond} -> {succ}{weight};".replace("->  ", "-> ").replace("-> ;", "->;")
+
+
+def module_text(name: str, args_text: list[str] | None) -> str:
+    return name if args_text is None else f"{name}({', '.join(args_text)})"
+
+
+def _patterns_text(patterns) -> str:
+    return " ".join(module_text(p.name, list(p.params) if p.params is not None else None) for p in patterns)
+
+
+def word_text(templates) -> str:
+    return " ".join(module_text(t.name, [expr_text(a) for a in t.args] if t.args is not None else None)
+                    for t in templates)
+
+
+@dataclass(frozen=True)
+class LSystem:
+    """A parsed ``.lsys`` program. ``derive(n)`` gives the word mu_n (see :mod:`lsys_studio.develop`)."""
+
+    axiom: tuple[ModuleTemplate, ...]
+    productions: tuple[Production, ...] = ()
+    declared: tuple[str, ...] = ()
+    equiv: tuple[tuple[str, tuple[str, ...]], ...] = ()  # (base symbol, its equivalents)
+    ignore: tuple[str, ...] = ()
+    resolve: str = "first"
+    seed: int | None = None
+    settings: tuple[tuple[str, float], ...] = ()
+    name: str = "<string>"
+    folder: Path | None = None
+    warnings: tuple[Diagnostic, ...] = field(default=(), compare=False)
+    source_text: str = field(default="", compare=False, repr=False)
+    size_limit: int = 10_000_000
+
+    # ---- derived views
+    @property
+    def settings_dict(self) -> dict[str, float]:
+        return dict(self.settings)
+
+    @property
+    def equivalents(self) -> dict[str, str]:
+        """Each equivalent symbol mapped to the base symbol whose interpretation it shares."""
+        return {alias: base for base, aliases in self.equiv for alias in aliases}
+
+    def with_changes(self, **changes) -> LSystem:
+        return replace(self, **changes)
+
+    # ---- development
+    def compiled(self, size_limit: int | None = None):
+        from ..develop.discrete import compile_lsystem
+
+        return compile_lsystem(self, size_limit)
+
+    def derive(self, n: int, seed: int | None = None, size_limit: int | None = None):
+        """The word mu_n after ``n`` parallel rewriting steps from the axiom."""
+        return self.compiled(size_limit).derive(n, seed)
+
+    def derivation(self, n: int, seed: int | None = None, size_limit: int | None = None):
+        """The developmental sequence mu_0 ... mu_n as a list of words."""
+        return list(self.compiled(size_limit).derivation(n, seed))
+
+    # ---- printing
+    def to_text(self) -> str:
+        out: list[str] = []
+        if self.seed is not None:
+            out.append(f"seed {self.seed};")
+        if self.declared:
+            out.append(f"module {', '.join(self.declared)};")
+        for base, aliases in self.equiv:
+            out.append(f"equiv {base} {' '.join(aliases)};")
+        if self.ignore:
+            out.append(f"ignore {' '.join(self.ignore)};")
+        if self.resolve != "first":
+            out.append(f"resolve {self.resolve};")
+        for key, value in self.settings:
+            out.append(f"set {key} = {value!r};")
+        out.append(f"axiom: {word_text(self.axiom)};")
+        out.extend(p.to_text() for p in self.productions)
+        return "\n".join(out) + "\n"

@@ -1,0 +1,286 @@
+"""Program text with positions: comment removal, cpp-like ``#define`` macros (thesis 6.1), locations.
+
+The preprocessor keeps line numbers and maps every column of the expanded text back to the
+column of the original text, so that an error inside a macro expansion still points at the
+place the composer wrote.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import Diagnostic, SourceError
+
+__all__ = ["Source", "Macro", "preprocess", "MAX_NESTING"]
+
+MAX_NESTING = 128  # deepest ( / [ nesting accepted; deeper input is refused before parsing
+_MAX_EXPANSION_DEPTH = 64
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+@dataclass(frozen=True, slots=True)
+class Macro:
+    """A ``#define``: object-like when ``params`` is None, else function-like."""
+
+    name: str
+    params: tuple[str, ...] | None
+    body: str
+    line: int
+
+
+@dataclass
+class Source:
+    """A program's original text, its expanded text, and the column map between them."""
+
+    text: str
+    name: str = "<string>"
+    folder: Path | None = None
+    expanded: str = ""
+    colmaps: list[list[int]] = field(default_factory=list)
+    macros: dict[str, Macro] = field(default_factory=dict)
+
+    @property
+    def lines(self) -> list[str]:
+        return self.text.splitlines()
+
+    def original_column(self, line: int, column: int) -> int:
+        """1-based column in the original line for a 1-based column of the expanded line."""
+        if 1 <= line <= len(self.colmaps):
+            cmap = self.colmaps[line - 1]
+            if not cmap:
+                return column
+            if 1 <= column <= len(cmap):
+                return cmap[column - 1] + 1
+            return cmap[-1] + 1 + (column - len(cmap))
+        return column
+
+    def diag(self, message: str, line: int, column: int, length: int = 1, severity: str = "error",
+             expanded: bool = True) -> Diagnostic:
+        """A Diagnostic at a position; ``expanded`` says the column counts in the expanded text."""
+        lines = self.lines
+        line = max(1, min(line, max(1, len(lines))))
+        col = self.original_column(line, column) if expanded else column
+        src = lines[line - 1] if lines else ""
+        col = max(1, min(col, len(src) + 1))
+        return Diagnostic(message, self.name, line, col, src, max(1, length), severity)
+
+    def error(self, message: str, line: int, column: int, length: int = 1, expanded: bool = True) -> SourceError:
+        return SourceError(self.diag(message, line, column, length, "error", expanded))
+
+
+def _strip_comments(src: Source) -> str:
+    """Replace comments by spaces (newlines kept) so positions do not move."""
+    text = src.text
+    out: list[str] = []
+    i, n = 0, len(text)
+    line, col = 1, 1
+    while i < n:
+        c = text[i]
+        if c == '"':
+            j = i + 1
+            while j < n and text[j] not in '"\n':
+                j += 1
+            out.append(text[i:j + 1])
+            col += j + 1 - i
+            i = j + 1
+            continue
+        if c == "/" and i + 1 < n and text[i + 1] == "/":
+            j = text.find("\n", i)
+            j = n if j < 0 else j
+            out.append(" " * (j - i))
+            i = j
+            continue
+        if c == "/" and i + 1 < n and text[i + 1] == "*":
+            j = text.find("*/", i + 2)
+            if j < 0:
+                raise src.error("unterminated block comment: '/*' has no closing '*/'", line, col, 2, expanded=False)
+            chunk = text[i:j + 2]
+            out.append("".join("\n" if ch == "\n" else " " for ch in chunk))
+            nl = chunk.count("\n")
+            if nl:
+                line += nl
+                col = len(chunk) - chunk.rfind("\n")
+            else:
+                col += len(chunk)
+            i = j + 2
+            continue
+        out.append(c)
+        if c == "\n":
+            line += 1
+            col = 1
+        else:
+            col += 1
+        i += 1
+    return "".join(out)
+
+
+_DEFINE = re.compile(r"^\s*#\s*define\s+([A-Za-z_][A-Za-z0-9_]*)(\(([^)]*)\))?\s*(.*)$")
+
+
+def _parse_directive(src: Source, raw: str, lineno: int) -> Macro:
+    m = _DEFINE.match(raw)
+    if not m:
+        word = raw.strip().split()[0] if raw.strip() else "#"
+        if word.startswith("#define") or word == "#":
+            raise src.error("malformed #define: expected '#define NAME value' or '#define NAME(args) body'",
+                            lineno, raw.find("#") + 1, expanded=False)
+        raise src.error(f"unsupported directive '{word}' (only #define is supported)", lineno,
+                        raw.find("#") + 1, len(word), expanded=False)
+    name, has_params, params, body = m.group(1), m.group(2), m.group(3), m.group(4)
+    plist = None
+    if has_params is not None:
+        plist = tuple(p.strip() for p in params.split(",")) if params.strip() else ()
+        for p in plist:
+            if not _IDENT.fullmatch(p):
+                raise src.error(f"macro parameter '{p}' is not a name", lineno, raw.find("(") + 1, expanded=False)
+    return Macro(name, plist, body.rstrip(), lineno)
+
+
+def _split_args(text: str, start: int) -> tuple[list[str], int] | None:
+    """Split ``(a, (b, c))`` starting at ``text[start] == '('``; return args and index after ')'."""
+    depth, args, cur = 0, [], []
+    i = start
+    while i < len(text):
+        c = text[i]
+        if c == "(":
+            depth += 1
+            if depth > 1:
+                cur.append(c)
+        elif c == ")":
+            depth -= 1
+            if depth == 0:
+                args.append("".join(cur).strip())
+                return args, i + 1
+            cur.append(c)
+        elif c == "," and depth == 1:
+            args.append("".join(cur).strip())
+            cur = []
+        else:
+            cur.append(c)
+        i += 1
+    return None
+
+
+def _substitute(body: str, binding: dict[str, str]) -> str:
+    return _IDENT.sub(lambda mm: binding.get(mm.group(0), mm.group(0)), body)
+
+
+def _expand(src: Source, text: str, lineno: int, hidden: frozenset[str], depth: int,
+            base_cols: list[int] | None) -> tuple[str, list[int]]:
+    """Expand macros in one line; returns the text and, per output char, its original column (0-based)."""
+    if depth > _MAX_EXPANSION_DEPTH:
+        raise src.error("macro expansion nested too deeply (a macro that expands into itself?)", lineno, 1,
+                        expanded=False)
+    out: list[str] = []
+    cols: list[int] = []
+    i, n = 0, len(text)
+
+    def col_of(k: int) -> int:
+        return base_cols[k] if base_cols is not None and k < len(base_cols) else k
+
+    while i < n:
+        c = text[i]
+        if c == '"':
+            j = text.find('"', i + 1)
+            j = n - 1 if j < 0 else j
+            for k in range(i, j + 1):
+                out.append(text[k])
+                cols.append(col_of(k))
+            i = j + 1
+            continue
+        m = _IDENT.match(text, i) if (c.isalpha() or c == "_") and (i == 0 or not (text[i - 1].isalnum()
+                                                                                     or text[i - 1] == "_")) else None
+        if m is None:
+            out.append(c)
+            cols.append(col_of(i))
+            i += 1
+            continue
+        name = m.group(0)
+        macro = src.macros.get(name)
+        end = m.end()
+        if macro is None or name in hidden:
+            out.append(name)
+            cols.extend(col_of(k) for k in range(i, end))
+            i = end
+            continue
+        at = col_of(i)
+        if macro.params is None:
+            body = macro.body
+            after = end
+        else:
+            j = end
+            while j < n and text[j] in " \t":
+                j += 1
+            if j >= n or text[j] != "(":
+                out.append(name)
+                cols.extend(col_of(k) for k in range(i, end))
+                i = end
+                continue
+            split = _split_args(text, j)
+            if split is None:
+                raise src.error(f"macro '{name}': missing ')' after its arguments", lineno, at + 1, len(name),
+                                expanded=False)
+            args, after = split
+            if args == [""] and not macro.params:
+                args = []
+            if len(args) != len(macro.params):
+                raise src.error(f"macro '{name}' takes {len(macro.params)} argument(s), got {len(args)}",
+                                lineno, at + 1, len(name), expanded=False)
+            body = _substitute(macro.body, dict(zip(macro.params, args, strict=True)))
+        expanded, _ = _expand(src, body, lineno, hidden | {name}, depth + 1, None)
+        out.append(expanded)
+        cols.extend([at] * len(expanded))
+        i = after
+    return "".join(out), cols
+
+
+def _check_nesting(src: Source, text: str) -> None:
+    depth, line, col = 0, 1, 0
+    for c in text:
+        col += 1
+        if c == "\n":
+            line += 1
+            col = 0
+        elif c in "([":
+            depth += 1
+            if depth > MAX_NESTING:
+                raise src.error(f"nesting deeper than {MAX_NESTING} levels of '(' or '['", line, col)
+        elif c in ")]":
+            depth = max(0, depth - 1)
+
+
+def preprocess(text: str, name: str = "<string>", folder: Path | None = None) -> Source:
+    """Strip comments, collect and apply ``#define`` macros, refuse absurd nesting."""
+    src = Source(text=text, name=name, folder=folder)
+    stripped = _strip_comments(src)
+    out_lines: list[str] = []
+    colmaps: list[list[int]] = []
+    lines = stripped.split("\n")
+    lineno = 0
+    while lineno < len(lines):
+        raw = lines[lineno]
+        lineno += 1
+        if raw.lstrip().startswith("#"):
+            full, first = raw, lineno
+            while full.endswith("\\") and lineno < len(lines):
+                full = full[:-1] + " " + lines[lineno]
+                out_lines.append("")
+                colmaps.append([])
+                lineno += 1
+            macro = _parse_directive(src, full, first)
+            src.macros[macro.name] = macro
+            out_lines.append("")
+            colmaps.append([])
+            continue
+        if src.macros:
+            expanded, cols = _expand(src, raw, lineno, frozenset(), 0, None)
+        else:
+            expanded, cols = raw, []
+        out_lines.append(expanded)
+        colmaps.append(cols if expanded != raw else [])
+    src.expanded = "\n".join(out_lines)
+    src.colmaps = colmaps
+    _check_nesting(src, src.expanded)
+    return src

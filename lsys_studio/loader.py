@@ -1,0 +1,45 @@
+"""``load(path_or_text)``: the one entry point from a file or a string to a model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import SourceError, UsageError
+
+__all__ = ["load", "read_program"]
+
+
+def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
+    """(text, display name, folder) for a path, or for program text given directly."""
+    if isinstance(path_or_text, Path) or ("\n" not in path_or_text and ";" not in path_or_text
+                                          and "{" not in path_or_text):
+        path = Path(path_or_text)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise UsageError(f"no such file: {path}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UsageError(f"cannot read {path}: {exc}") from None
+        return text, str(path), path.resolve().parent
+    return str(path_or_text), "<string>", None
+
+
+def load(path_or_text: str | Path, *, kind: str | None = None):
+    """Parse a program (``.lsys``; ``.cell`` once that language is present) and return its model."""
+    text, name, folder = read_program(path_or_text)
+    if kind is None:
+        kind = "cell" if name.endswith(".cell") else "lsys"
+    if kind == "lsys":
+        from .lang.lsys import parse_lsys
+
+        return parse_lsys(text, name, folder)
+    if kind == "cell":
+        try:
+            from .lang.cell import parse_cell  # type: ignore[attr-defined]
+        except ImportError:
+            raise UsageError("the .cell language is not available in this build") from None
+        return parse_cell(text, name, folder)
+    raise UsageError(f"unknown program kind '{kind}'")
+
+
+__all__ += ["SourceError"]

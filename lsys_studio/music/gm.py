@@ -1,0 +1,120 @@
+"""General MIDI: the 128 program names and, for each, the music21 instrument that notates it.
+
+One table, indexed by the program byte 0–127 (GM numbers are this plus one). Notation programs need an
+instrument on every part (MuseScore complains otherwise), so each program maps to a music21 class.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["GM_PROGRAMS", "GM_FAMILIES", "program_name", "program_number", "music21_instrument",
+           "drum_instrument"]
+
+#: (GM name, music21.instrument class name) by program byte 0–127.
+GM_PROGRAMS: tuple[tuple[str, str], ...] = (
+    ("Acoustic Grand Piano", "Piano"), ("Bright Acoustic Piano", "Piano"),
+    ("Electric Grand Piano", "ElectricPiano"), ("Honky-tonk Piano", "Piano"),
+    ("Electric Piano 1", "ElectricPiano"), ("Electric Piano 2", "ElectricPiano"),
+    ("Harpsichord", "Harpsichord"), ("Clavinet", "Clavichord"),
+    ("Celesta", "Celesta"), ("Glockenspiel", "Glockenspiel"), ("Music Box", "Glockenspiel"),
+    ("Vibraphone", "Vibraphone"), ("Marimba", "Marimba"), ("Xylophone", "Xylophone"),
+    ("Tubular Bells", "TubularBells"), ("Dulcimer", "Dulcimer"),
+    ("Drawbar Organ", "ElectricOrgan"), ("Percussive Organ", "ElectricOrgan"),
+    ("Rock Organ", "ElectricOrgan"), ("Church Organ", "PipeOrgan"), ("Reed Organ", "ReedOrgan"),
+    ("Accordion", "Accordion"), ("Harmonica", "Harmonica"), ("Tango Accordion", "Accordion"),
+    ("Acoustic Guitar (nylon)", "AcousticGuitar"), ("Acoustic Guitar (steel)", "AcousticGuitar"),
+    ("Electric Guitar (jazz)", "ElectricGuitar"), ("Electric Guitar (clean)", "ElectricGuitar"),
+    ("Electric Guitar (muted)", "ElectricGuitar"), ("Overdriven Guitar", "ElectricGuitar"),
+    ("Distortion Guitar", "ElectricGuitar"), ("Guitar Harmonics", "ElectricGuitar"),
+    ("Acoustic Bass", "AcousticBass"), ("Electric Bass (finger)", "ElectricBass"),
+    ("Electric Bass (pick)", "ElectricBass"), ("Fretless Bass", "FretlessBass"),
+    ("Slap Bass 1", "ElectricBass"), ("Slap Bass 2", "ElectricBass"),
+    ("Synth Bass 1", "ElectricBass"), ("Synth Bass 2", "ElectricBass"),
+    ("Violin", "Violin"), ("Viola", "Viola"), ("Cello", "Violoncello"), ("Contrabass", "Contrabass"),
+    ("Tremolo Strings", "StringInstrument"), ("Pizzicato Strings", "StringInstrument"),
+    ("Orchestral Harp", "Harp"), ("Timpani", "Timpani"),
+    ("String Ensemble 1", "StringInstrument"), ("String Ensemble 2", "StringInstrument"),
+    ("Synth Strings 1", "StringInstrument"), ("Synth Strings 2", "StringInstrument"),
+    ("Choir Aahs", "Choir"), ("Voice Oohs", "Vocalist"), ("Synth Voice", "Vocalist"),
+    ("Orchestra Hit", "Sampler"),
+    ("Trumpet", "Trumpet"), ("Trombone", "Trombone"), ("Tuba", "Tuba"), ("Muted Trumpet", "Trumpet"),
+    ("French Horn", "Horn"), ("Brass Section", "BrassInstrument"),
+    ("Synth Brass 1", "BrassInstrument"), ("Synth Brass 2", "BrassInstrument"),
+    ("Soprano Sax", "SopranoSaxophone"), ("Alto Sax", "AltoSaxophone"),
+    ("Tenor Sax", "TenorSaxophone"), ("Baritone Sax", "BaritoneSaxophone"),
+    ("Oboe", "Oboe"), ("English Horn", "EnglishHorn"), ("Bassoon", "Bassoon"), ("Clarinet", "Clarinet"),
+    ("Piccolo", "Piccolo"), ("Flute", "Flute"), ("Recorder", "Recorder"), ("Pan Flute", "PanFlute"),
+    ("Blown Bottle", "PanFlute"), ("Shakuhachi", "Shakuhachi"), ("Whistle", "Whistle"),
+    ("Ocarina", "Ocarina"),
+    ("Lead 1 (square)", "Sampler"), ("Lead 2 (sawtooth)", "Sampler"), ("Lead 3 (calliope)", "Sampler"),
+    ("Lead 4 (chiff)", "Sampler"), ("Lead 5 (charang)", "Sampler"), ("Lead 6 (voice)", "Sampler"),
+    ("Lead 7 (fifths)", "Sampler"), ("Lead 8 (bass + lead)", "Sampler"),
+    ("Pad 1 (new age)", "Sampler"), ("Pad 2 (warm)", "Sampler"), ("Pad 3 (polysynth)", "Sampler"),
+    ("Pad 4 (choir)", "Sampler"), ("Pad 5 (bowed)", "Sampler"), ("Pad 6 (metallic)", "Sampler"),
+    ("Pad 7 (halo)", "Sampler"), ("Pad 8 (sweep)", "Sampler"),
+    ("FX 1 (rain)", "Sampler"), ("FX 2 (soundtrack)", "Sampler"), ("FX 3 (crystal)", "Sampler"),
+    ("FX 4 (atmosphere)", "Sampler"), ("FX 5 (brightness)", "Sampler"), ("FX 6 (goblins)", "Sampler"),
+    ("FX 7 (echoes)", "Sampler"), ("FX 8 (sci-fi)", "Sampler"),
+    ("Sitar", "Sitar"), ("Banjo", "Banjo"), ("Shamisen", "Shamisen"), ("Koto", "Koto"),
+    ("Kalimba", "Kalimba"), ("Bagpipe", "Bagpipes"), ("Fiddle", "Violin"), ("Shanai", "Shehnai"),
+    ("Tinkle Bell", "Glockenspiel"), ("Agogo", "Agogo"), ("Steel Drums", "SteelDrum"),
+    ("Woodblock", "Woodblock"), ("Taiko Drum", "Taiko"), ("Melodic Tom", "TomTom"),
+    ("Synth Drum", "Sampler"), ("Reverse Cymbal", "Sampler"),
+    ("Guitar Fret Noise", "Sampler"), ("Breath Noise", "Sampler"), ("Seashore", "Sampler"),
+    ("Bird Tweet", "Sampler"), ("Telephone Ring", "Sampler"), ("Helicopter", "Sampler"),
+    ("Applause", "Sampler"), ("Gunshot", "Sampler"),
+)
+
+GM_FAMILIES: tuple[str, ...] = (
+    "Piano", "Chromatic Percussion", "Organ", "Guitar", "Bass", "Strings", "Ensemble", "Brass",
+    "Reed", "Pipe", "Synth Lead", "Synth Pad", "Synth Effects", "Ethnic", "Percussive", "Sound Effects",
+)
+
+
+def _key(name: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "", name.lower())
+
+
+_BY_NAME = {_key(name): program for program, (name, _cls) in enumerate(GM_PROGRAMS)}
+
+
+def program_name(program: int) -> str:
+    """GM name of program byte ``program`` (0 -> "Acoustic Grand Piano")."""
+    if not 0 <= program <= 127:
+        raise ValueError(f"GM program must be in 0..127, not {program}")
+    return GM_PROGRAMS[program][0]
+
+
+def program_number(name: str) -> int:
+    """Program byte 0–127 of a GM name; case, spaces and punctuation are ignored ("violin", "Alto_Sax")."""
+    try:
+        return _BY_NAME[_key(name)]
+    except KeyError:
+        raise ValueError(f"unknown General MIDI program name {name!r}") from None
+
+
+def music21_instrument(program: int, channel: int = 1, name: str | None = None):
+    """A fresh music21 instrument for GM ``program`` on MIDI ``channel`` (1–16), named ``name`` or the GM
+    name. Notation is kept at concert pitch: the instrument's transposition is removed."""
+    from music21 import instrument
+
+    program_name(program)  # validates the range
+    gm_name, cls_name = GM_PROGRAMS[program]
+    inst = getattr(instrument, cls_name)()
+    inst.midiProgram = program
+    inst.midiChannel = channel - 1
+    inst.instrumentName = gm_name
+    inst.partName = name or gm_name
+    inst.transposition = None
+    return inst
+
+
+def drum_instrument(channel: int = 10, name: str | None = None):
+    """A music21 percussion instrument for a General MIDI drum part (channel 10)."""
+    from music21 import instrument
+
+    inst = instrument.Percussion()
+    inst.midiChannel = channel - 1
+    inst.partName = name or "Drums"
+    return inst
