@@ -170,6 +170,7 @@ class MtcChaser:
         self._dll: _Dll | None = None
         # set assembly from the raw stream, by adjacency of pieces
         self._nibbles = [0] * 8
+        self._times = [0] * 8  # arrival of each piece of the set being collected
         self._have = 0
         self._asm_piece: int | None = None
         self._asm_dir = 0
@@ -231,7 +232,7 @@ class MtcChaser:
     def _quarter_frame(self, data: int, t: int) -> None:
         piece, nibble = (data >> 4) & 0x07, data & 0x0F
         accepted = self._track(piece, t)
-        complete = self._assemble(piece, nibble)
+        complete = self._assemble(piece, nibble, t)
         if complete is not None:
             self._on_set(complete, piece, t, accepted)
 
@@ -252,7 +253,7 @@ class MtcChaser:
         self._state = ChaseState.LOCKED
         return True
 
-    def _assemble(self, piece: int, nibble: int) -> tuple[int, int, int, int, int] | None:
+    def _assemble(self, piece: int, nibble: int, t: int) -> tuple[int, int, int, int, int] | None:
         """Collect nibbles of consecutive pieces; a full run 0..7 (or 7..0 in reverse) makes a set."""
         last = self._asm_piece
         if last is not None and piece == last:
@@ -267,6 +268,7 @@ class MtcChaser:
             self._have = 0
         self._asm_piece = piece
         self._nibbles[piece] = nibble
+        self._times[piece] = t
         self._have |= 1 << piece
         if self._have == 0xFF and self._asm_dir != 0 and piece == 7 - first:
             self._have = 0
@@ -287,16 +289,19 @@ class MtcChaser:
         rate, frame = decoded
         x = 4 * frame + piece
         direction = self._asm_dir
-        if (self._dll is not None and rate is self.rate and direction == self._direction
-                and abs(x - (self._x if accepted else self._predicted_x(t))) <= 8):
+        same_stream = self._dll is not None and rate is self.rate and direction == self._direction
+        period = self._dll.e2 if same_stream else NS_PER_SECOND / float(4 * rate.fps)
+        span = abs(t - self._times[7 - piece])  # from the set's first piece to its last: 7 quarter-frames
+        if abs(span - 7 * period) > 0.75 * period:
+            return  # pieces of this set came in bursts or out of place: do not trust its timing
+        if same_stream and abs(x - (self._x if accepted else self._predicted_x(t))) <= 8:
             if not accepted:  # late or after a gap, but where we expected: re-anchor, keep the speed
                 self._dll.reset(t, self._dll.e2)
             self._x, self._phase, self._last_ns = x, (x - piece) % 8, t  # the set's own count wins
             self._state = ChaseState.LOCKED
             return
-        period = NS_PER_SECOND / float(4 * rate.fps)
-        if self._dll is not None and rate is self.rate:
-            period = self._dll.e2  # keep the speed learnt so far across a jump
+        if self._dll is None or rate is not self.rate:
+            period = NS_PER_SECOND / float(4 * rate.fps)  # else keep the speed learnt so far across a jump
         self.rate, self._direction, self._x, self._phase = rate, direction, x, (x - piece) % 8
         self._dll = _Dll(t, period, self.bandwidth_hz)
         self._last_ns = t
