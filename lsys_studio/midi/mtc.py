@@ -30,6 +30,7 @@ from lsys_studio.midi.messages import (
 )
 from lsys_studio.timing.smpte import FrameRate, Timecode
 from lsys_studio.timing.tempo import NS_PER_SECOND, Number, TimingError, as_fraction
+from lsys_studio.timing.tickers import DelayLockedLoop
 
 __all__ = [
     "ChasePosition",
@@ -101,49 +102,11 @@ class ChasePosition(NamedTuple):
     speed: float
 
 
-class _Dll:
-    """Second-order delay-locked loop (F. Adriaensen, "Using a DLL to filter time", 2005).
-
-    Filters the arrival times of periodic events: ``t0`` is the smoothed time of the last event, ``t1``
-    the predicted time of the next, ``t1 - t0`` the smoothed period. Bandwidth starts wide and narrows
-    to ``bandwidth_hz`` so lock is quick and tracking is smooth.
-    """
-
-    def __init__(self, t_ns: int, period_ns: float, bandwidth_hz: float) -> None:
-        self.bandwidth_hz = bandwidth_hz
-        self.updates = 0
-        self.reset(t_ns, period_ns)
-
-    def reset(self, t_ns: int, period_ns: float) -> None:
-        self.t0 = float(t_ns)
-        self.e2 = period_ns
-        self.t1 = self.t0 + period_ns
-
-    @property
-    def period(self) -> float:
-        return self.t1 - self.t0
-
-    def update(self, t_ns: int, steps: int) -> None:
-        """An event ``steps`` periods after the last one arrived at ``t_ns``."""
-        self.updates += 1
-        width = max(self.bandwidth_hz, 16.0 / (1 + self.updates / 8))  # Hz; wide while acquiring
-        omega = min(2 * math.pi * width * self.e2 / NS_PER_SECOND, 0.5)
-        b, c = math.sqrt(2) * omega, omega * omega
-        expected = self.t1 + (steps - 1) * self.e2
-        error = t_ns - expected
-        if abs(error) > 4 * self.e2:  # a late burst (a blocked thread, a hiccup): restart on this event
-            self.reset(t_ns, self.e2)
-            return
-        self.t0 = expected
-        self.t1 = expected + b * error + self.e2
-        self.e2 += c * error
-
-
 class MtcChaser:
     """Decode MTC (quarter-frames in either direction, full frames) and track the sender's position.
 
     * locks once a complete set of eight consecutive quarter-frames has arrived;
-    * tracks speed with a :class:`_Dll` on the quarter-frame arrival times;
+    * tracks speed with a :class:`~lsys_studio.timing.tickers.DelayLockedLoop` on the quarter-frame arrival times;
     * free-wheels ``freewheel_frames`` frames when timecode stops, then reports stopped;
     * relocates on a full frame, or when a set disagrees with the tracked position by more than 2 frames;
     * ignores garbage, duplicated, reordered and dropped quarter-frames and never raises.
@@ -167,7 +130,7 @@ class MtcChaser:
         self._direction = 1
         self._phase = 0  # x - piece (mod 8) of the locked stream
         self._last_ns = 0
-        self._dll: _Dll | None = None
+        self._dll: DelayLockedLoop | None = None
         # set assembly from the raw stream, by adjacency of pieces
         self._nibbles = [0] * 8
         self._times = [0] * 8  # arrival of each piece of the set being collected
@@ -303,7 +266,7 @@ class MtcChaser:
         if self._dll is None or rate is not self.rate:
             period = NS_PER_SECOND / float(4 * rate.fps)  # else keep the speed learnt so far across a jump
         self.rate, self._direction, self._x, self._phase = rate, direction, x, (x - piece) % 8
-        self._dll = _Dll(t, period, self.bandwidth_hz)
+        self._dll = DelayLockedLoop(t, period, self.bandwidth_hz)
         self._last_ns = t
         self._state = ChaseState.LOCKED
         self.epoch += 1
