@@ -41,9 +41,10 @@ def _fsync_dir(directory: str) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[str]:
+def atomic_path(path: str | os.PathLike, require_data: bool = True) -> Iterator[str]:
     """Yield a temporary path beside ``path`` (same extension, for tools that look at it) for a writer
-    (music21, fluidsynth) to fill; on success it is fsynced and renamed over ``path``."""
+    (music21, fluidsynth) to fill; on success it is fsynced and renamed over ``path``. With
+    ``require_data``, an empty or missing result is an error (a tool that failed quietly)."""
     target = os.path.abspath(os.fspath(path))
     directory, name = os.path.split(target)
     ext = os.path.splitext(name)[1]
@@ -51,7 +52,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
     os.close(fd)
     try:
         yield tmp
-        if not os.path.isfile(tmp) or os.path.getsize(tmp) == 0:
+        if not os.path.isfile(tmp) or (require_data and os.path.getsize(tmp) == 0):
             raise OSError(f"writing {target} produced no data")
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
@@ -69,6 +70,6 @@ def atomic_write(path: str | os.PathLike, mode: str = "wb", encoding: str | None
     """Open a temporary file beside ``path`` for writing; on success it replaces ``path`` atomically."""
     if mode not in ("w", "wb", "wt"):
         raise ValueError(f"atomic_write mode must be 'w', 'wt' or 'wb', not {mode!r}")
-    with atomic_path(path) as tmp, open(tmp, mode, encoding=encoding) as f:
+    with atomic_path(path, require_data=False) as tmp, open(tmp, mode, encoding=encoding) as f:
         yield f
         f.flush()

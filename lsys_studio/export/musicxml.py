@@ -55,6 +55,9 @@ class _Builder:
             obj = self.chord.Chord([_pitch_name(p, flats) for p in el.pitches], duration=d)
         if el.tie:
             obj.tie = self.tie.Tie(el.tie)
+        for b in el.beams:
+            kind, _, direction = b.partition("-")
+            obj.beams.append(kind, direction or None)
         return obj
 
     def clef_for(self, part: NotatedPart):
@@ -127,7 +130,10 @@ def score_to_music21(score: NotatedScore):
     md = metadata.Metadata()
     md.title = score.title or "Untitled"
     md.movementName = score.title or "Untitled"
-    md.composer = "LSys Studio"
+    if score.composer:
+        md.composer = score.composer
+    else:  # any contributor keeps music21 from naming itself the composer
+        md.addContributor(metadata.Contributor(role="software", name="LSys Studio"))
     s.insert(0, md)
     for i, part in enumerate(score.parts):
         s.insert(0, b.part(score, part, i, conductor=(i == 0)))

@@ -87,6 +87,7 @@ class Element:
 
     ``tuplet`` is 3 inside a 3:2 triplet (``bracket`` "start"/"stop" on its ends), ``tie`` is "start",
     "continue" or "stop" on pieces of one split note, ``hidden`` marks filler rests of voices 2–4.
+    ``beams`` has one entry per beam level: "start", "continue", "stop", "partial-left", "partial-right".
     """
 
     offset: Fraction
@@ -98,6 +99,7 @@ class Element:
     bracket: str | None = None
     tie: str | None = None
     hidden: bool = False
+    beams: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,6 +133,7 @@ class NotatedPart:
 @dataclass(frozen=True, slots=True)
 class NotatedScore:
     title: str
+    composer: str
     grid: Grid
     measures: tuple[MeasureSpan, ...]
     parts: tuple[NotatedPart, ...]
@@ -290,7 +293,7 @@ def _pieces(s: int, e: int, lay: _Layout, triplets: set[int], values: dict[bool,
         while pos < stop:
             for length, name, dots, base in values[in_trip]:
                 if length <= stop - pos and not (aligned and not in_trip
-                                                 and (pos - m.start) % min(base, unit)):
+                                                 and (pos - m.start) % min(base * (2 if dots else 1), unit)):
                     out.append((pos, length, name, dots, in_trip))
                     pos += length
                     break
@@ -349,6 +352,53 @@ def _bracket_triplets(items: list[tuple[int, Element]], lay: _Layout) -> list[tu
     return items
 
 
+_BEAM_LEVELS = {"eighth": 1, "16th": 2, "32nd": 3, "64th": 4}
+
+
+def _beam(elements: list[Element], span: MeasureSpan) -> list[Element]:
+    """Beam runs of notes of an eighth or shorter inside one beat (a dotted quarter in compound time,
+    a triplet group on its own); rests and longer notes break a run."""
+    from dataclasses import replace
+
+    compound = span.denominator == 8 and span.numerator % 3 == 0
+    window = Fraction(3, 2) if compound else Fraction(1)
+    runs: list[list[int]] = []
+    last_key = None
+    for i, el in enumerate(elements):
+        level = _BEAM_LEVELS.get(el.type, 0) if el.pitches else 0
+        key = (el.offset // (1 if el.tuplet else window), el.tuplet) if level else None
+        if key is not None and key == last_key and runs and runs[-1][-1] == i - 1:
+            runs[-1].append(i)
+        elif key is not None:
+            runs.append([i])
+        last_key = key
+    out = list(elements)
+    for run in runs:
+        if len(run) < 2:
+            continue
+        levels = [_BEAM_LEVELS[elements[i].type] for i in run]
+        beams: list[list[str]] = [[] for _ in run]
+        for lvl in range(1, max(levels) + 1):
+            k = 0
+            while k < len(run):
+                if levels[k] < lvl:
+                    k += 1
+                    continue
+                j = k
+                while j + 1 < len(run) and levels[j + 1] >= lvl:
+                    j += 1
+                if j > k:
+                    beams[k].append("start")
+                    beams[k + 1:j] = [b + ["continue"] for b in beams[k + 1:j]]
+                    beams[j].append("stop")
+                else:
+                    beams[k].append("partial-right" if k == 0 else "partial-left")
+                k = j + 1
+        for i, b in zip(run, beams, strict=True):
+            out[i] = replace(elements[i], beams=tuple(b))
+    return out
+
+
 # --- parts and scores -----------------------------------------------------------------------------
 
 def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID
@@ -367,7 +417,7 @@ def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Gr
             cover = _merge([(measures[i].start, measures[i].end) for i in touched])
         for ps, el in _write_voice(chords, cover, lay, hidden_rests=number > 1):
             per_measure[lay.measure_index(ps)].setdefault(number, []).append(el)
-    return tuple(NotatedMeasure(span, tuple((v, tuple(els)) for v, els in sorted(d.items())))
+    return tuple(NotatedMeasure(span, tuple((v, tuple(_beam(els, span))) for v, els in sorted(d.items())))
                  for span, d in zip(measures, per_measure, strict=True))
 
 
@@ -403,7 +453,7 @@ def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
     global_keys = [e for e in performance.of_type(KeySignature) if not e.player]
     parts = []
     by_player = performance.by_player()
-    for name in performance.player_names():
+    for name in performance.player_names() or ("",):
         events = by_player.get(name, ())
         notes = [e for e in events if isinstance(e, Note)]
         own_keys = [e for e in events if isinstance(e, KeySignature)]
@@ -412,6 +462,6 @@ def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
         pitches = [n.pitch for n in notes]
         parts.append(NotatedPart(performance.player_info(name), notate_part(notes, measures, grid), keys,
                                  min(pitches, default=None), max(pitches, default=None)))
-    return NotatedScore(performance.title, grid, measures, tuple(parts),
+    return NotatedScore(performance.title, performance.composer, grid, measures, tuple(parts),
                         _place(performance.of_type(Tempo), lay, at_barline=False),
                         _place(performance.of_type(Marker), lay, at_barline=False))

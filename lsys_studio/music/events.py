@@ -13,16 +13,17 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 from lsys_studio.music.theory import MAJOR, MODES, Key
+from lsys_studio.timing.tempo import TempoMap
 
 __all__ = [
     "Event", "ChannelEvent",
     "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure", "PolyPressure", "SysEx",
     "Tempo", "TimeSignature", "KeySignature", "Marker",
     "CONDUCTOR_TYPES", "DEFAULT_BPM", "DRUM_CHANNEL",
-    "PlayerInfo", "Performance", "beats_to_seconds",
+    "PlayerInfo", "Performance",
 ]
 
-DEFAULT_BPM = 120.0
+DEFAULT_BPM = 120
 DRUM_CHANNEL = 10
 MARKER_KINDS = ("section", "marker")
 
@@ -274,7 +275,7 @@ class PlayerInfo:
 
 @dataclass(frozen=True, slots=True)
 class Performance:
-    """A finished composition: ``events`` sorted by start (stable), a ``title`` and the ``players``.
+    """A finished composition: ``events`` sorted by start (stable), ``title``, ``players`` and ``composer``.
 
     A player named by an event but missing from ``players`` is described by :meth:`player_info`
     from its first event (channel) with program 0.
@@ -283,6 +284,7 @@ class Performance:
     events: tuple[Event, ...] = ()
     title: str = ""
     players: tuple[PlayerInfo, ...] = ()
+    composer: str = ""
     _starts: tuple[float, ...] = field(default=(), init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -359,28 +361,22 @@ class Performance:
     def tempos(self) -> tuple[Tempo, ...]:
         return tuple(e for e in self.events if isinstance(e, Tempo))
 
+    def tempo_map(self) -> TempoMap:
+        """The tempo changes as a :class:`~lsys_studio.timing.tempo.TempoMap` (120 bpm before the first)."""
+        return TempoMap(self.tempos(), default_bpm=DEFAULT_BPM)
+
     def seconds_at(self, beats: float) -> float:
-        """Seconds from the start to ``beats`` through the tempo changes (120 bpm before the first)."""
-        return beats_to_seconds(self.tempos(), beats)
+        """Seconds from the start to ``beats`` through the tempo changes."""
+        return float(self.tempo_map().seconds_at(beats))
 
     @property
     def end_seconds(self) -> float:
         return self.seconds_at(self.end_beats)
 
     def with_events(self, events: Iterable[Event]) -> Performance:
-        return Performance(tuple(events), self.title, self.players)
+        return Performance(tuple(events), self.title, self.players, self.composer)
 
 
 def _start(e: Event) -> float:
     return e.start_beats
 
-
-def beats_to_seconds(tempos: Iterable[Tempo], beats: float) -> float:
-    """Seconds at ``beats`` under piecewise-constant tempo changes (sorted by start; 120 bpm before)."""
-    seconds, at, bpm = 0.0, 0.0, DEFAULT_BPM
-    for t in tempos:
-        if t.start_beats >= beats:
-            break
-        seconds += (t.start_beats - at) * 60.0 / bpm
-        at, bpm = t.start_beats, t.bpm
-    return seconds + (beats - at) * 60.0 / bpm
