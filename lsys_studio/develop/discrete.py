@@ -128,10 +128,11 @@ class CompiledLSystem:
 
     # ---- compilation
     def _compile_fn(self, prod: Production, body: str, tag: str):
-        formals = prod.formal_names()
-        local = {name: f"v{i}" for i, name in enumerate(formals)}
-        args = ", ".join(["_mkey", *local.values()])
-        src = f"def {tag}({args}):\n    return {body(local)}\n"
+        formals = {name: f"v{i}" for i, name in enumerate(prod.formal_names())}
+        names = {k: repr(float(v)) for k, v in self.model.settings}  # `set` constants, inlined
+        names.update(formals)
+        args = ", ".join(["_mkey", *formals.values()])
+        src = f"def {tag}({args}):\n    return {body(names)}\n"
         code = compile(src, f"<production line {prod.line}>", "exec")
         ns = dict(self._ns)
         exec(code, ns)  # generated from our validated AST only: no user text reaches here

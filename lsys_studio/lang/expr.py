@@ -19,7 +19,7 @@ from .source import Source
 __all__ = [
     "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",
     "from_tree", "check_expr", "evaluate", "to_python", "runtime_namespace", "is_boolean",
-    "fold_constant", "expr_text",
+    "fold_constant", "fold_constant_parts", "is_constant", "expr_text",
 ]
 
 
@@ -137,7 +137,7 @@ def check_expr(expr: Expr, src: Source, names: Mapping[str, object], context: st
             for a in e.args:
                 if isinstance(a, Str) and not (e.name == "data" and a is e.args[0]):
                     raise src.error("a string is only allowed as the file name of data()", a.line, a.column)
-            stack.extend(e.args)
+            stack.extend(e.args[1:] if e.name == "data" else e.args)
         elif isinstance(e, Str):
             raise src.error("a string is only allowed as the file name of data()", e.line, e.column)
         elif isinstance(e, Unary):
@@ -167,6 +167,23 @@ def is_constant(expr: Expr) -> bool:
         elif isinstance(e, Binary):
             stack.extend((e.left, e.right))
     return True
+
+
+def fold_constant_parts(expr: Expr, src: Source) -> None:
+    """Evaluate every maximal constant sub-expression once, so ``9^9^9`` or ``1/0`` fail at load time."""
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, (Num, Str, Var)):
+            continue
+        if is_constant(e):
+            fold_constant(e, src)
+        elif isinstance(e, Call):
+            stack.extend(e.args)
+        elif isinstance(e, Unary):
+            stack.append(e.operand)
+        elif isinstance(e, Binary):
+            stack.extend((e.left, e.right))
 
 
 def _binary(op: str, a, b):
@@ -286,7 +303,7 @@ def to_python(expr: Expr, names: Mapping[str, str]) -> str:
 
 def runtime_namespace(env: Env) -> dict[str, Callable | object]:
     """Globals for generated code: only our helpers, the function table and the environment."""
-    ns: dict[str, object] = {"__builtins__": {}, "_pow": power, "_fmod": math.fmod, "_env": env}
+    ns: dict[str, object] = {"__builtins__": {}, "float": float, "_pow": power, "_fmod": math.fmod, "_env": env}
     for name, fn in FUNCTIONS.items():
         ns[f"_f_{name}"] = fn.impl
     return ns

@@ -16,7 +16,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from ..errors import Diagnostic, SourceError
-from .expr import Expr, args_children, check_expr, fold_constant, from_tree, is_constant
+from .expr import Expr, args_children, check_expr, fold_constant, fold_constant_parts, from_tree, is_constant
 from .model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
 from .source import Source, preprocess
 
@@ -278,6 +278,7 @@ class _Builder:
                 for m in axiom:
                     for a in m.args or ():
                         check_expr(a, self.src, settings, " in an axiom")
+                        fold_constant_parts(a, self.src)
             elif kind == "seed_stmt":
                 e = from_tree(st.children[0])
                 check_expr(e, self.src, {}, "")
@@ -342,14 +343,16 @@ class _Builder:
         if cond_tree is not None:
             condition = from_tree(cond_tree)
             check_expr(condition, self.src, names, " in this production")
+            fold_constant_parts(condition, self.src)
         successor = self.word(succ_tree) if succ_tree is not None else []
         for m in successor:
             for a in m.args or ():
                 check_expr(a, self.src, names, " in this production")
+                fold_constant_parts(a, self.src)
         weight = None
         if weight_tree is not None:
             we = from_tree(weight_tree)
-            check_expr(we, self.src, settings, " in a weight")
+            check_expr(we, self.src, names, " in a weight")
             if not is_constant(we):
                 raise self.src.error("a production weight must be a constant number", we.line, we.column)
             weight = fold_constant(we, self.src, "weight")

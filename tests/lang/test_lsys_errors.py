@@ -1,0 +1,115 @@
+"""Every kind of mistake gets an exact message at the right line and column, with a caret."""
+
+import pytest
+
+from lsys_studio.errors import SourceError
+from lsys_studio.lang import parse_lsys
+
+# (program, line, column, message, caret line as printed under the source line)
+CASES = {
+    "missing semicolon": ("axiom: F\nF -> F F;\n", 1, 9, "missing ';' at the end of the statement",
+                          "            ^"),
+    "missing semicolon before next production": (
+        "axiom: F;\nF -> F F\nG -> F;\n", 2, 9, "missing ';' at the end of the statement", "            ^"),
+    "missing arrow": ("axiom: F;\nF F F;\n", 2, 6, "missing '->' between predecessor and successor",
+                      "         ^"),
+    "unbalanced [": ("axiom: F;\nF -> F [ + F;\n", 2, 8,
+                     "unbalanced '[': this branch is never closed with ']'", "           ^"),
+    "unbalanced ]": ("axiom: F;\nF -> F ] F;\n", 2, 8, "unbalanced ']': no '[' opens this branch",
+                     "           ^"),
+    "unknown function": ("axiom: A(1);\nA(x) -> A(sine(x));\n", 2, 11,
+                         "unknown function 'sine' (did you mean 'sin'?)", "              ^~~~"),
+    "wrong arity": ("axiom: A(1);\nA(x) -> A(sin(x, 2));\n", 2, 11,
+                    "function 'sin' takes 1 argument(s), got 2", "              ^~~"),
+    "weights not summing to 1": ("axiom: C;\nC -> D : 0.5;\nC -> E : 0.4;\n", 2, 1,
+                                 "the weights of the 2 productions for 'C' sum to 0.9; they must sum to 1",
+                                 "    ^"),
+    "undeclared multi-letter name with parameters": (
+        "axiom: bar(1);\n", 1, 8,
+        "'bar' is not a declared module name, so 'bar(' would read as b a r(...); declare it with "
+        "'module bar;' or put spaces between the modules", "           ^~~"),
+    "unknown parameter name": ("axiom: A(1);\nA(x) -> A(y + 1);\n", 2, 11,
+                               "unknown name 'y' (names available in this production: x)", "              ^"),
+    "formal parameter twice": ("axiom: A(1,2);\nA(x, x) -> B;\n", 2, 1,
+                               "formal parameter 'x' appears twice in this predecessor", "    ^"),
+    "formal parameter not a name": ("axiom: A(1);\nA(1) -> B;\n", 2, 3,
+                                    "formal parameters in a predecessor must be names, like A(x, y)",
+                                    "      ^"),
+    "two-module predecessor": ("axiom: A;\nA B -> C;\n", 2, 3,
+                               "the predecessor must be one module; write context with '<' (left) and '>' "
+                               "(right), e.g. 'A > B -> C'", "      ^"),
+    "no axiom": ("A -> B;\n", 1, 8, "the program has no axiom: add a line like 'axiom: F;'", "           ^"),
+    "second axiom": ("axiom: A;\naxiom: B;\n", 2, 1, "a second axiom (the first is on line 1)", "    ^~~~~"),
+    "unknown strategy": ("resolve best;\naxiom: A;\n", 1, 9,
+                         "unexpected 'best'; expected a strategy (first, random, specific or specific-random)",
+                         "            ^~~~"),
+    "unterminated comment": ("axiom: A; /* never\nclosed\n", 1, 11,
+                             "unterminated block comment: '/*' has no closing '*/'", "              ^~"),
+    "unexpected character": ("axiom: A;\nA -> B { C;\n", 2, 8, "unexpected character '{'", "           ^"),
+    "overflowing power": ("axiom: A(9^9^9);\n", 1, 10, "9 ^ 3.8742e+08 is too large in expression",
+                          "             ^"),
+    "constant division by zero": ("axiom: A(1/0);\n", 1, 10, "division by zero in expression", "             ^"),
+    "missing )": ("axiom: A(1;\n", 1, 11, "missing ')'", "              ^"),
+    "unmatched )": ("axiom: A);\n", 1, 9, "unmatched ')'", "            ^"),
+    "weight missing among weighted": (
+        "axiom: C;\nC -> D : 0.5;\nC -> E;\n", 3, 1,
+        "this production for 'C' has no weight, but other productions with the same predecessor and context "
+        "have weights; give it one (after the successor: ': 1/2')", "    ^"),
+    "weight out of range": ("axiom: C;\nC -> D : 1.5;\n", 2, 10, "a production weight must be in (0, 1], not 1.5",
+                            "             ^"),
+    "weight not constant": ("axiom: C(1);\nC(x) -> D : x;\n", 2, 13, "a production weight must be a constant number",
+                            "                ^"),
+    "macro arity": ("#define sq(x) ((x)*(x))\naxiom: A(sq(1,2));\n", 2, 10, "macro 'sq' takes 1 argument(s), got 2",
+                    "             ^~"),
+    "unsupported directive": ("#include <x>\naxiom: A;\n", 1, 1,
+                              "unsupported directive '#include' (only #define is supported)", "    ^~~~~~~~"),
+    "__import__ is just an unknown function": ("axiom: A(__import__(1));\n", 1, 10,
+                                               "unknown function '__import__'", "             ^~~~~~~~~~"),
+    "digit standing alone": ("axiom: X1;\n", 1, 9,
+                             "'X1' is not a declared module, and '1' cannot stand alone as a module; declare it "
+                             "with 'module X1;'", "            ^~"),
+    "fractional seed": ("seed 1.5;\naxiom: A;\n", 1, 6, "seed must be a whole number", "         ^"),
+    "string outside data()": ('axiom: A("x");\n', 1, 10, "a string is only allowed as the file name of data()",
+                              "             ^"),
+    "end of file inside a production": ("axiom: A;\nA ->", 2, 5, "missing ';' at the end of the statement",
+                                        "        ^"),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_error_message_and_caret(name):
+    text, line, column, message, caret = CASES[name]
+    with pytest.raises(SourceError) as err:
+        parse_lsys(text, "song.lsys")
+    d = err.value.first
+    assert (d.line, d.column, d.message) == (line, column, message)
+    formatted = d.format().splitlines()
+    assert formatted[0] == f"song.lsys:{line}:{column}: error: {message}"
+    assert formatted[1] == "    " + text.splitlines()[line - 1]
+    assert formatted[2] == caret
+
+
+def test_ten_thousand_nested_parentheses_are_refused_quickly():
+    text = "axiom: A(" + "(" * 10000 + "1" + ")" * 10000 + ");"
+    with pytest.raises(SourceError) as err:
+        parse_lsys(text)
+    assert err.value.message == "nesting deeper than 128 levels of '(' or '['"
+    assert err.value.column == 9 + 128
+
+
+def test_error_inside_a_macro_points_at_the_macro_use():
+    text = "#define BAD sine(1)\naxiom: A(2 + BAD);\n"
+    with pytest.raises(SourceError) as err:
+        parse_lsys(text)
+    assert (err.value.line, err.value.column) == (2, 14)
+    assert err.value.message == "unknown function 'sine' (did you mean 'sin'?)"
+
+
+def test_turtle_reading_of_F_flat_is_warned():
+    model = parse_lsys("axiom: F&F;")
+    assert [m.name for m in model.axiom] == ["F&", "F"]
+    (w,) = model.warnings
+    assert w.severity == "warning" and (w.line, w.column) == (1, 8)
+    assert "'F&F' reads as F& F" in w.message
+    spaced = parse_lsys("axiom: F & F;")
+    assert [m.name for m in spaced.axiom] == ["F", "&", "F"] and not spaced.warnings
