@@ -95,7 +95,7 @@ def test_random_distributions_have_the_right_moments():
 def test_noise_functions_are_smooth_and_bounded():
     vals = [FUNCTIONS["noise1D"].impl(i / 100) for i in range(1000)]
     assert all(-1 <= v <= 1 for v in vals)
-    assert max(abs(a - b) for a, b in zip(vals, vals[1:])) < 0.05
+    assert max(abs(a - b) for a, b in zip(vals, vals[1:], strict=False)) < 0.05
     assert FUNCTIONS["noise3D"].impl(1.3, 2.7, 0.1) == FUNCTIONS["noise3D"].impl(1.3, 2.7, 0.1)
     assert FUNCTIONS["turbulence"].impl(0.3, 0.2, 0.1, 4) >= 0
 
