@@ -1,0 +1,249 @@
+"""MIDI ports through python-rtmidi: ALSA sequencer where it exists, JACK otherwise; named or virtual.
+
+A port name is written as :func:`list_ports` prints it (for JACK ``client:port``); any part of it that
+matches exactly one port is accepted. A named port that disappears is reported (``on_lost``) and
+re-opened when it returns (``on_restored``); meanwhile output is dropped, never raised.
+Messages are mido ``Message`` objects or raw bytes; input arrives as raw bytes with a monotonic
+nanosecond stamp, which is what the MTC chaser and the clock follower want.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from typing import Literal
+
+import rtmidi
+
+from lsys_studio.errors import LSysError
+
+__all__ = [
+    "CLIENT_NAME",
+    "MidiInput",
+    "MidiOutput",
+    "MidiPortError",
+    "list_ports",
+    "midi_api",
+    "midi_api_name",
+    "resolve_port",
+]
+
+CLIENT_NAME = "LSys Studio"
+Direction = Literal["input", "output"]
+_APIS = {"alsa": rtmidi.API_LINUX_ALSA, "jack": rtmidi.API_UNIX_JACK}
+
+
+class MidiPortError(LSysError):
+    """A MIDI port that cannot be found, is ambiguous, or cannot be opened."""
+
+
+def midi_api() -> int:
+    """rtmidi API: ``$LSYS_MIDI_API`` (alsa|jack) if set, else ALSA when /dev/snd/seq exists, else JACK."""
+    wanted = os.environ.get("LSYS_MIDI_API", "").strip().lower()
+    if wanted:
+        if wanted not in _APIS:
+            raise MidiPortError(f"LSYS_MIDI_API={wanted!r}: choose alsa or jack")
+        return _APIS[wanted]
+    return rtmidi.API_LINUX_ALSA if os.path.exists("/dev/snd/seq") else rtmidi.API_UNIX_JACK
+
+
+def midi_api_name(api: int | None = None) -> str:
+    """``"ALSA"`` or ``"JACK"`` (for messages and the CLI)."""
+    return "ALSA" if (midi_api() if api is None else api) == rtmidi.API_LINUX_ALSA else "JACK"
+
+
+def _client(direction: Direction, api: int, name: str) -> rtmidi.MidiIn | rtmidi.MidiOut:
+    cls = rtmidi.MidiIn if direction == "input" else rtmidi.MidiOut
+    try:
+        return cls(api, name)
+    except rtmidi.RtMidiError as err:  # no server, no sequencer
+        raise MidiPortError(f"cannot reach the {midi_api_name(api)} MIDI system: {err}") from err
+
+
+def list_ports(direction: Direction = "output", api: int | None = None) -> list[str]:
+    """Names of the ports one can send to (``output``) or receive from (``input``)."""
+    api = midi_api() if api is None else api
+    probe = _client(direction, api, f"{CLIENT_NAME} probe")
+    try:
+        return list(probe.get_ports())
+    finally:
+        probe.delete()
+
+
+def resolve_port(name: str, available: Iterable[str], direction: Direction = "output") -> str:
+    """The one port of ``available`` that is ``name``, or that contains it (case-insensitively)."""
+    ports = list(available)
+    if name in ports:
+        return name
+    matches = [p for p in ports if name.lower() in p.lower()]
+    if len(matches) == 1:
+        return matches[0]
+    listing = "\n".join(f"  {p}" for p in ports) or "  (none)"
+    if matches:
+        raise MidiPortError(f"MIDI {direction} port {name!r} is ambiguous; it matches:\n"
+                            + "\n".join(f"  {p}" for p in matches))
+    raise MidiPortError(f"no MIDI {direction} port matches {name!r}; the {direction} ports are:\n{listing}")
+
+
+class _Port:
+    """Shared open / watch / re-open logic of inputs and outputs."""
+
+    direction: Direction
+
+    def __init__(self, name: str | None, virtual: bool, client_name: str, api: int | None,
+                 on_lost: Callable[[str], None] | None, on_restored: Callable[[str], None] | None,
+                 watch_interval_s: float) -> None:
+        if (name is None) == (not virtual):
+            raise MidiPortError("give a port name, or virtual=True for a virtual port")
+        self.api = midi_api() if api is None else api
+        self.client_name = client_name
+        self.virtual = virtual
+        self.on_lost, self.on_restored = on_lost, on_restored
+        self._lock = threading.RLock()
+        self._rt = _client(self.direction, self.api, client_name)
+        self._closed = False
+        self.connected = False
+        if virtual:
+            self.name = name or client_name
+            self._rt.open_virtual_port(self.name)
+            self._configure()
+            self.connected = True
+        else:
+            assert name is not None
+            self.name = resolve_port(name, self._rt.get_ports(), self.direction)
+            self._open()
+        self._stop = threading.Event()
+        self._watcher: threading.Thread | None = None
+        if not virtual and watch_interval_s > 0:
+            self._watcher = threading.Thread(target=self._watch, args=(watch_interval_s,),
+                                             name=f"midi-watch {self.name}", daemon=True)
+            self._watcher.start()
+
+    def _configure(self) -> None:
+        """Set up a freshly opened port (rtmidi forgets the settings of a closed one)."""
+
+    def _open(self) -> None:
+        ports = self._rt.get_ports()
+        if self.name not in ports:
+            raise MidiPortError(f"MIDI {self.direction} port {self.name!r} is gone")
+        try:
+            self._rt.open_port(ports.index(self.name), "in" if self.direction == "input" else "out")
+        except rtmidi.RtMidiError as err:
+            raise MidiPortError(f"cannot open MIDI {self.direction} port {self.name!r}: {err}") from err
+        self._configure()
+        self.connected = True
+
+    def check(self) -> bool:
+        """Notice a named port that went away or came back (the watcher calls this); True if connected."""
+        if self.virtual or self._closed:
+            return self.connected
+        with self._lock:
+            try:
+                present = self.name in self._rt.get_ports()
+            except Exception:  # noqa: BLE001 - the MIDI system itself failed: treat as lost
+                present = False
+            if self.connected and not present:
+                self.connected = False
+                self._rt.close_port()
+                callback = self.on_lost
+            elif not self.connected and present:
+                try:
+                    self._open()
+                except MidiPortError:
+                    return False
+                callback = self.on_restored
+            else:
+                return self.connected
+        if callback is not None:
+            callback(self.name)
+        return self.connected
+
+    def _watch(self, interval_s: float) -> None:
+        while not self._stop.wait(interval_s):
+            self.check()
+
+    def close(self) -> None:
+        """Close the port and stop watching it (idempotent)."""
+        if self._closed:
+            return
+        self._stop.set()
+        if self._watcher is not None and self._watcher is not threading.current_thread():
+            self._watcher.join(2)
+        with self._lock:
+            self._closed = True
+            self.connected = False
+            self._rt.close_port()
+            self._rt.delete()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        kind = "virtual" if self.virtual else ("connected" if self.connected else "lost")
+        return f"<{type(self).__name__} {self.name!r} {kind} ({midi_api_name(self.api)})>"
+
+
+class MidiOutput(_Port):
+    """An output to a named port (``MidiOutput("synth")``) or a virtual one (``MidiOutput(virtual=True)``)."""
+
+    direction: Direction = "output"
+
+    def __init__(self, name: str | None = None, *, virtual: bool = False, client_name: str = CLIENT_NAME,
+                 api: int | None = None, on_lost: Callable[[str], None] | None = None,
+                 on_restored: Callable[[str], None] | None = None, watch_interval_s: float = 0.5) -> None:
+        super().__init__(name, virtual, client_name, api, on_lost, on_restored, watch_interval_s)
+
+    def send(self, message: object) -> bool:
+        """Send a mido ``Message`` or raw bytes now; False (message dropped) while the port is lost."""
+        data = message.bytes() if hasattr(message, "bytes") else list(message)  # type: ignore[arg-type]
+        with self._lock:
+            if not self.connected:
+                return False
+            self._rt.send_message(data)
+            return True
+
+
+class MidiInput(_Port):
+    """An input from a named or virtual port; ``callback(data: bytes, t_ns: int)`` runs on rtmidi's thread.
+
+    System-exclusive and timing messages are let through (rtmidi drops them by default), so MTC
+    quarter-frames, full frames and MIDI clock arrive; active sensing is dropped.
+    """
+
+    direction: Direction = "input"
+
+    def __init__(self, name: str | None = None, *, callback: Callable[[bytes, int], None],
+                 virtual: bool = False, client_name: str = CLIENT_NAME, api: int | None = None,
+                 on_lost: Callable[[str], None] | None = None, on_restored: Callable[[str], None] | None = None,
+                 watch_interval_s: float = 0.5, now_ns: Callable[[], int] = time.monotonic_ns) -> None:
+        self.callback = callback
+        self.now_ns = now_ns
+        super().__init__(name, virtual, client_name, api, on_lost, on_restored, watch_interval_s)
+
+    def _configure(self) -> None:
+        self._rt.ignore_types(sysex=False, timing=False, active_sense=True)
+        self._rt.set_callback(self._receive)
+
+    def _receive(self, event: tuple[Sequence[int], float], _data: object = None) -> None:
+        t = self.now_ns()
+        try:
+            self.callback(bytes(event[0]), t)
+        except Exception:  # noqa: BLE001 - never let a handler kill rtmidi's thread
+            import traceback
+
+            traceback.print_exc()
+
+    def close(self) -> None:
+        if not self._closed:
+            with self._lock:
+                self._rt.cancel_callback()
+        super().close()
