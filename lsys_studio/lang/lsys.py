@@ -1,7 +1,8 @@
 """Parse ``.lsys`` text into an :class:`~lsys_studio.lang.model.LSystem` (grammar: ``lsys.lark``).
 
 Words are lexed as runs of letters; a run is split here into modules: a declared multi-character
-name is one module, a note name (``C#4``, ``e&``) is one module, any other letter is a module of
+name or a player command (``absN``, ``velN``, ``QN``: :mod:`lsys_studio.interpret.commands`) is one
+module, a note name (``C#4``, ``e&``) is one module, any other letter is a module of
 its own. Every problem becomes a :class:`~lsys_studio.errors.SourceError` with a caret; lark's own
 exceptions never escape.
 """
@@ -32,6 +33,14 @@ _TERMINAL_TEXT = {
     "NAME": "a name", "NUMBER": "a number", "STRING": "a string", "STRATEGY": "a strategy "
     "(first, random, specific or specific-random)", "$END": "end of file",
 }
+
+
+@functools.cache
+def _player_command_names() -> frozenset[str]:
+    """The player's multi-letter commands (absN, velN, QN, ...): each is one module without a declaration."""
+    from ..interpret.commands import MULTI_LETTER_NAMES
+
+    return MULTI_LETTER_NAMES
 
 
 @functools.cache
@@ -144,7 +153,7 @@ class _Builder:
 
     def _run_modules(self, tok: Token, with_params: bool) -> list[tuple[str, int]]:
         text = str(tok)
-        declared = frozenset(self.declared)
+        declared = frozenset(self.declared) | _player_command_names()
         try:
             parts = split_run(text, declared)
         except ValueError as exc:
