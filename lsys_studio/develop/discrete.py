@@ -15,10 +15,14 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import EvaluationError, GrowthLimitError
 from ..lang.expr import evaluate, is_boolean, runtime_namespace, to_python
 from ..lang.functions import Env, FunctionError
 from ..lang.model import LSystem, Production
+from . import vectorized as vec
+from .codegen import LimitExceeded, generate_step
 from .word import Alphabet, Word
 
 __all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
@@ -51,6 +55,7 @@ class _Unit:
     keyed: bool
     context_length: int
     production: Production
+    entry: int = 0  # index of its first member in the successor table of the vectorised path
 
 
 def bracket_matches(codes: str, open_code: str, close_code: str) -> list[int]:
@@ -124,7 +129,38 @@ class CompiledLSystem:
             len(us) == 1 for us in self.units.values())
         if self.is_d0l:
             self._table = {ord(c): us[0].members[0].codes for c, us in self.units.items()}
-            self._growth = {c: us[0].members[0].length - 1 for c, us in self.units.items()}
+            self._growth = {ord(c): us[0].members[0].length - 1 for c, us in self.units.items()}
+            self._full_table = {chr(i): self._table.get(i, chr(i)) for i in range(len(self.alphabet))}
+        brackets = {self._lb, self._rb}
+        self.vectorised = not self.parametric and all(
+            u.cond is None and not any(c in brackets for c, _ in (*u.left, *u.right)) for u in all_units)
+        if self.vectorised:
+            self._build_table(all_units)
+        self._generated = None
+        if not self.vectorised and self.model.resolve in ("first", "specific"):
+            if self.model.resolve == "specific":  # most specific first, declaration order among equals
+                for us in self.units.values():
+                    us.sort(key=lambda u: -u.context_length)
+            self._generated, self.generated_source = generate_step(
+                self.units, self.model.settings_dict, self._ns, self.has_context)
+
+    def _build_table(self, all_units: list[_Unit]) -> None:
+        """Successor table for the numpy path: entries 0..V-1 are identities, then every member."""
+        size = len(self.alphabet)
+        pieces = [np.arange(size, dtype=np.int32)]
+        starts, lengths = list(range(size)), [1] * size
+        offset = size
+        for u in all_units:
+            u.entry = len(starts)
+            for m in u.members:
+                arr = np.array([ord(ch) for ch in m.codes], dtype=np.int32)
+                pieces.append(arr)
+                starts.append(offset)
+                lengths.append(len(arr))
+                offset += len(arr)
+        self._flat = np.concatenate(pieces)
+        self._starts = np.array(starts, dtype=np.int64)
+        self._lengths = np.array(lengths, dtype=np.int64)
 
     # ---- compilation
     def _compile_fn(self, prod: Production, body: str, tag: str):
@@ -206,9 +242,39 @@ class CompiledLSystem:
         self.env.seed = seed
         word = self.axiom_word()
         yield word
+        if self.is_d0l:
+            yield from self._derivation_d0l(word, n)
+            return
         for step in range(1, n + 1):
             word = self.step(word, step)
             yield word
+
+    def _derivation_d0l(self, axiom: Word, n: int) -> Iterator[Word]:
+        """mu_k = h^k(axiom) built from h^k of each symbol: h^k(s) = h^(k-1)(successor of s).
+
+        Each level costs one memory copy of the strings it builds, so a D0L derivation runs at the
+        speed of ``str.join`` on large pieces rather than module by module.
+        """
+        growing = list(self._table)  # codes (ints) that have a production
+        succ = {c: [ord(ch) for ch in self._table[c]] for c in growing}
+        powers: dict[int, str] = {}  # h^(k)(symbol) for growing symbols; others map to themselves
+        lengths = {c: 1 for c in growing}
+        axiom_codes = [ord(ch) for ch in axiom.codes]
+        for step in range(1, n + 1):
+            new_lengths = {c: sum(lengths.get(t, 1) for t in succ[c]) for c in growing}
+            size = sum(new_lengths.get(c, 1) for c in axiom_codes)
+            if size > self.size_limit:
+                raise self._limit_error(size, step)
+            if sum(new_lengths.values()) > 4 * size + 1_000_000:  # memo would dwarf the word: step plainly
+                word = Word(self.alphabet, "".join(powers.get(c, chr(c)) for c in axiom_codes) if powers
+                            else axiom.codes)
+                for k in range(step, n + 1):
+                    word = self._step_d0l(word, k)
+                    yield word
+                return
+            powers = {c: "".join([powers.get(t, chr(t)) for t in succ[c]]) for c in growing}
+            lengths = new_lengths
+            yield Word(self.alphabet, "".join([powers.get(c, chr(c)) for c in axiom_codes]))
 
     def derive(self, n: int, seed: int | None = None) -> Word:
         return deque(self.derivation(n, seed), maxlen=1)[0]
@@ -217,7 +283,32 @@ class CompiledLSystem:
         """One parallel rewriting step mu_i => mu_(i+1)."""
         if self.is_d0l:
             return self._step_d0l(word, step)
+        if self.vectorised:
+            return self._step_vector(word, step)
+        if self._generated is not None:
+            return self._step_generated(word, step)
         return self._step_general(word, step)
+
+    def _step_generated(self, word: Word, step: int) -> Word:
+        codes = word.codes
+        n = len(codes)
+        params = word.params if word.params is not None else [None] * n
+        left = right = None
+        if self.has_context:
+            size = len(self.alphabet)
+            left, right = vec.neighbours(vec.codes_to_array(codes, size), ord(self._lb), ord(self._rb),
+                                         [ord(c) for c in self._ignore])
+            left, right = left.tolist(), right.tolist()
+            codes = codes + chr(size)  # sentinel position n: "no neighbour"
+            params = [*params, None]
+        try:
+            out_c, out_p = self._generated(codes, params, left, right, self.size_limit, self.env.rng.random, n)
+        except LimitExceeded as exc:
+            raise self._limit_error(exc.args[0], step) from None
+        except _RUNTIME_ERRORS:
+            self._step_general(word, step)  # raises the error with the production and module named
+            raise
+        return Word(self.alphabet, "".join(out_c), out_p if self.parametric else None)
 
     def _limit_error(self, size: int, step: int) -> GrowthLimitError:
         return GrowthLimitError(_diag(
@@ -226,10 +317,77 @@ class CompiledLSystem:
 
     def _step_d0l(self, word: Word, step: int) -> Word:
         codes = word.codes
-        size = len(codes) + sum(codes.count(c) * g for c, g in self._growth.items() if g)
+        size = len(codes) + sum(codes.count(chr(c)) * g for c, g in self._growth.items() if g)
         if size > self.size_limit:
             raise self._limit_error(size, step)
-        return Word(self.alphabet, codes.translate(self._table))
+        table = self._full_table
+        return Word(self.alphabet, "".join(map(table.__getitem__, codes)))
+
+    def _step_vector(self, word: Word, step: int) -> Word:
+        """A non-parametric step on the whole word at once (context and stochastic choice in numpy)."""
+        size = len(self.alphabet)
+        arr = vec.codes_to_array(word.codes, size)
+        n = len(arr)
+        entry = arr.copy()  # identity unless a production applies
+        rng = np.random.default_rng(self.env.rng.getrandbits(64))
+        left = right = None
+        if self.has_context:
+            left, right = vec.neighbours(arr, ord(self._lb), ord(self._rb), [ord(c) for c in self._ignore])
+            ext = np.empty(n + 1, dtype=np.int32)
+            ext[:n] = arr
+            ext[n] = -1
+        strategy = self.model.resolve
+        for code, units in self.units.items():
+            pos = np.flatnonzero(arr == ord(code))
+            if len(pos) == 0:
+                continue
+            masks = []
+            for u in units:
+                ok = np.ones(len(pos), dtype=bool)
+                if u.left:
+                    j = pos
+                    for want, _ in reversed(u.left):
+                        j = left[j]
+                        ok &= ext[j] == ord(want)
+                if u.right:
+                    j = pos
+                    for want, _ in u.right:
+                        j = right[j]
+                        ok &= ext[j] == ord(want)
+                masks.append(ok)
+            chosen = np.full(len(pos), -1, dtype=np.int64)
+            if strategy == "first":
+                for k in range(len(units) - 1, -1, -1):
+                    chosen[masks[k]] = k
+            else:
+                mat = np.array(masks)
+                if strategy.startswith("specific"):
+                    lens = np.array([u.context_length for u in units])[:, None]
+                    best = np.where(mat, lens, -1).max(axis=0)
+                    mat &= lens == best
+                if strategy == "specific":
+                    first = np.argmax(mat, axis=0)
+                    chosen = np.where(mat.any(axis=0), first, -1)
+                else:
+                    count = mat.sum(axis=0)
+                    pick = (rng.random(len(pos)) * count).astype(np.int64)
+                    rank = np.cumsum(mat, axis=0) - 1
+                    hit = mat & (rank == pick)
+                    chosen = np.where(count > 0, np.argmax(hit, axis=0), -1)
+            for k, u in enumerate(units):
+                sel = pos[chosen == k]
+                if len(sel) == 0:
+                    continue
+                if len(u.members) == 1:
+                    entry[sel] = u.entry
+                else:
+                    cum = np.array(u.cumulative[:-1])
+                    entry[sel] = u.entry + np.searchsorted(cum, rng.random(len(sel)), side="right")
+        total = int(self._lengths[entry].sum())
+        if total > self.size_limit:
+            raise self._limit_error(total, step)
+        out = vec.gather_successors(entry, self._flat, self._starts, self._lengths)
+        return Word(self.alphabet, vec.array_to_codes(out, size))
 
     def _step_general(self, word: Word, step: int) -> Word:
         codes = word.codes
