@@ -1,0 +1,24 @@
+"""Every example in grammars/ is indexed in grammars/README.md, and every .lsys example develops."""
+
+from pathlib import Path
+
+import pytest
+
+import lsys_studio
+
+GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
+EXAMPLES = sorted(p for p in GRAMMARS.iterdir() if p.suffix in (".lsys", ".cell"))
+
+
+def test_every_example_is_listed_in_the_index():
+    index = (GRAMMARS / "README.md").read_text()
+    missing = [p.name for p in EXAMPLES if f"`{p.name}`" not in index]
+    assert not missing, f"add these to grammars/README.md: {missing}"
+
+
+@pytest.mark.parametrize("path", [p for p in EXAMPLES if p.suffix == ".lsys"], ids=lambda p: p.name)
+def test_every_lsys_example_parses_and_develops(path):
+    model = lsys_studio.load(path)
+    steps = int(model.settings_dict.get("steps", 3))
+    word = model.derive(min(steps, 8))
+    assert len(word) > 0
