@@ -86,6 +86,8 @@ def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program")
             if "SEMI" in expected:
                 return src.diag("missing ';' at the end of the statement", line, col)
             return src.diag(f"unexpected end of {what}; expected {_describe(expected)}", line, col)
+        if tok.type in ("LBRACE", "RBRACE") and tok.type not in expected:  # braces only open 'lsystem' blocks
+            return src.diag(f"unexpected character '{tok.value}'", tok.line, tok.column)
         if "SEMI" in expected and prev_tok is not None and tok.line > prev_tok.end_line:
             return src.diag("missing ';' at the end of the statement", prev_tok.end_line, prev_tok.end_column)
         if tok.type == "ARROW" and "SEMI" in expected:
@@ -144,6 +146,10 @@ class _Builder:
         self.src = src
         self.declared: list[str] = []
         self.warnings: list[Diagnostic] = []
+        # inside an 'lsystem NAME { ... }' block: the file's settings and seed, and the block's name/place
+        self.base_settings: dict[str, float] = {}
+        self.base_seed: int | None = None
+        self.block: Token | None = None
 
     # ---- words
     def _pos(self, node) -> tuple[int, int]:
@@ -274,8 +280,8 @@ class _Builder:
         equiv: list[tuple[str, tuple[str, ...]]] = []
         ignore: list[str] = []
         resolve = "first"
-        seed = None
-        settings: dict[str, float] = {}
+        seed = self.base_seed
+        settings: dict[str, float] = dict(self.base_settings)
         for st in stmts:
             kind = st.data
             if kind == "axiom_stmt":
@@ -311,15 +317,20 @@ class _Builder:
                 settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}")
             elif kind == "production":
                 productions.append(self.production(st, settings))
-        if axiom is None:
+        composition = _composition(self, stmts, settings, seed)
+        if axiom is None and self.block is not None:
+            raise self.src.error(f"lsystem '{self.block}' has no axiom: add a line like 'axiom: C;' inside its "
+                                 f"braces", self.block.line, self.block.column, len(self.block))
+        if axiom is None and not composition["systems"]:
             lines = self.src.text.splitlines() or [""]
             raise self.src.error("the program has no axiom: add a line like 'axiom: F;'", len(lines),
                                  len(lines[-1]) + 1, expanded=False)
         self._check_weights(productions)
-        return LSystem(axiom=tuple(axiom), productions=tuple(productions), declared=tuple(dict.fromkeys(self.declared)),
+        return LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),
+                       declared=tuple(dict.fromkeys(self.declared)),
                        equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                        settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
-                       warnings=tuple(self.warnings), source_text=self.src.text)
+                       warnings=tuple(self.warnings), source_text=self.src.text, **composition)
 
     def production(self, st: Tree, settings: dict[str, float]) -> Production:
         pred, cond_tree, _arrow, succ_tree, weight_tree, _semi = st.children
@@ -390,6 +401,13 @@ class _Builder:
                 raise self.src.error(
                     f"the weights of the {len(weighted)} productions for '{first.strict.name}' sum to "
                     f"{total:.6g}; they must sum to 1", first.line, first.column, len(first.strict.name))
+
+
+def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | None) -> dict:
+    """The composition statements (lsystem blocks, players, interpret, meter): see lang/composition.py."""
+    from .composition import build_composition
+
+    return build_composition(b, stmts, settings, seed)
 
 
 def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:

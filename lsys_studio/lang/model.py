@@ -13,9 +13,12 @@ from pathlib import Path
 from ..errors import Diagnostic
 from .expr import Expr, expr_text
 
-__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "RESOLVE_STRATEGIES", "module_text"]
+__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "RESOLVE_STRATEGIES",
+           "INTERPRET_MODES", "module_text"]
 
 RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
+#: How a composition plays its derivation: every word in turn (the concatenation of 11.5.2) or the last.
+INTERPRET_MODES = ("all", "final")
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,6 +100,35 @@ def word_text(templates) -> str:
                     for t in templates)
 
 
+@dataclass(frozen=True, slots=True)
+class PlayerSpec:
+    """``player NAME [: SYSTEM], channel 2, program "Flute", transpose -12, ...;`` (thesis 11.6.2).
+
+    ``system`` None: the file's main L-system. ``program`` is the MIDI byte 0-127 (GM number minus one);
+    ``velocity``, ``volume`` and ``pan`` are normalised 0-1; None means "not set"."""
+
+    name: str
+    system: str | None = None
+    channel: int | None = None
+    program: int | None = None
+    transpose: int = 0
+    velocity: float | None = None
+    volume: float | None = None
+    pan: float | None = None
+    line: int = 0
+    column: int = 0
+
+    def to_text(self) -> str:
+        parts = [f"player {self.name}" + (f": {self.system}" if self.system else "")]
+        for key in ("channel", "program", "transpose", "velocity", "volume", "pan"):
+            value = getattr(self, key)
+            if key == "program" and value is not None:
+                value += 1
+            if value is not None and not (key == "transpose" and value == 0):
+                parts.append(f"{key} {value!r}")
+        return ", ".join(parts) + ";"
+
+
 @dataclass(frozen=True)
 class LSystem:
     """A parsed ``.lsys`` program. ``derive(n)`` gives the word mu_n (see :mod:`lsys_studio.develop`)."""
@@ -114,6 +146,20 @@ class LSystem:
     warnings: tuple[Diagnostic, ...] = field(default=(), compare=False)
     source_text: str = field(default="", compare=False, repr=False)
     size_limit: int = 10_000_000
+    # ---- composition (thesis 11.6.2): named L-systems, players, interpretation mode, meter
+    systems: tuple[tuple[str, LSystem], ...] = ()
+    players: tuple[PlayerSpec, ...] = ()
+    interpret: str = "all"
+    meter: tuple[int, int] | None = None
+
+    def system(self, name: str | None) -> LSystem:
+        """The L-system a player names (None: this file's main one)."""
+        if name is None:
+            return self
+        for key, value in self.systems:
+            if key == name:
+                return value
+        raise KeyError(name)
 
     # ---- derived views
     @property
@@ -157,6 +203,19 @@ class LSystem:
             out.append(f"resolve {self.resolve};")
         for key, value in self.settings:
             out.append(f"set {key} = {value!r};")
-        out.append(f"axiom: {word_text(self.axiom)};")
+        if self.meter is not None:
+            out.append(f"meter {self.meter[0]}/{self.meter[1]};")
+        if self.interpret != "all":
+            out.append(f"interpret {self.interpret};")
+        if self.axiom or not self.systems:
+            out.append(f"axiom: {word_text(self.axiom)};")
         out.extend(p.to_text() for p in self.productions)
+        inherited = dict(self.settings)
+        for key, block in self.systems:
+            own = tuple((k, v) for k, v in block.settings if inherited.get(k, object()) != v)
+            body = block.with_changes(settings=own, seed=None if block.seed == self.seed else block.seed).to_text()
+            out.append(f"lsystem {key} {{")
+            out.extend(f"    {line}" for line in body.splitlines())
+            out.append("}")
+        out.extend(p.to_text() for p in self.players)
         return "\n".join(out) + "\n"
