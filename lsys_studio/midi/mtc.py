@@ -33,11 +33,15 @@ from lsys_studio.timing.tempo import NS_PER_SECOND, Number, TimingError, as_frac
 from lsys_studio.timing.tickers import DelayLockedLoop
 
 __all__ = [
+    "FREEWHEEL_AFTER_QUARTERS",
     "ChasePosition",
     "ChaseState",
     "MtcChaser",
     "MtcGenerator",
 ]
+
+
+FREEWHEEL_AFTER_QUARTERS = 4.5  # silence (in quarter-frames) after which a locked chaser is free-wheeling
 
 
 # --- generation -------------------------------------------------------------------------------------------
@@ -182,9 +186,9 @@ class MtcChaser:
             return
         silence = t - self._last_ns
         quarter = self._dll.e2
-        if silence > self.freewheel_frames * self._frame_ns() + 2.5 * quarter:
+        if silence > self.freewheel_frames * self._frame_ns() + FREEWHEEL_AFTER_QUARTERS * quarter:
             self._stop(Fraction(self._x))
-        elif silence > 2.5 * quarter:
+        elif silence > FREEWHEEL_AFTER_QUARTERS * quarter:
             self._state = ChaseState.FREEWHEELING
 
     def _stop(self, x: Fraction) -> None:

@@ -105,15 +105,19 @@ class _Port:
         self._rt = _client(self.direction, self.api, client_name)
         self._closed = False
         self.connected = False
-        if virtual:
-            self.name = name or client_name
-            self._rt.open_virtual_port(self.name)
-            self._configure()
-            self.connected = True
-        else:
-            assert name is not None
-            self.name = resolve_port(name, self._rt.get_ports(), self.direction)
-            self._open()
+        try:
+            if virtual:
+                self.name = name or client_name
+                self._rt.open_virtual_port(self.name)
+                self._configure()
+                self.connected = True
+            else:
+                assert name is not None
+                self.name = resolve_port(name, self._rt.get_ports(), self.direction)
+                self._open()
+        except BaseException:
+            self._rt.delete()  # leave no half-made client behind in the JACK graph
+            raise
         self._stop = threading.Event()
         self._watcher: threading.Thread | None = None
         if not virtual and watch_interval_s > 0:

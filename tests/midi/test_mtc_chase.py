@@ -151,7 +151,7 @@ def test_free_wheels_eight_frames_then_stops():
     coasting = chaser.position(t_last + 100_000_000)
     assert coasting.state is ChaseState.FREEWHEELING
     assert coasting.seconds == pytest.approx(3600 + (t_last + 100_000_000 - T0) / 1e9, abs=1e-4)
-    assert chaser.position(t_last + 8 * 40_000_000 + 40_000_000).state is ChaseState.STOPPED
+    assert chaser.position(t_last + 8 * 40_000_000 + 60_000_000).state is ChaseState.STOPPED
     stopped = chaser.position(t_last + 10**9)
     assert stopped.speed == 0 and stopped.seconds == pytest.approx(3600 + (t_last - T0) / 1e9, abs=1e-6)
 
@@ -160,7 +160,7 @@ def test_free_wheel_length_is_configurable():
     chaser = MtcChaser(freewheel_frames=2)
     events = stream(seconds=1.0)
     feed_all(chaser, events)
-    assert chaser.position(events[-1][0] + 120_000_000).state is ChaseState.STOPPED
+    assert chaser.position(events[-1][0] + 150_000_000).state is ChaseState.STOPPED
 
 
 def test_resumes_from_free_wheel_without_waiting_for_a_set():

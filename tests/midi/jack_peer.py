@@ -1,0 +1,132 @@
+"""Separate JACK processes the real-port tests talk to: a MIDI receiver and a "DAW" that sends MTC.
+
+Both use the JACK-Client package: events are placed and stamped by their frame offset inside a JACK
+cycle (sub-millisecond), on this machine's monotonic clock in nanoseconds. The DAW's MTC is encoded here, independently of
+``lsys_studio.midi`` (labels from PyPI ``timecode``, nibbles packed by hand), so the chaser is tested
+against a second implementation, not against itself.
+
+    python jack_peer.py receive NAME            # prints "ready"; records until stdin closes; prints JSON
+    python jack_peer.py daw NAME PLAN_JSON      # prints "ready"; on "go" plays the plan; prints JSON
+
+A plan is a list of segments played back to back: ``{"tc": "01:00:00:00", "rate": "25", "seconds": 2}``
+sends quarter-frames from that timecode; ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame;
+``{"silence": 1.5}`` sends nothing for a while.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from collections import deque
+
+import jack
+import timecode as pypi_timecode
+
+RATE_CODES = {"24": 0, "25": 1, "29.97df": 2, "30": 3}
+PYPI_RATES = {"24": "24", "25": "25", "29.97df": "29.97", "30": "30"}
+FPS = {"24": 24.0, "25": 25.0, "29.97df": 30000 / 1001, "30": 30.0}
+
+
+class Peer:
+    """A JACK client whose process callback knows the monotonic time at which its cycle began."""
+
+    def __init__(self, name: str) -> None:
+        self.client = jack.Client(name, no_start_server=True)
+        self.ns_per_frame = 1e9 / self.client.samplerate
+
+    def cycle_start_ns(self) -> int:
+        """Inside the process callback: monotonic ns of the start of this cycle (frame offset 0)."""
+        return time.monotonic_ns() - round(self.client.frames_since_cycle_start * self.ns_per_frame)
+
+    def start(self) -> None:
+        self.client.activate()
+        print("ready", flush=True)
+
+
+def receive(name: str) -> None:
+    peer = Peer(name)
+    port = peer.client.midi_inports.register("in")
+    events: list[tuple[int, bytes]] = []
+
+    @peer.client.set_process_callback
+    def process(frames: int) -> None:
+        start = None
+        for offset, data in port.incoming_midi_events():
+            start = peer.cycle_start_ns() if start is None else start
+            events.append((start + round(offset * peer.ns_per_frame), bytes(data)))
+
+    peer.start()
+    sys.stdin.read()  # until the test closes our stdin
+    peer.client.deactivate()
+    print(json.dumps([[t, d.hex()] for t, d in events]), flush=True)
+    peer.client.close()
+
+
+def quarter_frame(piece: int, tc: pypi_timecode.Timecode, rate: str) -> bytes:
+    h, m, s, f = tc.hrs, tc.mins, tc.secs, tc.frs
+    value = [f & 15, f >> 4, s & 15, s >> 4, m & 15, m >> 4, h & 15, (h >> 4) | (RATE_CODES[rate] << 1)][piece]
+    return bytes((0xF1, (piece << 4) | value))
+
+
+def full_frame(tc: pypi_timecode.Timecode, rate: str) -> bytes:
+    return bytes((0xF0, 0x7F, 0x7F, 1, 1, (RATE_CODES[rate] << 5) | tc.hrs, tc.mins, tc.secs, tc.frs, 0xF7))
+
+
+def daw(name: str, plan: list[dict]) -> None:
+    peer = Peer(name)
+    port = peer.client.midi_outports.register("mtc")
+    queue: deque[tuple[int, bytes]] = deque()  # (monotonic ns, message)
+    lock = threading.Lock()
+    done = threading.Event()
+
+    @peer.client.set_process_callback
+    def process(frames: int) -> None:
+        port.clear_buffer()
+        with lock:
+            if not queue:
+                return
+            start = peer.cycle_start_ns()
+            end = start + frames * peer.ns_per_frame
+            while queue and queue[0][0] < end:
+                t, data = queue.popleft()
+                port.write_midi_event(max(0, min(frames - 1, round((t - start) / peer.ns_per_frame))), data)
+            if not queue:
+                done.set()
+
+    peer.start()
+    sys.stdin.readline()  # "go"
+    t = time.monotonic_ns() + 200_000_000
+    starts: list[int | None] = []
+    events: list[tuple[int, bytes]] = []
+    for segment in plan:
+        if "silence" in segment:
+            t += round(segment["silence"] * 1e9)
+            starts.append(None)
+            continue
+        rate = segment["rate"]
+        key = "full" if "full" in segment else "tc"
+        tc = pypi_timecode.Timecode(PYPI_RATES[rate], segment[key])
+        starts.append(t)
+        if key == "full":
+            events.append((t, full_frame(tc, rate)))
+            continue
+        count = round(segment["seconds"] * FPS[rate] * 4)
+        step = 1e9 / (4 * FPS[rate])
+        events += [(t + round(k * step), quarter_frame(k % 8, tc + 2 * (k // 8), rate)) for k in range(count)]
+        t += round(count * step)
+    with lock:
+        queue.extend(events)
+    done.wait(600)
+    print(json.dumps({"starts_ns": starts, "sent": [[t, d.hex()] for t, d in events]}), flush=True)
+    sys.stdin.read()
+    peer.client.deactivate()
+    peer.client.close()
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "receive":
+        receive(sys.argv[2])
+    else:
+        daw(sys.argv[2], json.loads(sys.argv[3]))

@@ -1,0 +1,234 @@
+"""Real JACK MIDI: the scheduler into a receiver process, port loss, and MTC chase of a "DAW" process.
+
+Nothing is mocked: a dummy-driver JACK server (fixture ``jack_server``), separate processes with their own
+JACK clients (``jack_peer.py``), and LSys Studio's ports, scheduler and chaser on the other side.
+"""
+
+from __future__ import annotations
+
+import bisect
+import json
+import random
+import subprocess
+import sys
+import threading
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import mido
+import pytest
+
+from lsys_studio.midi.mtc import ChaseState, MtcChaser
+from lsys_studio.midi.ports import MidiInput, MidiOutput, MidiPortError, list_ports
+from lsys_studio.midi.scheduler import Scheduler
+from lsys_studio.timing.smpte import FrameRate, parse_timecode
+
+PEER = Path(__file__).with_name("jack_peer.py")
+
+
+@contextmanager
+def peer(*args: str):
+    proc = subprocess.Popen([sys.executable, str(PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready", f"peer {args[:2]} did not start"
+        yield proc
+    finally:
+        if proc.poll() is None:
+            if not proc.stdin.closed:
+                proc.stdin.close()  # the peer leaves JACK cleanly when its stdin closes
+            if not proc.stdout.closed:
+                proc.stdout.read()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+
+
+def finish(proc) -> object:
+    """Close the peer's stdin and read the JSON it prints."""
+    out, _ = proc.communicate(timeout=30)
+    return json.loads(out)
+
+
+def percentile(values, q):
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def test_ports_are_listed_and_resolved_by_a_unique_part(jack_server):
+    with peer("receive", "lsys-list"):
+        assert "lsys-list:in" in list_ports("output")
+        with MidiOutput("list:in") as out:
+            assert out.name == "lsys-list:in" and out.connected
+        with pytest.raises(MidiPortError, match="(?s)no MIDI output port matches 'nowhere'.*lsys-list:in"):
+            MidiOutput("nowhere")
+
+
+def test_virtual_port_is_named_lsys_studio(jack_server):
+    with MidiOutput(virtual=True) as out:
+        assert "LSys Studio:LSys Studio" in list_ports("input")
+        assert out.send(mido.Message("clock"))
+
+
+def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server):
+    rng = random.Random(7)
+    with peer("receive", "lsys-recv") as proc:
+        out = MidiOutput("lsys-recv:in")
+        sched = Scheduler(out).start()
+        t0 = time.monotonic_ns() + 300_000_000
+        plan = []
+        for k in range(160):  # 8 bars of 16ths at 120 bpm, with two-note chords every beat
+            start = t0 + k * 125_000_000 // 8
+            length = rng.choice([40, 60, 90]) * 1_000_000
+            notes = [60 + k % 12] + ([67 + k % 5] if k % 4 == 0 else [])
+            for note in notes:
+                plan.append((start, mido.Message("note_on", channel=k % 3, note=note, velocity=64 + k % 60)))
+                plan.append((start + length, mido.Message("note_off", channel=k % 3, note=note)))
+        sched.schedule_many(plan)
+        time.sleep((plan[-1][0] - time.monotonic_ns()) / 1e9 + 0.3)
+        sched.close()
+        out.close()
+        received = finish(proc)
+    expected = sorted(plan, key=lambda p: p[0])  # stable: equal deadlines keep their order
+    got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
+    notes = [(t, m) for t, m in got if m.type in ("note_on", "note_off")]
+    assert [m.bytes() for _, m in notes] == [m.bytes() for _, m in expected]
+    assert all(m.type == "control_change" and m.control == 123 for _, m in got[len(notes):])
+    errors = [t - d for (t, _), (d, _) in zip(notes, expected, strict=True)]
+    period_ns = jack_server.period_seconds * 1e9
+    assert percentile(errors, 0.99) <= period_ns + 1_000_000, f"p99 {percentile(errors, 0.99)} ns"
+    assert min(errors) > -500_000
+
+
+def test_no_sounding_note_after_random_flushes_during_playback(jack_server):
+    rng = random.Random(11)
+    with peer("receive", "lsys-chaos") as proc:
+        out = MidiOutput("lsys-chaos:in")
+        sched = Scheduler(out).start()
+        for _ in range(500):
+            now = time.monotonic_ns()
+            burst = []
+            for _ in range(rng.randint(0, 6)):
+                start = now + rng.randint(0, 20_000_000)
+                ch, note = rng.randint(0, 15), rng.randint(30, 90)
+                burst += [(start, mido.Message("note_on", channel=ch, note=note, velocity=90)),
+                          (start + rng.randint(1_000_000, 60_000_000), mido.Message("note_off", channel=ch, note=note))]
+            sched.schedule_many(burst)
+            time.sleep(rng.random() * 0.01)
+            if rng.random() < 0.5:
+                sched.flush()  # stop / pause / locate
+        sched.close()
+        out.close()
+        received = finish(proc)
+    sounding: dict[tuple[int, int], int] = {}
+    for _, h in received:
+        m = mido.Message.from_bytes(bytes.fromhex(h))
+        if m.type == "note_on" and m.velocity:
+            sounding[(m.channel, m.note)] = sounding.get((m.channel, m.note), 0) + 1
+        elif m.type in ("note_on", "note_off"):
+            sounding[(m.channel, m.note)] = max(0, sounding.get((m.channel, m.note), 0) - 1)
+    assert sum(sounding.values()) == 0
+    assert len(received) > 500
+
+
+def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server):
+    events: list[str] = []
+    with peer("receive", "lsys-flaky") as first:
+        out = MidiOutput("lsys-flaky:in", watch_interval_s=0.05,
+                         on_lost=lambda n: events.append("lost"), on_restored=lambda n: events.append("restored"))
+        assert out.send(mido.Message("note_on", note=60))
+        assert out.send(mido.Message("note_off", note=60))
+        first.stdin.close()
+        first.wait(10)
+    deadline = time.monotonic() + 5
+    while "lost" not in events and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert events == ["lost"] and not out.connected
+    assert out.send(mido.Message("note_on", note=61)) is False  # dropped, not raised
+    with peer("receive", "lsys-flaky") as second:
+        deadline = time.monotonic() + 5
+        while "restored" not in events and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert events == ["lost", "restored"] and out.connected
+        time.sleep(0.1)
+        assert out.send(mido.Message("note_on", note=62))
+        assert out.send(mido.Message("note_off", note=62))
+        time.sleep(0.1)
+        out.close()
+        received = finish(second)
+    assert [h for _, h in received] == ["903e40", "803e40"]
+
+
+class Expected:
+    """Where the DAW's timecode was at any monotonic time, from the times its quarter-frames were sent."""
+
+    def __init__(self, sent, start_tc, rate, first, count):
+        self.times = [t for t, _ in sent[first:first + count]]
+        self.base = parse_timecode(start_tc, rate).to_seconds()
+        self.quarter = 1 / (4 * float(rate.fps))
+
+    def seconds(self, t):
+        i = min(max(bisect.bisect_right(self.times, t) - 1, 0), len(self.times) - 2)
+        t0, t1 = self.times[i], self.times[i + 1]
+        return float(self.base) + (i + (t - t0) / (t1 - t0)) * self.quarter
+
+
+@pytest.mark.parametrize("rate_label,start,jump", [("25", "01:00:00:00", "01:02:00:00"),
+                                                    ("29.97df", "01:00:00;00", "01:02:00;02")])
+def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, jump):
+    rate = FrameRate.parse(rate_label)
+    frame_ns = 1e9 / float(rate.fps)
+    plan = [{"tc": start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
+    chaser = MtcChaser()
+    relocations: list[int] = []
+    samples: list[tuple[int, ChaseState, float]] = []
+
+    def on_midi(data: bytes, t: int) -> None:
+        epoch = chaser.epoch
+        chaser.feed(data, t)
+        if chaser.epoch != epoch:
+            relocations.append(t)
+
+    with peer("daw", f"daw-{rate_label}", json.dumps(plan)) as daw:
+        port = MidiInput(f"daw-{rate_label}:mtc", callback=on_midi)
+        daw.stdin.write("go\n")
+        daw.stdin.flush()
+        stop = threading.Event()
+
+        def sample() -> None:
+            while not stop.wait(0.005):
+                t = time.monotonic_ns()
+                state, seconds, _ = chaser.position(t)
+                samples.append((t, state, seconds))
+
+        sampler = threading.Thread(target=sample)
+        sampler.start()
+        report = json.loads(daw.stdout.readline())
+        time.sleep(0.6)  # past the free-wheel
+        stop.set()
+        sampler.join()
+        port.close()
+        daw.stdin.close()
+    starts, sent = report["starts_ns"], report["sent"]
+    n1 = round(3.0 * 4 * float(rate.fps))
+    first, second = Expected(sent, start, rate, 0, n1), Expected(sent, jump, rate, n1, len(sent) - n1)
+
+    # lock: on the eighth quarter-frame, within 2 frames + 1 quarter-frame of the first set's start
+    assert relocations[0] - starts[0] <= 2.25 * frame_ns
+    # tracking the first segment, after a second of settling, to within about a JACK period
+    errs = [abs(s - first.seconds(t)) for t, st, s in samples if starts[0] + 1e9 < t < starts[1] - 1e7]
+    assert errs and max(errs) < 0.002, max(errs)
+    assert all(st is ChaseState.LOCKED for t, st, _ in samples if starts[0] + 1e8 < t < starts[1])
+    # the jump: relocated within 2 frames + 1 quarter-frame, then following the new timecode
+    assert len(relocations) == 2 and relocations[1] - starts[1] <= 2.25 * frame_ns
+    errs = [abs(s - second.seconds(t)) for t, st, s in samples if starts[1] + 3e8 < t < sent[-1][0]]
+    assert errs and max(errs) < 0.003, max(errs)
+    # timecode stops: free-wheel about 8 frames, then stopped
+    end = sent[-1][0]
+    after = [(t - end, st) for t, st, _ in samples if t > end]
+    assert any(st is ChaseState.FREEWHEELING for dt, st in after if dt < 8 * frame_ns)
+    assert all(st is ChaseState.STOPPED for dt, st in after if dt > 8 * frame_ns + 4 * frame_ns)
+    assert any(st is ChaseState.STOPPED for dt, st in after)
