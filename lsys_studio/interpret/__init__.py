@@ -6,6 +6,8 @@ step) through the Development protocol and collects the events into a Performanc
 """
 
 from .commands import BY_NAME, COMMANDS, Command, Param
+from .composition import LSystemComposition, development_for, perform, register_development
 from .player import HeldNote, Player, PlayerState
 
-__all__ = ["COMMANDS", "BY_NAME", "Command", "Param", "Player", "PlayerState", "HeldNote"]
+__all__ = ["COMMANDS", "BY_NAME", "Command", "Param", "Player", "PlayerState", "HeldNote",
+           "LSystemComposition", "development_for", "perform", "register_development"]

@@ -1,0 +1,221 @@
+"""``render``: play a program's development and write MIDI (and MusicXML, WAV) files.
+
+``lsys-studio render FILE -o out.mid [--musicxml out.musicxml] [--wav out.wav] [--steps N] [--beats B]
+[--seed S]`` prints what it wrote (players, notes, length in bars and in time); a long render shows its
+progress on stderr. Every output replaces an existing file only once it is completely written.
+:func:`render_default` is what ``lsys-studio demo`` renders.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import Diagnostic, UsageError
+from ..loader import load
+
+__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
+
+DEFAULT_COMPOSITION = Path(__file__).resolve().parents[2] / "grammars" / "default.lsys"
+
+
+@dataclass
+class RenderSummary:
+    """What a render produced: the performance, the files written (kind, path) and the warnings."""
+
+    performance: object
+    written: list[tuple[str, str]] = field(default_factory=list)
+    warnings: list[Diagnostic] = field(default_factory=list)
+    played: str = ""  # which derivation words were played, e.g. "derivation steps 0..5 in turn"
+    skipped: list[str] = field(default_factory=list)
+
+    @property
+    def notes(self) -> int:
+        return len(self.performance.notes())
+
+    def bars(self) -> float:
+        from ..music.events import TimeSignature
+
+        sig = next(iter(self.performance.of_type(TimeSignature)), None)
+        measure = sig.measure_beats if sig is not None else 4.0
+        return self.performance.end_beats / measure
+
+    def text(self) -> str:
+        perf = self.performance
+        counts: dict[str, int] = {}
+        for n in perf.notes():
+            counts[n.player] = counts.get(n.player, 0) + 1
+        from ..music import gm
+
+        lines = [f"wrote {path} ({kind})" for kind, path in self.written]
+        lines += [f"skipped {what}" for what in self.skipped]
+        players = perf.players or tuple(perf.player_info(n) for n in perf.player_names())
+        parts = []
+        for p in players:
+            timbre = "drums" if p.is_drums else gm.program_name(p.program)
+            parts.append(f"{p.name} ({counts.get(p.name, 0)} notes, channel {p.channel}, {timbre})")
+        lines.append(f"{len(players)} player{'s' * (len(players) != 1)}: {', '.join(parts)}")
+        seconds = perf.end_seconds
+        lines.append(f"{self.notes} notes from {self.played}; {_number(self.bars())} bars, {_clock(seconds)} "
+                     f"({_number(perf.end_beats)} beats)")
+        return "\n".join(lines)
+
+
+def _number(x: float) -> str:
+    return f"{x:.0f}" if abs(x - round(x)) < 1e-9 else f"{x:.2f}"
+
+
+def _clock(seconds: float) -> str:
+    m, s = divmod(seconds, 60.0)
+    return f"{int(m)}:{s:06.3f}" if not float(s).is_integer() else f"{int(m)}:{int(s):02d}"
+
+
+class _Progress:
+    """Progress lines on stderr, only once a render has taken more than ``after`` seconds."""
+
+    def __init__(self, stream=None, after: float = 1.0, every: float = 0.5):
+        self.stream = stream if stream is not None else sys.stderr
+        self.t0 = time.monotonic()
+        self.after, self.every, self.last = after, every, 0.0
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.shown = False
+
+    def __call__(self, message: str, force: bool = False) -> None:
+        now = time.monotonic()
+        if now - self.t0 < self.after or (not force and now - self.last < self.every):
+            return
+        self.last = now
+        self.shown = True
+        if self.tty:
+            self.stream.write(f"\r\x1b[K{message}")
+        else:
+            self.stream.write(message + "\n")
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.shown and self.tty:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+
+
+def _played(dev) -> str:
+    last = getattr(dev, "steps_played", 0) - 1
+    if getattr(dev, "interpret", "all") == "final":
+        return f"the word of derivation step {getattr(dev, 'steps', last)}"
+    return f"derivation step{'s 0..' if last > 0 else ' '}{max(last, 0)} in turn"
+
+
+def _check_output(path: str | None, what: str) -> str | None:
+    if path is None:
+        return None
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise UsageError(f"cannot write {what} {path}: folder {folder} does not exist")
+    if os.path.isdir(path):
+        raise UsageError(f"cannot write {what} {path}: it is a folder")
+    return path
+
+
+def render_file(source, *, midi: str | None = None, musicxml: str | None = None, wav: str | None = None,
+                steps: int | None = None, beats: float | None = None, seed: int | None = None,
+                interpret: str | None = None, size_limit: int | None = None, progress=None) -> RenderSummary:
+    """Load ``source`` (a path, program text or a model), develop it, write the requested files."""
+    from ..export.audio import render_wav
+    from ..export.midifile import write_midi
+    from ..export.musicxml import write_musicxml
+    from ..interpret.composition import development_for, perform
+
+    midi, musicxml, wav = (_check_output(midi, "MIDI file"), _check_output(musicxml, "MusicXML file"),
+                           _check_output(wav, "WAV file"))
+    if beats is not None and not (math.isfinite(beats) and beats > 0):
+        raise UsageError(f"--beats must be a positive number, not {beats:g}")
+    model = load(source) if isinstance(source, (str, os.PathLike)) else source
+    say = progress or (lambda message, force=False: None)
+    dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit)
+    total = getattr(dev, "steps", None)
+
+    def on_chunk(now: float, end: float | None) -> None:
+        say(f"render: {_number(now)} of {_number(end or now)} beats")
+
+    if hasattr(dev, "on_step"):
+        dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
+    perf = perform(dev, progress=on_chunk)
+    summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev))
+    if midi:
+        say(f"render: writing {midi}", True)
+        write_midi(perf, midi)
+        summary.written.append(("MIDI", midi))
+    if musicxml:
+        say(f"render: writing {musicxml}", True)
+        write_musicxml(perf, musicxml)
+        summary.written.append(("MusicXML", musicxml))
+    if wav:
+        say(f"render: writing {wav} (FluidSynth)", True)
+        render_wav(perf, wav)
+        summary.written.append(("WAV", wav))
+    return summary
+
+
+def render_default(out_dir: str | os.PathLike) -> RenderSummary:
+    """Render the bundled default composition into ``out_dir`` (created if needed) as ``default.mid``,
+    ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
+    from ..export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    wav: str | None = str(out / "default.wav")
+    reason = None
+    try:
+        find_fluidsynth()
+        find_soundfont()
+    except MissingSynthesizerError as exc:
+        wav, reason = None, str(exc)
+    summary = render_file(DEFAULT_COMPOSITION, midi=str(out / "default.mid"),
+                          musicxml=str(out / "default.musicxml"), wav=wav)
+    if reason:
+        summary.skipped.append(f"default.wav: {reason}")
+    return summary
+
+
+def register(sub) -> None:
+    from ..lang.model import INTERPRET_MODES
+
+    p = sub.add_parser("render", help="develop a program and write MIDI (and MusicXML, WAV) files",
+                       description="Develop FILE and write what its players play. Prints the files written, "
+                                   "the players, the number of notes and the length in bars and in time.")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("-o", "--output", metavar="OUT.mid", help="Standard MIDI File to write")
+    p.add_argument("--musicxml", metavar="OUT.musicxml", help="also write MusicXML")
+    p.add_argument("--wav", metavar="OUT.wav", help="also write audio (FluidSynth, General-MIDI soundfont)")
+    p.add_argument("--steps", type=int, metavar="N", help="play derivation steps 0..N (default: the file's "
+                   "'set steps', else 1)")
+    p.add_argument("--beats", type=float, metavar="B", help="stop after B beats")
+    p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides the file's 'seed')")
+    p.add_argument("--interpret", choices=INTERPRET_MODES, help="play every derivation word in turn (all) or "
+                   "only the last (final); default: the file's 'interpret', else all")
+    p.add_argument("--max-modules", type=int, metavar="M", help="word size limit (default 10,000,000)")
+    p.set_defaults(func=cmd_render)
+
+
+def cmd_render(args) -> int:
+    if not (args.output or args.musicxml or args.wav):
+        raise UsageError("nothing to write: give -o OUT.mid (and/or --musicxml, --wav)")
+    if args.steps is not None and args.steps < 0:
+        raise UsageError("--steps must be 0 or more")
+    if not os.path.exists(args.file):
+        raise UsageError(f"no such file: {args.file}")
+    progress = _Progress()
+    try:
+        summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
+                              steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,
+                              size_limit=args.max_modules, progress=progress)
+    finally:
+        progress.done()
+    for w in summary.warnings:
+        print(w.format(), file=sys.stderr)
+    print(summary.text())
+    return 0

@@ -1,0 +1,351 @@
+"""Compositions (thesis 11.6.2): several players, each voicing an L-system, deriving in step under one
+master tempo, played through the :class:`~lsys_studio.develop.protocol.Development` protocol.
+
+Interpretation modes: ``all`` (default) plays every derivation word mu_0 ... mu_N in turn, the
+concatenation of 11.5.2; ``final`` plays only mu_N. Derivation step k starts for every player at once,
+when the longest part of step k-1 has ended (or every ``step_beats`` beats when the file sets a step
+length; a part longer than its step is cut there). Step boundaries get "section" markers.
+
+A file without ``player`` statements is a one-player composition of its main L-system. Other kinds of
+model (the ``.cell`` language) plug in with :func:`register_development`; :func:`development_for` and
+:func:`perform` then treat them all alike.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from lsys_studio.errors import Diagnostic, UsageError
+from lsys_studio.interpret.player import Player
+from lsys_studio.lang.model import INTERPRET_MODES, LSystem, PlayerSpec
+from lsys_studio.music.events import (
+    DEFAULT_BPM,
+    DRUM_CHANNEL,
+    Event,
+    Marker,
+    Note,
+    Performance,
+    PlayerInfo,
+    Tempo,
+    TimeSignature,
+)
+
+__all__ = ["LSystemComposition", "register_development", "development_for", "perform", "DEFAULT_SEED", "MARKER_STEPS",
+           "DEVELOPMENTS"]
+
+DEFAULT_SEED = 1
+#: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
+MARKER_STEPS = 64
+_EPS = 1e-9
+
+#: model type -> factory(model, **options) returning a Development; see :func:`register_development`.
+DEVELOPMENTS: dict[type, Callable] = {}
+
+
+def register_development(model_type: type, factory: Callable) -> None:
+    """Make :func:`development_for` build ``factory(model, steps=, beats=, seed=, ...)`` for ``model_type``."""
+    DEVELOPMENTS[model_type] = factory
+
+
+def development_for(model, **options):
+    """The Development that plays ``model`` (an LSystem, or any registered model type)."""
+    for cls in type(model).__mro__:
+        factory = DEVELOPMENTS.get(cls)
+        if factory is not None:
+            return factory(model, **options)
+    raise UsageError(f"cannot play a {type(model).__name__}: no development is registered for it")
+
+
+def perform(development, *, beats: float | None = None, title: str = "",
+            progress: Callable[[float, float | None], None] | None = None, chunk_beats: float = 64.0) -> Performance:
+    """Advance ``development`` from its start to its end (or ``beats``) and collect the events.
+    ``progress(now_beats, end_beats)`` is called after each chunk."""
+    development.reset()
+    end = development.end_beats if beats is None else beats
+    if end is None:
+        raise UsageError("this development grows for ever: say how long to play it (--beats)")
+    events: list[Event] = []
+    t = 0.0
+    while True:
+        t = min(t + chunk_beats, end)
+        events.extend(development.advance(t + (_EPS if t >= end else 0.0)))
+        if progress is not None:
+            progress(t, end)
+        if t >= end:
+            break
+    return Performance(tuple(events), title or getattr(development, "title", ""), tuple(development.players()))
+
+
+@dataclass
+class _Voice:
+    spec: PlayerSpec
+    player: Player
+    system: str | None
+
+
+@dataclass
+class _System:
+    model: LSystem
+    compiled: object
+    seed: int
+    word: object = None
+
+
+def _locator(model: LSystem):
+    """name -> (line, column, source line, length) of the first template with that name, for warnings."""
+    places: dict[str, tuple[int, int]] = {}
+    systems = [model, *(m for _n, m in model.systems)]
+    for m in systems:
+        for t in m.axiom:
+            places.setdefault(t.name, (t.line, t.column))
+        for p in m.productions:
+            for t in p.successor:
+                places.setdefault(t.name, (t.line, t.column))
+    lines = model.source_text.splitlines()
+
+    def locate(name: str):
+        pos = places.get(name)
+        if pos is None or pos[0] < 1:
+            return None
+        line, col = pos
+        return line, col, lines[line - 1] if line <= len(lines) else "", len(name)
+
+    return locate
+
+
+class LSystemComposition:
+    """An ``.lsys`` composition as a Development: ``advance(t)`` derives and plays steps as needed.
+
+    ``steps`` (default: the file's ``set steps``, else 1), ``beats`` (cut the piece there), ``seed``
+    (overrides every L-system's seed), ``interpret`` ("all" or "final"; default: the file's), ``markers``
+    (a section marker at each step; default: the file's ``set markers``, else on up to MARKER_STEPS steps).
+    """
+
+    def __init__(self, model: LSystem, *, steps: int | None = None, beats: float | None = None,
+                 seed: int | None = None, interpret: str | None = None, markers: bool | None = None,
+                 size_limit: int | None = None):
+        settings = model.settings_dict
+        self.model = model
+        self.title = _title(model)
+        self.steps = int(steps if steps is not None else settings.get("steps", _block_steps(model)))
+        if self.steps < 0:
+            raise UsageError(f"the number of steps must be 0 or more, not {self.steps}")
+        if beats is not None and not (math.isfinite(beats) and beats > 0):
+            raise UsageError(f"--beats must be a positive number of beats, not {beats}")
+        self.limit_beats = beats if beats is not None else settings.get("beats")
+        self.interpret = interpret or model.interpret
+        if self.interpret not in INTERPRET_MODES:
+            raise UsageError(f"interpretation mode must be one of {', '.join(INTERPRET_MODES)}, not {self.interpret!r}")
+        step_beats = settings.get("step_beats", 0.0)
+        self.step_beats = float(step_beats) if step_beats and step_beats > 0 else None
+        if markers is None:
+            markers = bool(settings["markers"]) if "markers" in settings else self.steps <= MARKER_STEPS
+        self.markers = markers
+        self.bpm = float(settings.get("bpm", DEFAULT_BPM))
+        if not 3.6 <= self.bpm <= 1000:
+            raise UsageError(f"{model.name}: set bpm = {self.bpm:g} is outside 3.6..1000")
+        self.meter = model.meter or (4, 4)
+        self.seed = seed
+        self.size_limit = size_limit
+        self.on_step: Callable[[int], None] | None = None  # told each derivation step as it is played
+        specs = model.players or (PlayerSpec(_default_player_name(model)),)
+        locate = _locator(model)
+        self._voices: list[_Voice] = []
+        used = {s.channel for s in specs if s.channel is not None}
+        free = (c for c in range(1, 17) if c != DRUM_CHANNEL and c not in used)
+        for s in specs:
+            channel = s.channel if s.channel is not None else next(free, 1)
+            player = Player(s.name, channel=channel, program=s.program or 0, transpose=s.transpose,
+                            velocity=s.velocity, aliases=model.system(s.system).equivalents, file=model.name,
+                            locate=locate)
+            self._voices.append(_Voice(s, player, s.system))
+        self._systems: dict[str | None, _System] = {}
+        for v in self._voices:
+            if v.system not in self._systems:
+                sub = model.system(v.system)
+                own = seed if seed is not None else (sub.seed if sub.seed is not None else DEFAULT_SEED)
+                self._systems[v.system] = _System(sub, sub.compiled(size_limit), own)
+        self.reset()
+
+    # ---- the Development protocol
+    def reset(self) -> None:
+        for s in self._systems.values():
+            s.compiled.env.rng = random.Random(s.seed)
+            s.compiled.env.seed = s.seed
+            s.word = None
+        for v in self._voices:
+            v.player.reset()
+        self._step = 0  # next derivation step to play
+        self._start = 0.0  # where it starts
+        self._buffer: list[Event] = []
+        self._head = 0  # buffer[:head] has been handed out
+        self._now = 0.0
+        self._done = False
+        self._initial()
+
+    def advance(self, t_beats: float) -> list[Event]:
+        while not self._done and self._start < t_beats:
+            self._play_step()
+        buf, i = self._buffer, self._head
+        n = len(buf)
+        j = i
+        while j < n and buf[j].start_beats < t_beats:
+            j += 1
+        self._head = j
+        self._now = max(self._now, t_beats)
+        if j > 4096 and j == n:  # keep memory flat on long pieces
+            self._buffer, self._head = [], 0
+        return buf[i:j]
+
+    @property
+    def now_beats(self) -> float:
+        return self._now
+
+    @property
+    def end_beats(self) -> float:
+        while not self._done:
+            self._play_step()
+        return self._end
+
+    def players(self) -> tuple[PlayerInfo, ...]:
+        return tuple(v.player.info for v in self._voices)
+
+    def snapshot(self):
+        return {
+            "systems": {k: (s.word, s.compiled.env.rng.getstate()) for k, s in self._systems.items()},
+            "players": [v.player.snapshot() for v in self._voices],
+            "state": (self._step, self._start, list(self._buffer[self._head:]), self._now, self._done,
+                      getattr(self, "_end", None)),
+        }
+
+    def restore(self, snap) -> None:
+        for k, (word, rng_state) in snap["systems"].items():
+            s = self._systems[k]
+            s.word = word
+            s.compiled.env.rng.setstate(rng_state)
+        for v, ps in zip(self._voices, snap["players"], strict=True):
+            v.player.restore(ps)
+        self._step, self._start, buffer, self._now, self._done, end = snap["state"]
+        self._buffer, self._head = list(buffer), 0
+        if end is not None:
+            self._end = end
+
+    # ---- extras
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        out = list(self.model.warnings)
+        for v in self._voices:
+            out.extend(v.player.warnings)
+            if v.player.suppressed_warnings:
+                out.append(Diagnostic(f"{v.player.suppressed_warnings} more warnings for player "
+                                      f"'{v.player.name}' not shown", self.model.name, severity="warning"))
+        return out
+
+    @property
+    def steps_played(self) -> int:
+        return self._step
+
+    # ---- inside
+    def _initial(self) -> None:
+        out: list[Event] = [Tempo(0.0, self.bpm), TimeSignature(0.0, *self.meter)]
+        for v in self._voices:
+            s = v.spec
+            out.extend(v.player.initial_events(volume=s.volume, pan=s.pan, program=s.program is not None))
+        self._buffer.extend(out)
+
+    def _word(self, system: _System, k: int):
+        """mu_k of a system (k is the next step after the one held, or 0)."""
+        if k == 0:
+            system.word = system.compiled.axiom_word()
+        else:
+            system.word = system.compiled.step(system.word, k)
+        return system.word
+
+    def _play_step(self) -> None:
+        k = self._step
+        last = self.steps
+        if k > last or (self.limit_beats is not None and self._start >= self.limit_beats):
+            self._finish()
+            return
+        if self.interpret == "final":
+            for s in self._systems.values():
+                for i in range(k, last + 1):
+                    self._word(s, i)
+            k = last
+        else:
+            for s in self._systems.values():
+                self._word(s, k)
+        if self.on_step is not None:
+            self.on_step(k)
+        start = self._start
+        events: list[Event] = []
+        ends = [start]
+        for v in self._voices:
+            v.player.source = f"step {k}"
+            ev, end = v.player.play_word(self._systems[v.system].word, start, step=k)
+            events.extend(ev)
+            ends.append(end)
+        length = self.step_beats if self.step_beats is not None else max(ends) - start
+        stop = start + length
+        if self.step_beats is not None:
+            events = _cut(events, stop)
+            for v in self._voices:
+                v.player.now_beats = stop
+        if self.limit_beats is not None:
+            events = _cut(events, self.limit_beats)
+        if self.markers and length > 0:
+            events.insert(0, Marker(start, f"step {k}", "section"))
+        events.sort(key=_start_of)
+        self._buffer.extend(events)
+        self._step = k + 1
+        self._start = stop
+        if self._step > last:
+            self._finish()
+
+    def _finish(self) -> None:
+        if self._done:
+            return
+        self._done = True
+        end = self._start
+        if self.limit_beats is not None:
+            end = min(end, self.limit_beats)
+        self._end = end
+
+
+def _cut(events: list[Event], stop: float) -> list[Event]:
+    """Events starting before ``stop``; notes that would sound past it end there."""
+    out = []
+    for e in events:
+        if e.start_beats >= stop - _EPS:
+            continue
+        if isinstance(e, Note) and e.end_beats > stop + _EPS:
+            e = replace(e, duration_beats=stop - e.start_beats)
+        out.append(e)
+    return out
+
+
+def _start_of(e: Event) -> float:
+    return e.start_beats
+
+
+def _title(model: LSystem) -> str:
+    if model.name.startswith("<"):
+        return "Untitled"
+    return Path(model.name).stem.replace("_", " ")
+
+
+def _default_player_name(model: LSystem) -> str:
+    return "player"
+
+
+def _block_steps(model: LSystem) -> float:
+    values = [m.settings_dict.get("steps") for _n, m in model.systems]
+    values = [v for v in values if v is not None]
+    return max(values) if values else 1
+
+
+register_development(LSystem, LSystemComposition)
