@@ -1,0 +1,292 @@
+"""The open document: its text, its latest valid model, undo/redo, atomic save, recent files, autosave.
+
+The text is the truth a file holds; every change to it — typing, a tree edit, a players-panel edit —
+is one command on a QUndoStack holding the old and new text, so undo is the same for all of them. A
+tree edit produces a new immutable model; the language printer turns it into the new text. Unsaved
+work is autosaved (off the GUI thread) into the settings folder's ``recovery/`` and offered back by
+the next start if this process dies before saving.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+from PySide6.QtCore import QObject, QTimer, Signal
+from PySide6.QtGui import QUndoCommand, QUndoStack
+
+from lsys_studio.export.atomic import atomic_write
+
+from .settings import Settings
+
+__all__ = ["Document", "Recovery", "RecoveredEdit", "kind_of", "model_text", "PRODUCT"]
+
+PRODUCT = "LSys Studio"
+_TYPING = 1  # merge id: consecutive keystrokes are one undo step
+
+
+def kind_of(path: str | Path | None) -> str:
+    """``"cell"`` for ``.cell`` files, else ``"lsys"``."""
+    return "cell" if path is not None and str(path).endswith(".cell") else "lsys"
+
+
+def model_text(model) -> str:
+    """The program text of a model, through its language's printer."""
+    printer = getattr(model, "to_text", None)
+    if printer is not None:
+        return printer()
+    from lsys_studio.lang import cell  # the .cell printer
+
+    return cell.print_cell(model)
+
+
+class _TextChange(QUndoCommand):
+    def __init__(self, doc: Document, old: str, new: str, label: str, merge: bool, model=None) -> None:
+        super().__init__(label)
+        self.doc, self.old, self.new, self.merge, self.model = doc, old, new, merge, model
+
+    def id(self) -> int:  # noqa: A003 - Qt's name
+        return _TYPING if self.merge else -1
+
+    def mergeWith(self, other: QUndoCommand) -> bool:  # noqa: N802 - Qt's name
+        if not (isinstance(other, _TextChange) and other.merge and other.old == self.new):
+            return False
+        self.new, self.model = other.new, other.model
+        return True
+
+    def redo(self) -> None:
+        self.doc._set_text(self.new, self.model)
+
+    def undo(self) -> None:
+        self.doc._set_text(self.old, None)
+
+
+class Document(QObject):
+    """One program being edited. Signals carry the new value; ``model`` is None until a text parses."""
+
+    textChanged = Signal(str)
+    modelChanged = Signal(object)
+    diagnosticsChanged = Signal(list)
+    pathChanged = Signal(object)
+    dirtyChanged = Signal(bool)
+
+    def __init__(self, settings: Settings, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self.settings = settings
+        self.path: Path | None = None
+        self.kind = "lsys"
+        self.text = ""
+        self.model = None
+        self.diagnostics: list = []
+        self.generation = 0  # counts text changes, so a stale parse result is recognised
+        self.undo_stack = QUndoStack(self)
+        self.undo_stack.cleanChanged.connect(lambda clean: self.dirtyChanged.emit(not clean))
+        self.recovery = Recovery(settings.recovery_folder)
+        self._autosave = QTimer(self, singleShot=True)
+        self._autosave.timeout.connect(self.autosave_now)
+        self.undo_stack.indexChanged.connect(self._schedule_autosave)
+
+    # ---- naming
+    @property
+    def display_name(self) -> str:
+        return self.path.name if self.path is not None else f"untitled.{self.kind}"
+
+    @property
+    def title(self) -> str:
+        """Window title with Qt's modified placeholder: ``LSys Studio — sonata.cell[*]``."""
+        return f"{PRODUCT} — {self.display_name}[*]"
+
+    @property
+    def dirty(self) -> bool:
+        return not self.undo_stack.isClean()
+
+    # ---- loading and saving
+    def new(self, kind: str = "lsys", text: str = "") -> None:
+        self.path, self.kind = None, kind
+        self._reset(text)
+
+    def open(self, path: str | Path) -> None:
+        """Read ``path`` (raises OSError/UnicodeDecodeError with the file named)."""
+        path = Path(path).resolve()
+        text = path.read_text(encoding="utf-8")
+        self.path, self.kind = path, kind_of(path)
+        self.settings.add_recent(path)
+        self.settings.last_folder = str(path.parent)
+        self._reset(text)
+
+    def restore(self, edit: RecoveredEdit) -> None:
+        """Take back autosaved work: the saved file (if any) is the clean state, the edit is an undoable change."""
+        path = Path(edit.path) if edit.path else None
+        base = ""
+        if path is not None and path.is_file():
+            base = path.read_text(encoding="utf-8")
+        self.path, self.kind = path, edit.kind
+        self._reset(base)
+        if edit.text != base:
+            self.set_text(edit.text, "Recovered edit", merge=False)
+        self.recovery.discard(edit)
+
+    def save(self) -> Path:
+        if self.path is None:
+            raise ValueError("this document has no file yet: use save_as")
+        return self.save_as(self.path)
+
+    def save_as(self, path: str | Path) -> Path:
+        """Write atomically (a half-written file never replaces the old one) and mark clean."""
+        path = Path(path).resolve()
+        with atomic_write(path, "w", encoding="utf-8") as f:
+            f.write(self.text)
+        if path != self.path:
+            self.path, self.kind = path, kind_of(path)
+            self.pathChanged.emit(path)
+        self.settings.add_recent(path)
+        self.undo_stack.setClean()
+        self.recovery.clear()
+        return path
+
+    def close(self) -> None:
+        """Forget the recovery file (the user chose what to do with unsaved work)."""
+        self._autosave.stop()
+        self.recovery.clear()
+
+    # ---- edits
+    def set_text(self, text: str, label: str = "Typing", merge: bool = True) -> None:
+        """Replace the whole text as one undoable step (consecutive typing merges into one)."""
+        if text != self.text:
+            self.undo_stack.push(_TextChange(self, self.text, text, label, merge))
+
+    def apply_model(self, model, label: str) -> None:
+        """An edit made on the model (tree, players panel): printed to text, pushed as one undo step."""
+        text = model_text(model)
+        if text != self.text:
+            self.undo_stack.push(_TextChange(self, self.text, text, label, False, model))
+
+    def set_parsed(self, generation: int, model, diagnostics: list) -> bool:
+        """A parse of the text of ``generation`` finished; ignored (False) if the text changed since."""
+        if generation != self.generation:
+            return False
+        self.diagnostics = list(diagnostics)
+        self.diagnosticsChanged.emit(self.diagnostics)
+        if model is not None:
+            self.model = model
+            self.modelChanged.emit(model)
+        return True
+
+    # ---- autosave
+    def autosave_now(self) -> None:
+        if self.dirty:
+            self.recovery.write(self.path, self.kind, self.text)
+        else:
+            self.recovery.clear()
+
+    def _schedule_autosave(self, _index: int = 0) -> None:
+        self._autosave.start(int(max(0.1, self.settings.autosave_seconds) * 1000))
+
+    # ---- inside
+    def _reset(self, text: str) -> None:
+        self.undo_stack.clear()
+        self.model, self.diagnostics = None, []
+        self._set_text(text, None)
+        self.undo_stack.setClean()
+        self.pathChanged.emit(self.path)
+        self.dirtyChanged.emit(False)
+
+    def _set_text(self, text: str, model) -> None:
+        self.text = text
+        self.generation += 1
+        self.textChanged.emit(text)
+        if model is not None:  # a model edit: its model is valid at once (a parse will refresh positions)
+            self.model = model
+            self.modelChanged.emit(model)
+
+
+@dataclass(frozen=True)
+class RecoveredEdit:
+    """Unsaved work found in the recovery folder: the document's file (or None) and its text."""
+
+    file: Path  # the recovery file itself
+    path: str | None
+    kind: str
+    text: str
+    saved_at: float
+    pid: int
+
+    @property
+    def name(self) -> str:
+        return Path(self.path).name if self.path else f"untitled.{self.kind}"
+
+
+class Recovery:
+    """One JSON file per running document in ``folder``; written off the GUI thread, atomically."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.file = folder / f"{os.getpid()}-{uuid.uuid4().hex[:8]}.json"
+        self._lock = threading.Lock()
+        self._latest: dict | None = None
+        self._thread: threading.Thread | None = None
+
+    def write(self, path: Path | None, kind: str, text: str) -> None:
+        entry = {"path": str(path) if path else None, "kind": kind, "text": text, "saved_at": time.time(),
+                 "pid": os.getpid()}
+        with self._lock:
+            self._latest = entry
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._drain, name="autosave", daemon=True)
+                self._thread.start()
+
+    def wait(self, timeout: float = 5.0) -> None:
+        """Block until pending autosaves are on disk (tests, exit)."""
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout)
+
+    def _drain(self) -> None:
+        while True:
+            with self._lock:
+                entry, self._latest = self._latest, None
+            if entry is None:
+                return
+            self.folder.mkdir(parents=True, exist_ok=True)
+            with atomic_write(self.file, "w", encoding="utf-8") as f:
+                json.dump(entry, f)
+
+    def clear(self) -> None:
+        self.wait()
+        self.file.unlink(missing_ok=True)
+
+    def pending(self) -> list[RecoveredEdit]:
+        """Edits left by processes that are no longer running, newest first."""
+        out = []
+        for file in sorted(self.folder.glob("*.json")) if self.folder.is_dir() else ():
+            try:
+                data = json.loads(file.read_text(encoding="utf-8"))
+                edit = RecoveredEdit(file, data.get("path"), data.get("kind", "lsys"), str(data["text"]),
+                                     float(data.get("saved_at", 0)), int(data.get("pid", 0)))
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+            if file == self.file or _alive(edit.pid):
+                continue
+            out.append(edit)
+        return sorted(out, key=lambda e: -e.saved_at)
+
+    @staticmethod
+    def discard(edit: RecoveredEdit) -> None:
+        edit.file.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid <= 0 or pid == os.getpid():
+        return pid == os.getpid()
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -1,0 +1,255 @@
+"""The piano roll: each player's notes in its own colour, section bands, a following playhead, and
+controller lanes (volume, filter, pitch bend) plotted against time as the thesis's Figure 11-8 does.
+
+Drawn with pyqtgraph (zoom with the wheel, pan by dragging; the lanes share the time axis). Clicking a
+note shows what made it (its ``source``: the production or cell) and emits ``noteClicked``.
+:func:`render_png` draws the same widget off screen for ``lsys-studio render --pianoroll out.png``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QColor
+from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+
+from lsys_studio.music.events import ControlChange, Marker, Note, Performance, PitchBend
+from lsys_studio.music.theory import midi_to_name
+from lsys_studio.timing.tempo import format_bbt
+
+__all__ = ["PianoRoll", "render_png", "player_color", "LANES", "PLAYER_COLORS"]
+
+#: One colour per player, in order of appearance (colour-blind-safe palette, then repeats).
+PLAYER_COLORS = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#56b4e9", "#8c6d31", "#7f3c8d")
+#: Controller lanes: title, controllers plotted (CC numbers, or "bend"), value range.
+LANES = (
+    ("volume", (7, 11), (0, 127)),
+    ("filter", (74, 71), (0, 127)),
+    ("pitch bend", ("bend",), (-8192, 8191)),
+)
+_SECTION_BRUSHES = ("#eef3fb", "#fbf3e6")
+pg.setConfigOptions(antialias=False, background="w", foreground="#333333")
+
+
+def player_color(index: int) -> QColor:
+    return QColor(PLAYER_COLORS[index % len(PLAYER_COLORS)])
+
+
+class PianoRoll(QWidget):
+    """Notes (beats against pitch) above controller lanes; ``set_performance``, ``set_position``."""
+
+    noteClicked = Signal(object)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.performance = Performance()
+        self.follow = True
+        self.position_beats = 0.0
+        self.selected: Note | None = None
+        self._notes: list[tuple[str, np.ndarray, list[Note]]] = []  # player, [start, end, pitch] rows, notes
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(2)
+        self.view = pg.GraphicsLayoutWidget()
+        layout.addWidget(self.view, 1)
+        self.info = QLabel("Click a note to see what made it.")
+        self.info.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        layout.addWidget(self.info)
+
+        self.notes_plot = self.view.addPlot(row=0, col=0)
+        self.notes_plot.setLabel("left", "pitch")
+        self.notes_plot.showGrid(x=True, y=False, alpha=0.25)
+        self.notes_plot.setMouseEnabled(x=True, y=True)
+        self.notes_plot.getViewBox().setLimits(yMin=-1, yMax=129, xMin=-4)
+        self.notes_plot.getAxis("left").setTicks([[(p, midi_to_name(p)) for p in range(0, 128, 12)],
+                                                 [(p, midi_to_name(p)) for p in range(128) if p % 12]])
+        self.legend = self.notes_plot.addLegend(offset=(-10, 24), labelTextSize="9pt")
+        self.lanes: dict[str, pg.PlotItem] = {}
+        for row, (title, _ccs, (low, high)) in enumerate(LANES, start=1):
+            lane = self.view.addPlot(row=row, col=0)
+            lane.setLabel("left", title)
+            lane.setXLink(self.notes_plot)
+            lane.setMouseEnabled(x=True, y=False)
+            lane.setYRange(low, high, padding=0.05)
+            lane.hideButtons()
+            lane.getAxis("left").setWidth(56)
+            self.lanes[title] = lane
+        self.notes_plot.getAxis("left").setWidth(56)
+        self.lanes[LANES[-1][0]].setLabel("bottom", "beats")
+        layout_ = self.view.ci.layout
+        layout_.setRowStretchFactor(0, 5)
+        for row in range(1, len(LANES) + 1):
+            layout_.setRowStretchFactor(row, 1)
+        self.playheads = [pg.InfiniteLine(0, angle=90, pen=pg.mkPen("#d32f2f", width=2))
+                          for _ in range(1 + len(LANES))]
+        for plot, line in zip([self.notes_plot, *self.lanes.values()], self.playheads, strict=True):
+            line.setZValue(50)
+            plot.addItem(line, ignoreBounds=True)
+        self._items: list = []
+        self.notes_plot.scene().sigMouseClicked.connect(self._clicked)
+
+    # ---- content
+    def set_performance(self, performance: Performance) -> None:
+        """Show ``performance``: notes by player, section bands, controller curves."""
+        self.performance = performance
+        for plot in (self.notes_plot, *self.lanes.values()):
+            for item in [i for i in self._items if i.getViewBox() is plot.getViewBox()]:
+                plot.removeItem(item)
+        self._items = []
+        self.legend.clear()
+        self._notes = []
+        end = max(performance.end_beats, 1.0)
+        names = performance.player_names()
+        by_player = performance.by_player()
+        self._draw_sections(performance, end)
+        low, high = 127, 0
+        for index, name in enumerate(names):
+            notes = [e for e in by_player.get(name, ()) if isinstance(e, Note)]
+            color = player_color(index)
+            if notes:
+                rows = np.array([(n.start_beats, n.end_beats, n.pitch) for n in notes], dtype=float)
+                low, high = min(low, int(rows[:, 2].min())), max(high, int(rows[:, 2].max()))
+                bars = pg.BarGraphItem(x0=rows[:, 0], width=rows[:, 1] - rows[:, 0], y0=rows[:, 2] - 0.42,
+                                       height=0.84, brush=color, pen=pg.mkPen(color.darker(150), width=1))
+                bars.setZValue(10)
+                self._add(self.notes_plot, bars)
+                self.legend.addItem(bars, f"{name} (ch {performance.player_info(name).channel})")
+                self._notes.append((name, rows, notes))
+            self._draw_controllers(index, by_player.get(name, ()), end)
+        if high < low:
+            low, high = 60, 72
+        self.notes_plot.setYRange(low - 3, high + 3, padding=0)
+        for label, (start, _text) in zip(self._section_labels, self.sections, strict=True):
+            label.setPos(start, high + 3)
+        for title, plot in self.lanes.items():
+            if not any(i.getViewBox() is plot.getViewBox() for i in self._items):
+                note = pg.TextItem(f"no {title} changes", color="#9e9e9e", anchor=(0, 0.5))
+                low_v, high_v = next(r for t, _c, r in LANES if t == title)
+                note.setPos(0, (low_v + high_v) / 2)
+                self._add(plot, note)
+        self.notes_plot.setXRange(0, min(end, 64.0), padding=0.02)
+        self.set_position(self.position_beats)
+
+    def _add(self, plot: pg.PlotItem, item) -> None:
+        plot.addItem(item)
+        self._items.append(item)
+
+    def _draw_sections(self, performance: Performance, end: float) -> None:
+        sections = [e for e in performance.events if isinstance(e, Marker) and e.kind == "section"]
+        self._section_labels = []
+        self.sections: list[tuple[float, str]] = []
+        for i, m in enumerate(sections):
+            stop = sections[i + 1].start_beats if i + 1 < len(sections) else end
+            if stop <= m.start_beats:
+                continue
+            band = pg.LinearRegionItem((m.start_beats, stop), movable=False,
+                                       brush=pg.mkBrush(_SECTION_BRUSHES[i % 2]), pen=pg.mkPen(None))
+            band.setZValue(-10)
+            self._add(self.notes_plot, band)
+            label = pg.TextItem(m.text, color="#555555", anchor=(0, 0))
+            label.setZValue(-5)
+            self._add(self.notes_plot, label)
+            self._section_labels.append(label)
+            self.sections.append((m.start_beats, m.text))
+
+    def _draw_controllers(self, index: int, events, end: float) -> None:
+        color = player_color(index)
+        for title, ccs, _range in LANES:
+            for k, cc in enumerate(ccs):
+                if cc == "bend":
+                    points = [(e.start_beats, e.value) for e in events if isinstance(e, PitchBend)]
+                else:
+                    points = [(e.start_beats, e.value) for e in events
+                              if isinstance(e, ControlChange) and e.controller == cc]
+                if not points:
+                    continue
+                xs = np.array([p[0] for p in points] + [max(end, points[-1][0])], dtype=float)
+                ys = np.array([p[1] for p in points], dtype=float)
+                pen = pg.mkPen(color, width=2, style=Qt.PenStyle.SolidLine if k == 0 else Qt.PenStyle.DashLine)
+                curve = pg.PlotDataItem(xs, ys, stepMode="center", pen=pen)
+                self._add(self.lanes[title], curve)
+
+    # ---- playhead
+    def set_position(self, beats: float) -> None:
+        """Move the playhead; with ``follow`` on, scroll so it stays in view."""
+        self.position_beats = float(beats)
+        for line in self.playheads:
+            line.setValue(self.position_beats)
+        if self.follow:
+            (x0, x1), _ = self.notes_plot.getViewBox().viewRange()
+            width = x1 - x0
+            if not (x0 <= self.position_beats <= x0 + 0.9 * width):
+                start = max(-0.02 * width, self.position_beats - 0.1 * width)
+                self.notes_plot.setXRange(start, start + width, padding=0)
+
+    def visible_beats(self) -> tuple[float, float]:
+        (x0, x1), _ = self.notes_plot.getViewBox().viewRange()
+        return x0, x1
+
+    # ---- picking
+    def note_at(self, beats: float, pitch: float) -> Note | None:
+        """The note drawn at (``beats``, ``pitch``), the latest-starting one if several overlap."""
+        best = None
+        for _name, rows, notes in self._notes:
+            hit = np.nonzero((rows[:, 0] <= beats) & (beats < rows[:, 1]) & (np.abs(rows[:, 2] - pitch) <= 0.5))[0]
+            if hit.size:
+                note = notes[int(hit[-1])]
+                if best is None or note.start_beats >= best.start_beats:
+                    best = note
+        return best
+
+    def select(self, note: Note | None) -> None:
+        self.selected = note
+        if note is None:
+            self.info.setText("Click a note to see what made it.")
+            return
+        where = format_bbt(note.start_beats)
+        made = note.source or "unknown"
+        self.info.setText(f"{midi_to_name(note.pitch)} (MIDI {note.pitch}) · player {note.player or '-'} · "
+                          f"ch {note.channel} · at {where} · {note.duration_beats:g} beats · "
+                          f"velocity {note.velocity} · made by: {made}")
+        self.noteClicked.emit(note)
+
+    def _clicked(self, event) -> None:
+        vb = self.notes_plot.getViewBox()
+        if not vb.sceneBoundingRect().contains(event.scenePos()):
+            return
+        p = vb.mapSceneToView(event.scenePos())
+        note = self.note_at(p.x(), p.y())
+        if note is not None:
+            self.select(note)
+
+
+def render_png(performance: Performance, path: str | os.PathLike, width: int = 1600, height: int = 900) -> Path:
+    """Draw ``performance`` as a piano roll into a PNG file, without a screen if there is none."""
+    from PySide6.QtWidgets import QApplication
+
+    from lsys_studio.export.atomic import atomic_path
+
+    app = QApplication.instance()
+    if app is None:
+        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+        app = QApplication(["lsys-studio"])
+    roll = PianoRoll()
+    roll.setAttribute(Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+    roll.resize(width, height)
+    roll.info.setText(f"{performance.title or 'LSys Studio'} · {len(performance.notes())} notes · "
+                      f"{performance.end_beats:g} beats")
+    roll.show()
+    roll.follow = False
+    roll.set_performance(performance)
+    roll.notes_plot.setXRange(0, max(performance.end_beats, 1.0), padding=0.01)
+    app.processEvents()
+    image = roll.grab().toImage()
+    roll.close()
+    roll.deleteLater()
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        if not image.save(tmp, "PNG"):
+            raise OSError(f"cannot write {target}")
+    return target
