@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from ..errors import Diagnostic, SourceError
+from . import development_syntax as dev
+from .development_syntax import TimedPattern
 from .expr import Expr, args_children, check_expr, fold_constant, fold_constant_parts, from_tree, is_constant
 from .model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
 from .source import Source, preprocess
@@ -150,6 +153,17 @@ class _Builder:
         self.base_settings: dict[str, float] = {}
         self.base_seed: int | None = None
         self.block: Token | None = None
+        self.formals: tuple[str, ...] = ()  # an 'lsystem B(x) { }' block's parameters (development_syntax)
+
+    def block_builder(self, name_tok: Token, settings: dict[str, float], seed: int | None) -> _Builder:
+        """A builder for the body of ``lsystem NAME { ... }``: it sees the file's modules, settings and seed."""
+        sub = _Builder(self.src)
+        sub.declared = list(self.declared)
+        sub.warnings = self.warnings
+        sub.base_settings = dict(settings)
+        sub.base_seed = seed
+        sub.block = name_tok
+        return sub
 
     # ---- words
     def _pos(self, node) -> tuple[int, int]:
@@ -204,16 +218,21 @@ class _Builder:
                 continue
             if isinstance(node, Token):  # group parentheses
                 if node.type.endswith("LPAR"):
-                    if pattern:
-                        raise self.src.error("chords '( ... )' cannot be used in a predecessor here",
-                                             node.line, node.column)
-                    out.append(ModuleTemplate("(", None, node.line, node.column))
+                    out.append((Pattern if pattern else ModuleTemplate)("(", None, node.line, node.column))
                 elif node.type.endswith("RPAR"):
-                    out.append(ModuleTemplate(")", None, node.line, node.column))
+                    out.append((Pattern if pattern else ModuleTemplate)(")", None, node.line, node.column))
                 continue
             kind = node.data
             if kind == "group":
                 stack.append(iter(node.children))
+                continue
+            if kind == "timed":  # (A(x), age): thesis 8.2
+                inner = self.word(Tree("word", [node.children[1]]), pattern=pattern)
+                if len(inner) != 1:
+                    raise self.src.error("a timed module '(A, age)' holds one module before its age",
+                                         inner[1].line, inner[1].column)
+                age = from_tree(node.children[3])
+                out.append(TimedPattern(inner[0], age) if pattern else replace(inner[0], age=age))
                 continue
             if kind == "run":
                 tok = node.children[0]
@@ -274,6 +293,9 @@ class _Builder:
                 self.declared.extend(str(t) for t in st.children if isinstance(t, Token) and t.type.endswith("NAME"))
             elif st.data == "equiv_stmt":
                 self.declared.extend(str(t) for t in st.children if t.type == "RUN" and len(str(t)) > 1)
+        self.declared.extend(n for n in dev.block_names(stmts) if len(n) > 1)
+        development = []
+        blocks: list[tuple[str, LSystem]] = []
         axiom: list[ModuleTemplate] | None = None
         axiom_pos = None
         productions: list[Production] = []
@@ -292,8 +314,9 @@ class _Builder:
                 axiom_pos = (st.meta.line, st.meta.column)
                 for m in axiom:
                     for a in m.args or ():
-                        check_expr(a, self.src, settings, " in an axiom")
+                        check_expr(a, self.src, dict.fromkeys([*settings, *self.formals]), " in an axiom")
                         fold_constant_parts(a, self.src)
+                dev.check_timed_successor(self, axiom, dict.fromkeys([*settings, *self.formals]))
             elif kind == "seed_stmt":
                 e = from_tree(st.children[0])
                 check_expr(e, self.src, {}, "")
@@ -317,7 +340,15 @@ class _Builder:
                 settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}")
             elif kind == "production":
                 productions.append(self.production(st, settings))
+            elif kind == "devfn_stmt":
+                development.append(dev.development_function(self, st, settings))
+            elif kind == "lsystem_args_stmt":
+                blocks.append(dev.parametrised_block(self, st, settings, seed))
         composition = _composition(self, stmts, settings, seed)
+        for name, block in blocks:
+            if name in dict(composition["systems"]):
+                raise self.src.error(f"a second lsystem named '{name}'", block.axiom[0].line if block.axiom else 1, 1)
+        composition["systems"] = composition["systems"] + tuple(blocks)
         if axiom is None and self.block is not None:
             raise self.src.error(f"lsystem '{self.block}' has no axiom: add a line like 'axiom: C;' inside its "
                                  f"braces", self.block.line, self.block.column, len(self.block))
@@ -326,11 +357,16 @@ class _Builder:
             raise self.src.error("the program has no axiom: add a line like 'axiom: F;'", len(lines),
                                  len(lines[-1]) + 1, expanded=False)
         self._check_weights(productions)
-        return LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),
-                       declared=tuple(dict.fromkeys(self.declared)),
-                       equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
-                       settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
-                       warnings=tuple(self.warnings), source_text=self.src.text, **composition)
+        dev.check_terminal_ages(self, productions)
+        dev.check_music_context(self, productions, equiv)
+        model = LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),
+                        declared=tuple(dict.fromkeys(self.declared)),
+                        equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
+                        settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
+                        warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),
+                        **composition)
+        dev.check_development_functions(self, model)
+        return dev.link_subsystems(self, model) if self.block is None else model
 
     def production(self, st: Tree, settings: dict[str, float]) -> Production:
         pred, cond_tree, _arrow, succ_tree, weight_tree, _semi = st.children
@@ -346,11 +382,14 @@ class _Builder:
             strict_w, right = parts
         else:
             left, strict_w, right = parts
-        if len(strict_w) != 1:
-            extra = strict_w[1]
-            raise self.src.error("the predecessor must be one module; write context with '<' (left) and '>' "
-                                 "(right), e.g. 'A > B -> C'", extra.line, extra.column)
-        strict = strict_w[0]
+        left = dev.plain_context(self, left, "left")
+        right = dev.plain_context(self, right, "right")
+        if pred.data != "pred_plain":
+            strict_w = dev.plain_context(self, strict_w, "strict") if len(strict_w) != 1 else strict_w
+        strict, chord, before, terminal = dev.music_predecessor(self, strict_w, settings)
+        if (left or right) and (before or chord):
+            raise self.src.error("a predecessor matches either the word around it ('<' '>') or the music "
+                                 "played ('|' and chords), not both", strict.line, strict.column)
         seen: dict[str, Pattern] = {}
         for p in (*left, strict, *right):
             for name in p.params or ():
@@ -358,7 +397,7 @@ class _Builder:
                     raise self.src.error(f"formal parameter '{name}' appears twice in this predecessor",
                                          p.line, p.column)
                 seen[name] = p
-        names = dict.fromkeys([*settings, *seen])
+        names = dict.fromkeys([*settings, *self.formals, *seen])
         condition = None
         if cond_tree is not None:
             condition = from_tree(cond_tree)
@@ -369,6 +408,7 @@ class _Builder:
             for a in m.args or ():
                 check_expr(a, self.src, names, " in this production")
                 fold_constant_parts(a, self.src)
+        dev.check_timed_successor(self, successor, names)
         weight = None
         if weight_tree is not None:
             we = from_tree(weight_tree)
@@ -379,7 +419,8 @@ class _Builder:
             if not (0 < weight <= 1):
                 raise self.src.error(f"a production weight must be in (0, 1], not {weight:g}", we.line, we.column)
         return Production(strict=strict, successor=tuple(successor), left=tuple(left), right=tuple(right),
-                          condition=condition, weight=weight, line=st.meta.line, column=st.meta.column)
+                          condition=condition, weight=weight, line=st.meta.line, column=st.meta.column,
+                          terminal_age=terminal, before=before, chord=chord)
 
     def _check_weights(self, productions: list[Production]) -> None:
         groups: dict[tuple, list[Production]] = {}

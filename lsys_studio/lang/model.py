@@ -13,8 +13,8 @@ from pathlib import Path
 from ..errors import Diagnostic
 from .expr import Expr, expr_text
 
-__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "RESOLVE_STRATEGIES",
-           "INTERPRET_MODES", "module_text"]
+__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "DevelopmentFunction",
+           "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
 
 RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
 #: How a composition plays its derivation: every word in turn (the concatenation of 11.5.2) or the last.
@@ -29,6 +29,7 @@ class ModuleTemplate:
     args: tuple[Expr, ...] | None = None  # None: written without parentheses
     line: int = 0
     column: int = 0
+    age: Expr | None = None  # timed module (thesis 8.2): the birth-age expression of ``(A(x), age)``
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +48,13 @@ class Pattern:
 
 @dataclass(frozen=True, slots=True)
 class Production:
-    """``left < strict > right : condition -> successor : weight``."""
+    """``left < strict > right : condition -> successor : weight``.
+
+    Timed (thesis 8.2): ``terminal_age`` is the beta of ``(A(i), beta) -> ...``. Musical context (11.6.3):
+    ``before`` holds what must have been played just before, oldest first, one tuple of patterns per
+    sounding event (a note, or a chord's notes); a non-empty ``chord`` makes the predecessor the chord
+    group ``( ... )`` sounding now (``strict`` is then the ``(`` module).
+    """
 
     strict: Pattern
     successor: tuple[ModuleTemplate, ...]
@@ -57,6 +64,14 @@ class Production:
     weight: float | None = None
     line: int = 0
     column: int = 0
+    terminal_age: float | None = None
+    before: tuple[tuple[Pattern, ...], ...] = ()
+    chord: tuple[Pattern, ...] = ()
+
+    @property
+    def is_music_context(self) -> bool:
+        """Matched against what sounds now and what was played before (:mod:`lsys_studio.music.context`)."""
+        return bool(self.before or self.chord)
 
     @property
     def context_length(self) -> int:
@@ -71,12 +86,21 @@ class Production:
 
     def group_key(self) -> tuple:
         """Productions with the same key are alternatives of one stochastic choice."""
-        return (tuple((p.name, p.arity) for p in self.left), (self.strict.name, self.strict.arity),
-                tuple((p.name, p.arity) for p in self.right),
-                expr_text(self.condition) if self.condition is not None else None)
+        key = (tuple((p.name, p.arity) for p in self.left), (self.strict.name, self.strict.arity),
+               tuple((p.name, p.arity) for p in self.right),
+               expr_text(self.condition) if self.condition is not None else None)
+        if self.is_music_context:
+            key += (tuple(tuple(p.name for p in ev) for ev in self.before), tuple(p.name for p in self.chord))
+        return key
 
     def to_text(self) -> str:
         pred = _patterns_text((self.strict,))
+        if self.chord:
+            pred = _event_text(self.chord, True)
+        if self.terminal_age is not None:
+            pred = f"({pred}, {_number_text(self.terminal_age)})"
+        if self.before:
+            pred = " ".join(_event_text(ev, len(ev) > 1) for ev in self.before) + " | " + pred
         if self.left:
             pred = f"{_patterns_text(self.left)} < {pred}"
         if self.right:
@@ -95,9 +119,40 @@ def _patterns_text(patterns) -> str:
     return " ".join(module_text(p.name, list(p.params) if p.params is not None else None) for p in patterns)
 
 
+def _event_text(patterns, chord: bool) -> str:
+    text = _patterns_text(patterns)
+    return f"({text})" if chord else text
+
+
+def _number_text(v: float) -> str:
+    return str(int(v)) if float(v).is_integer() else repr(v)
+
+
 def word_text(templates) -> str:
-    return " ".join(module_text(t.name, [expr_text(a) for a in t.args] if t.args is not None else None)
-                    for t in templates)
+    out = []
+    for t in templates:
+        text = module_text(t.name, [expr_text(a) for a in t.args] if t.args is not None else None)
+        out.append(f"({text}, {expr_text(t.age)})" if t.age is not None else text)
+    return " ".join(out)
+
+
+@dataclass(frozen=True, slots=True)
+class DevelopmentFunction:
+    """``g_A(x, age, T) = expr;`` (thesis 8.2.1, eq. 8.4-8.5): scales module A's parameters for interpretation.
+
+    ``params`` name A's parameters, ``age`` its current age and ``terminal`` its terminal age."""
+
+    symbol: str
+    params: tuple[str, ...]
+    age: str
+    terminal: str
+    expr: Expr
+    line: int = 0
+    column: int = 0
+
+    def to_text(self) -> str:
+        names = ", ".join((*self.params, self.age, self.terminal))
+        return f"g_{self.symbol}({names}) = {expr_text(self.expr)};"
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,6 +206,10 @@ class LSystem:
     players: tuple[PlayerSpec, ...] = ()
     interpret: str = "all"
     meter: tuple[int, int] | None = None
+    # ---- timed and hierarchical L-systems (thesis 8.2, 11.5.5)
+    development: tuple[DevelopmentFunction, ...] = ()
+    formals: tuple[str, ...] = ()  # an 'lsystem B(x, y) { }' block's parameters, bound per instance
+    subsystems: tuple[tuple[str, LSystem], ...] = ()  # blocks this system may instantiate in a successor
 
     def system(self, name: str | None) -> LSystem:
         """The L-system a player names (None: this file's main one)."""
@@ -174,11 +233,44 @@ class LSystem:
     def with_changes(self, **changes) -> LSystem:
         return replace(self, **changes)
 
+    @property
+    def is_timed(self) -> bool:
+        """Some module carries an age (thesis 8.2): develop it in continuous time with :meth:`timed`."""
+        return any(p.terminal_age is not None for p in self.productions) or any(
+            t.age is not None for t in self.axiom) or any(
+            t.age is not None for p in self.productions for t in p.successor)
+
+    @property
+    def has_music_context(self) -> bool:
+        """Some production matches the chord sounding now or what was played before (thesis 11.6.3)."""
+        return any(p.is_music_context for p in self.productions)
+
+    @property
+    def is_hierarchical(self) -> bool:
+        """Some successor or the axiom instantiates a whole L-system (thesis 11.5.5)."""
+        names = {name for name, _ in self.subsystems}
+        return bool(names) and (any(t.name in names for t in self.axiom) or any(
+            t.name in names for p in self.productions for t in p.successor))
+
     # ---- development
     def compiled(self, size_limit: int | None = None):
+        if self.is_hierarchical:
+            from ..develop.hierarchical import compile_hierarchical
+
+            return compile_hierarchical(self, size_limit)
+        if self.has_music_context:
+            from ..music.context import compile_with_context
+
+            return compile_with_context(self, size_limit)
         from ..develop.discrete import compile_lsystem
 
         return compile_lsystem(self, size_limit)
+
+    def timed(self, size_limit: int | None = None):
+        """The timed system (thesis 8.2, 8.5): the word at any time ``t`` and incremental development."""
+        from ..develop.timed import TimedSystem
+
+        return TimedSystem(self, size_limit)
 
     def derive(self, n: int, seed: int | None = None, size_limit: int | None = None):
         """The word mu_n after ``n`` parallel rewriting steps from the axiom."""
@@ -210,11 +302,12 @@ class LSystem:
         if self.axiom or not self.systems:
             out.append(f"axiom: {word_text(self.axiom)};")
         out.extend(p.to_text() for p in self.productions)
+        out.extend(g.to_text() for g in self.development)
         inherited = dict(self.settings)
         for key, block in self.systems:
             own = tuple((k, v) for k, v in block.settings if inherited.get(k, object()) != v)
             body = block.with_changes(settings=own, seed=None if block.seed == self.seed else block.seed).to_text()
-            out.append(f"lsystem {key} {{")
+            out.append(f"lsystem {key}{'(' + ', '.join(block.formals) + ')' if block.formals else ''} {{")
             out.extend(f"    {line}" for line in body.splitlines())
             out.append("}")
         out.extend(p.to_text() for p in self.players)

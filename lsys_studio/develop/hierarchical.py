@@ -1,0 +1,237 @@
+"""Hierarchical L-systems (thesis 11.5.5, Figure 11-3): a successor may hold a whole L-system.
+
+A module in an axiom or successor that names an ``lsystem B(x, ...) { ... }`` block of the file is an
+*instance* of that grammar: it starts at B's axiom, with B's parameters bound to the values written
+(``B(64)``), and from then on develops by B's own productions, independently of the grammar around it,
+at B's own rate (``set rate = 2;`` inside the block: two of B's steps per step of the system holding it;
+``1/2``: one every other step). An instance may itself instantiate blocks, passing them parameters, to
+any depth. No production may rewrite a block's name, so an instance lives as long as the word holding
+it keeps it (copied from step to step).
+
+The word a player hears is the *flattened* word: each instance replaced, in place, by its own current
+word (recursively). Every random draw comes from the top system's generator, and each word carries the
+whole tree of instances (:class:`HierarchicalWord`), so a step depends on the word alone.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+
+from ..errors import GrowthLimitError
+from ..lang.expr import Num
+from ..lang.model import LSystem, ModuleTemplate
+from .word import Alphabet, Word
+
+__all__ = ["HierarchicalLSystem", "HierarchicalWord", "Instance", "compile_hierarchical", "RATE_SETTING"]
+
+RATE_SETTING = "rate"
+_ID = "\x00instance"  # hidden first parameter of an instance module: its id in the holder's table
+
+
+@dataclass(frozen=True, slots=True)
+class Instance:
+    """One running copy of a block: its name, bound parameters, current word and how far it has got."""
+
+    name: str
+    args: tuple[float, ...]
+    word: HierarchicalWord
+    steps: int = 0
+    born_at: int = 0  # the holder's step at which it appeared
+
+
+class HierarchicalWord(Word):
+    """The flattened word, plus ``own`` (the holder's word, instances as id-carrying modules) and
+    ``instances`` (id -> :class:`Instance`)."""
+
+    __slots__ = ("own", "instances", "level_steps")
+
+    def __init__(self, alphabet, codes, params=None, own: Word | None = None, instances=None, level_steps: int = 0):
+        super().__init__(alphabet, codes, params)
+        self.own = own
+        self.instances: dict[int, Instance] = instances or {}
+        self.level_steps = level_steps
+
+
+def _tag(t: ModuleTemplate, names: set[str]) -> ModuleTemplate:
+    if t.name not in names:
+        return t
+    return replace(t, args=(Num(t.line, t.column, -1.0), *(t.args or ())))
+
+
+def _with_ids(model: LSystem, names: set[str]) -> LSystem:
+    """The model with each block module given a hidden first parameter (-1 until it is an instance)."""
+    def pats(ps):
+        return tuple(replace(p, params=(_ID, *(p.params or ()))) if p.name in names else p for p in ps)
+
+    prods = []
+    for p in model.productions:
+        prods.append(replace(p, successor=tuple(_tag(t, names) for t in p.successor), left=pats(p.left),
+                             right=pats(p.right)))
+    return model.with_changes(axiom=tuple(_tag(t, names) for t in model.axiom), productions=tuple(prods),
+                              subsystems=())
+
+
+def _all_names(model: LSystem) -> list[str]:
+    names = [t.name for t in model.axiom]
+    for p in model.productions:
+        names += [q.name for q in (*p.left, p.strict, *p.right, *p.chord)]
+        names += [t.name for t in p.successor]
+    for base, aliases in model.equiv:
+        names += [base, *aliases]
+    return names
+
+
+class _Level:
+    """A grammar ready to run as a holder of instances (the top system, or one bound block)."""
+
+    def __init__(self, model: LSystem, names: set[str], size_limit: int):
+        self.model = model
+        self.engine = _with_ids(model, names).compiled(size_limit)
+        rate = model.settings_dict.get(RATE_SETTING, 1.0)
+        self.rate = float(rate)
+
+
+class HierarchicalLSystem:
+    """Same interface as :class:`~lsys_studio.develop.discrete.CompiledLSystem`: ``axiom_word``, ``step``,
+    ``derivation``, ``derive``, ``env``; words are :class:`HierarchicalWord` (flattened for playing)."""
+
+    def __init__(self, model: LSystem, size_limit: int | None = None):
+        self.model = model
+        self.size_limit = size_limit if size_limit is not None else model.size_limit
+        self.blocks = dict(model.subsystems)
+        self.block_names = set(self.blocks)
+        self.top = _Level(model, self.block_names, self.size_limit)
+        self.env = self.top.engine.env
+        names = ["[", "]", "(", ")", *_all_names(model)]
+        for block in self.blocks.values():
+            names += _all_names(block)
+        self.alphabet = Alphabet([n for n in names if n not in self.block_names])
+        self._levels: dict[tuple[str, tuple[float, ...]], _Level] = {}
+        for name, block in self.blocks.items():
+            rate = block.settings_dict.get(RATE_SETTING, 1.0)
+            if not (math.isfinite(rate) and rate >= 0):
+                from .discrete import _diag
+
+                raise GrowthLimitError(_diag(block, f"lsystem '{name}': rate must be a number >= 0, not {rate:g}"))
+
+    # ---- levels
+    def _level(self, name: str, args: tuple[float, ...]) -> _Level:
+        key = (name, args)
+        level = self._levels.get(key)
+        if level is None:
+            block = self.blocks[name]
+            bound = block.with_changes(settings=(*block.settings, *zip(block.formals, args, strict=True)))
+            level = _Level(bound, self.block_names, self.size_limit)
+            if not bound.has_music_context:  # context engines keep nothing between steps either, but stay apart
+                self._levels[key] = level
+        level.engine.env.rng = self.env.rng
+        level.engine.env.seed = self.env.seed
+        return level
+
+    def _adopt(self, level: _Level, own: Word, instances: dict[int, Instance], at: int) -> Word:
+        """Give every new block module (id -1) in ``own`` an id and start its instance."""
+        if own.params is None:
+            return own
+        params = list(own.params)
+        code = {level.engine.alphabet.code(n) for n in self.block_names if n in level.engine.alphabet}
+        next_id = max(instances, default=-1) + 1
+        changed = False
+        for i, c in enumerate(own.codes):
+            if c in code and params[i] is not None and params[i][0] == -1.0:
+                name = level.engine.alphabet.name(c)
+                args = tuple(params[i][1:])
+                child = self._level(name, args)
+                instances[next_id] = Instance(name, args, self._start(child), 0, at)
+                params[i] = (float(next_id), *args)
+                next_id += 1
+                changed = True
+        return Word(own.alphabet, own.codes, params) if changed else own
+
+    def _start(self, level: _Level) -> HierarchicalWord:
+        own = level.engine.axiom_word()
+        instances: dict[int, Instance] = {}
+        own = self._adopt(level, own, instances, 0)
+        return self._flatten(own, instances, 0)
+
+    def _step_level(self, level: _Level, word: HierarchicalWord, step: int) -> HierarchicalWord:
+        own = level.engine.step(word.own, step)
+        done = word.level_steps + 1
+        instances = dict(word.instances)
+        for key, inst in word.instances.items():
+            instances[key] = self._advance(inst, done)
+        own = self._adopt(level, own, instances, done)
+        live = {int(p[0]) for c, p in zip(own.codes, own.params or (), strict=False)
+                if p is not None and level.engine.alphabet.name(c) in self.block_names}
+        instances = {k: v for k, v in instances.items() if k in live}
+        return self._flatten(own, instances, done)
+
+    def _advance(self, inst: Instance, holder_steps: int) -> Instance:
+        level = self._level(inst.name, inst.args)
+        due = math.floor((holder_steps - inst.born_at) * level.rate + 1e-9)
+        word, steps = inst.word, inst.steps
+        while steps < due:
+            steps += 1
+            word = self._step_level(level, word, steps)
+        return replace(inst, word=word, steps=steps) if steps != inst.steps else inst
+
+    def _flatten(self, own: Word, instances: dict[int, Instance], level_steps: int) -> HierarchicalWord:
+        modules: list = []
+        names = own.alphabet.names
+        params = own.params
+        for i, c in enumerate(own.codes):
+            name = names[ord(c)]
+            p = params[i] if params is not None else None
+            if name in self.block_names and p is not None:
+                modules.extend(instances[int(p[0])].word)
+                if len(modules) > self.size_limit:
+                    from .discrete import _diag
+
+                    raise GrowthLimitError(_diag(self.model, f"the flattened hierarchical word would hold more "
+                                                 f"than {self.size_limit:,} modules"))
+            else:
+                modules.append((name, p))
+        flat = Word.from_modules(self.alphabet, modules)
+        return HierarchicalWord(self.alphabet, flat.codes, flat.params, own, instances, level_steps)
+
+    # ---- the CompiledLSystem interface
+    def axiom_word(self) -> HierarchicalWord:
+        self.top.engine.env.rng = self.env.rng
+        return self._start(self.top)
+
+    def step(self, word: HierarchicalWord, step: int = 0) -> HierarchicalWord:
+        if not isinstance(word, HierarchicalWord):
+            raise TypeError("a hierarchical system steps the words it made (HierarchicalWord)")
+        return self._step_level(self.top, word, step)
+
+    def derivation(self, n: int, seed: int | None = None) -> Iterator[HierarchicalWord]:
+        gen = self.top.engine.derivation(0, seed)  # seeds the generator every level draws from
+        next(gen)
+        gen.close()
+        word = self.axiom_word()
+        yield word
+        for k in range(1, n + 1):
+            word = self.step(word, k)
+            yield word
+
+    def derive(self, n: int, seed: int | None = None) -> HierarchicalWord:
+        return deque(self.derivation(n, seed), maxlen=1)[0]
+
+    def table(self, n: int, seed: int | None = None) -> list[list[str]]:
+        """Figure 11-3's picture: for each step of the top system, its flattened word followed by the words of
+        each instance it holds (one column per top-level step, instances' own iterations running down)."""
+        out = []
+        for w in self.derivation(n, seed):
+            column = [str(w)]
+            for key in sorted(w.instances):
+                inst = w.instances[key]
+                column.append(f"{inst.name}{list(inst.args)} step {inst.steps}: {inst.word}")
+            out.append(column)
+        return out
+
+
+def compile_hierarchical(model: LSystem, size_limit: int | None = None) -> HierarchicalLSystem:
+    return HierarchicalLSystem(model, size_limit)
+
