@@ -163,10 +163,19 @@ def _peak_rss_mib(code: str) -> list[str]:
 
 
 def memory_of_ten_million() -> tuple[int, float]:
-    """Modules in mu_35 of the algae system (> 10 million) and its peak memory above a bare import."""
+    """Modules in mu_34 of the algae system (> 10 million) and its peak memory above a bare import."""
     out = _peak_rss_mib("from lsys_studio.lang import parse_lsys\n"
-                        "w = parse_lsys('axiom: A; A -> A B; B -> A;').derive(35, size_limit=20_000_000)\n"
+                        "w = parse_lsys('axiom: A; A -> A B; B -> A;').derive(34, size_limit=20_000_000)\n"
                         "print(len(w))")
+    base = _peak_rss_mib("import lsys_studio.lang")
+    return int(out[0]), (int(out[1]) - int(base[0])) / 1024.0
+
+
+def memory_of_ten_million_parametric() -> tuple[int, float]:
+    """The same for a parametric word: every module carries its own parameter tuple."""
+    out = _peak_rss_mib("from lsys_studio.lang import parse_lsys\n"
+                        "w = parse_lsys('axiom: F(1) F(1) F(1) F(1) F(1); F(x) -> F(x) F(x + 1);')"
+                        ".derive(21, size_limit=20_000_000)\nprint(len(w))")
     base = _peak_rss_mib("import lsys_studio.lang")
     return int(out[0]), (int(out[1]) - int(base[0])) / 1024.0
 
@@ -213,6 +222,8 @@ def main() -> None:
         size, mib = memory_of_ten_million()
         print(f"memory: a {size:,}-module D0L word costs {mib:,.0f} MiB of peak RSS above the interpreter "
               f"(target < 1024 MiB)")
+        size, mib = memory_of_ten_million_parametric()
+        print(f"memory: a {size:,}-module parametric word costs {mib:,.0f} MiB of peak RSS above the interpreter")
     print(f"(peak RSS of this run: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:,.0f} MiB)")
 
 

@@ -327,15 +327,12 @@ class CompiledLSystem:
         """A non-parametric step on the whole word at once (context and stochastic choice in numpy)."""
         size = len(self.alphabet)
         arr = vec.codes_to_array(word.codes, size)
-        n = len(arr)
-        entry = arr.copy()  # identity unless a production applies
+        entry = arr.astype(np.int64)  # identity unless a production applies
         rng = np.random.default_rng(self.env.rng.getrandbits(64))
-        left = right = None
+        finder = None
         if self.has_context:
-            left, right = vec.neighbours(arr, ord(self._lb), ord(self._rb), [ord(c) for c in self._ignore])
-            ext = np.empty(n + 1, dtype=np.int32)
-            ext[:n] = arr
-            ext[n] = -1
+            finder = vec.Neighbours(arr, ord(self._lb), ord(self._rb), [ord(c) for c in self._ignore])
+            ext = finder.ext
         strategy = self.model.resolve
         for code, units in self.units.items():
             pos = np.flatnonzero(arr == ord(code))
@@ -347,12 +344,12 @@ class CompiledLSystem:
                 if u.left:
                     j = pos
                     for want, _ in reversed(u.left):
-                        j = left[j]
+                        j = finder.left(j)
                         ok &= ext[j] == ord(want)
                 if u.right:
                     j = pos
                     for want, _ in u.right:
-                        j = right[j]
+                        j = finder.right(j)
                         ok &= ext[j] == ord(want)
                 masks.append(ok)
             chosen = np.full(len(pos), -1, dtype=np.int64)

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["codes_to_array", "array_to_codes", "bracket_match", "neighbours", "gather_successors"]
+__all__ = ["codes_to_array", "array_to_codes", "bracket_match", "neighbours", "Neighbours", "gather_successors"]
 
 
 def codes_to_array(codes: str, alphabet_size: int) -> np.ndarray:
     if alphabet_size <= 256:
-        return np.frombuffer(codes.encode("latin-1"), dtype=np.uint8).astype(np.int32)
+        return np.frombuffer(codes.encode("latin-1"), dtype=np.uint8)
     return np.frombuffer(codes.encode("utf-32-le"), dtype=np.uint32).astype(np.int32)
 
 
@@ -30,19 +30,15 @@ def bracket_match(arr: np.ndarray, lb: int, rb: int) -> np.ndarray:
     n = len(arr)
     match = np.full(n, -1, dtype=np.int64)
     is_o = arr == lb
-    is_c = arr == rb
-    pos_o = np.flatnonzero(is_o)
-    if len(pos_o) == 0:
+    bpos = np.flatnonzero(is_o | (arr == rb))
+    if len(bpos) == 0:
         return match
-    pos_c = np.flatnonzero(is_c)
-    depth_after = np.cumsum(is_o.astype(np.int64) - is_c.astype(np.int64))
-    level = np.concatenate([depth_after[pos_o], depth_after[pos_c] + 1])
-    pos = np.concatenate([pos_o, pos_c])
-    order = np.lexsort((pos, level))  # by level, then position: open, close, open, close ... per level
-    p = pos[order]
-    opens, closes = p[0::2], p[1::2]
-    match[opens] = closes
-    match[closes] = opens
+    opens = is_o[bpos]
+    depth_after = np.cumsum(np.where(opens, 1, -1))
+    level = np.where(opens, depth_after, depth_after + 1)
+    p = bpos[np.argsort(level, kind="stable")]  # per level, in position order: open, close, open, close
+    match[p[0::2]] = p[1::2]
+    match[p[1::2]] = p[0::2]
     return match
 
 
@@ -94,6 +90,7 @@ def neighbours(arr: np.ndarray, lb: int, rb: int, ignored: list[int]) -> tuple[n
     moving_r = skip | is_o
     moving_r[n] = False
     right = _jump(right, moving_r)
+    right = np.where(is_c[right], n, right)  # a search that reaches a ']' has left its branch: none
     left_of = np.empty(n + 1, dtype=np.int64)
     left_of[0] = n
     left_of[1:n] = left[:n - 1]
@@ -102,6 +99,74 @@ def neighbours(arr: np.ndarray, lb: int, rb: int, ignored: list[int]) -> tuple[n
     right_of[:n] = right[1:n + 1]
     right_of[n] = n
     return left_of, right_of
+
+
+class Neighbours:
+    """Bracket-aware context neighbours of chosen positions only (same rules as :func:`neighbours`).
+
+    Walks all queried positions one module at a time in parallel; chains of brackets and ignored
+    symbols are short in practice, and a long chain falls back to the whole-word pointer jumping.
+    """
+
+    _MAX_WALK = 12
+
+    def __init__(self, arr: np.ndarray, lb: int, rb: int, ignored: list[int]):
+        self.arr, self.lb, self.rb, self.ignored = arr, lb, rb, ignored
+        self.n = len(arr)
+        self.ext = np.empty(self.n + 1, dtype=np.int32)
+        self.ext[:self.n] = arr
+        self.ext[self.n] = -1
+        self.skip = np.zeros(self.n + 1, dtype=bool)
+        if ignored:
+            self.skip[:self.n] = np.isin(arr, ignored)
+        self._match = None
+        self._full = None
+
+    @property
+    def match(self) -> np.ndarray:
+        if self._match is None:
+            m = np.full(self.n + 1, self.n, dtype=np.int64)
+            bm = bracket_match(self.arr, self.lb, self.rb)
+            has = bm >= 0
+            m[:self.n][has] = bm[has]
+            self._match = m
+        return self._match
+
+    def _whole(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._full is None:
+            self._full = neighbours(self.arr, self.lb, self.rb, self.ignored)
+        return self._full
+
+    def left(self, pos: np.ndarray) -> np.ndarray:
+        n, ext = self.n, self.ext
+        q = np.where((pos > 0) & (pos < n), pos - 1, n)
+        for _ in range(self._MAX_WALK):
+            c = ext[q]
+            opens = (c == self.lb) | self.skip[q]
+            closes = c == self.rb
+            if not (opens.any() or closes.any()):
+                return q
+            q = np.where(opens, np.where(q > 0, q - 1, n), q)
+            if closes.any():
+                m = self.match[q[closes]]
+                q[closes] = np.where(m > 0, m - 1, n)
+        return self._whole()[0][pos]
+
+    def right(self, pos: np.ndarray) -> np.ndarray:
+        n, ext = self.n, self.ext
+        q = np.minimum(pos + 1, n)
+        for _ in range(self._MAX_WALK):
+            c = ext[q]
+            skips = self.skip[q]
+            opens = c == self.lb
+            closes = c == self.rb
+            if not (skips.any() or opens.any() or closes.any()):
+                return q
+            q = np.where(skips, np.minimum(q + 1, n), q)
+            q = np.where(closes, n, q)
+            if opens.any():
+                q[opens] = np.minimum(self.match[q[opens]] + 1, n)
+        return self._whole()[1][pos]
 
 
 def gather_successors(entry: np.ndarray, flat: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:

@@ -76,3 +76,22 @@ def test_d0l_powers_equal_step_by_step_rewriting():
     model = parse_lsys("axiom: F X; F -> F F R [ R F L ] X; X -> F [ L X ] ;")
     fast = [str(w) for w in model.derivation(6)]
     assert fast == interpreted(model, 6, 1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(bracketed_words(), st.booleans())
+def test_neighbours_of_chosen_positions_equal_the_whole_word_arrays(word_text, ignore):
+    model = parse_lsys(f"{'ignore + -;' if ignore else ''} axiom: {word_text};")
+    compiled = model.compiled()
+    word = model.derive(0)
+    lb, rb = ord(compiled.alphabet.code("[")), ord(compiled.alphabet.code("]"))
+    ign = [ord(compiled.alphabet.code(s)) for s in ("+", "-")] if ignore else []
+    arr = vec.codes_to_array(word.codes, len(compiled.alphabet))
+    left, right = vec.neighbours(arr, lb, rb, ign)
+    finder = vec.Neighbours(arr, lb, rb, ign)
+    import numpy as np
+
+    pos = np.arange(len(arr) + 1)
+    assert finder.left(pos).tolist() == left[pos].tolist()
+    assert finder.right(pos).tolist() == right[pos].tolist()
+    assert finder.left(finder.left(pos)).tolist() == left[left[pos]].tolist()

@@ -1,0 +1,179 @@
+"""``rate`` equations solved properly (thesis 9.2.3.3, 9.6.1.2): Dormand-Prince 5(4) with dense output,
+and location of the instant a predicate changes value inside a step.
+
+:func:`integrate` solves dy/dt = f(t, y) over one segment with adaptive steps and returns a
+:class:`Segment`, a continuous solution that can be read at any time of the segment (the 4th-order
+continuous extension of the method). :func:`locate` then finds where a boolean function of time
+changes value, to within ``tol``, by sampling on a fixed grid and bisecting, so that the instant found
+does not depend on where the ticks fall.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Segment", "integrate", "locate", "sample_points", "OdeError"]
+
+# Dormand-Prince 5(4) tableau, error weights and dense-output polynomial (the standard RK45 numbers).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = [
+    [],
+    [1 / 5],
+    [3 / 40, 9 / 40],
+    [44 / 45, -56 / 15, 32 / 9],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+]
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_P = np.array([
+    [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+])
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_MAX_STEPS = 1_000_000
+
+
+class OdeError(ArithmeticError):
+    """The equations could not be solved (a value grew without bound or the step became too small)."""
+
+
+@dataclass
+class Segment:
+    """The solution on [t0, t1]: steps (t_start, h, y_start, Q) with y(t) = y_start + h Q [x, x^2, x^3, x^4]."""
+
+    t0: float
+    t1: float
+    y0: np.ndarray
+    steps: list[tuple[float, float, np.ndarray, np.ndarray]] = field(default_factory=list)
+    y1: np.ndarray | None = None
+    last_h: float | None = None
+
+    def __call__(self, t: float) -> np.ndarray:
+        if not self.steps or t <= self.t0:
+            return self.y0.copy()
+        if t >= self.t1:
+            return self.y1.copy()
+        lo, hi = 0, len(self.steps) - 1
+        while lo < hi:  # last step starting at or before t
+            mid = (lo + hi + 1) // 2
+            if self.steps[mid][0] <= t:
+                lo = mid
+            else:
+                hi = mid - 1
+        ts, h, y, q = self.steps[lo]
+        x = (t - ts) / h
+        return y + h * (q @ np.array([x, x * x, x ** 3, x ** 4]))
+
+
+def _norm(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if x.size else 0.0
+
+
+def _initial_step(f, t0, y0, f0, rtol, atol, span) -> float:
+    scale = atol + np.abs(y0) * rtol
+    d0, d1 = _norm(y0 / scale), _norm(f0 / scale)
+    h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+    h0 = min(h0, span)
+    f1 = f(t0 + h0, y0 + h0 * f0)
+    d2 = _norm((f1 - f0) / scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1 / 5)
+    return min(100 * h0, h1, span)
+
+
+def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.ndarray, t1: float, *,
+              rtol: float = 1e-9, atol: float = 1e-12, h: float | None = None) -> Segment:
+    """Solve dy/dt = f(t, y), y(t0) = y0, up to t1; ``h`` is a first step to try (from the last segment)."""
+    y = np.array(y0, dtype=float)
+    seg = Segment(t0, t1, y.copy())
+    span = t1 - t0
+    if span <= 0 or y.size == 0:
+        seg.y1 = y
+        return seg
+    fy = np.asarray(f(t0, y), dtype=float)
+    h_abs = min(h, span) if h else _initial_step(f, t0, y, fy, rtol, atol, span)
+    t = t0
+    k = np.empty((7, y.size))
+    for _ in range(_MAX_STEPS):
+        if t >= t1:
+            break
+        min_step = 10 * abs(math.nextafter(t, math.inf) - t)
+        while True:
+            if h_abs < min_step:
+                raise OdeError(f"the rate equations need steps smaller than {min_step:.3g} beats at {t:.6g}")
+            step = min(h_abs, t1 - t)
+            t_new = t + step if t1 - t > h_abs else t1
+            step = t_new - t
+            k[0] = fy
+            for i in range(1, 6):
+                dy = k[0] * _A[i][0]
+                for j in range(1, i):
+                    dy = dy + k[j] * _A[i][j]
+                k[i] = f(t + _C[i] * step, y + step * dy)
+            y_new = y + step * (_B @ k[:6])
+            f_new = np.asarray(f(t_new, y_new), dtype=float)
+            k[6] = f_new
+            if not np.all(np.isfinite(y_new)):
+                err = math.inf
+            else:
+                scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+                err = _norm(step * (_E @ k) / scale)
+            if err < 1:
+                factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err ** -0.2)
+                seg.steps.append((t, step, y, k.T @ _P))
+                t, y, fy = t_new, y_new, f_new
+                if step >= h_abs * 0.999:  # a step cut short to land on t1 says nothing about h
+                    h_abs *= factor
+                break
+            h_abs *= max(_MIN_FACTOR, _SAFETY * err ** -0.2) if math.isfinite(err) else _MIN_FACTOR
+    else:  # pragma: no cover - a pathological system
+        raise OdeError(f"more than {_MAX_STEPS} steps between {t0:g} and {t1:g} beats")
+    seg.y1 = y
+    seg.last_h = h_abs
+    return seg
+
+
+def sample_points(t0: float, t1: float, resolution: float) -> list[float]:
+    """Multiples of ``resolution`` strictly inside (t0, t1), then t1: a grid that does not move with t0."""
+    k = math.floor(t0 / resolution) + 1
+    out = []
+    while k * resolution < t1:
+        out.append(k * resolution)
+        k += 1
+    out.append(t1)
+    return out
+
+
+def locate(truth: Callable[[float], bool], t0: float, t1: float, resolution: float, tol: float = 1e-12,
+           base: bool | None = None) -> float | None:
+    """The first time in (t0, t1] where ``truth`` differs from its value at t0 (or ``base``): the right
+    end of a bracket narrower than ``tol``. None if it keeps its value at every sample."""
+    if base is None:
+        base = truth(t0)
+    lo = t0
+    for s in sample_points(t0, t1, resolution):
+        if truth(s) != base:
+            hi = s
+            while hi - lo > tol:
+                mid = 0.5 * (lo + hi)
+                if mid <= lo or mid >= hi:
+                    break
+                if truth(mid) != base:
+                    hi = mid
+                else:
+                    lo = mid
+            return hi
+        lo = s
+    return None
