@@ -29,6 +29,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)")
     p.add_argument("-o", "--output", default="demo-output", help="folder for the rendered files")
+    p.add_argument("--no-gui", action="store_true", help="only render, even where a display exists")
     p.set_defaults(func=cmd_demo)
 
 
@@ -72,11 +73,20 @@ def cmd_derive(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Until the renderer lands: derive the default composition and say what was done."""
-    model = load(DEFAULT_COMPOSITION)
-    n = steps_of(model, None)
-    words = list(model.derivation(n))
-    print(f"demo: {DEFAULT_COMPOSITION.name}: derived {len(words) - 1} steps; "
-          f"the concatenated melody has {sum(len(w) for w in words)} notes:")
-    print(" ".join(str(w) for w in words))
-    return 0
+    """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
+    import os
+
+    from .render import render_default
+
+    summary = render_default(args.output)
+    print(f"demo: rendered the bundled default composition {DEFAULT_COMPOSITION.name}")
+    print(summary.text())
+    if getattr(args, "no_gui", False) or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        print("demo: no display, so the GUI was not opened (run 'lsys-studio gui FILE' on a desktop)")
+        return 0
+    try:
+        from ui.app import run  # the GUI is optional for the engine
+    except ImportError as exc:
+        print(f"demo: GUI unavailable ({exc})")
+        return 0
+    return int(run(str(DEFAULT_COMPOSITION)) or 0)
