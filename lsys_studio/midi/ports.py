@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from typing import Literal
 
 import rtmidi
@@ -217,13 +217,20 @@ class MidiOutput(_Port):
 
 
 class MidiInput(_Port):
-    """An input from a named or virtual port; ``callback(data: bytes, t_ns: int)`` runs on rtmidi's thread.
+    """An input from a named or virtual port; ``callback(data: bytes, t_ns: int)`` runs on a reader thread.
 
     System-exclusive and timing messages are let through (rtmidi drops them by default), so MTC
     quarter-frames, full frames and MIDI clock arrive; active sensing is dropped.
+
+    The reader polls rtmidi's queue rather than taking rtmidi's callback, so Python never runs (and
+    waits for the GIL) inside JACK's real-time thread. Stamps come from rtmidi's own arrival times,
+    taken in that thread, mapped onto the monotonic clock by the smallest offset seen (a late poll can
+    only make a message look later): so they are as exact as JACK's cycle, whatever the poll delay.
     """
 
     direction: Direction = "input"
+    POLL_S = 0.001
+    CLOCK_SLEW = 20e-6  # how fast (s/s) the offset between rtmidi's and the monotonic clock may grow
 
     def __init__(self, name: str | None = None, *, callback: Callable[[bytes, int], None],
                  virtual: bool = False, client_name: str = CLIENT_NAME, api: int | None = None,
@@ -231,23 +238,43 @@ class MidiInput(_Port):
                  watch_interval_s: float = 0.5, now_ns: Callable[[], int] = time.monotonic_ns) -> None:
         self.callback = callback
         self.now_ns = now_ns
+        self._offset: int | None = None
+        self._rt_ns = 0  # rtmidi's arrival time of the last message (sum of its deltas), ns
         super().__init__(name, virtual, client_name, api, on_lost, on_restored, watch_interval_s)
+        self._reader = threading.Thread(target=self._read, name=f"midi-in {self.name}", daemon=True)
+        self._reader.start()
 
     def _configure(self) -> None:
         self._rt.ignore_types(sysex=False, timing=False, active_sense=True)
-        self._rt.set_callback(self._receive)
+        self._offset = None  # a re-opened port starts its delta times afresh
 
-    def _receive(self, event: tuple[Sequence[int], float], _data: object = None) -> None:
-        t = self.now_ns()
-        try:
-            self.callback(bytes(event[0]), t)
-        except Exception:  # noqa: BLE001 - never let a handler kill rtmidi's thread
-            import traceback
+    def _read(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                event = None if self._closed or not self.connected else self._rt.get_message()
+            if event is None:
+                self._stop.wait(self.POLL_S)
+                continue
+            data, delta = event
+            t = self._stamp(self.now_ns(), delta)
+            try:
+                self.callback(bytes(data), t)
+            except Exception:  # noqa: BLE001 - a failing handler must not stop the input
+                import traceback
 
-            traceback.print_exc()
+                traceback.print_exc()
+
+    def _stamp(self, now: int, delta_s: float) -> int:
+        step = round(delta_s * 1e9)
+        self._rt_ns += step
+        seen = now - self._rt_ns
+        if self._offset is None:
+            self._offset = seen
+        else:
+            self._offset = min(self._offset + round(step * self.CLOCK_SLEW), seen)
+        return self._rt_ns + self._offset
 
     def close(self) -> None:
-        if not self._closed:
-            with self._lock:
-                self._rt.cancel_callback()
         super().close()
+        if self._reader is not threading.current_thread():
+            self._reader.join(2)

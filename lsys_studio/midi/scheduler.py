@@ -13,6 +13,7 @@ from __future__ import annotations
 import atexit
 import heapq
 import itertools
+import os
 import threading
 import weakref
 from collections import Counter
@@ -25,9 +26,12 @@ from lsys_studio.midi.messages import ALL_NOTES_OFF, ALL_SOUND_OFF
 from lsys_studio.timing.tickers import Clock, MonotonicClock
 
 __all__ = [
+    "REALTIME_PRIORITY",
     "Scheduler",
     "Sender",
 ]
+
+REALTIME_PRIORITY = 1  # SCHED_FIFO priority of the sending thread: above normal threads, below JACK clients (5+)
 
 
 
@@ -47,11 +51,14 @@ class Scheduler:
     Messages are mido ``Message`` objects (or their bytes); equal deadlines keep the order they were
     scheduled in. With an injected ``clock`` and no thread, :meth:`pump` sends what is due, so the
     logic is testable without real time. ``on_sent(deadline_ns, sent_ns, message)`` observes timing.
+    The thread asks for real-time scheduling (``realtime_priority``, None: do not) where it is allowed.
     """
 
     def __init__(self, output: Sender, clock: Clock | None = None,
-                 on_sent: Callable[[int, int, mido.Message], None] | None = None) -> None:
+                 on_sent: Callable[[int, int, mido.Message], None] | None = None,
+                 realtime_priority: int | None = REALTIME_PRIORITY) -> None:
         self.output = output
+        self.realtime_priority = realtime_priority
         self.clock = clock or MonotonicClock()
         self.on_sent = on_sent
         self._queue: list[tuple[int, int, mido.Message]] = []
@@ -60,10 +67,12 @@ class Scheduler:
         self._wake = threading.Event()
         self._sounding: Counter[tuple[int, int]] = Counter()  # (channel 0-15, note) -> note-ons pending
         self._channels: set[int] = set()  # channels that carried a note since the last silence
+        self._ever: set[int] = set()  # channels that ever carried a note: all get CC 123 at close
         self._thread: threading.Thread | None = None
         self._running = False
         self._closed = False
         self._atexit = _close_at_exit(self)
+        self.realtime = False  # whether the sending thread got real-time scheduling
 
     # --- lifecycle -----------------------------------------------------------------------------------
     def start(self) -> Scheduler:
@@ -85,7 +94,9 @@ class Scheduler:
         self._wake.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(2)
-        self.flush()
+        with self._lock:
+            self._channels |= self._ever  # belt and braces: a note-off lost on the way is covered too
+            self.flush()
         atexit.unregister(self._atexit)
 
     def __enter__(self) -> Scheduler:
@@ -143,6 +154,7 @@ class Scheduler:
         if message.type == "note_on" and message.velocity > 0:
             self._sounding[(message.channel, message.note)] += 1
             self._channels.add(message.channel)
+            self._ever.add(message.channel)
         elif message.type in ("note_on", "note_off"):
             key = (message.channel, message.note)
             if self._sounding[key] > 0:
@@ -151,6 +163,7 @@ class Scheduler:
                 del self._sounding[key]
 
     def _run(self) -> None:
+        self.realtime = _try_realtime(self.realtime_priority)
         while True:
             self._wake.clear()
             with self._lock:
@@ -203,6 +216,17 @@ class Scheduler:
             channels, self._channels = self._channels, set()
             for channel in sorted(channels):
                 self._send(mido.Message("control_change", channel=channel, control=ALL_NOTES_OFF, value=0))
+
+
+def _try_realtime(priority: int | None) -> bool:
+    """Ask for SCHED_FIFO for the calling thread, as JACK clients do; without the right, carry on as is."""
+    if priority is None or not hasattr(os, "sched_setscheduler"):
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: this thread (Linux)
+    except (PermissionError, OSError):
+        return False
+    return True
 
 
 def _close_at_exit(scheduler: Scheduler) -> Callable[[], None]:

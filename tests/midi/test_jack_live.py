@@ -19,10 +19,12 @@ from pathlib import Path
 import mido
 import pytest
 
-from lsys_studio.midi.mtc import ChaseState, MtcChaser
+from lsys_studio.midi.clock import ClockFollower, ClockGenerator
+from lsys_studio.midi.mtc import ChaseState, MtcChaser, MtcGenerator
 from lsys_studio.midi.ports import MidiInput, MidiOutput, MidiPortError, list_ports
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
+from lsys_studio.timing.tempo import TempoMap
 
 PEER = Path(__file__).with_name("jack_peer.py")
 
@@ -53,6 +55,22 @@ def finish(proc) -> object:
     return json.loads(out)
 
 
+def missed_cycles(jack_server) -> int:
+    """Times a JACK client missed its cycle so far (its MIDI of that cycle is lost): a CPU-starved VM."""
+    return jack_server.log.read_text(errors="replace").count("was not finished")
+
+
+def attempt_cleanly(jack_server, attempt, tries=3):
+    """Run ``attempt()`` until a run in which no JACK client missed a cycle; returns (result, missed)."""
+    for i in range(tries):
+        before = missed_cycles(jack_server)
+        result = attempt()
+        missed = missed_cycles(jack_server) - before
+        if missed == 0 or i == tries - 1:
+            return result, missed
+    raise AssertionError("unreachable")
+
+
 def percentile(values, q):
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
@@ -73,7 +91,7 @@ def test_virtual_port_is_named_lsys_studio(jack_server):
         assert out.send(mido.Message("clock"))
 
 
-def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server):
+def play_eight_bars():
     rng = random.Random(7)
     with peer("receive", "lsys-recv") as proc:
         out = MidiOutput("lsys-recv:in")
@@ -91,19 +109,24 @@ def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server):
         time.sleep((plan[-1][0] - time.monotonic_ns()) / 1e9 + 0.3)
         sched.close()
         out.close()
-        received = finish(proc)
+        return plan, finish(proc)
+
+
+def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server):
+    (plan, received), missed = attempt_cleanly(jack_server, play_eight_bars)
     expected = sorted(plan, key=lambda p: p[0])  # stable: equal deadlines keep their order
     got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
     notes = [(t, m) for t, m in got if m.type in ("note_on", "note_off")]
-    assert [m.bytes() for _, m in notes] == [m.bytes() for _, m in expected]
+    assert [m.bytes() for _, m in notes] == [m.bytes() for _, m in expected], f"{missed} JACK cycles missed"
     assert all(m.type == "control_change" and m.control == 123 for _, m in got[len(notes):])
     errors = [t - d for (t, _), (d, _) in zip(notes, expected, strict=True)]
     period_ns = jack_server.period_seconds * 1e9
-    assert percentile(errors, 0.99) <= period_ns + 1_000_000, f"p99 {percentile(errors, 0.99)} ns"
+    p99 = percentile(errors, 0.99)
+    assert p99 <= period_ns + 1_000_000, f"p99 {p99} ns ({missed} JACK cycles missed)"
     assert min(errors) > -500_000
 
 
-def test_no_sounding_note_after_random_flushes_during_playback(jack_server):
+def play_and_flush_at_random():
     rng = random.Random(11)
     with peer("receive", "lsys-chaos") as proc:
         out = MidiOutput("lsys-chaos:in")
@@ -122,15 +145,21 @@ def test_no_sounding_note_after_random_flushes_during_playback(jack_server):
                 sched.flush()  # stop / pause / locate
         sched.close()
         out.close()
-        received = finish(proc)
-    sounding: dict[tuple[int, int], int] = {}
+        return finish(proc)
+
+
+def test_no_sounding_note_after_random_flushes_during_playback(jack_server):
+    received, missed = attempt_cleanly(jack_server, play_and_flush_at_random)
+    sounding: dict[tuple[int, int], int] = {}  # what a synthesiser at the receiver would still play
     for _, h in received:
         m = mido.Message.from_bytes(bytes.fromhex(h))
         if m.type == "note_on" and m.velocity:
             sounding[(m.channel, m.note)] = sounding.get((m.channel, m.note), 0) + 1
         elif m.type in ("note_on", "note_off"):
             sounding[(m.channel, m.note)] = max(0, sounding.get((m.channel, m.note), 0) - 1)
-    assert sum(sounding.values()) == 0
+        elif m.type == "control_change" and m.control == 123:
+            sounding = {key: n for key, n in sounding.items() if key[0] != m.channel}
+    assert sum(sounding.values()) == 0, f"{missed} JACK cycles missed"
     assert len(received) > 500
 
 
@@ -176,12 +205,8 @@ class Expected:
         return float(self.base) + (i + (t - t0) / (t1 - t0)) * self.quarter
 
 
-@pytest.mark.parametrize("rate_label,start,jump", [("25", "01:00:00:00", "01:02:00:00"),
-                                                    ("29.97df", "01:00:00;00", "01:02:00;02")])
-def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, jump):
-    rate = FrameRate.parse(rate_label)
-    frame_ns = 1e9 / float(rate.fps)
-    plan = [{"tc": start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
+def chase_daw(rate_label, plan):
+    """Chase the DAW peer playing ``plan``: (chaser relocation times, position samples, the DAW's report)."""
     chaser = MtcChaser()
     relocations: list[int] = []
     samples: list[tuple[int, ChaseState, float]] = []
@@ -212,6 +237,17 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, j
         sampler.join()
         port.close()
         daw.stdin.close()
+    return relocations, samples, report
+
+
+@pytest.mark.parametrize("rate_label,start,jump", [("25", "01:00:00:00", "01:02:00:00"),
+                                                    ("29.97df", "01:00:00;00", "01:02:00;02")])
+def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, jump):
+    rate = FrameRate.parse(rate_label)
+    frame_ns = 1e9 / float(rate.fps)
+    plan = [{"tc": start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
+    (relocations, samples, report), missed = attempt_cleanly(jack_server, lambda: chase_daw(rate_label, plan))
+    print(f"{missed} JACK cycles missed")
     starts, sent = report["starts_ns"], report["sent"]
     n1 = round(3.0 * 4 * float(rate.fps))
     first, second = Expected(sent, start, rate, 0, n1), Expected(sent, jump, rate, n1, len(sent) - n1)
@@ -232,3 +268,47 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, j
     assert any(st is ChaseState.FREEWHEELING for dt, st in after if dt < 8 * frame_ns)
     assert all(st is ChaseState.STOPPED for dt, st in after if dt > 8 * frame_ns + 4 * frame_ns)
     assert any(st is ChaseState.STOPPED for dt, st in after)
+
+
+def test_mtc_master_output_matches_an_independent_encoder(jack_server):
+    sys.path.insert(0, str(PEER.parent))
+    import jack_peer  # the DAW's encoder, written apart from lsys_studio.midi
+    import timecode as pypi_timecode
+
+    gen = MtcGenerator(FrameRate.FPS_2997_DF)
+    start = parse_timecode("00:00:59;20")
+
+    def send_timecode():
+        with peer("receive", "lsys-master") as proc:
+            out = MidiOutput("lsys-master:in")
+            sched = Scheduler(out).start()
+            t0 = time.monotonic_ns() + 200_000_000
+            sched.schedule(t0 - 1_000_000, gen.full_frame(start))
+            sched.schedule_many(gen.quarter_frames(start, t0, count=80))  # across the drop at 00:01:00
+            time.sleep(0.2 + 80 / 120 + 0.2)
+            sched.close()
+            out.close()
+            return finish(proc)
+
+    received, missed = attempt_cleanly(jack_server, send_timecode)
+    got = [bytes.fromhex(h) for _, h in received]
+    tc = pypi_timecode.Timecode("29.97", "00:00:59;20")
+    expected = [jack_peer.full_frame(tc, "29.97df")]
+    expected += [jack_peer.quarter_frame(k % 8, tc + 2 * (k // 8), "29.97df") for k in range(80)]
+    assert got == expected, f"{missed} JACK cycles missed"
+    times = [t for t, _ in received[1:]]
+    assert abs((times[-1] - times[0]) - 79 * 1e9 * 1001 / 120000) < 2e6
+
+
+def test_midi_clock_round_trip_through_jack(jack_server):
+    follower = ClockFollower()
+    with MidiOutput(virtual=True, client_name="lsys-clock") as out, \
+            MidiInput("lsys-clock:", callback=follower.feed) as _port:
+        sched = Scheduler(out).start()
+        t0 = time.monotonic_ns() + 100_000_000
+        sched.schedule_many(ClockGenerator(TempoMap([(0, 132)])).play(2, t0, 6))
+        time.sleep(0.1 + 4 * 60 / 132 + 0.1)
+        sched.schedule(0, ClockGenerator.stop())
+        time.sleep(0.05)
+        sched.close()
+    assert follower.position() == ("stopped", 6.0, pytest.approx(132, rel=0.003))

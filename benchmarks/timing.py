@@ -1,0 +1,181 @@
+"""Timing benchmark on a real JACK server: note arrival error and drift, MTC lock latency.
+
+Starts its own ``jackd -d dummy`` (private name), plays notes through LSys Studio's scheduler into a
+separate receiver process (JACK-Client, stamps from frame offsets) and chases a separate "DAW" process
+sending MTC. Prints a table beside the reference measured in the same run: the JACK period.
+
+    python benchmarks/timing.py [--duration 60] [--rate 48000] [--period 64] [--relocations 6]
+
+Targets (issue 6): p99 arrival error <= one period + 1 ms; drift < 1 ms per minute.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import mido
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from lsys_studio.midi.mtc import MtcChaser  # noqa: E402
+from lsys_studio.midi.ports import MidiInput, MidiOutput  # noqa: E402
+from lsys_studio.midi.scheduler import Scheduler  # noqa: E402
+
+PEER = ROOT / "tests" / "midi" / "jack_peer.py"
+
+
+@contextmanager
+def jack_server(rate: int, period: int):
+    name = f"lsys-bench-{os.getpid()}"
+    jackd = shutil.which("jackd")
+    if jackd is None:
+        sys.exit("jackd not found: run scripts/install-system-deps.sh (Debian package jackd2)")
+    os.environ.update(JACK_DEFAULT_SERVER=name, JACK_NO_AUDIO_RESERVATION="1", JACK_NO_START_SERVER="1")
+    log = tempfile.NamedTemporaryFile(prefix="jackd-", suffix=".log", delete=False)
+    proc = subprocess.Popen([jackd, "-n", name, "-d", "dummy", "-r", str(rate), "-p", str(period)],
+                            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 15
+        while subprocess.run(["jack_lsp", "-s", name], capture_output=True).returncode != 0:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                sys.exit("jackd did not start")
+            time.sleep(0.1)
+        yield Path(log.name)
+    finally:
+        proc.terminate()
+        proc.wait(10)
+        log.close()
+
+
+@contextmanager
+def peer(*args: str):
+    proc = subprocess.Popen([sys.executable, str(PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True)
+    try:
+        if proc.stdout.readline().strip() != "ready":
+            sys.exit(f"peer {args[:2]} did not start")
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)
+
+
+def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[float], list[float], bool]:
+    """Arrival error (ms) of each note-on/off, its scheduled time (s from the start), real-time thread?"""
+    with peer("receive", "bench-recv") as proc:
+        out = MidiOutput("bench-recv:in")
+        sched = Scheduler(out).start()
+        t0 = time.monotonic_ns() + 500_000_000
+        count = int(duration_s / interval_s)
+        plan = []
+        for k in range(count):
+            t = t0 + round(k * interval_s * 1e9)
+            plan.append((t, mido.Message("note_on", note=36 + k % 60, velocity=1 + k % 127)))
+            plan.append((t + round(interval_s * 0.5e9), mido.Message("note_off", note=36 + k % 60)))
+        for i in range(0, len(plan), 200):  # buffer by buffer, as the Conductor will
+            while plan[i][0] - time.monotonic_ns() > 1_000_000_000:
+                time.sleep(0.1)
+            sched.schedule_many(plan[i:i + 200])
+        time.sleep(max(0.0, (plan[-1][0] - time.monotonic_ns()) / 1e9) + 0.3)
+        realtime = sched.realtime
+        sched.close()
+        out.close()
+        received, _ = proc.communicate(timeout=60)
+    got = [(t, h) for t, h in json.loads(received) if h[:1] in ("8", "9")]
+    plan.sort(key=lambda p: p[0])
+    if [h for _, h in got] != [m.hex().replace(" ", "").lower() for _, m in plan]:
+        print(f"warning: received {len(got)} notes, expected {len(plan)} (content or order differs)")
+    errors = [(t - d) / 1e6 for (t, _), (d, _) in zip(got, plan, strict=False)]
+    times = [(d - t0) / 1e9 for d, _ in plan[:len(errors)]]
+    return errors, times, realtime
+
+
+def drift_ms_per_minute(errors: list[float], times: list[float]) -> float:
+    """Median error of the last tenth of the run minus that of the first tenth, per minute of run.
+
+    Medians, so a few late outliers (a busy machine) do not pass for drift.
+    """
+    tenth = max(len(errors) // 10, 1)
+    span = times[-1] - times[0]
+    change = statistics.median(errors[-tenth:]) - statistics.median(errors[:tenth])
+    return 60 * change / span if span else 0.0
+
+
+def measure_lock(rate: str, start: str, jumps: list[str]) -> list[float]:
+    """Lock latency in frames: from the first quarter-frame of a set to the chaser's (re)lock."""
+    fps = {"25": 25.0, "29.97df": 30000 / 1001}[rate]
+    plan = [{"tc": tc, "rate": rate, "seconds": 1.0} for tc in [start, *jumps]]
+    chaser = MtcChaser()
+    locks: list[int] = []
+
+    def on_midi(data: bytes, t: int) -> None:
+        epoch = chaser.epoch
+        chaser.feed(data, t)
+        if chaser.epoch != epoch:
+            locks.append(t)
+
+    with peer("daw", f"bench-daw-{rate}", json.dumps(plan)) as daw:
+        port = MidiInput(f"bench-daw-{rate}:mtc", callback=on_midi)
+        daw.stdin.write("go\n")
+        daw.stdin.flush()
+        report = json.loads(daw.stdout.readline())
+        time.sleep(0.1)
+        port.close()
+    return [(lock - s) * fps / 1e9 for lock, s in zip(locks, report["starts_ns"], strict=False)]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds of notes (default 60)")
+    parser.add_argument("--rate", type=int, default=48000, help="JACK sample rate")
+    parser.add_argument("--period", type=int, default=64, help="JACK frames per period")
+    parser.add_argument("--relocations", type=int, default=6, help="MTC jumps per frame rate")
+    args = parser.parse_args()
+    period_ms = args.period / args.rate * 1000
+    with jack_server(args.rate, args.period) as log:
+        errors, times, realtime = measure_notes(args.duration)
+        jumps = [f"01:{2 * k + 2:02d}:00" for k in range(args.relocations)]
+        lock25 = measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
+        lock2997 = measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
+        missed = log.read_text(errors="replace").count("was not finished")
+    p50, p99 = statistics.quantiles(errors, n=100)[49], statistics.quantiles(errors, n=100)[98]
+    drift = drift_ms_per_minute(errors, times)
+    rows = [
+        ("JACK period (reference)", f"{period_ms:.3f} ms", f"{args.period} frames @ {args.rate} Hz", ""),
+        ("notes measured", f"{len(errors)}", f"over {args.duration:g} s", ""),
+        ("arrival error p50", f"{p50:.3f} ms", f"{p50 / period_ms:.2f} periods", ""),
+        ("arrival error p99", f"{p99:.3f} ms", f"{p99 / period_ms:.2f} periods",
+         "ok" if p99 <= period_ms + 1 else "MISSED (<= period + 1 ms)"),
+        ("arrival error max", f"{max(errors):.3f} ms", f"{max(errors) / period_ms:.2f} periods", ""),
+        ("arrival error min", f"{min(errors):.3f} ms", "", ""),
+        ("late by more than period + 1 ms", f"{sum(e > period_ms + 1 for e in errors)}", "notes", ""),
+        ("drift", f"{drift:+.4f} ms/min", "median of last tenth - first tenth",
+         "ok" if abs(drift) < 1 else "MISSED (< 1 ms/min)"),
+        ("scheduler thread", "SCHED_FIFO" if realtime else "normal", "real-time scheduling", ""),
+        ("JACK cycles missed by clients", f"{missed}", "xruns: the machine was starved of CPU", ""),
+    ]
+    for label, locks in (("25", lock25), ("29.97df", lock2997)):
+        if locks:
+            rows.append((f"MTC lock latency {label}", f"{statistics.median(locks):.2f} frames",
+                         f"min {min(locks):.2f}, max {max(locks):.2f} over {len(locks)} locks",
+                         "ok" if max(locks) <= 2.25 else "MISSED (<= 2.25 frames)"))
+    rows.append(("relocate in a 10-minute piece", "n/a", "measured by the Conductor benchmark", ""))
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    for r in rows:
+        print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip())
+
+
+if __name__ == "__main__":
+    main()
