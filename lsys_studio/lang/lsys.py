@@ -33,7 +33,8 @@ _WEIGHT_TOLERANCE = 1e-6
 _TERMINAL_TEXT = {
     "SEMI": "';'", "ARROW": "'->'", "LT": "'<'", "GT": "'>'", "COLON": "':'", "LPAR": "'('", "RPAR": "')'",
     "COMMA": "','", "EQUAL": "'='", "RUN": "a module", "SYMCHAR": "a symbol", "CALL_OPEN": "a module with parameters",
-    "NAME": "a name", "NUMBER": "a number", "STRING": "a string", "STRATEGY": "a strategy "
+    "NAME": "a name", "NUMBER": "a number", "STRING": "a string", "INTERPRET_MODE": "'all' or 'final'",
+    "STRATEGY": "a strategy "
     "(first, random, specific or specific-random)", "$END": "end of file",
 }
 
