@@ -1,0 +1,13 @@
+"""Geometry a turtle makes: numpy arrays ready for drawing, meshes of the primitives, OBJ export.
+
+:class:`Geometry` holds line segments, cylinder instances and primitive instances (with transforms
+and colours) plus the turtle's path; a view draws hundreds of thousands of segments from these
+arrays without Python loops. :func:`write_obj` saves it for other 3D programs.
+"""
+
+from .arrays import PRIMITIVE_KINDS, Cylinders, Geometry, Lines, Primitives, TurtlePath
+from .meshes import Mesh, cylinder_mesh, primitive_mesh, sides
+from .obj import ObjCounts, obj_text, write_obj
+
+__all__ = ["Geometry", "Lines", "Cylinders", "Primitives", "TurtlePath", "PRIMITIVE_KINDS",
+           "Mesh", "cylinder_mesh", "primitive_mesh", "sides", "ObjCounts", "obj_text", "write_obj"]

@@ -1,0 +1,536 @@
+"""Turtle interpretation: a word becomes geometry (thesis chapter 6; 8.2.1 and 8.3 for timed systems).
+
+The state of 6.3 is position, the H/L/U frame (a unit quaternion), the transformation T applied to
+instanced geometry, colour and alpha, drawing radius and level of detail; '[' and ']' save and
+restore all of it. Commands and their defaults come from :mod:`.turtle_commands`; ``equiv`` aliases
+are honoured. The word is interpreted without a per-module Python loop: per-code action tables turn
+its codes into arrays, and :mod:`.turtle_tree` composes them along each module's branch path.
+The frame starts with H = +y (up), L = -x and U = +z, so a plant grows up the screen of a viewer
+looking down -z. :mod:`.turtle_reference` is the plain per-module version of the same semantics.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Hashable, Mapping, MutableMapping, Sequence
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from ..errors import Diagnostic, LSysError, SourceError
+from ..geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
+from .turtle_commands import ACTIONS, COMMANDS, PRIMITIVES, SETTINGS, TurtleCommand, default_value
+from .turtle_tree import BracketTree, PathValues, UnbalancedBracket, mat3_mul, quat_mul, right_wins, vec_add
+
+__all__ = ["Turtle", "TurtleSettings", "TurtleError", "resolve_command", "check_program", "word_codes",
+           "INITIAL_FRAME", "hsv_to_rgb", "cos_sin_degrees", "quat_to_frames",
+           "frames_to_quat", "shear_matrix"]
+
+ACTION_ID = {name: i + 1 for i, name in enumerate(ACTIONS)}  # 0: not a turtle command
+MAX_PARAMS = max(c.arity for c in COMMANDS.values())
+_SQRT_HALF = float(np.sqrt(0.5))
+_Q0 = (_SQRT_HALF, 0.0, 0.0, _SQRT_HALF)  # quarter turn about z: H = +y, L = -x, U = +z
+#: The turtle's starting frame, columns H, L, U.
+INITIAL_FRAME = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+_IDENTITY3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+class TurtleError(LSysError, ValueError):
+    """A word the turtle cannot interpret (too many parameters, a value that is not a number...)."""
+
+
+@dataclass(frozen=True, slots=True)
+class TurtleSettings:
+    """The global defaults of 6.1: ``length`` l, ``angle`` delta in degrees, starting width and lod."""
+
+    length: float = SETTINGS["length"][0]
+    angle: float = SETTINGS["angle"][0]
+    width: float = SETTINGS["width"][0]
+    lod: float = SETTINGS["lod"][0]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not isinstance(v, int | float) or not np.isfinite(v):
+                raise TurtleError(f"turtle setting '{f.name}' must be a finite number, not {v!r}")
+        if not 0.0 <= self.lod <= 1.0:
+            raise TurtleError(f"turtle setting 'lod' must be in 0..1, not {self.lod:g}")
+        if self.width < 0:
+            raise TurtleError(f"turtle setting 'width' must be 0 or more, not {self.width:g}")
+
+    @classmethod
+    def from_program(cls, settings: Mapping[str, float], **overrides: float | None) -> TurtleSettings:
+        """Settings named in a program's ``set`` statements, then any non-None ``overrides``."""
+        values = {k: float(settings[k]) for k in SETTINGS if k in settings}
+        values.update({k: float(v) for k, v in overrides.items() if v is not None})
+        return cls(**values)
+
+
+def resolve_command(name: str, equivalents: Mapping[str, str] | None = None) -> TurtleCommand | None:
+    """The turtle command a module name stands for, following ``equiv`` aliases (None: no command)."""
+    seen = set()
+    while name not in COMMANDS and equivalents and name in equivalents and name not in seen:
+        seen.add(name)
+        name = equivalents[name]
+    return COMMANDS.get(name)
+
+
+def word_codes(word) -> np.ndarray:
+    """The word's module codes as an integer array (one byte per module for small alphabets)."""
+    if len(word.alphabet) < 256:
+        return np.frombuffer(word.codes.encode("latin-1"), np.uint8)
+    return np.frombuffer(word.codes.encode("utf-32-le", "surrogatepass"), np.uint32)
+
+
+def hsv_to_rgb(h: np.ndarray, s: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vectorised HSV (hue in degrees, s and v 0..1) to RGB 0..1."""
+    h = np.mod(h, 360.0) / 60.0
+    s, v = np.clip(s, 0.0, 1.0), np.clip(v, 0.0, 1.0)
+    i = np.floor(h).astype(np.int64) % 6
+    f = h - np.floor(h)
+    p, q, t = v * (1 - s), v * (1 - s * f), v * (1 - s * (1 - f))
+    choices = [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)]
+    return tuple(np.choose(i, [c[k] for c in choices]) for k in range(3))
+
+
+class _Tables:
+    """Per-code lookup tables for one alphabet."""
+
+    def __init__(self, names: Sequence[str], settings: TurtleSettings, equivalents: Mapping[str, str] | None):
+        k = len(names)
+        self.action = np.zeros(k, np.int8)
+        self.axis = np.full(k, -1, np.int8)
+        self.sign = np.zeros(k, np.float64)
+        self.arity = np.zeros(k, np.int64)
+        self.defaults = np.zeros((k, MAX_PARAMS), np.float64)
+        self.scale_axes = np.zeros((k, 3), np.float64)
+        self.prim = np.full(k, -1, np.int8)
+        self.refs: list[tuple[int, int, int]] = []  # (code, param, referenced param)
+        self.commands: list[TurtleCommand | None] = []
+        for code, name in enumerate(names):
+            cmd = resolve_command(name, equivalents)
+            self.commands.append(cmd)
+            if cmd is None:
+                continue
+            self.action[code] = ACTION_ID[cmd.action]
+            self.axis[code], self.sign[code] = cmd.axis, cmd.sign
+            self.arity[code] = cmd.arity
+            self.scale_axes[code] = cmd.scale_axes
+            if cmd.action == "primitive":
+                self.prim[code] = PRIMITIVES.index(cmd.name)
+            pnames = [p.name for p in cmd.params]
+            for j, p in enumerate(cmd.params):
+                v = default_value(p.default, settings.length, settings.angle)
+                if v is None:
+                    self.refs.append((code, j, pnames.index(p.default)))
+                else:
+                    self.defaults[code, j] = v
+
+
+@dataclass(frozen=True)
+class _Elements:
+    """The turtle-relevant modules of a word: their word positions, codes, actions, parameters."""
+
+    module: np.ndarray
+    code: np.ndarray
+    action: np.ndarray
+    params: np.ndarray
+    tables: _Tables
+
+    def where(self, *actions: str) -> np.ndarray:
+        ids = [ACTION_ID[a] for a in actions]
+        return np.flatnonzero(np.isin(self.action, ids) if len(ids) > 1 else self.action == ids[0])
+
+
+class Turtle:
+    """Interprets words as geometry; one turtle serves any number of words and alphabets."""
+
+    def __init__(self, settings: TurtleSettings | None = None, equivalents: Mapping[str, str] | None = None):
+        self.settings = settings or TurtleSettings()
+        self.equivalents = dict(equivalents or {})
+        self._tables: dict[tuple[str, ...], _Tables] = {}
+
+    @classmethod
+    def for_model(cls, model, **overrides: float | None) -> Turtle:
+        """A turtle with a program's ``set length/angle/width/lod`` and ``equiv`` aliases."""
+        return cls(TurtleSettings.from_program(model.settings_dict, **overrides), model.equivalents)
+
+    def with_settings(self, **changes: float) -> Turtle:
+        return Turtle(replace(self.settings, **changes), self.equivalents)
+
+    def tables(self, alphabet) -> _Tables:
+        key = tuple(alphabet.names)
+        t = self._tables.get(key)
+        if t is None:
+            t = self._tables[key] = _Tables(key, self.settings, self.equivalents)
+        return t
+
+    # ---- interpretation
+    def interpret(self, word, *, scale: np.ndarray | Sequence[float] | None = None,
+                  ids: Sequence[Hashable] | None = None,
+                  detached: MutableMapping[Hashable, tuple] | None = None, links: bool = False) -> Geometry:
+        """The geometry of ``word``.
+
+        ``scale`` (one factor per module) multiplies every parameter a module gives the turtle, its
+        defaults included: the development functions of timed systems (8.2.1). ``ids`` (one stable
+        identity per module) and ``detached`` (a dict kept between calls) make '%' work over time:
+        the first reading of a '%' stores its (position, quaternion) under its id, later readings
+        restore it (8.3). Without ``ids`` a '%' changes nothing, as on its first reading.
+        ``links`` also fills ``path.parent`` and ``path.branched`` (what sonification needs).
+        """
+        el = self._elements(word, self.tables(word.alphabet), scale)
+        if len(el.module) == 0:
+            return Geometry.empty(self.settings)
+        try:
+            tree = BracketTree(el.action == ACTION_ID["push"], el.action == ACTION_ID["pop"])
+        except UnbalancedBracket as exc:
+            raise TurtleError(f"module {int(el.module[exc.index])} is a ']' that closes no '['") from None
+        moves, prims, detach = el.where("draw", "move"), el.where("primitive"), el.where("detach")
+        keys = [ids[int(i)] for i in el.module[detach]] if len(detach) and ids is not None and \
+            detached is not None else []
+        resets = None
+        known = [i for i, k in enumerate(keys) if k in detached]
+        if known:
+            stored = [detached[keys[i]] for i in known]
+            resets = (detach[known], np.array([s[0] for s in stored], float).reshape(-1, 3),
+                      np.array([s[1] for s in stored], float).reshape(-1, 4))
+        orient = self._orientation(el, tree, resets)
+        heading, up = orient.heading_up(moves)
+        positions = self._positions(tree, moves, el.params[moves, 0:1] * heading, resets)
+        ends = np.stack(positions.after(moves), axis=1)
+        starts = np.stack(positions.before(moves), axis=1)
+        new = [i for i, k in enumerate(keys) if k not in detached]
+        if new:
+            at = detach[new]
+            pos, q = np.stack(positions.after(at), axis=1), orient.quats(at)
+            for j, i in enumerate(new):
+                detached[keys[i]] = (tuple(float(x) for x in pos[j]), tuple(float(x) for x in q[j]))
+        state = _DrawingState(el, tree, self.settings)
+        draws = el.action[moves] == ACTION_ID["draw"]
+        width = state.width(moves)
+        line, cyl = np.flatnonzero(draws & (width <= 0)), np.flatnonzero(draws & (width > 0))
+        color = state.color(moves)
+        lines = Lines(starts[line], ends[line], color[line], el.module[moves[line]])
+        cm = moves[cyl]
+        cylinders = Cylinders(starts[cyl], ends[cyl], width[cyl], orient.frames(cm), color[cyl], state.lod(cm),
+                              el.module[cm])
+        pose = np.zeros((len(prims), 4, 4))
+        pose[:, :3, :3] = orient.frames(prims) @ state.transform(prims)
+        pose[:, :3, 3] = np.stack(positions.after(prims), axis=1) if len(prims) else np.zeros((0, 3))
+        pose[:, 3, 3] = 1.0
+        primitives = Primitives(el.tables.prim[el.code[prims]].astype(np.uint8), pose, el.params[prims, :3].copy(),
+                                state.color(prims), state.lod(prims), el.module[prims])
+        parent = branched = None
+        if links:
+            parent, branched = self._links(el, tree, moves)
+        path = TurtlePath(starts, ends, draws, heading, up, el.module[moves], tree.level[moves].astype(np.int64),
+                          parent, branched)
+        return Geometry(lines, cylinders, primitives, path, self.settings)
+
+    # ---- stages
+    def _elements(self, word, tables: _Tables, scale) -> _Elements:
+        codes = word_codes(word)
+        act = tables.action[codes]
+        rel = np.flatnonzero(act)
+        code = codes[rel].astype(np.int64)
+        params = tables.defaults[code]
+        check = scale is not None
+        if word.params is not None and len(rel):
+            plist = [word.params[i] for i in rel.tolist()]
+            has = np.fromiter((p is not None for p in plist), bool, len(plist))
+            with_p = np.flatnonzero(has)
+            given = [plist[i] for i in with_p.tolist()]
+            lens = np.fromiter(map(len, given), np.int64, len(given))
+            too_many = lens > tables.arity[code[with_p]]
+            if too_many.any():
+                j = int(with_p[np.argmax(too_many)])
+                cmd = tables.commands[code[j]]
+                name = word.alphabet.names[code[j]]
+                raise TurtleError(f"module {int(rel[j])} '{name}' has {len(plist[j])} parameters; the turtle "
+                                  f"command {cmd.signature()} takes at most {cmd.arity}")
+            counts = np.zeros(len(rel), np.int64)
+            if len(given):
+                check = True
+                flat = np.fromiter(itertools.chain.from_iterable(given), np.float64, int(lens.sum()))
+                rows = np.repeat(with_p, lens)
+                cols = np.arange(len(flat)) - np.repeat(np.cumsum(lens) - lens, lens)
+                params[rows, cols] = flat
+                counts[with_p] = lens
+            for c, j, r in tables.refs:
+                sel = (code == c) & (counts <= j)
+                params[sel, j] = params[sel, r]
+        else:
+            for c, j, r in tables.refs:
+                sel = code == c
+                params[sel, j] = params[sel, r]
+        if scale is not None:
+            params *= np.asarray(scale, np.float64)[rel][:, None]
+        if check:  # defaults come from finite settings; only given values and scales need a look
+            bad = ~np.isfinite(params).all(axis=1)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise TurtleError(f"module {int(rel[j])} '{word.alphabet.names[code[j]]}' gives the turtle a "
+                                  f"value that is not a finite number")
+        return _Elements(rel, code, act[rel], params, tables)
+
+    def _orientation(self, el: _Elements, tree: BracketTree, resets) -> _Orientation:
+        turns = el.where("turn")
+        axis = el.tables.axis[el.code[turns]].astype(np.int64)
+        angle = el.params[turns, 0] * el.tables.sign[el.code[turns]]
+        if resets is None and bool((axis == 2).all()):  # all turns about U: angles simply add
+            return _Orientation(tree.scan(turns, (angle,), vec_add, (0.0,), (90.0,)), True)
+        half = np.radians(angle) / 2
+        s, c = np.sin(half), np.cos(half)
+        comps = [c] + [np.where(axis == a, s, 0.0) for a in range(3)]
+        events, flags = turns, None
+        if resets is not None:
+            at, _pos, q = resets
+            events = np.concatenate([turns, at])
+            order = np.argsort(events, kind="stable")
+            events = events[order]
+            comps = [np.concatenate([cc, q[:, k]])[order] for k, cc in enumerate(comps)]
+            flags = np.concatenate([np.zeros(len(turns), bool), np.ones(len(at), bool)])[order]
+        return _Orientation(tree.scan(events, tuple(comps), quat_mul, (1.0, 0.0, 0.0, 0.0), _Q0, flags), False)
+
+    def _positions(self, tree: BracketTree, moves, disp, resets) -> PathValues:
+        comps = tuple(disp[:, k].copy() for k in range(3))
+        zero = (0.0, 0.0, 0.0)
+        if resets is None:
+            return tree.scan(moves, comps, vec_add, zero, zero)
+        at, values, _q = resets
+        events = np.concatenate([moves, at])
+        order = np.argsort(events, kind="stable")
+        comps = tuple(np.concatenate([c, values[:, k]])[order] for k, c in enumerate(comps))
+        flags = np.concatenate([np.zeros(len(moves), bool), np.ones(len(at), bool)])[order]
+        return tree.scan(events[order], comps, vec_add, zero, zero, flags)
+
+    def _links(self, el: _Elements, tree: BracketTree, moves) -> tuple[np.ndarray, np.ndarray]:
+        """Each move's predecessor on its branch path, and whether a '[' lies between them."""
+        if len(moves) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, bool)
+        prev = tree.scan(moves, (np.arange(len(moves), dtype=np.float64),), right_wins, (-1.0,),
+                         (-1.0,)).before(moves)[0].astype(np.int64)
+        opens_before = np.cumsum(el.action == ACTION_ID["push"])
+        branched = (prev >= 0) & (opens_before[moves] > opens_before[moves[np.maximum(prev, 0)]])
+        return prev, branched
+
+
+class _Orientation:
+    """The frame on every path: an angle about U when all turns are about U, else a quaternion."""
+
+    def __init__(self, values: PathValues, planar: bool):
+        self.values, self.planar = values, planar
+
+    def _raw(self, elements):
+        got = self.values.after(elements)
+        if self.planar:
+            return cos_sin_degrees(got[0])
+        norm = np.sqrt(got[0] ** 2 + got[1] ** 2 + got[2] ** 2 + got[3] ** 2)
+        return tuple(c / norm for c in got)
+
+    def heading_up(self, elements) -> tuple[np.ndarray, np.ndarray]:
+        raw = self._raw(elements)
+        if self.planar:
+            c, s = raw
+            heading, up = np.zeros((len(c), 3)), np.zeros((len(c), 3))
+            heading[:, 0], heading[:, 1], up[:, 2] = c, s, 1.0
+            return heading, up
+        f = quat_to_frames(raw)
+        return f[:, :, 0].copy(), f[:, :, 2].copy()
+
+    def frames(self, elements) -> np.ndarray:
+        raw = self._raw(elements)
+        if not self.planar:
+            return quat_to_frames(raw)
+        c, s = raw
+        f = np.zeros((len(c), 3, 3))
+        f[:, 0, 0], f[:, 1, 0], f[:, 0, 1], f[:, 1, 1], f[:, 2, 2] = c, s, -s, c, 1.0
+        return f
+
+    def quats(self, elements) -> np.ndarray:
+        if not self.planar:
+            return np.stack(self._raw(elements), axis=1)
+        c, s = cos_sin_degrees(self.values.after(elements)[0] / 2)
+        z = np.zeros(len(c))
+        return np.stack([c, z, z, s], axis=1)
+
+
+class _DrawingState:
+    """Width, level of detail, colour and transformation on any element's path ('last setter wins')."""
+
+    def __init__(self, el: _Elements, tree: BracketTree, settings: TurtleSettings):
+        self.el, self.tree, self.settings = el, tree, settings
+        self._scans: dict[str, tuple] = {}
+
+    def _last(self, name: str, actions: tuple[str, ...], values_of, initial, elements) -> np.ndarray:
+        if name not in self._scans:
+            ev = self.el.where(*actions)
+            scan = None if len(ev) == 0 else self.tree.scan(
+                ev, (np.arange(len(ev), dtype=np.float64),), right_wins, (-1.0,), (-1.0,))
+            self._scans[name] = (scan, values_of(ev) if len(ev) else None)
+        scan, values = self._scans[name]
+        init = np.asarray(initial, float)
+        if scan is None:
+            return np.broadcast_to(init, (len(elements), *init.shape)).copy()
+        got = scan.after(elements)[0].astype(np.int64)
+        out = np.empty((len(elements), *init.shape))
+        have = got >= 0
+        out[have] = values[got[have]]
+        out[~have] = init
+        return out
+
+    def width(self, elements) -> np.ndarray:
+        return self._last("width", ("width",), lambda ev: np.maximum(self.el.params[ev, 0], 0.0),
+                          self.settings.width, elements)
+
+    def lod(self, elements) -> np.ndarray:
+        return self._last("lod", ("lod",), lambda ev: np.clip(self.el.params[ev, 0], 0.0, 1.0),
+                          self.settings.lod, elements)
+
+    def color(self, elements) -> np.ndarray:
+        rgb = self._last("rgb", ("rgb", "hsv"), self._rgb, np.ones(3), elements)
+        alpha = self._last("alpha", ("alpha",), lambda ev: np.clip(self.el.params[ev, 0], 0.0, 1.0), 1.0,
+                           elements)
+        return np.column_stack([rgb, alpha]).astype(np.float32)
+
+    def _rgb(self, ev) -> np.ndarray:
+        p = self.el.params[ev]
+        rgb = np.clip(p[:, :3], 0.0, 1.0)
+        is_hsv = self.el.action[ev] == ACTION_ID["hsv"]
+        if is_hsv.any():
+            q = p[is_hsv]
+            rgb[is_hsv] = np.stack(hsv_to_rgb(q[:, 0], q[:, 1], q[:, 2]), axis=1)
+        return rgb
+
+    def transform(self, elements) -> np.ndarray:
+        el = self.el
+        ev = el.where("scale", "shear", "reset")
+        if len(ev) == 0 or len(elements) == 0:
+            return np.broadcast_to(np.eye(3), (len(elements), 3, 3))
+        mats = np.broadcast_to(np.eye(3), (len(ev), 3, 3)).copy()
+        act, p = el.action[ev], el.params[ev]
+        sc = act == ACTION_ID["scale"]
+        if sc.any():
+            axes = el.tables.scale_axes[el.code[ev[sc]]]
+            mats[sc] = (1.0 + axes * (p[sc, 0:1] - 1.0))[:, :, None] * np.eye(3)
+        for i in np.flatnonzero(act == ACTION_ID["shear"]).tolist():
+            mats[i] = shear_matrix(p[i, 0], p[i, 1:4])
+        comps = tuple(mats[:, i, k].copy() for i in range(3) for k in range(3))
+        got = self.tree.scan(ev, comps, mat3_mul, _IDENTITY3, _IDENTITY3, act == ACTION_ID["reset"]).after(elements)
+        return np.stack(got, axis=1).reshape(-1, 3, 3)
+
+
+def cos_sin_degrees(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of angles in degrees, exact at multiples of 90 (so right-angle curves stay on the grid)."""
+    a = np.mod(a, 360.0)
+    r = np.radians(a)
+    c, s = np.cos(r), np.sin(r)
+    q = a / 90.0
+    k = np.rint(q)
+    exact = q == k
+    if exact.any():
+        k = k[exact].astype(np.int64) % 4
+        c[exact] = np.array([1.0, 0.0, -1.0, 0.0])[k]
+        s[exact] = np.array([0.0, 1.0, 0.0, -1.0])[k]
+    return c, s
+
+
+def frames_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (n, 4) (w, x, y, z) of rotation matrices (n, 3, 3) (Shepperd's method)."""
+    m = np.asarray(m, float).reshape(-1, 3, 3)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    cand = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], 1)
+    best = np.argmax(cand, axis=1)
+    q = np.empty((len(m), 4))
+    for k in range(4):
+        sel = best == k
+        if not sel.any():
+            continue
+        a = m[sel]
+        if k == 0:
+            t = np.sqrt(1 + tr[sel]) * 2
+            q[sel] = np.stack([t / 4, (a[:, 2, 1] - a[:, 1, 2]) / t, (a[:, 0, 2] - a[:, 2, 0]) / t,
+                               (a[:, 1, 0] - a[:, 0, 1]) / t], 1)
+        else:
+            i, j, g = k - 1, k % 3, (k + 1) % 3
+            t = np.sqrt(1 + a[:, i, i] - a[:, j, j] - a[:, g, g]) * 2
+            v = np.empty((len(a), 4))
+            v[:, 0] = (a[:, g, j] - a[:, j, g]) / t
+            v[:, 1 + i] = t / 4
+            v[:, 1 + j] = (a[:, j, i] + a[:, i, j]) / t
+            v[:, 1 + g] = (a[:, g, i] + a[:, i, g]) / t
+            q[sel] = v
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def quat_to_frames(q) -> np.ndarray:
+    """World frames (n, 3, 3) with columns H, L, U from unit quaternions (w, x, y, z)."""
+    w, x, y, z = q
+    m = np.empty((len(w), 3, 3))
+    m[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    m[:, 1, 0] = 2 * (x * y + w * z)
+    m[:, 2, 0] = 2 * (x * z - w * y)
+    m[:, 0, 1] = 2 * (x * y - w * z)
+    m[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    m[:, 2, 1] = 2 * (y * z + w * x)
+    m[:, 0, 2] = 2 * (x * z + w * y)
+    m[:, 1, 2] = 2 * (y * z - w * x)
+    m[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return m
+
+
+def shear_matrix(angle_deg: float, axis) -> np.ndarray:
+    """SH: the given axis (turtle frame) leans by ``angle_deg`` towards H (towards L if the axis is H)."""
+    a = np.asarray(axis, float)
+    norm = np.linalg.norm(a)
+    if norm == 0:
+        return np.eye(3)
+    a = a / norm
+    d = np.array([1.0, 0.0, 0.0]) - a[0] * a
+    if np.linalg.norm(d) < 1e-9:
+        d = np.array([0.0, 1.0, 0.0]) - a[1] * a
+    d /= np.linalg.norm(d)
+    t = np.tan(np.radians(np.clip(angle_deg, -89.0, 89.0)))
+    return np.eye(3) + t * np.outer(d, a)
+
+
+def check_program(model) -> list[Diagnostic]:
+    """Warnings about turtle use in a program: undeclared multi-letter commands, too many parameters.
+
+    Too many parameters for a command is an error (raised as :class:`SourceError`).
+    """
+    equivalents = model.equivalents
+    templates = [t for t in model.axiom]
+    for p in model.productions:
+        templates.extend(p.successor)
+    src_lines = (model.source_text or "").splitlines()
+    errors, warnings = [], []
+
+    def diag(msg, t, length, severity):
+        line = src_lines[t.line - 1] if 0 < t.line <= len(src_lines) else ""
+        return Diagnostic(msg, model.name, t.line, t.column, line, length, severity)
+
+    multi = {n for n in COMMANDS if len(n) > 1}
+    i = 0
+    while i < len(templates):
+        t = templates[i]
+        cmd = resolve_command(t.name, equivalents)
+        if cmd is not None and t.args is not None and len(t.args) > cmd.arity:
+            errors.append(diag(f"the turtle command {cmd.signature()} takes at most {cmd.arity} "
+                               f"parameter{'s' if cmd.arity != 1 else ''}, not {len(t.args)}", t,
+                               len(t.name), "error"))
+        j, text = i, t.name
+        while (j + 1 < len(templates) and templates[j + 1].line == t.line
+               and templates[j + 1].column == templates[j].column + len(templates[j].name)
+               and len(templates[j].name) == 1 and templates[j + 1].name.isalnum()):
+            j += 1
+            text += templates[j].name
+            if text in multi:
+                warnings.append(diag(f"'{text}' reads as {j - i + 1} modules ({' '.join(text)}); to use the "
+                                     f"turtle command {text} declare it: 'module {text};'", t, len(text),
+                                     "warning"))
+                break
+        i += 1
+    if errors:
+        raise SourceError(errors)
+    return warnings
