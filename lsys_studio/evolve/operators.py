@@ -1,0 +1,304 @@
+"""Mutation operators shared by every genotype language: expression trees (thesis 10.3.2.1, D.1-D.5),
+module sequences (10.3.1, A.1-A.4) and bracket balancing.
+
+The operators build new immutable nodes and never touch the originals. A :class:`Mutator` carries the
+seeded generator, the probabilities and a log of what was done, so a run is repeatable and explainable.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+from ..lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from ..lang.functions import CONSTANTS
+from .probabilities import Probabilities
+
+__all__ = ["Mutator", "ARITHMETIC", "RELATIONAL", "LOGICAL", "MAX_EXPR_NODES", "make_num", "perturb",
+           "node_count", "mutate_expr", "random_operand", "random_comparison", "negate_comparison",
+           "mutate_sequence", "balance", "rename_vars", "numbers_in"]
+
+ARITHMETIC = ("+", "-", "*", "/", "^")  # the thesis's binary operators (10.3.2.1)
+RELATIONAL = ("<=", ">=", "<", ">", "==", "!=")  # what conditions are made of (C.1)
+LOGICAL = ("&&", "||")
+_OPPOSITE = {"<=": ">", ">": "<=", ">=": "<", "<": ">=", "==": "!=", "!=": "=="}
+MAX_EXPR_NODES = 24  # D.4 stops growing an expression beyond this many nodes
+_D_KEYS = ("D.1", "D.2", "D.3", "D.4", "D.5")
+
+
+@dataclass
+class Mutator:
+    """The seeded generator, the probabilities, and the log of one mutation."""
+
+    rng: random.Random
+    probabilities: Probabilities = field(default_factory=Probabilities)
+    log: list[str] = field(default_factory=list)
+    constants: tuple[float, ...] = (1.0, 2.0)  # values seen in the genotype: a scale for new numbers
+
+    def chance(self, key: str) -> bool:
+        p = self.probabilities[key]
+        return p > 0 and self.rng.random() < p
+
+    def note(self, key: str, text: str) -> None:
+        self.log.append(f"{key}: {text}")
+
+
+# ---------------------------------------------------------------- numbers and small expressions
+
+def make_num(value: float) -> Expr:
+    """A constant as the parser would build it: negative numbers are a unary minus on a literal."""
+    value = float(value) + 0.0  # no -0.0
+    return Num(0, 0, value) if value >= 0 else Unary(0, 0, "-", Num(0, 0, -value))
+
+
+def perturb(value: float, rng: random.Random) -> float:
+    """``value`` plus a random amount whose size is proportional to the value (D.2, 10.3.3)."""
+    spread = max(abs(value), 1.0) * 0.5
+    if float(value).is_integer():
+        step = max(1, round(abs(rng.gauss(0.0, spread))))
+        return float(value + rng.choice((-1, 1)) * step)
+    new = float(f"{value + rng.gauss(0.0, spread):.3g}")
+    return new if new != value else value + spread / 10
+
+
+def node_count(e: Expr) -> int:
+    if isinstance(e, Unary):
+        return 1 + node_count(e.operand)
+    if isinstance(e, Binary):
+        return 1 + node_count(e.left) + node_count(e.right)
+    if isinstance(e, Call):
+        return 1 + sum(node_count(a) for a in e.args)
+    return 1
+
+
+def numbers_in(exprs) -> list[float]:
+    """Every literal number in some expressions (the scale new constants and thresholds are drawn from)."""
+    out: list[float] = []
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Num):
+            out.append(e.value)
+        elif isinstance(e, Unary):
+            stack.append(e.operand)
+        elif isinstance(e, Binary):
+            stack.extend((e.left, e.right))
+        elif isinstance(e, Call):
+            stack.extend(e.args)
+    return out
+
+
+def random_operand(m: Mutator, names: Sequence[str]) -> Expr:
+    """A variable of the production (when it has any) or a constant on the genotype's scale."""
+    if names and m.rng.random() < 0.6:
+        return Var(0, 0, m.rng.choice(list(names)))
+    base = m.rng.choice(m.constants) if m.constants else 1.0
+    return make_num(perturb(base, m.rng) if m.rng.random() < 0.5 else base)
+
+
+def random_comparison(m: Mutator, names: Sequence[str]) -> Expr:
+    """``x <= 10``-like: a formal parameter, a relational operator and a threshold (C.1)."""
+    var = Var(0, 0, m.rng.choice(list(names)))
+    if len(names) > 1 and m.rng.random() < 0.3:
+        other = Var(0, 0, m.rng.choice([n for n in names if n != var.name]))
+    else:
+        base = m.rng.choice(m.constants) if m.constants else 1.0
+        other = make_num(perturb(base, m.rng))
+    return Binary(0, 0, m.rng.choice(RELATIONAL), var, other)
+
+
+def negate_comparison(cond: Expr) -> Expr:
+    """The complement of a comparison (``l <= 10`` -> ``l > 10``); other conditions get a ``!``."""
+    if isinstance(cond, Binary) and cond.op in _OPPOSITE:
+        return replace(cond, op=_OPPOSITE[cond.op])
+    return Unary(0, 0, "!", cond)
+
+
+def rename_vars(e: Expr, mapping: dict[str, str]) -> Expr:
+    """The expression with variables renamed (crossover between parents whose formal names differ)."""
+    if isinstance(e, Var):
+        return replace(e, name=mapping.get(e.name, e.name))
+    if isinstance(e, Unary):
+        return replace(e, operand=rename_vars(e.operand, mapping))
+    if isinstance(e, Binary):
+        return replace(e, left=rename_vars(e.left, mapping), right=rename_vars(e.right, mapping))
+    if isinstance(e, Call):
+        return replace(e, args=tuple(rename_vars(a, mapping) for a in e.args))
+    return e
+
+
+# ---------------------------------------------------------------- expression trees (D.1-D.5)
+
+def _kind(e: Expr) -> str:
+    if isinstance(e, Binary):
+        if e.op in ("&&", "&", "||", "|"):
+            return "logical"
+        if e.op in _OPPOSITE:
+            return "relational"
+        return "arithmetic"
+    if isinstance(e, Unary):
+        return "not" if e.op == "!" else "negate"
+    if isinstance(e, Var):
+        return "constant-name" if e.name in CONSTANTS else "variable"
+    if isinstance(e, Num):
+        return "constant"
+    return "other"  # calls and strings are not mutated themselves (their arguments are)
+
+
+def _applicable(e: Expr, names: Sequence[str], boolean: bool) -> list[str]:
+    kind = _kind(e)
+    out = []
+    if kind == "variable" and any(n != e.name for n in names):
+        out.append("D.1")
+    if kind == "constant":
+        out.append("D.2")
+    if kind in ("arithmetic", "relational", "logical"):
+        out.append("D.3")
+    if kind in ("arithmetic", "negate") or (boolean and kind in ("logical", "not")):
+        out.append("D.5")
+    out.append("D.4")
+    return out
+
+
+def _apply(m: Mutator, key: str, e: Expr, names: Sequence[str], boolean: bool, label: str, size: int) -> Expr:
+    rng = m.rng
+    before = expr_text(e)
+    if key == "D.1":
+        new: Expr = replace(e, name=rng.choice([n for n in names if n != e.name]))
+    elif key == "D.2":
+        new = make_num(perturb(e.value, rng))
+    elif key == "D.3":
+        kind = _kind(e)
+        pool = {"arithmetic": ARITHMETIC, "relational": RELATIONAL, "logical": LOGICAL}[kind]
+        current = {"&": "&&", "|": "||"}.get(e.op, e.op)
+        new = replace(e, op=rng.choice([o for o in pool if o != current]))
+    elif key == "D.5":
+        new = e.operand if isinstance(e, Unary) else rng.choice((e.left, e.right))
+    else:  # D.4
+        if size + 2 > MAX_EXPR_NODES:
+            return e
+        if boolean:
+            other = random_comparison(m, names) if names else make_num(1.0)
+            op = rng.choice(LOGICAL)
+        else:
+            other = random_operand(m, names)
+            op = rng.choice(ARITHMETIC)
+        new = Binary(0, 0, op, other, e) if rng.random() < 0.5 else Binary(0, 0, op, e, other)
+    m.note(label or key, f"{before} => {expr_text(new)}")
+    return new
+
+
+def mutate_expr(m: Mutator, e: Expr, names: Sequence[str], *, boolean: bool = False, key: str | None = None,
+                where: str = "") -> Expr:
+    """Mutate every node of ``e`` with its own chance (D.1-D.5); ``boolean`` keeps a condition a condition.
+
+    With ``key`` (C.2, T.2, K.1, K.4) each node is tried once with that operator's probability and a change
+    that fits the node is drawn at random. Children are mutated before their parent."""
+    return _walk(m, e, tuple(names), boolean, key, where, node_count(e))
+
+
+def _walk(m: Mutator, e: Expr, names, boolean, key, where, size) -> Expr:
+    kind = _kind(e)
+    if isinstance(e, Binary):
+        sub_bool = kind == "logical"
+        e = replace(e, left=_walk(m, e.left, names, boolean and sub_bool, key, where, size),
+                    right=_walk(m, e.right, names, boolean and sub_bool, key, where, size))
+    elif isinstance(e, Unary):
+        e = replace(e, operand=_walk(m, e.operand, names, boolean and kind == "not", key, where, size))
+    elif isinstance(e, Call):
+        e = replace(e, args=tuple(a if isinstance(a, Str) else _walk(m, a, names, False, key, where, size)
+                                  for a in e.args))
+    at_bool = boolean and kind in ("logical", "relational", "not")
+    choices = _applicable(e, names, at_bool)  # a comparison never reduces to an operand (stays boolean)
+    label = f"{where} " if where else ""
+    if key is not None:
+        if m.chance(key):
+            d = m.rng.choice(choices)
+            return _apply(m, d, e, names, at_bool, f"{key} {label}({d})".strip(), size)
+        return e
+    for d in _D_KEYS:
+        if d in choices and m.chance(d):
+            new = _apply(m, d, e, names, at_bool, f"{d} {label}".strip(), size)
+            if new is not e:
+                return new
+    return e
+
+
+# ---------------------------------------------------------------- sequences (A.1-A.4) and brackets
+
+def mutate_sequence(m: Mutator, items: Sequence, *, name: Callable[[object], str], mutable: Callable[[str], bool],
+                    new_item: Callable[[], object | None], limit: int, where: str = "") -> list:
+    """A.1 remove, A.2 copy, A.3 change (into another module of the same sequence), A.4 add new (from psi).
+
+    Only modules whose names are ``mutable`` (in psi) are removed, copied or changed; the sequence never
+    grows beyond ``limit``. Brackets are balanced afterwards by the caller (:func:`balance`)."""
+    rng = m.rng
+    out = list(items)
+    label = f" in {where}" if where else ""
+    i = 0
+    while i < len(out):
+        item = out[i]
+        nm = name(item)
+        if not mutable(nm):
+            i += 1
+            continue
+        if m.chance("A.1"):
+            m.note("A.1", f"removed '{nm}'{label}")
+            del out[i]
+            continue
+        if len(out) < limit and m.chance("A.2"):
+            pos = rng.randrange(len(out) + 1)
+            out.insert(pos, item)
+            m.note("A.2", f"added a copy of '{nm}'{label}")
+            if pos <= i:
+                i += 1
+        if m.chance("A.3"):
+            others = [x for x in out if name(x) != nm and mutable(name(x)) and name(x) not in _CLOSERS]
+            repl = rng.choice(others) if others else new_item()
+            if repl is not None and name(repl) != nm:
+                out[i] = repl
+                m.note("A.3", f"changed '{nm}' into '{name(repl)}'{label}")
+        i += 1
+    if len(out) < limit and m.chance("A.4"):
+        new = new_item()
+        if new is not None:
+            out.insert(rng.randrange(len(out) + 1), new)
+            m.note("A.4", f"added new '{name(new)}'{label}")
+    return out
+
+
+_CLOSERS = frozenset("])")
+
+
+def balance(items: Sequence, rng: random.Random, bracket: Callable[[object], tuple[str, bool] | None],
+            closer: Callable[[str], object]) -> list:
+    """Make brackets match (10.3.1's preferred option): a closer without its opener is deleted; an opener
+    left open gets its closer inserted at a random later place where the enclosed modules are balanced."""
+    out: list = []
+    stack: list[tuple[str, int]] = []
+    for item in items:
+        b = bracket(item)
+        if b is None:
+            out.append(item)
+            continue
+        kind, is_open = b
+        if is_open:
+            stack.append((kind, len(out)))
+            out.append(item)
+        elif stack and stack[-1][0] == kind:
+            stack.pop()
+            out.append(item)
+        # else: an unmatched or crossing closer is dropped
+    while stack:  # innermost first: everything after its opener is balanced by now
+        kind, start = stack.pop()
+        depth, spots = 0, []
+        for pos in range(start + 1, len(out) + 1):
+            if depth == 0:
+                spots.append(pos)
+            if pos < len(out):
+                b = bracket(out[pos])
+                if b is not None:
+                    depth += 1 if b[1] else -1
+        out.insert(rng.choice(spots), closer(kind))
+    return out

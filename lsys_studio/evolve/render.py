@@ -1,0 +1,292 @@
+"""Developing and rendering children in parallel (thesis 10.3.4, 10.4): a pool of worker processes, one
+child at a time each, with a time limit per child.
+
+Each child develops independently, so a population renders on all cores. A child that passes its time
+limit is told to stop between steps; one that does not answer within a grace period has its worker
+killed (and replaced), so a runaway child never hangs the caller. A child whose words outgrow the size
+limit stops with :class:`~lsys_studio.errors.GrowthLimitError`. Either way it comes back as a dropped
+:class:`Phenotype` with the reason. The phenotype holds the child's music (a piano-roll-able
+:class:`~lsys_studio.music.events.Performance`) and, when a turtle interpreter is available, its form.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+
+from ..errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
+
+__all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_child", "render_all", "parse_task"]
+
+_GRACE_SECONDS = 1.0  # after the time limit, how long a worker may take to stop by itself before it is killed
+_WORD_TEXT_LIMIT = 2000  # characters of the final word kept for listings
+_ROOT = str(Path(__file__).resolve().parents[2])  # where the worker imports lsys_studio from
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How far to develop each child, and the limits that stop runaway children (10.3.4)."""
+
+    steps: int | None = None  # derivation steps (None: the program's own 'set steps')
+    beats: float | None = None  # cut the music here (None: the program's own length)
+    seed: int | None = None  # development seed (None: the program's own)
+    time_limit: float = 5.0  # seconds of development per child
+    size_limit: int = 200_000  # modules in any word
+    music: bool = True  # render the Performance
+    form: bool = True  # render turtle geometry (when the turtle interpreter is present)
+
+    def __post_init__(self):
+        if not self.time_limit > 0:
+            raise UsageError(f"the time limit must be more than 0 seconds, not {self.time_limit!r}")
+        if self.size_limit < 1:
+            raise UsageError(f"the size limit must be at least 1 module, not {self.size_limit!r}")
+        if self.steps is not None and self.steps < 0:
+            raise UsageError(f"the number of steps must be 0 or more, not {self.steps!r}")
+
+
+@dataclass(frozen=True)
+class RenderTask:
+    """One child to develop: its program text, language ("lsys" or "cell") and file name (for messages)."""
+
+    text: str
+    kind: str = "lsys"
+    name: str = "<child>"
+    folder: str | None = None
+
+
+@dataclass(frozen=True)
+class Phenotype:
+    """What a child grew into, or why it was dropped (``ok`` False and ``reason`` set)."""
+
+    ok: bool
+    reason: str = ""
+    seconds: float = 0.0
+    steps: int = 0  # derivation steps developed
+    word_length: int = 0  # modules in the last word
+    word: str = ""  # the last word (cut at _WORD_TEXT_LIMIT characters)
+    performance: object | None = None  # lsys_studio.music.events.Performance
+    form: object | None = None  # turtle geometry
+    notes: int = 0
+    warnings: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def kind_of_drop(self) -> str:
+        """"time", "size", "evaluation", "error" or "" (kept): the first word of the reason."""
+        return self.reason.split(" ", 1)[0] if self.reason else ""
+
+
+class _TimeUp(Exception):
+    pass
+
+
+def parse_task(task: RenderTask):
+    """The model of a task's program text (its language chosen by ``task.kind``)."""
+    folder = Path(task.folder) if task.folder else None
+    if task.kind == "cell":
+        from ..lang.cell import parse_cell  # type: ignore[attr-defined]
+
+        return parse_cell(task.text, task.name, folder)
+    from ..lang.lsys import parse_lsys
+
+    return parse_lsys(task.text, task.name, folder)
+
+
+def _steps(model, options: RenderOptions) -> int:
+    if options.steps is not None:
+        return options.steps
+    return int(dict(getattr(model, "settings", ())).get("steps", 1))
+
+
+def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
+    """Parse, develop and render one child in this process, stopping at the time and size limits."""
+    start = time.perf_counter()
+    deadline = start + options.time_limit
+
+    def check(*_):
+        if time.perf_counter() > deadline:
+            raise _TimeUp
+
+    def dropped(reason: str) -> Phenotype:
+        return Phenotype(False, reason, time.perf_counter() - start)
+
+    try:
+        model = parse_task(task)
+        steps = _steps(model, options)
+        word, performance, warnings = None, None, 0
+        compiled = model.compiled(options.size_limit) if hasattr(model, "compiled") else None
+        if compiled is not None and (options.form or not options.music):
+            for w in compiled.derivation(steps, options.seed):
+                word = w
+                check()
+        if options.music:
+            performance, warnings = _music(model, steps, options, check)
+        form = _form(model, word) if options.form and word is not None else None
+        check()
+    except _TimeUp:
+        return dropped(f"time limit: still developing after {options.time_limit:g} s")
+    except GrowthLimitError as exc:
+        return dropped(f"size limit: {exc.message}")
+    except EvaluationError as exc:
+        return dropped(f"evaluation error: {exc.message}")
+    except SourceError as exc:
+        return dropped(f"error: {exc.message}")
+    except (LSysError, RecursionError, MemoryError) as exc:
+        return dropped(f"error: {type(exc).__name__}: {exc}")
+    text = str(word) if word is not None else ""
+    return Phenotype(True, "", time.perf_counter() - start, steps=steps,
+                     word_length=len(word) if word is not None else 0,
+                     word=text if len(text) <= _WORD_TEXT_LIMIT else text[:_WORD_TEXT_LIMIT] + " ...",
+                     performance=performance, form=form,
+                     notes=len(performance.notes()) if performance is not None else 0, warnings=warnings)
+
+
+def _music(model, steps: int, options: RenderOptions, check):
+    from ..interpret.composition import development_for, perform
+
+    dev = development_for(model, steps=steps, beats=options.beats, seed=options.seed,
+                          size_limit=options.size_limit)
+    if hasattr(dev, "on_step"):
+        dev.on_step = check  # told before each derivation step is played
+    performance = perform(dev, progress=check, chunk_beats=16.0)
+    return performance, len(getattr(dev, "warnings", ()))
+
+
+def _form(model, word):
+    """Turtle geometry of the last word, once the turtle interpreter exists (None until then)."""
+    try:
+        from ..interpret import turtle  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    interpret = getattr(turtle, "interpret_word", None)
+    return interpret(word, model) if interpret is not None else None
+
+
+# ---------------------------------------------------------------- the worker pool
+
+@dataclass
+class _Worker:
+    process: subprocess.Popen
+    send: Connection
+    recv: Connection
+    job: int | None = None
+    started: float = 0.0
+
+
+class RenderPool:
+    """Worker processes that develop children with a time limit each (``workers``: default all cores).
+
+    ``workers=0`` develops in the calling process (no hard kill; the cooperative time check still stops a
+    child between steps). Use as a context manager, or call :meth:`close`."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = (os.cpu_count() or 1) if workers is None else workers
+        if self.workers < 0:
+            raise UsageError("the number of workers must be 0 or more")
+        self._pool: list[_Worker] = []
+        self.killed = 0  # workers killed at the hard time limit, over the pool's life
+
+    def __enter__(self) -> RenderPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _spawn(self) -> _Worker:
+        """A fresh interpreter running :mod:`.worker` (not a fork: safe beside GUI and MIDI threads)."""
+        from_parent, to_child = os.pipe()  # (read end, write end)
+        from_child, to_parent = os.pipe()
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (_ROOT, env.get("PYTHONPATH")) if p)
+        proc = subprocess.Popen([sys.executable, "-m", "lsys_studio.evolve.worker", str(from_parent), str(to_parent)],
+                                pass_fds=(from_parent, to_parent), stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, env=env)
+        os.close(from_parent)
+        os.close(to_parent)
+        return _Worker(proc, Connection(to_child, readable=False), Connection(from_child, writable=False))
+
+    def _kill(self, w: _Worker) -> None:
+        w.process.kill()
+        w.process.wait(5)
+        w.send.close()
+        w.recv.close()
+        self._pool.remove(w)
+
+    def map(self, tasks: Sequence[RenderTask], options: RenderOptions) -> list[Phenotype]:
+        """Develop every task; results in task order."""
+        if self.workers == 0:
+            return [develop_child(t, options) for t in tasks]
+        results: list[Phenotype | None] = [None] * len(tasks)
+        queue = list(range(len(tasks)))
+        queue.reverse()
+        hard = options.time_limit + _GRACE_SECONDS
+        while len(self._pool) < min(self.workers, len(tasks)):
+            self._pool.append(self._spawn())
+        while queue or any(w.job is not None for w in self._pool):
+            for w in list(self._pool):
+                if w.job is None and queue:
+                    w.job = queue.pop()
+                    w.started = time.perf_counter()
+                    try:
+                        w.send.send((w.job, tasks[w.job], options))
+                    except OSError:
+                        self._died(w, results, queue)
+            busy = [w for w in self._pool if w.job is not None]
+            if not busy:
+                continue
+            timeout = max(0.0, min(w.started + hard for w in busy) - time.perf_counter())
+            ready = set(wait([w.recv for w in busy], timeout))
+            for w in busy:
+                if w.recv in ready:
+                    try:
+                        index, result = w.recv.recv()
+                    except (EOFError, OSError):
+                        self._died(w, results, queue)
+                        continue
+                    results[index] = result
+                    w.job = None
+                elif time.perf_counter() - w.started > hard:
+                    results[w.job] = Phenotype(False, f"time limit: stopped after {options.time_limit:g} s "
+                                                      f"(the worker was killed)", time.perf_counter() - w.started)
+                    self.killed += 1
+                    self._kill(w)
+                    if queue:
+                        self._pool.append(self._spawn())
+        return [r for r in results if r is not None]
+
+    def _died(self, w: _Worker, results: list, queue: list) -> None:
+        results[w.job] = Phenotype(False, "error: the worker process died while developing this child "
+                                          "(out of memory?)", time.perf_counter() - w.started)
+        self._kill(w)
+        if queue:
+            self._pool.append(self._spawn())
+
+    def close(self) -> None:
+        """Stop the workers (each finishes nothing: they are idle between maps)."""
+        for w in self._pool:
+            try:
+                w.send.send(None)
+            except OSError:
+                pass
+            w.send.close()
+        for w in self._pool:
+            try:
+                w.process.wait(2)
+            except subprocess.TimeoutExpired:
+                w.process.kill()
+                w.process.wait(2)
+            w.recv.close()
+        self._pool.clear()
+
+
+def render_all(tasks: Sequence[RenderTask], options: RenderOptions | None = None,
+               workers: int | None = None) -> list[Phenotype]:
+    """Develop and render ``tasks`` on a fresh pool (``workers``: default all cores)."""
+    with RenderPool(workers) as pool:
+        return pool.map(tasks, options or RenderOptions())
