@@ -37,12 +37,7 @@ def kind_of(path: str | Path | None) -> str:
 
 def model_text(model) -> str:
     """The program text of a model, through its language's printer."""
-    printer = getattr(model, "to_text", None)
-    if printer is not None:
-        return printer()
-    from lsys_studio.lang import cell  # the .cell printer
-
-    return cell.print_cell(model)
+    return model.to_text()
 
 
 class _TextChange(QUndoCommand):

@@ -67,7 +67,6 @@ class PianoRoll(QWidget):
         self.notes_plot.getViewBox().setLimits(yMin=-1, yMax=129, xMin=-4)
         self.notes_plot.getAxis("left").setTicks([[(p, midi_to_name(p)) for p in range(0, 128, 12)],
                                                  [(p, midi_to_name(p)) for p in range(128) if p % 12]])
-        self.legend = self.notes_plot.addLegend(offset=(-10, 24), labelTextSize="9pt")
         self.lanes: dict[str, pg.PlotItem] = {}
         for row, (title, _ccs, (low, high)) in enumerate(LANES, start=1):
             lane = self.view.addPlot(row=row, col=0)
@@ -100,7 +99,6 @@ class PianoRoll(QWidget):
             for item in [i for i in self._items if i.getViewBox() is plot.getViewBox()]:
                 plot.removeItem(item)
         self._items = []
-        self.legend.clear()
         self._notes = []
         end = max(performance.end_beats, 1.0)
         names = performance.player_names()
@@ -117,14 +115,14 @@ class PianoRoll(QWidget):
                                        height=0.84, brush=color, pen=pg.mkPen(color.darker(150), width=1))
                 bars.setZValue(10)
                 self._add(self.notes_plot, bars)
-                self.legend.addItem(bars, f"{name} (ch {performance.player_info(name).channel})")
                 self._notes.append((name, rows, notes))
             self._draw_controllers(index, by_player.get(name, ()), end)
+        self.notes_plot.setTitle(self.legend_html(), size="9pt")
         if high < low:
             low, high = 60, 72
         self.notes_plot.setYRange(low - 3, high + 3, padding=0)
-        for label, (start, _text) in zip(self._section_labels, self.sections, strict=True):
-            label.setPos(start, high + 3)
+        for k, (label, (start, _text)) in enumerate(zip(self._section_labels, self.sections, strict=True)):
+            label.setPos(start, high + 3 - 1.5 * (k % 2))  # alternate heights: short sections' labels never collide
         for title, plot in self.lanes.items():
             if not any(i.getViewBox() is plot.getViewBox() for i in self._items):
                 note = pg.TextItem(f"no {title} changes", color="#9e9e9e", anchor=(0, 0.5))
@@ -133,6 +131,14 @@ class PianoRoll(QWidget):
                 self._add(plot, note)
         self.notes_plot.setXRange(0, min(end, 64.0), padding=0.02)
         self.set_position(self.position_beats)
+
+    def legend_html(self) -> str:
+        """The players and their colours, as the plot's title."""
+        parts = []
+        for index, name in enumerate(self.performance.player_names()):
+            info = self.performance.player_info(name)
+            parts.append(f'<span style="color:{player_color(index).name()}">&#9632;</span> {name} (ch {info.channel})')
+        return " &nbsp; ".join(parts) or "no players"
 
     def _add(self, plot: pg.PlotItem, item) -> None:
         plot.addItem(item)

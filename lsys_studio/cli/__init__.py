@@ -18,6 +18,8 @@ __all__ = ["main", "COMMAND_MODULES"]
 COMMAND_MODULES = [
     "lsys_studio.cli.core",
     "lsys_studio.cli.render",
+    "lsys_studio.cli.gui",
+    "lsys_studio.cli.evolve",
 ]
 
 

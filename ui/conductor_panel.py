@@ -1,0 +1,397 @@
+"""The Conductor panel (thesis Figure 9-19): transport, time display, start/end/increment, a time bar
+that shows progress and locates on click, sync source (changeable while running), status and load,
+output and sync ports, tempo.
+
+Times are shown and typed in the selected format — SMPTE (``hh:mm:ss:ff``), bars:beats:ticks, or
+seconds — converted through the piece's tempo map (:mod:`lsys_studio.timing`).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from PySide6.QtCore import QRectF, QSize, Qt, Signal
+from PySide6.QtGui import QColor, QFont, QFontDatabase, QPainter, QPen
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDoubleSpinBox,
+    QHBoxLayout,
+    QLabel,
+    QLineEdit,
+    QSizePolicy,
+    QStyle,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from lsys_studio.errors import LSysError
+from lsys_studio.timing.smpte import FrameRate, Timecode, parse_timecode
+from lsys_studio.timing.tempo import Meter, TempoMap, TimeSignature, format_bbt, parse_bbt
+
+from .settings import FRAME_RATES, SYNC_SOURCES, TIME_FORMATS, Settings
+
+__all__ = ["ConductorPanel", "TimeBar", "TimeFormat", "STATE_COLORS", "SYNC_LABELS", "FORMAT_LABELS"]
+
+SYNC_LABELS = {"internal": "Internal clock", "mtc": "MIDI Time Code", "clock": "MIDI clock", "free": "Free run"}
+FORMAT_LABELS = {"smpte": "SMPTE", "bbt": "Bars:beats:ticks", "seconds": "Seconds"}
+STATE_COLORS = {"stopped": "#607d8b", "playing": "#2e7d32", "locked": "#1565c0", "freewheeling": "#ef6c00"}
+_STATE_TEXT = {"stopped": "STOPPED", "playing": "PLAYING", "locked": "LOCKED", "freewheeling": "FREE-WHEELING"}
+
+
+class TimeFormat:
+    """Formats and parses times in one of TIME_FORMATS through a tempo map, a meter and a frame rate."""
+
+    def __init__(self, kind: str = "bbt", rate: str = "25", tempo: TempoMap | None = None,
+                 meter: Meter | None = None) -> None:
+        self.kind, self.rate = kind, FrameRate.parse(rate)
+        self.tempo, self.meter = tempo or TempoMap(), meter or Meter()
+
+    def format(self, beats: float) -> str:
+        beats = max(0.0, float(beats))
+        if self.kind == "smpte":
+            return Timecode.from_seconds(self.tempo.seconds_at(beats), self.rate).format(subframes=False)
+        if self.kind == "bbt":
+            return format_bbt(beats, self.meter)
+        return f"{float(self.tempo.seconds_at(beats)):.3f}"
+
+    def parse(self, text: str) -> float:
+        """Beats of ``text`` (raises TimingError/ValueError with a message saying what is expected)."""
+        text = text.strip()
+        if self.kind == "smpte":
+            return float(self.tempo.beats_at(parse_timecode(text, self.rate).to_seconds()))
+        if self.kind == "bbt":
+            return float(parse_bbt(text, self.meter))
+        try:
+            seconds = Fraction(text)
+        except ValueError:
+            raise ValueError(f"not a number of seconds: {text!r}") from None
+        if seconds < 0:
+            raise ValueError("a time cannot be negative")
+        return float(self.tempo.beats_at(seconds))
+
+
+class TimeBar(QWidget):
+    """Progress from start to end; a click (or drag) locates there (``locateRequested(beats)``)."""
+
+    locateRequested = Signal(float)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.length_beats = 16.0
+        self.position_beats = 0.0
+        self.start_beats, self.end_beats = 0.0, None
+        self.sections: list[tuple[float, str]] = []
+        self.setMinimumHeight(26)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
+        self.setCursor(Qt.CursorShape.PointingHandCursor)
+        self.setToolTip("Click to locate")
+
+    def sizeHint(self) -> QSize:  # noqa: N802 - Qt's name
+        return QSize(400, 28)
+
+    def set_length(self, beats: float) -> None:
+        self.length_beats = max(float(beats), 1e-6)
+        self.update()
+
+    def set_position(self, beats: float) -> None:
+        self.position_beats = float(beats)
+        self.update()
+
+    def _inner(self) -> QRectF:
+        return QRectF(self.rect()).adjusted(4, 4, -4, -4)
+
+    def x_at(self, beats: float) -> float:
+        r = self._inner()
+        return r.left() + r.width() * min(max(beats / self.length_beats, 0.0), 1.0)
+
+    def beats_at(self, x: float) -> float:
+        r = self._inner()
+        return min(max((x - r.left()) / max(r.width(), 1.0), 0.0), 1.0) * self.length_beats
+
+    def paintEvent(self, _event) -> None:  # noqa: N802 - Qt's name
+        p = QPainter(self)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing)
+        r = self._inner()
+        p.setPen(QPen(QColor("#90a4ae")))
+        p.setBrush(QColor("#eceff1"))
+        p.drawRoundedRect(r, 4, 4)
+        done = QRectF(r.left(), r.top(), self.x_at(self.position_beats) - r.left(), r.height())
+        p.setPen(Qt.PenStyle.NoPen)
+        p.setBrush(QColor("#81c784"))
+        p.drawRoundedRect(done, 4, 4)
+        p.setPen(QPen(QColor("#546e7a"), 1))
+        for beats, _text in self.sections:
+            x = self.x_at(beats)
+            p.drawLine(round(x), round(r.top()), round(x), round(r.bottom()))
+        for beats in (self.start_beats, self.end_beats):
+            if beats is not None:
+                p.setPen(QPen(QColor("#1565c0"), 2))
+                x = self.x_at(beats)
+                p.drawLine(round(x), round(r.top()) - 2, round(x), round(r.bottom()) + 2)
+        p.setPen(QPen(QColor("#c62828"), 2))
+        x = self.x_at(self.position_beats)
+        p.drawLine(round(x), round(r.top()) - 3, round(x), round(r.bottom()) + 3)
+        p.end()
+
+    def mousePressEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if event.button() == Qt.MouseButton.LeftButton:
+            self.locateRequested.emit(self.beats_at(event.position().x()))
+
+    def mouseMoveEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if event.buttons() & Qt.MouseButton.LeftButton:
+            self.locateRequested.emit(self.beats_at(event.position().x()))
+
+
+class ConductorPanel(QWidget):
+    """Transport and synchronisation controls for an :class:`~ui.engine_bridge.EngineBridge`."""
+
+    def __init__(self, bridge, settings: Settings, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.bridge, self.settings = bridge, settings
+        self.fmt = TimeFormat(settings.time_format, settings.frame_rate)
+        self.length_beats = 0.0
+        self._build()
+        self._connect()
+        self._show_state("stopped")
+        self._show_load(0.0)
+        self._show_position(0.0)
+
+    # ---- layout
+    def _build(self) -> None:
+        style = self.style()
+        self.buttons: dict[str, QToolButton] = {}
+        transport = QHBoxLayout()
+        for name, icon, tip in (("rewind", QStyle.StandardPixmap.SP_MediaSkipBackward, "Rewind to start (Home)"),
+                                ("play", QStyle.StandardPixmap.SP_MediaPlay, "Play (Space)"),
+                                ("pause", QStyle.StandardPixmap.SP_MediaPause, "Pause (Space)"),
+                                ("stop", QStyle.StandardPixmap.SP_MediaStop, "Stop and return to start"),
+                                ("step", QStyle.StandardPixmap.SP_MediaSeekForward, "Step one beat")):
+            b = QToolButton()
+            b.setIcon(style.standardIcon(icon))
+            b.setToolTip(tip)
+            b.setAutoRaise(True)
+            b.setIconSize(QSize(22, 22))
+            b.setObjectName(f"transport-{name}")
+            transport.addWidget(b)
+            self.buttons[name] = b
+        self.time_label = QLabel()
+        font = QFontDatabase.systemFont(QFontDatabase.SystemFont.FixedFont)
+        font.setPointSize(18)
+        font.setWeight(QFont.Weight.Bold)
+        self.time_label.setFont(font)
+        self.time_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.time_label.setMinimumWidth(170)
+        self.time_label.setStyleSheet("background:#263238; color:#b9f6ca; padding:2px 8px; border-radius:4px;")
+        self.format_box = QComboBox()
+        for kind in TIME_FORMATS:
+            self.format_box.addItem(FORMAT_LABELS[kind], kind)
+        self.format_box.setCurrentIndex(TIME_FORMATS.index(self.fmt.kind))
+        self.rate_box = QComboBox()
+        for rate in FRAME_RATES:
+            self.rate_box.addItem(f"{rate} fps", rate)
+        self.rate_box.setCurrentIndex(FRAME_RATES.index(self.settings.frame_rate))
+        transport.addStretch(1)
+        transport.addWidget(self.time_label)
+        transport.addWidget(self.format_box)
+        transport.addWidget(self.rate_box)
+
+        self.time_bar = TimeBar()
+        self.start_edit, self.end_edit = QLineEdit(), QLineEdit()
+        self.start_edit.setToolTip("Where playback starts (and rewind returns to)")
+        self.end_edit.setToolTip("Where playback stops; empty = the end of the piece")
+        self.interval_box = QDoubleSpinBox()
+        self.interval_box.setRange(1, 1000)
+        self.interval_box.setDecimals(0)
+        self.interval_box.setSuffix(" ms")
+        self.interval_box.setValue(self.settings.interval_ms)
+        self.interval_box.setToolTip("Update interval (increment) of the Conductor")
+        self.tempo_box = QDoubleSpinBox()
+        self.tempo_box.setRange(3.6, 1000)
+        self.tempo_box.setDecimals(1)
+        self.tempo_box.setSuffix(" bpm")
+        self.tempo_box.setValue(120)
+        self.tempo_box.setToolTip("Master tempo (overrides the piece's tempo while set)")
+        self.sync_box = QComboBox()
+        for source in SYNC_SOURCES:
+            self.sync_box.addItem(SYNC_LABELS[source], source)
+        self.sync_box.setCurrentIndex(SYNC_SOURCES.index(self.settings.sync_source))
+        self.sync_box.setToolTip("Sync source: may be changed while playing")
+        self.sync_port_box = QComboBox()
+        self.sync_port_box.setToolTip("Where MIDI Time Code or MIDI clock comes in")
+        self.output_box = QComboBox()
+        self.output_box.setToolTip("The MIDI port the music is played into")
+        for box in (self.sync_port_box, self.output_box):
+            box.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+            box.setMinimumContentsLength(16)
+        self.refresh_button = QToolButton()
+        self.refresh_button.setIcon(self.style().standardIcon(QStyle.StandardPixmap.SP_BrowserReload))
+        self.refresh_button.setToolTip("Look for MIDI ports again")
+        for edit in (self.start_edit, self.end_edit):
+            edit.setMaximumWidth(150)
+        fields = QHBoxLayout()
+        for label, widget, stretch in (("Start", self.start_edit, 0), ("End", self.end_edit, 0),
+                                       ("Increment", self.interval_box, 0), ("Tempo", self.tempo_box, 0),
+                                       ("Sync", self.sync_box, 0), ("from", self.sync_port_box, 1),
+                                       ("Output", self.output_box, 1)):
+            fields.addWidget(QLabel(label))
+            fields.addWidget(widget, stretch)
+            fields.addSpacing(6)
+        fields.addWidget(self.refresh_button)
+
+        self.status_label = QLabel()
+        self.status_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.status_label.setMinimumWidth(150)
+        self.status_label.setToolTip("Conductor status: stopped, playing, locked to sync, or free-wheeling")
+        self.load_label = QLabel()
+        self.load_label.setMinimumWidth(150)
+        transport.addSpacing(12)
+        transport.addWidget(self.status_label)
+        transport.addWidget(self.load_label)
+
+        for label in (self.time_label, self.status_label, self.load_label):
+            label.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Fixed)
+        self.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Maximum)
+        root = QVBoxLayout(self)
+        root.setContentsMargins(6, 4, 6, 4)
+        root.setSpacing(4)
+        root.addLayout(transport)
+        root.addWidget(self.time_bar)
+        root.addLayout(fields)
+        self.fill_ports([], [])
+
+    def _connect(self) -> None:
+        b, bridge = self.buttons, self.bridge
+        b["play"].clicked.connect(bridge.play)
+        b["pause"].clicked.connect(bridge.pause)
+        b["stop"].clicked.connect(bridge.stop)
+        b["rewind"].clicked.connect(bridge.rewind)
+        b["step"].clicked.connect(bridge.step)
+        self.time_bar.locateRequested.connect(bridge.locate)
+        self.format_box.currentIndexChanged.connect(self._format_changed)
+        self.rate_box.currentIndexChanged.connect(self._format_changed)
+        self.sync_box.currentIndexChanged.connect(self._sync_changed)
+        self.sync_port_box.currentIndexChanged.connect(self._sync_changed)
+        self.output_box.activated.connect(self._output_chosen)
+        self.refresh_button.clicked.connect(bridge.refresh_ports)
+        self.start_edit.editingFinished.connect(self._range_edited)
+        self.end_edit.editingFinished.connect(self._range_edited)
+        self.interval_box.valueChanged.connect(self._interval_changed)
+        self.tempo_box.editingFinished.connect(lambda: bridge.set_tempo(self.tempo_box.value()))
+        bridge.positionChanged.connect(lambda beats, _s: self._show_position(beats))
+        bridge.stateChanged.connect(self._show_state)
+        bridge.loadChanged.connect(self._show_load)
+        bridge.performanceReady.connect(self.set_performance)
+        bridge.portsListed.connect(self.fill_ports)
+        bridge.outputChanged.connect(self._output_opened)
+
+    # ---- from the engine
+    def set_performance(self, performance) -> None:
+        from lsys_studio.music.events import Marker
+        from lsys_studio.music.events import TimeSignature as TimeSignatureEvent
+
+        sigs = [e for e in performance.events if isinstance(e, TimeSignatureEvent)]
+        try:
+            meter = Meter([(e.start_beats, TimeSignature(e.numerator, e.denominator)) for e in sigs])
+        except LSysError:
+            meter = Meter()
+        self.fmt = TimeFormat(self.fmt.kind, self.fmt.rate.label, performance.tempo_map(), meter)
+        self.length_beats = performance.end_beats
+        self.time_bar.set_length(max(self.length_beats, 1.0))
+        self.time_bar.sections = [(e.start_beats, e.text) for e in performance.events
+                                  if isinstance(e, Marker) and e.kind == "section"]
+        tempos = performance.tempos()
+        if tempos and not self.bridge.tempo_bpm:
+            self.tempo_box.blockSignals(True)
+            self.tempo_box.setValue(tempos[0].bpm)
+            self.tempo_box.blockSignals(False)
+        self._refresh_fields()
+        self._show_position(self.bridge.position_beats)
+
+    def fill_ports(self, outputs: list[str], inputs: list[str]) -> None:
+        for box, ports, first, saved in ((self.output_box, outputs, "LSys Studio (virtual port)",
+                                          self.settings.output_port),
+                                         (self.sync_port_box, inputs, "LSys Studio sync in (virtual port)",
+                                          self.settings.sync_port)):
+            box.blockSignals(True)
+            box.clear()
+            box.addItem(first, "")
+            for p in ports:
+                box.addItem(p, p)
+            if saved and saved not in ports:
+                box.addItem(f"{saved} (absent)", saved)
+            index = box.findData(saved)
+            box.setCurrentIndex(max(index, 0))
+            box.blockSignals(False)
+
+    def _show_position(self, beats: float) -> None:
+        self.time_label.setText(self.fmt.format(beats))
+        self.time_bar.set_position(beats)
+
+    def _show_state(self, state: str) -> None:
+        self.state = state
+        color = STATE_COLORS.get(state, "#607d8b")
+        self.status_label.setText(_STATE_TEXT.get(state, state.upper()))
+        self.status_label.setStyleSheet(f"background:{color}; color:white; font-weight:bold; padding:6px;"
+                                        "border-radius:4px;")
+        self.buttons["play"].setEnabled(state == "stopped")
+        self.buttons["pause"].setEnabled(True)
+
+    def _show_load(self, load: float) -> None:
+        self.load = load
+        warn = " — cannot keep up" if load > 1.0 else ""
+        self.load_label.setText(f"engine load {100 * load:.0f}%{warn}")
+
+    # ---- from the user
+    def _format_changed(self, _index: int = 0) -> None:
+        kind, rate = self.format_box.currentData(), self.rate_box.currentData()
+        self.settings.time_format, self.settings.frame_rate = kind, rate
+        self.fmt = TimeFormat(kind, rate, self.fmt.tempo, self.fmt.meter)
+        self.rate_box.setEnabled(kind == "smpte")
+        self._refresh_fields()
+        self._show_position(self.bridge.position_beats)
+
+    def _refresh_fields(self) -> None:
+        start, end = self.bridge.range_beats
+        self.start_edit.setText(self.fmt.format(start))
+        self.end_edit.setText(self.fmt.format(end) if end is not None else "")
+        self.end_edit.setPlaceholderText(f"end of piece ({self.fmt.format(self.length_beats)})")
+
+    def _range_edited(self) -> None:
+        try:
+            start = self.fmt.parse(self.start_edit.text()) if self.start_edit.text().strip() else 0.0
+            end = self.fmt.parse(self.end_edit.text()) if self.end_edit.text().strip() else None
+        except (LSysError, ValueError, ZeroDivisionError) as exc:
+            self.bridge.message.emit("error", f"Conductor: {exc}", None)
+            self._refresh_fields()
+            return
+        if end is not None and end <= start:
+            self.bridge.message.emit("error", "Conductor: the end must come after the start", None)
+            self._refresh_fields()
+            return
+        self.bridge.set_range(start, end)
+        self.time_bar.start_beats, self.time_bar.end_beats = start, end
+        self.time_bar.update()
+
+    def _interval_changed(self, ms: float) -> None:
+        self.settings.interval_ms = int(ms)
+        self.bridge.set_interval(ms / 1000)
+
+    def _sync_changed(self, _index: int = 0) -> None:
+        source = self.sync_box.currentData()
+        port = self.sync_port_box.currentData() or None
+        self.settings.sync_source = source
+        self.settings.sync_port = port or ""
+        self.bridge.set_sync(source, port)
+
+    def _output_chosen(self, _index: int) -> None:
+        name = self.output_box.currentData() or ""
+        self.settings.output_port = name
+        self.bridge.set_output(name)
+
+    def _output_opened(self, name: str) -> None:
+        index = self.output_box.findData(name)
+        if index < 0 and name:
+            index = self.output_box.findText(name)
+        if index >= 0:
+            self.output_box.setCurrentIndex(index)

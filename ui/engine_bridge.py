@@ -1,0 +1,443 @@
+"""The one door between the GUI and the engine: engine notifications become Qt signals.
+
+The engine runs off the GUI thread: building a development, rendering the piece for the piano roll,
+computing turtle geometry, listing and opening ports happen in one worker thread (``engine``); playback
+runs in the Conductor's own thread. Every public method here only posts work and returns at once, so
+the GUI never waits on development or I/O. Results and notifications arrive as signals (queued onto the
+GUI thread). Position reports are what the thesis's GUI ticker (GUIAppRTTicker) gave the display.
+"""
+
+from __future__ import annotations
+
+import threading
+import traceback
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import mido
+from PySide6.QtCore import QObject, Signal, Slot
+
+from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.music.events import Marker, Performance
+from lsys_studio.timing.tempo import TempoMap
+
+__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "geometry_track"]
+
+DEFAULT_INTERVAL_S = 0.04
+
+
+def conductor_class():
+    """The engine's Conductor when it exists, else the stand-in with the same API."""
+    try:
+        from lsys_studio.timing.conductor import Conductor  # type: ignore[import-not-found]
+    except ImportError:
+        from .conductor_standin import StandInConductor as Conductor
+    return Conductor
+
+
+@dataclass(frozen=True)
+class ChannelMix:
+    """A player's monitor settings: mute, solo and a volume factor 0..1 applied to controller 7."""
+
+    mute: bool = False
+    solo: bool = False
+    volume: float = 1.0
+
+
+class Mixer:
+    """A Sender between the Conductor and the port: mutes/solos players and scales their volume.
+
+    Works on messages by channel, so any Conductor can play through it. Note-offs always pass (a note
+    muted while sounding still ends); only note-ons of silenced channels are dropped.
+    """
+
+    def __init__(self, target=None) -> None:
+        self.target = target
+        self.channels: dict[str, int] = {}  # player -> channel 1-16
+        self.mix: dict[str, ChannelMix] = {}
+        self._silent: frozenset[int] = frozenset()
+        self._factor: dict[int, float] = {}
+        self._cc7: dict[int, int] = {}  # last volume the music asked for, per channel (0-15)
+        self._lock = threading.Lock()
+
+    def set_players(self, channels: dict[str, int]) -> None:
+        self.channels = dict(channels)
+        self._update()
+
+    def set_mix(self, player: str, mix: ChannelMix) -> None:
+        self.mix[player] = mix
+        self._update()
+        channel = self.channels.get(player)
+        if channel is not None:
+            ch = channel - 1
+            self.send(mido.Message("control_change", channel=ch, control=7, value=self._cc7.get(ch, 100)))
+
+    def _update(self) -> None:
+        solo = {p for p, m in self.mix.items() if m.solo}
+        silent = set()
+        for player, channel in self.channels.items():
+            m = self.mix.get(player, ChannelMix())
+            if m.mute or (solo and player not in solo):
+                silent.add(channel - 1)
+        self._silent = frozenset(silent)
+        self._factor = {ch - 1: self.mix.get(p, ChannelMix()).volume for p, ch in self.channels.items()}
+
+    def send(self, message) -> object:
+        target = self.target
+        if target is None:
+            return False
+        if message.type == "note_on" and message.velocity > 0 and message.channel in self._silent:
+            return False
+        if message.type == "control_change" and message.control == 7:
+            self._cc7[message.channel] = message.value
+            factor = self._factor.get(message.channel, 1.0)
+            if factor != 1.0:
+                message = message.copy(value=max(0, min(127, round(message.value * factor))))
+        with self._lock:
+            return target.send(message)
+
+
+@dataclass(frozen=True)
+class GeometryTrack:
+    """Turtle geometry over time: ``(start_beats, geometry)`` per derivation step, in order."""
+
+    frames: tuple[tuple[float, object], ...] = ()
+
+    def at(self, beats: float):
+        best = None
+        for start, geometry in self.frames:
+            if start <= beats + 1e-9:
+                best = geometry
+            else:
+                break
+        return best if best is not None else (self.frames[0][1] if self.frames else None)
+
+    @property
+    def empty(self) -> bool:
+        return not any(_has_drawing(g) for _s, g in self.frames)
+
+
+def _has_drawing(geometry) -> bool:
+    return geometry is not None and any(len(getattr(geometry, part)) for part in ("lines", "cylinders", "primitives"))
+
+
+def geometry_track(model, performance: Performance) -> GeometryTrack:
+    """The turtle geometry of each derivation step of an L-system model, placed at the step's section
+    marker; models without words (or a build without the turtle) give an empty track."""
+    try:
+        from lsys_studio.interpret.turtle import Turtle
+    except ImportError:
+        return GeometryTrack()
+    if not hasattr(model, "compiled"):
+        return GeometryTrack()
+    steps = int(model.settings_dict.get("steps", 1))
+    seed = model.seed if model.seed is not None else 1
+    words = list(model.compiled().derivation(steps, seed))
+    starts = [m.start_beats for m in performance.events if isinstance(m, Marker) and m.kind == "section"]
+    turtle = Turtle.for_model(model)
+    frames = []
+    for k, word in enumerate(words):
+        start = starts[k] if k < len(starts) else (starts[-1] if starts else 0.0)
+        frames.append((start, turtle.interpret(word)))
+    if getattr(model, "interpret", "all") == "final" and frames:
+        frames = [(0.0, frames[-1][1])]
+    return GeometryTrack(tuple(frames))
+
+
+class _Observer:
+    """What the Conductor calls from its thread; forwards to a queued Qt signal."""
+
+    def __init__(self, bridge: EngineBridge, generation: int) -> None:
+        self.bridge, self.generation = bridge, generation
+
+    def notify(self, kind: str, payload) -> None:
+        self.bridge._engine_note.emit(self.generation, kind, payload)
+
+
+class EngineBridge(QObject):
+    """Qt face of the engine: transport, sync, ports, model changes; signals carry what happened."""
+
+    stateChanged = Signal(str)  # stopped | playing | locked | freewheeling
+    positionChanged = Signal(float, float)  # beats, seconds
+    loadChanged = Signal(float)
+    eventsPlayed = Signal(list)
+    performanceReady = Signal(object)  # Performance of the whole piece (piano roll, players)
+    geometryReady = Signal(object)  # GeometryTrack
+    playersChanged = Signal(list)  # PlayerInfo list
+    portsListed = Signal(list, list)  # outputs, inputs
+    outputChanged = Signal(str)  # name of the port now played into
+    message = Signal(str, str, object)  # severity, text, Diagnostic or None
+    busyChanged = Signal(bool)
+    ended = Signal(float)
+
+    _engine_note = Signal(int, str, object)
+    _job_done = Signal(str, object)
+
+    def __init__(self, parent: QObject | None = None, *, interval_s: float = DEFAULT_INTERVAL_S) -> None:
+        super().__init__(parent)
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="engine")
+        self.mixer = Mixer()
+        self.output = None  # the open MidiOutput
+        self.output_name = ""
+        self.conductor = None
+        self.development = None
+        self.performance: Performance | None = None
+        self.geometry = GeometryTrack()
+        self.state, self.position_beats, self.position_seconds, self.load = "stopped", 0.0, 0.0, 0.0
+        self.sync_source, self.sync_port = "internal", None
+        self.interval_s = interval_s
+        self.range_beats: tuple[float, float | None] = (0.0, None)
+        self.tempo_bpm: float | None = None
+        self.options: dict = {}
+        self._generation = 0
+        self._jobs = 0
+        self._closed = False
+        self._engine_note.connect(self._on_engine_note)
+        self._job_done.connect(self._on_job_done)
+
+    # ---- jobs in the engine thread
+    def _submit(self, name: str, fn, *args) -> None:
+        if self._closed:
+            return
+        self._jobs += 1
+        self.busyChanged.emit(True)
+
+        def run():
+            try:
+                result = fn(*args)
+            except SourceError as exc:
+                result = exc
+            except LSysError as exc:
+                result = exc
+            except Exception as exc:  # noqa: BLE001 - reported in the messages panel, never a crash
+                traceback.print_exc()
+                result = exc
+            self._job_done.emit(name, result)
+
+        self._pool.submit(run)
+
+    @Slot(str, object)
+    def _on_job_done(self, name: str, result) -> None:
+        self._jobs -= 1
+        if self._jobs == 0:
+            self.busyChanged.emit(False)
+        if isinstance(result, BaseException):
+            if isinstance(result, SourceError):
+                for d in result.diagnostics:
+                    self.message.emit(d.severity, d.message, d)
+            else:
+                self.message.emit("error", f"{name}: {result}", None)
+            return
+        getattr(self, f"_done_{name}")(result)
+
+    def busy(self) -> bool:
+        return self._jobs > 0
+
+    # ---- the piece
+    def set_model(self, model, **options) -> None:
+        """Develop ``model`` (off the GUI thread); playback continues from the same place with the new
+        music. ``options`` go to the development (steps, beats, seed)."""
+        self.options = dict(options)
+        self._generation += 1
+        self._submit("model", self._build, model, self._generation, dict(options))
+
+    def _build(self, model, generation: int, options: dict):
+        from lsys_studio.interpret.composition import development_for, perform
+
+        shown = development_for(model, **options)
+        performance = perform(shown)
+        playing = development_for(model, **options)
+        warnings = list(getattr(shown, "warnings", ()))
+        try:
+            geometry = geometry_track(model, performance)
+        except LSysError as exc:
+            warnings.append(Diagnostic(f"3D view: {exc}", getattr(model, "name", ""), severity="warning"))
+            geometry = GeometryTrack()
+        conductor = self._swap_conductor(playing, performance.tempo_map(), generation)
+        return generation, performance, playing, conductor, geometry, warnings
+
+    def _swap_conductor(self, development, tempo: TempoMap, generation: int):
+        """(engine thread) Replace the Conductor, keeping position, transport state, sync and range."""
+        old = self.conductor
+        was_playing = self.state in ("playing", "locked", "freewheeling")
+        position = self.position_beats
+        if old is not None:
+            old.close() if hasattr(old, "close") else old.stop()
+        Conductor = conductor_class()
+        from lsys_studio.timing.tickers import RealTimeTicker
+
+        tempo = TempoMap([(0, self.tempo_bpm)]) if self.tempo_bpm else tempo
+        conductor = Conductor(development, ticker=RealTimeTicker(0, self.interval_s), output=self.mixer,
+                              tempo_map=tempo)
+        conductor.add_observer(_Observer(self, generation))
+        self._call(conductor, "set_interval", self.interval_s)
+        self._call(conductor, "set_range", *self.range_beats)
+        conductor.set_sync(self.sync_source, self.sync_port)
+        if position:
+            conductor.locate(position)
+        if was_playing:
+            conductor.play()
+        self.conductor = conductor
+        return conductor
+
+    def _done_model(self, result) -> None:
+        generation, performance, development, _conductor, geometry, warnings = result
+        if generation != self._generation:
+            return
+        self.development, self.performance, self.geometry = development, performance, geometry
+        self.mixer.set_players({p.name: p.channel for p in performance.players})
+        for w in warnings:
+            self.message.emit(w.severity, w.message, w)
+        self.performanceReady.emit(performance)
+        self.playersChanged.emit(list(performance.players))
+        self.geometryReady.emit(geometry)
+
+    # ---- transport
+    def _call(self, target, name: str, *args) -> bool:
+        fn = getattr(target, name, None) if target is not None else None
+        if fn is None:
+            return False
+        fn(*args)
+        return True
+
+    def play(self) -> None:
+        self._call(self.conductor, "play")
+
+    def pause(self) -> None:
+        self._call(self.conductor, "pause")
+
+    def stop(self) -> None:
+        self._call(self.conductor, "stop")
+
+    def rewind(self) -> None:
+        self._call(self.conductor, "rewind")
+
+    def step(self) -> None:
+        self._call(self.conductor, "step")
+
+    def locate(self, beats: float) -> None:
+        self.position_beats = float(beats)
+        self._call(self.conductor, "locate", float(beats))
+
+    def toggle(self) -> None:
+        """Space bar: play when stopped, pause when playing (or waiting for sync)."""
+        if self.state in ("playing", "locked", "freewheeling") or self._waiting_for_sync():
+            self.pause()
+        else:
+            self.play()
+
+    def _waiting_for_sync(self) -> bool:
+        status = getattr(self.conductor, "_playing", False)
+        return bool(status) and self.sync_source in ("mtc", "clock")
+
+    def set_sync(self, source: str, port: str | None = None) -> None:
+        self.sync_source, self.sync_port = source, port or None
+        self._call(self.conductor, "set_sync", source, port or None)
+
+    def set_range(self, start_beats: float, end_beats: float | None) -> None:
+        self.range_beats = (float(start_beats), end_beats)
+        self._call(self.conductor, "set_range", float(start_beats), end_beats)
+
+    def set_interval(self, seconds: float) -> None:
+        self.interval_s = float(seconds)
+        self._call(self.conductor, "set_interval", float(seconds))
+
+    def set_tempo(self, bpm: float | None) -> None:
+        self.tempo_bpm = bpm
+        if bpm:
+            self._call(self.conductor, "set_tempo", float(bpm))
+
+    def set_mix(self, player: str, mix: ChannelMix) -> None:
+        self.mixer.set_mix(player, mix)
+
+    # ---- ports
+    def refresh_ports(self) -> None:
+        self._submit("ports", self._list_ports)
+
+    @staticmethod
+    def _list_ports():
+        from lsys_studio.midi.ports import list_ports
+
+        return list_ports("output"), list_ports("input")
+
+    def _done_ports(self, result) -> None:
+        outputs, inputs = result
+        self.portsListed.emit([p for p in outputs if not p.startswith("LSys Studio")], inputs)
+
+    def set_output(self, name: str) -> None:
+        """Play into port ``name`` ("" = LSys Studio's own virtual output, for a DAW to connect to)."""
+        self._submit("output", self._open_output, name)
+
+    def _open_output(self, name: str):
+        from lsys_studio.midi.ports import MidiOutput
+
+        new = MidiOutput(name) if name else MidiOutput(virtual=True)
+        old = self.output
+        scheduler = getattr(self.conductor, "scheduler", None)
+        if scheduler is not None:
+            scheduler.flush()  # silence the old port before leaving it
+        self.mixer.target = new
+        self.output = new
+        if old is not None:
+            old.close()
+        return new.name
+
+    def _done_output(self, name: str) -> None:
+        self.output_name = name
+        self.outputChanged.emit(name)
+        self.message.emit("info", f"MIDI output: {name}", None)
+
+    # ---- export
+    def export(self, kind: str, path) -> None:
+        """Write the piece as ``mid``, ``musicxml`` or ``wav`` (the performance the piano roll shows)."""
+        self._submit("export", self._export, kind, str(path))
+
+    def _export(self, kind: str, path: str) -> str:
+        if self.performance is None:
+            raise LSysError("nothing to export yet: the program has not developed")
+        if kind == "mid":
+            from lsys_studio.export.midifile import write_midi as write
+        elif kind == "musicxml":
+            from lsys_studio.export.musicxml import write_musicxml as write
+        elif kind == "wav":
+            from lsys_studio.export.audio import render_wav as write
+        else:
+            raise LSysError(f"unknown export format {kind!r}")
+        write(self.performance, path)
+        return path
+
+    def _done_export(self, path: str) -> None:
+        self.message.emit("info", f"wrote {path}", None)
+
+    # ---- notifications from the Conductor's thread
+    @Slot(int, str, object)
+    def _on_engine_note(self, generation: int, kind: str, payload) -> None:
+        if generation != self._generation and kind != "error":
+            return
+        if kind == "position":
+            self.position_beats, self.position_seconds = payload
+            self.positionChanged.emit(*payload)
+        elif kind == "state":
+            self.state = payload
+            self.stateChanged.emit(payload)
+        elif kind == "load":
+            self.load = payload
+            self.loadChanged.emit(payload)
+        elif kind == "events":
+            self.eventsPlayed.emit(list(payload))
+        elif kind == "end":
+            self.ended.emit(payload)
+        elif kind in ("warning", "error"):
+            self.message.emit(kind, str(payload), payload if isinstance(payload, Diagnostic) else None)
+
+    # ---- shutdown
+    def close(self) -> None:
+        """Silence and close everything (waits for the engine thread: call at exit only)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self.conductor is not None:
+            self.conductor.close() if hasattr(self.conductor, "close") else self.conductor.stop()
+        if self.output is not None:
+            self.output.close()

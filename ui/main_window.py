@@ -1,0 +1,418 @@
+"""The main window: dockable panels around the piano roll, menus, toolbar, shortcuts, files, recovery.
+
+Panels: Conductor (top), gene splicer and library (left), program editor and players (right), 3D view
+and messages (bottom); the piano roll is the centre. Everything the composer does to the program is a
+step on the document's undo stack; everything the engine does arrives through the EngineBridge.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from PySide6.QtCore import QByteArray, Qt, QTimer
+from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtWidgets import (
+    QDockWidget,
+    QFileDialog,
+    QMainWindow,
+    QMessageBox,
+    QStyle,
+    QWidget,
+)
+
+from lsys_studio.errors import SourceError
+
+from .cell_tree import CellTree, LibraryPanel, splitter_with_library
+from .conductor_panel import ConductorPanel
+from .document import PRODUCT, Document, RecoveredEdit, model_text
+from .editor import LiveChecker, SourceEditor
+from .engine_bridge import EngineBridge
+from .messages import MessagesPanel
+from .pianoroll import PianoRoll
+from .players_panel import PlayersPanel
+from .settings import Settings
+from .view3d import View3D
+
+__all__ = ["MainWindow", "GRAMMARS", "FILE_FILTER"]
+
+GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
+FILE_FILTER = "LSys Studio programs (*.lsys *.cell);;L-systems (*.lsys);;Cell programs (*.cell);;All files (*)"
+STARTER = "// A new composition: the D0L melody of thesis equation (11.2).\nset steps = 5;\naxiom: C;\nC -> E;\nE -> C G C;\nG -> ;\n"
+
+
+class MainWindow(QMainWindow):
+    """The application window; ``open_file``/``save``/``save_as`` and the panels are public for scripts
+    and tests."""
+
+    def __init__(self, settings: Settings | None = None, path: str | Path | None = None, *,
+                 offer_recovery: bool = True, open_output: bool = True) -> None:
+        super().__init__()
+        self.settings = settings or Settings()
+        self.document = Document(self.settings, self)
+        self.bridge = EngineBridge(self, interval_s=self.settings.interval_ms / 1000)
+        self.checker = LiveChecker(self)
+        self._developed: str | None = None
+        self._syncing_editor = False
+        self.recovery_box: QMessageBox | None = None
+        self.setDockOptions(QMainWindow.DockOption.AnimatedDocks | QMainWindow.DockOption.AllowNestedDocks
+                            | QMainWindow.DockOption.AllowTabbedDocks)
+        self._build_panels()
+        self._build_actions()
+        self._connect()
+        self.resize(1560, 960)
+        if not self.settings.geometry.isEmpty():
+            self.restoreGeometry(self.settings.geometry)
+        if not self.settings.window_state.isEmpty():
+            self.restoreState(self.settings.window_state)
+        self.library.load([GRAMMARS, Path(self.settings.user_library)] if self.settings.user_library else [GRAMMARS])
+        self.bridge.set_sync(self.settings.sync_source, self.settings.sync_port or None)
+        if open_output:
+            self.bridge.set_output(self.settings.output_port)
+        self.bridge.refresh_ports()
+        if path is not None:
+            self.open_file(path)
+        else:
+            self.document.new("lsys", STARTER)
+        self._update_title()
+        if offer_recovery:
+            QTimer.singleShot(0, self.offer_recovery)
+
+    # ---- panels
+    def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea, name: str) -> QDockWidget:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(name)
+        dock.setWidget(widget)
+        self.addDockWidget(area, dock)
+        self.docks[name] = dock
+        return dock
+
+    def _build_panels(self) -> None:
+        self.docks: dict[str, QDockWidget] = {}
+        self.pianoroll = PianoRoll()
+        self.setCentralWidget(self.pianoroll)
+        self.conductor = ConductorPanel(self.bridge, self.settings)
+        self._dock("Conductor", self.conductor, Qt.DockWidgetArea.TopDockWidgetArea, "conductor")
+        self.tree = CellTree()
+        self.library = LibraryPanel()
+        self._dock("Gene splicer", splitter_with_library(self.tree, self.library),
+                   Qt.DockWidgetArea.LeftDockWidgetArea, "splicer")
+        self.editor = SourceEditor(self.document.kind)
+        editor_dock = self._dock("Program", self.editor, Qt.DockWidgetArea.RightDockWidgetArea, "editor")
+        self.players = PlayersPanel()
+        players_dock = self._dock("Players", self.players, Qt.DockWidgetArea.RightDockWidgetArea, "players")
+        self.splitDockWidget(editor_dock, players_dock, Qt.Orientation.Vertical)
+        self.view3d = View3D()
+        view_dock = self._dock("3D view", self.view3d, Qt.DockWidgetArea.BottomDockWidgetArea, "view3d")
+        self.messages = MessagesPanel()
+        messages_dock = self._dock("Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea, "messages")
+        self.splitDockWidget(view_dock, messages_dock, Qt.Orientation.Horizontal)
+        self.resizeDocks([self.docks["splicer"], editor_dock], [330, 470], Qt.Orientation.Horizontal)
+        self.resizeDocks([editor_dock, players_dock], [420, 170], Qt.Orientation.Vertical)
+        self.resizeDocks([view_dock], [230], Qt.Orientation.Vertical)
+        self.resizeDocks([view_dock, messages_dock], [520, 700], Qt.Orientation.Horizontal)
+
+    def _action(self, menu, text: str, slot, shortcut=None, icon=None, tip: str = "") -> QAction:
+        action = QAction(text, self)
+        if shortcut is not None:
+            action.setShortcut(QKeySequence(shortcut))
+        if icon is not None:
+            action.setIcon(self.style().standardIcon(icon))
+        if tip:
+            action.setStatusTip(tip)
+        action.triggered.connect(slot)
+        if menu is not None:
+            menu.addAction(action)
+        self.addAction(action)
+        return action
+
+    def _build_actions(self) -> None:
+        S, K = QStyle.StandardPixmap, QKeySequence.StandardKey
+        bar = self.menuBar()
+        self.actions_: dict[str, QAction] = {}
+        a = self.actions_
+        m = bar.addMenu("&File")
+        a["new"] = self._action(m, "&New L-system", lambda: self.new_document("lsys"), K.New, S.SP_FileIcon)
+        a["new_cell"] = self._action(m, "New &cell program", lambda: self.new_document("cell"))
+        a["open"] = self._action(m, "&Open…", self.open_dialog, K.Open, S.SP_DialogOpenButton)
+        self.recent_menu = m.addMenu("Open &recent")
+        m.addSeparator()
+        a["save"] = self._action(m, "&Save", self.save, K.Save, S.SP_DialogSaveButton)
+        a["save_as"] = self._action(m, "Save &as…", self.save_as_dialog, K.SaveAs)
+        m.addSeparator()
+        for kind, label in (("mid", "MIDI file"), ("musicxml", "MusicXML"), ("wav", "WAV audio")):
+            a[f"export_{kind}"] = self._action(m, f"Export {label}…", lambda _c=False, k=kind: self.export_dialog(k))
+        m.addSeparator()
+        a["quit"] = self._action(m, "&Quit", self.close, K.Quit)
+
+        m = bar.addMenu("&Edit")
+        undo = self.document.undo_stack.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence(K.Undo))
+        undo.setIcon(self.style().standardIcon(S.SP_ArrowBack))
+        redo = self.document.undo_stack.createRedoAction(self, "&Redo")
+        redo.setShortcuts([QKeySequence(K.Redo), QKeySequence("Ctrl+Y")])
+        redo.setIcon(self.style().standardIcon(S.SP_ArrowForward))
+        for action in (undo, redo):
+            m.addAction(action)
+            self.addAction(action)
+        a["undo"], a["redo"] = undo, redo
+        m.addSeparator()
+        a["remove"] = self._action(m, "Remove branch", self.tree.remove_selected, "Ctrl+Del")
+        a["duplicate"] = self._action(m, "Duplicate branch", self.tree.duplicate_selected, "Ctrl+D")
+        a["replace"] = self._action(m, "Replace branch…", lambda: self.tree.open_fragment_editor("replace"), "Ctrl+R")
+        a["insert"] = self._action(m, "Insert…", lambda: self.tree.open_fragment_editor("insert"), "Ctrl+I")
+
+        m = bar.addMenu("&Transport")
+        a["play_pause"] = self._action(m, "Play / pause", self.bridge.toggle, Qt.Key.Key_Space, S.SP_MediaPlay)
+        a["play_pause"].setShortcutContext(Qt.ShortcutContext.WindowShortcut)
+        a["stop"] = self._action(m, "Stop", self.bridge.stop, "Ctrl+.", S.SP_MediaStop)
+        a["rewind"] = self._action(m, "Rewind", self.bridge.rewind, Qt.Key.Key_Home, S.SP_MediaSkipBackward)
+        a["step"] = self._action(m, "Step one beat", self.bridge.step, "Ctrl+Right", S.SP_MediaSeekForward)
+        a["follow"] = self._action(m, "Follow the playhead", self._toggle_follow)
+        a["follow"].setCheckable(True)
+        a["follow"].setChecked(True)
+
+        m = bar.addMenu("&View")
+        for dock in self.docks.values():
+            m.addAction(dock.toggleViewAction())
+        m = bar.addMenu("&Help")
+        self._action(m, "About LSys Studio", self._about)
+
+        tools = self.addToolBar("Main")
+        tools.setObjectName("toolbar")
+        for key in ("new", "open", "save", "undo", "redo"):
+            tools.addAction(a[key])
+        tools.addSeparator()
+        for key in ("rewind", "play_pause", "stop", "step"):
+            tools.addAction(a[key])
+        self._fill_recent()
+
+    def _connect(self) -> None:
+        doc, bridge = self.document, self.bridge
+        self.editor.textChanged.connect(self._editor_changed)
+        doc.textChanged.connect(self._text_changed)
+        doc.modelChanged.connect(self._model_changed)
+        doc.diagnosticsChanged.connect(self._diagnostics_changed)
+        doc.dirtyChanged.connect(lambda dirty: self.setWindowModified(dirty))
+        doc.pathChanged.connect(lambda _p: self._update_title())
+        self.checker.checked.connect(doc.set_parsed)
+        bridge.performanceReady.connect(self.pianoroll.set_performance)
+        bridge.playersChanged.connect(self.players.set_players)
+        bridge.geometryReady.connect(self.view3d.set_track)
+        bridge.positionChanged.connect(self._position_changed)
+        bridge.message.connect(lambda sev, text, d: self.messages.add(sev, text, d))
+        bridge.stateChanged.connect(self._state_changed)
+        self.pianoroll.noteClicked.connect(lambda note: self.tree.select_source(note.source))
+        self.tree.edited.connect(doc.apply_model)
+        self.tree.nodeActivated.connect(self.show_node_text)
+        self.tree.failed.connect(self._tree_failed)
+        self.library.spliceRequested.connect(lambda text: self.tree.insert_text(text))
+        self.players.voicingChanged.connect(self._voicing_changed)
+        self.players.mixChanged.connect(bridge.set_mix)
+        self.messages.locate.connect(self._locate_in_editor)
+
+    # ---- document <-> editor <-> engine
+    def _editor_changed(self) -> None:
+        if not self._syncing_editor:
+            self.document.set_text(self.editor.toPlainText())
+
+    def _text_changed(self, text: str) -> None:
+        self._syncing_editor = True
+        try:
+            self.editor.set_kind(self.document.kind)
+            self.editor.set_text_keep_cursor(text)
+        finally:
+            self._syncing_editor = False
+        doc = self.document
+        self.checker.request(doc.generation, text, doc.kind, str(doc.path or doc.display_name),
+                             doc.path.parent if doc.path else None)
+
+    def _model_changed(self, model) -> None:
+        self.tree.set_model(model)
+        try:
+            text = model_text(model)
+        except (ValueError, TypeError):
+            text = None
+        if text is None or text != self._developed:
+            self._developed = text
+            self.bridge.set_model(model)
+
+    def _diagnostics_changed(self, diagnostics: list) -> None:
+        self.editor.set_diagnostics(diagnostics)
+        self.messages.set_diagnostics(diagnostics)
+
+    def _position_changed(self, beats: float, _seconds: float) -> None:
+        self.pianoroll.set_position(beats)
+        if self.view3d.isVisible():
+            self.view3d.set_position(beats)
+
+    def _state_changed(self, state: str) -> None:
+        playing = state in ("playing", "locked", "freewheeling")
+        icon = QStyle.StandardPixmap.SP_MediaPause if playing else QStyle.StandardPixmap.SP_MediaPlay
+        self.actions_["play_pause"].setIcon(self.style().standardIcon(icon))
+        self.statusBar().showMessage(f"{state} — {self.conductor.time_label.text()}", 3000)
+
+    def _toggle_follow(self, checked: bool) -> None:
+        self.pianoroll.follow = checked
+
+    def show_node_text(self, node) -> None:
+        """Double-click in the tree: put the editor on that cell's text."""
+        self.docks["editor"].show()
+        self.docks["editor"].raise_()
+        if node.line > 0:
+            self.editor.go_to(node.line, max(node.column, 1), len(node.label.splitlines()[0]) if node.label else 0)
+        self.editor.setFocus()
+
+    def _locate_in_editor(self, line: int, column: int, length: int) -> None:
+        self.editor.go_to(line, column, length)
+        self.editor.setFocus()
+
+    def _tree_failed(self, message: str, error) -> None:
+        self.messages.add("error", message)
+        if isinstance(error, SourceError):
+            for d in error.diagnostics:
+                self.messages.add(d.severity, d.message, d)
+
+    def _voicing_changed(self, player: str, channel: int, program: int) -> None:
+        from dataclasses import replace
+
+        from lsys_studio.lang.model import LSystem, PlayerSpec
+
+        model = self.document.model
+        if not isinstance(model, LSystem):
+            self.messages.add("info", "Channel and program of a cell program's players are set in its geom lists")
+            return
+        specs = list(model.players) or [PlayerSpec(player)]
+        index = next((i for i, s in enumerate(specs) if s.name == player), None)
+        if index is None:
+            return
+        spec = specs[index]
+        if spec.channel == channel and (spec.program or 0) == program:
+            return
+        specs[index] = replace(spec, channel=channel, program=program)
+        self.document.apply_model(model.with_changes(players=tuple(specs)), f"Voice {player}")
+
+    # ---- files
+    def new_document(self, kind: str) -> None:
+        if not self._may_discard():
+            return
+        self.document.close()
+        self.document.new(kind, STARTER if kind == "lsys" else "")
+        self._update_title()
+
+    def open_file(self, path: str | Path) -> bool:
+        try:
+            self.document.open(path)
+        except (OSError, UnicodeDecodeError) as exc:
+            self.messages.add("error", f"cannot open {path}: {exc}")
+            return False
+        self._fill_recent()
+        self._update_title()
+        return True
+
+    def open_dialog(self) -> None:
+        if not self._may_discard():
+            return
+        name, _ = QFileDialog.getOpenFileName(self, "Open program", self.settings.last_folder or str(GRAMMARS),
+                                              FILE_FILTER)
+        if name:
+            self.open_file(name)
+
+    def save(self) -> bool:
+        if self.document.path is None:
+            return self.save_as_dialog()
+        return self._save_to(self.document.path)
+
+    def save_as_dialog(self) -> bool:
+        suggested = str(self.document.path or Path(self.settings.last_folder or ".") / self.document.display_name)
+        name, _ = QFileDialog.getSaveFileName(self, "Save program", suggested, FILE_FILTER)
+        return bool(name) and self._save_to(Path(name))
+
+    def _save_to(self, path: Path) -> bool:
+        try:
+            self.document.save_as(path)
+        except OSError as exc:
+            self.messages.add("error", f"cannot save {path}: {exc}")
+            return False
+        self.statusBar().showMessage(f"saved {path}", 4000)
+        self._fill_recent()
+        self._update_title()
+        return True
+
+    def export_dialog(self, kind: str) -> None:
+        stem = Path(self.document.display_name).stem
+        name, _ = QFileDialog.getSaveFileName(self, f"Export {kind}", f"{stem}.{kind}", f"*.{kind}")
+        if name:
+            self.export(kind, name)
+
+    def export(self, kind: str, path: str | Path) -> None:
+        """Write the current piece (the same performance the piano roll shows) off the GUI thread."""
+        self.bridge.export(kind, path)
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        for name in self.settings.recent_files:
+            action = self.recent_menu.addAction(name)
+            action.triggered.connect(lambda _c=False, n=name: self._may_discard() and self.open_file(n))
+        self.recent_menu.setEnabled(bool(self.settings.recent_files))
+
+    def _update_title(self) -> None:
+        self.setWindowTitle(self.document.title)
+        self.setWindowModified(self.document.dirty)
+
+    def _may_discard(self) -> bool:
+        if not self.document.dirty:
+            return True
+        answer = QMessageBox.question(self, PRODUCT, f"Save the changes to {self.document.display_name}?",
+                                      QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard
+                                      | QMessageBox.StandardButton.Cancel)
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save()
+        return answer == QMessageBox.StandardButton.Discard
+
+    # ---- crash recovery
+    def offer_recovery(self) -> QMessageBox | None:
+        """If a previous run died with unsaved work, ask (without blocking) whether to take it back."""
+        pending = self.document.recovery.pending()
+        if not pending:
+            return None
+        edit = pending[0]
+        box = QMessageBox(QMessageBox.Icon.Question, f"{PRODUCT} — recover unsaved work",
+                          f"{PRODUCT} was closed before {edit.name} was saved "
+                          f"(last autosave {time.strftime('%H:%M:%S', time.localtime(edit.saved_at))}).\n"
+                          "Restore the unsaved edit?", parent=self)
+        restore = box.addButton("Restore", QMessageBox.ButtonRole.AcceptRole)
+        box.addButton("Discard", QMessageBox.ButtonRole.DestructiveRole)
+        box.setDefaultButton(restore)
+        box.setObjectName("recovery")
+        box.finished.connect(lambda _r: self._recovery_answered(box, restore, edit))
+        self.recovery_box = box
+        box.open()
+        return box
+
+    def _recovery_answered(self, box: QMessageBox, restore, edit: RecoveredEdit) -> None:
+        if box.clickedButton() is restore:
+            self.document.restore(edit)
+            self._update_title()
+            self.messages.add("info", f"restored the unsaved edit of {edit.name}")
+        else:
+            self.document.recovery.discard(edit)
+        self.recovery_box = None
+        QTimer.singleShot(0, self.offer_recovery)  # there may be more
+
+    # ---- closing
+    def closeEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if not self._may_discard():
+            event.ignore()
+            return
+        self.settings.geometry = QByteArray(self.saveGeometry())
+        self.settings.window_state = QByteArray(self.saveState())
+        self.settings.sync()
+        self.document.close()
+        self.checker.shutdown()
+        self.bridge.close()
+        event.accept()
+
+    def _about(self) -> None:
+        QMessageBox.about(self, PRODUCT, f"{PRODUCT}: grow music and form from L-systems and developmental cell "
+                          "programs, after Jon McCormack's thesis (2003).")

@@ -1,0 +1,98 @@
+"""The players panel: each player's channel and General-MIDI program (by name), mute, solo and volume.
+
+Channel and program belong to the composition (they are exported), so changing them emits
+``voicingChanged`` and the window turns it into an undoable edit of the program. Mute, solo and volume
+are monitoring, as on a DAW's mixer: they go straight to the engine's mixer and are not saved.
+"""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QHeaderView,
+    QSlider,
+    QSpinBox,
+    QTableWidget,
+    QTableWidgetItem,
+    QWidget,
+)
+
+from lsys_studio.music.gm import GM_PROGRAMS
+
+from .engine_bridge import ChannelMix
+from .pianoroll import player_color
+
+__all__ = ["PlayersPanel", "COLUMNS"]
+
+COLUMNS = ("Player", "Channel", "Program", "Mute", "Solo", "Volume")
+
+
+class PlayersPanel(QTableWidget):
+    """One row per player of the current piece."""
+
+    voicingChanged = Signal(str, int, int)  # player, channel 1-16, program 0-127
+    mixChanged = Signal(str, object)  # player, ChannelMix
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(0, len(COLUMNS), parent)
+        self.setHorizontalHeaderLabels(list(COLUMNS))
+        self.verticalHeader().setVisible(False)
+        header = self.horizontalHeader()
+        for i in range(len(COLUMNS)):
+            header.setSectionResizeMode(i, QHeaderView.ResizeMode.ResizeToContents)
+        header.setSectionResizeMode(2, QHeaderView.ResizeMode.Stretch)
+        self.players: list = []
+        self.mix: dict[str, ChannelMix] = {}
+
+    def set_players(self, players: list) -> None:
+        """Show ``players`` (PlayerInfo: name, channel, program); keeps the mix of players that stay."""
+        self.players = list(players)
+        self.mix = {p.name: self.mix.get(p.name, ChannelMix()) for p in self.players}
+        self.setRowCount(len(self.players))
+        for row, p in enumerate(self.players):
+            name = QTableWidgetItem(p.name)
+            name.setFlags(name.flags() & ~Qt.ItemFlag.ItemIsEditable)
+            name.setForeground(player_color(row))
+            self.setItem(row, 0, name)
+            channel = QSpinBox()
+            channel.setRange(1, 16)
+            channel.setValue(p.channel)
+            channel.setToolTip("MIDI channel (10 is General MIDI drums)")
+            channel.valueChanged.connect(lambda _v, r=row: self._voicing(r))
+            self.setCellWidget(row, 1, channel)
+            program = QComboBox()
+            for number, (gm_name, _cls) in enumerate(GM_PROGRAMS):
+                program.addItem(f"{number + 1} {gm_name}", number)
+            program.setCurrentIndex(p.program)
+            program.currentIndexChanged.connect(lambda _v, r=row: self._voicing(r))
+            self.setCellWidget(row, 2, program)
+            m = self.mix[p.name]
+            for col, value, tip in ((3, m.mute, "Mute this player"), (4, m.solo, "Hear only the soloed players")):
+                box = QCheckBox()
+                box.setChecked(value)
+                box.setToolTip(tip)
+                box.toggled.connect(lambda _v, r=row: self._mixed(r))
+                self.setCellWidget(row, col, box)
+            volume = QSlider(Qt.Orientation.Horizontal)
+            volume.setRange(0, 100)
+            volume.setValue(round(m.volume * 100))
+            volume.setMinimumWidth(90)
+            volume.setToolTip("Monitor volume (scales controller 7)")
+            volume.valueChanged.connect(lambda _v, r=row: self._mixed(r))
+            self.setCellWidget(row, 5, volume)
+
+    def row_of(self, player: str) -> int:
+        return next(i for i, p in enumerate(self.players) if p.name == player)
+
+    def _voicing(self, row: int) -> None:
+        self.voicingChanged.emit(self.players[row].name, self.cellWidget(row, 1).value(),
+                                 self.cellWidget(row, 2).currentData())
+
+    def _mixed(self, row: int) -> None:
+        name = self.players[row].name
+        mix = ChannelMix(self.cellWidget(row, 3).isChecked(), self.cellWidget(row, 4).isChecked(),
+                         self.cellWidget(row, 5).value() / 100)
+        self.mix[name] = mix
+        self.mixChanged.emit(name, mix)

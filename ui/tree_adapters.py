@@ -1,0 +1,391 @@
+"""Model-tree adapters: a program model seen as a tree of nodes, and edits that make a new model.
+
+The gene splicer (:mod:`.cell_tree`) is generic over these. ``.cell`` programs are systems holding
+modules and systems (thesis 9.2); ``.lsys`` programs are the axiom, productions, ``lsystem`` blocks and
+players. Every edit ends as program text parsed again — the language printer and parser round-trip —
+so a tree edit and the same edit typed in the editor give the same model, and a fragment that does not
+fit is refused with its diagnostics (lines counted within the fragment).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from lsys_studio.errors import Diagnostic, SourceError
+
+from .editor import parse_program
+
+__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "adapter_for"]
+
+SENTINEL = "lsysStudioSplice"
+
+
+@dataclass(frozen=True)
+class Node:
+    """One box of the tree: ``kind`` (program, system, module, axiom, production, lsystem, player)."""
+
+    kind: str
+    name: str
+    label: str
+    path: tuple
+    line: int = 0
+    column: int = 0
+    children: tuple[Node, ...] = ()
+    container: bool = False  # other nodes can be put into it
+    removable: bool = True
+    tooltip: str = ""
+
+    def walk(self):
+        yield self
+        for c in self.children:
+            yield from c.walk()
+
+    def find(self, path: tuple) -> Node | None:
+        return next((n for n in self.walk() if n.path == path), None)
+
+
+class SpliceError(SourceError):
+    """An edit whose result is not a valid program; diagnostics are relative to the fragment when they
+    fall inside it."""
+
+
+def _splice(model, text: str, fragment: str, kind: str) -> object:
+    """Parse ``text`` (a printed program holding one SENTINEL line or block) with ``fragment`` in its place."""
+    lines = text.splitlines()
+    at = next(i for i, line in enumerate(lines) if SENTINEL in line)
+    indent = re.match(r"\s*", lines[at]).group(0)
+    end = at
+    if lines[at].rstrip().endswith("{"):  # a block sentinel: up to its closing brace
+        end = next(j for j in range(at + 1, len(lines)) if lines[j].startswith(indent + "}"))
+    body = [indent + ln if ln.strip() else ln for ln in fragment.strip("\n").splitlines()]
+    new = lines[:at] + body + lines[end + 1:]
+    try:
+        return parse_program("\n".join(new) + "\n", kind, model.name, model.folder)
+    except SourceError as exc:
+        first, count = at + 1, len(body)
+        diags = []
+        for d in exc.diagnostics:
+            if first <= d.line < first + count:
+                d = dataclasses.replace(d, line=d.line - at, column=max(1, d.column - len(indent)),
+                                        file="fragment")
+            diags.append(d)
+        raise SpliceError(diags) from None
+
+
+def _reparse(model):
+    from .document import model_text
+
+    try:
+        return parse_program(model_text(model), model.kind if hasattr(model, "root") else "lsys", model.name,
+                             model.folder)
+    except SourceError as exc:
+        raise SpliceError(list(exc.diagnostics)) from None
+
+
+def _fragment_kind(fragment: str) -> str:
+    head = fragment.lstrip().split(None, 1)[0] if fragment.strip() else ""
+    head = head.split("{")[0]
+    return {"lsystem": "lsystem", "player": "player", "axiom": "axiom"}.get(head, "production")
+
+
+class LSystemAdapter:
+    """``.lsys``: program → axiom, productions, lsystem blocks (→ their axiom and productions), players."""
+
+    kind = "lsys"
+
+    def tree(self, model) -> Node:
+        return Node("program", Path(model.name).name, Path(model.name).name, (),
+                    children=self._children(model, ()), container=True, removable=False,
+                    tooltip="the whole program")
+
+    def _children(self, m, base: tuple) -> tuple[Node, ...]:
+        from lsys_studio.lang.model import word_text
+
+        out = []
+        if m.axiom:
+            first = m.axiom[0]
+            out.append(Node("axiom", "axiom", f"axiom: {word_text(m.axiom)}", (*base, ("axiom", 0)),
+                            first.line, first.column, removable=False))
+        for i, p in enumerate(m.productions):
+            out.append(Node("production", p.strict.name, p.to_text(), (*base, ("production", i)), p.line,
+                            p.column, tooltip=f"production {i + 1} of {m.name if not base else base[-1]}"))
+        if not base:
+            for j, (name, block) in enumerate(m.systems):
+                path = (("lsystem", j),)
+                line = min((p.line for p in block.productions if p.line), default=0)
+                out.append(Node("lsystem", name, f"lsystem {name}", path, max(line - 1, 0), 1,
+                                self._children(block, path), container=True))
+            for k, p in enumerate(m.players):
+                out.append(Node("player", p.name, p.to_text(), (("player", k),), p.line, p.column))
+        return tuple(out)
+
+    # ---- reading
+    def _owner(self, model, path: tuple):
+        """(container model, setter(new container) -> new program) for the node list ``path`` is in."""
+        if path and path[0][0] == "lsystem" and len(path) > 1:
+            j = path[0][1]
+            name, block = model.systems[j]
+
+            def put(new_block):
+                systems = list(model.systems)
+                systems[j] = (name, new_block)
+                return model.with_changes(systems=tuple(systems))
+            return block, put
+        return model, lambda new: new
+
+    def text_of(self, model, path: tuple) -> str:
+        from lsys_studio.lang.model import LSystem, word_text
+
+        if not path:
+            return model.to_text()
+        owner, _put = self._owner(model, path)
+        kind, i = path[-1]
+        if kind == "axiom":
+            return f"axiom: {word_text(owner.axiom)};"
+        if kind == "production":
+            return owner.productions[i].to_text()
+        if kind == "player":
+            return model.players[i].to_text()
+        name, block = model.systems[i]
+        return LSystem(axiom=(), systems=((name, block),), settings=model.settings, seed=model.seed).to_text()
+
+    # ---- editing
+    def remove(self, model, path: tuple, *, check: bool = True):
+        owner, put = self._owner(model, path)
+        kind, i = path[-1]
+        if kind == "production":
+            new = put(owner.with_changes(productions=owner.productions[:i] + owner.productions[i + 1:]))
+        elif kind == "player":
+            new = model.with_changes(players=model.players[:i] + model.players[i + 1:])
+        elif kind == "lsystem":
+            new = model.with_changes(systems=model.systems[:i] + model.systems[i + 1:])
+        else:
+            raise SpliceError(Diagnostic(f"the {kind} cannot be removed", model.name))
+        return _reparse(new) if check else new
+
+    def insert(self, model, anchor: tuple, fragment: str, where: str = "after"):
+        """Put ``fragment`` (statements) before/after the node at ``anchor``, or into it (a container)."""
+        from lsys_studio.lang.model import LSystem, Pattern, PlayerSpec, Production
+
+        fkind = _fragment_kind(fragment)
+        sentinel_p = Production(Pattern(SENTINEL), ())
+        if fkind == "lsystem":
+            j = len(model.systems)
+            if anchor and anchor[0][0] == "lsystem" and len(anchor) == 1 and where != "into":
+                j = anchor[0][1] + (where == "after")
+            systems = list(model.systems)
+            systems.insert(j, (SENTINEL, LSystem(axiom=(), productions=(sentinel_p,))))
+            return _splice(model, model.with_changes(systems=tuple(systems)).to_text(), fragment, "lsys")
+        if fkind == "player":
+            k = len(model.players)
+            if anchor and anchor[-1][0] == "player" and where != "into":
+                k = anchor[-1][1] + (where == "after")
+            players = list(model.players)
+            players.insert(k, PlayerSpec(SENTINEL))
+            return _splice(model, model.with_changes(players=tuple(players)).to_text(), fragment, "lsys")
+        if fkind == "axiom" and anchor and anchor[-1][0] == "axiom":
+            return self.replace(model, anchor, fragment)
+        if where == "into" or not anchor or anchor[-1][0] not in ("production", "axiom"):
+            container = anchor if (anchor and anchor[-1][0] == "lsystem") else ()
+            owner, put = self._owner(model, (*container, ("production", 0)))
+            i = len(owner.productions)
+        else:
+            owner, put = self._owner(model, anchor)
+            kind, i = anchor[-1]
+            i = 0 if kind == "axiom" else i + (where == "after")
+        productions = list(owner.productions)
+        productions.insert(i, sentinel_p)
+        return _splice(model, put(owner.with_changes(productions=tuple(productions))).to_text(), fragment, "lsys")
+
+    def replace(self, model, path: tuple, fragment: str):
+        from lsys_studio.lang.model import ModuleTemplate
+
+        owner, put = self._owner(model, path)
+        kind, i = path[-1]
+        if kind == "axiom":
+            marked = put(owner.with_changes(axiom=(ModuleTemplate(SENTINEL),))).to_text()
+            marked = re.sub(rf"^(\s*)axiom: {SENTINEL};", rf"\g<1>{SENTINEL}", marked, flags=re.M)
+            return _splice(model, marked, fragment, "lsys")
+        removed = self.remove(model, path, check=False)
+        siblings = [n for n in self.tree(removed).walk() if n.path[:-1] == path[:-1] and n.kind == kind]
+        if i > 0 and siblings:
+            return self.insert(removed, (*path[:-1], (kind, i - 1)), fragment, "after")
+        if siblings:
+            return self.insert(removed, (*path[:-1], (kind, 0)), fragment, "before")
+        return self.insert(removed, path[:-1], fragment, "into")
+
+    def duplicate(self, model, path: tuple):
+        text = self.text_of(model, path)
+        kind, i = path[-1]
+        if kind == "lsystem":
+            name = model.systems[i][0]
+            text = re.sub(rf"\blsystem {re.escape(name)}\b", f"lsystem {_unique(name, [n for n, _ in model.systems])}",
+                          text, count=1)
+        if kind == "player":
+            name = model.players[i].name
+            text = re.sub(rf"\bplayer {re.escape(name)}\b", f"player {_unique(name, [p.name for p in model.players])}",
+                          text, count=1)
+        return self.insert(model, path, text, "after")
+
+    def move(self, model, path: tuple, anchor: tuple, where: str):
+        if anchor[:len(path)] == path:
+            raise SpliceError(Diagnostic("a node cannot be moved into itself", model.name))
+        text = self.text_of(model, path)
+        removed = self.remove(model, path, check=False)
+        return self.insert(removed, _shift(anchor, path), text, where)
+
+    def find_source(self, model, source: str | None) -> tuple | None:
+        """The node a note's provenance names (a production's line ``line N`` or a predecessor name)."""
+        if not source:
+            return None
+        m = re.search(r"line (\d+)", source)
+        for node in self.tree(model).walk():
+            if m and node.line == int(m.group(1)) and node.kind == "production":
+                return node.path
+            if node.kind in ("production", "lsystem", "player") and node.name == source:
+                return node.path
+        return None
+
+
+def _shift(anchor: tuple, removed: tuple) -> tuple:
+    """``anchor`` after the node at ``removed`` left its list (same list, later index: one less)."""
+    n = len(removed)
+    if len(anchor) >= n and anchor[:n - 1] == removed[:n - 1]:
+        a, r = anchor[n - 1], removed[n - 1]
+        same = (a[0] == r[0]) if isinstance(a, tuple) else True
+        ai = a[1] if isinstance(a, tuple) else a
+        ri = r[1] if isinstance(r, tuple) else r
+        if same and ai > ri:
+            step = (a[0], ai - 1) if isinstance(a, tuple) else ai - 1
+            return (*anchor[:n - 1], step, *anchor[n:])
+    return anchor
+
+
+def _unique(name: str, taken) -> str:
+    k = 2
+    while f"{name}_{k}" in taken:
+        k += 1
+    return f"{name}_{k}"
+
+
+class CellAdapter:
+    """``.cell``: the root system → its systems and modules, nested as the program nests them."""
+
+    kind = "cell"
+
+    def tree(self, model) -> Node:
+        root = model.root
+        return Node("system", "root", f"root system ({Path(model.name).name})", (),
+                    children=self._children(root, ()), container=True, removable=False,
+                    tooltip="the root system: its pool holds the top-level system")
+
+    def _children(self, system, base: tuple) -> tuple[Node, ...]:
+        from lsys_studio.lang.cell_model import ModuleDef, SystemDef, cells_text
+
+        out = []
+        for i, item in enumerate(system.items):
+            if not isinstance(item, ModuleDef | SystemDef):
+                continue
+            params = ", ".join(getattr(p, "name", str(p)) for p in item.params)
+            label = f"{item.kind} {item.name}({params})" if item.params else f"{item.kind} {item.name}"
+            if isinstance(item, SystemDef):
+                tip = f"axiom: {cells_text(item.axiom)}" if item.axiom else "system"
+                out.append(Node("system", item.name, label, (*base, i), item.line, item.column,
+                                self._children(item, (*base, i)), container=True, tooltip=tip))
+            else:
+                tip = f"{len(item.rules)} rules, {len(item.geom)} geom commands"
+                out.append(Node("module", item.name, label, (*base, i), item.line, item.column, tooltip=tip))
+        return tuple(out)
+
+    def _item(self, model, path: tuple):
+        node = model.root
+        for i in path:
+            node = node.items[i]
+        return node
+
+    def _with_items(self, model, parent_path: tuple, items: tuple):
+        """A new program whose system at ``parent_path`` holds ``items``."""
+        def rebuild(system, rest: tuple):
+            if not rest:
+                return dataclasses.replace(system, items=items)
+            i = rest[0]
+            new_items = list(system.items)
+            new_items[i] = rebuild(system.items[i], rest[1:])
+            return dataclasses.replace(system, items=tuple(new_items))
+        return dataclasses.replace(model, root=rebuild(model.root, parent_path))
+
+    def text_of(self, model, path: tuple) -> str:
+        from lsys_studio.lang.cell_model import CellProgram, SystemDef
+
+        if not path:
+            return model.to_text()
+        item = self._item(model, path)
+        return CellProgram(SystemDef("root", items=(item,))).to_text()
+
+    def remove(self, model, path: tuple, *, check: bool = True):
+        if not path:
+            raise SpliceError(Diagnostic("the root system cannot be removed", model.name))
+        parent = self._item(model, path[:-1])
+        items = parent.items[:path[-1]] + parent.items[path[-1] + 1:]
+        new = self._with_items(model, path[:-1], items)
+        return _reparse(new) if check else new
+
+    def insert(self, model, anchor: tuple, fragment: str, where: str = "after"):
+        from lsys_studio.lang.cell_model import ModuleDef
+
+        if where == "into" or not anchor:
+            parent_path = anchor
+            index = len(self._item(model, anchor).items)
+        else:
+            parent_path, index = anchor[:-1], anchor[-1] + (where == "after")
+        parent = self._item(model, parent_path)
+        items = list(parent.items)
+        items.insert(index, ModuleDef(SENTINEL))
+        return _splice(model, self._with_items(model, parent_path, tuple(items)).to_text(), fragment, "cell")
+
+    def replace(self, model, path: tuple, fragment: str):
+        parent = self._item(model, path[:-1])
+        items = list(parent.items)
+        from lsys_studio.lang.cell_model import ModuleDef
+
+        items[path[-1]] = ModuleDef(SENTINEL)
+        return _splice(model, self._with_items(model, path[:-1], tuple(items)).to_text(), fragment, "cell")
+
+    def duplicate(self, model, path: tuple):
+        item = self._item(model, path)
+        parent = self._item(model, path[:-1])
+        taken = [getattr(i, "name", "") for i in parent.items]
+        copy = dataclasses.replace(item, name=_unique(item.name, taken))
+        from lsys_studio.lang.cell_model import CellProgram, SystemDef
+
+        return self.insert(model, path, CellProgram(SystemDef("root", items=(copy,))).to_text(), "after")
+
+    def move(self, model, path: tuple, anchor: tuple, where: str):
+        if anchor[:len(path)] == path:
+            raise SpliceError(Diagnostic("a system cannot be moved into itself", model.name))
+        text = self.text_of(model, path)
+        removed = self.remove(model, path, check=False)
+        return self.insert(removed, _shift(anchor, path), text, where)
+
+    def find_source(self, model, source: str | None) -> tuple | None:
+        """The node a note's provenance names: ``sonata::exposition::A`` or a bare cell name."""
+        if not source:
+            return None
+        parts = [p for p in re.split(r"::|/|\.", source.split(" ")[0]) if p]
+        tree = self.tree(model)
+        best = None
+        for node in tree.walk():
+            if parts and node.name == parts[-1]:
+                best = node.path
+                names = [tree.find(node.path[:k]).name for k in range(1, len(node.path) + 1)]
+                if names[-len(parts):] == parts:
+                    return node.path
+        return best
+
+
+def adapter_for(model):
+    """The adapter for a model's language."""
+    return CellAdapter() if getattr(model, "kind", None) == "cell" and hasattr(model, "root") else LSystemAdapter()
