@@ -14,7 +14,6 @@ model (the ``.cell`` language) plug in with :func:`register_development`; :func:
 from __future__ import annotations
 
 import math
-import random
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -42,20 +41,21 @@ DEFAULT_SEED = 1
 MARKER_STEPS = 64
 _EPS = 1e-9
 
-#: model type -> factory(model, **options) returning a Development; see :func:`register_development`.
-DEVELOPMENTS: dict[type, Callable] = {}
+#: (model type, predicate or None, factory(model, **options) -> Development), newest first.
+DEVELOPMENTS: list[tuple[type, Callable | None, Callable]] = []
 
 
-def register_development(model_type: type, factory: Callable) -> None:
-    """Make :func:`development_for` build ``factory(model, steps=, beats=, seed=, ...)`` for ``model_type``."""
-    DEVELOPMENTS[model_type] = factory
+def register_development(model_type: type, factory: Callable, when: Callable | None = None) -> None:
+    """Make :func:`development_for` build ``factory(model, steps=, beats=, seed=, interpret=, size_limit=)``
+    for models of ``model_type`` (for which ``when(model)`` is true, if given). Newer registrations win,
+    so a timed or cellular development can claim the models it knows."""
+    DEVELOPMENTS.insert(0, (model_type, when, factory))
 
 
 def development_for(model, **options):
     """The Development that plays ``model`` (an LSystem, or any registered model type)."""
-    for cls in type(model).__mro__:
-        factory = DEVELOPMENTS.get(cls)
-        if factory is not None:
+    for model_type, when, factory in DEVELOPMENTS:
+        if isinstance(model, model_type) and (when is None or when(model)):
             return factory(model, **options)
     raise UsageError(f"cannot play a {type(model).__name__}: no development is registered for it")
 
@@ -174,8 +174,6 @@ class LSystemComposition:
     # ---- the Development protocol
     def reset(self) -> None:
         for s in self._systems.values():
-            s.compiled.env.rng = random.Random(s.seed)
-            s.compiled.env.seed = s.seed
             s.word = None
         for v in self._voices:
             v.player.reset()
@@ -259,8 +257,8 @@ class LSystemComposition:
 
     def _word(self, system: _System, k: int):
         """mu_k of a system (k is the next step after the one held, or 0)."""
-        if k == 0:
-            system.word = system.compiled.axiom_word()
+        if k == 0:  # the derivation's own start: it seeds the system's generator and gives mu_0
+            system.word = next(iter(system.compiled.derivation(0, system.seed)))
         else:
             system.word = system.compiled.step(system.word, k)
         return system.word

@@ -57,6 +57,9 @@ DEFAULT_RELEASE_VELOCITY = 64
 _MAJOR_STEPS = (0, 2, 4, 5, 7, 9, 11)
 _CC_VOLUME, _CC_PAN, _CC_EXPRESSION = 7, 10, 11
 _MAX_WARNINGS = 100
+#: Time moves on a grid of 1/3840 beat (a multiple of every dotted and triplet table duration), so a
+#: run of triplets ends exactly on the beat.
+TIME_GRID = 3840
 
 
 @dataclass(slots=True)
@@ -370,7 +373,7 @@ class Player:
             self._dots -= 1
         if self._trips:
             self._trips -= 1
-        self.now_beats = round(start + length, 9)  # triplets: no drift from repeated thirds
+        self.now_beats = round((start + length) * TIME_GRID) / TIME_GRID  # no drift from repeated thirds
 
     def _emit_tied(self) -> None:
         for start, d, p, v, r, ch in self._tied or ():
