@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "lsys_studio.cli.render",
     "lsys_studio.cli.gui",
     "lsys_studio.cli.evolve",
+    "lsys_studio.cli.turtle",
 ]
 
 
