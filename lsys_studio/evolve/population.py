@@ -297,8 +297,10 @@ class Population:
             todo.extend(g.parents)
         return sorted(out, key=lambda g: (g.generation, g.id))
 
-    def save(self, child: Child | Genotype, folder: str | Path, *, file_name: str | None = None) -> Path:
-        """Write the genotype as an ordinary program (with a header comment) and update ``lineage.json``."""
+    def save(self, child: Child | Genotype, folder: str | Path, *, file_name: str | None = None,
+             lineage: bool = True) -> Path:
+        """Write the genotype as an ordinary program (with a header comment); with ``lineage``, merge its
+        ancestry into ``folder/lineage.json``."""
         g = child.genotype if isinstance(child, Child) else child
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -306,7 +308,8 @@ class Population:
         with atomic_write(path, "w", encoding="utf-8") as fh:
             fh.write(g.header(self.seed) + g.text)
         reason = child.reason if isinstance(child, Child) else ""
-        self.write_lineage(folder, [g.id], files={g.id: path.name}, reasons={g.id: reason} if reason else None)
+        if lineage:
+            self.write_lineage(folder, [g.id], files={g.id: path.name}, reasons={g.id: reason} if reason else None)
         return path
 
     def write_lineage(self, folder: str | Path, ids: Sequence[str], *, files: dict[str, str] | None = None,

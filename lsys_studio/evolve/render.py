@@ -71,7 +71,7 @@ class Phenotype:
     word_length: int = 0  # modules in the last word
     word: str = ""  # the last word (cut at _WORD_TEXT_LIMIT characters)
     performance: object | None = None  # lsys_studio.music.events.Performance
-    form: object | None = None  # turtle geometry
+    form: object | None = None  # lsys_studio.geometry.Geometry of the last word
     notes: int = 0
     warnings: int = 0
     extra: dict = field(default_factory=dict)
@@ -127,7 +127,7 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
                 check()
         if options.music:
             performance, warnings = _music(model, steps, options, check)
-        form = _form(model, word) if options.form and word is not None else None
+        form, form_error = _form(model, word) if options.form and word is not None else (None, "")
         check()
     except _TimeUp:
         return dropped(f"time limit: still developing after {options.time_limit:g} s")
@@ -144,7 +144,8 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
                      word_length=len(word) if word is not None else 0,
                      word=text if len(text) <= _WORD_TEXT_LIMIT else text[:_WORD_TEXT_LIMIT] + " ...",
                      performance=performance, form=form,
-                     notes=len(performance.notes()) if performance is not None else 0, warnings=warnings)
+                     notes=len(performance.notes()) if performance is not None else 0, warnings=warnings,
+                     extra={"form_error": form_error} if form_error else {})
 
 
 def _music(model, steps: int, options: RenderOptions, check):
@@ -159,13 +160,13 @@ def _music(model, steps: int, options: RenderOptions, check):
 
 
 def _form(model, word):
-    """Turtle geometry of the last word, once the turtle interpreter exists (None until then)."""
+    """Turtle geometry of the last word (:class:`~lsys_studio.geometry.Geometry`), or the reason it has none."""
+    from ..interpret.turtle import Turtle, TurtleError
+
     try:
-        from ..interpret import turtle  # type: ignore[attr-defined]
-    except ImportError:
-        return None
-    interpret = getattr(turtle, "interpret_word", None)
-    return interpret(word, model) if interpret is not None else None
+        return Turtle.for_model(model).interpret(word), ""
+    except TurtleError as exc:
+        return None, str(exc)
 
 
 # ---------------------------------------------------------------- the worker pool

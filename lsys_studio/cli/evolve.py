@@ -1,0 +1,121 @@
+"""``evolve``: scripted exploration by mutation (thesis chapter 10) without a human choosing each parent.
+
+``lsys-studio evolve FILE --children 16 --generations G --seed S -o DIR`` writes DIR/g000.lsys (the germinal
+genotype), DIR/gen-001/ ... with each generation's kept children as programs, the dropped ones under
+dropped/, a listing.txt per generation, and DIR/lineage.json. The next parent is picked by ``--pick``.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import sys
+from pathlib import Path
+
+from ..errors import UsageError
+from ..evolve.population import PARENT, Population
+from ..evolve.probabilities import GROUPS, Probabilities
+from ..evolve.render import RenderOptions
+
+__all__ = ["register", "PICKS"]
+
+PICKS = ("random", "first", "most-notes", "fewest-notes", "longest-word")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("evolve", help="breed generations of mutated children of a program and write them out",
+                       description=__doc__)
+    p.add_argument("file", metavar="FILE", help="the germinal genotype (.lsys or .cell)")
+    p.add_argument("--children", type=int, default=16, help="children per generation (default 16)")
+    p.add_argument("--generations", type=int, default=1, help="number of generations (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the generations")
+    p.add_argument("--pick", choices=PICKS, default="random",
+                   help="how the next parent is chosen among the kept children (default random)")
+    p.add_argument("--steps", type=int, default=None, help="derivation steps per child (default: the program's)")
+    p.add_argument("--beats", type=float, default=None, help="cut each child's music here")
+    p.add_argument("--time-limit", type=float, default=5.0, help="seconds of development per child (default 5)")
+    p.add_argument("--size-limit", type=int, default=200_000, help="modules per word (default 200000)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--psi", default=None, metavar="SYMBOLS",
+                   help="the mutable alphabet, symbols separated by spaces (default: every symbol)")
+    p.add_argument("--rates", default=None, metavar="JSON", help="a JSON file of mutation probabilities "
+                   "({\"rates\": {\"A.1\": 0.1}, \"groups\": {\"successor\": 2}, \"scale\": 1})")
+    p.add_argument("--rate", action="append", default=[], metavar="OP=P",
+                   help="set one operator's probability, e.g. --rate B.3=0 (repeatable)")
+    p.add_argument("--group", action="append", default=[], metavar="GROUP=FACTOR",
+                   help=f"scale a group of operators ({', '.join(GROUPS)}), e.g. --group expression=0.5")
+    p.set_defaults(func=cmd_evolve)
+
+
+def _pairs(values: list[str], what: str) -> dict[str, float]:
+    out = {}
+    for v in values:
+        key, sep, num = v.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[key.strip()] = float(num)
+        except ValueError:
+            raise UsageError(f"--{what} wants NAME=NUMBER, not '{v}'") from None
+    return out
+
+
+def probabilities_from_args(args) -> Probabilities:
+    probs = Probabilities()
+    if args.rates:
+        try:
+            data = json.loads(Path(args.rates).read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise UsageError(f"cannot read {args.rates}: {exc}") from None
+        except ValueError as exc:
+            raise UsageError(f"{args.rates} is not JSON: {exc}") from None
+        probs = Probabilities.from_dict(data)
+    probs = probs.with_rates(_pairs(args.rate, "rate"))
+    for group, factor in _pairs(args.group, "group").items():
+        probs = probs.with_group(group, factor)
+    return probs
+
+
+def _pick(children, how: str, rng: random.Random) -> int:
+    if how == "first":
+        return 0
+    if how == "random":
+        return rng.randrange(len(children))
+    key = {"most-notes": lambda c: c.phenotype.notes, "fewest-notes": lambda c: -c.phenotype.notes,
+           "longest-word": lambda c: c.phenotype.word_length}[how]
+    return max(range(len(children)), key=lambda i: key(children[i]))
+
+
+def cmd_evolve(args) -> int:
+    if args.generations < 1:
+        raise UsageError("--generations must be 1 or more")
+    options = RenderOptions(steps=args.steps, beats=args.beats, time_limit=args.time_limit,
+                            size_limit=args.size_limit)
+    out = Path(args.output)
+    psi = args.psi.split() if args.psi is not None else None
+    with Population(Path(args.file), children=args.children, probabilities=probabilities_from_args(args),
+                    psi=psi, seed=args.seed, options=options, workers=args.workers) as pop:
+        pop.save(pop.germinal, out)
+        gen = pop.breed()
+        for number in range(1, args.generations + 1):
+            folder = out / f"gen-{number:03d}"
+            folder.mkdir(parents=True, exist_ok=True)
+            files = {c.id: pop.save(c, folder, lineage=False).relative_to(out).as_posix() for c in gen.children}
+            files.update({c.id: pop.save(c, folder / "dropped", lineage=False).relative_to(out).as_posix()
+                          for c in gen.dropped})
+            pop.write_lineage(out, list(files), files=files, reasons={c.id: c.reason for c in gen.dropped})
+            listing = gen.listing()
+            if number < args.generations:
+                if gen.children:
+                    index = _pick(gen.children, args.pick, random.Random(f"{args.seed}:pick:{number}"))
+                    listing += f"next parent: {gen.children[index].id} ({args.pick})\n"
+                else:
+                    index = PARENT
+                    listing += f"next parent: {gen.parent.id} again (no child was kept)\n"
+            (folder / "listing.txt").write_text(listing, encoding="utf-8")
+            sys.stdout.write(listing)
+            if number < args.generations:
+                gen = pop.select(index)
+    print(f"evolve: {args.generations} generation(s) written to {out}/")
+    return 0
