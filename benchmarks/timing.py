@@ -12,7 +12,7 @@ Targets (issue 6): p99 arrival error <= one period + 1 ms; drift < 1 ms per minu
 from __future__ import annotations
 
 import argparse
-import json
+import importlib.util
 import os
 import shutil
 import statistics
@@ -25,14 +25,21 @@ from pathlib import Path
 
 import mido
 
+from lsys_studio.midi.ports import MidiOutput
+from lsys_studio.midi.scheduler import Scheduler
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-from lsys_studio.midi.mtc import MtcChaser  # noqa: E402
-from lsys_studio.midi.ports import MidiInput, MidiOutput  # noqa: E402
-from lsys_studio.midi.scheduler import Scheduler  # noqa: E402
 
-PEER = ROOT / "tests" / "midi" / "jack_peer.py"
+def _load_peers():
+    """tests/midi/jack_peer.py: the receiver and "DAW" processes, and the helpers that drive them."""
+    spec = importlib.util.spec_from_file_location("jack_peer", ROOT / "tests" / "midi" / "jack_peer.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+peers = _load_peers()
 
 
 @contextmanager
@@ -58,23 +65,9 @@ def jack_server(rate: int, period: int):
         log.close()
 
 
-@contextmanager
-def peer(*args: str):
-    proc = subprocess.Popen([sys.executable, str(PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            text=True)
-    try:
-        if proc.stdout.readline().strip() != "ready":
-            sys.exit(f"peer {args[:2]} did not start")
-        yield proc
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
-
-
 def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[float], list[float], bool]:
     """Arrival error (ms) of each note-on/off, its scheduled time (s from the start), real-time thread?"""
-    with peer("receive", "bench-recv") as proc:
+    with peers.peer("receive", "bench-recv") as proc:
         out = MidiOutput("bench-recv:in")
         sched = Scheduler(out).start()
         t0 = time.monotonic_ns() + 500_000_000
@@ -92,8 +85,8 @@ def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[flo
         realtime = sched.realtime
         sched.close()
         out.close()
-        received, _ = proc.communicate(timeout=60)
-    got = [(t, h) for t, h in json.loads(received) if h[:1] in ("8", "9")]
+        received = peers.finish(proc)
+    got = [(t, h) for t, h in received if h[:1] in ("8", "9")]
     plan.sort(key=lambda p: p[0])
     if [h for _, h in got] != [m.hex().replace(" ", "").lower() for _, m in plan]:
         print(f"warning: received {len(got)} notes, expected {len(plan)} (content or order differs)")
@@ -117,22 +110,7 @@ def measure_lock(rate: str, start: str, jumps: list[str]) -> list[float]:
     """Lock latency in frames: from the first quarter-frame of a set to the chaser's (re)lock."""
     fps = {"25": 25.0, "29.97df": 30000 / 1001}[rate]
     plan = [{"tc": tc, "rate": rate, "seconds": 1.0} for tc in [start, *jumps]]
-    chaser = MtcChaser()
-    locks: list[int] = []
-
-    def on_midi(data: bytes, t: int) -> None:
-        epoch = chaser.epoch
-        chaser.feed(data, t)
-        if chaser.epoch != epoch:
-            locks.append(t)
-
-    with peer("daw", f"bench-daw-{rate}", json.dumps(plan)) as daw:
-        port = MidiInput(f"bench-daw-{rate}:mtc", callback=on_midi)
-        daw.stdin.write("go\n")
-        daw.stdin.flush()
-        report = json.loads(daw.stdout.readline())
-        time.sleep(0.1)
-        port.close()
+    locks, _, report = peers.chase_daw(f"bench-daw-{rate}", plan, sample_s=None, linger_s=0.1)
     return [(lock - s) * fps / 1e9 for lock, s in zip(locks, report["starts_ns"], strict=False)]
 
 

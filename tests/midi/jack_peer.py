@@ -8,6 +8,9 @@ against a second implementation, not against itself.
     python jack_peer.py receive NAME            # prints "ready"; records until stdin closes; prints JSON
     python jack_peer.py daw NAME PLAN_JSON      # prints "ready"; on "go" plays the plan; prints JSON
 
+The same file drives them (``peer``, ``finish``, ``chase_daw``) for the tests and the benchmark, which
+load it by path (pytest's importlib mode lets test modules import no siblings).
+
 A plan is a list of segments played back to back: ``{"tc": "01:00:00:00", "rate": "25", "seconds": 2}``
 sends quarter-frames from that timecode; ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame;
 ``{"silence": 1.5}`` sends nothing for a while.
@@ -16,10 +19,13 @@ sends quarter-frames from that timecode; ``{"full": "01:00:00:00", "rate": "25"}
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 import threading
 import time
 from collections import deque
+from contextlib import contextmanager
+from pathlib import Path
 
 import jack
 import timecode as pypi_timecode
@@ -123,6 +129,78 @@ def daw(name: str, plan: list[dict]) -> None:
     sys.stdin.read()
     peer.client.deactivate()
     peer.client.close()
+
+
+# --- driving the peers from the tests (fixture ``jack_peers``) and from benchmarks/timing.py -----------
+
+PEER = Path(__file__)
+
+
+@contextmanager
+def peer(*args: str):
+    """A running peer (``receive NAME`` or ``daw NAME PLAN``), once it has said "ready"."""
+    proc = subprocess.Popen([sys.executable, str(PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True)
+    try:
+        if proc.stdout.readline().strip() != "ready":
+            raise RuntimeError(f"peer {args[:2]} did not start")
+        yield proc
+    finally:
+        if proc.poll() is None:
+            if not proc.stdin.closed:
+                proc.stdin.close()  # the peer leaves JACK cleanly when its stdin closes
+            if not proc.stdout.closed:
+                proc.stdout.read()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+
+
+def finish(proc) -> object:
+    """Close the peer's stdin and read the JSON it prints."""
+    out, _ = proc.communicate(timeout=30)
+    return json.loads(out)
+
+
+def chase_daw(name: str, plan: list[dict], sample_s: float | None = 0.005, linger_s: float = 0.6):
+    """Chase a DAW peer playing ``plan`` with an :class:`MtcChaser` on a real JACK input.
+
+    Returns (times of each lock/relocation, ``(t, state, seconds)`` samples, the DAW's report).
+    """
+    from lsys_studio.midi.mtc import MtcChaser  # the side under test; the peers themselves never import it
+    from lsys_studio.midi.ports import MidiInput
+
+    chaser = MtcChaser()
+    relocations: list[int] = []
+    samples: list[tuple[int, object, float]] = []
+
+    def on_midi(data: bytes, t: int) -> None:
+        epoch = chaser.epoch
+        chaser.feed(data, t)
+        if chaser.epoch != epoch:
+            relocations.append(t)
+
+    def sample(stop: threading.Event) -> None:
+        while sample_s and not stop.wait(sample_s):
+            t = time.monotonic_ns()
+            state, seconds, _ = chaser.position(t)
+            samples.append((t, state, seconds))
+
+    with peer("daw", name, json.dumps(plan)) as daw:
+        port = MidiInput(f"{name}:mtc", callback=on_midi)
+        stop = threading.Event()
+        sampler = threading.Thread(target=sample, args=(stop,))
+        sampler.start()
+        daw.stdin.write("go\n")
+        daw.stdin.flush()
+        report = json.loads(daw.stdout.readline())
+        time.sleep(linger_s)
+        stop.set()
+        sampler.join()
+        port.close()
+    return relocations, samples, report
 
 
 if __name__ == "__main__":

@@ -7,68 +7,18 @@ JACK clients (``jack_peer.py``), and LSys Studio's ports, scheduler and chaser o
 from __future__ import annotations
 
 import bisect
-import json
 import random
-import subprocess
-import sys
-import threading
 import time
-from contextlib import contextmanager
-from pathlib import Path
 
 import mido
 import pytest
 
 from lsys_studio.midi.clock import ClockFollower, ClockGenerator
-from lsys_studio.midi.mtc import ChaseState, MtcChaser, MtcGenerator
+from lsys_studio.midi.mtc import ChaseState, MtcGenerator
 from lsys_studio.midi.ports import MidiInput, MidiOutput, MidiPortError, list_ports
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 from lsys_studio.timing.tempo import TempoMap
-
-PEER = Path(__file__).with_name("jack_peer.py")
-
-
-@contextmanager
-def peer(*args: str):
-    proc = subprocess.Popen([sys.executable, str(PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            text=True)
-    try:
-        assert proc.stdout.readline().strip() == "ready", f"peer {args[:2]} did not start"
-        yield proc
-    finally:
-        if proc.poll() is None:
-            if not proc.stdin.closed:
-                proc.stdin.close()  # the peer leaves JACK cleanly when its stdin closes
-            if not proc.stdout.closed:
-                proc.stdout.read()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(5)
-
-
-def finish(proc) -> object:
-    """Close the peer's stdin and read the JSON it prints."""
-    out, _ = proc.communicate(timeout=30)
-    return json.loads(out)
-
-
-def missed_cycles(jack_server) -> int:
-    """Times a JACK client missed its cycle so far (its MIDI of that cycle is lost): a CPU-starved VM."""
-    return jack_server.log.read_text(errors="replace").count("was not finished")
-
-
-def attempt_cleanly(jack_server, attempt, tries=3):
-    """Run ``attempt()`` until a run in which no JACK client missed a cycle; returns (result, missed)."""
-    for i in range(tries):
-        before = missed_cycles(jack_server)
-        result = attempt()
-        missed = missed_cycles(jack_server) - before
-        if missed == 0 or i == tries - 1:
-            return result, missed
-    raise AssertionError("unreachable")
 
 
 def percentile(values, q):
@@ -76,8 +26,9 @@ def percentile(values, q):
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
-def test_ports_are_listed_and_resolved_by_a_unique_part(jack_server):
-    with peer("receive", "lsys-list"):
+def test_ports_are_listed_and_resolved_by_a_unique_part(jack_server, jack_peers):
+    jp = jack_peers
+    with jp.peer("receive", "lsys-list"):
         assert "lsys-list:in" in list_ports("output")
         with MidiOutput("list:in") as out:
             assert out.name == "lsys-list:in" and out.connected
@@ -91,9 +42,9 @@ def test_virtual_port_is_named_lsys_studio(jack_server):
         assert out.send(mido.Message("clock"))
 
 
-def play_eight_bars():
+def play_eight_bars(jp):
     rng = random.Random(7)
-    with peer("receive", "lsys-recv") as proc:
+    with jp.peer("receive", "lsys-recv") as proc:
         out = MidiOutput("lsys-recv:in")
         sched = Scheduler(out).start()
         t0 = time.monotonic_ns() + 300_000_000
@@ -109,11 +60,11 @@ def play_eight_bars():
         time.sleep((plan[-1][0] - time.monotonic_ns()) / 1e9 + 0.3)
         sched.close()
         out.close()
-        return plan, finish(proc)
+        return plan, jp.finish(proc)
 
 
-def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server):
-    (plan, received), missed = attempt_cleanly(jack_server, play_eight_bars)
+def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server, jack_peers, attempt_cleanly):
+    (plan, received), missed = attempt_cleanly(lambda: play_eight_bars(jack_peers))
     expected = sorted(plan, key=lambda p: p[0])  # stable: equal deadlines keep their order
     got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
     notes = [(t, m) for t, m in got if m.type in ("note_on", "note_off")]
@@ -126,9 +77,9 @@ def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server):
     assert min(errors) > -500_000
 
 
-def play_and_flush_at_random():
+def play_and_flush_at_random(jp):
     rng = random.Random(11)
-    with peer("receive", "lsys-chaos") as proc:
+    with jp.peer("receive", "lsys-chaos") as proc:
         out = MidiOutput("lsys-chaos:in")
         sched = Scheduler(out).start()
         for _ in range(500):
@@ -145,11 +96,11 @@ def play_and_flush_at_random():
                 sched.flush()  # stop / pause / locate
         sched.close()
         out.close()
-        return finish(proc)
+        return jp.finish(proc)
 
 
-def test_no_sounding_note_after_random_flushes_during_playback(jack_server):
-    received, missed = attempt_cleanly(jack_server, play_and_flush_at_random)
+def test_no_sounding_note_after_random_flushes_during_playback(jack_peers, attempt_cleanly):
+    received, missed = attempt_cleanly(lambda: play_and_flush_at_random(jack_peers))
     sounding: dict[tuple[int, int], int] = {}  # what a synthesiser at the receiver would still play
     for _, h in received:
         m = mido.Message.from_bytes(bytes.fromhex(h))
@@ -163,9 +114,10 @@ def test_no_sounding_note_after_random_flushes_during_playback(jack_server):
     assert len(received) > 500
 
 
-def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server):
+def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server, jack_peers):
+    jp = jack_peers
     events: list[str] = []
-    with peer("receive", "lsys-flaky") as first:
+    with jp.peer("receive", "lsys-flaky") as first:
         out = MidiOutput("lsys-flaky:in", watch_interval_s=0.05,
                          on_lost=lambda n: events.append("lost"), on_restored=lambda n: events.append("restored"))
         assert out.send(mido.Message("note_on", note=60))
@@ -177,7 +129,7 @@ def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server):
         time.sleep(0.02)
     assert events == ["lost"] and not out.connected
     assert out.send(mido.Message("note_on", note=61)) is False  # dropped, not raised
-    with peer("receive", "lsys-flaky") as second:
+    with jp.peer("receive", "lsys-flaky") as second:
         deadline = time.monotonic() + 5
         while "restored" not in events and time.monotonic() < deadline:
             time.sleep(0.02)
@@ -187,7 +139,7 @@ def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server):
         assert out.send(mido.Message("note_off", note=62))
         time.sleep(0.1)
         out.close()
-        received = finish(second)
+        received = jp.finish(second)
     assert [h for _, h in received] == ["903e40", "803e40"]
 
 
@@ -205,48 +157,13 @@ class Expected:
         return float(self.base) + (i + (t - t0) / (t1 - t0)) * self.quarter
 
 
-def chase_daw(rate_label, plan):
-    """Chase the DAW peer playing ``plan``: (chaser relocation times, position samples, the DAW's report)."""
-    chaser = MtcChaser()
-    relocations: list[int] = []
-    samples: list[tuple[int, ChaseState, float]] = []
-
-    def on_midi(data: bytes, t: int) -> None:
-        epoch = chaser.epoch
-        chaser.feed(data, t)
-        if chaser.epoch != epoch:
-            relocations.append(t)
-
-    with peer("daw", f"daw-{rate_label}", json.dumps(plan)) as daw:
-        port = MidiInput(f"daw-{rate_label}:mtc", callback=on_midi)
-        daw.stdin.write("go\n")
-        daw.stdin.flush()
-        stop = threading.Event()
-
-        def sample() -> None:
-            while not stop.wait(0.005):
-                t = time.monotonic_ns()
-                state, seconds, _ = chaser.position(t)
-                samples.append((t, state, seconds))
-
-        sampler = threading.Thread(target=sample)
-        sampler.start()
-        report = json.loads(daw.stdout.readline())
-        time.sleep(0.6)  # past the free-wheel
-        stop.set()
-        sampler.join()
-        port.close()
-        daw.stdin.close()
-    return relocations, samples, report
-
-
 @pytest.mark.parametrize("rate_label,start,jump", [("25", "01:00:00:00", "01:02:00:00"),
                                                     ("29.97df", "01:00:00;00", "01:02:00;02")])
-def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, jump):
+def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, attempt_cleanly, rate_label, start, jump):
     rate = FrameRate.parse(rate_label)
     frame_ns = 1e9 / float(rate.fps)
     plan = [{"tc": start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
-    (relocations, samples, report), missed = attempt_cleanly(jack_server, lambda: chase_daw(rate_label, plan))
+    (relocations, samples, report), missed = attempt_cleanly(lambda: jack_peers.chase_daw(f"daw-{rate_label}", plan))
     print(f"{missed} JACK cycles missed")
     starts, sent = report["starts_ns"], report["sent"]
     n1 = round(3.0 * 4 * float(rate.fps))
@@ -270,16 +187,15 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_server, rate_label, start, j
     assert any(st is ChaseState.STOPPED for dt, st in after)
 
 
-def test_mtc_master_output_matches_an_independent_encoder(jack_server):
-    sys.path.insert(0, str(PEER.parent))
-    import jack_peer  # the DAW's encoder, written apart from lsys_studio.midi
+def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cleanly):
+    jp = jack_peers  # its encoder (the DAW's) is written apart from lsys_studio.midi
     import timecode as pypi_timecode
 
     gen = MtcGenerator(FrameRate.FPS_2997_DF)
     start = parse_timecode("00:00:59;20")
 
     def send_timecode():
-        with peer("receive", "lsys-master") as proc:
+        with jp.peer("receive", "lsys-master") as proc:
             out = MidiOutput("lsys-master:in")
             sched = Scheduler(out).start()
             t0 = time.monotonic_ns() + 200_000_000
@@ -288,13 +204,13 @@ def test_mtc_master_output_matches_an_independent_encoder(jack_server):
             time.sleep(0.2 + 80 / 120 + 0.2)
             sched.close()
             out.close()
-            return finish(proc)
+            return jp.finish(proc)
 
-    received, missed = attempt_cleanly(jack_server, send_timecode)
+    received, missed = attempt_cleanly(send_timecode)
     got = [bytes.fromhex(h) for _, h in received]
     tc = pypi_timecode.Timecode("29.97", "00:00:59;20")
-    expected = [jack_peer.full_frame(tc, "29.97df")]
-    expected += [jack_peer.quarter_frame(k % 8, tc + 2 * (k // 8), "29.97df") for k in range(80)]
+    expected = [jp.full_frame(tc, "29.97df")]
+    expected += [jp.quarter_frame(k % 8, tc + 2 * (k // 8), "29.97df") for k in range(80)]
     assert got == expected, f"{missed} JACK cycles missed"
     times = [t for t, _ in received[1:]]
     assert abs((times[-1] - times[0]) - 79 * 1e9 * 1001 / 120000) < 2e6
