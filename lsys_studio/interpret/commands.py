@@ -82,7 +82,7 @@ COMMANDS: tuple[Command, ...] = (
             "the instrument matches the restored state.", "notation", "11.6.2"),
     Command("(", (), "Start a chord: notes up to the matching `)` start together.", "notation", "11.6.2"),
     Command(")", (), "End a chord: time moves on by its longest note or rest, so `(C E G)` and "
-            "`c (. + + + . + + + .)` are both a C major triad lasting the current duration.",
+            "`c (. + + + + . + + + .)` are both a C major triad lasting the current duration.",
             "notation", "11.6.2"),
     # --- Appendix B: pitch
     Command("absN", (_p("x", 1, 0, 127, integer=True),),

@@ -1,4 +1,5 @@
-"""Generated parts of the language reference (docs/language.md), from the tables that define them.
+"""Generated parts of the language reference (docs/language.md, docs/music.md), from the tables that
+define them.
 
 ``python -m lsys_studio.lang.reference`` rewrites the generated blocks in place; a test fails
 when the document and the tables disagree.
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from .functions import CONSTANTS, FUNCTIONS
 
-__all__ = ["functions_markdown", "constants_markdown", "update_document", "BLOCKS"]
+__all__ = ["functions_markdown", "constants_markdown", "music_commands_markdown", "update_document", "BLOCKS"]
 
 
 def functions_markdown() -> str:
@@ -36,7 +37,15 @@ def constants_markdown() -> str:
     return "\n".join(rows) + "\n"
 
 
-BLOCKS = {"functions": functions_markdown, "constants": constants_markdown}
+def music_commands_markdown() -> str:
+    """The player's command table (docs/music.md), from :data:`lsys_studio.interpret.commands.COMMANDS`."""
+    from ..interpret.commands import reference_markdown
+
+    return reference_markdown()
+
+
+BLOCKS = {"functions": functions_markdown, "constants": constants_markdown,
+          "music-commands": music_commands_markdown}
 
 
 def update_document(text: str) -> str:
