@@ -6,14 +6,34 @@ injected clocks so they are tested without ports.
 
 from lsys_studio.midi.clock import PPQ, ClockFollower, ClockGenerator, FollowPosition
 from lsys_studio.midi.mtc import ChasePosition, ChaseState, MtcChaser, MtcGenerator
+from lsys_studio.midi.ports import (
+    CLIENT_NAME,
+    MidiInput,
+    MidiOutput,
+    MidiPortError,
+    list_ports,
+    midi_api,
+    midi_api_name,
+    resolve_port,
+)
+from lsys_studio.midi.scheduler import Scheduler
 
 __all__ = [
+    "CLIENT_NAME",
     "PPQ",
     "ChasePosition",
     "ChaseState",
     "ClockFollower",
     "ClockGenerator",
     "FollowPosition",
+    "MidiInput",
+    "MidiOutput",
+    "MidiPortError",
     "MtcChaser",
     "MtcGenerator",
+    "Scheduler",
+    "list_ports",
+    "midi_api",
+    "midi_api_name",
+    "resolve_port",
 ]

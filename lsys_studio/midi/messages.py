@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from lsys_studio.timing.smpte import FrameRate, Timecode
+from lsys_studio.timing.tempo import TimingError
 
 __all__ = [
     "ALL_NOTES_OFF",
@@ -171,7 +172,7 @@ def decode_full_frame(data: bytes) -> tuple[int, int, int, int, int] | None:
 def encode_song_position(sixteenths: int) -> bytes:
     """``F2 lsb msb``: song position in MIDI beats (sixteenth notes), 0-16383."""
     if not 0 <= sixteenths < 1 << 14:
-        raise ValueError(f"song position {sixteenths} is outside 0-16383 sixteenths")
+        raise TimingError(f"song position {sixteenths} is outside 0-16383 sixteenths")
     return bytes((SONG_POSITION, sixteenths & 0x7F, sixteenths >> 7))
 
 
