@@ -1,8 +1,17 @@
-"""Interactive aesthetic evolution of genotypes (thesis chapter 10, 11.8): mutation operators, their
-probabilities, populations with lineage, and rendering children in parallel."""
+"""Interactive aesthetic evolution of genotypes (thesis chapter 10, 11.8): mutation operators for ``.lsys``
+and ``.cell`` programs with grouped probabilities, crossover, populations with lineage, and rendering the
+children of a generation in parallel worker processes with time and size limits."""
 
-from .mutate_lsys import Mutant, MutationError, crossover_lsystems, mutate_lsystem
+from .mutate_cell import crossover_cells, mutate_cell
+from .mutate_lsys import Mutant, MutationError, RoundTripError, crossover_lsystems, mutate_lsystem
+from .population import PARENT, Child, Generation, Genotype, Population, crossover, mutate
 from .probabilities import GROUPS, OPERATORS, Operator, Probabilities
+from .render import Phenotype, RenderOptions, RenderPool, RenderTask, develop_child, render_all
 
-__all__ = ["Mutant", "MutationError", "mutate_lsystem", "crossover_lsystems", "Probabilities", "Operator",
-           "OPERATORS", "GROUPS"]
+__all__ = [
+    "Probabilities", "Operator", "OPERATORS", "GROUPS",
+    "Mutant", "MutationError", "RoundTripError", "mutate", "crossover",
+    "mutate_lsystem", "crossover_lsystems", "mutate_cell", "crossover_cells",
+    "Population", "Generation", "Genotype", "Child", "PARENT",
+    "RenderOptions", "RenderTask", "RenderPool", "Phenotype", "develop_child", "render_all",
+]

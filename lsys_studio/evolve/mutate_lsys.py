@@ -28,7 +28,6 @@ from .operators import (
     mutate_sequence,
     negate_comparison,
     numbers_in,
-    perturb,
     random_comparison,
     random_operand,
     rename_vars,
@@ -36,6 +35,7 @@ from .operators import (
 from .probabilities import OPERATORS, Probabilities
 
 __all__ = ["Mutant", "MutationError", "RoundTripError", "mutate_lsystem", "crossover_lsystems", "validated",
+           "program_text",
            "split_production", "delete_production", "change_probability", "sigma_interval", "alphabet_of",
            "MAX_SUCCESSOR", "MAX_PRODUCTIONS"]
 
@@ -68,11 +68,24 @@ class Mutant:
 
 # ---------------------------------------------------------------- validation
 
+def program_text(model: LSystem) -> str:
+    """``model.to_text()`` without re-declaring the names of ``equiv`` statements in ``module`` (the parser
+    declares those itself, and ``module`` cannot name a note such as ``F#2``)."""
+    return _printable(model).to_text()
+
+
+def _printable(model: LSystem) -> LSystem:
+    aliases = {n for base, names in model.equiv for n in (base, *names)}
+    declared = tuple(n for n in model.declared if n not in aliases)
+    systems = tuple((k, _printable(v)) for k, v in model.systems)
+    return replace(model, declared=declared, systems=systems)
+
+
 def validated(model: LSystem) -> tuple[LSystem, str]:
     """Print, parse back and print again: the parsed model and its text (the two prints must agree)."""
-    text = model.to_text()
+    text = program_text(model)
     parsed = parse_lsys(text, model.name, model.folder)
-    again = parsed.to_text()
+    again = program_text(parsed)
     if again != text:
         raise RoundTripError(f"printed program does not survive a round trip:\n--- printed\n{text}"
                              f"--- parsed and printed again\n{again}")
@@ -275,7 +288,7 @@ class _SystemMutation:
         succ = self.word(p.successor, p.formal_names(), where)
         p = replace(p, successor=succ)
         if getattr(p, "terminal_age", None) is not None and self.m.chance("T.1"):
-            new = max(1e-3, perturb(p.terminal_age, self.m.rng))
+            new = _perturb_age(p.terminal_age, self.m.rng, terminal=True)
             self.m.note("T.1", f"terminal age of {where}: {p.terminal_age:g} => {new:g}")
             p = replace(p, terminal_age=new)
         return p
@@ -393,7 +406,17 @@ def _mutate_age(m: Mutator, age: Expr, names: Sequence[str]) -> Expr:
         value = float(evaluate(age, {}))
     except (ArithmeticError, ValueError, LSysError):
         return age
-    return make_num(max(0.0, perturb(value, m.rng)))
+    return make_num(_perturb_age(value, m.rng, terminal=False))
+
+
+def _perturb_age(value: float, rng: random.Random, *, terminal: bool) -> float:
+    """An age plus a random amount of up to half its size (a quarter beat for an age of 0); a terminal age
+    stays above a quarter of its old value, so a mutation never makes a module live for no time at all."""
+    scale = max(abs(value), 0.25)
+    new = float(f"{value + rng.uniform(-0.5, 0.5) * scale:.3g}")
+    if terminal:
+        return max(new, value / 4 if value > 0 else 0.0625)
+    return abs(new)
 
 
 # ---------------------------------------------------------------- whole genotypes
@@ -410,7 +433,7 @@ def mutate_lsystem(model: LSystem, rng: random.Random, probabilities: Probabilit
     parse (e.g. a constant folded to a division by zero) or equals its parent is discarded and another
     one drawn, up to ``attempts`` times."""
     probabilities = probabilities or Probabilities()
-    parent_text = model.to_text()
+    parent_text = program_text(model)
     reasons: Counter = Counter()
     for attempt in range(1, attempts + 1):
         m = Mutator(rng, probabilities)

@@ -15,11 +15,13 @@ from ..lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
 from ..lang.functions import CONSTANTS
 from .probabilities import Probabilities
 
-__all__ = ["Mutator", "ARITHMETIC", "RELATIONAL", "LOGICAL", "MAX_EXPR_NODES", "make_num", "perturb",
-           "node_count", "mutate_expr", "random_operand", "random_comparison", "negate_comparison",
-           "mutate_sequence", "balance", "rename_vars", "numbers_in"]
+__all__ = ["Mutator", "ARITHMETIC", "ARITHMETIC_WEIGHTS", "RELATIONAL", "LOGICAL", "MAX_EXPR_NODES", "make_num", "perturb",
+           "node_count", "mutate_expr", "printable", "random_operand", "random_comparison", "negate_comparison",
+           "mutate_sequence", "sequence_op", "balance", "rename_vars", "numbers_in"]
 
 ARITHMETIC = ("+", "-", "*", "/", "^")  # the thesis's binary operators (10.3.2.1)
+#: How often each is drawn: a power overflows or leaves the reals far more often than the others.
+ARITHMETIC_WEIGHTS = {"+": 1.0, "-": 1.0, "*": 1.0, "/": 0.75, "^": 0.25}
 RELATIONAL = ("<=", ">=", "<", ">", "==", "!=")  # what conditions are made of (C.1)
 LOGICAL = ("&&", "||")
 _OPPOSITE = {"<=": ">", ">": "<=", ">=": "<", "<": ">=", "==": "!=", "!=": "=="}
@@ -172,7 +174,7 @@ def _apply(m: Mutator, key: str, e: Expr, names: Sequence[str], boolean: bool, l
         kind = _kind(e)
         pool = {"arithmetic": ARITHMETIC, "relational": RELATIONAL, "logical": LOGICAL}[kind]
         current = {"&": "&&", "|": "||"}.get(e.op, e.op)
-        new = replace(e, op=rng.choice([o for o in pool if o != current]))
+        new = replace(e, op=_draw_op(rng, [o for o in pool if o != current]))
     elif key == "D.5":
         new = e.operand if isinstance(e, Unary) else rng.choice((e.left, e.right))
     else:  # D.4
@@ -183,34 +185,58 @@ def _apply(m: Mutator, key: str, e: Expr, names: Sequence[str], boolean: bool, l
             op = rng.choice(LOGICAL)
         else:
             other = random_operand(m, names)
-            op = rng.choice(ARITHMETIC)
+            op = _draw_op(rng, ARITHMETIC)
         new = Binary(0, 0, op, other, e) if rng.random() < 0.5 else Binary(0, 0, op, e, other)
     m.note(label or key, f"{before} => {expr_text(new)}")
     return new
 
 
+def _draw_op(rng: random.Random, ops: Sequence[str]) -> str:
+    return rng.choices(list(ops), [ARITHMETIC_WEIGHTS.get(o, 1.0) for o in ops])[0]
+
+
 def mutate_expr(m: Mutator, e: Expr, names: Sequence[str], *, boolean: bool = False, key: str | None = None,
-                where: str = "") -> Expr:
+                where: str = "", kinds: Sequence[str] = _D_KEYS) -> Expr:
     """Mutate every node of ``e`` with its own chance (D.1-D.5); ``boolean`` keeps a condition a condition.
 
-    With ``key`` (C.2, T.2, K.1, K.4) each node is tried once with that operator's probability and a change
-    that fits the node is drawn at random. Children are mutated before their parent."""
-    return _walk(m, e, tuple(names), boolean, key, where, node_count(e))
+    With ``key`` (C.2, T.2, K.1, K.2, K.4) each node is tried once with that operator's probability and a
+    change that fits the node (among ``kinds``) is drawn at random. Children are mutated before their parent."""
+    return printable(_walk(m, e, tuple(names), boolean, key, where, node_count(e), tuple(kinds)))
 
 
-def _walk(m: Mutator, e: Expr, names, boolean, key, where, size) -> Expr:
+def printable(e: Expr) -> Expr:
+    """The same expression in a shape the printer writes unambiguously: a power whose base is a unary
+    operation (``(-x)^2``, which a parser never builds but a mutation can) becomes ``pow(-x, 2)``."""
+    if isinstance(e, Binary):
+        left, right = printable(e.left), printable(e.right)
+        if e.op == "^" and isinstance(left, Unary):
+            return Call(e.line, e.column, "pow", (left, right))
+        return replace(e, left=left, right=right) if (left, right) != (e.left, e.right) else e
+    if isinstance(e, Unary):
+        inner = printable(e.operand)
+        return e if inner is e.operand else replace(e, operand=inner)
+    if isinstance(e, Call):
+        args = tuple(printable(a) for a in e.args)
+        return e if args == e.args else replace(e, args=args)
+    return e
+
+
+def _walk(m: Mutator, e: Expr, names, boolean, key, where, size, kinds=_D_KEYS) -> Expr:
     kind = _kind(e)
     if isinstance(e, Binary):
         sub_bool = kind == "logical"
-        e = replace(e, left=_walk(m, e.left, names, boolean and sub_bool, key, where, size),
-                    right=_walk(m, e.right, names, boolean and sub_bool, key, where, size))
+        e = replace(e, left=_walk(m, e.left, names, boolean and sub_bool, key, where, size, kinds),
+                    right=_walk(m, e.right, names, boolean and sub_bool, key, where, size, kinds))
     elif isinstance(e, Unary):
-        e = replace(e, operand=_walk(m, e.operand, names, boolean and kind == "not", key, where, size))
+        e = replace(e, operand=_walk(m, e.operand, names, boolean and kind == "not", key, where, size, kinds))
     elif isinstance(e, Call):
-        e = replace(e, args=tuple(a if isinstance(a, Str) else _walk(m, a, names, False, key, where, size)
+        e = replace(e, args=tuple(a if isinstance(a, Str) else _walk(m, a, names, False, key, where, size, kinds)
                                   for a in e.args))
     at_bool = boolean and kind in ("logical", "relational", "not")
-    choices = _applicable(e, names, at_bool)  # a comparison never reduces to an operand (stays boolean)
+    # a comparison never reduces to an operand (it stays boolean)
+    choices = [c for c in _applicable(e, names, at_bool) if c in kinds]
+    if not choices:
+        return e
     label = f"{where} " if where else ""
     if key is not None:
         if m.chance(key):
@@ -269,6 +295,35 @@ def mutate_sequence(m: Mutator, items: Sequence, *, name: Callable[[object], str
 
 
 _CLOSERS = frozenset("])")
+
+
+def sequence_op(m: Mutator, items: Sequence, op: str, *, name: Callable[[object], str],
+                new_item: Callable[[], object | None], where: str = "") -> list:
+    """Exactly one of A.1-A.4 at a random place (the successor-list operator of cell programs, K.3)."""
+    rng, out = m.rng, list(items)
+    label = f" in {where}" if where else ""
+    if op in ("A.1", "A.2", "A.3") and not out:
+        op = "A.4"
+    if op == "A.1":
+        i = rng.randrange(len(out))
+        m.note("A.1", f"removed '{name(out.pop(i))}'{label}")
+    elif op == "A.2":
+        item = rng.choice(out)
+        out.insert(rng.randrange(len(out) + 1), item)
+        m.note("A.2", f"added a copy of '{name(item)}'{label}")
+    elif op == "A.3":
+        i = rng.randrange(len(out))
+        others = [x for x in out if name(x) != name(out[i]) and name(x) not in _CLOSERS]
+        repl = rng.choice(others) if others else new_item()
+        if repl is not None and name(repl) != name(out[i]):
+            m.note("A.3", f"changed '{name(out[i])}' into '{name(repl)}'{label}")
+            out[i] = repl
+    else:
+        new = new_item()
+        if new is not None:
+            out.insert(rng.randrange(len(out) + 1), new)
+            m.note("A.4", f"added new '{name(new)}'{label}")
+    return out
 
 
 def balance(items: Sequence, rng: random.Random, bracket: Callable[[object], tuple[str, bool] | None],

@@ -18,14 +18,15 @@ from pathlib import Path
 
 from ..errors import LSysError, UsageError
 from ..export.atomic import atomic_write
+from ..lang.cell_model import CellProgram
 from ..lang.model import LSystem
 from ..loader import load
-from .mutate_lsys import MutationError, crossover_lsystems, mutate_lsystem
+from .mutate_lsys import MutationError, crossover_lsystems, mutate_lsystem, program_text
 from .probabilities import Probabilities
 from .render import Phenotype, RenderOptions, RenderPool, RenderTask, parse_task
 
 __all__ = ["Genotype", "Child", "Generation", "Population", "DEFAULT_CHILDREN", "PARENT", "mutate", "crossover",
-           "kind_of"]
+           "kind_of", "genotype_text"]
 
 DEFAULT_CHILDREN = 16  # "usually around 16 mutations per generation" (10.4)
 PARENT = -1  # select(PARENT): breed again from the same parent
@@ -36,7 +37,7 @@ def kind_of(model) -> str:
     """"lsys" or "cell": the language a model's genotype is written in."""
     if isinstance(model, LSystem):
         return "lsys"
-    if type(model).__name__ in ("CellProgram", "CellModel") or type(model).__module__.endswith("cell_model"):
+    if isinstance(model, CellProgram):
         return "cell"
     raise UsageError(f"cannot evolve a {type(model).__name__}")
 
@@ -49,6 +50,13 @@ def mutate(model, rng: random.Random, probabilities: Probabilities | None = None
 
         return mutate_cell(model, rng, probabilities, psi)
     return mutate_lsystem(model, rng, probabilities, psi)
+
+
+def genotype_text(model) -> str:
+    """The canonical program text of a genotype (what is saved and mutated)."""
+    if kind_of(model) == "lsys":
+        return program_text(model)
+    return model.to_text()
 
 
 def crossover(a, b, rng: random.Random):
@@ -176,7 +184,7 @@ class Population:
         self._pool = pool
         self._own_pool = pool is None
         self._workers = workers
-        self.germinal = Genotype("g000", model.to_text(), kind, 0, (), (), self._folder)
+        self.germinal = Genotype("g000", genotype_text(model), kind, 0, (), (), self._folder)
         self.individuals: dict[str, Genotype] = {self.germinal.id: self.germinal}
         self.generations: list[Generation] = []
         self._parent: Child | None = None

@@ -125,8 +125,14 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
             for w in compiled.derivation(steps, options.seed):
                 word = w
                 check()
+        note = ""
         if options.music:
-            performance, warnings = _music(model, steps, options, check)
+            try:
+                performance, warnings = _music(model, steps, options, check)
+            except UsageError as exc:
+                if compiled is not None:
+                    raise
+                note = f"not developed: {exc}"  # a cell program before the cell engine is registered
         form, form_error = _form(model, word) if options.form and word is not None else (None, "")
         check()
     except _TimeUp:
@@ -145,7 +151,7 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
                      word=text if len(text) <= _WORD_TEXT_LIMIT else text[:_WORD_TEXT_LIMIT] + " ...",
                      performance=performance, form=form,
                      notes=len(performance.notes()) if performance is not None else 0, warnings=warnings,
-                     extra={"form_error": form_error} if form_error else {})
+                     extra={k: v for k, v in (("form_error", form_error), ("note", note)) if v})
 
 
 def _music(model, steps: int, options: RenderOptions, check):
