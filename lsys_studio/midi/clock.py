@@ -8,6 +8,7 @@ resumes with the next pulse.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable, Iterator
 from fractions import Fraction
@@ -36,6 +37,7 @@ __all__ = [
 PPQ = 24  # MIDI clock pulses per quarter note
 PULSES_PER_SIXTEENTH = PPQ // 4
 START_LEAD_NS = 1_000_000  # start/continue go out this long before the first pulse
+MAX_PULSE_GAP_NS = 500_000_000  # a longer silence between pulses (slower than 5 bpm) is a pause
 
 
 class ClockGenerator:
@@ -109,42 +111,54 @@ class ClockFollower:
         self._armed = False  # Start/Continue seen; the next pulse begins playback
         self._beats = Fraction(0)  # position of the last pulse played, or the pending position when stopped
         self._dll: DelayLockedLoop | None = None
-        self._pulses = 0
+        self._run = 0  # pulses since the clock (re)started
+        self._last_ns = 0
+        self._tempo_known = False
+        self._lock = threading.Lock()  # fed from the MIDI reader thread, asked from the Conductor's
 
     def feed(self, data: bytes | bytearray | list[int], t_ns: int | None = None) -> None:
         """Take the bytes of one or more MIDI messages that arrived at ``t_ns``; others are ignored."""
         t = self.now_ns() if t_ns is None else int(t_ns)
-        for message in split_messages(data):
-            status = message[0]
-            if status == CLOCK:
-                self._pulse(t)
-            elif status == START:
-                self._beats, self._armed, self.playing = Fraction(0), True, False
+        with self._lock:
+            for message in split_messages(data):
+                self._message(message, t)
+
+    def _message(self, message: bytes, t: int) -> None:
+        """One whole message from :func:`split_messages`."""
+        status = message[0]
+        if status == CLOCK:
+            self._pulse(t)
+        elif status == START:
+            self._beats, self._armed, self.playing = Fraction(0), True, False
+            self.epoch += 1
+        elif status == CONTINUE:
+            self._armed, self.playing = True, False
+            self.epoch += 1
+        elif status == STOP:
+            if self.playing:
+                self._beats += Fraction(1, PPQ)  # the pulse that did not come: Continue starts there
+            self.playing = self._armed = False
+        elif status == SONG_POSITION and not self.playing:
+            sixteenths = decode_song_position(message)
+            if sixteenths is not None:
+                self._beats = Fraction(sixteenths, 4)
                 self.epoch += 1
-            elif status == CONTINUE:
-                self._armed, self.playing = True, False
-                self.epoch += 1
-            elif status == STOP:
-                if self.playing:
-                    self._beats += Fraction(1, PPQ)  # the pulse that did not come: Continue starts there
-                self.playing = self._armed = False
-            elif status == SONG_POSITION and not self.playing:
-                sixteenths = decode_song_position(message)
-                if sixteenths is not None:
-                    self._beats = Fraction(sixteenths, 4)
-                    self.epoch += 1
 
     def _pulse(self, t: int) -> None:
-        self._pulses += 1
-        if self._dll is None:
-            self._dll = DelayLockedLoop(t, NS_PER_SECOND / 48, self.bandwidth_hz)  # guess 120 bpm
-            self._pulses = 1
-        else:
-            steps = max(1, round((t - self._dll.t0) / self._dll.e2))
-            if self._pulses == 2:
-                self._dll.reset(t, t - self._dll.t0)  # the first interval is a far better guess
+        dll = self._dll
+        if dll is None or t - self._last_ns > MAX_PULSE_GAP_NS or t < self._last_ns:
+            if dll is None:
+                self._dll = DelayLockedLoop(t, NS_PER_SECOND / 48, self.bandwidth_hz)  # guess 120 bpm
             else:
-                self._dll.update(t, steps)
+                dll.reset(t, dll.e2)  # the clock paused: start timing afresh, keep the tempo
+            self._run = 1
+        elif self._run == 1:
+            dll.reset(t, t - dll.t0)  # the first interval is a far better guess than any default
+            self._run, self._tempo_known = 2, True
+        else:
+            dll.update(t, max(1, round((t - dll.t0) / dll.e2)))
+            self._run += 1
+        self._last_ns = t
         if self._armed:
             self._armed, self.playing = False, True  # this pulse is the pending position
         elif self.playing:
@@ -153,15 +167,16 @@ class ClockFollower:
     @property
     def bpm(self) -> float | None:
         """Tempo of the incoming clock, once two pulses have come."""
-        if self._dll is None or self._pulses < 2:
+        if self._dll is None or not self._tempo_known:
             return None
         return 60 * NS_PER_SECOND / (PPQ * self._dll.e2)
 
     def position(self, t_ns: int | None = None) -> FollowPosition:
         """State, beats and tempo at ``t_ns``: between pulses the position moves on at the tempo."""
         t = self.now_ns() if t_ns is None else int(t_ns)
-        beats = float(self._beats)
-        if self.playing and self._dll is not None and self._pulses >= 2:
-            fraction = min(max((t - self._dll.t0) / self._dll.period, 0.0), 1.0)  # never past the next pulse
-            beats += fraction / PPQ
-        return FollowPosition("playing" if self.playing else "stopped", beats, self.bpm)
+        with self._lock:
+            beats = float(self._beats)
+            if self.playing and self._dll is not None and self._tempo_known:
+                fraction = min(max((t - self._dll.t0) / self._dll.period, 0.0), 1.0)  # not past the next pulse
+                beats += fraction / PPQ
+            return FollowPosition("playing" if self.playing else "stopped", beats, self.bpm)

@@ -12,6 +12,7 @@ The chaser is a pure state machine: bytes and their arrival times go in (``feed`
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable, Iterator
 from enum import StrEnum
@@ -34,6 +35,7 @@ from lsys_studio.timing.tickers import DelayLockedLoop
 
 __all__ = [
     "FREEWHEEL_AFTER_QUARTERS",
+    "SET_SPAN_TOLERANCE",
     "ChasePosition",
     "ChaseState",
     "MtcChaser",
@@ -42,6 +44,7 @@ __all__ = [
 
 
 FREEWHEEL_AFTER_QUARTERS = 4.5  # silence (in quarter-frames) after which a locked chaser is free-wheeling
+SET_SPAN_TOLERANCE = 1.5  # a set's 8 pieces must span 7 quarter-frames to within this many
 
 
 # --- generation -------------------------------------------------------------------------------------------
@@ -125,6 +128,7 @@ class MtcChaser:
         self.bandwidth_hz = bandwidth_hz
         self.rate_override = rate
         self.now_ns = now_ns
+        self._lock = threading.Lock()  # fed from the MIDI reader thread, asked from the Conductor's
         self.epoch = 0
         self.rate: FrameRate | None = None
         self.lock_time_ns: int | None = None  # arrival of the quarter-frame that completed the first lock
@@ -146,16 +150,21 @@ class MtcChaser:
     def feed(self, data: bytes | bytearray | list[int], t_ns: int | None = None) -> None:
         """Take the bytes of one or more MIDI messages that arrived at ``t_ns``; anything not MTC is ignored."""
         t = self.now_ns() if t_ns is None else int(t_ns)
-        self._advance(t)
-        for message in split_messages(data):
-            if message[0] == QUARTER_FRAME:
-                self._quarter_frame(message[1], t)
-            elif message[0] == SYSEX:
-                self._full_frame(message, t)
+        with self._lock:
+            self._advance(t)
+            for message in split_messages(data):
+                if message[0] == QUARTER_FRAME:
+                    self._quarter_frame(message[1], t)
+                elif message[0] == SYSEX:
+                    self._full_frame(message, t)
 
     def position(self, t_ns: int | None = None) -> ChasePosition:
         """State, timecode seconds and speed (1.0 = real time, negative in reverse) at ``t_ns``."""
         t = self.now_ns() if t_ns is None else int(t_ns)
+        with self._lock:
+            return self._position(t)
+
+    def _position(self, t: int) -> ChasePosition:
         self._advance(t)
         rate = self.rate or FrameRate.FPS_25
         if self._state is ChaseState.STOPPED or self._dll is None:
@@ -259,14 +268,16 @@ class MtcChaser:
         same_stream = self._dll is not None and rate is self.rate and direction == self._direction
         period = self._dll.e2 if same_stream else NS_PER_SECOND / float(4 * rate.fps)
         span = abs(t - self._times[7 - piece])  # from the set's first piece to its last: 7 quarter-frames
-        if abs(span - 7 * period) > 0.75 * period:
+        if abs(span - 7 * period) > SET_SPAN_TOLERANCE * period:
             return  # pieces of this set came in bursts or out of place: do not trust its timing
         if same_stream and abs(x - (self._x if accepted else self._predicted_x(t))) <= 8:
-            if not accepted:  # late or after a gap, but where we expected: re-anchor, keep the speed
+            if accepted:  # the set's own count wins over counting quarter-frames
+                self._x, self._phase = x, (x - piece) % 8
+            elif self._state is ChaseState.FREEWHEELING:  # the tracker lost the stream: re-anchor on it
                 self._dll.reset(t, self._dll.e2)
-            self._x, self._phase, self._last_ns = x, (x - piece) % 8, t  # the set's own count wins
-            self._state = ChaseState.LOCKED
-            return
+                self._x, self._phase, self._last_ns = x, (x - piece) % 8, t
+                self._state = ChaseState.LOCKED
+            return  # else a piece out of its slot completed the set while the tracker holds: ignore it
         if self._dll is None or rate is not self.rate:
             period = NS_PER_SECOND / float(4 * rate.fps)  # else keep the speed learnt so far across a jump
         self.rate, self._direction, self._x, self._phase = rate, direction, x, (x - piece) % 8

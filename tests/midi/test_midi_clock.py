@@ -103,3 +103,14 @@ def test_follower_never_raises(garbage):
         t += dt
         follower.feed(data, t)
         follower.position(t)
+
+
+def test_a_pause_in_the_clock_restarts_timing_but_keeps_the_tempo():
+    follower = ClockFollower()
+    feed(follower, ClockGenerator(TempoMap([(0, 100)])).pulses(0, T0, 4))
+    assert follower.bpm == pytest.approx(100, rel=1e-6)
+    later = T0 + 10 * 10**9
+    feed(follower, ClockGenerator(TempoMap([(0, 140)])).pulses(0, later, 1))
+    assert 90 < follower.bpm < 150  # never the nonsense a 7-second "pulse interval" would give
+    feed(follower, ClockGenerator(TempoMap([(0, 140)])).pulses(1, later + round(60e9 / 140), 9))
+    assert follower.bpm == pytest.approx(140, rel=1e-3)
