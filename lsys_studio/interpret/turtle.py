@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import Diagnostic, LSysError, SourceError
 from ..geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
 from .turtle_commands import ACTIONS, COMMANDS, PRIMITIVES, SETTINGS, TurtleCommand, default_value
-from .turtle_tree import BracketTree, PathValues, UnbalancedBracket, mat3_mul, quat_mul, right_wins, vec_add
+from .turtle_tree import BracketTree, PathValues, UnbalancedBracket, mat3_mul, quat_mul
 
 __all__ = ["Turtle", "TurtleSettings", "TurtleError", "resolve_command", "check_program", "word_codes",
            "INITIAL_FRAME", "hsv_to_rgb", "cos_sin_degrees", "quat_to_frames",
@@ -30,6 +30,7 @@ ACTION_ID = {name: i + 1 for i, name in enumerate(ACTIONS)}  # 0: not a turtle c
 MAX_PARAMS = max(c.arity for c in COMMANDS.values())
 _SQRT_HALF = float(np.sqrt(0.5))
 _Q0 = (_SQRT_HALF, 0.0, 0.0, _SQRT_HALF)  # quarter turn about z: H = +y, L = -x, U = +z
+_Q0_INV = (_SQRT_HALF, 0.0, 0.0, -_SQRT_HALF)
 #: The turtle's starting frame, columns H, L, U.
 INITIAL_FRAME = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 _IDENTITY3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -121,25 +122,43 @@ class _Tables:
             pnames = [p.name for p in cmd.params]
             for j, p in enumerate(cmd.params):
                 v = default_value(p.default, settings.length, settings.angle)
-                if v is None:
-                    self.refs.append((code, j, pnames.index(p.default)))
+                if v is None:  # another parameter's value: its default here, its given value when given
+                    r = pnames.index(p.default)
+                    self.refs.append((code, j, r))
+                    self.defaults[code, j] = self.defaults[code, r]
                 else:
                     self.defaults[code, j] = v
 
 
-@dataclass(frozen=True)
 class _Elements:
-    """The turtle-relevant modules of a word: their word positions, codes, actions, parameters."""
+    """The turtle-relevant modules of a word: word positions, codes, actions and parameters.
 
-    module: np.ndarray
-    code: np.ndarray
-    action: np.ndarray
-    params: np.ndarray
-    tables: _Tables
+    ``params`` is None when the word gives no parameters (and no scale): values then come from the
+    per-code default table, so no (n, 4) array is built for the common case."""
+
+    def __init__(self, module, code, action, params, tables: _Tables):
+        self.module, self.code, self.action, self.params, self.tables = module, code, action, params, tables
+        self.counts = np.bincount(action, minlength=len(ACTIONS) + 1)
+
+    def __len__(self) -> int:
+        return len(self.action)
 
     def where(self, *actions: str) -> np.ndarray:
-        ids = [ACTION_ID[a] for a in actions]
+        ids = [ACTION_ID[a] for a in actions if self.counts[ACTION_ID[a]]]
+        if not ids:
+            return np.zeros(0, np.int64)
+        if sum(self.counts[i] for i in ids) == len(self.action):
+            return np.arange(len(self.action))
         return np.flatnonzero(np.isin(self.action, ids) if len(ids) > 1 else self.action == ids[0])
+
+    def p(self, idx: np.ndarray, j: int = 0) -> np.ndarray:
+        """Parameter ``j`` of the elements ``idx``."""
+        if self.params is None:
+            return self.tables.defaults[self.code[idx], j]
+        return self.params[idx, j]
+
+    def p3(self, idx: np.ndarray) -> np.ndarray:
+        return np.stack([self.p(idx, j) for j in range(3)], axis=1)
 
 
 class Turtle:
@@ -179,7 +198,7 @@ class Turtle:
         ``links`` also fills ``path.parent`` and ``path.branched`` (what sonification needs).
         """
         el = self._elements(word, self.tables(word.alphabet), scale)
-        if len(el.module) == 0:
+        if len(el) == 0:
             return Geometry.empty(self.settings)
         try:
             tree = BracketTree(el.action == ACTION_ID["push"], el.action == ACTION_ID["pop"])
@@ -196,7 +215,7 @@ class Turtle:
                       np.array([s[1] for s in stored], float).reshape(-1, 4))
         orient = self._orientation(el, tree, resets)
         heading, up = orient.heading_up(moves)
-        positions = self._positions(tree, moves, el.params[moves, 0:1] * heading, resets)
+        positions = self._positions(tree, moves, el.p(moves)[:, None] * heading, resets, orient.planar)
         ends = np.stack(positions.after(moves), axis=1)
         starts = np.stack(positions.before(moves), axis=1)
         new = [i for i, k in enumerate(keys) if k not in detached]
@@ -208,18 +227,25 @@ class Turtle:
         state = _DrawingState(el, tree, self.settings)
         draws = el.action[moves] == ACTION_ID["draw"]
         width = state.width(moves)
-        line, cyl = np.flatnonzero(draws & (width <= 0)), np.flatnonzero(draws & (width > 0))
         color = state.color(moves)
-        lines = Lines(starts[line], ends[line], color[line], el.module[moves[line]])
-        cm = moves[cyl]
-        cylinders = Cylinders(starts[cyl], ends[cyl], width[cyl], orient.frames(cm), color[cyl], state.lod(cm),
-                              el.module[cm])
-        pose = np.zeros((len(prims), 4, 4))
-        pose[:, :3, :3] = orient.frames(prims) @ state.transform(prims)
-        pose[:, :3, 3] = np.stack(positions.after(prims), axis=1) if len(prims) else np.zeros((0, 3))
-        pose[:, 3, 3] = 1.0
-        primitives = Primitives(el.tables.prim[el.code[prims]].astype(np.uint8), pose, el.params[prims, :3].copy(),
-                                state.color(prims), state.lod(prims), el.module[prims])
+        if width is None and bool(draws.all()):  # only lines: no selection to copy
+            lines = Lines(starts, ends, color, el.module[moves])
+            cylinders = Geometry.empty().cylinders
+        else:
+            w = np.full(len(moves), self.settings.width) if width is None else width
+            line, cyl = np.flatnonzero(draws & (w <= 0)), np.flatnonzero(draws & (w > 0))
+            lines = Lines(starts[line], ends[line], color[line], el.module[moves[line]])
+            cm = moves[cyl]
+            cylinders = Cylinders(starts[cyl], ends[cyl], w[cyl], orient.frames(cm), color[cyl], state.lod(cm),
+                                  el.module[cm])
+        primitives = Geometry.empty().primitives
+        if len(prims):
+            pose = np.zeros((len(prims), 4, 4))
+            pose[:, :3, :3] = orient.frames(prims) @ state.transform(prims)
+            pose[:, :3, 3] = np.stack(positions.after(prims), axis=1)
+            pose[:, 3, 3] = 1.0
+            primitives = Primitives(el.tables.prim[el.code[prims]].astype(np.uint8), pose, el.p3(prims),
+                                    state.color(prims), state.lod(prims), el.module[prims])
         parent = branched = None
         if links:
             parent, branched = self._links(el, tree, moves)
@@ -231,10 +257,15 @@ class Turtle:
     def _elements(self, word, tables: _Tables, scale) -> _Elements:
         codes = word_codes(word)
         act = tables.action[codes]
-        rel = np.flatnonzero(act)
-        code = codes[rel].astype(np.int64)
+        if act.all():  # every module is a turtle command (a common case): no selection to copy
+            rel, code = np.arange(len(act)), codes
+        else:
+            rel = np.flatnonzero(act)
+            code, act = codes[rel], act[rel]
+        if word.params is None and scale is None:
+            return _Elements(rel, code, act, None, tables)
         params = tables.defaults[code]
-        check = scale is not None
+        counts = np.zeros(len(rel), np.int64)
         if word.params is not None and len(rel):
             plist = [word.params[i] for i in rel.tolist()]
             has = np.fromiter((p is not None for p in plist), bool, len(plist))
@@ -248,37 +279,32 @@ class Turtle:
                 name = word.alphabet.names[code[j]]
                 raise TurtleError(f"module {int(rel[j])} '{name}' has {len(plist[j])} parameters; the turtle "
                                   f"command {cmd.signature()} takes at most {cmd.arity}")
-            counts = np.zeros(len(rel), np.int64)
             if len(given):
-                check = True
                 flat = np.fromiter(itertools.chain.from_iterable(given), np.float64, int(lens.sum()))
                 rows = np.repeat(with_p, lens)
                 cols = np.arange(len(flat)) - np.repeat(np.cumsum(lens) - lens, lens)
                 params[rows, cols] = flat
                 counts[with_p] = lens
-            for c, j, r in tables.refs:
-                sel = (code == c) & (counts <= j)
-                params[sel, j] = params[sel, r]
-        else:
-            for c, j, r in tables.refs:
-                sel = code == c
-                params[sel, j] = params[sel, r]
+        for c, j, r in tables.refs:  # a default naming an earlier parameter takes its value
+            sel = (code == c) & (counts <= j)
+            params[sel, j] = params[sel, r]
         if scale is not None:
             params *= np.asarray(scale, np.float64)[rel][:, None]
-        if check:  # defaults come from finite settings; only given values and scales need a look
-            bad = ~np.isfinite(params).all(axis=1)
-            if bad.any():
-                j = int(np.argmax(bad))
-                raise TurtleError(f"module {int(rel[j])} '{word.alphabet.names[code[j]]}' gives the turtle a "
-                                  f"value that is not a finite number")
-        return _Elements(rel, code, act[rel], params, tables)
+        bad = ~np.isfinite(params).all(axis=1)  # defaults come from finite settings: given values or scales
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise TurtleError(f"module {int(rel[j])} '{word.alphabet.names[code[j]]}' gives the turtle a "
+                              f"value that is not a finite number")
+        return _Elements(rel, code, act, params, tables)
 
     def _orientation(self, el: _Elements, tree: BracketTree, resets) -> _Orientation:
         turns = el.where("turn")
-        axis = el.tables.axis[el.code[turns]].astype(np.int64)
-        angle = el.params[turns, 0] * el.tables.sign[el.code[turns]]
+        tc = el.code[turns]
+        axis = el.tables.axis[tc]
+        angle = el.p(turns) * el.tables.sign[tc]
         if resets is None and bool((axis == 2).all()):  # all turns about U: angles simply add
-            return _Orientation(tree.scan(turns, (angle,), vec_add, (0.0,), (90.0,)), True)
+            right = bool(np.all(np.mod(angle, 90.0) == 0))
+            return _Orientation(tree.sums(turns, (angle,), (90.0,)), True, right)
         half = np.radians(angle) / 2
         s, c = np.sin(half), np.cos(half)
         comps = [c] + [np.where(axis == a, s, 0.0) for a in range(3)]
@@ -288,42 +314,63 @@ class Turtle:
             events = np.concatenate([turns, at])
             order = np.argsort(events, kind="stable")
             events = events[order]
-            comps = [np.concatenate([cc, q[:, k]])[order] for k, cc in enumerate(comps)]
+            local = quat_mul(tuple(np.full(len(q), v) for v in _Q0_INV), tuple(q.T))
+            comps = [np.concatenate([cc, local[k]])[order] for k, cc in enumerate(comps)]
             flags = np.concatenate([np.zeros(len(turns), bool), np.ones(len(at), bool)])[order]
-        return _Orientation(tree.scan(events, tuple(comps), quat_mul, (1.0, 0.0, 0.0, 0.0), _Q0, flags), False)
+        # quaternions relative to the starting frame (kept exact: INITIAL_FRAME is applied to the result)
+        unit = (1.0, 0.0, 0.0, 0.0)
+        return _Orientation(tree.product(events, tuple(comps), quat_mul, unit, unit, flags), False)
 
-    def _positions(self, tree: BracketTree, moves, disp, resets) -> PathValues:
-        comps = tuple(disp[:, k].copy() for k in range(3))
-        zero = (0.0, 0.0, 0.0)
+    def _positions(self, tree: BracketTree, moves, disp, resets, planar: bool) -> PathValues:
+        k = 2 if planar and resets is None else 3  # planar turtles stay in z = 0
+        comps = tuple(disp[:, i] for i in range(k))
         if resets is None:
-            return tree.scan(moves, comps, vec_add, zero, zero)
-        at, values, _q = resets
+            values = tree.sums(moves, comps, (0.0,) * k)
+            return values if k == 3 else _Padded(values)
+        at, stored, _q = resets
         events = np.concatenate([moves, at])
         order = np.argsort(events, kind="stable")
-        comps = tuple(np.concatenate([c, values[:, k]])[order] for k, c in enumerate(comps))
+        comps = tuple(np.concatenate([c, stored[:, i]])[order] for i, c in enumerate(comps))
         flags = np.concatenate([np.zeros(len(moves), bool), np.ones(len(at), bool)])[order]
-        return tree.scan(events[order], comps, vec_add, zero, zero, flags)
+        return tree.sums(events[order], comps, (0.0, 0.0, 0.0), flags)
 
     def _links(self, el: _Elements, tree: BracketTree, moves) -> tuple[np.ndarray, np.ndarray]:
         """Each move's predecessor on its branch path, and whether a '[' lies between them."""
         if len(moves) == 0:
             return np.zeros(0, np.int64), np.zeros(0, bool)
-        prev = tree.scan(moves, (np.arange(len(moves), dtype=np.float64),), right_wins, (-1.0,),
-                         (-1.0,)).before(moves)[0].astype(np.int64)
+        prev = tree.last(moves).before(moves)[0].astype(np.int64)
         opens_before = np.cumsum(el.action == ACTION_ID["push"])
         branched = (prev >= 0) & (opens_before[moves] > opens_before[moves[np.maximum(prev, 0)]])
         return prev, branched
 
 
+class _Padded:
+    """Planar positions: the scan's x and y with z = 0."""
+
+    def __init__(self, values: PathValues):
+        self.values = values
+
+    def after(self, elements):
+        x, y = self.values.after(elements)
+        return x, y, np.zeros(len(x))
+
+    def before(self, elements):
+        x, y = self.values.before(elements)
+        return x, y, np.zeros(len(x))
+
+
 class _Orientation:
     """The frame on every path: an angle about U when all turns are about U, else a quaternion."""
 
-    def __init__(self, values: PathValues, planar: bool):
-        self.values, self.planar = values, planar
+    def __init__(self, values: PathValues, planar: bool, right_angles: bool = False):
+        self.values, self.planar, self.right_angles = values, planar, right_angles
 
     def _raw(self, elements):
         got = self.values.after(elements)
         if self.planar:
+            if self.right_angles:  # exact: quarter turns only
+                k = np.rint(got[0] / 90.0).astype(np.int64) % 4
+                return _QUARTER_COS[k], _QUARTER_SIN[k]
             return cos_sin_degrees(got[0])
         norm = np.sqrt(got[0] ** 2 + got[1] ** 2 + got[2] ** 2 + got[3] ** 2)
         return tuple(c / norm for c in got)
@@ -335,13 +382,13 @@ class _Orientation:
             heading, up = np.zeros((len(c), 3)), np.zeros((len(c), 3))
             heading[:, 0], heading[:, 1], up[:, 2] = c, s, 1.0
             return heading, up
-        f = quat_to_frames(raw)
+        f = _world(quat_to_frames(raw))
         return f[:, :, 0].copy(), f[:, :, 2].copy()
 
     def frames(self, elements) -> np.ndarray:
         raw = self._raw(elements)
         if not self.planar:
-            return quat_to_frames(raw)
+            return _world(quat_to_frames(raw))
         c, s = raw
         f = np.zeros((len(c), 3, 3))
         f[:, 0, 0], f[:, 1, 0], f[:, 0, 1], f[:, 1, 1], f[:, 2, 2] = c, s, -s, c, 1.0
@@ -349,10 +396,15 @@ class _Orientation:
 
     def quats(self, elements) -> np.ndarray:
         if not self.planar:
-            return np.stack(self._raw(elements), axis=1)
+            q = self._raw(elements)
+            return np.stack(quat_mul(tuple(np.full(len(q[0]), v) for v in _Q0), q), axis=1)
         c, s = cos_sin_degrees(self.values.after(elements)[0] / 2)
         z = np.zeros(len(c))
         return np.stack([c, z, z, s], axis=1)
+
+
+_QUARTER_COS = np.array([1.0, 0.0, -1.0, 0.0])
+_QUARTER_SIN = np.array([0.0, 1.0, 0.0, -1.0])
 
 
 class _DrawingState:
@@ -362,16 +414,15 @@ class _DrawingState:
         self.el, self.tree, self.settings = el, tree, settings
         self._scans: dict[str, tuple] = {}
 
-    def _last(self, name: str, actions: tuple[str, ...], values_of, initial, elements) -> np.ndarray:
+    def _last(self, name: str, actions: tuple[str, ...], values_of, initial, elements) -> np.ndarray | None:
+        """None when no module sets this (the initial value everywhere)."""
         if name not in self._scans:
             ev = self.el.where(*actions)
-            scan = None if len(ev) == 0 else self.tree.scan(
-                ev, (np.arange(len(ev), dtype=np.float64),), right_wins, (-1.0,), (-1.0,))
-            self._scans[name] = (scan, values_of(ev) if len(ev) else None)
+            self._scans[name] = (self.tree.last(ev), values_of(ev)) if len(ev) else (None, None)
         scan, values = self._scans[name]
-        init = np.asarray(initial, float)
         if scan is None:
-            return np.broadcast_to(init, (len(elements), *init.shape)).copy()
+            return None
+        init = np.asarray(initial, float)
         got = scan.after(elements)[0].astype(np.int64)
         out = np.empty((len(elements), *init.shape))
         have = got >= 0
@@ -379,23 +430,28 @@ class _DrawingState:
         out[~have] = init
         return out
 
-    def width(self, elements) -> np.ndarray:
-        return self._last("width", ("width",), lambda ev: np.maximum(self.el.params[ev, 0], 0.0),
-                          self.settings.width, elements)
+    def width(self, elements) -> np.ndarray | None:
+        return self._last("width", ("width",), lambda ev: np.maximum(self.el.p(ev), 0.0), self.settings.width,
+                          elements)
 
     def lod(self, elements) -> np.ndarray:
-        return self._last("lod", ("lod",), lambda ev: np.clip(self.el.params[ev, 0], 0.0, 1.0),
-                          self.settings.lod, elements)
+        got = self._last("lod", ("lod",), lambda ev: np.clip(self.el.p(ev), 0.0, 1.0), self.settings.lod,
+                         elements)
+        return np.full(len(elements), self.settings.lod) if got is None else got
 
     def color(self, elements) -> np.ndarray:
         rgb = self._last("rgb", ("rgb", "hsv"), self._rgb, np.ones(3), elements)
-        alpha = self._last("alpha", ("alpha",), lambda ev: np.clip(self.el.params[ev, 0], 0.0, 1.0), 1.0,
-                           elements)
-        return np.column_stack([rgb, alpha]).astype(np.float32)
+        alpha = self._last("alpha", ("alpha",), lambda ev: np.clip(self.el.p(ev), 0.0, 1.0), 1.0, elements)
+        out = np.ones((len(elements), 4), np.float32)
+        if rgb is not None:
+            out[:, :3] = rgb
+        if alpha is not None:
+            out[:, 3] = alpha
+        return out
 
     def _rgb(self, ev) -> np.ndarray:
-        p = self.el.params[ev]
-        rgb = np.clip(p[:, :3], 0.0, 1.0)
+        p = self.el.p3(ev)
+        rgb = np.clip(p, 0.0, 1.0)
         is_hsv = self.el.action[ev] == ACTION_ID["hsv"]
         if is_hsv.any():
             q = p[is_hsv]
@@ -408,31 +464,24 @@ class _DrawingState:
         if len(ev) == 0 or len(elements) == 0:
             return np.broadcast_to(np.eye(3), (len(elements), 3, 3))
         mats = np.broadcast_to(np.eye(3), (len(ev), 3, 3)).copy()
-        act, p = el.action[ev], el.params[ev]
+        act, p0 = el.action[ev], el.p(ev)
         sc = act == ACTION_ID["scale"]
         if sc.any():
             axes = el.tables.scale_axes[el.code[ev[sc]]]
-            mats[sc] = (1.0 + axes * (p[sc, 0:1] - 1.0))[:, :, None] * np.eye(3)
+            mats[sc] = (1.0 + axes * (p0[sc, None] - 1.0))[:, :, None] * np.eye(3)
         for i in np.flatnonzero(act == ACTION_ID["shear"]).tolist():
-            mats[i] = shear_matrix(p[i, 0], p[i, 1:4])
+            e = ev[i:i + 1]
+            mats[i] = shear_matrix(el.p(e, 0)[0], [el.p(e, j)[0] for j in (1, 2, 3)])
         comps = tuple(mats[:, i, k].copy() for i in range(3) for k in range(3))
-        got = self.tree.scan(ev, comps, mat3_mul, _IDENTITY3, _IDENTITY3, act == ACTION_ID["reset"]).after(elements)
+        got = self.tree.product(ev, comps, mat3_mul, _IDENTITY3, _IDENTITY3,
+                                act == ACTION_ID["reset"]).after(elements)
         return np.stack(got, axis=1).reshape(-1, 3, 3)
 
 
 def cos_sin_degrees(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of angles in degrees, exact at multiples of 90 (so right-angle curves stay on the grid)."""
-    a = np.mod(a, 360.0)
-    r = np.radians(a)
-    c, s = np.cos(r), np.sin(r)
-    q = a / 90.0
-    k = np.rint(q)
-    exact = q == k
-    if exact.any():
-        k = k[exact].astype(np.int64) % 4
-        c[exact] = np.array([1.0, 0.0, -1.0, 0.0])[k]
-        s[exact] = np.array([0.0, 1.0, 0.0, -1.0])[k]
-    return c, s
+    """cos and sin of angles in degrees (reduced first, so huge sums of turns keep their accuracy)."""
+    r = np.radians(np.mod(a, 360.0))
+    return np.cos(r), np.sin(r)
 
 
 def frames_to_quat(m: np.ndarray) -> np.ndarray:
@@ -461,6 +510,13 @@ def frames_to_quat(m: np.ndarray) -> np.ndarray:
             v[:, 1 + g] = (a[:, g, i] + a[:, i, g]) / t
             q[sel] = v
     return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _world(local: np.ndarray) -> np.ndarray:
+    """INITIAL_FRAME @ frames, exactly (the starting frame only permutes and negates rows)."""
+    out = np.empty_like(local)
+    out[:, 0], out[:, 1], out[:, 2] = -local[:, 1], local[:, 0], local[:, 2]
+    return out
 
 
 def quat_to_frames(q) -> np.ndarray:

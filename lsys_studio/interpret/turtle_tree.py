@@ -2,10 +2,15 @@
 
 The turtle's state after a module composes the effects of the modules on its *path*: those before it
 that are not inside a branch already closed. Here elements are stably sorted by bracket level (a
-radix sort); at one level each branch's own elements are then contiguous (a "segment", which starts
-with a marker standing for its '['). A segmented scan gives each element's value relative to the start
-of its segment, and one vectorised pass per level composes segment starts with the value at their
-'['. The work is O(n) numpy operations; Python loops run once per bracket level, never per element.
+radix sort; a '[' and its ']' count as part of the branch they delimit). At one level each branch's
+elements are then contiguous: a *segment*, which starts at its '['. A scan within segments gives each
+element's value relative to its branch's start, and one vectorised pass per level composes each
+branch start with the value just before its '[' (its parent's state). The work is O(n) numpy
+operations; Python loops run once per bracket level, never per element.
+
+Three scans: sums (positions, angles about one axis), 'last event wins' (colour, width...) and
+products of any associative operation (quaternions, matrices). *Resets* are events whose value
+replaces the state instead of composing with it (the turtle's '%' frames, 'RT').
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 __all__ = ["BracketTree", "PathValues", "UnbalancedBracket", "segmented_scan",
-           "quat_mul", "vec_add", "mat3_mul", "right_wins"]
+           "quat_mul", "mat3_mul"]
 
 Components = tuple[np.ndarray, ...]
 Op = Callable[[Components, Components], Components]
@@ -29,7 +34,7 @@ class UnbalancedBracket(ValueError):
         self.index = index
 
 
-# ---- monoid operations on component tuples (each returns fresh arrays)
+# ---- associative operations on component tuples (each returns fresh arrays)
 
 def quat_mul(a: Components, b: Components) -> Components:
     """Hamilton product a*b of quaternions (w, x, y, z): rotation b applied in a's frame."""
@@ -41,19 +46,14 @@ def quat_mul(a: Components, b: Components) -> Components:
             aw * bz + ax * by - ay * bx + az * bw)
 
 
-def vec_add(a: Components, b: Components) -> Components:
-    return tuple(x + y for x, y in zip(a, b, strict=True))
-
-
 def mat3_mul(a: Components, b: Components) -> Components:
     """Row-major 3x3 matrices as 9 components: a @ b."""
     return tuple(a[3 * i] * b[k] + a[3 * i + 1] * b[3 + k] + a[3 * i + 2] * b[6 + k]
                  for i in range(3) for k in range(3))
 
 
-def right_wins(a: Components, b: Components) -> Components:
-    """The later value unless it is negative ("no event"): the monoid of 'last setter wins'."""
-    return (np.where(b[0] >= 0, b[0], a[0]),)
+def _add(a: Components, b: Components) -> Components:
+    return tuple(x + y for x, y in zip(a, b, strict=True))
 
 
 def segmented_scan(x: Components, flag: np.ndarray, op: Op) -> Components:
@@ -79,8 +79,9 @@ def segmented_scan(x: Components, flag: np.ndarray, op: Op) -> Components:
         k = len(ev[0])
         r = op(tuple(c[:k] for c in s), ev)
         fe = flag[2::2]
+        any_fe = fe.any()
         for oc, rc, ec in zip(out, r, ev, strict=True):
-            if fe.any():
+            if any_fe:
                 np.copyto(rc, ec, where=fe)
             oc[2::2] = rc
     return out
@@ -90,130 +91,177 @@ class BracketTree:
     """The branch structure of ``n`` elements given which are '[' and which are ']'."""
 
     def __init__(self, is_open: np.ndarray, is_close: np.ndarray):
-        n = len(is_open)
-        self.n = n
-        it = np.int32 if 2 * n < 2**31 else np.int64  # index type: half the memory traffic of int64
-        self.index_type = it
-        o = is_open.astype(it)
-        c = is_close.astype(it)
-        co, cc = np.cumsum(o, dtype=it), np.cumsum(c, dtype=it)
-        if n and (co - cc).min() < 0:
-            raise UnbalancedBracket(int(np.argmax(co - cc < 0)))
-        level = (co - o) - (cc - c)
-        rep = 1 + o
-        first = np.cumsum(rep, dtype=it) - rep  # entry of each element's own copy; a '[' gets a marker after it
-        m = int(rep.sum())
-        elem = np.repeat(np.arange(n, dtype=it), rep)
-        lev = np.repeat(level, rep)
-        marker = np.zeros(m, bool)
-        marker[first[is_open.astype(bool)] + 1] = True
-        lev[marker] += 1
-        top = int(lev.max()) if m else 0
-        key = lev.astype(np.uint16 if top < 65535 else np.int64)
-        order = np.argsort(key, kind="stable")
-        inv = np.empty(m, it)
-        inv[order] = np.arange(m, dtype=it)
-        self.sorted_elem = elem[order]
-        self.sorted_marker = marker[order]
-        start = self.sorted_marker.copy()
-        if m:
+        n = self.n = len(is_open)
+        it = self.index_type = np.int32 if n < 2**31 - 2 else np.int64
+        #: bracket depth after each element: a '[' belongs to the branch it opens, a ']' to the one it returns to
+        self.level = level = np.cumsum(is_open.view(np.int8) - is_close.view(np.int8), dtype=it)
+        if n and level.min() < 0:
+            raise UnbalancedBracket(int(np.argmax(level < 0)))
+        top = int(level.max()) if n else 0
+        key = level.astype(np.uint8 if top < 256 else np.uint16) if top < 65536 else level  # radix-sortable
+        order = np.argsort(key, kind="stable").astype(it)
+        inv = np.empty(n, it)
+        inv[order] = np.arange(n, dtype=it)
+        start = is_open[order]
+        if n:
             start[0] = True
-        self.sorted_start = start
-        self.seg = np.cumsum(start, dtype=it) - 1
-        self.seg_first = np.flatnonzero(start)
-        #: sorted position of the '[' that opens each segment after the root
-        self.seg_parent = inv[first[self.sorted_elem[self.seg_first[1:]]]]
-        seg_level = key[order][self.seg_first].astype(np.int64)
-        bounds = np.flatnonzero(np.diff(seg_level)) + 1
-        edges = [0, *bounds.tolist(), len(seg_level)]
-        self.level_ranges = [(edges[i], edges[i + 1]) for i in range(len(edges) - 1)][1:]
-        #: sorted position of each element's own entry
-        self.elem_pos = inv[first]
-        self.level = level
+        self.order, self.inv, self.start = order, inv, start
+        self.seg = np.cumsum(start, dtype=it) - 1  # segment of each sorted position
+        self.seg_first = np.flatnonzero(start).astype(it)
+        first_elem = order[self.seg_first]
+        # a branch starts from the state after the element before its '[' (that element is on the
+        # parent's level: a ']' there already stands for the state its branch returned to)
+        self.seg_parent = np.where(is_open[first_elem], first_elem.astype(np.int64) - 1, -1)
+        seg_level = level[first_elem]
+        edges = [0, *(np.flatnonzero(np.diff(seg_level)) + 1).tolist(), len(seg_level)]
+        self.level_ranges = [(edges[i], edges[i + 1]) for i in range(len(edges) - 1)]
+        self._seg_start_pos = None
+        self._located: list[tuple] = []
+
+    def locate(self, elements: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(sorted positions, segments) of elements; remembered for the last few arrays asked about."""
+        for arr, pos, seg in self._located:
+            if arr is elements:
+                return pos, seg
+        pos = self.inv[elements]
+        seg = self.seg[pos]
+        self._located = [(elements, pos, seg), *self._located[:3]]
+        return pos, seg
 
     @property
-    def depth(self) -> int:
-        """The deepest bracket nesting."""
-        return len(self.level_ranges)
+    def seg_start_pos(self) -> np.ndarray:
+        """Per sorted position: its segment's first position."""
+        if self._seg_start_pos is None:
+            self._seg_start_pos = self.seg_first[self.seg]
+        return self._seg_start_pos
 
-    def scan(self, events: np.ndarray, values: Components, op: Op, identity: Sequence[float],
-             initial: Sequence[float], resets: np.ndarray | None = None) -> PathValues:
-        """Compose the values of ``events`` (ascending element indices) along every root path.
+    # ---- scans
+    def _restarts(self, resets_sorted: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Per sorted position: the last position at or before it where its value restarted
+        (its segment's start or a reset), and whether that was a reset (None: no resets)."""
+        if resets_sorted is None:
+            return self.seg_start_pos, None
+        pos = np.arange(self.n, dtype=self.index_type)
+        last = np.maximum.accumulate(np.where(self.start | resets_sorted, pos, 0))
+        return last, resets_sorted[last]
 
-        ``resets`` (a mask over ``events``) marks events whose value replaces the state instead of
-        composing with it (the turtle's '%' frames, the transformation reset 'RT').
-        """
-        return PathValues(self, events, values, op, identity, initial, resets)
+    def _sorted(self, elements: np.ndarray, values: Sequence[np.ndarray]):
+        at = self.inv[elements]
+        out = []
+        for v in values:
+            s = np.zeros(self.n)
+            s[at] = v
+            out.append(s)
+        return at, out
+
+    def sums(self, elements: np.ndarray, values: Sequence[np.ndarray], initial: Sequence[float],
+             resets: np.ndarray | None = None) -> PathValues:
+        """Sums along paths of ``values`` given at ``elements`` (``resets``: mask over them)."""
+        at, vals = self._sorted(elements, values)
+        rs = None
+        if resets is not None and resets.any():
+            rs = np.zeros(self.n, bool)
+            rs[at[resets]] = True
+        last, from_reset = self._restarts(rs) if rs is not None else (None, None)
+        local, base = [], []
+        for v in vals:
+            c = np.cumsum(v)
+            if rs is None:  # restarts are segment starts: their offsets go into the segments' entries
+                base.append(c[self.seg_first] - v[self.seg_first])
+            else:
+                c -= c[last] - v[last]
+            local.append(c)
+        return PathValues(self, tuple(local), None, from_reset, _add, initial, tuple(base) if base else None)
+
+    def last(self, events: np.ndarray) -> PathValues:
+        """For each element, the index in ``events`` of the last of them on its path (-1: none)."""
+        at = self.inv[events]
+        pos = np.where(self.start, np.arange(self.n, dtype=self.index_type), 0)
+        pos[at] = at
+        last = np.maximum.accumulate(pos)
+        rank = np.full(self.n, -1.0)
+        rank[at] = np.arange(len(events), dtype=np.float64)
+        return PathValues(self, (rank[last],), None, None, _right_wins, (-1.0,))
+
+    def product(self, events: np.ndarray, values: Sequence[np.ndarray], op: Op, identity: Sequence[float],
+                initial: Sequence[float], resets: np.ndarray | None = None) -> PathValues:
+        """Products of ``op`` along paths, of ``values`` given at ``events`` (ascending element indices)."""
+        in_sub = self.start.copy()
+        at = self.inv[events]
+        in_sub[at] = True
+        sub_pos = np.flatnonzero(in_sub)
+        rank = np.cumsum(in_sub, dtype=self.index_type) - 1  # per sorted position: the last sub entry <= it
+        vals = []
+        for comp, ident in zip(values, identity, strict=True):
+            v = np.full(len(sub_pos), ident, dtype=np.float64)
+            v[rank[at]] = comp
+            vals.append(v)
+        flags = self.start[sub_pos]
+        from_reset = None
+        if resets is not None and resets.any():
+            rs = np.zeros(self.n, bool)
+            rs[at[resets]] = True
+            flags = flags | rs[sub_pos]
+            from_reset = self._restarts(rs)[1]
+        local = segmented_scan(tuple(vals), flags, op)
+        return PathValues(self, local, rank, from_reset, op, initial)
+
+
+def _right_wins(a: Components, b: Components) -> Components:
+    """The later value unless it is negative ("no event"): 'last setter wins'."""
+    return (np.where(b[0] >= 0, b[0], a[0]),)
 
 
 class PathValues:
-    """Result of :meth:`BracketTree.scan`: query the state after or before any element."""
+    """A scan's result: the value on any element's path after or before the element.
 
-    def __init__(self, tree: BracketTree, events, values, op, identity, initial, resets):
-        self.tree, self.op = tree, op
-        n = tree.n
-        dtype = values[0].dtype if values else np.float64
-        is_event = np.zeros(n, bool)
-        is_event[events] = True
-        it = tree.index_type
-        rank_of_event = np.full(n, -1, it)
-        rank_of_event[events] = np.arange(len(events), dtype=it)
-        se = tree.sorted_elem
-        ev_sorted = is_event[se] & ~tree.sorted_marker
-        in_sub = tree.sorted_start | ev_sorted
-        sub_pos = np.flatnonzero(in_sub)
-        self.rank = np.cumsum(in_sub, dtype=it) - 1  # per sorted position: the last sub entry at or before it
-        sub_is_event = ev_sorted[sub_pos]
-        er = rank_of_event[se[sub_pos[sub_is_event]]]
-        vals = []
-        for comp, ident in zip(values, identity, strict=True):
-            v = np.full(len(sub_pos), ident, dtype=dtype)
-            v[sub_is_event] = comp[er]
-            vals.append(v)
-        reset_sub = np.zeros(len(sub_pos), bool)
-        if resets is not None and resets.any():
-            reset_sub[np.flatnonzero(sub_is_event)[resets[er]]] = True
-        flags = tree.sorted_start[sub_pos] | reset_sub
-        self.local = segmented_scan(tuple(vals), flags, op)
-        self.sub_seg = tree.seg[sub_pos]
-        if reset_sub.any():
-            cs = np.cumsum(reset_sub)
-            start_rank = self.rank[tree.seg_first]
-            before = cs[start_rank] - reset_sub[start_rank]
-            self.has_reset = (cs - before[self.sub_seg]) > 0
-        else:
-            self.has_reset = None
-        nseg = len(tree.seg_first)
-        self.entry = tuple(np.full(nseg, v, dtype=dtype) for v in initial)
+    Internally value = entry[segment] (op) local[position]; for sums ``local`` may be a plain running
+    total, its offset at each segment's start folded into the entries (``base``)."""
+
+    def __init__(self, tree: BracketTree, local: Components, rank: np.ndarray | None,
+                 from_reset: np.ndarray | None, op: Op, initial: Sequence[float], base: Components | None = None):
+        self.tree, self.local, self.rank, self.from_reset, self.op = tree, local, rank, from_reset, op
         self.initial = tuple(initial)
+        nseg = len(tree.seg_first)
+        self.entry = tuple(np.full(nseg, v, dtype=np.float64) for v in initial)
+        if base is not None:
+            for ec, bc in zip(self.entry, base, strict=True):
+                ec -= bc
         for a, b in tree.level_ranges:
-            got = self._at_sorted(tree.seg_parent[a - 1:b - 1])
-            for ec, gc in zip(self.entry, got, strict=True):
-                ec[a:b] = gc
+            parent = tree.seg_parent[a:b]
+            has = parent >= 0
+            if not has.any():
+                continue
+            pos = tree.inv[parent[has]]
+            got = self._at(pos, tree.seg[pos])
+            for k, (ec, gc) in enumerate(zip(self.entry, got, strict=True)):
+                ec[a:b][has] = gc if base is None else gc - base[k][a:b][has]
 
-    def _at_sorted(self, pos: np.ndarray) -> Components:
-        r = self.rank[pos]
-        seg = self.sub_seg[r]
+    def _at(self, pos: np.ndarray, seg: np.ndarray) -> Components:
+        r = pos if self.rank is None else self.rank[pos]
         local = tuple(c[r] for c in self.local)
         out = self.op(tuple(c[seg] for c in self.entry), local)
-        if self.has_reset is not None:
-            hr = self.has_reset[r]
-            if hr.any():
+        if self.from_reset is not None:
+            fr = self.from_reset[pos]
+            if fr.any():
                 for oc, lc in zip(out, local, strict=True):
-                    np.copyto(oc, lc, where=hr)
+                    np.copyto(oc, lc, where=fr)
         return out
 
     def after(self, elements: np.ndarray) -> Components:
         """The composed value on each element's path, including the element itself."""
-        return self._at_sorted(self.tree.elem_pos[elements])
+        return self._at(*self.tree.locate(elements))
 
     def before(self, elements: np.ndarray) -> Components:
-        """The composed value on each element's path, excluding the element itself."""
-        pos = self.tree.elem_pos[elements] - 1
-        at_root = pos < 0
-        if not at_root.any():
-            return self._at_sorted(pos)
-        out = self._at_sorted(np.maximum(pos, 0))
-        for oc, init in zip(out, self.initial, strict=True):
-            oc[at_root] = init
+        """The composed value on each element's path, excluding the element itself (which must not
+        start a branch: not a '[')."""
+        pos, seg = self.tree.locate(elements)
+        prev = pos - 1
+        at_root = prev < 0
+        if at_root.any():
+            prev = np.maximum(prev, 0)
+        out = self._at(prev, seg)
+        if at_root.any():
+            for oc, init in zip(out, self.initial, strict=True):
+                oc[at_root] = init
         return out
