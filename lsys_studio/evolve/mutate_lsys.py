@@ -19,7 +19,7 @@ from ..errors import LSysError, SourceError
 from ..lang.expr import Expr, Var, evaluate, expr_text, is_constant
 from ..lang.functions import CONSTANTS
 from ..lang.lsys import parse_lsys, split_run
-from ..lang.model import LSystem, ModuleTemplate, Pattern, Production
+from ..lang.model import LSystem, ModuleTemplate, Pattern, Production, word_text
 from .operators import (
     Mutator,
     balance,
@@ -390,7 +390,7 @@ class _SystemMutation:
             for _ in range(20):
                 mark = len(self.m.log)
                 succ = self.word(p.successor, p.formal_names(), where)
-                if succ != p.successor:
+                if word_text(succ) != word_text(p.successor):
                     return succ
                 del self.m.log[mark:]  # changes that cancelled out are not reported
             return (*p.successor, *((self.new_template(p.formal_names()),) if self.psi else ()))

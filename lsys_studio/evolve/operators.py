@@ -163,7 +163,8 @@ def _applicable(e: Expr, names: Sequence[str], boolean: bool) -> list[str]:
     return out
 
 
-def _apply(m: Mutator, key: str, e: Expr, names: Sequence[str], boolean: bool, label: str, size: int) -> Expr:
+def _apply(m: Mutator, key: str, e: Expr, names: Sequence[str], boolean: bool, label: str, size: list[int]) -> Expr:
+    """One change at node ``e``; ``size`` is the whole expression's node count, kept up to date."""
     rng = m.rng
     before = expr_text(e)
     if key == "D.1":
@@ -178,15 +179,16 @@ def _apply(m: Mutator, key: str, e: Expr, names: Sequence[str], boolean: bool, l
     elif key == "D.5":
         new = e.operand if isinstance(e, Unary) else rng.choice((e.left, e.right))
     else:  # D.4
-        if size + 2 > MAX_EXPR_NODES:
-            return e
         if boolean:
             other = random_comparison(m, names) if names else make_num(1.0)
             op = rng.choice(LOGICAL)
         else:
             other = random_operand(m, names)
             op = _draw_op(rng, ARITHMETIC)
+        if size[0] + 1 + node_count(other) > MAX_EXPR_NODES:
+            return e
         new = Binary(0, 0, op, other, e) if rng.random() < 0.5 else Binary(0, 0, op, e, other)
+    size[0] += node_count(new) - node_count(e)
     m.note(label or key, f"{before} => {expr_text(new)}")
     return new
 
@@ -201,7 +203,7 @@ def mutate_expr(m: Mutator, e: Expr, names: Sequence[str], *, boolean: bool = Fa
 
     With ``key`` (C.2, T.2, K.1, K.2, K.4) each node is tried once with that operator's probability and a
     change that fits the node (among ``kinds``) is drawn at random. Children are mutated before their parent."""
-    return printable(_walk(m, e, tuple(names), boolean, key, where, node_count(e), tuple(kinds)))
+    return printable(_walk(m, e, tuple(names), boolean, key, where, [node_count(e)], tuple(kinds)))
 
 
 def printable(e: Expr) -> Expr:

@@ -27,6 +27,8 @@ __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_ch
 _GRACE_SECONDS = 1.0  # after the time limit, how long a worker may take to stop by itself before it is killed
 _WORD_TEXT_LIMIT = 2000  # characters of the final word kept for listings
 _ROOT = str(Path(__file__).resolve().parents[2])  # where the worker imports lsys_studio from
+_STARTUP_SECONDS = 60.0  # a worker that has not said it is ready by then has failed to start
+_READY = "ready"  # what a worker sends once it can take children (see .worker)
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,8 @@ class _Worker:
     process: subprocess.Popen
     send: Connection
     recv: Connection
+    spawned: float = 0.0
+    ready: bool = False  # it has imported everything and said so: only then does a child's clock start
     job: int | None = None
     started: float = 0.0
 
@@ -190,10 +194,12 @@ class RenderPool:
     """Worker processes that develop children with a time limit each (``workers``: default all cores).
 
     ``workers=0`` develops in the calling process (no hard kill; the cooperative time check still stops a
-    child between steps). Use as a context manager, or call :meth:`close`."""
+    child between steps). A worker still busy ``grace_seconds`` after the time limit is killed. Use as a
+    context manager, or call :meth:`close`."""
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None, *, grace_seconds: float = _GRACE_SECONDS):
         self.workers = (os.cpu_count() or 1) if workers is None else workers
+        self.grace_seconds = grace_seconds
         if self.workers < 0:
             raise UsageError("the number of workers must be 0 or more")
         self._pool: list[_Worker] = []
@@ -216,7 +222,8 @@ class RenderPool:
                                 stdout=subprocess.DEVNULL, env=env)
         os.close(from_parent)
         os.close(to_parent)
-        return _Worker(proc, Connection(to_child, readable=False), Connection(from_child, writable=False))
+        return _Worker(proc, Connection(to_child, readable=False), Connection(from_child, writable=False),
+                       time.perf_counter())
 
     def _kill(self, w: _Worker) -> None:
         w.process.kill()
@@ -232,39 +239,51 @@ class RenderPool:
         results: list[Phenotype | None] = [None] * len(tasks)
         queue = list(range(len(tasks)))
         queue.reverse()
-        hard = options.time_limit + _GRACE_SECONDS
+        hard = options.time_limit + self.grace_seconds
         while len(self._pool) < min(self.workers, len(tasks)):
             self._pool.append(self._spawn())
         while queue or any(w.job is not None for w in self._pool):
-            for w in list(self._pool):
-                if w.job is None and queue:
+            for w in self._pool:
+                if w.ready and w.job is None and queue:
                     w.job = queue.pop()
                     w.started = time.perf_counter()
                     try:
                         w.send.send((w.job, tasks[w.job], options))
                     except OSError:
                         self._died(w, results, queue)
-            busy = [w for w in self._pool if w.job is not None]
-            if not busy:
+                        break
+            waiting = [w for w in self._pool if w.job is not None or not w.ready]
+            if not waiting:
                 continue
-            timeout = max(0.0, min(w.started + hard for w in busy) - time.perf_counter())
-            ready = set(wait([w.recv for w in busy], timeout))
-            for w in busy:
-                if w.recv in ready:
+            now = time.perf_counter()
+            due = min(w.started + hard if w.ready else w.spawned + _STARTUP_SECONDS for w in waiting)
+            answered = set(wait([w.recv for w in waiting], max(0.0, due - now)))
+            for w in waiting:
+                if w.recv in answered:
                     try:
-                        index, result = w.recv.recv()
+                        msg = w.recv.recv()
                     except (EOFError, OSError):
+                        if not w.ready:
+                            self._kill(w)
+                            raise LSysError("a render worker process could not start (its error is on stderr)") from None
                         self._died(w, results, queue)
                         continue
+                    if msg == _READY:
+                        w.ready = True
+                        continue
+                    index, result = msg
                     results[index] = result
                     w.job = None
-                elif time.perf_counter() - w.started > hard:
+                elif w.ready and time.perf_counter() - w.started > hard:
                     results[w.job] = Phenotype(False, f"time limit: stopped after {options.time_limit:g} s "
                                                       f"(the worker was killed)", time.perf_counter() - w.started)
                     self.killed += 1
                     self._kill(w)
                     if queue:
                         self._pool.append(self._spawn())
+                elif not w.ready and time.perf_counter() - w.spawned > _STARTUP_SECONDS:
+                    self._kill(w)
+                    raise LSysError(f"a render worker process did not start within {_STARTUP_SECONDS:g} s")
         return [r for r in results if r is not None]
 
     def _died(self, w: _Worker, results: list, queue: list) -> None:

@@ -13,9 +13,10 @@ __all__ = ["serve", "main"]
 
 def serve(inbox: Connection, outbox: Connection) -> None:
     """Receive (index, task, options), send back (index, phenotype), until EOF or ``None``."""
-    from .render import Phenotype, RenderOptions, RenderTask, develop_child
+    from .render import _READY, Phenotype, RenderOptions, RenderTask, develop_child
 
     develop_child(RenderTask("axiom: C;\n"), RenderOptions())  # warm up: imports, parser tables
+    outbox.send(_READY)
     while True:
         try:
             msg = inbox.recv()
