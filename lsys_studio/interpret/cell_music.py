@@ -36,11 +36,21 @@ __all__ = ["CellMusic", "cell_development"]
 _SOUNDING = ("N", ".")
 
 
+_NOTES: dict[str, object] = {}
+
+
 def _note_name(name: str):
+    """The note a command names (C4, e&, ...), or None; remembered, as most commands are not notes."""
     try:
-        return parse_note_name(name)
+        return _NOTES[name]
+    except KeyError:
+        pass
+    try:
+        note = parse_note_name(name)
     except ValueError:
-        return None
+        note = None
+    _NOTES[name] = note
+    return note
 
 
 class CellMusic:
@@ -102,7 +112,7 @@ class CellMusic:
         bend: dict[int, int] = {}
         program: dict[int, int] = {}
         key, tempo = None, None
-        for cell, _depth, cmds in world.walk(t):
+        for cell, _depth, cmds in world.walk(t, music=True):
             for i, (name, args, line, col) in enumerate(cmds):
                 where = self._diag(line, col)
                 note = None if name in _SOUNDING or name in ("[", "]", "(", ")") else _note_name(name)

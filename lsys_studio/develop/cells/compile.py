@@ -105,9 +105,12 @@ class Master:
     continuous_geom: bool = False
     sounding: bool = False
     turtle_geom: bool = False
+    music_geom: bool = False
     key: float = 0.0
     position: tuple[int, int, int] | None = None
     order2: dict[int, int] = field(default_factory=dict)  # slot of x -> slot holding dx/dt
+    blank: list = field(default_factory=list)  # the state before birth: 0 (or "" for strings)
+    flat_params: tuple = ()  # (slot, is integer) for each argument value, vectors taking three
 
     is_command = False
 
@@ -142,6 +145,7 @@ class CommandMaster:
     continuous_geom = False
     sounding = False
     turtle_geom = False
+    music_geom = True
     path: tuple = ()
 
     @property
@@ -175,6 +179,7 @@ class _Gen:
         self.ns["_int"] = _to_int
         self.ns["_vec"] = _vec_args
         self.count = 0
+        self.cache: dict[tuple[str, str], object] = {}  # identical code, one function
 
     def fn(self, body_lines: list[str], tag: str) -> object:
         self.count += 1
@@ -184,14 +189,23 @@ class _Gen:
         return self.ns[name]
 
     def expr_fn(self, code: str, tag: str):
-        return self.fn([f"return {code}"], tag)
+        key = (tag, code)
+        fn = self.cache.get(key)
+        if fn is None:
+            fn = self.cache[key] = self.fn([f"return {code}"], tag)
+        return fn
+
+
+def _note(name: str):
+    try:
+        return parse_note_name(name)
+    except ValueError:
+        return None
 
 
 def _is_played_note(name: str) -> bool:
-    try:
-        return parse_note_name(name).upper
-    except ValueError:
-        return False
+    note = _note(name)
+    return note is not None and note.upper
 
 
 def _to_int(v) -> float:
@@ -293,8 +307,9 @@ def _value_code(e: Expr, typ: str, names: _Names) -> list[str]:
     return [_py(lower(e, names.types), names)]
 
 
-def _deps(e: Expr) -> tuple[set[str], bool, bool]:
-    """Names used, whether an impure (random) function is called, whether == or != is used."""
+def _deps(e: Expr, changing: frozenset[str] = frozenset()) -> tuple[set[str], bool, bool]:
+    """Names used, whether an impure (random) function is called, and whether == or != compares a
+    value that changes between updates (one of ``changing``): such a test holds only at instants."""
     used, impure, eq = set(), False, False
     for x in _walk(e):
         if isinstance(x, Var):
@@ -303,8 +318,9 @@ def _deps(e: Expr) -> tuple[set[str], bool, bool]:
             fn = FUNCTIONS.get(x.name)
             if fn is not None and fn.uses_env and x.name != "data":
                 impure = True
-        elif isinstance(x, Binary) and x.op in ("==", "!="):
-            eq = True
+        elif isinstance(x, Binary) and x.op in ("==", "!=") and changing:
+            if any(isinstance(y, Var) and y.name in changing for y in _walk(x)):
+                eq = True
     return used, impure, eq
 
 
@@ -370,6 +386,11 @@ class _Compiler:
                 m.position = tuple(m.slots[f"position.{c}"] for c in COMPONENTS)  # type: ignore[assignment]
             m.outer = tuple(path[:k] for k in range(1, len(path))) if isinstance(d, ModuleDef) else \
                 tuple(path[:k] for k in range(1, len(path) + 1))
+            m.blank = [0.0] * m.nslots
+            for name, typ in m.types.items():
+                if typ == "string":
+                    m.blank[m.slots[name]] = ""
+            m.flat_params = tuple((i, m.types[name] == "integer") for name, slots in m.param_slots for i in slots)
             self.masters[path] = m
 
     def _slot(self, m: Master, name: str, typ: str) -> list[int]:
@@ -483,6 +504,8 @@ class _Compiler:
         from ...interpret import turtle_commands as turtle
 
         for g in m.defn.geom:
+            if g.name in music.BY_NAME and g.name not in "[]()" or _note(g.name) is not None:
+                m.music_geom = True
             if g.name in ("N", ".") or _is_played_note(g.name):
                 m.sounding = True
             elif g.name in turtle.COMMANDS and g.name not in music.BY_NAME:
@@ -522,7 +545,7 @@ class _Compiler:
         if rule.context is not None:
             ctx, dims = self.context(rule, system_path, names)
         pred_l = lower(rule.predicate, names.types)
-        used, impure, eq = _deps(pred_l)
+        used, impure, eq = _deps(pred_l, frozenset(names.continuous | names.rate_vars))
         continuous = bool(used & names.continuous) or bool(used & names.rate_vars)
         ode = bool(used & names.rate_vars)
         pred_code = _py(pred_l, names)

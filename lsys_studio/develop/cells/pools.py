@@ -141,8 +141,11 @@ class GridPool(Pool):
         self.width, self.height, self.wrap, self.neighbourhood = width, height, wrap, neighbourhood
         self.sites: list = [None] * (width * height)
         self.count = 0
+        self.vector = None  # a VectorGrid when the pool runs as arrays
 
     def __iter__(self):
+        if self.vector is not None:
+            self.vector.sync()
         return (c for c in self.sites if c is not None)
 
     def __len__(self) -> int:

@@ -27,11 +27,12 @@ from .cell import Cell, Status
 from .compile import ETA, CompiledProgram, Master, compile_program, evaluation_error
 from .ode import OdeError, Segment, integrate, locate
 from .pools import ME, GridPool, Pool, PoolError, make_pool
+from .vector import VectorGrid, vectorisable
 
 __all__ = ["CellWorld", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS", "Interpreter"]
 
-DEFAULT_POOL_LIMIT = 10_000
-DEFAULT_MAX_CELLS = 200_000
+DEFAULT_POOL_LIMIT = 100_000
+DEFAULT_MAX_CELLS = 400_000
 _SEGMENT = 1.0  # the rate equations are solved in pieces of at most this many beats (on a fixed grid)
 _HORIZON = 4.0  # how far ahead a non-linear clock predicate is searched before looking again
 _ERRORS = (ArithmeticError, ValueError, FunctionError, TypeError, IndexError)
@@ -135,6 +136,8 @@ class CellWorld:
         self._h: float | None = None
         self._inert = False
         self._finished = False
+        self._vectors: list[VectorGrid] = []
+        self._census: dict[int, int] = {}  # id(master) -> living cells (for quick questions)
         self.updates = 0  # cell updates performed (for benchmarks)
         for it in self.interpreters:
             it.start(self)
@@ -175,19 +178,19 @@ class CellWorld:
             self._init_state(c, master, args or (), parent, t)
         c.set_status(Status.ALIVE)
         self._ncells += 1
+        self._census[id(master)] = self._census.get(id(master), 0) + 1
         born.append(c)
         return c
 
     def _init_state(self, c: Cell, m: Master, args: tuple, parent: Cell | None, t: float) -> None:
-        s = [0.0] * m.nslots
-        for name, typ in m.types.items():
-            if typ == "string":
-                s[m.slots[name]] = ""
-        flat: list = []
-        for (_name, slots), a in zip(m.param_slots, _group_args(args, m), strict=False):
-            for i, v in zip(slots, a, strict=True):
-                s[i] = float(int(v)) if m.types[_name] == "integer" else v
-            flat.extend(a)
+        s = list(m.blank)
+        fp = m.flat_params
+        n = min(len(args), len(fp))
+        for k in range(n):
+            slot, integer = fp[k]
+            v = args[k]
+            s[slot] = float(int(v)) if integer else v
+        flat = args[:n]
         c.s = s
         if m.is_system:
             chain = dict(parent.chain) if parent is not None else {}
@@ -273,6 +276,7 @@ class CellWorld:
         c.set_status(Status.DEAD)
         c.death = t
         self._ncells -= 1
+        self._census[id(c.master)] -= 1
         self._ticking.pop(c.uid, None)
         self._due.pop(c.uid, None)
         self._versions.pop(c.uid, None)
@@ -299,6 +303,31 @@ class CellWorld:
             if self._dry_run(c, t):
                 self._due[c.uid] = c
             self._schedule(c, t)
+        if self.vectorise:
+            for c in born:
+                if isinstance(c.sub, GridPool) and c.sub.count:
+                    self._try_vector(c.sub)
+
+    def _try_vector(self, pool: GridPool) -> None:
+        """Run a grid pool as arrays when all its sites hold cells of one qualifying module."""
+        first = pool.sites[0]
+        if first is None or first.master.is_command or pool.count != len(pool.sites):
+            return
+        m = first.master
+        if any(c.master is not m for c in pool.sites) or not vectorisable(m):
+            return
+        outer = {}
+        for k, path in enumerate(m.outer):
+            om = self.compiled.masters[path]
+            for name, i in om.slots.items():
+                outer[name] = f"E[{k}][{i}]"
+        for c in pool.sites:
+            c.rates = []
+            self._due.pop(c.uid, None)
+            self._versions.pop(c.uid, None)
+        pool.vector = VectorGrid(pool, m, outer)
+        self._vectors.append(pool.vector)
+        self._ode_dirty = True
 
     # ------------------------------------------------------------------ rules (Figure 9-15)
     def _dry_run(self, c: Cell, t: float) -> bool:
@@ -443,6 +472,7 @@ class CellWorld:
                         if cell is not ME:
                             cell.set_status(Status.DEAD)
                             self._ncells -= 1
+                            self._census[id(cell.master)] -= 1
                 continue
             new_cells, gone = pool.apply(ch)
             for b in new_cells:
@@ -481,17 +511,43 @@ class CellWorld:
 
     # ------------------------------------------------------------------ events of the clock
     def _schedule(self, c: Cell, t0: float) -> None:
-        """Push the next instant where one of the cell's clock predicates changes value."""
+        """Push the next instant where one of the cell's clock predicates may change value. For a cell
+        that is only updated at such instants an extra update changes nothing, so a comparison's
+        root is enough; a cell that also acts at ticks gets the instant its predicate really flips."""
         v = self._versions.get(c.uid, 0) + 1
         self._versions[c.uid] = v
         best = math.inf
+        exact = c.master.needs_ticks
+        s, E, K, dt, birth = c.s, c.E, c.K, self.timestep, c.birth
+        seen = set()
         for r in c.master.rules:
             if r.kind != "clock":
                 continue
-            ok, C = self._holds(c, r, t0)
-            if C is None:
-                continue
-            when = self._flip(c, r, C, ok, t0)
+            C = ()
+            if r.context is not None:
+                C = c.pool.match(c, r.context) if c.pool is not None else None
+                if C is None:
+                    continue
+            if exact or not all(cmp.affine for cmp in r.comparisons):
+                ok, _C = self._holds(c, r, t0)
+                when = self._flip(c, r, C, ok, t0)
+            else:
+                when = math.inf
+                try:
+                    for cmp in r.comparisons:
+                        key = (id(cmp.g), id(C))
+                        if key in seen:
+                            continue
+                        seen.add(key)
+                        g0 = cmp.g(s, 0.0, birth, dt, E, C, None, K)
+                        slope = cmp.g(s, 1.0, birth + 1.0, dt, E, C, None, K) - g0
+                        if slope != 0 and math.isfinite(slope) and math.isfinite(g0):
+                            root = birth - g0 / slope
+                            if t0 < root < when:
+                                when = root
+                except _ERRORS as exc:
+                    raise evaluation_error(self.program, f"a rule of '{c.master.display}'", r.line, r.column, exc,
+                                           t0) from None
             if when < best:
                 best = when
         if best < math.inf:
@@ -499,6 +555,7 @@ class CellWorld:
             heapq.heappush(self._heap, (best, self._seq, c.uid, v, c))
 
     def _flip(self, c: Cell, r, C, base: bool, t0: float) -> float:
+        """The first instant after t0 at which rule ``r``'s predicate differs from ``base``."""
         s, E, K, dt, birth = c.s, c.E, c.K, self.timestep, c.birth
 
         def truth(t: float) -> bool:
@@ -566,20 +623,43 @@ class CellWorld:
                             index[d] = len(layout)
                             layout.append((c.s, d))
             groups.append((c, entries, index))
-        watch = [c for c in self._walk_cells() if c.alive and any(r.kind == "ode" for r in c.master.rules)]
-        self._ode = (groups, layout, watch) if layout or watch else None
+        watch = [c for c in self._walk_cells() if c.alive and c.pool is not None and not c.pool.frozen
+                 and any(r.kind == "ode" for r in c.master.rules)]
+        self._vectors = [v for v in self._vectors if v.pool.owner.alive]
+        vectors = [v for v in self._vectors if not v.pool.frozen]
+        self._ode = (groups, layout, watch, vectors) if layout or watch or vectors else None
         return self._ode
 
-    def _scatter(self, layout, y) -> None:
-        for (lst, i), v in zip(layout, y.tolist(), strict=True):
-            lst[i] = v
+    def _y0(self) -> np.ndarray:
+        groups, layout, _watch, vectors = self._ode
+        parts = [np.array([lst[i] for lst, i in layout], dtype=float)]
+        parts.extend(v.y() for v in vectors)
+        return np.concatenate(parts)
 
-    def _rhs(self, groups, layout):
+    def _put(self, y: np.ndarray) -> None:
+        """Write a solution vector back into the cells' state (and the arrays of vectorised pools)."""
+        _groups, layout, _watch, vectors = self._ode
+        n = len(layout)
+        for (lst, i), v in zip(layout, y[:n].tolist(), strict=True):
+            lst[i] = v
+        for vec in vectors:
+            vec.set_y(y[n:n + vec.size])
+            n += vec.size
+
+    def _rhs(self, groups, layout, vectors):
         dt = self.timestep
         n = len(layout)
 
         def f(t: float, y: np.ndarray) -> np.ndarray:
-            self._scatter(layout, y)
+            if vectors:
+                parts, k = [], n
+                for vec in vectors:
+                    parts.append(vec.rhs(t, y[k:k + vec.size], dt))
+                    k += vec.size
+                if not n:
+                    return np.concatenate(parts)
+            for (lst, i), v in zip(layout, y[:n].tolist(), strict=True):
+                lst[i] = v
             out = np.zeros(n)
             for c, entries, index in groups:
                 s, E, K = c.s, c.E, c.K
@@ -597,7 +677,7 @@ class CellWorld:
                             out[index[slot]] = s[d]
                             out[index[d]] = val
                             D[slot] = s[d]
-            return out
+            return np.concatenate([out, *parts]) if vectors else out
 
         return f
 
@@ -605,12 +685,13 @@ class CellWorld:
         ode = self._ode_system()
         if ode is None:
             return None
-        groups, layout, watch = ode
+        groups, layout, watch, vectors = ode
         seg = self._segment
         if seg is None or seg.t0 != t0 or seg.t1 != t1:
-            y0 = np.array([lst[i] for lst, i in layout], dtype=float)
+            y0 = self._y0()
             try:
-                seg = integrate(self._rhs(groups, layout), t0, y0, t1, rtol=self.rtol, atol=self.atol, h=self._h)
+                seg = integrate(self._rhs(groups, layout, vectors), t0, y0, t1, rtol=self.rtol, atol=self.atol,
+                                h=self._h)
             except (OdeError, *_ERRORS) as exc:
                 c = groups[0][0] if groups else None
                 line, col = (c.master.defn.line, c.master.defn.column) if c is not None else (1, 1)
@@ -619,11 +700,11 @@ class CellWorld:
         return seg
 
     def _ode_event(self, seg: Segment, t0: float, t1: float) -> tuple[float, list[Cell]] | None:
-        groups, layout, watch = self._ode
+        watch = self._ode[2]
         if not watch:
             return None
         base = {}
-        self._scatter(layout, seg(t0))
+        self._put(seg(t0))
         for c in watch:
             for r in c.master.rules:
                 if r.kind == "ode":
@@ -631,7 +712,7 @@ class CellWorld:
                     base[(c.uid, r.index)] = ok
 
         def changed(t: float) -> list[Cell]:
-            self._scatter(layout, seg(t))
+            self._put(seg(t))
             out = []
             for c in watch:
                 for r in c.master.rules:
@@ -644,7 +725,7 @@ class CellWorld:
 
         when = locate(lambda t: bool(changed(t)), t0, t1, self.resolution, base=False)
         if when is None:
-            self._scatter(layout, seg(t0))
+            self._put(seg(t0))
             return None
         cells = changed(when)
         return when, cells
@@ -677,11 +758,11 @@ class CellWorld:
             if t1 >= t_beats:
                 self._controls(t0, t_beats)
                 if seg is not None:
-                    self._scatter(self._ode[1], seg(t0))
+                    self._put(seg(t0))
                 return
             self._controls(t0, t1)
             if seg is not None:
-                self._scatter(self._ode[1], seg(t1))
+                self._put(seg(t1))
                 self._h = seg.last_h
                 self._segment = None
             self.now = t1
@@ -709,21 +790,21 @@ class CellWorld:
         """Controller samples strictly between two updates, on the fixed ``control`` grid."""
         if not self.interpreters:
             return
-        if not any(c.master.continuous_geom for c in self._walk_cells() if c.alive):
+        masters = self.compiled.masters.values()
+        if not any(m.continuous_geom and m.music_geom and self._census.get(id(m)) for m in masters):
             return
         step = self.program.setting("control")
         k = math.floor(t0 / step) + 1
-        layout = self._ode[1] if self._ode is not None else None
-        seg = self._segment
+        seg = self._segment if self._ode is not None else None
         while k * step < t1:
             t = k * step
-            if seg is not None and layout is not None and seg.t0 <= t <= seg.t1:
-                self._scatter(layout, seg(t))
+            if seg is not None and seg.t0 <= t <= seg.t1:
+                self._put(seg(t))
             for it in self.interpreters:
                 it.frame(self, t, False)
             k += 1
-        if seg is not None and layout is not None:
-            self._scatter(layout, seg(t0))
+        if seg is not None:
+            self._put(seg(t0))
 
     # ------------------------------------------------------------------ looking at the world
     def _walk_cells(self) -> Iterator[Cell]:
@@ -738,9 +819,10 @@ class CellWorld:
         """Every living cell, depth first in pool order (the root first)."""
         return [c for c in self._walk_cells() if c.alive]
 
-    def walk(self, t: float) -> Iterator[tuple[Cell, int, list]]:
+    def walk(self, t: float, music: bool = False) -> Iterator[tuple[Cell, int, list]]:
         """The interpretation at ``t``: (cell, depth, [(name, args or None, line, column), ...]) in pool
-        order, a system's own geom before its pool's cells; ``depth`` 0 is the root."""
+        order, a system's own geom before its pool's cells; ``depth`` 0 is the root. ``music``: only
+        cells whose geom says something to the player (and every command cell)."""
         dt = self.timestep
         stack = [(self.root, 0)]
         while stack:
@@ -748,6 +830,10 @@ class CellWorld:
             m = c.master
             if m.is_command:
                 yield c, depth, [(m.name, tuple(c.s) if c.s else None, 0, 0)]
+                continue
+            if music and not m.music_geom:
+                if c.sub is not None and not (isinstance(c.sub, GridPool) and c.sub.vector is not None):
+                    stack.extend((child, depth + 1) for child in reversed(list(c.sub)))
                 continue
             cmds = []
             age = t - c.birth
@@ -834,7 +920,7 @@ class CellWorld:
         return tuple(out)
 
     _STATE = ("root", "now", "_asked", "_tick", "_uid", "_heap", "_seq", "_versions", "_ticking", "_due",
-              "_ncells", "warnings", "_warned", "_h", "_inert", "_finished", "updates")
+              "_ncells", "warnings", "_warned", "_h", "_inert", "_finished", "updates", "_vectors", "_census")
 
     def snapshot(self):
         state = {k: getattr(self, k) for k in self._STATE}
@@ -858,14 +944,3 @@ class CellWorld:
 _LOOKAHEAD = 256.0  # a note still sounding this far past the time asked for is cut there
 _PROBE = 1024.0  # how far end_beats looks for the moment a piece stops changing
 
-
-def _group_args(args: tuple, m: Master) -> list[tuple]:
-    """Flat argument values grouped per parameter (a vector takes three)."""
-    out, i = [], 0
-    for _name, slots in m.param_slots:
-        if i >= len(args):
-            break
-        n = len(slots)
-        out.append(tuple(args[i:i + n]))
-        i += n
-    return out

@@ -1,0 +1,179 @@
+"""Homogeneous grid pools run as arrays (numpy): the reaction-diffusion of Figure 9-4 at full speed.
+
+A grid pool qualifies when every site holds a cell of one module whose rules are all ``: TRUE :``
+``rate`` equations (no actions, no other state calculations) and whose context cells are of the same
+module. Each state slot then becomes a ``height x width`` array, a context cell at (dx, dy) a shifted
+array, and the right-hand sides are generated as numpy code from the same validated expressions the
+per-cell path compiles. The result is the same system of equations, solved by the same integrator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...lang.cell_check import TRUTH, lower
+from ...lang.cell_model import ModuleDef
+from ...lang.expr import Binary, Call, Unary, Var, to_python
+from .compile import Master
+
+__all__ = ["VectorGrid", "vectorisable"]
+
+_NUMPY = {
+    "sin": np.sin, "cos": np.cos, "tan": np.tan, "exp": np.exp, "abs": np.abs, "floor": np.floor,
+    "ceil": np.ceil, "sign": np.sign, "ln": np.log, "log": np.log10, "atan": np.arctan, "arctan": np.arctan,
+    "atan2": np.arctan2, "deg": np.degrees, "rad": np.radians, "pow": np.power, "fmod": np.fmod,
+    "sqrt": lambda x, n=2.0: np.sqrt(x) if n == 2.0 else np.power(x, 1.0 / n),
+    "min": lambda *a: np.minimum.reduce(np.broadcast_arrays(*a)),
+    "max": lambda *a: np.maximum.reduce(np.broadcast_arrays(*a)),
+    "clamp": lambda x, lo, hi: np.clip(x, lo, hi),
+    "linear": lambda lo, hi, x: lo + x * (hi - lo),
+    "step": lambda a, x: np.where(x >= a, 1.0, 0.0),
+    "pulse": lambda lo, hi, x: np.where((lo <= x) & (x <= hi), 1.0, 0.0),
+    "linearstep": lambda lo, hi, x: np.clip((x - lo) / (hi - lo), 0.0, 1.0),
+    "smoothstep": lambda lo, hi, x: (lambda u: u * u * (3 - 2 * u))(np.clip((x - lo) / (hi - lo), 0.0, 1.0)),
+    "if": lambda c, x, y: np.where(c != 0, x, y),
+}
+
+
+def _numpy_ok(expr) -> bool:
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Binary):
+            if e.op in ("&&", "||", "&", "|"):
+                return False
+            stack.extend((e.left, e.right))
+        elif isinstance(e, Unary):
+            if e.op == "!":
+                return False
+            stack.append(e.operand)
+        elif isinstance(e, Call):
+            if e.name not in _NUMPY:
+                return False
+            stack.extend(e.args)
+        elif isinstance(e, Var) and e.name.startswith("rate "):
+            return False
+    return True
+
+
+def vectorisable(master: Master) -> bool:
+    """Whether cells of ``master`` filling a grid can run as arrays (see the module docstring)."""
+    d = master.defn
+    if not isinstance(d, ModuleDef) or master.order2 or any(t not in ("real", "integer") for t in master.types.values()):
+        return False
+    if not d.rules:
+        return False
+    for rule, cr in zip(d.rules, master.rules, strict=True):
+        if cr.kind != "true" or rule.successor is not None or cr.assigns or cr.impure:
+            return False
+        if any(c.order != 1 for c in rule.calcs):
+            return False
+        if cr.context is not None and any(entry[2] is not master for entry in cr.context):
+            return False
+        if not all(_numpy_ok(lower(c.expr, master.types)) for c in rule.calcs):
+            return False
+    return True
+
+
+class VectorGrid:
+    """The arrays of one homogeneous grid pool and the generated right-hand side of its equations."""
+
+    def __init__(self, pool, master: Master, outer_names: dict[str, str]):
+        self.pool, self.master = pool, master
+        h, w = pool.height, pool.width
+        cells = [pool.sites[k] for k in range(w * h)]
+        self.cells = cells
+        self.S = np.array([[c.s[i] for c in cells] for i in range(master.nslots)], dtype=float).reshape(
+            master.nslots, h, w)
+        self.birth = cells[0].birth
+        self.E = cells[0].E
+        self.rated = sorted({master.slots[c.target] for r in master.defn.rules for c in r.calcs})
+        self._where = {s: k for k, s in enumerate(self.rated)}
+        self.size = len(self.rated) * h * w
+        self.stale = False  # the cells' own state lists lag behind the arrays
+        self._f = self._generate(outer_names)
+
+    def _generate(self, outer_names: dict[str, str]):
+        m, pool = self.master, self.pool
+        lines, shifted, masks = [], {}, []
+        ns = {"__builtins__": {}, "_pow": np.power, "_fmod": np.fmod, "np": np}
+        for name, fn in _NUMPY.items():
+            ns[f"_f_{name}"] = fn
+
+        def slot_code(i: int) -> str:
+            return f"Y[{self._where[i]}]" if i in self._where else f"S[{i}]"
+
+        base = {k: repr(v) for k, v in TRUTH.items()}
+        base.update({"age": "age", "time": "t", "timestep": "dt"})
+        base.update(outer_names)
+        for name, i in m.slots.items():
+            base[name] = slot_code(i)
+        out_slots: dict[int, str] = {}
+        for r, rule in enumerate(m.defn.rules):
+            names = dict(base)
+            mask = None
+            if rule.context is not None:
+                ok = np.ones((pool.height, pool.width), dtype=bool)
+                for dx, dy, p in rule.context.offsets():
+                    for pname, (_own, slots) in zip(p.params or (), m.param_slots, strict=False):
+                        key = (slots[0], dx, dy)
+                        if key not in shifted:
+                            var = f"n{len(shifted)}"
+                            shifted[key] = var
+                            lines.append(f"{var} = np.roll({slot_code(slots[0])}, ({-dy}, {-dx}), (0, 1))")
+                        names[pname] = shifted[key]
+                    if not pool.wrap:
+                        yy, xx = np.mgrid[0:pool.height, 0:pool.width]
+                        ok &= (xx + dx >= 0) & (xx + dx < pool.width) & (yy + dy >= 0) & (yy + dy < pool.height)
+                if not pool.wrap:
+                    mask = f"M{len(masks)}"
+                    ns[mask] = ok
+                    masks.append(ok)
+            for c in rule.calcs:
+                code = to_python(lower(c.expr, m.types), names)
+                slot = m.slots[c.target]
+                var = f"d{slot}_{r}"
+                lines.append(f"{var} = {code} + Z")
+                if mask is not None and slot in out_slots:
+                    lines.append(f"{var} = np.where({mask}, {var}, {out_slots[slot]})")
+                elif mask is not None:
+                    lines.append(f"{var} = np.where({mask}, {var}, 0.0)")
+                out_slots[slot] = var
+        ret = ", ".join(out_slots[s] for s in self.rated)
+        src = "def _vf(S, Y, t, dt, age, E, Z):\n" + "".join(f"    {ln}\n" for ln in lines) + \
+              f"    return np.stack(({ret},))\n"
+        exec(compile(src, "<cell vector>", "exec"), ns)  # generated from the validated AST only
+        return ns["_vf"]
+
+    def y(self) -> np.ndarray:
+        return self.S[self.rated].reshape(-1).copy()
+
+    def set_y(self, y: np.ndarray) -> None:
+        self.S[self.rated] = y.reshape(len(self.rated), self.pool.height, self.pool.width)
+        self.stale = True
+
+    def rhs(self, t: float, y: np.ndarray, dt: float) -> np.ndarray:
+        h, w = self.pool.height, self.pool.width
+        Y = y.reshape(len(self.rated), h, w)
+        with np.errstate(all="ignore"):
+            d = self._f(self.S, Y, t, dt, t - self.birth, self.E, np.zeros((h, w)))
+        return d.reshape(-1)
+
+    def sync(self) -> None:
+        """Write the arrays back into the cells' state lists (for whoever reads single cells)."""
+        if not self.stale:
+            return
+        flat = self.S.reshape(self.master.nslots, -1)
+        rows = flat.T.tolist()
+        for c, row in zip(self.cells, rows, strict=True):
+            c.s[:] = row
+        self.stale = False
+
+    def __deepcopy__(self, memo):
+        import copy
+
+        new = VectorGrid.__new__(VectorGrid)
+        memo[id(self)] = new
+        for k, v in self.__dict__.items():
+            setattr(new, k, v if k in ("master", "_f", "_where", "rated") else copy.deepcopy(v, memo))
+        return new
