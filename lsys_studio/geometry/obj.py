@@ -35,7 +35,7 @@ class _Writer:
     def vertices(self, v: np.ndarray, rgb: np.ndarray) -> int:
         first = self.nv + 1
         if len(v):
-            np.savetxt(self.out, np.column_stack([v, rgb]), fmt="v %.7g %.7g %.7g %.4g %.4g %.4g")
+            np.savetxt(self.out, np.column_stack([v, rgb]), fmt="v %.9g %.9g %.9g %.4g %.4g %.4g")
         self.nv += len(v)
         return first
 

@@ -82,7 +82,7 @@ def _height_notes(path, length: float, degrees: list[int], beats: float) -> list
     d = path.end - path.start
     horiz = np.hypot(d[:, 0], d[:, 2])
     mean_y = (path.start[:, 1] + path.end[:, 1]) / 2
-    index = np.clip(np.rint((mean_y - low) / unit), 0, len(degrees) - 1).astype(int)
+    index = np.clip(np.floor((mean_y - low) / unit + 0.5), 0, len(degrees) - 1).astype(int)  # halves round up
     gap = np.ones(len(path), bool)
     gap[1:] = np.abs(path.start[1:] - path.end[:-1]).max(axis=1) > tol
     notes: list[list] = []
@@ -137,7 +137,7 @@ def _angle_notes(path, length: float, angle: float, degrees: list[int], beats: f
         base = strokes[ps][0] if ps >= 0 else start_index
         steps = 0
         if p >= 0 and angle:
-            steps = int(round(_signed_turn(path.heading[p], path.heading[i], path.up[p]) / angle))
+            steps = math.floor(_signed_turn(path.heading[p], path.heading[i], path.up[p]) / angle + 0.5)
         k = base + steps
         while k > n - 1 and k - 7 >= 0:
             k -= 7

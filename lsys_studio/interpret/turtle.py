@@ -136,8 +136,10 @@ class _Elements:
     ``params`` is None when the word gives no parameters (and no scale): values then come from the
     per-code default table, so no (n, 4) array is built for the common case."""
 
-    def __init__(self, module, code, action, params, tables: _Tables):
+    def __init__(self, module, code, action, params, tables: _Tables, defaulted=None):
         self.module, self.code, self.action, self.params, self.tables = module, code, action, params, tables
+        #: which elements take their first parameter's unscaled default (None: all of them)
+        self.defaulted = defaulted
         self.counts = np.bincount(action, minlength=len(ACTIONS) + 1)
 
     def __len__(self) -> int:
@@ -295,7 +297,7 @@ class Turtle:
             j = int(np.argmax(bad))
             raise TurtleError(f"module {int(rel[j])} '{word.alphabet.names[code[j]]}' gives the turtle a "
                               f"value that is not a finite number")
-        return _Elements(rel, code, act, params, tables)
+        return _Elements(rel, code, act, params, tables, (counts == 0) & (scale is None))
 
     def _orientation(self, el: _Elements, tree: BracketTree, resets) -> _Orientation:
         turns = el.where("turn")
@@ -303,8 +305,7 @@ class Turtle:
         axis = el.tables.axis[tc]
         angle = el.p(turns) * el.tables.sign[tc]
         if resets is None and bool((axis == 2).all()):  # all turns about U: angles simply add
-            right = bool(np.all(np.mod(angle, 90.0) == 0))
-            return _Orientation(tree.sums(turns, (angle,), (90.0,)), True, right)
+            return self._planar(el, tree, turns, tc, angle)
         half = np.radians(angle) / 2
         s, c = np.sin(half), np.cos(half)
         comps = [c] + [np.where(axis == a, s, 0.0) for a in range(3)]
@@ -320,6 +321,21 @@ class Turtle:
         # quaternions relative to the starting frame (kept exact: INITIAL_FRAME is applied to the result)
         unit = (1.0, 0.0, 0.0, 0.0)
         return _Orientation(tree.product(events, tuple(comps), quat_mul, unit, unit, flags), False)
+
+    def _planar(self, el: _Elements, tree: BracketTree, turns, tc, angle) -> _Orientation:
+        """Angles about U: default turns are counted in whole units of delta and of 180 degrees (exact
+        sums, one rounding at the end), given or scaled angles are summed as they are."""
+        sign = el.tables.sign[tc]
+        default = np.ones(len(turns), bool) if el.defaulted is None else el.defaulted[turns]
+        half = np.abs(sign) == 180.0
+        units = {"delta": np.where(default & ~half, sign, 0.0), "half": np.where(default & half, 1.0, 0.0),
+                 "given": np.where(default, 0.0, angle)}
+        names = [k for k, v in units.items() if v.any()] or ["given"]
+        delta = self.settings.angle
+        exact = all(np.all(np.mod(units[k], 90.0) == 0) for k in names if k == "given") and \
+            ("delta" not in names or delta % 90 == 0)
+        scan = tree.sums(turns, tuple(units[k] for k in names), (0.0,) * len(names))
+        return _Orientation(scan, True, exact, names, delta)
 
     def _positions(self, tree: BracketTree, moves, disp, resets, planar: bool) -> PathValues:
         k = 2 if planar and resets is None else 3  # planar turtles stay in z = 0
@@ -362,16 +378,30 @@ class _Padded:
 class _Orientation:
     """The frame on every path: an angle about U when all turns are about U, else a quaternion."""
 
-    def __init__(self, values: PathValues, planar: bool, right_angles: bool = False):
+    def __init__(self, values: PathValues, planar: bool, right_angles: bool = False, units=(), delta=0.0):
         self.values, self.planar, self.right_angles = values, planar, right_angles
+        self.units, self.delta = units, delta
+
+    def theta(self, elements) -> np.ndarray:
+        """Planar: the world angle of H (degrees, 90 = up) after each element."""
+        theta = np.full(len(elements), 90.0)
+        for name, got in zip(self.units, self.values.after(elements), strict=True):
+            if name == "delta":
+                theta += np.mod(got * self.delta, 360.0)
+            elif name == "half":
+                theta += np.mod(got, 2.0) * 180.0
+            else:
+                theta += got
+        return theta
 
     def _raw(self, elements):
-        got = self.values.after(elements)
         if self.planar:
+            theta = self.theta(elements)
             if self.right_angles:  # exact: quarter turns only
-                k = np.rint(got[0] / 90.0).astype(np.int64) % 4
+                k = np.rint(theta / 90.0).astype(np.int64) % 4
                 return _QUARTER_COS[k], _QUARTER_SIN[k]
-            return cos_sin_degrees(got[0])
+            return cos_sin_degrees(theta)
+        got = self.values.after(elements)
         norm = np.sqrt(got[0] ** 2 + got[1] ** 2 + got[2] ** 2 + got[3] ** 2)
         return tuple(c / norm for c in got)
 
@@ -398,7 +428,7 @@ class _Orientation:
         if not self.planar:
             q = self._raw(elements)
             return np.stack(quat_mul(tuple(np.full(len(q[0]), v) for v in _Q0), q), axis=1)
-        c, s = cos_sin_degrees(self.values.after(elements)[0] / 2)
+        c, s = cos_sin_degrees(self.theta(elements) / 2)
         z = np.zeros(len(c))
         return np.stack([c, z, z, s], axis=1)
 
