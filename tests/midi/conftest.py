@@ -23,7 +23,7 @@ def jack_peers():
 
 @pytest.fixture
 def attempt_cleanly(jack_server):
-    """``attempt_cleanly(fn, tries=3)``: run ``fn()`` until no JACK client missed a cycle; (result, missed).
+    """``attempt_cleanly(fn, tries=4)``: run ``fn()`` until no JACK client missed a cycle; (result, missed).
 
     A missed cycle (jackd logs "client ... was not finished") loses that cycle's MIDI whatever the
     code under test does: on a CPU-starved machine such a run says nothing about LSys Studio.
@@ -32,7 +32,7 @@ def attempt_cleanly(jack_server):
     def missed() -> int:
         return jack_server.log.read_text(errors="replace").count("was not finished")
 
-    def attempt(fn, tries: int = 3):
+    def attempt(fn, tries: int = 4):
         for i in range(tries):
             before = missed()
             result = fn()

@@ -164,21 +164,23 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, attempt_cleanly, rate
     frame_ns = 1e9 / float(rate.fps)
     plan = [{"tc": start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
     (relocations, samples, report), missed = attempt_cleanly(lambda: jack_peers.chase_daw(f"daw-{rate_label}", plan))
-    print(f"{missed} JACK cycles missed")
+    # A missed JACK cycle loses its MIDI: a lost quarter-frame costs one more set (2 frames) before a
+    # lock, and late cycles blur the stamps. Only then do the bounds widen, and the message says why.
+    slack, why = (1, f" ({missed} JACK cycles missed)") if missed else (0, "")
     starts, sent = report["starts_ns"], report["sent"]
     n1 = round(3.0 * 4 * float(rate.fps))
     first, second = Expected(sent, start, rate, 0, n1), Expected(sent, jump, rate, n1, len(sent) - n1)
 
     # lock: on the eighth quarter-frame, within 2 frames + 1 quarter-frame of the first set's start
-    assert relocations[0] - starts[0] <= 2.25 * frame_ns
+    assert relocations[0] - starts[0] <= (2.25 + 2 * slack) * frame_ns, why
     # tracking the first segment, after a second of settling, to within about a JACK period
     errs = [abs(s - first.seconds(t)) for t, st, s in samples if starts[0] + 1e9 < t < starts[1] - 1e7]
-    assert errs and max(errs) < 0.002, max(errs)
-    assert all(st is ChaseState.LOCKED for t, st, _ in samples if starts[0] + 1e8 < t < starts[1])
+    assert errs and max(errs) < 0.002 + 0.004 * slack, f"{max(errs)}{why}"
+    assert slack or all(st is ChaseState.LOCKED for t, st, _ in samples if starts[0] + 1e8 < t < starts[1])
     # the jump: relocated within 2 frames + 1 quarter-frame, then following the new timecode
-    assert len(relocations) == 2 and relocations[1] - starts[1] <= 2.25 * frame_ns
+    assert len(relocations) == 2 and relocations[1] - starts[1] <= (2.25 + 2 * slack) * frame_ns, why
     errs = [abs(s - second.seconds(t)) for t, st, s in samples if starts[1] + 3e8 < t < sent[-1][0]]
-    assert errs and max(errs) < 0.003, max(errs)
+    assert errs and max(errs) < 0.003 + 0.004 * slack, f"{max(errs)}{why}"
     # timecode stops: free-wheel about 8 frames, then stopped
     end = sent[-1][0]
     after = [(t - end, st) for t, st, _ in samples if t > end]
@@ -216,7 +218,7 @@ def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cl
     assert abs((times[-1] - times[0]) - 79 * 1e9 * 1001 / 120000) < 2e6
 
 
-def test_midi_clock_round_trip_through_jack(jack_server):
+def play_clock():
     follower = ClockFollower()
     with MidiOutput(virtual=True, client_name="lsys-clock") as out, \
             MidiInput("lsys-clock:", callback=follower.feed) as _port:
@@ -227,4 +229,9 @@ def test_midi_clock_round_trip_through_jack(jack_server):
         sched.schedule(0, ClockGenerator.stop())
         time.sleep(0.05)
         sched.close()
-    assert follower.position() == ("stopped", 6.0, pytest.approx(132, rel=0.003))
+    return follower.position()
+
+
+def test_midi_clock_round_trip_through_jack(attempt_cleanly):
+    position, missed = attempt_cleanly(play_clock)
+    assert position == ("stopped", 6.0, pytest.approx(132, rel=0.003)), f"{missed} JACK cycles missed"

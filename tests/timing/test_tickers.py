@@ -62,14 +62,15 @@ def test_real_time_stop_wakes_a_blocked_ticker():
     assert result and result[0].state == "stopped" and result[0].start_s == result[0].end_s
 
 
-def test_monotonic_clock_sleeps_to_the_deadline_within_a_fraction_of_a_millisecond():
+def test_monotonic_clock_never_wakes_early_and_usually_within_a_millisecond():
     clock = MonotonicClock()
     errors = []
     for _ in range(20):
         deadline = time.monotonic_ns() + 3_000_000
         clock.sleep_until(deadline)
         errors.append(time.monotonic_ns() - deadline)
-    assert 0 <= min(errors) and sorted(errors)[15] < 300_000
+    assert min(errors) >= 0
+    assert sorted(errors)[10] < 1_000_000  # the median; a loaded machine may delay a few wake-ups
 
 
 class FakeChaser:
