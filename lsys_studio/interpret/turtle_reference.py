@@ -14,16 +14,9 @@ from dataclasses import replace
 import numpy as np
 
 from ..geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
-from .turtle import (
-    TurtleError,
-    TurtleSettings,
-    frames_to_quat,
-    hsv_to_rgb,
-    quat_to_frames,
-    resolve_command,
-    shear_matrix,
-)
+from .turtle import TurtleError, TurtleSettings, resolve_command
 from .turtle_commands import PRIMITIVES, default_value
+from .turtle_math import frames_to_quat, hsv_to_rgb, quat_to_frames, shear_matrix
 
 __all__ = ["ReferenceTurtle"]
 
