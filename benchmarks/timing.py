@@ -65,18 +65,20 @@ def jack_server(rate: int, period: int):
         log.close()
 
 
-def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[float], list[float], bool]:
-    """Arrival error (ms) of each note-on/off, its scheduled time (s from the start), real-time thread?"""
+def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[float], list[float], bool, int]:
+    """Arrival error (ms) and scheduled time (s from the start) of each note-on/off that arrived, whether
+    the scheduler thread ran real-time, and how many messages never arrived (lost in missed JACK cycles).
+    """
     with peers.peer("receive", "bench-recv") as proc:
         out = MidiOutput("bench-recv:in")
         sched = Scheduler(out).start()
         t0 = time.monotonic_ns() + 500_000_000
         count = int(duration_s / interval_s)
         plan = []
-        for k in range(count):
+        for k in range(count):  # (type, note, velocity) is unique for 7620 notes, so arrivals pair exactly
             t = t0 + round(k * interval_s * 1e9)
-            plan.append((t, mido.Message("note_on", note=36 + k % 60, velocity=1 + k % 127)))
-            plan.append((t + round(interval_s * 0.5e9), mido.Message("note_off", note=36 + k % 60)))
+            plan.append((t, mido.Message("note_on", note=k % 60, velocity=1 + k % 127)))
+            plan.append((t + round(interval_s * 0.5e9), mido.Message("note_off", note=k % 60, velocity=k % 127)))
         for i in range(0, len(plan), 200):  # buffer by buffer, as the Conductor will
             while plan[i][0] - time.monotonic_ns() > 1_000_000_000:
                 time.sleep(0.1)
@@ -86,13 +88,11 @@ def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[flo
         sched.close()
         out.close()
         received = peers.finish(proc)
-    got = [(t, h) for t, h in received if h[:1] in ("8", "9")]
-    plan.sort(key=lambda p: p[0])
-    if [h for _, h in got] != [m.hex().replace(" ", "").lower() for _, m in plan]:
-        print(f"warning: received {len(got)} notes, expected {len(plan)} (content or order differs)")
-    errors = [(t - d) / 1e6 for (t, _), (d, _) in zip(got, plan, strict=False)]
-    times = [(d - t0) / 1e9 for d, _ in plan[:len(errors)]]
-    return errors, times, realtime
+    deadline = {bytes(m.bytes()).hex(): d for d, m in plan}
+    pairs = sorted((deadline[h], t) for t, h in received if h in deadline)
+    errors = [(t - d) / 1e6 for d, t in pairs]
+    times = [(d - t0) / 1e9 for d, _ in pairs]
+    return errors, times, realtime, len(plan) - len(pairs)
 
 
 def drift_ms_per_minute(errors: list[float], times: list[float]) -> float:
@@ -123,7 +123,7 @@ def main() -> None:
     args = parser.parse_args()
     period_ms = args.period / args.rate * 1000
     with jack_server(args.rate, args.period) as log:
-        errors, times, realtime = measure_notes(args.duration)
+        errors, times, realtime, lost = measure_notes(args.duration)
         jumps = [f"01:{2 * k + 2:02d}:00" for k in range(args.relocations)]
         lock25 = measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
         lock2997 = measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
@@ -132,7 +132,7 @@ def main() -> None:
     drift = drift_ms_per_minute(errors, times)
     rows = [
         ("JACK period (reference)", f"{period_ms:.3f} ms", f"{args.period} frames @ {args.rate} Hz", ""),
-        ("notes measured", f"{len(errors)}", f"over {args.duration:g} s", ""),
+        ("notes measured", f"{len(errors)}", f"over {args.duration:g} s; {lost} lost in missed JACK cycles", ""),
         ("arrival error p50", f"{p50:.3f} ms", f"{p50 / period_ms:.2f} periods", ""),
         ("arrival error p99", f"{p99:.3f} ms", f"{p99 / period_ms:.2f} periods",
          "ok" if p99 <= period_ms + 1 else "MISSED (<= period + 1 ms)"),
