@@ -16,11 +16,15 @@ import subprocess
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
+from ..music.events import Performance
+from .packing import ROLL_DTYPE, PackedPerformance, pack_performance, roll_of
 
 __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_child", "render_all", "parse_task"]
 
@@ -64,7 +68,10 @@ class RenderTask:
 
 @dataclass(frozen=True)
 class Phenotype:
-    """What a child grew into, or why it was dropped (``ok`` False and ``reason`` set)."""
+    """What a child grew into, or why it was dropped (``ok`` False and ``reason`` set).
+
+    ``music`` is the child's Performance (packed into columns when it came from a worker process: read
+    :attr:`performance` to get the events, :meth:`piano_roll` for a thumbnail's notes)."""
 
     ok: bool
     reason: str = ""
@@ -72,11 +79,35 @@ class Phenotype:
     steps: int = 0  # derivation steps developed
     word_length: int = 0  # modules in the last word
     word: str = ""  # the last word (cut at _WORD_TEXT_LIMIT characters)
-    performance: object | None = None  # lsys_studio.music.events.Performance
+    music: Performance | PackedPerformance | None = None
     form: object | None = None  # lsys_studio.geometry.Geometry of the last word
     notes: int = 0
     warnings: int = 0
     extra: dict = field(default_factory=dict)
+    _unpacked: list = field(default_factory=list, compare=False, repr=False)
+
+    @property
+    def performance(self) -> Performance | None:
+        """The child's music as a Performance (unpacked once, on first use)."""
+        if not isinstance(self.music, PackedPerformance):
+            return self.music
+        if not self._unpacked:
+            self._unpacked.append(self.music.unpack())
+        return self._unpacked[0]
+
+    def piano_roll(self) -> np.ndarray:
+        """The notes as rows of (start, duration, pitch, velocity, channel): :data:`~.packing.ROLL_DTYPE`."""
+        if self.music is None:
+            return np.zeros(0, ROLL_DTYPE)
+        if isinstance(self.music, PackedPerformance):
+            return self.music.roll()
+        return roll_of(self.music)
+
+    def packed(self) -> Phenotype:
+        """The same phenotype with its music packed for sending to another process."""
+        if isinstance(self.music, Performance):
+            return replace(self, music=pack_performance(self.music), _unpacked=[])
+        return self
 
     @property
     def kind_of_drop(self) -> str:
@@ -151,7 +182,7 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
     return Phenotype(True, "", time.perf_counter() - start, steps=steps,
                      word_length=len(word) if word is not None else 0,
                      word=text if len(text) <= _WORD_TEXT_LIMIT else text[:_WORD_TEXT_LIMIT] + " ...",
-                     performance=performance, form=form,
+                     music=performance, form=form,
                      notes=len(performance.notes()) if performance is not None else 0, warnings=warnings,
                      extra={k: v for k, v in (("form_error", form_error), ("note", note)) if v})
 
