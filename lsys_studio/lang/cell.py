@@ -111,8 +111,15 @@ def _lark_diagnostic(src: Source, exc: LarkError) -> Diagnostic:
                 return src.diag("missing ';' at the end of the statement", line, col)
             return src.diag(f"unexpected end of file; expected {_describe(expected)}", line, col)
         text = str(tok.value)
-        if "SEMI" in expected and prev is not None and tok.line > prev.end_line and tok.type != "RBRACE":
+        base = tok.type.rsplit("__", 1)[-1]
+        if "SEMI" in expected and prev is not None and (tok.type == "RBRACE" or tok.line > prev.end_line):
             return src.diag("missing ';' at the end of the statement", prev.end_line, prev.end_column)
+        if tok.type in ("SEMI", "COMMA") and expected == {"EQUAL"} and prev is not None:
+            return src.diag("missing '->' before the successor cells (a state calculation is 'x = value')",
+                            prev.line, prev.column, len(str(prev.value)))
+        if base in _OPERATORS and "COLON" in expected and prev is not None and prev.type == "NAME":
+            return src.diag("a rule is 'context : predicate : actions;': is the ':' before the predicate "
+                            "missing?", prev.line, prev.column, len(str(prev.value)))
         if tok.type == "ARROW" and "COLON" in expected:
             return src.diag("missing ':' before '->' (a rule is 'context : predicate : actions;')", tok.line,
                             tok.column, 2)

@@ -376,8 +376,14 @@ class _Checker:
             self.check_context(rule.context, system_path, pool, bound, own)
         rtypes = {**types, **bound}
         names = self.names_of(rtypes) + list(BUILTINS)
+        if _mentions_rate(rule.predicate):
+            raise self.error("'rate y' (the rate of change of y) can only be used on the right of a rate "
+                             "equation", _rate_node(rule.predicate), 4)
         self.value(rule.predicate, "real", rtypes, names, " in this rule")
         for c in rule.calcs:
+            if not c.order and _mentions_rate(c.expr):
+                raise self.error("'rate y' (the rate of change of y) can only be used on the right of a rate "
+                                 "equation", _rate_node(c.expr), 4)
             if c.target not in own:
                 if c.target in bound:
                     msg = f"'{c.target}' belongs to a neighbouring cell and is read-only here"
@@ -394,11 +400,6 @@ class _Checker:
                                  5 * c.order + len(c.target))
             extra = [f"rate {v}" for v, t in own.items() if t == "real" and v in orders] if c.order else []
             self.value(c.expr, typ, rtypes, names + extra, " in this rule")
-            if not c.order and _mentions_rate(c.expr):
-                raise self.error("'rate y' (the rate of change of y) can only be used on the right of a rate "
-                                 "equation", c.expr)
-        if _mentions_rate(rule.predicate):
-            raise self.error("'rate y' can only be used on the right of a rate equation", rule.predicate)
         if rule.successor is not None:
             self.check_cells(rule.successor, system_path, rtypes, names, m, "action")
             if pool is not None and pool.kind == "grid":
@@ -521,6 +522,21 @@ class _Checker:
                     n += 1
             if limit is not None and n > limit:
                 raise self.error(f"'{g.name}' takes at most {limit} argument(s), got {n}", g, len(g.name))
+
+
+def _rate_node(expr: Expr) -> Expr:
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, Var) and e.name.startswith("rate "):
+            return e
+        if isinstance(e, Unary):
+            stack.append(e.operand)
+        elif isinstance(e, Binary):
+            stack.extend((e.left, e.right))
+        elif isinstance(e, Call):
+            stack.extend(e.args)
+    return expr
 
 
 def _mentions_rate(expr: Expr) -> bool:

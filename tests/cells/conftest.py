@@ -1,0 +1,62 @@
+"""Shared helpers for the cell-engine tests (test modules cannot import each other)."""
+
+from pathlib import Path
+
+import pytest
+
+import lsys_studio
+from lsys_studio.develop.cells import CellWorld, Interpreter
+from lsys_studio.interpret.composition import perform
+from lsys_studio.lang.cell import parse_cell
+
+GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+
+
+class Recorder(Interpreter):
+    """Remembers every birth and death: (name, time, uid, params)."""
+
+    def start(self, world):
+        self.births, self.deaths = [], []
+
+    def born(self, cell, t):
+        self.births.append((cell.name, t, cell.uid, cell.params()))
+
+    def died(self, cell, t):
+        self.deaths.append((cell.name, t, cell.uid))
+
+    def named(self, suffix):
+        return [b for b in self.births if b[0].split("::")[-1] == suffix]
+
+
+class Helpers:
+    grammars = GRAMMARS
+
+    @staticmethod
+    def example(name, **kw):
+        return lsys_studio.load(GRAMMARS / name, **kw)
+
+    @staticmethod
+    def parse(text, **kw):
+        return parse_cell(text, "test.cell", **kw)
+
+    @staticmethod
+    def world(model_or_text, record=False, **options):
+        model = parse_cell(model_or_text, "test.cell") if isinstance(model_or_text, str) else model_or_text
+        rec = Recorder()
+        world = CellWorld(model, interpreters=[rec] if record else [], **options)
+        return (world, rec) if record else world
+
+    @staticmethod
+    def music(model_or_text, beats=None, **options):
+        """The Performance a program plays (through the Development protocol)."""
+        model = parse_cell(model_or_text, "test.cell") if isinstance(model_or_text, str) else model_or_text
+        return perform(CellWorld.from_model(model, **options), beats=beats)
+
+    @staticmethod
+    def of_type(perf, name):
+        return [e for e in perf.events if type(e).__name__ == name]
+
+
+@pytest.fixture
+def cells():
+    return Helpers
