@@ -55,7 +55,7 @@ OPERATORS: tuple[Operator, ...] = (
     Operator("K.1", "cell", 0.10, "rule predicate node", "mutate a cell rule's predicate"),
     Operator("K.2", "cell", 0.10, "state constant", "add a random amount to a state constant"),
     Operator("K.3", "cell", 0.06, "successor list", "mutate a rule's successor list (remove, copy, change, add)"),
-    Operator("K.4", "cell", 0.10, "geom parameter", "mutate a geom (music or form) parameter expression"),
+    Operator("K.4", "cell", 0.10, "geom parameter node", "mutate a geom (music or form) parameter expression"),
 )
 _BY_KEY = {op.key: op for op in OPERATORS}
 GROUPS: tuple[str, ...] = tuple(dict.fromkeys(op.group for op in OPERATORS))
