@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "lsys_studio.cli.gui",
     "lsys_studio.cli.evolve",
     "lsys_studio.cli.turtle",
+    "lsys_studio.cli.markov",
 ]
 
 

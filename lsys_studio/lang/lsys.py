@@ -105,6 +105,9 @@ def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program")
             return src.diag("unexpected '->': is a ';' missing before this production?", tok.line, tok.column, 2)
         if tok.type == "SEMI" and "ARROW" in expected:
             return src.diag("missing '->' between predecessor and successor", tok.line, tok.column)
+        if tok.type == "NUMBER" and src.expanded.splitlines()[tok.line - 1][:tok.column - 1].rstrip().endswith(","):
+            return src.diag("a timed module '(A, age)' holds one module before its age (chord notes are "
+                            "separated by spaces, without commas)", tok.line, tok.column, len(str(tok)))
         if tok.type == "RPAR" and "RPAR" not in expected:
             return src.diag("unmatched ')'", tok.line, tok.column)
         if "RPAR" in expected and tok.type in ("SEMI", "ARROW"):

@@ -50,9 +50,13 @@ _RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, 
 
 
 def sound_token(name: str, equivalents: dict[str, str] | None = None):
-    """The event token of a module name: ``("note", pc, register)``, REST, UNKNOWN, or None (silent)."""
-    if equivalents:
-        name = equivalents.get(name, name)
+    """The event token of a module name: ``("note", pc, register)``, REST, UNKNOWN, or None (silent).
+
+    A symbol made equivalent to a note sounds that note and keeps its own name as a fourth element:
+    a pattern naming the symbol matches only that symbol, a pattern naming the note matches it too."""
+    alias = None
+    if equivalents and name in equivalents:
+        alias, name = name, equivalents[name]
     if name == ",":
         return REST
     if name == ".":
@@ -62,7 +66,8 @@ def sound_token(name: str, equivalents: dict[str, str] | None = None):
             n = parse_note_name(name)
         except ValueError:
             return None
-        return ("note", (_PC[n.letter] + n.alter) % 12, n.register)
+        tok = ("note", (_PC[n.letter] + n.alter) % 12, n.register)
+        return tok if alias is None else (*tok, alias)
     return None
 
 
@@ -78,6 +83,8 @@ def _token_matches(pat, tok, shift: int) -> bool:
         return pat == tok
     if pat[1] is None or tok[1] is None:  # '.' matches nothing but another '.' of the pattern
         return pat[1] is None and tok[1] is None
+    if len(pat) > 3:  # the pattern names a symbol equivalent to a note: that symbol only
+        return shift == 0 and len(tok) > 3 and tok[3] == pat[3]
     if (pat[1] + shift) % 12 != tok[1]:
         return False
     return shift != 0 or pat[2] is None or pat[2] == tok[2]
@@ -291,6 +298,8 @@ class ContextLSystem:
                     continue
                 tok = g.strict_token
                 if tok is not None and name not in ("(", ")"):
+                    if owner[i] >= len(events) or starts[owner[i]] != i:  # a note of a chord is not "the note"
+                        continue
                     mine = sound_token(name, self.equivalents)
                     if mine is None or match_events(((tok,),), ((mine,),), self.intervals) is None:
                         continue
