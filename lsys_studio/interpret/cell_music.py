@@ -14,6 +14,7 @@ geom only changes the player's state (a chord, a key change) a "marker".
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import Diagnostic
@@ -186,6 +187,13 @@ class CellMusic:
         for k in list(self._sounding):
             held = self._sounding.pop(k)
             self._out.extend(self.player.note_off(held, t, self._notes.pop(k, None)))
+
+    def split(self, t: float) -> None:
+        """A note that sounds on past ``t`` is handed out up to ``t`` and goes on as a new note from ``t``."""
+        for k, held in list(self._sounding.items()):
+            if held.start_beats < t:
+                self._out.extend(self.player.note_off(held, t, self._notes.get(k)))
+                self._sounding[k] = replace(held, start_beats=t)
 
     def players(self) -> tuple[PlayerInfo, ...]:
         return (self.player.info,)

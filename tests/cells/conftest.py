@@ -50,7 +50,7 @@ class Helpers:
     def music(model_or_text, beats=None, **options):
         """The Performance a program plays (through the Development protocol)."""
         model = parse_cell(model_or_text, "test.cell") if isinstance(model_or_text, str) else model_or_text
-        return perform(CellWorld.from_model(model, **options), beats=beats)
+        return perform(CellWorld.from_model(model, beats=beats, **options), beats=beats)
 
     @staticmethod
     def of_type(perf, name):

@@ -184,7 +184,7 @@ class _Gen:
     def fn(self, body_lines: list[str], tag: str) -> object:
         self.count += 1
         name = f"_{tag}{self.count}"
-        src = f"def {name}(s, age, t, dt, E, C, D, K):\n" + "".join(f"    {ln}\n" for ln in body_lines)
+        src = f"def {name}(s, age, t, dt, E, C, D, _mkey):\n" + "".join(f"    {ln}\n" for ln in body_lines)
         exec(compile(src, f"<cell {tag}>", "exec"), self.ns)  # generated from the validated AST only
         return self.ns[name]
 

@@ -60,6 +60,10 @@ class Interpreter:
         """Whether something started before ``t`` is still open (a note waiting for its cell's death)."""
         return False
 
+    def split(self, t: float) -> None:
+        """End what is open at ``t`` and go on with it from ``t`` (a note longer than development looks
+        ahead becomes two, the second starting where the first ends)."""
+
     def snapshot(self): return None
 
     def restore(self, snap) -> None: ...
@@ -71,13 +75,14 @@ class CellWorld:
     ``seed`` (default: the program's), ``timestep`` beats per tick (default: the program's ``set
     timestep``, else 1/16), ``pool_limit`` (the root's pool-size limit, inherited by systems that set
     none), ``max_cells`` (the whole world's), ``vectorise`` (run homogeneous grid pools with numpy),
-    ``interpreters`` (see :class:`Interpreter`), ``beats`` (where the piece ends).
+    ``interpreters`` (see :class:`Interpreter`), ``beats`` (where the piece ends), ``history`` (each
+    cell keeps the list of its statuses).
     """
 
     def __init__(self, program: CellProgram, *, seed: int | None = None, timestep: float | None = None,
                  pool_limit: int = DEFAULT_POOL_LIMIT, max_cells: int = DEFAULT_MAX_CELLS, rtol: float = 1e-9,
                  atol: float = 1e-12, vectorise: bool = True, interpreters=(), beats: float | None = None,
-                 resolution: float | None = None):
+                 resolution: float | None = None, history: bool = False):
         self.program = program
         self.timestep = float(timestep if timestep is not None else program.setting("timestep"))
         if not (math.isfinite(self.timestep) and self.timestep > 0):
@@ -87,6 +92,7 @@ class CellWorld:
         self.pool_limit, self.max_cells = int(pool_limit), int(max_cells)
         self.rtol, self.atol = rtol, atol
         self.vectorise = vectorise
+        self.history = history  # cells remember their statuses (for the tree editor and tests)
         limit = beats if beats is not None else (program.setting("beats") or None)
         if limit is not None and not (math.isfinite(limit) and limit > 0):
             raise UsageError(f"the length must be a positive number of beats, not {limit}")
@@ -136,6 +142,8 @@ class CellWorld:
         self._h: float | None = None
         self._inert = False
         self._finished = False
+        self._burst = 0
+        self._last: list[Cell] = []
         self._vectors: list[VectorGrid] = []
         self._census: dict[int, int] = {}  # id(master) -> living cells (for quick questions)
         self.updates = 0  # cell updates performed (for benchmarks)
@@ -170,6 +178,8 @@ class CellWorld:
     # ------------------------------------------------------------------ birth and death
     def _new_cell(self, master, args, parent: Cell | None, t: float, born: list[Cell]) -> Cell:
         c = Cell(master, self._next_uid(), parent)
+        if self.history:
+            c.history = [Status.DORMANT]
         c.set_status(Status.BIRTH)
         c.birth = t
         if master.is_command:
@@ -765,6 +775,9 @@ class CellWorld:
                 self._put(seg(t1))
                 self._h = seg.last_h
                 self._segment = None
+            self._burst = self._burst + 1 if t1 - t0 < _INSTANT else 0
+            if self._burst > _MAX_BURST:
+                self._zero_time(t1)
             self.now = t1
             due: dict[int, Cell] = {}
             if t1 == next_tick:
@@ -779,8 +792,19 @@ class CellWorld:
             for c in event_cells:
                 due[c.uid] = c
             if due:
-                self._update([due[k] for k in sorted(due)], t1)
+                self._last = [due[k] for k in sorted(due)]
+                self._update(self._last, t1)
                 self._frame(t1)
+
+    def _zero_time(self, t: float) -> None:
+        """Updates that follow each other without time passing: a rule switching back and forth."""
+        c = self._last[0] if self._last else None
+        line, col, what = 1, 1, "the rules"
+        if c is not None:
+            line, col, what = c.master.defn.line, c.master.defn.column, f"the rules of '{c.master.display}'"
+        raise EvaluationError(Diagnostic(
+            f"{what} change back and forth without time passing (more than {_MAX_BURST} updates within "
+            f"{_INSTANT:g} beats at {t:.6g} beats)", self.program.name, max(1, line), max(1, col)))
 
     def _frame(self, t: float) -> None:
         for it in self.interpreters:
@@ -860,27 +884,35 @@ class CellWorld:
 
     # ------------------------------------------------------------------ the Development protocol
     def advance(self, t_beats: float) -> list:
-        """Develop up to ``t_beats``; the interpreters' events starting in [previous, t_beats)."""
-        end = self.end_beats if self.limit_beats is not None else None
-        target = t_beats if end is None else min(t_beats, end)
+        """Develop up to ``t_beats``; the interpreters' events starting in [previous, t_beats). A note
+        that started before ``t_beats`` is handed out whole, so development may run ahead of it to its
+        cell's death (at most to the end of the piece, or ``_LOOKAHEAD`` beats)."""
+        end = self.limit_beats
+        cap = end if end is not None else math.inf
+        target = min(t_beats, cap)
         self.develop(target)
-        if end is not None and t_beats >= end and not self._finished:
-            self.develop(end)
+        if t_beats >= cap and not self._finished:
             for it in self.interpreters:
-                it.finish(end)
+                it.finish(cap)
             self._finished = True
-        ahead = target
-        while not self._finished and any(it.has_open(t_beats) for it in self.interpreters):
-            if ahead - target >= _LOOKAHEAD or self._inert:
+        ahead = max(target, self.now)
+        while not self._finished and any(it.has_open(target) for it in self.interpreters):
+            if ahead >= cap:
                 for it in self.interpreters:
-                    it.finish(max(ahead, self.now))
+                    it.finish(cap)
+                self._finished = True
                 break
-            ahead += 4.0
+            if ahead - target >= _LOOKAHEAD or self._inert:
+                cut = min(max(ahead, target + _LOOKAHEAD), cap)
+                for it in self.interpreters:
+                    it.split(cut)
+                break
+            ahead = min(ahead + 4.0, cap)
             self.develop(ahead)
         self._asked = max(self._asked, t_beats)
         out = []
         for it in self.interpreters:
-            out.extend(it.take(t_beats))
+            out.extend(it.take(target))
         out.sort(key=lambda e: e.start_beats)
         return out
 
@@ -941,6 +973,8 @@ class CellWorld:
         self._segment = None
 
 
+_INSTANT = 1e-9  # updates closer than this count as happening at the same instant
+_MAX_BURST = 1_000  # ... and this many of them in a row stop development with an error
 _LOOKAHEAD = 256.0  # a note still sounding this far past the time asked for is cut there
 _PROBE = 1024.0  # how far end_beats looks for the moment a piece stops changing
 
