@@ -248,6 +248,8 @@ class RenderPool:
         from_child, to_parent = os.pipe()
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (_ROOT, env.get("PYTHONPATH")) if p)
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.setdefault(var, "1")  # one process per core already: numpy's own threads would oversubscribe
         proc = subprocess.Popen([sys.executable, "-m", "lsys_studio.evolve.worker", str(from_parent), str(to_parent)],
                                 pass_fds=(from_parent, to_parent), stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, env=env)
