@@ -60,8 +60,9 @@ class RenderSummary:
             parts.append(f"{p.name} ({counts.get(p.name, 0)} notes, channel {p.channel}, {timbre})")
         lines.append(f"{len(players)} player{'s' * (len(players) != 1)}: {', '.join(parts)}")
         seconds = perf.end_seconds
-        lines.append(f"{self.notes} notes from {self.played}; {_number(self.bars())} bars, {_clock(seconds)} "
-                     f"({_number(perf.end_beats)} beats)")
+        bars = _number(self.bars())
+        lines.append(f"{self.notes} notes" + (f" from {self.played}" if self.played else "")
+                     + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({_number(perf.end_beats)} beats)")
         return "\n".join(lines)
 
 
@@ -103,7 +104,9 @@ class _Progress:
 
 
 def _played(dev) -> str:
-    last = getattr(dev, "steps_played", 0) - 1
+    if not hasattr(dev, "steps_played"):  # developments in continuous time have no derivation steps
+        return ""
+    last = dev.steps_played - 1
     if getattr(dev, "interpret", "all") == "final":
         return f"the word of derivation step {getattr(dev, 'steps', last)}"
     return f"derivation step{'s 0..' if last > 0 else ' '}{max(last, 0)} in turn"

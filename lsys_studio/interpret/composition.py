@@ -38,7 +38,7 @@ __all__ = ["LSystemComposition", "register_development", "development_for", "per
 
 DEFAULT_SEED = 1
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
-MARKER_STEPS = 64
+MARKER_STEPS = 16
 _EPS = 1e-9
 
 #: (model type, predicate or None, factory(model, **options) -> Development), newest first.
@@ -52,8 +52,29 @@ def register_development(model_type: type, factory: Callable, when: Callable | N
     DEVELOPMENTS.insert(0, (model_type, when, factory))
 
 
+#: Modules that register developments when imported (timed L-systems, cell programs): loaded on first use.
+PLUGINS = ("lsys_studio.develop.timed_music", "lsys_studio.interpret.cell_music")
+_plugins_loaded = False
+
+
+def _load_plugins() -> None:
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    import importlib
+
+    for name in PLUGINS:
+        try:
+            importlib.import_module(name)
+        except ModuleNotFoundError as exc:  # a plug-in not in this build; its own import errors still show
+            if exc.name != name:
+                raise
+
+
 def development_for(model, **options):
     """The Development that plays ``model`` (an LSystem, or any registered model type)."""
+    _load_plugins()
     for model_type, when, factory in DEVELOPMENTS:
         if isinstance(model, model_type) and (when is None or when(model)):
             return factory(model, **options)
