@@ -1,7 +1,9 @@
 """Interactive aesthetic evolution of genotypes (thesis chapter 10, 11.8): mutation operators for ``.lsys``
 and ``.cell`` programs with grouped probabilities, crossover, populations with lineage, and rendering the
-children of a generation in parallel worker processes with time and size limits."""
+children of a generation in parallel worker processes with time and size limits, and hearing a population
+by pointing at it (11.8)."""
 
+from .audition import AuditionMix, proximity_weights
 from .mutate_cell import crossover_cells, mutate_cell
 from .mutate_lsys import Mutant, MutationError, RoundTripError, crossover_lsystems, mutate_lsystem
 from .population import PARENT, Child, Generation, Genotype, Population, crossover, mutate
@@ -14,4 +16,5 @@ __all__ = [
     "mutate_lsystem", "crossover_lsystems", "mutate_cell", "crossover_cells",
     "Population", "Generation", "Genotype", "Child", "PARENT",
     "RenderOptions", "RenderTask", "RenderPool", "Phenotype", "develop_child", "render_all",
+    "AuditionMix", "proximity_weights",
 ]
