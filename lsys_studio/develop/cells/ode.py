@@ -49,7 +49,8 @@ class OdeError(ArithmeticError):
 
 @dataclass
 class Segment:
-    """The solution on [t0, t1]: steps (t_start, h, y_start, Q) with y(t) = y_start + h Q [x, x^2, x^3, x^4]."""
+    """The solution on [t0, t1]: steps (t_start, h, y_start, K) with y(t) = y_start + h (K^T P) [x, x^2,
+    x^3, x^4] (the product is formed the first time a step is read inside)."""
 
     t0: float
     t1: float
@@ -70,7 +71,12 @@ class Segment:
                 lo = mid
             else:
                 hi = mid - 1
-        ts, h, y, q = self.steps[lo]
+        entry = self.steps[lo]
+        ts, h, y, k = entry[:4]
+        q = entry[4] if len(entry) > 4 else None
+        if q is None:  # form the dense-output matrix the first time this step is read
+            q = k.T @ _P
+            self.steps[lo] = (ts, h, y, k, q)
         x = (t - ts) / h
         return y + h * (q @ np.array([x, x * x, x ** 3, x ** 4]))
 
@@ -132,7 +138,7 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 err = _norm(step * (_E @ k) / scale)
             if err < 1:
                 factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err ** -0.2)
-                seg.steps.append((t, step, y, k.T @ _P))
+                seg.steps.append((t, step, y, k.copy()))
                 t, y, fy = t_new, y_new, f_new
                 if step >= h_abs * 0.999:  # a step cut short to land on t1 says nothing about h
                     h_abs *= factor

@@ -91,6 +91,7 @@ class VectorGrid:
         self._where = {s: k for k, s in enumerate(self.rated)}
         self.size = len(self.rated) * h * w
         self.stale = False  # the cells' own state lists lag behind the arrays
+        self.calls = 0  # right-hand-side evaluations (for benchmarks)
         self._f = self._generate(outer_names)
 
     def _generate(self, outer_names: dict[str, str]):
@@ -153,6 +154,7 @@ class VectorGrid:
         self.stale = True
 
     def rhs(self, t: float, y: np.ndarray, dt: float) -> np.ndarray:
+        self.calls += 1
         h, w = self.pool.height, self.pool.width
         Y = y.reshape(len(self.rated), h, w)
         with np.errstate(all="ignore"):
