@@ -26,6 +26,7 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 
+from lsys_studio.develop.word import Word
 from lsys_studio.errors import Diagnostic
 from lsys_studio.interpret.commands import BY_NAME, DURATION_COMMANDS, NOTE_ROW, Command
 from lsys_studio.music.events import (
@@ -116,7 +117,7 @@ class Player:
         self.warnings: list[Diagnostic] = []
         self.suppressed_warnings = 0
         self._seen_warnings: set[str] = set()
-        self._note_cache: dict[str, NoteName | None] = {}
+        self._note_cache: dict[str, tuple | None] = {}  # name -> _note_info(name)
         self._handlers: dict[str, tuple[Callable, Command, tuple]] = {
             name: (getattr(self, f"_c_{_METHOD[name]}"), cmd,
                    tuple(p.default for p in cmd.params if not p.optional) if not cmd.variadic else ())
@@ -166,10 +167,21 @@ class Player:
         self._where = None
         self._out = []
         dispatch = self._dispatch
-        for index, module in enumerate(word):
-            name, params = module[0], module[1]
-            self._context = (step, index, module)
-            dispatch(name, params)
+        if isinstance(word, Word):
+            names, params = word.names(), word.params
+        else:
+            modules = list(word)
+            names, params = [m[0] for m in modules], [m[1] for m in modules]
+        self._context = [step, 0, names, params]  # where we are, for warnings (read only when warning)
+        ctx = self._context
+        if params is None:
+            for index, name in enumerate(names):
+                ctx[1] = index
+                dispatch(name, None)
+        else:
+            for index, name in enumerate(names):
+                ctx[1] = index
+                dispatch(name, params[index])
         self._context = None
         self._flush()
         out, self._out = self._out, []
@@ -234,11 +246,7 @@ class Player:
             return
         note = self._note_cache.get(name, 0)
         if note == 0:
-            try:
-                note = parse_note_name(name)
-            except ValueError:
-                note = None
-            self._note_cache[name] = note
+            note = self._note_cache[name] = _note_info(name)
         if note is not None:
             self._note(note, self._args(NOTE_ROW, params)[0] if params else None)
             return
@@ -282,9 +290,11 @@ class Player:
     # ------------------------------------------------------------------ warnings
     def _warn(self, message: str) -> None:
         ctx = self._context
+        module = None
         if ctx is not None:
-            step, index, module = ctx
-            text = module if isinstance(module, str) else _module_text(module)
+            step, index, names, params = ctx
+            module = (names[index], params[index] if params is not None else None)
+            text = _module_text(module)
             where = f"module {index + 1}" + (f" of step {step}" if step is not None else "") + f" ({text})"
             message = f"{message} [{self.name}: {where}]"
         if message in self._seen_warnings:
@@ -296,7 +306,7 @@ class Player:
         if self._where is not None:
             d = replace(self._where, message=message, severity="warning")
         else:
-            pos = self.locate(ctx[2][0]) if (ctx is not None and self.locate is not None) else None
+            pos = self.locate(module[0]) if (module is not None and self.locate is not None) else None
             if pos is not None:
                 line, col, src, length = pos
                 d = Diagnostic(message, self.file, line, col, src, length, "warning")
@@ -305,10 +315,11 @@ class Player:
         self.warnings.append(d)
 
     # ------------------------------------------------------------------ values
-    def _clamp_pitch(self, p: int, what: str) -> int:
+    def _clamp_pitch(self, p: int, what) -> int:
         if 0 <= p <= 127:
             return p
         c = min(127, max(0, p))
+        what = f"note {what}" if isinstance(what, NoteName) else what
         self._warn(f"{what}: pitch {p} is outside MIDI 0..127; clamped to {c}")
         return c
 
@@ -328,7 +339,7 @@ class Player:
         return _norm_to_midi(x, 1)
 
     def _set_pitch(self, p: int, what: str) -> None:
-        self.state.pitch = self._clamp_pitch(p, what)
+        self.state.pitch = p if 0 <= p <= 127 else self._clamp_pitch(p, what)
 
     # ------------------------------------------------------------------ time: notes, rests, chords
     def _length(self, index) -> float:
@@ -342,6 +353,17 @@ class Player:
     def _timed(self, pitch: int | None, index, velocity: int | None = None, release: int | None = None) -> None:
         """A note (``pitch``) or a rest (None): alone it is an item; in a chord it joins the chord."""
         st = self.state
+        if self._chord is None and not (self._ties or self._dots or self._trips):  # the common case
+            d = st.duration_beats if index is None else DURATION_TABLE[index]
+            start = self.now_beats
+            if pitch is not None:
+                q = pitch + self.transpose
+                self._out.append(Note(start, d, q if 0 <= q <= 127 else self._out_pitch(pitch),
+                                      st.velocity if velocity is None else velocity,
+                                      st.release_velocity if release is None else release, st.channel, self.name,
+                                      self.source))
+            self.now_beats = round((start + d) * TIME_GRID) / TIME_GRID
+            return
         d = self._length(index)
         sound = None
         if pitch is not None:
@@ -387,14 +409,17 @@ class Player:
             self._emit_tied()
             self._ties = 0
 
-    def _note(self, note: NoteName, index) -> None:
+    def _note(self, note: tuple, index) -> None:
+        """A note name (see :func:`_note_info`): set the pitch, and play it if upper case."""
+        semitone, alter, letter, register, upper, parsed = note
         st = self.state
-        reg = note.register if note.register is not None else st.register
-        alter = note.alter if note.accidental else st.key.signature_alter(note.letter)
-        if note.register is not None:
-            st.register = note.register
-        self._set_pitch((reg + 1) * 12 + _MAJOR_STEPS[note.step] + alter, f"note {note}")
-        if note.upper:
+        if register is None:
+            register = st.register
+        else:
+            st.register = register
+        p = (register + 1) * 12 + semitone + (st.key.signature_alter(letter) if alter is None else alter)
+        st.pitch = p if 0 <= p <= 127 else self._clamp_pitch(p, parsed)
+        if upper:
             self._timed(st.pitch, index)
 
     # ------------------------------------------------------------------ command handlers (see commands.py)
@@ -567,6 +592,16 @@ class Player:
         if self._tied is not None:
             self._emit_tied()
         self._ties = n
+
+
+def _note_info(name: str) -> tuple | None:
+    """(semitone above C, alteration or None = follow the key, letter, register or None, upper case, parsed
+    name) of a note-name module, or None when ``name`` is not a note name."""
+    try:
+        n = parse_note_name(name)
+    except ValueError:
+        return None
+    return _MAJOR_STEPS[n.step], n.alter if n.accidental else None, n.letter, n.register, n.upper, n
 
 
 def _module_text(module) -> str:
