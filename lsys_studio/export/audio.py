@@ -50,18 +50,19 @@ def find_fluidsynth() -> str:
     return path
 
 
-def find_soundfont(soundfont: str | os.PathLike | None = None) -> str:
-    """The given soundfont, else ``$LSYS_SOUNDFONT``, else the first standard GM soundfont that exists."""
+def find_soundfont(soundfont: str | os.PathLike | None = None,
+                   search: tuple[str, ...] = SOUNDFONT_PATHS) -> str:
+    """The given soundfont, else ``$LSYS_SOUNDFONT``, else the first of ``search`` that exists."""
     if soundfont is not None:
         if not os.path.isfile(soundfont):
             raise MissingSynthesizerError(f"soundfont {os.fspath(soundfont)!r} does not exist")
         return os.fspath(soundfont)
     env = os.environ.get("LSYS_SOUNDFONT")
-    for candidate in ((env,) if env else ()) + SOUNDFONT_PATHS:
+    for candidate in ((env,) if env else ()) + tuple(search):
         if os.path.isfile(candidate):
             return candidate
     raise MissingSynthesizerError("audio export needs a General-MIDI soundfont and none was found (looked in "
-                                  f"{', '.join(SOUNDFONT_PATHS)}): {INSTALL_HINT}")
+                                  f"{', '.join(search)}): {INSTALL_HINT}")
 
 
 def render_midi_file(midi_path: str | os.PathLike, wav_path: str | os.PathLike, *,

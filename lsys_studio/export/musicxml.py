@@ -74,6 +74,7 @@ class _Builder:
         p.partName = name
         inst = (gm.drum_instrument(info.channel, name) if part.is_drums
                 else gm.music21_instrument(info.program, info.channel, name))
+        inst.partId, inst.instrumentId = p.id, f"{p.id}-I1"  # stable ids: the same score, the same file
         p.insert(0, inst)
         keys = {k.measure: k.event for k in part.keys}
         flats = False

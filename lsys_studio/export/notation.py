@@ -50,6 +50,8 @@ class Grid:
 
     def values(self, in_triplet: bool) -> tuple[tuple[int, str, int, int], ...]:
         """Writable (length in units, type, dots, undotted length), longest first, on this grid's steps."""
+        if in_triplet and not self.triplet:
+            return ()
         unit = self.unit
         step = unit // (self.triplet if in_triplet else self.duple)
         out = []
@@ -211,24 +213,29 @@ def _quantiser(lay: _Layout, triplets: set[int]):
     def step_at(start: int) -> int:
         return unit // (grid.triplet if start in triplets else grid.duple)
 
-    def snap(b: float) -> tuple[int, int]:
+    def snap(b: float) -> int:
+        """Nearest grid point to beat ``b``."""
         u = b * unit
         start, _length = lay.region(u)
-        step = step_at(start)
-        return start + round((u - start) / step) * step, step
+        return start + round((u - start) / step_at(start)) * step_at(start)
 
-    return snap
+    def step(point: int) -> int:
+        """Grid step of the region holding ``point``."""
+        return step_at(lay.region(point)[0])
+
+    return snap, step
 
 
 def _quantise(notes: Sequence[Note], lay: _Layout, triplets: set[int]) -> dict[tuple[int, int], set[int]]:
     """Chords keyed by quantised (start, end); a note that would vanish keeps one grid step."""
-    snap = _quantiser(lay, triplets)
+    snap, step = _quantiser(lay, triplets)
     chords: dict[tuple[int, int], set[int]] = {}
     for n in notes:
-        s, step = snap(n.start_beats)
-        e, _ = snap(n.end_beats)
+        s, e = snap(n.start_beats), snap(n.end_beats)
         if e <= s:
-            e = s + step
+            e = s + step(s)
+        if e > lay.end:  # a vanishing note at the very end: its one step goes before the last barline
+            s, e = lay.end - step(lay.end - 1), lay.end
         chords.setdefault((s, e), set()).add(n.pitch)
     return chords
 
@@ -275,7 +282,8 @@ def _voice_triplets(lay: _Layout, chords: Sequence[list]) -> set[int]:
 def _pieces(s: int, e: int, lay: _Layout, triplets: set[int], values: dict[bool, tuple],
             aligned: bool) -> list[tuple]:
     """Split [s, e) at barlines and triplet-region edges, then into writable values (greedy, longest
-    first; with ``aligned``, as rests are written, a value starts on a multiple of itself or of the beat).
+    first; with ``aligned``, as rests are written, a value has at most one dot and starts on a multiple of
+    its length or of the beat).
     Returns (start, length, type, dots, in_triplet)."""
     unit, out, pos = lay.unit, [], s
     while pos < e:
@@ -290,10 +298,12 @@ def _pieces(s: int, e: int, lay: _Layout, triplets: set[int], values: dict[bool,
             while nxt < stop and nxt not in triplets:
                 nxt += unit
             stop = min(stop, nxt)
+        if stop <= pos:
+            raise AssertionError(f"notation pass: no progress at unit {pos} (layout ends at {lay.end})")
         while pos < stop:
             for length, name, dots, base in values[in_trip]:
-                if length <= stop - pos and not (aligned and not in_trip
-                                                 and (pos - m.start) % min(base * (2 if dots else 1), unit)):
+                if length <= stop - pos and not (aligned and not in_trip and (
+                        dots > 1 or (pos - m.start) % min(base * (2 if dots else 1), unit))):
                     out.append((pos, length, name, dots, in_trip))
                     pos += length
                     break

@@ -116,5 +116,6 @@ def drum_instrument(channel: int = 10, name: str | None = None):
 
     inst = instrument.Percussion()
     inst.midiChannel = channel - 1
+    inst.midiProgram = 0  # the standard kit
     inst.partName = name or "Drums"
     return inst
