@@ -17,6 +17,7 @@ import heapq
 import math
 import random
 from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -831,6 +832,21 @@ class CellWorld:
             self._put(seg(t0))
 
     # ------------------------------------------------------------------ looking at the world
+    @contextmanager
+    def observe(self, t: float):
+        """Inside this block the cells' ``rate`` variables hold their values at ``t`` (developing up to
+        ``t`` first), not at the last update; afterwards they are put back."""
+        self.develop(t)
+        seg = self._segment if self._ode is not None else None
+        if seg is None or not seg.t0 <= t <= seg.t1:
+            yield self
+            return
+        self._put(seg(t))
+        try:
+            yield self
+        finally:
+            self._put(seg(seg.t0))
+
     def _walk_cells(self) -> Iterator[Cell]:
         stack = [self.root]
         while stack:

@@ -1,0 +1,26 @@
+"""docs/cells.md stays true: every example in the .cell reference parses, prints back and runs."""
+
+import re
+from pathlib import Path
+
+from lsys_studio.develop.cells import CellWorld
+from lsys_studio.lang.cell import parse_cell
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "cells.md"
+
+
+def test_every_cell_example_in_the_reference_parses_prints_back_and_runs():
+    examples = re.findall(r"```cell\n(.*?)```", DOC.read_text(), re.S)
+    assert len(examples) >= 14
+    for code in examples:
+        model = parse_cell(code, "cells.md")
+        assert parse_cell(model.to_text()).same_as(model)
+        world = CellWorld.from_model(model, beats=8)
+        world.advance(8)
+
+
+def test_the_reference_names_every_setting():
+    from lsys_studio.lang.cell_model import SETTINGS
+
+    text = DOC.read_text()
+    assert all(f"| `{name}` |" in text for name in SETTINGS)
