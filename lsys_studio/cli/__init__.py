@@ -17,6 +17,7 @@ __all__ = ["main", "COMMAND_MODULES"]
 # Each module defines ``register(subparsers)``; add a line here to add a family of commands.
 COMMAND_MODULES = [
     "lsys_studio.cli.core",
+    "lsys_studio.cli.cells",
     "lsys_studio.cli.render",
     "lsys_studio.cli.gui",
     "lsys_studio.cli.evolve",
