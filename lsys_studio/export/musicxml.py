@@ -33,11 +33,24 @@ class _Builder:
     """Turns notated elements into music21 objects (imports music21 once, caches nothing mutable)."""
 
     def __init__(self) -> None:
-        from music21 import chord, clef, duration, expressions, key, meter, note, stream, tempo, tie
+        from music21 import (
+            chord,
+            clef,
+            duration,
+            expressions,
+            key,
+            meter,
+            note,
+            percussion,
+            stream,
+            tempo,
+            tie,
+        )
         self.chord, self.clef, self.duration, self.expressions = chord, clef, duration, expressions
+        self.percussion = percussion
         self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
 
-    def element(self, el: Element, flats: bool):
+    def element(self, el: Element, flats: bool, drums: bool = False):
         d = self.duration.Duration(type=el.type, dots=el.dots)
         if el.tuplet:
             t = self.duration.Tuplet(3, 2, "eighth")
@@ -49,7 +62,9 @@ class _Builder:
             if el.hidden:
                 obj.style.hideObjectOnPrint = True
             return obj
-        if len(el.pitches) == 1:
+        if drums:
+            obj = self.drum_hits(el.pitches, d)
+        elif len(el.pitches) == 1:
             obj = self.note.Note(_pitch_name(el.pitches[0], flats), duration=d)
         else:
             obj = self.chord.Chord([_pitch_name(p, flats) for p in el.pitches], duration=d)
@@ -59,6 +74,23 @@ class _Builder:
             kind, _, direction = b.partition("-")
             obj.beams.append(kind, direction or None)
         return obj
+
+    def drum_hits(self, keys: tuple[int, ...], d):
+        """Unpitched notes at their drum-set staff positions (one per position, a chord for several)."""
+        hits = {}
+        for k in keys:
+            position, head = gm.drum_display(k)
+            hits.setdefault(position, head)
+        notes = []
+        for position, head in hits.items():
+            u = self.note.Unpitched(displayName=position)
+            if head != "normal":
+                u.notehead = head
+            notes.append(u)
+        if len(notes) == 1:
+            notes[0].duration = d
+            return notes[0]
+        return self.percussion.PercussionChord(notes, duration=d)
 
     def clef_for(self, part: NotatedPart):
         if part.is_drums:
@@ -99,12 +131,12 @@ class _Builder:
                 m.insert(offset, self.marker(ev))
             if len(nm.voices) == 1 and nm.voices[0][0] == 1:
                 for el in nm.voices[0][1]:
-                    m.insert(el.offset, self.element(el, flats))
+                    m.insert(el.offset, self.element(el, flats, part.is_drums))
             else:
                 for number, els in nm.voices:
                     v = self.stream.Voice(id=str(number))
                     for el in els:
-                        v.insert(el.offset, self.element(el, flats))
+                        v.insert(el.offset, self.element(el, flats, part.is_drums))
                     m.insert(0, v)
             p.insert(Fraction(span.start, score.grid.unit), m)
         return p

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["GM_PROGRAMS", "GM_FAMILIES", "program_name", "program_number", "music21_instrument",
-           "drum_instrument"]
+__all__ = ["GM_PROGRAMS", "GM_FAMILIES", "GM_DRUMS", "program_name", "program_number", "music21_instrument",
+           "drum_instrument", "drum_display"]
 
 #: (GM name, music21.instrument class name) by program byte 0–127.
 GM_PROGRAMS: tuple[tuple[str, str], ...] = (
@@ -70,6 +70,34 @@ GM_FAMILIES: tuple[str, ...] = (
     "Piano", "Chromatic Percussion", "Organ", "Guitar", "Bass", "Strings", "Ensemble", "Brass",
     "Reed", "Pipe", "Synth Lead", "Synth Pad", "Synth Effects", "Ethnic", "Percussive", "Sound Effects",
 )
+
+
+#: General-MIDI percussion keys 35–81 on channel 10: (name, staff position, notehead), placed on a
+#: five-line percussion staff as common drum-set notation (and MuseScore's default drum set) does.
+GM_DRUMS: dict[int, tuple[str, str, str]] = dict(enumerate((
+    ("Acoustic Bass Drum", "E4", "normal"), ("Bass Drum 1", "F4", "normal"), ("Side Stick", "C5", "x"),
+    ("Acoustic Snare", "C5", "normal"), ("Hand Clap", "B4", "x"), ("Electric Snare", "C5", "normal"),
+    ("Low Floor Tom", "G4", "normal"), ("Closed Hi-Hat", "G5", "x"), ("High Floor Tom", "A4", "normal"),
+    ("Pedal Hi-Hat", "D4", "x"), ("Low Tom", "B4", "normal"), ("Open Hi-Hat", "G5", "circle-x"),
+    ("Low-Mid Tom", "D5", "normal"), ("Hi-Mid Tom", "E5", "normal"), ("Crash Cymbal 1", "A5", "x"),
+    ("High Tom", "F5", "normal"), ("Ride Cymbal 1", "F5", "x"), ("Chinese Cymbal", "B5", "x"),
+    ("Ride Bell", "F5", "diamond"), ("Tambourine", "E5", "x"), ("Splash Cymbal", "B5", "circle-x"),
+    ("Cowbell", "E5", "triangle"), ("Crash Cymbal 2", "B5", "x"), ("Vibraslap", "D5", "x"),
+    ("Ride Cymbal 2", "E5", "x"), ("Hi Bongo", "E5", "normal"), ("Low Bongo", "D5", "normal"),
+    ("Mute Hi Conga", "C5", "x"), ("Open Hi Conga", "C5", "normal"), ("Low Conga", "A4", "normal"),
+    ("High Timbale", "E5", "normal"), ("Low Timbale", "B4", "normal"), ("High Agogo", "D5", "triangle"),
+    ("Low Agogo", "B4", "triangle"), ("Cabasa", "F4", "x"), ("Maracas", "E4", "x"),
+    ("Short Whistle", "G5", "normal"), ("Long Whistle", "A5", "normal"), ("Short Guiro", "F4", "slash"),
+    ("Long Guiro", "E4", "slash"), ("Claves", "D5", "x"), ("Hi Wood Block", "E5", "slash"),
+    ("Low Wood Block", "D5", "slash"), ("Mute Cuica", "G4", "x"), ("Open Cuica", "A4", "x"),
+    ("Mute Triangle", "A5", "triangle"), ("Open Triangle", "A5", "triangle"),
+), start=35))
+
+
+def drum_display(key: int) -> tuple[str, str]:
+    """(staff position, notehead) of a drum key; keys outside 35–81 sit in the middle of the staff."""
+    _name, position, head = GM_DRUMS.get(key, ("", "B4", "normal"))
+    return position, head
 
 
 def _key(name: str) -> str:

@@ -9,7 +9,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from music21 import chord, converter, instrument, key, meter, tempo
+from music21 import chord, converter, instrument, key, meter, note, tempo
 
 from lsys_studio.export.musicxml import write_musicxml
 from lsys_studio.music.events import (
@@ -63,6 +63,21 @@ def test_every_part_has_the_instrument_of_its_gm_program(tmp_path):
     assert isinstance(insts[1], instrument.Violoncello) and insts[1].midiProgram == 42
     assert insts[2].midiChannel == 9
     assert [p.partName for p in score.parts] == ["fl", "vc", "kit"]
+
+
+def test_drums_are_unpitched_notes_at_drum_set_positions(tmp_path):
+    kit = [Note(0, 0.5, 36, channel=10), Note(0, 0.5, 42, channel=10), Note(0.5, 0.5, 42, channel=10),
+           Note(1, 0.5, 38, channel=10), Note(1.5, 0.5, 46, channel=10)]
+    score = parse(tmp_path, Performance(tuple(kit)))
+    part = score.parts[0]
+    assert part.getInstrument().midiChannel == 9
+    hits = []
+    for el in part.recurse().notes:
+        for u in (el.notes if hasattr(el, "notes") and el.notes else [el]):
+            assert isinstance(u, note.Unpitched)
+            hits.append((float(el.getOffsetInHierarchy(part)), u.displayName, u.notehead))
+    assert sorted(hits) == [(0.0, "F4", "normal"), (0.0, "G5", "x"), (0.5, "G5", "x"), (1.0, "C5", "normal"),
+                            (1.5, "G5", "circle-x")]
 
 
 def test_key_time_signatures_and_tempo_marks(tmp_path):

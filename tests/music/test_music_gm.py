@@ -5,7 +5,9 @@ from __future__ import annotations
 import pytest
 
 from lsys_studio.music.gm import (
+    GM_DRUMS,
     GM_PROGRAMS,
+    drum_display,
     drum_instrument,
     music21_instrument,
     program_name,
@@ -50,3 +52,11 @@ def test_drums_are_a_percussion_instrument_on_channel_10():
     inst = drum_instrument()
     assert inst.midiChannel == 9
     assert "Percussion" in inst.classes
+
+
+def test_drum_map_covers_the_gm_percussion_keys():
+    assert sorted(GM_DRUMS) == list(range(35, 82))
+    assert GM_DRUMS[36][0] == "Bass Drum 1" and GM_DRUMS[81][0] == "Open Triangle"
+    assert drum_display(36) == ("F4", "normal")
+    assert drum_display(42) == ("G5", "x")
+    assert drum_display(20) == ("B4", "normal")  # outside the map: middle of the staff
