@@ -77,16 +77,42 @@ def resolve_overlaps(notes: Iterable[Note], ppq: int = DEFAULT_PPQ) -> list[tupl
     return out
 
 
-def _player_messages(mido, info: PlayerInfo, events: Iterable[Event], ppq: int) -> list[tuple]:
-    """(tick, order, sequence, message) for one player's track."""
-    rows: list[tuple] = []
-    seq = 0
+_META_TYPES = frozenset({"set_tempo", "time_signature", "key_signature", "marker"})
 
-    def add(tick: int, order: int, msg) -> None:
-        nonlocal seq
-        rows.append((tick, order, seq, msg))
-        seq += 1
 
+class _Rows:
+    """Messages of one track as (tick, order, sequence, type, fields), built into mido messages only
+    once sorted. The events were range-checked when made, so mido's own checks are skipped (they were
+    most of the export time)."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+
+    def add(self, tick: int, order: int, type_: str, **fields) -> None:
+        self.rows.append((tick, order, len(self.rows), type_, fields))
+
+    def track(self, mido, name: str, end_tick: int, extra_meta=()):
+        track = mido.MidiTrack()
+        track.append(mido.MetaMessage("track_name", name=_text(name), time=0))
+        track.extend(extra_meta)
+        self.rows.sort(key=lambda r: (r[0], r[1], r[2]))
+        now = 0
+        for tick, _order, _seq, type_, fields in self.rows:
+            cls = mido.MetaMessage if type_ in _META_TYPES else mido.Message
+            track.append(cls(type_, skip_checks=True, time=tick - now, **fields))
+            now = tick
+        track.append(mido.MetaMessage("end_of_track", time=max(0, end_tick - now)))
+        return track
+
+    @property
+    def last_tick(self) -> int:
+        return max((r[0] for r in self.rows), default=0)
+
+
+def _player_rows(info: PlayerInfo, events: Iterable[Event], ppq: int) -> _Rows:
+    """One player's track: its channel events, sysex, own key signatures and notes."""
+    rows = _Rows()
+    add = rows.add
     notes = []
     has_program_at_0 = False
     for e in events:
@@ -94,64 +120,48 @@ def _player_messages(mido, info: PlayerInfo, events: Iterable[Event], ppq: int) 
         if isinstance(e, Note):
             notes.append(e)
         elif isinstance(e, ControlChange):
-            add(tick, _CONTROL, mido.Message("control_change", channel=e.channel - 1, control=e.controller,
-                                             value=e.value))
+            add(tick, _CONTROL, "control_change", channel=e.channel - 1, control=e.controller, value=e.value)
         elif isinstance(e, ProgramChange):
             has_program_at_0 |= tick == 0
-            add(tick, _PROGRAM, mido.Message("program_change", channel=e.channel - 1, program=e.program))
+            add(tick, _PROGRAM, "program_change", channel=e.channel - 1, program=e.program)
         elif isinstance(e, PitchBend):
-            add(tick, _BEND, mido.Message("pitchwheel", channel=e.channel - 1, pitch=e.value))
+            add(tick, _BEND, "pitchwheel", channel=e.channel - 1, pitch=e.value)
         elif isinstance(e, ChannelPressure):
-            add(tick, _TOUCH, mido.Message("aftertouch", channel=e.channel - 1, value=e.value))
+            add(tick, _TOUCH, "aftertouch", channel=e.channel - 1, value=e.value)
         elif isinstance(e, PolyPressure):
-            add(tick, _TOUCH, mido.Message("polytouch", channel=e.channel - 1, note=e.pitch, value=e.value))
+            add(tick, _TOUCH, "polytouch", channel=e.channel - 1, note=e.pitch, value=e.value)
         elif isinstance(e, SysEx):
-            add(tick, _SYSEX, mido.Message("sysex", data=e.data))
+            add(tick, _SYSEX, "sysex", data=e.data)
         elif isinstance(e, KeySignature):
-            add(tick, _META, mido.MetaMessage("key_signature", key=key_name(e)))
+            add(tick, _META, "key_signature", key=key_name(e))
     if not has_program_at_0 and not info.is_drums:
-        add(0, _PROGRAM, mido.Message("program_change", channel=info.channel - 1, program=info.program))
+        add(0, _PROGRAM, "program_change", channel=info.channel - 1, program=info.program)
     for on, off, n in resolve_overlaps(notes, ppq):
         ch = n.channel - 1
-        add(on, _ON, mido.Message("note_on", channel=ch, note=n.pitch, velocity=n.velocity))
-        add(off, _OFF, mido.Message("note_off", channel=ch, note=n.pitch, velocity=n.release_velocity))
+        add(on, _ON, "note_on", channel=ch, note=n.pitch, velocity=n.velocity)
+        add(off, _OFF, "note_off", channel=ch, note=n.pitch, velocity=n.release_velocity)
     return rows
 
 
-def _conductor_messages(mido, performance: Performance, ppq: int) -> list[tuple]:
-    rows: list[tuple] = []
+def _conductor_rows(performance: Performance, ppq: int) -> _Rows:
+    """Track 0: tempo (120 bpm and 4/4 unless given at beat 0), time and key signatures, markers."""
+    rows = _Rows()
     events = performance.conductor_events()
     if not any(isinstance(e, Tempo) and round(e.start_beats * ppq) == 0 for e in events):
-        rows.append((0, 0, len(rows), mido.MetaMessage("set_tempo", tempo=mido.bpm2tempo(DEFAULT_BPM))))
+        rows.add(0, 0, "set_tempo", tempo=round(60_000_000 / DEFAULT_BPM))
     if not any(isinstance(e, TimeSignature) and round(e.start_beats * ppq) == 0 for e in events):
-        rows.append((0, 1, len(rows), mido.MetaMessage("time_signature", numerator=4, denominator=4)))
+        rows.add(0, 1, "time_signature", numerator=4, denominator=4)
     for e in events:
         tick = round(e.start_beats * ppq)
         if isinstance(e, Tempo):
-            msg = mido.MetaMessage("set_tempo", tempo=round(60_000_000 / e.bpm))
-            rows.append((tick, 0, len(rows), msg))
+            rows.add(tick, 0, "set_tempo", tempo=round(60_000_000 / e.bpm))
         elif isinstance(e, TimeSignature):
-            msg = mido.MetaMessage("time_signature", numerator=e.numerator, denominator=e.denominator)
-            rows.append((tick, 1, len(rows), msg))
+            rows.add(tick, 1, "time_signature", numerator=e.numerator, denominator=e.denominator)
         elif isinstance(e, KeySignature):
-            rows.append((tick, 2, len(rows), mido.MetaMessage("key_signature", key=key_name(e))))
+            rows.add(tick, 2, "key_signature", key=key_name(e))
         elif isinstance(e, Marker):
-            rows.append((tick, 3, len(rows), mido.MetaMessage("marker", text=_text(e.text))))
+            rows.add(tick, 3, "marker", text=_text(e.text))
     return rows
-
-
-def _track(mido, name: str, rows: list[tuple], end_tick: int, extra_meta=()):
-    track = mido.MidiTrack()
-    track.append(mido.MetaMessage("track_name", name=_text(name), time=0))
-    for meta in extra_meta:
-        track.append(meta)
-    rows.sort(key=lambda r: (r[0], r[1], r[2]))
-    now = 0
-    for tick, _order, _seq, msg in rows:
-        track.append(msg.copy(time=tick - now))
-        now = tick
-    track.append(mido.MetaMessage("end_of_track", time=max(0, end_tick - now)))
-    return track
 
 
 def to_midifile(performance: Performance, ppq: int = DEFAULT_PPQ):
@@ -159,19 +169,17 @@ def to_midifile(performance: Performance, ppq: int = DEFAULT_PPQ):
     import mido
 
     by_player = performance.by_player()
-    names = performance.player_names()
-    player_rows = [(name, _player_messages(mido, performance.player_info(name), by_player.get(name, ()), ppq))
-                   for name in names]
-    conductor = _conductor_messages(mido, performance, ppq)
-    end_tick = max([round(performance.end_beats * ppq)]
-                   + [r[0] for _n, rows in player_rows for r in rows] + [r[0] for r in conductor])
+    players = [(name, performance.player_info(name)) for name in performance.player_names()]
+    player_rows = [_player_rows(info, by_player.get(name, ()), ppq) for name, info in players]
+    conductor = _conductor_rows(performance, ppq)
+    end_tick = max([round(performance.end_beats * ppq), conductor.last_tick]
+                   + [rows.last_tick for rows in player_rows])
     mid = mido.MidiFile(type=1, ticks_per_beat=ppq)
-    mid.tracks.append(_track(mido, performance.title, conductor, end_tick))
-    for name, rows in player_rows:
-        info = performance.player_info(name)
+    mid.tracks.append(conductor.track(mido, performance.title, end_tick))
+    for (name, info), rows in zip(players, player_rows, strict=True):
         label = "Drums" if info.is_drums else gm.program_name(info.program)
-        inst = mido.MetaMessage("instrument_name", name=label, time=0)
-        mid.tracks.append(_track(mido, name, rows, end_tick, (inst,)))
+        inst = mido.MetaMessage("instrument_name", name=_text(label), time=0)
+        mid.tracks.append(rows.track(mido, name, end_tick, (inst,)))
     return mid
 
 
