@@ -131,14 +131,17 @@ class _Builder:
                 m.insert(offset, self.marker(ev))
             if len(nm.voices) == 1 and nm.voices[0][0] == 1:
                 for el in nm.voices[0][1]:
-                    m.insert(el.offset, self.element(el, flats, part.is_drums))
+                    m.coreInsert(el.offset, self.element(el, flats, part.is_drums))
             else:
                 for number, els in nm.voices:
                     v = self.stream.Voice(id=str(number))
                     for el in els:
-                        v.insert(el.offset, self.element(el, flats, part.is_drums))
-                    m.insert(0, v)
-            p.insert(Fraction(span.start, score.grid.unit), m)
+                        v.coreInsert(el.offset, self.element(el, flats, part.is_drums))
+                    v.coreElementsChanged()
+                    m.coreInsert(0, v)
+            m.coreElementsChanged()  # one bookkeeping pass per bar, not one per note
+            p.coreInsert(Fraction(span.start, score.grid.unit), m)
+        p.coreElementsChanged()
         return p
 
     def marker(self, ev: Marker):
