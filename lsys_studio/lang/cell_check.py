@@ -34,7 +34,7 @@ from .functions import CONSTANTS
 from .source import Source
 
 __all__ = ["BUILTINS", "TRUTH", "COMPONENTS", "STRING_OPS", "Resolver", "Target", "lower", "lower_vector", "command_arity",
-           "is_command", "check_program", "scope_vars"]
+           "is_command", "check_program", "scope_vars", "subexpressions"]
 
 #: Read-only variables every cell sees.
 BUILTINS = ("age", "time", "timestep")
@@ -524,34 +524,26 @@ class _Checker:
                 raise self.error(f"'{g.name}' takes at most {limit} argument(s), got {n}", g, len(g.name))
 
 
-def _rate_node(expr: Expr) -> Expr:
+def subexpressions(expr: Expr):
+    """Every node of an expression, the expression first (one walk for the checker and the engine)."""
     stack = [expr]
     while stack:
         e = stack.pop()
-        if isinstance(e, Var) and e.name.startswith("rate "):
-            return e
+        yield e
         if isinstance(e, Unary):
             stack.append(e.operand)
         elif isinstance(e, Binary):
             stack.extend((e.left, e.right))
         elif isinstance(e, Call):
             stack.extend(e.args)
-    return expr
+
+
+def _rate_node(expr: Expr) -> Expr:
+    return next((e for e in subexpressions(expr) if isinstance(e, Var) and e.name.startswith("rate ")), expr)
 
 
 def _mentions_rate(expr: Expr) -> bool:
-    stack = [expr]
-    while stack:
-        e = stack.pop()
-        if isinstance(e, Var) and e.name.startswith("rate "):
-            return True
-        if isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
-        elif isinstance(e, Call):
-            stack.extend(e.args)
-    return False
+    return any(isinstance(e, Var) and e.name.startswith("rate ") for e in subexpressions(expr))
 
 
 def check_program(program: CellProgram, src: Source) -> list[Diagnostic]:

@@ -15,19 +15,21 @@ import zlib
 from dataclasses import dataclass, field
 
 from ...errors import Diagnostic, EvaluationError
-from ...lang.cell_check import COMPONENTS, STRING_OPS, TRUTH, Resolver, lower, lower_vector, scope_vars
+from ...lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
 from ...lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
-from ...lang.expr import Binary, Call, Expr, Str, Unary, Var, evaluate, runtime_namespace, to_python
-from ...lang.functions import FUNCTIONS, Env
-from ...music.theory import parse_note_name
+from ...lang.expr import Binary, Call, Expr, Var, evaluate
+from ...lang.functions import Env, FunctionError
+from .codegen import Gen, Names, affine, comparisons, deps, is_played_note, note_of, py, value_code, walk
 
 __all__ = ["Master", "CommandMaster", "CompiledRule", "Succ", "Comparison", "CompiledProgram", "compile_program",
-           "ETA", "evaluation_error"]
+           "ETA", "evaluation_error", "RUNTIME_ERRORS"]
 
 #: Predicates that change continuously are read just after the instant (their right limit), so that
 #: ``age > 1`` holds at age 1: the instant its value changes is where the rule acts.
 ETA = 1e-9
 _REL = ("<", ">", "<=", ">=")
+#: What generated code may raise while developing (turned into EvaluationErrors at the rule's place).
+RUNTIME_ERRORS = (ArithmeticError, ValueError, FunctionError, TypeError, IndexError)
 
 
 def evaluation_error(program: CellProgram, what: str, line: int, column: int, exc: BaseException,
@@ -169,192 +171,11 @@ class CompiledProgram:
         return self
 
 
-class _Gen:
-    """Generates and compiles the Python functions of one program (shared namespace)."""
-
-    def __init__(self, program: CellProgram, env: Env):
-        self.program = program
-        self.env = env
-        self.ns = runtime_namespace(env)
-        self.ns["_int"] = _to_int
-        self.ns["_vec"] = _vec_args
-        self.count = 0
-        self.cache: dict[tuple[str, str], object] = {}  # identical code, one function
-
-    def fn(self, body_lines: list[str], tag: str) -> object:
-        self.count += 1
-        name = f"_{tag}{self.count}"
-        src = f"def {name}(s, age, t, dt, E, C, D, _mkey):\n" + "".join(f"    {ln}\n" for ln in body_lines)
-        exec(compile(src, f"<cell {tag}>", "exec"), self.ns)  # generated from the validated AST only
-        return self.ns[name]
-
-    def expr_fn(self, code: str, tag: str):
-        key = (tag, code)
-        fn = self.cache.get(key)
-        if fn is None:
-            fn = self.cache[key] = self.fn([f"return {code}"], tag)
-        return fn
-
-
-def _note(name: str):
-    try:
-        return parse_note_name(name)
-    except ValueError:
-        return None
-
-
-def _is_played_note(name: str) -> bool:
-    note = _note(name)
-    return note is not None and note.upper
-
-
-def _to_int(v) -> float:
-    return float(int(v))
-
-
-def _vec_args(*parts):
-    return tuple(parts)
-
-
-class _Names:
-    """How each visible name reads in generated code, with its kind (for classification)."""
-
-    def __init__(self):
-        self.code: dict[str, str] = {k: repr(v) for k, v in TRUTH.items()}
-        self.code.update({"age": "age", "time": "t", "timestep": "dt"})
-        self.continuous: set[str] = {"age", "time"}
-        self.rate_vars: set[str] = set()
-        self.types: dict[str, str] = {}
-
-    def add(self, name: str, typ: str, slot_code: list[str], rate: bool = False) -> None:
-        self.types[name] = typ
-        if typ == "vector":
-            for c, code in zip(COMPONENTS, slot_code, strict=True):
-                self.code[f"{name}.{c}"] = code
-                if rate:
-                    self.rate_vars.add(f"{name}.{c}")
-        else:
-            self.code[name] = slot_code[0]
-            if rate:
-                self.rate_vars.add(name)
-        self.code.pop(f"rate {name}", None)
-
-    def copy(self) -> _Names:
-        n = _Names()
-        n.code = dict(self.code)
-        n.continuous = set(self.continuous)
-        n.rate_vars = set(self.rate_vars)
-        n.types = dict(self.types)
-        return n
-
-
-def _walk(e: Expr):
-    stack = [e]
-    while stack:
-        x = stack.pop()
-        yield x
-        if isinstance(x, Unary):
-            stack.append(x.operand)
-        elif isinstance(x, Binary):
-            stack.extend((x.left, x.right))
-        elif isinstance(x, Call):
-            stack.extend(x.args)
-
-
-def _py(e: Expr, names: _Names) -> str:
-    """Python for a lowered scalar expression; string comparisons become == / != on the values."""
-    if isinstance(e, Call) and e.name in STRING_OPS:
-        a, b = (_str_py(x, names) for x in e.args)
-        op = "==" if e.name == "__streq" else "!="
-        return f"float({a} {op} {b})"
-    if any(isinstance(x, Call) and x.name in STRING_OPS for x in _walk(e)):
-        subst = {}
-        for k, x in enumerate(x for x in _walk(e) if isinstance(x, Call) and x.name in STRING_OPS):
-            subst[id(x)] = f"\x00s{k}"
-        e2 = _replace(e, subst)
-        code = dict(names.code)
-        for x in _walk(e):
-            if id(x) in subst:
-                code[subst[id(x)]] = _py(x, names)
-        return to_python(e2, code)
-    return to_python(e, names.code)
-
-
-def _replace(e: Expr, subst: dict[int, str]) -> Expr:
-    if id(e) in subst:
-        return Var(e.line, e.column, subst[id(e)])
-    if isinstance(e, Unary):
-        return Unary(e.line, e.column, e.op, _replace(e.operand, subst))
-    if isinstance(e, Binary):
-        return Binary(e.line, e.column, e.op, _replace(e.left, subst), _replace(e.right, subst))
-    if isinstance(e, Call):
-        return Call(e.line, e.column, e.name, tuple(_replace(a, subst) for a in e.args))
-    return e
-
-
-def _str_py(e: Expr, names: _Names) -> str:
-    if isinstance(e, Str):
-        return repr(e.value)
-    return names.code[e.name]
-
-
-def _value_code(e: Expr, typ: str, names: _Names) -> list[str]:
-    """Code for a value of a declared type: one expression, or three for a vector."""
-    if typ == "vector":
-        return [_py(c, names) for c in lower_vector(e, names.types)]
-    if typ == "string":
-        return [_str_py(e, names)]
-    return [_py(lower(e, names.types), names)]
-
-
-def _deps(e: Expr, changing: frozenset[str] = frozenset()) -> tuple[set[str], bool, bool]:
-    """Names used, whether an impure (random) function is called, and whether == or != compares a
-    value that changes between updates (one of ``changing``): such a test holds only at instants."""
-    used, impure, eq = set(), False, False
-    for x in _walk(e):
-        if isinstance(x, Var):
-            used.add(x.name)
-        elif isinstance(x, Call):
-            fn = FUNCTIONS.get(x.name)
-            if fn is not None and fn.uses_env and x.name != "data":
-                impure = True
-        elif isinstance(x, Binary) and x.op in ("==", "!=") and changing:
-            if any(isinstance(y, Var) and y.name in changing for y in _walk(x)):
-                eq = True
-    return used, impure, eq
-
-
-def _affine(e: Expr, clock: set[str]) -> int | None:
-    """Degree (0 or 1) of ``e`` in the clock variables, or None when it is not affine."""
-    if isinstance(e, Var):
-        return 1 if e.name in clock else 0
-    if isinstance(e, Unary):
-        return _affine(e.operand, clock) if e.op in "+-" else (None if _affine(e.operand, clock) else 0)
-    if isinstance(e, Binary):
-        a, b = _affine(e.left, clock), _affine(e.right, clock)
-        if a is None or b is None:
-            return None
-        if e.op in "+-":
-            return max(a, b)
-        if e.op == "*":
-            return None if a and b else a + b
-        if e.op == "/":
-            return a if not b else None
-        return None if (a or b) else 0
-    if isinstance(e, Call):
-        return None if any(_affine(x, clock) != 0 for x in e.args) else 0
-    return 0
-
-
-def _comparisons(e: Expr) -> list[Binary]:
-    return [x for x in _walk(e) if isinstance(x, Binary) and x.op in _REL]
-
-
 class _Compiler:
     def __init__(self, program: CellProgram, env: Env):
         self.program = program
         self.r = Resolver(program)
-        self.gen = _Gen(program, env)
+        self.gen = Gen(program, env)
         self.masters: dict[tuple[str, ...], Master] = {}
         self.commands: dict[str, CommandMaster] = {}
 
@@ -412,8 +233,8 @@ class _Compiler:
         return [m.slots[name]]
 
     # ---- names
-    def names_for(self, m: Master, *, own: bool = True) -> _Names:
-        names = _Names()
+    def names_for(self, m: Master, *, own: bool = True) -> Names:
+        names = Names()
         system_path = m.path[:-1] if isinstance(m.defn, ModuleDef) else m.path
         outer = scope_vars(self.r, system_path if own else system_path[:-1])
         for name, (typ, owner) in outer.items():
@@ -440,18 +261,18 @@ class _Compiler:
             else:
                 self.build_module(m)
 
-    def build_init(self, m: Master, names: _Names) -> None:
+    def build_init(self, m: Master, names: Names) -> None:
         lines = []
         for item in m.defn.body:
             if isinstance(item, Decl):
                 slots = self._slots_of(m, item.name)
                 if item.init is None:
                     continue
-                code = _value_code(item.init, item.type, names)
+                code = value_code(item.init, item.type, names)
                 lines.extend(self._assign(slots, code, item.type))
             else:
                 typ = m.types[item.targets[0]]
-                code = _value_code(item.expr, typ if typ in ("vector", "string") else "real", names)
+                code = value_code(item.expr, typ if typ in ("vector", "string") else "real", names)
                 tmp = [f"_v{i}" for i in range(len(code))]
                 lines.extend(f"{v} = {c}" for v, c in zip(tmp, code, strict=True))
                 for target in item.targets:
@@ -476,9 +297,9 @@ class _Compiler:
         spec = d.pool
         if spec is not None:
             m.pool = spec
-            m.pool_fns = tuple(self.gen.expr_fn(_py(lower(a, names.types), names), "pool") for a in spec.args)
+            m.pool_fns = tuple(self.gen.expr_fn(py(lower(a, names.types), names), "pool") for a in spec.args)
             if spec.limit is not None:
-                m.limit_fn = self.gen.expr_fn(_py(lower(spec.limit, names.types), names), "limit")
+                m.limit_fn = self.gen.expr_fn(py(lower(spec.limit, names.types), names), "limit")
         m.geom = self.geom(d.geom, names)
         self._classify_geom(m)
 
@@ -504,14 +325,14 @@ class _Compiler:
         from ...interpret import turtle_commands as turtle
 
         for g in m.defn.geom:
-            if g.name in music.BY_NAME and g.name not in "[]()" or _note(g.name) is not None:
+            if g.name in music.BY_NAME and g.name not in "[]()" or note_of(g.name) is not None:
                 m.music_geom = True
-            if g.name in ("N", ".") or _is_played_note(g.name):
+            if g.name in ("N", ".") or is_played_note(g.name):
                 m.sounding = True
             elif g.name in turtle.COMMANDS and g.name not in music.BY_NAME:
                 m.turtle_geom = True
             for a in g.args or ():
-                used, _i, _e = _deps(a)
+                used, _i, _e = deps(a)
                 if used & {"age", "time"} or any(u in m.types and self._is_rated(m, u) for u in used):
                     m.continuous_geom = True
 
@@ -521,7 +342,7 @@ class _Compiler:
         base = name.split(".")[0]
         return any(c.target == base and c.order for r in m.defn.rules for c in r.calcs)
 
-    def context(self, rule: Rule, system_path, names: _Names) -> tuple[tuple, int]:
+    def context(self, rule: Rule, system_path, names: Names) -> tuple[tuple, int]:
         entries = []
         for k, (dx, dy, p) in enumerate(rule.context.offsets()):
             target = self.r.lookup(p.name, system_path)
@@ -538,18 +359,18 @@ class _Compiler:
                         names.add(name, typ, [f"C[{k}][{i}]" for i in slots], rate=rated)
         return tuple(entries), rule.context.dims
 
-    def rule(self, m: Master, index: int, rule: Rule, names: _Names, pool) -> CompiledRule:
+    def rule(self, m: Master, index: int, rule: Rule, names: Names, pool) -> CompiledRule:
         names = names.copy()
         system_path = m.path[:-1]
         ctx, dims = (None, 1)
         if rule.context is not None:
             ctx, dims = self.context(rule, system_path, names)
         pred_l = lower(rule.predicate, names.types)
-        used, impure, eq = _deps(pred_l, frozenset(names.continuous | names.rate_vars))
+        used, impure, eq = deps(pred_l, frozenset(names.continuous | names.rate_vars))
         continuous = bool(used & names.continuous) or bool(used & names.rate_vars)
         ode = bool(used & names.rate_vars)
-        pred_code = _py(pred_l, names)
-        if not used - set(TRUTH) and not impure and not any(isinstance(x, Call) for x in _walk(pred_l)):
+        pred_code = py(pred_l, names)
+        if not used - set(TRUTH) and not impure and not any(isinstance(x, Call) for x in walk(pred_l)):
             value = evaluate(pred_l, dict(TRUTH))
             kind = "true" if value else "false"
         elif continuous and eq:
@@ -563,10 +384,10 @@ class _Compiler:
         comps = []
         if kind in ("clock", "ode"):
             clock = {"age", "time"}
-            for c in _comparisons(pred_l):
+            for c in comparisons(pred_l):
                 g = Binary(c.line, c.column, "-", c.left, c.right)
-                aff = kind == "clock" and _affine(g, clock) is not None
-                comps.append(Comparison(self.gen.expr_fn(_py(g, names), "cmp"), aff))
+                aff = kind == "clock" and affine(g, clock) is not None
+                comps.append(Comparison(self.gen.expr_fn(py(g, names), "cmp"), aff))
         pred = self.gen.expr_fn(pred_code, "pred")
         assigns, rates = [], []
         rate_names = names.copy()
@@ -577,9 +398,9 @@ class _Compiler:
         for c in rule.calcs:
             typ = m.types[c.target]
             slots = self._slots_of(m, c.target)
-            code = _value_code(c.expr, typ if typ in ("vector", "string") else "real",
+            code = value_code(c.expr, typ if typ in ("vector", "string") else "real",
                                rate_names if c.order else names)
-            _u, imp, _e = _deps(c.expr)
+            _u, imp, _e = deps(c.expr)
             calc_impure = calc_impure or imp
             uses_d = "D[" in "".join(code)
             if typ == "vector":
@@ -607,7 +428,7 @@ class _Compiler:
             return tuple(items)
         return _grid_placement(cells, items)
 
-    def succ(self, c: CellRef, scope, names: _Names, me: Master | None, in_rule: bool) -> Succ:
+    def succ(self, c: CellRef, scope, names: Names, me: Master | None, in_rule: bool) -> Succ:
         if c.name in ("[", "]", "(", ")"):
             return Succ("cmd", self.command(c.name), None, line=c.line, column=c.column)
         if c.name == "me":
@@ -624,16 +445,16 @@ class _Compiler:
         fn = self.args_fn(typed, names)
         return Succ("new", master, fn, line=c.line, column=c.column)
 
-    def args_fn(self, typed: list[tuple[Expr, str]], names: _Names):
+    def args_fn(self, typed: list[tuple[Expr, str]], names: Names):
         parts = []
         for a, typ in typed:
-            code = _value_code(a, typ, names)
+            code = value_code(a, typ, names)
             parts.append("(" + ", ".join(code) + ",)" if typ == "vector" else f"({code[0]},)")
         if not parts:
             return None
         return self.gen.expr_fn(" + ".join(parts), "args")
 
-    def geom(self, geom: tuple[GeomCmd, ...], names: _Names) -> tuple:
+    def geom(self, geom: tuple[GeomCmd, ...], names: Names) -> tuple:
         out = []
         for g in geom:
             fn = None
@@ -642,9 +463,9 @@ class _Compiler:
                 for a in g.args:
                     if (isinstance(a, Var) and names.types.get(a.name) == "vector") or \
                             (isinstance(a, Call) and a.name == "vec"):
-                        parts.extend(_py(x, names) for x in lower_vector(a, names.types))
+                        parts.extend(py(x, names) for x in lower_vector(a, names.types))
                     else:
-                        parts.append(_py(lower(a, names.types), names))
+                        parts.append(py(lower(a, names.types), names))
                 fn = self.gen.expr_fn("(" + "".join(p + ", " for p in parts) + ")", "geom")
             out.append((g.name, fn, g.line, g.column))
         return tuple(out)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...lang.cell_check import TRUTH, lower
+from ...lang.cell_check import TRUTH, lower, subexpressions
 from ...lang.cell_model import ModuleDef
 from ...lang.expr import Binary, Call, Unary, Var, to_python
 from .compile import Master
@@ -36,22 +36,11 @@ _NUMPY = {
 
 
 def _numpy_ok(expr) -> bool:
-    stack = [expr]
-    while stack:
-        e = stack.pop()
-        if isinstance(e, Binary):
-            if e.op in ("&&", "||", "&", "|"):
-                return False
-            stack.extend((e.left, e.right))
-        elif isinstance(e, Unary):
-            if e.op == "!":
-                return False
-            stack.append(e.operand)
-        elif isinstance(e, Call):
-            if e.name not in _NUMPY:
-                return False
-            stack.extend(e.args)
-        elif isinstance(e, Var) and e.name.startswith("rate "):
+    """Only operators and functions that have array forms (no && || !, no 'rate y')."""
+    for e in subexpressions(expr):
+        if isinstance(e, Binary) and e.op in ("&&", "||", "&", "|") or isinstance(e, Unary) and e.op == "!":
+            return False
+        if isinstance(e, Call) and e.name not in _NUMPY or isinstance(e, Var) and e.name.startswith("rate "):
             return False
     return True
 
