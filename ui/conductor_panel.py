@@ -11,7 +11,7 @@ from __future__ import annotations
 from fractions import Fraction
 
 from PySide6.QtCore import QRectF, QSize, Qt, Signal
-from PySide6.QtGui import QColor, QFont, QFontDatabase, QPainter, QPen
+from PySide6.QtGui import QColor, QFont, QFontDatabase, QPainter, QPalette, QPen
 from PySide6.QtWidgets import (
     QComboBox,
     QDoubleSpinBox,
@@ -242,6 +242,11 @@ class ConductorPanel(QWidget):
         self.status_label = QLabel()
         self.status_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
         self.status_label.setMinimumWidth(150)
+        self.status_label.setAutoFillBackground(True)
+        bold = self.status_label.font()
+        bold.setBold(True)
+        self.status_label.setFont(bold)
+        self.status_label.setMargin(6)
         self.status_label.setToolTip("Conductor status: stopped, playing, locked to sync, or free-wheeling")
         self.load_label = QLabel()
         self.load_label.setMinimumWidth(150)
@@ -268,6 +273,7 @@ class ConductorPanel(QWidget):
         b["rewind"].clicked.connect(bridge.rewind)
         b["step"].clicked.connect(bridge.step)
         self.time_bar.locateRequested.connect(bridge.locate)
+        self.time_bar.locateRequested.connect(self._show_position)  # at once; the engine confirms
         self.format_box.currentIndexChanged.connect(self._format_changed)
         self.rate_box.currentIndexChanged.connect(self._format_changed)
         self.sync_box.currentIndexChanged.connect(self._sync_changed)
@@ -332,8 +338,10 @@ class ConductorPanel(QWidget):
         self.state = state
         color = STATE_COLORS.get(state, "#607d8b")
         self.status_label.setText(_STATE_TEXT.get(state, state.upper()))
-        self.status_label.setStyleSheet(f"background:{color}; color:white; font-weight:bold; padding:6px;"
-                                        "border-radius:4px;")
+        palette = self.status_label.palette()  # a palette, not a style sheet: no re-polish while playing
+        palette.setColor(QPalette.ColorRole.Window, QColor(color))
+        palette.setColor(QPalette.ColorRole.WindowText, QColor("white"))
+        self.status_label.setPalette(palette)
         self.buttons["play"].setEnabled(state == "stopped")
         self.buttons["pause"].setEnabled(True)
 

@@ -15,7 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import mido
-from PySide6.QtCore import QObject, Signal, Slot
+from PySide6.QtCore import QObject, QTimer, Signal, Slot
 
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
 from lsys_studio.music.events import Marker, Performance
@@ -24,6 +24,7 @@ from lsys_studio.timing.tempo import TempoMap
 __all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "geometry_track"]
 
 DEFAULT_INTERVAL_S = 0.04
+DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 times a second
 
 
 def conductor_class():
@@ -131,10 +132,14 @@ def geometry_track(model, performance: Performance) -> GeometryTrack:
     if not hasattr(model, "compiled"):
         return GeometryTrack()
     steps = int(model.settings_dict.get("steps", 1))
-    seed = model.seed if model.seed is not None else 1
-    words = list(model.compiled().derivation(steps, seed))
+    players = getattr(model, "players", ())
+    system = model.system(players[0].system) if players else model  # the first player's L-system
+    if not system.axiom:
+        return GeometryTrack()
+    seed = system.seed if system.seed is not None else 1
+    words = list(system.compiled().derivation(steps, seed))
     starts = [m.start_beats for m in performance.events if isinstance(m, Marker) and m.kind == "section"]
-    turtle = Turtle.for_model(model)
+    turtle = Turtle.for_model(system)
     frames = []
     for k, word in enumerate(words):
         start = starts[k] if k < len(starts) else (starts[-1] if starts else 0.0)
@@ -194,6 +199,10 @@ class EngineBridge(QObject):
         self._closed = False
         self._engine_note.connect(self._on_engine_note)
         self._job_done.connect(self._on_job_done)
+        self._shown_position: tuple[float, float] | None = None
+        self._display = QTimer(self, interval=DISPLAY_MS)  # the GUI ticker (thesis: GUIAppRTTicker)
+        self._display.timeout.connect(self._show_position)
+        self._display.start()
 
     # ---- jobs in the engine thread
     def _submit(self, name: str, fn, *args) -> None:
@@ -414,9 +423,8 @@ class EngineBridge(QObject):
     def _on_engine_note(self, generation: int, kind: str, payload) -> None:
         if generation != self._generation and kind != "error":
             return
-        if kind == "position":
+        if kind == "position":  # shown by the display ticker, coalesced
             self.position_beats, self.position_seconds = payload
-            self.positionChanged.emit(*payload)
         elif kind == "state":
             self.state = payload
             self.stateChanged.emit(payload)
@@ -425,10 +433,20 @@ class EngineBridge(QObject):
             self.loadChanged.emit(payload)
         elif kind == "events":
             self.eventsPlayed.emit(list(payload))
-        elif kind == "end":
-            self.ended.emit(payload)
+        elif kind == "end":  # where the piece (or range) ended: the playhead goes there
+            beats = float(payload)
+            seconds = float(self.performance.tempo_map().seconds_at(beats)) if self.performance else 0.0
+            self.position_beats, self.position_seconds = beats, seconds
+            self._show_position()
+            self.ended.emit(beats)
         elif kind in ("warning", "error"):
             self.message.emit(kind, str(payload), payload if isinstance(payload, Diagnostic) else None)
+
+    def _show_position(self) -> None:
+        position = (self.position_beats, self.position_seconds)
+        if position != self._shown_position:
+            self._shown_position = position
+            self.positionChanged.emit(*position)
 
     # ---- shutdown
     def close(self) -> None:
@@ -436,6 +454,7 @@ class EngineBridge(QObject):
         if self._closed:
             return
         self._closed = True
+        self._display.stop()
         self._pool.shutdown(wait=True, cancel_futures=True)
         if self.conductor is not None:
             self.conductor.close() if hasattr(self.conductor, "close") else self.conductor.stop()

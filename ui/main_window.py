@@ -7,6 +7,7 @@ step on the document's undo stack; everything the engine does arrives through th
 
 from __future__ import annotations
 
+import gc
 import time
 from pathlib import Path
 
@@ -75,6 +76,7 @@ class MainWindow(QMainWindow):
         else:
             self.document.new("lsys", STARTER)
         self._update_title()
+        self.statusBar().showMessage("Ready")  # made now: a status bar appearing later re-lays out the window
         if offer_recovery:
             QTimer.singleShot(0, self.offer_recovery)
 
@@ -197,6 +199,7 @@ class MainWindow(QMainWindow):
         doc.pathChanged.connect(lambda _p: self._update_title())
         self.checker.checked.connect(doc.set_parsed)
         bridge.performanceReady.connect(self.pianoroll.set_performance)
+        bridge.performanceReady.connect(lambda _p: gc.freeze())
         bridge.playersChanged.connect(self.players.set_players)
         bridge.geometryReady.connect(self.view3d.set_track)
         bridge.positionChanged.connect(self._position_changed)
@@ -210,6 +213,11 @@ class MainWindow(QMainWindow):
         self.players.voicingChanged.connect(self._voicing_changed)
         self.players.mixChanged.connect(bridge.set_mix)
         self.messages.locate.connect(self._locate_in_editor)
+
+    # The cyclic garbage collector stops every thread while it scans; over the heap of Qt, pyqtgraph and a
+    # developed piece a full pass takes 100-200 ms. Each time a piece is ready the heap so far is frozen
+    # (gc.freeze: long-lived objects are no longer scanned; reference counting still frees them), so a
+    # collection while the music plays only scans what is new.
 
     # ---- document <-> editor <-> engine
     def _editor_changed(self) -> None:
@@ -411,6 +419,7 @@ class MainWindow(QMainWindow):
         self.document.close()
         self.checker.shutdown()
         self.bridge.close()
+        self.view3d.release()
         event.accept()
 
     def _about(self) -> None:

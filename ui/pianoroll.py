@@ -15,7 +15,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor
-from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QGraphicsItem, QLabel, QVBoxLayout, QWidget
 
 from lsys_studio.music.events import ControlChange, Marker, Note, Performance, PitchBend
 from lsys_studio.music.theory import midi_to_name
@@ -62,7 +62,7 @@ class PianoRoll(QWidget):
 
         self.notes_plot = self.view.addPlot(row=0, col=0)
         self.notes_plot.setLabel("left", "pitch")
-        self.notes_plot.showGrid(x=True, y=False, alpha=0.25)
+        self.notes_plot.hideAxis("bottom")  # one time axis, under the last lane: less to redraw when scrolling
         self.notes_plot.setMouseEnabled(x=True, y=True)
         self.notes_plot.getViewBox().setLimits(yMin=-1, yMax=129, xMin=-4)
         self.notes_plot.getAxis("left").setTicks([[(p, midi_to_name(p)) for p in range(0, 128, 12)],
@@ -75,6 +75,8 @@ class PianoRoll(QWidget):
             lane.setMouseEnabled(x=True, y=False)
             lane.setYRange(low, high, padding=0.05)
             lane.hideButtons()
+            if row < len(LANES):
+                lane.hideAxis("bottom")
             lane.getAxis("left").setWidth(56)
             self.lanes[title] = lane
         self.notes_plot.getAxis("left").setWidth(56)
@@ -89,7 +91,10 @@ class PianoRoll(QWidget):
             line.setZValue(50)
             plot.addItem(line, ignoreBounds=True)
         self._items: list = []
+        self._section_labels: list = []
+        self.sections: list[tuple[float, str]] = []
         self.notes_plot.scene().sigMouseClicked.connect(self._clicked)
+        self.notes_plot.getViewBox().sigXRangeChanged.connect(lambda *_a: self._fit_section_labels())
 
     # ---- content
     def set_performance(self, performance: Performance) -> None:
@@ -114,6 +119,7 @@ class PianoRoll(QWidget):
                 bars = pg.BarGraphItem(x0=rows[:, 0], width=rows[:, 1] - rows[:, 0], y0=rows[:, 2] - 0.42,
                                        height=0.84, brush=color, pen=pg.mkPen(color.darker(150), width=1))
                 bars.setZValue(10)
+                bars.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)  # the playhead only blits
                 self._add(self.notes_plot, bars)
                 self._notes.append((name, rows, notes))
             self._draw_controllers(index, by_player.get(name, ()), end)
@@ -121,8 +127,8 @@ class PianoRoll(QWidget):
         if high < low:
             low, high = 60, 72
         self.notes_plot.setYRange(low - 3, high + 3, padding=0)
-        for k, (label, (start, _text)) in enumerate(zip(self._section_labels, self.sections, strict=True)):
-            label.setPos(start, high + 3 - 1.5 * (k % 2))  # alternate heights: short sections' labels never collide
+        for label, (start, _text) in zip(self._section_labels, self.sections, strict=True):
+            label.setPos(start, high + 3)
         for title, plot in self.lanes.items():
             if not any(i.getViewBox() is plot.getViewBox() for i in self._items):
                 note = pg.TextItem(f"no {title} changes", color="#9e9e9e", anchor=(0, 0.5))
@@ -131,6 +137,7 @@ class PianoRoll(QWidget):
                 self._add(plot, note)
         self.notes_plot.setXRange(0, min(end, 64.0), padding=0.02)
         self.set_position(self.position_beats)
+        self._fit_section_labels()
 
     def legend_html(self) -> str:
         """The players and their colours, as the plot's title."""
@@ -155,12 +162,23 @@ class PianoRoll(QWidget):
             band = pg.LinearRegionItem((m.start_beats, stop), movable=False,
                                        brush=pg.mkBrush(_SECTION_BRUSHES[i % 2]), pen=pg.mkPen(None))
             band.setZValue(-10)
+            band.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
             self._add(self.notes_plot, band)
             label = pg.TextItem(m.text, color="#555555", anchor=(0, 0))
             label.setZValue(-5)
             self._add(self.notes_plot, label)
             self._section_labels.append(label)
             self.sections.append((m.start_beats, m.text))
+
+    def _fit_section_labels(self) -> None:
+        """Show a section's label only where the band is wide enough on screen for it."""
+        vb = self.notes_plot.getViewBox()
+        (x0, x1), _ = vb.viewRange()
+        width_px = max(vb.width(), 1.0)
+        per_beat = width_px / max(x1 - x0, 1e-9)
+        ends = [s for s, _t in self.sections[1:]] + [max(self.performance.end_beats, 1.0)]
+        for label, (start, text), end in zip(self._section_labels, self.sections, ends, strict=True):
+            label.setVisible((end - start) * per_beat >= 7.5 * len(text) + 6)
 
     def _draw_controllers(self, index: int, events, end: float) -> None:
         color = player_color(index)

@@ -1,17 +1,27 @@
 """The 3D view: the turtle geometry of the developing system, drawn with vispy, animated in step with
 the Conductor (the geometry of the derivation step being heard), with an orbit (turntable) camera.
 
-The vispy canvas is created the first time the view is shown (panels are built lazily), so the window
-opens fast; until a program draws something, a note says why the view is empty.
+The vispy SceneCanvas renders off screen (EGL, no window) and the view shows its frames as images: an
+OpenGL widget inside the window would make Qt composite the whole window through OpenGL on every
+repaint, which in software rendering (Mesa under Xvfb, remote desktops) costs far more than the GUI
+thread may spend.
+Dragging orbits the camera, the wheel zooms; a frame is rendered only when the geometry or the camera
+changes. The canvas is made the first time there is something to draw (panels are built lazily).
 """
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QLabel, QStackedLayout, QWidget
+from PySide6.QtCore import QPointF, QRect, Qt, QTimer
+from PySide6.QtGui import QColor, QImage, QPainter
+from PySide6.QtWidgets import QWidget
 
 __all__ = ["View3D", "geometry_arrays"]
+
+_EMPTY_TEXT = ("No turtle geometry yet: this program's words have no turtle commands\n"
+               "(F f + - & ^ \\ / | and so on). Open a program that draws to see it grow here.")
 
 
 def geometry_arrays(geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -30,6 +40,24 @@ def geometry_arrays(geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     return np.concatenate(verts), np.concatenate(colors), centres, prim_colors
 
 
+def _offscreen_canvas(size: tuple[int, int]):
+    """A vispy SceneCanvas that renders without a window: EGL without a display server (Mesa's
+    surfaceless platform) where it works, else a Qt OpenGL widget that is never shown."""
+    os.environ.setdefault("EGL_PLATFORM", "surfaceless")  # read when libEGL is first loaded
+    from vispy import scene
+
+    try:
+        return scene.SceneCanvas(app="egl", keys=None, show=False, bgcolor="#101418", size=size)
+    except Exception:  # noqa: BLE001 - no usable EGL: fall back to Qt's OpenGL
+        import vispy
+
+        vispy.use(app="pyside6")
+        canvas = scene.SceneCanvas(keys=None, show=False, bgcolor="#101418", size=size)
+        canvas.native.setAttribute(Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+        canvas.show()
+        return canvas
+
+
 class View3D(QWidget):
     """``set_track(GeometryTrack)`` then ``set_position(beats)``; ``canvas`` is the vispy SceneCanvas."""
 
@@ -39,59 +67,66 @@ class View3D(QWidget):
         self.current = None
         self.canvas = None
         self.view = None
+        self.image: QImage | None = None
+        self.renders = 0
         self._lines = self._points = None
-        self._stack = QStackedLayout(self)
-        self.note = QLabel("No turtle geometry yet: this program's words have no turtle commands\n"
-                           "(F f + - & ^ \\ / | and so on). Open a program that draws to see it grow here.")
-        self.note.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.note.setWordWrap(True)
-        self.note.setStyleSheet("color:#607d8b; background:#fafafa;")
-        self._stack.addWidget(self.note)
+        self._drag: QPointF | None = None
+        self._render_timer = QTimer(self, singleShot=True, interval=15)
+        self._render_timer.timeout.connect(self.render_now)
+        self.setMinimumSize(160, 120)
+        self.setMouseTracking(False)
+        self.setToolTip("Drag to orbit, wheel to zoom")
 
-    # ---- lazily made canvas
+    # ---- the off-screen canvas
     def ensure_canvas(self):
         if self.canvas is None:
-            import vispy
-
-            vispy.use(app="pyside6")
+            self.canvas = _offscreen_canvas(self._size())
             from vispy import scene
 
-            self.canvas = scene.SceneCanvas(keys=None, show=False, bgcolor="#101418", parent=self)
             self.view = self.canvas.central_widget.add_view()
-            self.view.camera = scene.cameras.TurntableCamera(fov=40, elevation=20, azimuth=30)
+            self.view.camera = scene.cameras.TurntableCamera(fov=40, elevation=15, azimuth=20, up="+y")
             self._lines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
                                              parent=self.view.scene)
             self._points = scene.visuals.Markers(parent=self.view.scene)
             self._axes = scene.visuals.XYZAxis(parent=self.view.scene)
-            self._stack.addWidget(self.canvas.native)
-            self._show(self.current, fit=True)
         return self.canvas
 
-    def showEvent(self, event) -> None:  # noqa: N802 - Qt's name
-        super().showEvent(event)
-        if self.track is not None and not self.track.empty:
-            self.ensure_canvas()
+    def _size(self) -> tuple[int, int]:
+        return max(self.width(), 64), max(self.height(), 64)
+
+    def release(self) -> None:
+        """Close the vispy canvas and its OpenGL context (at window close)."""
+        self._render_timer.stop()
+        if self.canvas is not None:
+            native = self.canvas.native
+            self.canvas.close()
+            if hasattr(native, "deleteLater"):
+                native.deleteLater()
+            self.canvas = None
+            self.view = None
 
     # ---- content
     def set_track(self, track) -> None:
         self.track = track
         self.current = None
-        if track is None or track.empty:
-            self._stack.setCurrentWidget(self.note)
-            return
-        if self.isVisible():
+        self.image = None
+        if track is not None and not track.empty:
             self.ensure_canvas()
-        self.set_position(0.0, fit=True)
+            self.set_position(0.0, fit=True)
+        self.update()
 
     def set_position(self, beats: float, fit: bool = False) -> None:
-        """Show the geometry in force at ``beats`` (redrawn only when it changes)."""
+        """Show the geometry in force at ``beats`` (rendered only when it changes)."""
         if self.track is None or self.track.empty:
             return
         geometry = self.track.at(beats)
         if geometry is self.current and not fit:
             return
         self.current = geometry
-        self._show(geometry, fit)
+        self._load(geometry, fit)
+
+    def segment_count(self) -> int:
+        return 0 if self.current is None else len(self.current.lines) + len(self.current.cylinders)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Bounding box of every frame of the track, so the camera frames the grown form."""
@@ -105,38 +140,85 @@ class View3D(QWidget):
             return None
         return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
 
-    def segment_count(self) -> int:
-        return 0 if self.current is None else len(self.current.lines) + len(self.current.cylinders)
-
-    def _show(self, geometry, fit: bool = False) -> None:
+    def _load(self, geometry, fit: bool) -> None:
         if self.canvas is None or geometry is None:
             return
         verts, colors, centres, prim_colors = geometry_arrays(geometry)
+        self._lines.visible = bool(len(verts))
         if len(verts):
             self._lines.set_data(pos=verts, color=colors, connect="segments", width=2)
-            self._lines.visible = True
-        else:
-            self._lines.visible = False
+        self._points.visible = bool(len(centres))
         if len(centres):
             self._points.set_data(centres, face_color=prim_colors, size=8, edge_width=0)
-            self._points.visible = True
-        else:
-            self._points.visible = False
-        self._stack.setCurrentWidget(self.canvas.native)
         if fit:
             bounds = self.bounds()
             if bounds is not None:
                 lo, hi = bounds
                 self.view.camera.center = tuple((lo + hi) / 2)
                 self.view.camera.scale_factor = float(max(np.max(hi - lo), 1e-3) * 1.4)
-        self.canvas.update()
+        self.schedule_render()
 
-    def grab_image(self):
-        """The rendered frame as a QImage (for screenshots): vispy draws it off screen."""
-        from PySide6.QtGui import QImage
+    # ---- rendering
+    def schedule_render(self) -> None:
+        self._render_timer.start()
 
+    def render_now(self) -> None:
         if self.canvas is None:
-            return self.grab().toImage()
-        rgba = np.ascontiguousarray(self.canvas.render(alpha=False)[..., :3])
-        h, w, _ = rgba.shape
-        return QImage(rgba.data, w, h, 3 * w, QImage.Format.Format_RGB888).copy()
+            return
+        if tuple(self.canvas.size) != self._size():
+            self.canvas.size = self._size()
+        rgb = np.ascontiguousarray(self.canvas.render(alpha=False)[..., :3])
+        h, w, _ = rgb.shape
+        self.image = QImage(rgb.data, w, h, 3 * w, QImage.Format.Format_RGB888).copy()
+        self.renders += 1
+        self.update()
+
+    def paintEvent(self, _event) -> None:  # noqa: N802 - Qt's name
+        p = QPainter(self)
+        p.fillRect(self.rect(), QColor("#101418") if self.image is not None else QColor("#fafafa"))
+        if self.image is not None:
+            p.drawImage(QRect(0, 0, self.image.width(), self.image.height()), self.image)
+        else:
+            p.setPen(QColor("#607d8b"))
+            p.drawText(self.rect().adjusted(12, 12, -12, -12), Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap,
+                       _EMPTY_TEXT)
+        p.end()
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        super().resizeEvent(event)
+        if self.canvas is not None:
+            self.schedule_render()
+
+    # ---- orbit camera
+    def mousePressEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        self._drag = event.position()
+
+    def mouseMoveEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if self._drag is None or self.view is None:
+            return
+        d = event.position() - self._drag
+        self._drag = event.position()
+        self.orbit(-0.5 * d.x(), 0.5 * d.y())
+
+    def mouseReleaseEvent(self, _event) -> None:  # noqa: N802 - Qt's name
+        self._drag = None
+
+    def wheelEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if self.view is not None:
+            self.zoom(0.9 ** (event.angleDelta().y() / 120))
+
+    def orbit(self, azimuth_deg: float, elevation_deg: float) -> None:
+        cam = self.view.camera
+        cam.azimuth = cam.azimuth + azimuth_deg
+        cam.elevation = max(-90.0, min(90.0, cam.elevation + elevation_deg))
+        self.schedule_render()
+
+    def zoom(self, factor: float) -> None:
+        self.view.camera.scale_factor = self.view.camera.scale_factor * factor
+        self.schedule_render()
+
+    def grab_image(self) -> QImage:
+        """The last rendered frame (for screenshots), or the widget as drawn."""
+        if self.canvas is not None:
+            self.render_now()
+        return self.image.copy() if self.image is not None else self.grab().toImage()

@@ -1,0 +1,151 @@
+"""Helpers for the GUI tests: a real JACK receiver, a window on the Xvfb screen, waiting on the engine.
+
+Everything is real: the window runs under Xvfb (fixture ``xvfb_display`` through pytest-qt's ``qapp``),
+MIDI goes through a dummy-driver JACK server (``jack_server``) into a receiving port of this process.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mido
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = Path(__file__).resolve().parent / "data"
+GRAMMARS = REPO / "grammars"
+_names = itertools.count()
+
+
+def example_piece() -> Path:
+    """The sonata example once it exists in grammars/, until then the (11.2) melody."""
+    for name in ("sonata_11_10.cell", "sonata.cell"):
+        if (GRAMMARS / name).is_file():
+            return GRAMMARS / name
+    return GRAMMARS / "default.lsys"
+
+
+@dataclass
+class Receiver:
+    """A JACK MIDI input port that records what arrives (stamp ns, mido message)."""
+
+    port: object
+    client: str
+    received: list = field(default_factory=list)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def _got(self, data: bytes, t_ns: int) -> None:
+        with self.lock:
+            self.received.append((t_ns, mido.Message.from_bytes(list(data))))
+
+    def messages(self) -> list[mido.Message]:
+        with self.lock:
+            return [m for _t, m in self.received]
+
+    def note_ons(self) -> list[mido.Message]:
+        return [m for m in self.messages() if m.type == "note_on" and m.velocity > 0]
+
+    def note_offs(self) -> list[mido.Message]:
+        return [m for m in self.messages() if m.type == "note_off" or (m.type == "note_on" and m.velocity == 0)]
+
+    def clear(self) -> None:
+        with self.lock:
+            self.received.clear()
+
+
+@pytest.fixture
+def receiver(jack_server):
+    from lsys_studio.midi.ports import MidiInput
+
+    client = f"lsys-gui-rx-{os.getpid()}-{next(_names)}"
+    rx = Receiver(None, client)
+    rx.port = MidiInput(virtual=True, callback=rx._got, client_name=client)
+    try:
+        yield rx
+    finally:
+        rx.port.close()
+
+
+@pytest.fixture
+def make_window(qtbot, tmp_path, jack_server):
+    """``make_window(path, output=receiver)`` -> a shown MainWindow with its piece developed."""
+    from ui.main_window import MainWindow
+    from ui.settings import Settings
+
+    made = []
+
+    def make(path: Path | None = None, receiver: Receiver | None = None, settings_dir: Path | None = None,
+             **kwargs):
+        settings = Settings((settings_dir or tmp_path / "config") / "settings.ini")
+        settings.output_port = receiver.client if receiver is not None else ""
+        window = MainWindow(settings, path, offer_recovery=False, **kwargs)
+        # not qtbot.addWidget: pytest-qt would close it before our teardown marks it clean, and a dirty
+        # window asks whether to save (a modal question nobody answers)
+        window.show()
+        qtbot.waitExposed(window)
+        made.append(window)
+        Gui(qtbot).wait_developed(window)
+        if receiver is not None:
+            qtbot.waitUntil(lambda: receiver.client in window.bridge.output_name, timeout=10_000)
+        return window
+
+    yield make
+    from PySide6.QtCore import QCoreApplication, QEvent
+
+    for window in made:
+        window.document.undo_stack.setClean()
+        window.close()
+        window.deleteLater()
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)  # no GL context outlives its X server
+
+
+class Gui:
+    """Helpers the GUI tests share (a fixture: pytest's importlib mode lets tests import no module)."""
+
+    data = DATA
+    grammars = GRAMMARS
+
+    def __init__(self, qtbot) -> None:
+        self.qtbot = qtbot
+
+    @staticmethod
+    def example_piece() -> Path:
+        return example_piece()
+
+    def wait_developed(self, window, timeout: int = 20_000) -> None:
+        """Until the editor's text is parsed and the engine has developed and rendered it."""
+        self.qtbot.waitUntil(lambda: window.bridge.performance is not None and not window.bridge.busy()
+                             and not window.checker.pending(), timeout=timeout)
+
+    def wait_settled(self, window, timeout: int = 20_000) -> None:
+        """Until the latest text is checked and the engine has developed it."""
+        self.qtbot.waitUntil(lambda: not window.checker.pending() and not window.bridge.busy(), timeout=timeout)
+
+    def play_and_collect(self, window, receiver: Receiver, end_beats: float, timeout_s: float = 30) -> list:
+        """Play from the start to ``end_beats`` into ``receiver``; the note-ons received."""
+        receiver.clear()
+        window.bridge.set_range(0.0, end_beats)
+        window.bridge.locate(0.0)
+        window.bridge.play()
+        self.qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+        self.qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=int(timeout_s * 1000))
+        self.qtbot.wait(300)  # the last note-offs leave after the last tick
+        return receiver.note_ons()
+
+    @staticmethod
+    def expected_notes(window, start_beats: float, end_beats: float) -> list:
+        """The offline render's notes starting in [start, end), in order."""
+        from lsys_studio.music.events import Note
+
+        return sorted((e for e in window.bridge.performance.events if isinstance(e, Note)
+                       and start_beats - 1e-9 <= e.start_beats < end_beats - 1e-9),
+                      key=lambda n: n.start_beats)
+
+
+@pytest.fixture
+def gui(qtbot) -> Gui:
+    return Gui(qtbot)

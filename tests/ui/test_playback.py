@@ -1,0 +1,217 @@
+"""Playing from the window into a real JACK receiver: two bars, edits heard, locating with the time
+bar, switching the sync source while playing, and a watchdog on the GUI thread while the piece plays."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import time
+from collections import Counter
+
+import pytest
+from PySide6.QtCore import QPoint, Qt, QTimer
+
+from lsys_studio.music.events import TimeSignature
+
+_daws = itertools.count()
+
+
+def two_bars(window) -> float:
+    sig = next((e for e in window.bridge.performance.events if isinstance(e, TimeSignature)), None)
+    return 2 * (sig.measure_beats if sig is not None else 4.0)
+
+
+def balanced(receiver) -> bool:
+    """Every note-on has its note-off (per channel and pitch)."""
+    ons = Counter((m.channel, m.note) for m in receiver.note_ons())
+    offs = Counter((m.channel, m.note) for m in receiver.note_offs())
+    return ons == offs
+
+
+def test_the_example_plays_two_bars_into_a_jack_receiver(make_window, receiver, gui):
+    window = make_window(gui.example_piece(), receiver)
+    end = two_bars(window)
+    got = gui.play_and_collect(window, receiver, end)
+    expected = gui.expected_notes(window, 0, end)
+    assert expected, "the example has no notes in its first two bars"
+    assert Counter((m.channel + 1, m.note) for m in got) == Counter((n.channel, n.pitch) for n in expected)
+    by_channel = {}
+    for n in expected:
+        by_channel.setdefault(n.channel, []).append(n.pitch)
+    for channel, pitches in by_channel.items():  # each channel's notes arrive in the order they were made
+        assert [m.note for m in got if m.channel + 1 == channel] == pitches
+    assert balanced(receiver)
+
+
+def test_a_production_replaced_in_the_tree_is_heard(make_window, receiver, gui):
+    window = make_window(gui.grammars / "default.lsys", receiver)
+    before = [m.note for m in gui.play_and_collect(window, receiver, 8)]
+    assert before == [60, 64, 60, 67, 60, 64, 64, 60]  # C E C G C E E C: mu_0 .. mu_4 of (11.2)
+    assert window.tree.select_path((("production", 0),))
+    assert window.tree.selected_node().label == "C -> E;"
+    dialog = window.tree.open_fragment_editor("replace")
+    assert dialog.editor.toPlainText().strip() == "C -> E;"
+    dialog.editor.setPlainText("C -> D;")
+    assert dialog.try_accept()
+    gui.wait_settled(window)
+    assert "C -> D;" in window.editor.toPlainText()
+    assert "C -> D;" in window.tree.labels()
+    after = [m.note for m in gui.play_and_collect(window, receiver, 8)]
+    assert after == [n.pitch for n in gui.expected_notes(window, 0, 8)]
+    assert after[:3] == [60, 62, 62]  # C, then D, and D has no production
+    assert balanced(receiver)
+
+
+def test_typing_in_the_editor_is_heard(make_window, receiver, gui, qtbot):
+    window = make_window(gui.grammars / "default.lsys", receiver)
+    editor = window.editor
+    line = next(i for i, text in enumerate(editor.toPlainText().splitlines()) if text.startswith("E -> C G C"))
+    editor.go_to(line + 1, 8, 1)  # the G
+    editor.setFocus()
+    qtbot.keyClicks(editor, "A")  # typing replaces the selected G
+    assert "E -> C A C;" in window.document.text
+    gui.wait_settled(window)
+    got = [m.note for m in gui.play_and_collect(window, receiver, 8)]
+    assert got == [60, 64, 60, 69, 60, 64, 69, 64]  # C, E, C A C, E A E: A has no production, G's is gone
+    assert got == [n.pitch for n in gui.expected_notes(window, 0, 8)]
+
+
+def test_clicking_the_time_bar_locates_and_play_continues_from_there(make_window, receiver, gui, qtbot):
+    window = make_window(gui.grammars / "default.lsys", receiver)
+    bar = window.conductor.time_bar
+    length = window.bridge.performance.end_beats
+    assert length == 17.0
+    x = round(bar.x_at(9.25))
+    qtbot.mouseClick(bar, Qt.MouseButton.LeftButton, pos=QPoint(x, bar.height() // 2))
+    qtbot.waitUntil(lambda: abs(window.bridge.position_beats - bar.beats_at(x)) < 1e-9, timeout=5_000)
+    located = window.bridge.position_beats
+    assert abs(located - 9.25) < length / bar.width() * 1.5
+    assert window.conductor.time_label.text() == window.conductor.fmt.format(located)
+    assert abs(bar.position_beats - located) < 1e-9
+    receiver.clear()
+    window.bridge.set_range(0.0, 14.0)
+    window.bridge.play()
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=20_000)
+    qtbot.wait(300)
+    expected = gui.expected_notes(window, located, 14.0)
+    assert [m.note for m in receiver.note_ons()] == [n.pitch for n in expected]
+    assert expected[0].start_beats >= located
+
+
+class Daw:
+    """A stand-in DAW: a virtual JACK output that sends MTC or MIDI clock in real time."""
+
+    def __init__(self) -> None:
+        from lsys_studio.midi.ports import MidiOutput
+        from lsys_studio.midi.scheduler import Scheduler
+
+        self.name = f"lsys-gui-daw-{os.getpid()}-{next(_daws)}"
+        self.port = MidiOutput(virtual=True, client_name=self.name)
+        self.scheduler = Scheduler(self.port).start()
+
+    def send_mtc(self, start_seconds: float, seconds: float) -> None:
+        from lsys_studio.midi.mtc import MtcGenerator
+
+        gen = MtcGenerator()
+        t0 = time.monotonic_ns() + 50_000_000
+        count = int(seconds * 25 * 4)
+        self.scheduler.schedule_many(list(gen.quarter_frames(start_seconds, t0, count)))
+
+    def send_clock(self, beats: float) -> None:
+        from lsys_studio.midi.clock import ClockGenerator
+
+        t0 = time.monotonic_ns() + 50_000_000
+        self.scheduler.schedule_many(list(ClockGenerator().play(0, t0, beats)))
+
+    def close(self) -> None:
+        self.scheduler.close()
+        self.port.close()
+
+
+def choose(box, data) -> None:
+    index = box.findData(data)
+    assert index >= 0, f"{data!r} not offered by {box.toolTip()!r}"
+    box.setCurrentIndex(index)
+
+
+def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbot):
+    window = make_window(gui.data / "tour.lsys", receiver)
+    conductor = window.conductor
+    daw = Daw()
+    try:
+        window.bridge.refresh_ports()
+        qtbot.waitUntil(lambda: conductor.sync_port_box.findData(f"{daw.name}:{daw.name}") >= 0
+                        or any(daw.name in (conductor.sync_port_box.itemData(i) or "")
+                               for i in range(conductor.sync_port_box.count())), timeout=5_000)
+        port = next(conductor.sync_port_box.itemData(i) for i in range(conductor.sync_port_box.count())
+                    if daw.name in (conductor.sync_port_box.itemData(i) or ""))
+        choose(conductor.sync_port_box, port)
+        window.bridge.play()
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+        qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
+
+        choose(conductor.sync_box, "mtc")  # no timecode yet: waiting, silent
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
+        assert conductor.status_label.text() == "STOPPED"
+        qtbot.wait(200)
+        receiver.clear()
+        daw.send_mtc(2.0, 3.0)  # the DAW rolls from 00:00:02:00
+        qtbot.waitUntil(lambda: window.bridge.state == "locked", timeout=5_000)
+        assert conductor.status_label.text() == "LOCKED"
+        qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
+        assert window.bridge.position_beats >= 2.0 * 132 / 60 - 0.5  # chased to the DAW's time (132 bpm)
+        qtbot.waitUntil(lambda: window.bridge.state in ("freewheeling", "stopped"), timeout=10_000)
+
+        choose(conductor.sync_box, "clock")
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
+        receiver.clear()
+        daw.send_clock(8)
+        qtbot.waitUntil(lambda: window.bridge.state == "locked", timeout=5_000)
+        qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
+
+        choose(conductor.sync_box, "internal")
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+        receiver.clear()
+        qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
+        assert conductor.status_label.text() == "PLAYING"
+
+        choose(conductor.sync_box, "free")  # as fast as possible: the rest of the piece at once
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=10_000)
+        assert window.bridge.position_beats == pytest.approx(window.bridge.performance.end_beats)
+        qtbot.wait(300)
+        assert balanced(receiver)
+    finally:
+        window.bridge.stop()
+        daw.close()
+
+
+@pytest.mark.parametrize("piece", ["example", "tour"])
+def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece):
+    path = gui.example_piece() if piece == "example" else gui.data / "tour.lsys"
+    window = make_window(path, receiver)
+    window.docks["view3d"].show()
+    gaps: list[float] = []
+    last = [time.perf_counter()]
+
+    def beat() -> None:
+        now = time.perf_counter()
+        gaps.append(now - last[0])
+        last[0] = now
+
+    watchdog = QTimer()
+    watchdog.setInterval(5)
+    watchdog.timeout.connect(beat)
+    end = min(window.bridge.performance.end_beats, 16.0)
+    window.bridge.set_range(0.0, end)
+    window.bridge.locate(0.0)
+    last[0] = time.perf_counter()
+    watchdog.start()
+    window.bridge.play()
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
+    watchdog.stop()
+    assert len(receiver.note_ons()) == len(gui.expected_notes(window, 0, end)) > 0
+    assert window.pianoroll.position_beats == pytest.approx(end)  # the playhead followed to the end
+    print(f"\n{path.name}: {len(gaps)} watchdog beats, longest gap {1000 * max(gaps):.1f} ms")
+    assert max(gaps) < 0.050, f"the GUI thread was blocked for {1000 * max(gaps):.1f} ms"
