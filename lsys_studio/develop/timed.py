@@ -153,6 +153,11 @@ class TimedSystem:
         names = ["[", "]", "(", ")", *(t.name for t in model.axiom)]
         for p in model.productions:
             names += [p.strict.name, *(t.name for t in p.successor)]
+        if model.settings_dict.get("context_intervals") and model.has_music_context:
+            from ..music.context import transpose_name
+
+            names += [transpose_name(t.name, k) for p in model.productions if p.before for t in p.successor
+                      for k in range(1, 12)]
         self.alphabet = Alphabet(names)
         self.code = {n: i for i, n in enumerate(self.alphabet.names)}
         self.env = Env(folder=model.folder)
@@ -214,6 +219,14 @@ class TimedSystem:
                          uses_env=not all(vectorizable(e) for e in exprs),
                          keyed=any(_uses_keyed(e) for e in exprs))
             self.units.setdefault(key, []).append(unit)
+        if self.settings.get("context_intervals"):  # a transposed theme: its note answers for the pattern's
+            notes = [c for c, n in enumerate(self.alphabet.names) if sound_token(n, self.equivalents)]
+            for key, us in list(self.units.items()):
+                for u in us:
+                    if u.before and u.strict_token is not None and u.strict_token[0] == "note":
+                        for c in notes:
+                            if c != key[0] and (c, key[1]) in self._beta:
+                                self.units.setdefault((c, key[1]), []).append(u)
         for us in self.units.values():  # what was played before is more specific: tried first (as in 11.6.3)
             us.sort(key=lambda u: not u.before)
 
@@ -296,7 +309,8 @@ class TimedSystem:
             if u.uses_env:
                 self.env.rng.seed(key)
             mkey = (float(code), *vals) if u.keyed else None
-            if u.before and not self._context_ok(u, code, before):
+            shift = self._context_shift(u, code, before) if u.before else 0
+            if shift is None:
                 continue
             try:
                 if u.cond is not None and not u.cond(mkey, *vals):
@@ -307,7 +321,8 @@ class TimedSystem:
                 raise self._eval_error(u.production, exc, code, params, t) from None
             by_step = (code, arity) not in self._beta
             children = []
-            for j, (c, p, a) in enumerate(zip(member.codes, plist, ages, strict=True)):
+            codes = member.codes if not shift else self._transposed(member.codes, shift)
+            for j, (c, p, a) in enumerate(zip(codes, plist, ages, strict=True)):
                 a = float(a)
                 ar = len(p) if p else 0
                 tmpl = member.production.successor[j]
@@ -318,19 +333,26 @@ class TimedSystem:
             return []
         return [(code, params, birth, age0, death + 1.0, key, flags)]
 
-    def _context_ok(self, u: _Unit, code: int, before: Sequence[tuple] | None) -> bool:
+    def _context_shift(self, u: _Unit, code: int, before: Sequence[tuple] | None) -> int | None:
+        """The transposition under which what sounded before matches (0 without the interval option), or None."""
         from ..music.context import INTERVALS_SETTING, match_events, sound_token
 
         if before is None or len(before) < len(u.before):
-            return False
+            return None
         pattern, actual = list(u.before), list(before[len(before) - len(u.before):])
         if u.strict_token is not None:
             mine = sound_token(self.alphabet.names[code], self.equivalents)
             if mine is None:
-                return False
+                return None
             pattern.append((u.strict_token,))
             actual.append((mine,))
-        return match_events(pattern, actual, bool(self.settings.get(INTERVALS_SETTING, 0))) is not None
+        return match_events(pattern, actual, bool(self.settings.get(INTERVALS_SETTING, 0)))
+
+    def _transposed(self, codes: tuple[int, ...], shift: int) -> tuple[int, ...]:
+        from ..music.context import transpose_name
+
+        names = self.alphabet.names
+        return tuple(self.code[transpose_name(names[c], shift)] for c in codes)
 
     def _eval_error(self, prod: Production, exc: Exception, code: int, params, t: float) -> EvaluationError:
         from .word import Module

@@ -239,6 +239,20 @@ class ContextLSystem:
             keyed.setdefault(p.group_key(), []).append(p)
         self.groups = [_Group(ps, self.equivalents) for ps in keyed.values()]
         self.memory = max((len(g.before) for g in self.groups), default=0)
+        # which groups a module can start: chords at '(', notes by pitch class (all, with intervals), others by name
+        self._chords = [k for k, g in enumerate(self.groups) if g.chord is not None]
+        self._by_name: dict[str, list[int]] = {}
+        self._by_pc: dict[int, list[int]] = {}
+        for k, g in enumerate(self.groups):
+            if g.chord is not None:
+                continue
+            tok = g.strict_token
+            if tok is not None and tok[0] == "note" and tok[1] is not None and len(tok) == 3:
+                for pc in (range(12) if self.intervals else (tok[1],)):
+                    self._by_pc.setdefault(pc, []).append(k)
+            else:
+                self._by_name.setdefault(g.first.strict.name, []).append(k)
+        self._candidates: dict[str, list[_Group]] = {}
 
     # ---- development
     def axiom_word(self) -> ContextWord:
@@ -279,11 +293,26 @@ class ContextLSystem:
         out = self.inner.step(word, step) if not replaced else self._assemble(word, params, replaced, step)
         return ContextWord(out.alphabet, out.codes, out.params, before)
 
+    def _groups_for(self, name: str) -> list[_Group]:
+        out = self._candidates.get(name)
+        if out is None:
+            ks = list(self._by_name.get(name, ()))
+            if name == "(":
+                ks += self._chords
+            tok = sound_token(name, self.equivalents)
+            if tok is not None and tok[0] == "note" and tok[1] is not None:
+                ks += self._by_pc.get(tok[1], ())
+            out = self._candidates[name] = [self.groups[k] for k in sorted(set(ks))]
+        return out
+
     def _match(self, names, params, events, owner, starts, history, i, step):
         name = names[i]
+        groups = self._groups_for(name)
+        if not groups:
+            return None
         is_chord = name == "(" and owner[i] < len(events) and starts[owner[i]] == i
         chord_end = _group_end(names, i) if is_chord else None
-        for g in self.groups:
+        for g in groups:
             if g.chord is not None:
                 if not is_chord:
                     continue
@@ -309,12 +338,14 @@ class ContextLSystem:
             if shift is None:
                 continue
             if g.before:
-                k = owner[i]
-                seq = history + events[:k]
-                if len(seq) < len(g.before):
+                k, need = owner[i], len(g.before)
+                seq = events[max(0, k - need):k]
+                if len(seq) < need:
+                    seq = history[len(history) - (need - len(seq)):] + seq if history else seq
+                if len(seq) < need:
                     continue
                 pattern = list(g.before)
-                actual = seq[len(seq) - len(g.before):]
+                actual = seq
                 if g.chord is not None:
                     pattern.append(g.chord)
                     actual = [*actual, events[owner[i]]]

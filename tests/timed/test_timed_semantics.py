@@ -197,3 +197,9 @@ def test_timed_programs_print_back_to_the_same_model():
     assert again.to_text() == model.to_text()
     assert again.productions[0].terminal_age == 1.0 and again.development[0].age == "age"
     assert model.is_timed and not lsys_studio.load("axiom: A;\nA -> B;\n").is_timed
+
+
+def test_timed_interval_context_transposes_the_answer():
+    text = ("set context_intervals = 1;\naxiom: (D, 0);\n(D, 1) -> (F#, 0);\n(F#, 1) -> (A, 0);\n(A, 1) -> ;\n"
+            "C E | (G, 1) -> (D, 0);\n")
+    assert str(timed(text).word_at(3.5)) == "(E, 0.5)"  # D F# A is C E G a tone up: the answer D moves to E
