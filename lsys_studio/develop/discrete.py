@@ -28,6 +28,7 @@ from .word import Alphabet, Word
 __all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
 
 DEFAULT_SEED = 1
+_SMALL_WORD = 200  # below this many modules numpy's fixed costs exceed the interpreter's per-module cost
 _RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
 
 
@@ -114,6 +115,7 @@ class CompiledLSystem:
         names += list(model.ignore)
         self.alphabet = Alphabet(names)
         self.env = Env(folder=model.folder)
+        self.small_word = _SMALL_WORD
         self._ns = runtime_namespace(self.env)
         self._ignore = frozenset(self.alphabet.code(s) for s in model.ignore)
         self._lb, self._rb = self.alphabet.code("["), self.alphabet.code("]")
@@ -283,7 +285,7 @@ class CompiledLSystem:
         """One parallel rewriting step mu_i => mu_(i+1)."""
         if self.is_d0l:
             return self._step_d0l(word, step)
-        if self.vectorised:
+        if self.vectorised and len(word) >= self.small_word:
             return self._step_vector(word, step)
         if self._generated is not None:
             return self._step_generated(word, step)

@@ -27,6 +27,13 @@ RULES = [
 ]
 
 
+def vectorised(model, n, seed):
+    """Develop with the numpy whole-word steps even for tiny words."""
+    c = model.compiled()
+    c.small_word = 0
+    return [str(w) for w in c.derivation(n, seed)]
+
+
 def interpreted(model, n, seed):
     """Develop with the general module-by-module interpreter only."""
     c = model.compiled()
@@ -43,7 +50,7 @@ def test_numpy_context_steps_equal_the_interpreter(axiom, rules, strategy, use_i
     stochastic = any(":" in r for r in rules)
     text = f"resolve {strategy}; {'ignore + -;' if use_ignore else ''} axiom: {axiom}; {' '.join(rules)}"
     model = parse_lsys(text)
-    fast = [str(w) for w in model.derivation(3, seed=5)]
+    fast = vectorised(model, 3, 5)
     if stochastic:  # different generators: compare the shape of the result, not the draws
         assert len(fast) == 4
     else:
