@@ -227,7 +227,10 @@ class CellTree(QWidget):
         node = self.selected_node()
         if node is None or not node.removable:
             return False
-        return self._apply(f"Remove {node.kind} {node.name}", lambda: self.adapter.remove(self.model, node.path))
+        # structural: removing a cell others name leaves the program with errors (marked in the editor)
+        # until the composer splices something in its place, as deleting text would
+        return self._apply(f"Remove {node.kind} {node.name}",
+                           lambda: self.adapter.remove(self.model, node.path, check=False))
 
     def duplicate_selected(self) -> bool:
         node = self.selected_node()
@@ -401,8 +404,16 @@ class LibraryPanel(QWidget):
         """Read the folders' programs in a worker thread and show them when parsed."""
         self.folders = [Path(f) for f in folders if f]
         self.status.setText("loading library…")
-        threading.Thread(target=lambda: self._loader.done.emit(library_entries(self.folders)),
-                         name="library", daemon=True).start()
+        loader, folders = self._loader, list(self.folders)
+
+        def work() -> None:
+            entries = library_entries(folders)
+            try:
+                loader.done.emit(entries)
+            except RuntimeError:  # the window closed while the library was being read
+                pass
+
+        threading.Thread(target=work, name="library", daemon=True).start()
 
     def _fill(self, entries: list) -> None:
         self.tree.clear()

@@ -293,8 +293,9 @@ class ConductorPanel(QWidget):
 
     # ---- from the engine
     def set_performance(self, performance) -> None:
-        from lsys_studio.music.events import Marker
         from lsys_studio.music.events import TimeSignature as TimeSignatureEvent
+
+        from .pianoroll import section_spans
 
         sigs = [e for e in performance.events if isinstance(e, TimeSignatureEvent)]
         try:
@@ -304,8 +305,7 @@ class ConductorPanel(QWidget):
         self.fmt = TimeFormat(self.fmt.kind, self.fmt.rate.label, performance.tempo_map(), meter)
         self.length_beats = performance.end_beats
         self.time_bar.set_length(max(self.length_beats, 1.0))
-        self.time_bar.sections = [(e.start_beats, e.text) for e in performance.events
-                                  if isinstance(e, Marker) and e.kind == "section"]
+        self.time_bar.sections = [(start, text) for start, _stop, text in section_spans(performance)]
         tempos = performance.tempos()
         if tempos and not self.bridge.tempo_bpm:
             self.tempo_box.blockSignals(True)

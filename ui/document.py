@@ -41,9 +41,11 @@ def model_text(model) -> str:
 
 
 class _TextChange(QUndoCommand):
-    def __init__(self, doc: Document, old: str, new: str, label: str, merge: bool, model=None) -> None:
+    def __init__(self, doc: Document, old: str, new: str, label: str, merge: bool, model=None,
+                 old_model=None) -> None:
         super().__init__(label)
         self.doc, self.old, self.new, self.merge, self.model = doc, old, new, merge, model
+        self.old_model = old_model  # a model edit knows the model it started from (valid or not)
 
     def id(self) -> int:  # noqa: A003 - Qt's name
         return _TYPING if self.merge else -1
@@ -58,14 +60,15 @@ class _TextChange(QUndoCommand):
         self.doc._set_text(self.new, self.model)
 
     def undo(self) -> None:
-        self.doc._set_text(self.old, None)
+        self.doc._set_text(self.old, self.old_model)
 
 
 class Document(QObject):
     """One program being edited. Signals carry the new value; ``model`` is None until a text parses."""
 
     textChanged = Signal(str)
-    modelChanged = Signal(object)
+    modelChanged = Signal(object)  # the model the tree shows (a tree edit's model at once, unchecked)
+    modelChecked = Signal(object)  # a model parsed from the text: the one to develop and play
     diagnosticsChanged = Signal(list)
     pathChanged = Signal(object)
     dirtyChanged = Signal(bool)
@@ -159,7 +162,7 @@ class Document(QObject):
         """An edit made on the model (tree, players panel): printed to text, pushed as one undo step."""
         text = model_text(model)
         if text != self.text:
-            self.undo_stack.push(_TextChange(self, self.text, text, label, False, model))
+            self.undo_stack.push(_TextChange(self, self.text, text, label, False, model, self.model))
 
     def set_parsed(self, generation: int, model, diagnostics: list) -> bool:
         """A parse of the text of ``generation`` finished; ignored (False) if the text changed since."""
@@ -170,6 +173,7 @@ class Document(QObject):
         if model is not None:
             self.model = model
             self.modelChanged.emit(model)
+            self.modelChecked.emit(model)
         return True
 
     # ---- autosave

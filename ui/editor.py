@@ -312,7 +312,10 @@ class LiveChecker(QObject):
         except Exception as exc:  # noqa: BLE001 - a bug in a parser must not take the editor down
             diagnostics = [Diagnostic(f"internal error while checking: {type(exc).__name__}: {exc}", name)]
         self.busy = False
-        self.checked.emit(generation, model, diagnostics)
+        try:
+            self.checked.emit(generation, model, diagnostics)
+        except RuntimeError:  # the editor was closed meanwhile
+            pass
 
     def shutdown(self) -> None:
         self._timer.stop()

@@ -325,8 +325,12 @@ class EngineBridge(QObject):
         self._call(self.conductor, "step")
 
     def locate(self, beats: float) -> None:
-        self.position_beats = float(beats)
-        self._call(self.conductor, "locate", float(beats))
+        """Go to ``beats`` (kept within the piece once its length is known)."""
+        beats = max(0.0, float(beats))
+        if self.performance is not None and self.performance.end_beats > 0:
+            beats = min(beats, self.performance.end_beats)
+        self.position_beats = beats
+        self._call(self.conductor, "locate", beats)
 
     def toggle(self) -> None:
         """Space bar: play when stopped, pause when playing (or waiting for sync)."""

@@ -193,7 +193,8 @@ class MainWindow(QMainWindow):
         doc, bridge = self.document, self.bridge
         self.editor.textChanged.connect(self._editor_changed)
         doc.textChanged.connect(self._text_changed)
-        doc.modelChanged.connect(self._model_changed)
+        doc.modelChanged.connect(self.tree.set_model)
+        doc.modelChecked.connect(self._develop)
         doc.diagnosticsChanged.connect(self._diagnostics_changed)
         doc.dirtyChanged.connect(lambda dirty: self.setWindowModified(dirty))
         doc.pathChanged.connect(lambda _p: self._update_title())
@@ -235,8 +236,8 @@ class MainWindow(QMainWindow):
         self.checker.request(doc.generation, text, doc.kind, str(doc.path or doc.display_name),
                              doc.path.parent if doc.path else None)
 
-    def _model_changed(self, model) -> None:
-        self.tree.set_model(model)
+    def _develop(self, model) -> None:
+        """A text parsed: develop it (unless it is the program already playing)."""
         try:
             text = model_text(model)
         except (ValueError, TypeError):

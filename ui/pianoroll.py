@@ -21,7 +21,7 @@ from lsys_studio.music.events import ControlChange, Marker, Note, Performance, P
 from lsys_studio.music.theory import midi_to_name
 from lsys_studio.timing.tempo import format_bbt
 
-__all__ = ["PianoRoll", "render_png", "player_color", "LANES", "PLAYER_COLORS"]
+__all__ = ["PianoRoll", "render_png", "player_color", "section_spans", "LANES", "PLAYER_COLORS"]
 
 #: One colour per player, in order of appearance (colour-blind-safe palette, then repeats).
 PLAYER_COLORS = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#56b4e9", "#8c6d31", "#7f3c8d")
@@ -37,6 +37,27 @@ pg.setConfigOptions(antialias=False, background="w", foreground="#333333")
 
 def player_color(index: int) -> QColor:
     return QColor(PLAYER_COLORS[index % len(PLAYER_COLORS)])
+
+
+def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
+    """(start, end, label) of the piece's main sections. Section markers may nest (``sonata``,
+    ``sonata::exposition``, ``sonata::exposition::bridge``): the shallowest level with more than one
+    section is shown, each labelled by its last name."""
+    markers = [e for e in performance.events if isinstance(e, Marker) and e.kind == "section"]
+    if not markers:
+        return []
+    by_depth: dict[int, list[Marker]] = {}
+    for m in markers:
+        by_depth.setdefault(m.text.count("::"), []).append(m)
+    level = next((d for d in sorted(by_depth) if len({m.text for m in by_depth[d]}) > 1), min(by_depth))
+    chosen = sorted(by_depth[level], key=lambda m: m.start_beats)
+    end = max(performance.end_beats, 1.0)
+    spans = []
+    for i, m in enumerate(chosen):
+        stop = chosen[i + 1].start_beats if i + 1 < len(chosen) else end
+        if stop > m.start_beats:
+            spans.append((m.start_beats, stop, m.text.rsplit("::", 1)[-1]))
+    return spans
 
 
 class PianoRoll(QWidget):
@@ -152,23 +173,19 @@ class PianoRoll(QWidget):
         self._items.append(item)
 
     def _draw_sections(self, performance: Performance, end: float) -> None:
-        sections = [e for e in performance.events if isinstance(e, Marker) and e.kind == "section"]
         self._section_labels = []
-        self.sections: list[tuple[float, str]] = []
-        for i, m in enumerate(sections):
-            stop = sections[i + 1].start_beats if i + 1 < len(sections) else end
-            if stop <= m.start_beats:
-                continue
-            band = pg.LinearRegionItem((m.start_beats, stop), movable=False,
+        self.sections = []
+        for i, (start, stop, text) in enumerate(section_spans(performance)):
+            band = pg.LinearRegionItem((start, stop), movable=False,
                                        brush=pg.mkBrush(_SECTION_BRUSHES[i % 2]), pen=pg.mkPen(None))
             band.setZValue(-10)
             band.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
             self._add(self.notes_plot, band)
-            label = pg.TextItem(m.text, color="#555555", anchor=(0, 0))
+            label = pg.TextItem(text, color="#555555", anchor=(0, 0))
             label.setZValue(-5)
             self._add(self.notes_plot, label)
             self._section_labels.append(label)
-            self.sections.append((m.start_beats, m.text))
+            self.sections.append((start, text))
 
     def _fit_section_labels(self) -> None:
         """Show a section's label only where the band is wide enough on screen for it."""

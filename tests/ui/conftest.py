@@ -23,7 +23,7 @@ _names = itertools.count()
 
 def example_piece() -> Path:
     """The sonata example once it exists in grammars/, until then the (11.2) melody."""
-    for name in ("sonata_11_10.cell", "sonata.cell"):
+    for name in ("cell_sonata.cell", "sonata.cell"):
         if (GRAMMARS / name).is_file():
             return GRAMMARS / name
     return GRAMMARS / "default.lsys"
