@@ -41,10 +41,12 @@ _TERMINAL_TEXT = {
 
 @functools.cache
 def _player_command_names() -> frozenset[str]:
-    """The player's multi-letter commands (absN, velN, QN, ...): each is one module without a declaration."""
+    """The interpreters' multi-letter commands (player: absN, velN, QN, ...; turtle: SX, sphere, ...):
+    each is one module without a declaration."""
     from ..interpret.commands import MULTI_LETTER_NAMES
+    from ..interpret.turtle_commands import command_names
 
-    return MULTI_LETTER_NAMES
+    return MULTI_LETTER_NAMES | frozenset(command_names(multi_character_only=True))
 
 
 @functools.cache

@@ -56,11 +56,13 @@ def test_bad_options_and_programs_give_clear_errors(grammars, tmp_path, capsys):
     assert not (tmp_path / "x.obj").exists()
 
 
-def test_an_undeclared_multi_letter_command_is_warned_about(tmp_path, capsys):
+def test_turtle_multi_letter_commands_need_no_declaration(tmp_path, capsys):
     src = tmp_path / "sx.lsys"
-    src.write_text("axiom: F SX F;\n")
+    src.write_text("axiom: F SX(2) F;\n")
     assert main(["geometry", str(src), "-o", str(tmp_path / "sx.obj")]) == 0
-    assert "sx.lsys:1:10: warning: 'SX' reads as 2 modules (S X)" in capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert "warning" not in captured.err
+    assert "2 lines" in captured.out and "bounds (0, 0, 0) to (0, 2, 0)" in captured.out  # SX scales primitives only
 
 
 def test_geometry_of_a_timed_system_at_a_time(tmp_path, capsys):
