@@ -541,7 +541,7 @@ def check_program(model) -> list[Diagnostic]:
             text += templates[j].name
             if text in multi:
                 warnings.append(diag(f"'{text}' reads as {j - i + 1} modules ({' '.join(text)}); to use the "
-                                     f"turtle command {text} declare it: 'module {text};'", t, len(text),
+                                     f"turtle command {text} write it apart from its neighbours, e.g. 'F {text} F'", t, len(text),
                                      "warning"))
                 break
         i += 1

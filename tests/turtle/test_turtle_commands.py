@@ -143,10 +143,11 @@ def test_the_program_check_points_at_too_many_parameters_and_undeclared_commands
         check_program(lsys_studio.load("axiom: F +(1, 2);"))
     d = exc.value.first
     assert (d.line, d.column, d.message) == (1, 10, "the turtle command +(a) takes at most 1 parameter, not 2")
-    warnings = check_program(lsys_studio.load("axiom: F SX F;"))
+    warnings = check_program(lsys_studio.load("axiom: FSX F;"))
     assert [(w.column, w.message) for w in warnings] == [
-        (10, "'SX' reads as 2 modules (S X); to use the turtle command SX declare it: 'module SX;'")]
-    assert check_program(lsys_studio.load("module SX; axiom: F SX F;")) == []
+        (9, "'SX' reads as 2 modules (S X); to use the turtle command SX write it apart from its neighbours, "
+            "e.g. 'F SX F'")]
+    assert check_program(lsys_studio.load("axiom: F SX F;")) == []
 
 
 def test_settings_are_checked():
