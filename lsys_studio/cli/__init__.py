@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "lsys_studio.cli.core",
     "lsys_studio.cli.cells",
     "lsys_studio.cli.render",
+    "lsys_studio.cli.play",
     "lsys_studio.cli.gui",
     "lsys_studio.cli.evolve",
     "lsys_studio.cli.turtle",

@@ -130,7 +130,8 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     from ..export.audio import render_wav
     from ..export.midifile import write_midi
     from ..export.musicxml import write_musicxml
-    from ..interpret.composition import development_for, perform
+    from ..interpret.composition import development_for
+    from ..timing.conductor import Conductor
 
     midi, musicxml, wav = (_check_output(midi, "MIDI file"), _check_output(musicxml, "MusicXML file"),
                            _check_output(wav, "WAV file"))
@@ -146,7 +147,7 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
 
     if hasattr(dev, "on_step"):
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
-    perf = perform(dev, progress=on_chunk)
+    perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
     summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev))
     if midi:
         say(f"render: writing {midi}", True)

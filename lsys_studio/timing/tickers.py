@@ -256,12 +256,13 @@ class MtcTicker:
         self._wake = threading.Event()
 
     def stop(self) -> None:
-        """Wake a ``next_tick`` blocked in another thread."""
+        """Wake a ``next_tick`` blocked in another thread (a command, or new timecode: it looks at once)."""
         self._wake.set()
 
     def next_tick(self) -> Tick:
         if self._next_ns is not None:
             self.clock.sleep_until(self._next_ns, self._wake)
+            self._wake.clear()  # one wake-up per stop(): later ticks keep their interval
         now = self.clock.now_ns()
         self._next_ns = now + seconds_to_ns(self.interval_s)
         state, seconds, speed = self.chaser.position(now)

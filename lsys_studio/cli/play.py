@@ -1,0 +1,242 @@
+"""``ports`` and ``play``: list the MIDI ports, and play programs live through the Conductor.
+
+``lsys-studio ports`` prints the outputs and inputs as ``play`` accepts them (for JACK ``client:port``).
+
+``lsys-studio play FILE [FILE@OFFSET ...] [--port NAME] [--sync internal|mtc|clock|free] [--sync-in PORT]
+[--mtc-out PORT --fps 25] [--clock-out PORT] [--start SMPTE] [--duration D]`` with render's development
+options (``--steps``, ``--beats``, ``--seed``, ``--interpret``, ``--max-modules``). Several files play
+together, each from its own offset (``piece.lsys@00:00:04:00``, SMPTE, thesis 9.6.2). ``--start`` is the
+timecode at which the piece begins. Without a sync source play starts at once and returns when the piece
+has ended; chasing MTC or MIDI clock it runs until the piece has ended or it is interrupted. Ctrl-C and
+SIGTERM stop cleanly: every sounding note is silenced. A port NAME may be any part of a listed name that
+matches only one port; without ``--port`` LSys Studio opens its own virtual output for others to connect.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import sys
+import threading
+import time
+from fractions import Fraction
+
+from ..errors import UsageError
+from ..loader import load
+
+__all__ = ["register", "parse_duration", "split_offset"]
+
+_OFFSET = re.compile(r"^(?P<file>.+)@(?P<offset>\d{1,2}[:;]\d{1,2}[:;]\d{1,2}[:;]\d{1,2}(?:\.\d{1,2})?|\d+(?:\.\d+)?)$")
+
+
+def parse_duration(text: str) -> Fraction:
+    """Seconds of ``--duration``: ``90``, ``1:30`` (minutes:seconds) or an SMPTE ``00:01:30:00``."""
+    from ..timing.events import as_offset
+    from ..timing.tempo import TimingError
+
+    value = text.strip()
+    try:
+        if value.count(":") + value.count(";") >= 3:
+            seconds = as_offset(value)
+        elif ":" in value:
+            minutes, sec = value.split(":")
+            seconds = int(minutes) * 60 + Fraction(sec)
+        else:
+            seconds = Fraction(value)
+    except (TimingError, ValueError, ZeroDivisionError):
+        raise UsageError(f"--duration {text!r}: give seconds (90), minutes:seconds (1:30) or SMPTE "
+                         "(00:01:30:00)") from None
+    if seconds <= 0:
+        raise UsageError(f"--duration must be positive, not {text!r}")
+    return seconds
+
+
+def split_offset(argument: str) -> tuple[str, str | None]:
+    """``FILE@OFFSET`` -> (FILE, OFFSET); a plain FILE (even one with an '@' in its name) -> (FILE, None)."""
+    match = _OFFSET.match(argument)
+    if match is None or os.path.exists(argument):
+        return argument, None
+    return match["file"], match["offset"]
+
+
+def _ports(direction: str) -> list[str]:
+    from ..midi.ports import list_ports
+
+    return list_ports(direction)  # type: ignore[arg-type]
+
+
+def _resolve(name: str, direction: str, option: str) -> str:
+    from ..midi.ports import MidiPortError, resolve_port
+
+    try:
+        return resolve_port(name, _ports(direction), direction)  # type: ignore[arg-type]
+    except MidiPortError as exc:
+        raise UsageError(f"{option} {exc}") from None
+
+
+def cmd_ports(args) -> int:
+    from ..midi.ports import midi_api_name
+
+    api = midi_api_name()
+    for direction, what in (("output", "outputs (play --port, --mtc-out, --clock-out)"),
+                            ("input", "inputs (play --sync-in)")):
+        ports = _ports(direction)
+        print(f"MIDI {what} on {api}:")
+        print("\n".join(f"  {p}" for p in ports) if ports else "  (none)")
+    return 0
+
+
+def _developments(args):
+    """The TEvent to play: one development, or several together each at its own offset."""
+    from ..interpret.composition import development_for
+    from ..timing.events import TDevelopment, TSynchro
+
+    parts = []
+    for argument in args.files:
+        path, offset = split_offset(argument)
+        if not os.path.exists(path):
+            raise UsageError(f"no such file: {path}")
+        model = load(path)
+        dev = development_for(model, steps=args.steps, beats=args.beats, seed=args.seed,
+                              interpret=args.interpret, size_limit=args.max_modules)
+        parts.append(TDevelopment(dev, offset, name=os.path.splitext(os.path.basename(path))[0]))
+    return parts[0] if len(parts) == 1 and parts[0].offset_s == 0 else TSynchro(parts)
+
+
+class _Reporter:
+    """State changes and warnings on stderr; counts the notes played."""
+
+    def __init__(self, conductor) -> None:
+        self.conductor = conductor
+        self.notes = 0
+        self.ended = threading.Event()
+
+    def notify(self, kind: str, payload) -> None:
+        from ..music.events import Note
+
+        if kind == "events":
+            self.notes += sum(isinstance(e, Note) for e in payload)
+        elif kind == "state":
+            where = self.conductor.timecode()
+            print(f"play: {payload} at {where}", file=sys.stderr, flush=True)
+        elif kind in ("warning", "error"):
+            print(f"play: {kind}: {payload}", file=sys.stderr, flush=True)
+        elif kind == "end":
+            self.ended.set()
+
+
+def cmd_play(args) -> int:
+    from ..midi.ports import MidiOutput, MidiPortError, midi_api_name
+    from ..timing.conductor import Conductor
+    from ..timing.smpte import FrameRate
+
+    if args.steps is not None and args.steps < 0:
+        raise UsageError("--steps must be 0 or more")
+    duration = parse_duration(args.duration) if args.duration else None
+    rate = FrameRate.parse(args.fps)
+    chasing = args.sync in ("mtc", "clock")
+    if args.sync_in and not chasing:
+        raise UsageError("--sync-in needs --sync mtc or --sync clock")
+    if args.mtc_out and args.sync in ("mtc", "free"):
+        raise UsageError(f"--mtc-out needs real time from the internal clock or MIDI clock, not --sync {args.sync}")
+    if args.clock_out and args.sync in ("clock", "free"):
+        raise UsageError(f"--clock-out cannot be used with --sync {args.sync}")
+    sync_in = _resolve(args.sync_in, "input", "--sync-in") if args.sync_in else None
+    port = _resolve(args.port, "output", "--port") if args.port else None
+    mtc_port = _resolve(args.mtc_out, "output", "--mtc-out") if args.mtc_out else None
+    clock_port = _resolve(args.clock_out, "output", "--clock-out") if args.clock_out else None
+    root = _developments(args)
+    outputs = []
+    try:
+        try:
+            out = MidiOutput(port) if port else MidiOutput(virtual=True)
+            outputs.append(out)
+            mtc = clock = None
+            if mtc_port:
+                mtc = out if mtc_port == port else MidiOutput(mtc_port)
+                outputs.append(mtc)
+            if clock_port:
+                clock = out if clock_port == port else (mtc if clock_port == mtc_port else MidiOutput(clock_port))
+                outputs.append(clock)
+        except MidiPortError as exc:
+            raise UsageError(str(exc)) from None
+        conductor = Conductor(root, output=out, start_timecode=args.start, mtc_rate=rate, mtc_out=mtc,
+                              clock_out=clock)
+        return _play(conductor, args, duration, sync_in, out, midi_api_name())
+    finally:
+        for o in dict.fromkeys(outputs):
+            o.close()
+
+
+def _play(conductor, args, duration, sync_in, out, api: str) -> int:
+    reporter = _Reporter(conductor)
+    conductor.add_observer(reporter)
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def terminate(_signum, _frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, terminate)
+    try:
+        if duration is not None:
+            conductor.set_range(0, duration, seconds=True)
+        chasing = args.sync in ("mtc", "clock")
+        if chasing:
+            conductor.prepare()  # index now, so a DAW's locate is answered at once
+        conductor.set_sync(args.sync, sync_in)
+        conductor.play()
+        where = f"into {out.name} ({api})"
+        if chasing:
+            source = sync_in or f"{api} input '{conductor.links.VIRTUAL_INPUT}'"
+            print(f"play: waiting for {args.sync.upper()} from {source}; playing {where}; the piece begins at "
+                  f"{conductor.timecode(0)}", file=sys.stderr, flush=True)
+        else:
+            print(f"play: {', '.join(args.files)} {where}", file=sys.stderr, flush=True)
+        while not reporter.ended.wait(0.2):
+            if not chasing and conductor.wait(0):
+                break
+        conductor.drained(timeout=30)
+        time.sleep(0.05)  # the last note-offs are on the wire
+        print(f"played {reporter.notes} notes, to {conductor.timecode()}", flush=True)
+        return 0
+    except KeyboardInterrupt:
+        print("play: stopped; all notes off", file=sys.stderr, flush=True)
+        raise
+    finally:
+        conductor.close()
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
+
+
+def register(sub) -> None:
+    from ..lang.model import INTERPRET_MODES
+    from ..timing.conductor import SYNC_SOURCES
+
+    p = sub.add_parser("ports", help="list the MIDI ports to play into and to sync from",
+                       description="List MIDI outputs and inputs, named as play's options accept them.")
+    p.set_defaults(func=cmd_ports)
+
+    p = sub.add_parser("play", help="play programs live into a MIDI port, optionally synced to MTC or MIDI clock",
+                       description="Develop FILE and play it in real time. Several files play together; "
+                                   "FILE@OFFSET starts one later (SMPTE hh:mm:ss:ff, or seconds).")
+    p.add_argument("files", nargs="+", metavar="FILE[@OFFSET]")
+    p.add_argument("--port", metavar="NAME", help="MIDI output (as 'lsys-studio ports' lists it, or a unique "
+                   "part of it); default: a virtual output 'LSys Studio'")
+    p.add_argument("--sync", choices=SYNC_SOURCES, default="internal",
+                   help="internal clock (default), chase MTC, follow MIDI clock, or free run (as fast as possible)")
+    p.add_argument("--sync-in", metavar="PORT", help="MIDI input to chase (default: a virtual input "
+                   "'LSys Studio sync in')")
+    p.add_argument("--mtc-out", metavar="PORT", help="send MIDI Time Code to PORT (a DAW can follow)")
+    p.add_argument("--fps", default="25", help="MTC frame rate: 24, 25, 29.97df, 29.97 or 30 (default 25)")
+    p.add_argument("--clock-out", metavar="PORT", help="send MIDI clock (24 per quarter note) to PORT")
+    p.add_argument("--start", metavar="SMPTE", default=None,
+                   help="timecode at which the piece begins (default 00:00:00:00)")
+    p.add_argument("--duration", metavar="D", help="play only D: seconds, minutes:seconds or SMPTE")
+    p.add_argument("--steps", type=int, metavar="N", help="play derivation steps 0..N")
+    p.add_argument("--beats", type=float, metavar="B", help="stop the development after B beats")
+    p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides the file's 'seed')")
+    p.add_argument("--interpret", choices=INTERPRET_MODES, help="play every derivation word (all) or the last")
+    p.add_argument("--max-modules", type=int, metavar="M", help="word size limit (default 10,000,000)")
+    p.set_defaults(func=cmd_play)

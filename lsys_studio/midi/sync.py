@@ -1,0 +1,221 @@
+"""Synchronisation outputs and inputs of the Conductor: MTC and MIDI clock, sent (master) and followed.
+
+* :class:`MtcMaster` sends MIDI Time Code so a DAW can follow LSys Studio: a full frame on locate, start
+  and stop, and quarter-frames at the chosen rate while the transport rolls.
+* :class:`ClockMaster` sends MIDI clock (24 per quarter note): Start, or Song Position and Continue, then
+  pulses; Stop when the transport stops; Song Position on a locate.
+* :class:`ClockChase` makes a :class:`~lsys_studio.midi.clock.ClockFollower` look like an MTC chaser
+  (state, seconds, speed), so the MTC-slaved ticker follows an incoming MIDI clock too.
+* :class:`SyncLinks` holds the Conductor's masters and its chase input together.
+
+The masters only *schedule* (on their own scheduler, for their own port): the Conductor calls
+``start``/``post``/``stop``/``locate`` from its post-processing stage with each interval's deadlines.
+Their streams come from :class:`~lsys_studio.midi.mtc.MtcGenerator` and
+:class:`~lsys_studio.midi.clock.ClockGenerator`, anchored at the start (absolute deadlines, no drift).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from fractions import Fraction
+
+from lsys_studio.midi.clock import ClockFollower, ClockGenerator
+from lsys_studio.midi.mtc import ChaseState, MtcGenerator
+from lsys_studio.timing.smpte import FrameRate, Timecode
+from lsys_studio.timing.tempo import Number, TempoMap, as_fraction
+
+__all__ = ["ClockChase", "ClockMaster", "MtcMaster", "SyncLinks", "SyncMaster"]
+
+FULL_FRAME_LEAD_NS = 2_000_000  # a full frame goes out this long before the first quarter-frame
+
+
+class SyncMaster:
+    """A stream anchored at a start: ``post(until_ns)`` schedules every message due before ``until_ns``."""
+
+    def __init__(self, scheduler) -> None:
+        self.scheduler = scheduler
+        self._stream: Iterator[tuple[int, bytes]] | None = None
+        self._next: tuple[int, bytes] | None = None
+
+    @property
+    def rolling(self) -> bool:
+        return self._stream is not None
+
+    def _roll(self, stream: Iterator[tuple[int, bytes]]) -> None:
+        self._stream, self._next = stream, next(stream, None)
+
+    def _halt(self) -> None:
+        self._stream = self._next = None
+
+    def post(self, until_ns: int) -> None:
+        """Schedule the stream's messages with deadlines before ``until_ns``."""
+        batch = []
+        while self._next is not None and self._next[0] < until_ns:
+            batch.append(self._next)
+            self._next = next(self._stream, None)  # type: ignore[arg-type]
+        if batch:
+            self.scheduler.schedule_many(batch)
+
+
+class MtcMaster(SyncMaster):
+    """MTC out at ``rate``; performance second 0 is timecode ``start_s`` (seconds since 00:00:00:00)."""
+
+    def __init__(self, scheduler, rate: FrameRate = FrameRate.FPS_25, start_s: Number = 0) -> None:
+        super().__init__(scheduler)
+        self.generator = MtcGenerator(rate)
+        self.start_s = as_fraction(start_s)
+
+    @property
+    def rate(self) -> FrameRate:
+        return self.generator.rate
+
+    def timecode(self, piece_s: Number) -> Timecode:
+        """The timecode label at performance time ``piece_s``."""
+        return Timecode.from_seconds(max(self.start_s + as_fraction(piece_s), Fraction(0)), self.rate)
+
+    def locate(self, piece_s: Number, now_ns: int = 0) -> None:
+        """A full frame at once (transport stopped at ``piece_s``)."""
+        self._halt()
+        self.scheduler.schedule(now_ns, self.generator.full_frame(self.timecode(piece_s)))
+
+    def start(self, piece_s: Number, at_ns: int) -> None:
+        """Start rolling: ``piece_s`` sounds at ``at_ns``; a full frame first, then quarter-frames."""
+        tc_s = max(self.start_s + as_fraction(piece_s), Fraction(0))
+        self.scheduler.schedule(at_ns - FULL_FRAME_LEAD_NS, self.generator.full_frame(self.timecode(piece_s)))
+        self._roll(self.generator.quarter_frames(tc_s, at_ns))
+
+    def stop(self, piece_s: Number, now_ns: int = 0) -> None:
+        """Stop rolling; a full frame tells the follower where the transport stopped."""
+        self.locate(piece_s, now_ns)
+
+
+class ClockMaster(SyncMaster):
+    """MIDI clock out for the piece's tempo map (``tempo`` is a map or a function returning the current one)."""
+
+    def __init__(self, scheduler, tempo: TempoMap | Callable[[], TempoMap] | None = None) -> None:
+        super().__init__(scheduler)
+        self._tempo = tempo if callable(tempo) else (lambda: tempo or TempoMap())
+
+    def start(self, beats: Number, at_ns: int) -> None:
+        """Start rolling from ``beats`` (sounding at ``at_ns``): Start at 0, else Song Position + Continue."""
+        self._roll(ClockGenerator(self._tempo()).play(max(as_fraction(beats), Fraction(0)), at_ns))
+
+    def stop(self, now_ns: int = 0) -> None:
+        self._halt()
+        self.scheduler.schedule(now_ns, ClockGenerator.stop())
+
+    def locate(self, beats: Number, now_ns: int = 0) -> None:
+        """Song Position of the sixteenth at or before ``beats`` (sent while stopped)."""
+        self._halt()
+        sixteenth = Fraction(math.floor(max(as_fraction(beats), Fraction(0)) * 4), 4)
+        self.scheduler.schedule(now_ns, ClockGenerator.song_position(min(sixteenth, Fraction(16383, 4))))
+
+
+class ClockChase:
+    """An incoming MIDI clock seen as a chaser: ``position()`` gives (state, seconds, speed) through the
+    piece's tempo map, ``epoch`` changes on Start, Continue and Song Position."""
+
+    def __init__(self, follower: ClockFollower, tempo: TempoMap | Callable[[], TempoMap]) -> None:
+        self.follower = follower
+        self._tempo = tempo if callable(tempo) else (lambda: tempo)
+
+    @property
+    def epoch(self) -> int:
+        return self.follower.epoch
+
+    def feed(self, data: bytes, t_ns: int | None = None) -> None:
+        self.follower.feed(data, t_ns)
+
+    def position(self, t_ns: int | None = None) -> tuple[ChaseState, float, float]:
+        tempo = self._tempo()
+        state, beats, bpm = self.follower.position(t_ns)
+        seconds = float(tempo.seconds_at(as_fraction(beats)))
+        if state != "playing":
+            return ChaseState.STOPPED, seconds, 0.0
+        here = float(tempo.bpm_at(as_fraction(beats)))
+        return ChaseState.LOCKED, seconds, (bpm or here) / here
+
+
+class SyncLinks:
+    """The Conductor's sync connections: the masters it drives and the input it chases.
+
+    ``mtc``/``clock`` are :class:`MtcMaster`/:class:`ClockMaster` (or None). :meth:`open_input` opens a
+    port (or a virtual one named ``LSys Studio sync in``) feeding an :class:`~lsys_studio.midi.mtc.MtcChaser`
+    or a :class:`ClockChase`; ``on_epoch`` is called (on the reader thread) when the chaser locks or jumps.
+    """
+
+    VIRTUAL_INPUT = "LSys Studio sync in"
+
+    def __init__(self, mtc: MtcMaster | None = None, clock: ClockMaster | None = None) -> None:
+        self.mtc, self.clock = mtc, clock
+        self.chaser = None
+        self.input = None
+
+    @property
+    def masters(self) -> list[SyncMaster]:
+        return [m for m in (self.mtc, self.clock) if m is not None]
+
+    def flush(self) -> None:
+        """Drop every queued sync message (before a stop, locate or restart)."""
+        for master in self.masters:
+            master.scheduler.flush()
+
+    def post(self, until_ns: int) -> None:
+        for master in self.masters:
+            master.post(until_ns)
+
+    def start(self, piece_s: Number, beats: Number, at_ns: int) -> None:
+        if self.mtc is not None:
+            self.mtc.start(piece_s, at_ns)
+        if self.clock is not None:
+            self.clock.start(beats, at_ns)
+
+    def stop(self, piece_s: Number, now_ns: int = 0) -> None:
+        if self.mtc is not None:
+            self.mtc.stop(piece_s, now_ns)
+        if self.clock is not None:
+            self.clock.stop(now_ns)
+
+    def locate(self, piece_s: Number, beats: Number, now_ns: int = 0) -> None:
+        if self.mtc is not None:
+            self.mtc.locate(piece_s, now_ns)
+        if self.clock is not None:
+            self.clock.locate(beats, now_ns)
+
+    def open_input(self, source: str, port: str | None, tempo: Callable[[], TempoMap],
+                   on_epoch: Callable[[], None]) -> None:
+        """Chase ``source`` ("mtc" or "clock") from ``port``; raises MidiPortError if it cannot be opened."""
+        from lsys_studio.midi.mtc import MtcChaser
+        from lsys_studio.midi.ports import MidiInput
+
+        self.close_input()
+        chaser = MtcChaser() if source == "mtc" else ClockChase(ClockFollower(), tempo)
+
+        def feed(data: bytes, t_ns: int) -> None:
+            epoch = chaser.epoch
+            chaser.feed(data, t_ns)
+            if chaser.epoch != epoch:
+                on_epoch()
+
+        self.chaser = chaser
+        if port:
+            self.input = MidiInput(port, callback=feed)
+        else:
+            self.input = MidiInput(virtual=True, client_name=self.VIRTUAL_INPUT, callback=feed)
+
+    def close_input(self) -> None:
+        if self.input is not None:
+            self.input.close()
+            self.input = None
+        self.chaser = None
+
+    def close(self, piece_s: Number) -> None:
+        """Stop what rolls, close the input and the masters' schedulers."""
+        for master in self.masters:
+            if master.rolling:
+                self.stop(piece_s)
+                break
+        for master in self.masters:
+            master.scheduler.close()
+        self.close_input()

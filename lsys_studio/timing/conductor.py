@@ -1,0 +1,731 @@
+"""The Conductor (thesis 9.6.1.6-9.6.1.8, 9.6.2): transport, synchronisation and the timed performance of
+a development -- or of a tree of timed events (:mod:`lsys_studio.timing.events`) -- into MIDI.
+
+A worker thread takes intervals from a ticker (:mod:`lsys_studio.timing.tickers`) and performs each in
+three stages (:meth:`Conductor.perform`): *pre* allocates the output buffer, *inner* develops the event
+tree over the interval, *post* turns the buffer into time-stamped messages and hands them to the
+scheduler (and to the MTC / MIDI clock masters, observers and sinks). Offline rendering
+(:meth:`Conductor.render`) runs the same ``perform`` with the free-run ticker: what you hear is what you
+export. Under real time the interval adapts (9.6.1.7, :class:`AdaptiveInterval`).
+
+API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
+
+    c = Conductor(development_or_tevent, *, ticker=None, output=None, tempo_map=None, interval_s=0.04,
+                  lookahead_s=0.1, start_timecode=None, mtc_out=None, mtc_rate=FrameRate.FPS_25,
+                  clock_out=None, clock=None)
+    c.play(); c.pause(); c.stop(); c.rewind(); c.step(); c.locate(beats)      # never block: posted
+    c.set_sync("internal" | "mtc" | "clock" | "free", port=None)               # also while running
+    c.set_range(start_beats, end_beats_or_None); c.set_interval(s); c.set_tempo(bpm_or_None)
+    c.status -> Status(state, position_beats, position_seconds, load)
+    c.perform(start_s, duration_s, real_s=None, at_ns=None) -> Buffer          # one interval, 3 stages
+    c.render(progress=None) -> Performance                                     # offline, free run
+    c.add_observer(obs)      # obs.notify(kind, payload) (or obs(kind, payload)) from the worker thread
+    c.wait(timeout) -> bool  # until the transport rests (the piece ended, or stopped)
+    c.close()                # silence every note, close sync ports
+
+States: ``stopped`` (also while waiting for sync), ``playing`` (internal clock or free run), ``locked``
+(to MTC or MIDI clock), ``freewheeling`` (timecode paused; coasting). Observer kinds: ``state`` (str),
+``position`` ((beats, seconds)), ``events`` (list of events played), ``load`` (computation / interval),
+``interval`` (seconds), ``relocated`` ((beats, seconds) after a locate or a jump of the sync source),
+``warning`` and ``error`` (text), ``end`` (beats where the piece or range ended).
+Positions are performance seconds: 0 is where the piece begins, which is timecode ``start_timecode``.
+Stop, pause, locate, a relocation, switching sync and ``close`` silence every sounding note.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from fractions import Fraction
+from typing import NamedTuple
+
+from lsys_studio.errors import UsageError
+from lsys_studio.midi.scheduler import Scheduler
+from lsys_studio.midi.sync import ClockMaster, MtcMaster, SyncLinks
+from lsys_studio.music.events import Performance
+from lsys_studio.timing.buffer import Buffer, LiveVoicing
+from lsys_studio.timing.events import TDevelopment, TEvent, Timed, as_offset, performance_of
+from lsys_studio.timing.smpte import FrameRate, Timecode
+from lsys_studio.timing.tempo import Number, TempoMap, as_fraction, ns_to_seconds, seconds_to_ns
+from lsys_studio.timing.tickers import Clock, FreeRunTicker, MonotonicClock, MtcTicker, RealTimeTicker
+
+__all__ = ["SYNC_SOURCES", "AdaptiveInterval", "Conductor", "Status"]
+
+SYNC_SOURCES = ("internal", "mtc", "clock", "free")
+_CHASING = ("mtc", "clock")
+STEP_BEATS = 1  # what ``step()`` plays
+NOTIFY_EVERY_S = 0.02  # position / load / events notifications at most this often
+RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering offline
+_STEP_LEAD_NS = 5_000_000
+
+
+class Status(NamedTuple):
+    state: str
+    position_beats: float
+    position_seconds: float
+    load: float
+
+
+class AdaptiveInterval:
+    """The adaptive interval of 9.6.1.7: ``delta`` = interval - computation time. A negative delta widens
+    the interval by ``gain * -delta`` (up to ``max_s``); a delta larger than the desired interval goes back
+    to the previous width. ``saturated`` says real time cannot be held: computation outruns the maximum."""
+
+    def __init__(self, desired_s: Number = Fraction(1, 25), min_s: Number = Fraction(1, 200),
+                 max_s: Number = Fraction(1, 2), gain: Number = 2) -> None:
+        self.min_s, self.max_s = as_fraction(min_s), as_fraction(max_s)
+        if not 0 < self.min_s <= self.max_s:
+            raise UsageError(f"interval limits must satisfy 0 < min <= max, not {min_s!r}, {max_s!r}")
+        self.gain = as_fraction(gain)
+        self.desired(desired_s)
+
+    def desired(self, desired_s: Number) -> None:
+        """Set the target interval (clamped to the limits) and start from it."""
+        self.target = min(max(as_fraction(desired_s), self.min_s), self.max_s)
+        self.current = self.target
+        self._previous: list[Fraction] = []
+        self.delta = Fraction(0)
+        self.saturated = False
+
+    def update(self, compute_s: Number) -> Fraction:
+        """Take one interval's computation time; the interval to use next."""
+        compute = as_fraction(compute_s)
+        self.delta = self.current - compute
+        if self.delta < 0 and self.current < self.max_s:
+            self._previous.append(self.current)
+            self.current = min(self.max_s, self.current - self.gain * self.delta)
+        elif self.delta > self.target and self._previous:
+            self.current = self._previous.pop()
+        self.saturated = compute > self.current >= self.max_s
+        return self.current
+
+
+class _Observer:
+    """An observer (``notify(kind, payload)``) or a callable; a failing front end never stops the music."""
+
+    def __init__(self, target) -> None:
+        self.target = target
+        self.call = getattr(target, "notify", target)
+
+    def __call__(self, kind: str, payload) -> None:
+        try:
+            self.call(kind, payload)
+        except Exception:  # noqa: BLE001 - an observer must not stop the music
+            import traceback
+
+            traceback.print_exc()
+
+
+class Conductor:
+    """Transport, sync and timed performance for one development or TEvent tree (module docstring)."""
+
+    def __init__(self, development, *, ticker=None, output=None, tempo_map: TempoMap | None = None,
+                 interval_s: Number | None = None, lookahead_s: Number = Fraction(1, 10),
+                 min_interval_s: Number = Fraction(1, 200), max_interval_s: Number = Fraction(1, 2),
+                 start_timecode: Timecode | str | Number | None = None, mtc_out=None,
+                 mtc_rate: FrameRate | str = FrameRate.FPS_25, clock_out=None, clock: Clock | None = None,
+                 snapshots: bool = True, index_when_idle: bool = True) -> None:
+        self.root: TEvent = development if isinstance(development, TEvent) else TDevelopment(
+            development, tempo_map=tempo_map, snapshots=snapshots)
+        leaves = list(self.root.leaves())
+        if not leaves:
+            raise UsageError("nothing to conduct: the timed-event tree has no development in it")
+        self.main = leaves[0]
+        self.clock = clock or getattr(ticker, "clock", None) or MonotonicClock()
+        interval = interval_s if interval_s is not None else getattr(ticker, "interval_s", Fraction(1, 25))
+        self.adaptive = AdaptiveInterval(interval, min_interval_s, max_interval_s)
+        self.lookahead_s = as_fraction(lookahead_s)
+        self.mtc_rate = mtc_rate if isinstance(mtc_rate, FrameRate) else FrameRate.parse(mtc_rate)
+        self.start_timecode_s = as_offset(start_timecode, self.mtc_rate)
+        self.output = output
+        self.scheduler = self._scheduler(output)
+        self.links = SyncLinks(
+            None if mtc_out is None else MtcMaster(self._scheduler(mtc_out), self.mtc_rate, self.start_timecode_s),
+            None if clock_out is None else ClockMaster(self._scheduler(clock_out), lambda: self.main.tempo))
+        self.voicing = LiveVoicing()
+        self.sinks: list = []  # callables given every Buffer after the post stage (recorders, tests)
+        self.index_when_idle = index_when_idle
+        self._observers: list[_Observer] = []
+        self._lock = threading.RLock()  # held while performing; the worker owns the development
+        self._commands: queue.SimpleQueue = queue.SimpleQueue()
+        self._wake = threading.Event()
+        self._rests = threading.Event()
+        self._rests.set()
+        self._thread: threading.Thread | None = None
+        self._closed = False
+        self.sync_source, self.sync_port = "internal", None
+        self._ticker = ticker
+        if isinstance(ticker, FreeRunTicker):
+            self.sync_source = "free"
+        elif isinstance(ticker, MtcTicker):
+            self.sync_source, self.links.chaser = "mtc", ticker.chaser
+        self._range: tuple[Fraction, Fraction | None, bool] = (Fraction(0), None, False)  # start, end, seconds?
+        self._playing = False  # the transport rolls (or waits for sync); the GUI reads this
+        self._state = "stopped"
+        self._pos_s = Fraction(0)  # performance seconds where the next interval starts
+        self._heard: Buffer | None = None  # the last buffer performed in real time (what sounds now)
+        self._chase: list[Timed] = []
+        self._ended = False
+        self._indexed = not index_when_idle
+        self._load = 0.0
+        self._warned = False
+        self._last_note = 0.0
+        self._events_out: list = []
+        self.realtime_lost = 0  # intervals computed too late for real time
+
+    def _scheduler(self, output) -> Scheduler | None:
+        if output is None:
+            return None
+        if isinstance(output, Scheduler):
+            return output
+        return Scheduler(output, clock=self.clock).start()
+
+    # --- observers --------------------------------------------------------------------------------------
+    def add_observer(self, observer) -> None:
+        self._observers.append(_Observer(observer))
+
+    def remove_observer(self, observer) -> None:
+        self._observers = [o for o in self._observers if o.target is not observer]
+
+    def _notify(self, kind: str, payload) -> None:
+        for observer in list(self._observers):
+            observer(kind, payload)
+
+    # --- time ---------------------------------------------------------------------------------------------
+    def _main_start(self) -> Fraction:
+        start = self.root.start_of(self.main)
+        return Fraction(0) if start is None else start
+
+    def beats_at(self, seconds: Number) -> Fraction:
+        """Beats of the main development at performance ``seconds``."""
+        return self.main.beats_at(as_fraction(seconds) - self._main_start())
+
+    def seconds_at(self, beats: Number) -> Fraction:
+        """Performance seconds at which the main development reaches ``beats``."""
+        return self._main_start() + self.main.seconds_at(max(as_fraction(beats), Fraction(0)))
+
+    def _range_s(self, value: Fraction | None) -> Fraction | None:
+        if value is None:
+            return None
+        return value if self._range[2] else self.seconds_at(value)
+
+    def _start_s(self) -> Fraction:
+        return self._range_s(self._range[0]) or Fraction(0)
+
+    def _stop_s(self) -> Fraction | None:
+        ends = [s for s in (self._range_s(self._range[1]), self.root.end_s) if s is not None]
+        return min(ends) if ends else None
+
+    def _heard_s(self) -> Fraction:
+        """Performance seconds sounding now (the transport position a listener hears)."""
+        buf = self._heard
+        if buf is None or buf.at_ns is None or buf.real_s is None or not self._playing:
+            return self._pos_s
+        span = buf.end_s - buf.start_s
+        speed = span / buf.real_s if buf.real_s else Fraction(1)
+        t = buf.start_s + ns_to_seconds(self.clock.now_ns() - buf.at_ns) * speed
+        return min(max(t, buf.start_s), self._pos_s)
+
+    # --- status -------------------------------------------------------------------------------------------
+    @property
+    def status(self) -> Status:
+        seconds = self._heard_s()
+        return Status(self._state, float(self.beats_at(seconds)), float(seconds), self._load)
+
+    @property
+    def state(self) -> str:
+        return self._state
+
+    @property
+    def interval_s(self) -> Fraction:
+        return self.adaptive.current
+
+    @property
+    def end_beats(self) -> float | None:
+        end = self._stop_s()
+        return None if end is None else float(self.beats_at(end))
+
+    def timecode(self, seconds: Number | None = None) -> Timecode:
+        """SMPTE label of performance ``seconds`` (default: now), at the MTC rate, from the start timecode."""
+        t = self._heard_s() if seconds is None else as_fraction(seconds)
+        return Timecode.from_seconds(max(self.start_timecode_s + t, Fraction(0)), self.mtc_rate)
+
+    # --- transport: post a command, wake the worker -------------------------------------------------------
+    def play(self) -> None:
+        self._post("play", interrupt=False)
+
+    def pause(self) -> None:
+        self._post("pause")
+
+    def stop(self) -> None:
+        self._post("stop")
+
+    def rewind(self) -> None:
+        self._post("rewind")
+
+    def step(self, beats: Number = STEP_BEATS) -> None:
+        self._post("step", as_fraction(beats))
+
+    def locate(self, beats: Number) -> None:
+        self._post("locate", as_fraction(beats))
+
+    def locate_seconds(self, seconds: Number) -> None:
+        self._post("locate_s", as_fraction(seconds))
+
+    def set_sync(self, source: str, port: str | None = None) -> None:
+        if source not in SYNC_SOURCES:
+            raise UsageError(f"sync source must be one of {', '.join(SYNC_SOURCES)}, not {source!r}")
+        if source == "mtc" and self.links.mtc is not None:
+            raise UsageError("cannot chase MTC while sending MTC (--mtc-out): choose one")
+        if source == "clock" and self.links.clock is not None:
+            raise UsageError("cannot follow MIDI clock while sending it (--clock-out): choose one")
+        self._post("sync", (source, port))
+
+    def set_range(self, start_beats: Number, end_beats: Number | None, *, seconds: bool = False) -> None:
+        """Play from ``start_beats`` to ``end_beats`` (None: the end); with ``seconds`` both are seconds."""
+        end = None if end_beats is None else as_fraction(end_beats)
+        self._post("range", (as_fraction(start_beats), end, seconds), interrupt=False)
+
+    def set_interval(self, seconds: Number) -> None:
+        self._post("interval", as_fraction(seconds), interrupt=False)
+
+    def set_tempo(self, bpm: Number | None) -> None:
+        """A fixed tempo for the main development (None: follow its own tempo events)."""
+        self._post("tempo", None if bpm is None else as_fraction(bpm))
+
+    def set_start_timecode(self, start: Timecode | str | Number) -> None:
+        self._post("start_tc", as_offset(start, self.mtc_rate))
+
+    def _post(self, name: str, arg=None, interrupt: bool = True) -> None:
+        if self._closed:
+            return
+        self._rests.clear()
+        self._commands.put((name, arg))
+        self._ensure_worker()
+        self._wake.set()
+        if interrupt:
+            stop = getattr(self._ticker, "stop", None)
+            if stop is not None:
+                stop()
+
+    def sync(self, timeout: float | None = 5.0) -> bool:
+        """Wait until the worker has handled every command posted so far."""
+        done = threading.Event()
+        self._post("barrier", done, interrupt=False)
+        return done.wait(timeout)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the transport rests (the piece or range ended, or it was stopped); False on timeout."""
+        return self._rests.wait(timeout)
+
+    def prepare(self, budget_s: float | None = None) -> bool:
+        """Index the developments for quick relocation now (otherwise done when idle); True when done."""
+        with self._lock:
+            self._indexed = self.root.prepare(budget_s)
+            return self._indexed
+
+    def close(self) -> None:
+        """Stop, silence every note, close the sync input and the schedulers (idempotent; waits)."""
+        if self._closed:
+            return
+        self._post("close")
+        self._closed = True
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(5)
+        if self.scheduler is not None:
+            self.scheduler.close()
+        self.links.close(self._pos_s)
+        self._rests.set()
+
+    def drained(self, timeout: float | None = None) -> bool:
+        """Wait until every message queued for the outputs has been sent (the last note-offs)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        schedulers = [s for s in (self.scheduler, *(m.scheduler for m in self.links.masters)) if s is not None]
+        while any(s.pending() for s in schedulers):
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
+    def __enter__(self) -> Conductor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- the three stages (9.6.1.6) ----------------------------------------------------------------------
+    def perform(self, start_s: Number, duration_s: Number, real_s: Number | None = None,
+                at_ns: int | None = None, send: bool = True) -> Buffer:
+        """Develop ``[start_s, start_s + duration_s)`` of performance time and send it.
+
+        ``real_s`` is how long the interval takes in real time and ``at_ns`` the monotonic time at which
+        ``start_s`` sounds; without them the interval is performed offline (messages go out at once).
+        """
+        with self._lock:
+            buffer = self._pre(as_fraction(start_s), as_fraction(duration_s), real_s, at_ns)
+            self._inner(buffer)
+            self._post_stage(buffer, send)
+            return buffer
+
+    def _pre(self, start: Fraction, duration: Fraction, real_s: Number | None, at_ns: int | None) -> Buffer:
+        real = None if real_s is None else as_fraction(real_s)
+        buffer = Buffer(start, start + duration, real, at_ns if real is not None else None)
+        buffer.items.extend(self._chase)  # a relocation's controller state goes out first
+        self._chase = []
+        return buffer
+
+    def _inner(self, buffer: Buffer) -> None:
+        buffer.items.extend(self.root.perform(buffer.start_s, buffer.end_s))
+        buffer.items.sort(key=Timed.order.fget)
+
+    def _post_stage(self, buffer: Buffer, send: bool) -> None:
+        if send or self.sinks:
+            buffer.messages = self.voicing.messages(buffer)
+        if send and self.scheduler is not None and buffer.messages:
+            self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in buffer.messages])
+        until = buffer.deadline_ns(buffer.end_s)
+        if send and until is not None:
+            self.links.post(until)
+        for sink in list(self.sinks):
+            sink(buffer)
+        self._events_out.extend(buffer.events())
+
+    # --- offline -------------------------------------------------------------------------------------------
+    def render(self, *, progress=None, title: str = "", interval_s: Number = RENDER_INTERVAL_S) -> Performance:
+        """The whole piece (or the range) developed offline through :meth:`perform` with the free-run
+        ticker; ``progress(now_beats, end_beats)`` after each interval."""
+        with self._lock:
+            if self._playing:
+                raise UsageError("stop the transport before rendering")
+            stop_s = self._stop_s()
+            if stop_s is None:
+                raise UsageError("this development grows for ever: say how long to play it (--beats)")
+            end_beats = float(self.beats_at(stop_s))
+            self._relocate(self._start_s())
+            self._chase = []
+            ticker = FreeRunTicker(self._pos_s, interval_s)
+            items: list[Timed] = []
+            while True:
+                tick = ticker.next_tick()
+                end = min(tick.end_s, stop_s) if self._range[1] is not None else tick.end_s
+                items.extend(self.perform(tick.start_s, end - tick.start_s, send=False).items)
+                self._pos_s = end
+                if progress is not None:
+                    progress(min(float(self.beats_at(end)), end_beats), end_beats)
+                if self.root.finished() or (self._range[1] is not None and end >= stop_s):
+                    break
+            self._events_out = []
+            self.root.drain()
+            self.voicing.reset()
+            return performance_of(self.root, items, title)
+
+    # --- the worker ----------------------------------------------------------------------------------------
+    def _ensure_worker(self) -> None:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="conductor", daemon=True)
+            self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            self._drain_commands()
+            if self._closed:
+                break
+            if not self._playing:
+                self._rests.set()
+                if not self._indexed and self._commands.empty():
+                    with self._lock:
+                        self._indexed = self.root.prepare(budget_s=0.05)
+                    continue
+                self._wake.wait(0.5)
+                self._wake.clear()
+                continue
+            try:
+                self._tick()
+            except Exception as exc:  # noqa: BLE001 - report, stop, keep the thread alive
+                import traceback
+
+                traceback.print_exc()
+                self._notify("error", f"playback stopped: {type(exc).__name__}: {exc}")
+                self._halt()
+        self._halt()
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                name, arg = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                with self._lock:
+                    getattr(self, f"_do_{name}")(arg)
+            except Exception as exc:  # noqa: BLE001 - a bad command is reported, never kills the worker
+                self._notify("error", f"{name}: {exc}")
+
+    def _set_state(self, state: str) -> None:
+        if state != self._state:
+            self._state = state
+            self._notify("state", state)
+
+    def _report(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self._last_note < NOTIFY_EVERY_S:
+            return
+        self._last_note = now
+        if self._events_out:
+            events, self._events_out = self._events_out, []
+            self._notify("events", events)
+        seconds = self._heard_s()
+        self._notify("position", (float(self.beats_at(seconds)), float(seconds)))
+        self._notify("load", self._load)
+
+    # --- commands (worker thread, lock held) --------------------------------------------------------------
+    def _do_barrier(self, done: threading.Event) -> None:
+        done.set()
+
+    def _do_close(self, _arg) -> None:
+        self._halt()
+        self._closed = True
+
+    def _do_play(self, _arg) -> None:
+        if self._playing:
+            return
+        stop_s = self._stop_s()
+        if stop_s is not None and self._pos_s >= stop_s:
+            self._seek_start()
+        self._playing, self._ended = True, False
+        self._roll()
+
+    def _do_pause(self, _arg) -> None:
+        heard = self._heard_s()
+        self._halt(heard)
+        self._seek(heard)
+
+    def _do_stop(self, _arg) -> None:
+        self._halt()
+        self._seek_start()
+
+    def _do_rewind(self, _arg) -> None:
+        self._silence()
+        self._seek_start()
+        if self._playing:
+            self._roll()
+
+    def _do_locate(self, beats: Fraction) -> None:
+        self.main.learn_to(beats)  # the tempo up to there, so the beats become the right seconds
+        self._do_locate_s(self.seconds_at(beats))
+
+    def _do_locate_s(self, seconds: Fraction) -> None:
+        self._silence()
+        self._seek(seconds)
+        if self._playing:
+            self._roll()
+        else:
+            self.links.locate(self._pos_s, self.beats_at(self._pos_s), self.clock.now_ns())
+
+    def _do_step(self, beats: Fraction) -> None:
+        if self._playing:
+            self._halt()
+        start = self._pos_s
+        end = self.seconds_at(self.beats_at(start) + beats)
+        at = self.clock.now_ns() + _STEP_LEAD_NS
+        self.perform(start, end - start, end - start, at)
+        self._schedule(self.root.drain(), Buffer(start, end, end - start, at))
+        self._pos_s = end
+        self._report(force=True)
+
+    def _do_sync(self, arg: tuple[str, str | None]) -> None:
+        source, port = arg
+        self._silence()
+        self.links.close_input()
+        self.sync_source, self.sync_port = source, port
+        self._ticker = None
+        if source in _CHASING:
+            self._open_input()
+        if self._playing:
+            self._roll()
+
+    def _do_range(self, arg) -> None:
+        self._range = arg
+
+    def _do_interval(self, seconds: Fraction) -> None:
+        self.adaptive.desired(seconds)
+        if self._ticker is not None:
+            self._ticker.interval_s = self.adaptive.current
+        self._notify("interval", float(self.adaptive.current))
+
+    def _do_tempo(self, bpm: Fraction | None) -> None:
+        beats = self.beats_at(self._heard_s())
+        self._silence()
+        self.main.set_tempo(None if bpm is None else TempoMap([(0, bpm)]))
+        self._seek(self.seconds_at(beats))
+        if self._playing:
+            self._roll()
+
+    def _do_start_tc(self, seconds: Fraction) -> None:
+        self.start_timecode_s = seconds
+        if self.links.mtc is not None:
+            self.links.mtc.start_s = seconds
+        if isinstance(self._ticker, MtcTicker):
+            self._ticker.offset_s = seconds
+
+    # --- transport helpers ---------------------------------------------------------------------------------
+    def _silence(self) -> None:
+        """Drop what is queued (notes and sync) and end every sounding note (note-offs, then CC 123)."""
+        self.links.flush()
+        if self.scheduler is not None:
+            self.scheduler.flush()
+        self.voicing.reset()
+        self._heard = None
+
+    def _halt(self, heard: Fraction | None = None) -> None:
+        was = self._playing
+        heard = self._heard_s() if heard is None else heard
+        self._playing = False
+        self._silence()
+        if was:
+            self.links.stop(heard, self.clock.now_ns())
+        self._set_state("stopped")
+        self._report(force=True)
+
+    def _seek_start(self) -> None:
+        if not self._range[2]:
+            self.main.learn_to(self._range[0])
+        self._seek(self._start_s())
+
+    def _seek(self, seconds: Fraction) -> None:
+        """Re-develop to ``seconds`` (snapshots make it quick); the chase events go out with the next interval."""
+        self._relocate(seconds)
+        self._report(force=True)
+
+    def _relocate(self, seconds: Fraction) -> None:
+        self._chase = self.root.locate(seconds)
+        self._pos_s = seconds
+        self._ended = False
+        self._heard = None
+        self._notify("relocated", (float(self.beats_at(seconds)), float(seconds)))
+
+    def _roll(self) -> None:
+        """(Re)start the ticker of the sync source from the current position."""
+        source = self.sync_source
+        ticker = self._ticker
+        if source == "internal":
+            if not isinstance(ticker, RealTimeTicker):
+                ticker = RealTimeTicker(self._pos_s, self.adaptive.current, self.lookahead_s, self.clock)
+            ticker.interval_s = self.adaptive.current
+            ticker.start(self._pos_s)
+            self._set_state("playing")
+            self.links.start(self._pos_s, self.beats_at(self._pos_s), ticker.deadline_ns(self._pos_s))
+        elif source == "free":
+            if not isinstance(ticker, FreeRunTicker):
+                ticker = FreeRunTicker(self._pos_s, self.adaptive.current)
+            ticker.locate(self._pos_s)
+            self._set_state("playing")
+        else:
+            if not isinstance(ticker, MtcTicker):
+                if self.links.chaser is None:
+                    self._open_input()
+                ticker = MtcTicker(self.links.chaser, offset_s=self.start_timecode_s, interval_s=self.adaptive.current,
+                                   lookahead_s=self.lookahead_s, clock=self.clock)
+            self._set_state("stopped")  # until the timecode is locked
+        self._ticker = ticker
+        self._warned = False
+
+    def _open_input(self) -> None:
+        from lsys_studio.midi.ports import MidiPortError
+
+        try:
+            self.links.open_input(self.sync_source, self.sync_port, lambda: self.main.tempo, self._sync_moved)
+        except MidiPortError as exc:
+            self._notify("error", f"sync input: {exc}")
+
+    def _sync_moved(self) -> None:
+        """(MIDI reader thread) The chaser locked or jumped: wake the worker to relocate at once."""
+        if isinstance(self._ticker, MtcTicker):
+            self._ticker.stop()
+
+    # --- one tick ------------------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        ticker = self._ticker
+        tick = ticker.next_tick()
+        began = time.perf_counter()
+        if tick.state == "stopped":
+            if isinstance(ticker, RealTimeTicker):
+                if self._commands.empty():
+                    ticker.start()  # woken by a command already handled: carry on
+                return
+            if self._state != "stopped":  # the timecode stopped: silence, wait for it to come back
+                self._silence()
+                self._set_state("stopped")
+            self._pos_s = tick.start_s
+            self._report()
+            return
+        with self._lock:
+            if tick.relocated:
+                self._silence()
+                self._relocate(tick.start_s)
+            self._set_state("locked" if tick.state == "playing" and self.sync_source in _CHASING else tick.state)
+            self._perform_tick(tick)
+        self._adapt(tick, time.perf_counter() - began)
+        self._report()
+
+    def _perform_tick(self, tick) -> None:
+        start, end = tick.start_s, tick.end_s
+        stop_s = self._stop_s()
+        if self._ended or (stop_s is not None and start >= stop_s and self.sync_source in _CHASING):
+            self._pos_s = end
+            return
+        last = stop_s is not None and end >= stop_s
+        if last:
+            end = max(stop_s, start)
+        real = None
+        if tick.deadline_ns is not None and tick.speed > 0:
+            real = (end - start) / as_fraction(tick.speed)
+        buffer = self.perform(start, end - start, real, tick.deadline_ns)
+        if real is not None:
+            self._heard = buffer
+        self._pos_s = end
+        if last or self.root.finished():
+            self._finish(buffer)
+
+    def _finish(self, buffer: Buffer) -> None:
+        """The piece (or range) has ended: the last note-offs at their times, then rest (or keep chasing)."""
+        self._schedule(self.root.drain(), buffer)
+        self._ended = True
+        self._report(force=True)
+        self._notify("end", float(self.beats_at(self._pos_s)))
+        if self.sync_source not in _CHASING:
+            self._playing = False
+            self.links.stop(self._pos_s, self.clock.now_ns())
+            self._set_state("stopped")
+
+    def _schedule(self, items: list[Timed], like: Buffer) -> None:
+        """Send ``items`` with the time mapping of ``like`` (a note end after the last interval)."""
+        extra = Buffer(like.start_s, like.end_s, like.real_s, like.at_ns, items)
+        extra.messages = self.voicing.messages(extra)
+        if self.scheduler is not None and extra.messages:
+            self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in extra.messages])
+
+    def _adapt(self, tick, compute_s: float) -> None:
+        """9.6.1.7: widen the interval when computing outruns it; say so when real time cannot be held."""
+        if tick.deadline_ns is None:  # free run: no real time to keep
+            self._load = 0.0
+            return
+        real = float(tick.end_s - tick.start_s) / (tick.speed or 1.0)
+        self._load = compute_s / real if real > 0 else 0.0
+        before = self.adaptive.current
+        now = self.adaptive.update(compute_s)
+        if now != before:
+            self._ticker.interval_s = now
+            self._notify("interval", float(now))
+        late = tick.late_ns > seconds_to_ns(self.lookahead_s)
+        if self.adaptive.saturated or late:
+            self.realtime_lost += 1
+            if not self._warned:
+                self._warned = True
+                why = (f"computing {1000 * compute_s:.0f} ms of work per {1000 * float(now):.0f} ms interval "
+                       f"(the maximum)" if self.adaptive.saturated
+                       else f"an interval started {tick.late_ns / 1e6:.0f} ms late")
+                self._notify("warning", f"cannot keep real time: {why}; the music is late")
+        elif self._warned and now <= self.adaptive.target:
+            self._warned = False
