@@ -1,7 +1,7 @@
 """Evolution benchmark (issue 9).
 
-1. One generation: 16 mutated children of the sonata (``grammars/sonata*.cell`` once the cell engine plays
-   it; until then the largest ``grammars/*.lsys`` example, and a heavier one) developed and
+1. One generation: 16 mutated children of the sonata (``grammars/cell_sonata.cell``; without a cell engine
+   that plays it, the largest ``grammars/*.lsys`` example and a heavier one) developed and
    rendered (music and form), first in one process (the reference), then in the worker pool with one worker
    and with all cores. Target: under 5 s on this machine's cores. Prints the pool's speed-up over one process.
 2. ``--mutations N`` (default 10 000): N random mutations of every example program, each developed in the
@@ -22,9 +22,10 @@ from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
+from lsys_studio.errors import UsageError
 from lsys_studio.evolve import RenderOptions, RenderPool, RenderTask, develop_child, mutate
 from lsys_studio.evolve.population import genotype_text, kind_of
-from lsys_studio.interpret.composition import DEVELOPMENTS
+from lsys_studio.interpret.composition import development_for
 from lsys_studio.loader import load
 
 GENERATION_TARGET_S = 5.0
@@ -47,14 +48,20 @@ def _size(path: Path, model, steps: int | None) -> int:
 def germinals() -> list[tuple[Path, object, int | None, str]]:
     """The sonata if the cell engine plays it, else the largest .lsys example (most modules and notes); then, to
     show the pool's speed-up on real work, the largest example with two more derivation steps."""
-    sonatas = sorted(GRAMMARS.glob("sonata*.cell"))
-    if sonatas and any(t.__name__ == "CellProgram" for t in DEVELOPMENTS):
-        return [(sonatas[0], load(sonatas[0]), None, "the sonata")]
+    sonatas = sorted(GRAMMARS.glob("*sonata*.cell"))
+    if sonatas:
+        sonata = load(sonatas[0])
+        try:
+            development_for(sonata)
+        except UsageError:
+            pass
+        else:
+            return [(sonatas[0], sonata, None, "the sonata (thesis Figure 11-10)")]
     models = {p: load(p) for p in sorted(GRAMMARS.glob("*.lsys"))}
     own = {p: _size(p, m, None) for p, m in models.items()}
     steps = {p: int(m.settings_dict.get("steps", 1)) + 2 for p, m in models.items()}
     more = {p: _size(p, m, steps[p]) for p, m in models.items()}
-    why = "no sonata*.cell yet" if not sonatas else "the cell engine cannot play the sonata yet"
+    why = "no *sonata*.cell yet" if not sonatas else "the cell engine cannot play the sonata yet"
     a, b = max(own, key=own.get), max(more, key=more.get)
     return [(a, models[a], None, f"the largest .lsys example ({why})"),
             (b, models[b], steps[b], f"a heavier generation: the largest example at {steps[b]} steps")]

@@ -1,7 +1,7 @@
 """Mutation and crossover of ``.cell`` genotypes (chapter 10's operators carried over to the cell programs
 of chapter 9): rule predicates (K.1), state constants (K.2), successor lists and axioms (K.3, with the
-successor operations of A.1-A.4 and bracket balancing), geom parameters (K.4); calculations and cell
-arguments mutate as expressions (D.1-D.5).
+successor operations of A.1-A.4 and bracket balancing), geom parameters (K.4), calculations and cell
+arguments (K.5). Each of these expressions mutates as a whole, at one node, with the D.1-D.5 changes.
 
 Variables swapped or introduced are the numeric state a cell can see (its own public and private state,
 its systems' state, ``age``); a new cell in a successor gets as many arguments as its definition has public
@@ -65,12 +65,14 @@ class _CellMutation:
 
     # ---- scope
     def names(self, path: tuple[str, ...], d: ModuleDef | SystemDef) -> list[str]:
-        """Numeric names a definition at ``path`` (its own path) can read."""
+        """Numeric state a definition at ``path`` (its own path) can read. ``age`` and ``time`` are left to
+        predicates (K.1): both are 0 at birth, so swapped into a calculation or a geom they mostly divide by
+        zero."""
         system = path if isinstance(d, SystemDef) else path[:-1]
         outer = [n for n, (t, _o) in scope_vars(self.resolver, self.resolver.system_path(system)).items()
                  if t in _NUMERIC]
         own = _own_numeric(d)
-        return list(dict.fromkeys([*own, *outer, *(BUILTINS if isinstance(d, ModuleDef) else ())]))
+        return list(dict.fromkeys([*own, *outer]))
 
     def cells(self, scope: tuple[str, ...]) -> list[str]:
         """Cells a successor in the system at ``scope`` may name (only those with numeric public state)."""
@@ -104,8 +106,8 @@ class _CellMutation:
                               where=where)
             m.log[mark:] = [f"K.3 ({e})" for e in m.log[mark:]]
             out = balance(out, m.rng, lambda c: _BRACKETS.get(c.name), lambda k: CellRef(_CLOSER[k]))
-        return tuple(replace(c, args=tuple(mutate_expr(m, a, names, where=f"{where}, {c.name}") for a in c.args))
-                     if c.args else c for c in out)
+        return tuple(replace(c, args=tuple(mutate_expr(m, a, names, key="K.5", where=f"{where}, {c.name}")
+                                           for a in c.args)) if c.args else c for c in out)
 
     def body(self, items, names, where: str):
         out = []
@@ -125,8 +127,10 @@ class _CellMutation:
         rnames = [*names, *bound]
         pred = r.predicate
         if pred is not None:
-            pred = mutate_expr(m, pred, rnames, boolean=True, key="K.1", where=f"predicate of {where}")
-        calcs = tuple(replace(c, expr=mutate_expr(m, c.expr, rnames, where=f"{where}, {c.target}")) for c in r.calcs)
+            pred = mutate_expr(m, pred, [*rnames, *BUILTINS[:2]], boolean=True, key="K.1",
+                               where=f"predicate of {where}")
+        calcs = tuple(replace(c, expr=mutate_expr(m, c.expr, rnames, key="K.5", where=f"{where}, {c.target}"))
+                      for c in r.calcs)
         succ = r.successor
         if succ is not None:
             succ = self.cell_list(succ, scope, rnames, f"successor of {where}")

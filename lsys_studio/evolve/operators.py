@@ -201,9 +201,21 @@ def mutate_expr(m: Mutator, e: Expr, names: Sequence[str], *, boolean: bool = Fa
                 where: str = "", kinds: Sequence[str] = _D_KEYS) -> Expr:
     """Mutate every node of ``e`` with its own chance (D.1-D.5); ``boolean`` keeps a condition a condition.
 
-    With ``key`` (C.2, T.2, K.1, K.2, K.4) each node is tried once with that operator's probability and a
-    change that fits the node (among ``kinds``) is drawn at random. Children are mutated before their parent."""
-    return printable(_walk(m, e, tuple(names), boolean, key, where, [node_count(e)], tuple(kinds)))
+    With ``key`` (C.2, T.2, K.1, K.2, K.4) the whole expression mutates with that operator's probability, at one
+    node drawn at random, by a change that fits the node (among ``kinds``): a large expression (a macro
+    expanded into hundreds of nodes) then changes as little as a small one. Children are mutated before their
+    parent."""
+    names, kinds = tuple(names), tuple(kinds)
+    if key is None:
+        return printable(_walk(m, e, names, boolean, None, where, [node_count(e)], kinds, None))
+    if not m.chance(key):
+        return e
+    target = [0, -1]  # nodes seen, the one to change (-1: only count them)
+    _walk(m, e, names, boolean, key, where, [node_count(e)], kinds, target)
+    if target[0] == 0:
+        return e
+    target[:] = [0, m.rng.randrange(target[0])]
+    return printable(_walk(m, e, names, boolean, key, where, [node_count(e)], kinds, target))
 
 
 def printable(e: Expr) -> Expr:
@@ -223,17 +235,18 @@ def printable(e: Expr) -> Expr:
     return e
 
 
-def _walk(m: Mutator, e: Expr, names, boolean, key, where, size, kinds=_D_KEYS) -> Expr:
+def _walk(m: Mutator, e: Expr, names, boolean, key, where, size, kinds, target) -> Expr:
     kind = _kind(e)
     if isinstance(e, Binary):
         sub_bool = kind == "logical"
-        e = replace(e, left=_walk(m, e.left, names, boolean and sub_bool, key, where, size, kinds),
-                    right=_walk(m, e.right, names, boolean and sub_bool, key, where, size, kinds))
+        e = replace(e, left=_walk(m, e.left, names, boolean and sub_bool, key, where, size, kinds, target),
+                    right=_walk(m, e.right, names, boolean and sub_bool, key, where, size, kinds, target))
     elif isinstance(e, Unary):
-        e = replace(e, operand=_walk(m, e.operand, names, boolean and kind == "not", key, where, size, kinds))
+        e = replace(e, operand=_walk(m, e.operand, names, boolean and kind == "not", key, where, size, kinds,
+                                     target))
     elif isinstance(e, Call):
-        e = replace(e, args=tuple(a if isinstance(a, Str) else _walk(m, a, names, False, key, where, size, kinds)
-                                  for a in e.args))
+        e = replace(e, args=tuple(a if isinstance(a, Str) else _walk(m, a, names, False, key, where, size, kinds,
+                                                                     target) for a in e.args))
     at_bool = boolean and kind in ("logical", "relational", "not")
     # a comparison never reduces to an operand (it stays boolean)
     choices = [c for c in _applicable(e, names, at_bool) if c in kinds]
@@ -241,7 +254,9 @@ def _walk(m: Mutator, e: Expr, names, boolean, key, where, size, kinds=_D_KEYS) 
         return e
     label = f"{where} " if where else ""
     if key is not None:
-        if m.chance(key):
+        hit = target[0] == target[1]
+        target[0] += 1
+        if hit:
             d = m.rng.choice(choices)
             return _apply(m, d, e, names, at_bool, f"{key} {label}({d})".strip(), size)
         return e

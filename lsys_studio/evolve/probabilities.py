@@ -42,7 +42,7 @@ OPERATORS: tuple[Operator, ...] = (
              "its siblings)"),
     Operator("B.4", "production set", 0.08, "stochastic production", "change a production's probability"),
     Operator("C.1", "condition", 0.04, "parametric production", "split into two productions with conditions"),
-    Operator("C.2", "condition", 0.10, "condition node", "mutate a condition (relational and logical "
+    Operator("C.2", "condition", 0.10, "condition", "mutate a condition (relational and logical "
              "operators)"),
     Operator("D.1", "expression", 0.08, "variable", "change a variable into another formal parameter"),
     Operator("D.2", "expression", 0.10, "constant", "add a random amount to a constant"),
@@ -50,12 +50,14 @@ OPERATORS: tuple[Operator, ...] = (
     Operator("D.4", "expression", 0.03, "expression node", "make the node an argument of a new operator"),
     Operator("D.5", "expression", 0.03, "operator", "reduce an expression to one of its operands"),
     Operator("T.1", "age", 0.10, "timed module", "add a random amount to a birth or terminal age"),
-    Operator("T.2", "age", 0.10, "development function node", "mutate a development function like an "
+    Operator("T.2", "age", 0.10, "development function", "mutate a development function like an "
              "expression"),
-    Operator("K.1", "cell", 0.10, "rule predicate node", "mutate a cell rule's predicate"),
-    Operator("K.2", "cell", 0.10, "state constant", "add a random amount to a state constant"),
+    Operator("K.1", "cell", 0.10, "rule predicate", "mutate a cell rule's predicate"),
+    Operator("K.2", "cell", 0.10, "state initialisation", "add a random amount to a state constant"),
     Operator("K.3", "cell", 0.06, "successor list", "mutate a rule's successor list (remove, copy, change, add)"),
-    Operator("K.4", "cell", 0.10, "geom parameter node", "mutate a geom (music or form) parameter expression"),
+    Operator("K.4", "cell", 0.10, "geom parameter", "mutate a geom (music or form) parameter expression"),
+    Operator("K.5", "cell", 0.05, "calculation or cell argument", "mutate a rule's calculation or a successor "
+             "cell's argument like an expression"),
 )
 _BY_KEY = {op.key: op for op in OPERATORS}
 GROUPS: tuple[str, ...] = tuple(dict.fromkeys(op.group for op in OPERATORS))

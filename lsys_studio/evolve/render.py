@@ -12,8 +12,10 @@ limit stops with :class:`~lsys_studio.errors.GrowthLimitError`. Either way it co
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -30,6 +32,7 @@ __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_ch
 
 _GRACE_SECONDS = 1.0  # after the time limit, how long a worker may take to stop by itself before it is killed
 _WORD_TEXT_LIMIT = 2000  # characters of the final word kept for listings
+_CHUNK_BEATS = 1.0  # the time limit is checked after every beat of music (and every derivation step)
 _ROOT = str(Path(__file__).resolve().parents[2])  # where the worker imports lsys_studio from
 _STARTUP_SECONDS = 60.0  # a worker that has not said it is ready by then has failed to start
 _READY = "ready"  # what a worker sends once it can take children (see .worker)
@@ -44,6 +47,8 @@ class RenderOptions:
     seed: int | None = None  # development seed (None: the program's own)
     time_limit: float = 5.0  # seconds of development per child
     size_limit: int = 200_000  # modules in any word
+    default_beats: float = 64.0  # how much to play of a development that would grow for ever
+    alarm: bool = True  # in a worker, stop a child even inside one long step (SIGALRM); else between steps
     music: bool = True  # render the Performance
     form: bool = True  # render turtle geometry (when the turtle interpreter is present)
 
@@ -115,8 +120,31 @@ class Phenotype:
         return self.reason.split(" ", 1)[0] if self.reason else ""
 
 
-class _TimeUp(Exception):
-    pass
+class _TimeUp(BaseException):
+    """Raised at the time limit (a BaseException, so no ``except Exception`` on the way can swallow it)."""
+
+
+def _ring(_signum, _frame):
+    raise _TimeUp
+
+
+class _Alarm:
+    """SIGALRM at the time limit, so a child stops even inside one long step (main thread of a worker only)."""
+
+    def __init__(self, seconds: float, on: bool):
+        self.seconds = seconds
+        self.on = on and threading.current_thread() is threading.main_thread()
+
+    def __enter__(self):
+        if self.on:
+            self.old = signal.signal(signal.SIGALRM, _ring)
+            signal.setitimer(signal.ITIMER_REAL, self.seconds)
+        return self
+
+    def __exit__(self, *exc):
+        if self.on:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self.old)
 
 
 def parse_task(task: RenderTask):
@@ -137,8 +165,17 @@ def _steps(model, options: RenderOptions) -> int:
     return int(dict(getattr(model, "settings", ())).get("steps", 1))
 
 
-def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
-    """Parse, develop and render one child in this process, stopping at the time and size limits."""
+def develop_child(task: RenderTask, options: RenderOptions, *, alarm: bool = False) -> Phenotype:
+    """Parse, develop and render one child in this process, stopping at the time and size limits (checked
+    between steps; with ``alarm``, in a worker's main thread, also in the middle of a step)."""
+    try:
+        with _Alarm(options.time_limit, alarm):
+            return _develop(task, options)
+    except _TimeUp:
+        return Phenotype(False, f"time limit: still developing after {options.time_limit:g} s", options.time_limit)
+
+
+def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
     start = time.perf_counter()
     deadline = start + options.time_limit
 
@@ -163,9 +200,9 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
             try:
                 performance, warnings = _music(model, steps, options, check)
             except UsageError as exc:
-                if compiled is not None:
+                if compiled is not None or "no development is registered" not in str(exc):
                     raise
-                note = f"not developed: {exc}"  # a cell program before the cell engine is registered
+                note = f"not developed: {exc}"  # a kind of program this build cannot play
         form, form_error = _form(model, word) if options.form and word is not None else (None, "")
         check()
     except _TimeUp:
@@ -176,7 +213,11 @@ def develop_child(task: RenderTask, options: RenderOptions) -> Phenotype:
         return dropped(f"evaluation error: {exc.message}")
     except SourceError as exc:
         return dropped(f"error: {exc.message}")
-    except (LSysError, RecursionError, MemoryError) as exc:
+    except (ZeroDivisionError, OverflowError, FloatingPointError) as exc:  # arithmetic a development left unwrapped
+        return dropped(f"evaluation error: {exc} (reported without its place in the program)")
+    except MemoryError:
+        return dropped("size limit: the child needs more memory than there is")
+    except (LSysError, RecursionError) as exc:
         return dropped(f"error: {type(exc).__name__}: {exc}")
     text = str(word) if word is not None else ""
     return Phenotype(True, "", time.perf_counter() - start, steps=steps,
@@ -194,7 +235,12 @@ def _music(model, steps: int, options: RenderOptions, check):
                           size_limit=options.size_limit)
     if hasattr(dev, "on_step"):
         dev.on_step = check  # told before each derivation step is played
-    performance = perform(dev, progress=check, chunk_beats=16.0)
+    try:
+        performance = perform(dev, progress=check, chunk_beats=_CHUNK_BEATS)
+    except UsageError:
+        if options.beats is not None or getattr(dev, "end_beats", 0) is not None:
+            raise
+        performance = perform(dev, beats=options.default_beats, progress=check, chunk_beats=_CHUNK_BEATS)
     return performance, len(getattr(dev, "warnings", ()))
 
 

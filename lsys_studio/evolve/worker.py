@@ -26,7 +26,7 @@ def serve(inbox: Connection, outbox: Connection) -> None:
             return
         index, task, options = msg
         try:
-            result = develop_child(task, options).packed()
+            result = develop_child(task, options, alarm=options.alarm).packed()
         except Exception as exc:  # a bug must not end the worker silently: report it as a drop
             result = Phenotype(False, f"error: internal {type(exc).__name__}: {exc}")
         outbox.send((index, result))

@@ -4,7 +4,6 @@ selection, mating, undo, saving with lineage, and children dropped at the time a
 from __future__ import annotations
 
 import json
-import time
 
 import pytest
 
@@ -114,22 +113,34 @@ def test_a_germinal_genotype_that_does_not_develop_is_refused(tmp_path, pool):
         Population(germ, pool=pool, options=RenderOptions(size_limit=1000)).breed()
 
 
+SLOW = RenderTask("set steps = 100000000;\naxiom: F;\nF -> G;\nG -> F;\n", name="slow.lsys")
+# one derivation step of four million parametric modules: seconds of work without a step boundary
+HUGE = RenderTask("set steps = 1;\naxiom: " + "A(0) " * 1000 + ";\nA(x) -> " + "A(x + 1) " * 4000 + ";\n",
+                  name="huge.lsys")
+
+
 def test_a_runaway_child_is_stopped_at_the_time_limit(pool):
-    slow = RenderTask("set steps = 100000000;\naxiom: F;\nF -> G;\nG -> F;\n", name="slow.lsys")
-    t = time.perf_counter()
-    [r] = pool.map([slow], RenderOptions(time_limit=0.3, music=False))
+    [r] = pool.map([SLOW], RenderOptions(time_limit=0.3, music=False))
     assert not r.ok and r.reason.startswith("time limit: ")
-    assert time.perf_counter() - t < 0.3 + pool.grace_seconds + 1.0
+    assert r.seconds < 0.3 + 1.0
 
 
-def test_a_worker_stuck_in_one_long_step_is_killed_and_replaced():
-    huge = RenderTask("set steps = 22;\naxiom: A(0);\nA(x) -> A(x + 1) A(x + 1);\n", name="huge.lsys")
+def test_in_a_worker_the_time_limit_stops_a_child_even_inside_one_long_step(pool):
+    killed = pool.killed
+    [r] = pool.map([HUGE], RenderOptions(time_limit=0.3, size_limit=10_000_000, music=False, form=False))
+    assert r.reason == "time limit: still developing after 0.3 s"
+    assert pool.killed == killed  # stopped by the worker's own alarm: no new worker needed
+
+
+def test_a_worker_that_does_not_stop_is_killed_and_replaced():
     ok = RenderTask("axiom: C E G;\n", name="ok.lsys")
     with RenderPool(1, grace_seconds=0.1) as p:
-        t = time.perf_counter()
-        out = p.map([huge, ok], RenderOptions(time_limit=0.2, size_limit=10_000_000, music=False, form=False))
-        assert time.perf_counter() - t < 3.0
+        p.map([ok], RenderOptions())  # started and warm: only the child's own time counts below
+        # without its alarm the worker notices the limit only after the long step: the pool kills it
+        out = p.map([HUGE, ok], RenderOptions(time_limit=0.2, size_limit=10_000_000, music=False, form=False,
+                                                alarm=False))
         assert p.killed == 1 and out[0].reason == "time limit: stopped after 0.2 s (the worker was killed)"
+        assert out[0].seconds < 0.2 + 0.1 + 1.0
         assert out[1].ok  # the next child ran in a fresh worker
 
 

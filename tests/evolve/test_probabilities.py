@@ -11,7 +11,7 @@ from lsys_studio.evolve import GROUPS, OPERATORS, Probabilities
 def test_every_operator_of_the_thesis_has_a_probability():
     keys = [op.key for op in OPERATORS]
     for k in ("A.1", "A.2", "A.3", "A.4", "B.1", "B.2", "B.3", "B.4", "C.1", "C.2", "D.1", "D.2", "D.3", "D.4",
-              "D.5", "T.1", "T.2", "K.1", "K.2", "K.3", "K.4"):
+              "D.5", "T.1", "T.2", "K.1", "K.2", "K.3", "K.4", "K.5"):
         assert k in keys
     p = Probabilities()
     assert all(0 <= p[k] <= 1 for k in keys)
