@@ -195,15 +195,19 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
             for w in compiled.derivation(steps, options.seed):
                 word = w
                 check()
-        note = ""
+        note, dev = "", None
         if options.music:
             try:
-                performance, warnings = _music(model, steps, options, check)
+                performance, warnings, dev = _music(model, steps, options, check)
             except UsageError as exc:
                 if compiled is not None or "no development is registered" not in str(exc):
                     raise
                 note = f"not developed: {exc}"  # a kind of program this build cannot play
-        form, form_error = _form(model, word) if options.form and word is not None else (None, "")
+        form, form_error = None, ""
+        if options.form and word is not None:
+            form, form_error = _form(model, word)
+        elif options.form and compiled is None and dev is not None:
+            form, form_error = _cell_form(dev)
         check()
     except _TimeUp:
         return dropped(f"time limit: still developing after {options.time_limit:g} s")
@@ -241,7 +245,18 @@ def _music(model, steps: int, options: RenderOptions, check):
         if options.beats is not None or getattr(dev, "end_beats", 0) is not None:
             raise
         performance = perform(dev, beats=options.default_beats, progress=check, chunk_beats=_CHUNK_BEATS)
-    return performance, len(getattr(dev, "warnings", ()))
+    return performance, len(getattr(dev, "warnings", ())), dev
+
+
+def _cell_form(world):
+    """What a cell world's turtle commands draw at the end of the music, or the reason it draws nothing."""
+    from ..interpret.cell_geom import cell_geometry
+    from ..interpret.turtle import TurtleError
+
+    try:
+        return cell_geometry(world), ""
+    except TurtleError as exc:
+        return None, str(exc)
 
 
 def _form(model, word):
