@@ -232,7 +232,7 @@ class _SystemMutation:
         self.m = m
         self.model = model
         self.alpha = _alphabet(model)
-        pool = self.alpha.symbols if psi is None else [s for s in psi]
+        pool = self.alpha.symbols if psi is None else list(psi)
         self.psi = tuple(s for s in pool if s not in ("]", ")"))
         self.mutable = set(pool)
         m.constants = self.alpha.constants
@@ -262,7 +262,7 @@ class _SystemMutation:
         for t in out:
             if t.args:
                 t = replace(t, args=tuple(mutate_expr(m, a, names, where=f"{where}, {t.name}") for a in t.args))
-            age = getattr(t, "age", None)
+            age = t.age
             if age is not None and m.chance("T.1"):
                 new_age = _mutate_age(m, age, names)
                 m.note("T.1", f"birth age of '{t.name}' in {where}: {expr_text(age)} => {expr_text(new_age)}")
@@ -273,13 +273,13 @@ class _SystemMutation:
     # ---- the whole system
     def run(self) -> LSystem:
         model = self.model
-        formals = tuple(getattr(model, "formals", ()))
+        formals = model.formals
         axiom = self.word(model.axiom, formals, "the axiom")
         prods = [self.production_content(i, p) for i, p in enumerate(model.productions)]
         prods = self.conditions(prods)
         prods = self.production_set(prods)
         out = replace(model, axiom=axiom, productions=tuple(prods))
-        if getattr(model, "development", ()):
+        if model.development:
             out = replace(out, development=tuple(self.development(g) for g in model.development))
         return _declare(out, self.introduced)
 
@@ -287,7 +287,7 @@ class _SystemMutation:
         where = f"production {i + 1} ({p.strict.name})"
         succ = self.word(p.successor, p.formal_names(), where)
         p = replace(p, successor=succ)
-        if getattr(p, "terminal_age", None) is not None and self.m.chance("T.1"):
+        if p.terminal_age is not None and self.m.chance("T.1"):
             new = _perturb_age(p.terminal_age, self.m.rng, terminal=True)
             self.m.note("T.1", f"terminal age of {where}: {p.terminal_age:g} => {new:g}")
             p = replace(p, terminal_age=new)
@@ -421,10 +421,6 @@ def _perturb_age(value: float, rng: random.Random, *, terminal: bool) -> float:
 
 # ---------------------------------------------------------------- whole genotypes
 
-def _systems(model: LSystem):
-    return [("", model), *((f"lsystem {k}", v) for k, v in model.systems)]
-
-
 def mutate_lsystem(model: LSystem, rng: random.Random, probabilities: Probabilities | None = None,
                    psi: Collection[str] | None = None, *, attempts: int = 50) -> Mutant:
     """A child of ``model``: each system's axiom and productions mutated with the given probabilities.
@@ -519,7 +515,8 @@ def _cross(a: LSystem, b: LSystem, rng: random.Random, log: list[str]) -> LSyste
             if (len(pa) == len(pb) == 1 and pa[0].weight is None and (pa[0].successor or pb[0].successor)
                     and rng.random() < 0.5):
                 mapping = dict(zip(pb[0].formal_names(), pa[0].formal_names(), strict=False))
-                sb = [replace(t, args=tuple(rename_vars(x, mapping) for x in t.args) if t.args else t.args)
+                sb = [replace(t, args=tuple(rename_vars(x, mapping) for x in t.args) if t.args else t.args,
+                              age=rename_vars(t.age, mapping) if t.age is not None else None)
                       for t in pb[0].successor]
                 i, j = rng.choice(_top_level_cuts(pa[0].successor)), rng.choice(_top_level_cuts(sb))
                 prods.append(replace(pa[0], successor=(*pa[0].successor[:i], *sb[j:])))
@@ -540,8 +537,8 @@ def _cross(a: LSystem, b: LSystem, rng: random.Random, log: list[str]) -> LSyste
     log.append(f"X: axiom from {pick}")
     settings = dict(b.settings)
     settings.update(a.settings)
-    development = {g.symbol: g for g in getattr(b, "development", ())}
-    development.update({g.symbol: g for g in getattr(a, "development", ())})
+    development = {g.symbol: g for g in b.development}
+    development.update({g.symbol: g for g in a.development})
     child = replace(a, axiom=axiom, productions=tuple(prods), settings=tuple(settings.items()),
                     declared=tuple(dict.fromkeys([*a.declared, *b.declared])))
     if development:
