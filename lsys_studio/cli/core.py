@@ -25,6 +25,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the program's 'seed')")
     p.add_argument("--all", action="store_true", help="print every word mu_0 ... mu_N, one per line")
     p.add_argument("--max-modules", type=int, default=None, help="word size limit (default 10,000,000)")
+    p.add_argument("--time", type=float, default=None, metavar="T",
+                   help="timed L-systems: print the word at global time T with each module's age")
     p.set_defaults(func=cmd_derive)
 
     p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)")
@@ -61,6 +63,16 @@ def steps_of(model, n: int | None) -> int:
 
 def cmd_derive(args) -> int:
     model = load(Path(args.file))
+    if args.time is not None:
+        from ..develop.timed import timed_word_text
+        from ..errors import UsageError
+
+        if args.time < 0:
+            raise UsageError("--time must be 0 or more")
+        if args.n is not None or args.all:
+            raise UsageError("--time gives the word at a time; it does not combine with -n or --all")
+        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules) + "\n")
+        return 0
     n = steps_of(model, args.n)
     compiled = model.compiled(args.max_modules)
     out = sys.stdout

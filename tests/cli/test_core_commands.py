@@ -57,3 +57,11 @@ def test_derive_growth_limit_is_a_clear_error(tmp_path):
     r = run("derive", str(GRAMMARS / "eq_5_1_d0l.lsys"), "-n", "12", "--max-modules", "5000")
     assert r.returncode == 1
     assert "more than the limit of 5,000" in r.stderr
+
+
+def test_derive_time_prints_the_timed_word_with_ages_table_8_1():
+    f = str(GRAMMARS / "timed_8_3.lsys")
+    assert run("derive", f, "--time", "0.5").stdout == "(A(1), 0.5)\n"
+    assert run("derive", f, "--time", "1.5").stdout == "(A(-1), 0.5) (B(1), 0.5)\n"
+    assert run("derive", f, "--time", "2.5").stdout == "(B(-1), 0.5) (A(1), 0.5) (A(1), 0.5)\n"
+    assert run("derive", f, "--time", "1", "-n", "2").returncode == 2
