@@ -9,6 +9,7 @@
 #   jackd2              JACK server (dummy driver in tests: no sound card here) + jack_lsp/jack_connect;
 #                       pulls libjack-jackd2-0, which python-rtmidi's JACK API and JACK-Client load.
 #   xvfb xauth          virtual X display for the real Qt window in GUI tests
+#   xdotool             finds the application's windows and types into them (GUI tests of the real process)
 #   libgl1-mesa-dri libegl1 libopengl0
 #                       Mesa software OpenGL (vispy / pyqtgraph / Qt under Xvfb)
 #   libxkbcommon-x11-0 libxcb-*  the xcb libraries PySide6's "xcb" platform plugin links against
@@ -24,7 +25,7 @@ set -euo pipefail
 
 PACKAGES=(
     jackd2
-    xvfb xauth
+    xvfb xauth xdotool
     libgl1-mesa-dri libegl1 libopengl0
     libxkbcommon-x11-0 libxcb-cursor0 libxcb-icccm4 libxcb-keysyms1 libxcb-shape0 libxcb-xinerama0
     libxcb-randr0 libxcb-render-util0 libxcb-image0 libxcb-xkb1 libxcb-xfixes0 libx11-xcb1

@@ -7,13 +7,36 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["main", "run", "create_app", "display_available"]
+__all__ = ["main", "run", "create_app", "display_available", "preload_engine", "ENGINE_MODULES"]
 
 
 def display_available() -> bool:
     """True where a window can be shown (an X or Wayland display, or a platform chosen explicitly)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
                 or os.environ.get("QT_QPA_PLATFORM") or sys.platform in ("darwin", "win32"))
+
+
+#: Engine modules the window needs, imported before Qt: once PySide6 is loaded its import hook reads the
+#: source of every module imported later (shibokensupport's __feature__ check), which adds up to a few
+#: hundred milliseconds of start-up for the engine's modules.
+ENGINE_MODULES = (
+    "lsys_studio.loader", "lsys_studio.lang.lsys", "lsys_studio.lang.cell", "lsys_studio.interpret.composition",
+    "lsys_studio.develop.cells", "lsys_studio.interpret.turtle", "lsys_studio.midi.ports",
+    "lsys_studio.midi.scheduler", "lsys_studio.midi.mtc", "lsys_studio.midi.clock", "lsys_studio.timing.tickers",
+    "lsys_studio.timing.smpte", "lsys_studio.timing.conductor", "lsys_studio.music.gm",
+    "lsys_studio.export.atomic", "numpy",
+)
+
+
+def preload_engine() -> None:
+    """Import the engine's modules (those present in this build) before Qt; see ENGINE_MODULES."""
+    import importlib
+
+    for name in ENGINE_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            pass
 
 
 def create_app(argv: list[str] | None = None):
@@ -39,6 +62,7 @@ def run(path: str | Path | None = None, *, settings_path: str | Path | None = No
                          "use `lsys-studio render` for files without a window")
     if path is not None and not Path(path).is_file():
         raise UsageError(f"no such file: {path}")
+    preload_engine()
     app = create_app()
     from .main_window import MainWindow
     from .settings import Settings

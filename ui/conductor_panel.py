@@ -295,7 +295,7 @@ class ConductorPanel(QWidget):
     def set_performance(self, performance) -> None:
         from lsys_studio.music.events import TimeSignature as TimeSignatureEvent
 
-        from .pianoroll import section_spans
+        from .engine_bridge import section_spans
 
         sigs = [e for e in performance.events if isinstance(e, TimeSignatureEvent)]
         try:

@@ -21,7 +21,8 @@ from lsys_studio.errors import Diagnostic, LSysError, SourceError
 from lsys_studio.music.events import Marker, Performance
 from lsys_studio.timing.tempo import TempoMap
 
-__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "geometry_track"]
+__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "geometry_track",
+           "section_spans"]
 
 DEFAULT_INTERVAL_S = 0.04
 DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 times a second
@@ -147,6 +148,27 @@ def geometry_track(model, performance: Performance) -> GeometryTrack:
     if getattr(model, "interpret", "all") == "final" and frames:
         frames = [(0.0, frames[-1][1])]
     return GeometryTrack(tuple(frames))
+
+
+def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
+    """(start, end, label) of the piece's main sections. Section markers may nest (``sonata``,
+    ``sonata::exposition``, ``sonata::exposition::bridge``): the shallowest level with more than one
+    section is shown, each labelled by its last name."""
+    markers = [e for e in performance.events if isinstance(e, Marker) and e.kind == "section"]
+    if not markers:
+        return []
+    by_depth: dict[int, list[Marker]] = {}
+    for m in markers:
+        by_depth.setdefault(m.text.count("::"), []).append(m)
+    level = next((d for d in sorted(by_depth) if len({m.text for m in by_depth[d]}) > 1), min(by_depth))
+    chosen = sorted(by_depth[level], key=lambda m: m.start_beats)
+    end = max(performance.end_beats, 1.0)
+    spans = []
+    for i, m in enumerate(chosen):
+        stop = chosen[i + 1].start_beats if i + 1 < len(chosen) else end
+        if stop > m.start_beats:
+            spans.append((m.start_beats, stop, m.text.rsplit("::", 1)[-1]))
+    return spans
 
 
 class _Observer:

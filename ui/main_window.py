@@ -16,6 +16,7 @@ from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (
     QDockWidget,
     QFileDialog,
+    QLabel,
     QMainWindow,
     QMessageBox,
     QStyle,
@@ -30,7 +31,6 @@ from .document import PRODUCT, Document, RecoveredEdit, model_text
 from .editor import LiveChecker, SourceEditor
 from .engine_bridge import EngineBridge
 from .messages import MessagesPanel
-from .pianoroll import PianoRoll
 from .players_panel import PlayersPanel
 from .settings import Settings
 from .view3d import View3D
@@ -77,6 +77,7 @@ class MainWindow(QMainWindow):
             self.document.new("lsys", STARTER)
         self._update_title()
         self.statusBar().showMessage("Ready")  # made now: a status bar appearing later re-lays out the window
+        self.editor.setFocus()  # typing goes to the program from the start
         if offer_recovery:
             QTimer.singleShot(0, self.offer_recovery)
 
@@ -91,8 +92,12 @@ class MainWindow(QMainWindow):
 
     def _build_panels(self) -> None:
         self.docks: dict[str, QDockWidget] = {}
-        self.pianoroll = PianoRoll()
-        self.setCentralWidget(self.pianoroll)
+        self.pianoroll = None  # built just after the window shows (pyqtgraph is the slowest part to load)
+        self._pending_performance = None
+        placeholder = QLabel("Loading the piano roll…")
+        placeholder.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.setCentralWidget(placeholder)
+        QTimer.singleShot(30, self._build_pianoroll)  # after the window's first paint
         self.conductor = ConductorPanel(self.bridge, self.settings)
         self._dock("Conductor", self.conductor, Qt.DockWidgetArea.TopDockWidgetArea, "conductor")
         self.tree = CellTree()
@@ -113,6 +118,25 @@ class MainWindow(QMainWindow):
         self.resizeDocks([editor_dock, players_dock], [420, 170], Qt.Orientation.Vertical)
         self.resizeDocks([view_dock], [230], Qt.Orientation.Vertical)
         self.resizeDocks([view_dock, messages_dock], [520, 700], Qt.Orientation.Horizontal)
+
+    def _build_pianoroll(self) -> None:
+        from .pianoroll import PianoRoll
+
+        if self.pianoroll is not None:
+            return
+        self.pianoroll = PianoRoll()
+        self.pianoroll.follow = self.actions_["follow"].isChecked()
+        self.pianoroll.noteClicked.connect(lambda note: self.tree.select_source(note.source))
+        self.setCentralWidget(self.pianoroll)
+        if self._pending_performance is not None:
+            self.pianoroll.set_performance(self._pending_performance)
+        self.pianoroll.set_position(self.bridge.position_beats)
+
+    def _performance_ready(self, performance) -> None:
+        self._pending_performance = performance
+        if self.pianoroll is not None:
+            self.pianoroll.set_performance(performance)
+        gc.freeze()
 
     def _action(self, menu, text: str, slot, shortcut=None, icon=None, tip: str = "") -> QAction:
         action = QAction(text, self)
@@ -199,14 +223,12 @@ class MainWindow(QMainWindow):
         doc.dirtyChanged.connect(lambda dirty: self.setWindowModified(dirty))
         doc.pathChanged.connect(lambda _p: self._update_title())
         self.checker.checked.connect(doc.set_parsed)
-        bridge.performanceReady.connect(self.pianoroll.set_performance)
-        bridge.performanceReady.connect(lambda _p: gc.freeze())
+        bridge.performanceReady.connect(self._performance_ready)
         bridge.playersChanged.connect(self.players.set_players)
         bridge.geometryReady.connect(self.view3d.set_track)
         bridge.positionChanged.connect(self._position_changed)
         bridge.message.connect(lambda sev, text, d: self.messages.add(sev, text, d))
         bridge.stateChanged.connect(self._state_changed)
-        self.pianoroll.noteClicked.connect(lambda note: self.tree.select_source(note.source))
         self.tree.edited.connect(doc.apply_model)
         self.tree.nodeActivated.connect(self.show_node_text)
         self.tree.failed.connect(self._tree_failed)
@@ -251,7 +273,8 @@ class MainWindow(QMainWindow):
         self.messages.set_diagnostics(diagnostics)
 
     def _position_changed(self, beats: float, _seconds: float) -> None:
-        self.pianoroll.set_position(beats)
+        if self.pianoroll is not None:
+            self.pianoroll.set_position(beats)
         if self.view3d.isVisible():
             self.view3d.set_position(beats)
 
@@ -262,7 +285,8 @@ class MainWindow(QMainWindow):
         self.statusBar().showMessage(f"{state} — {self.conductor.time_label.text()}", 3000)
 
     def _toggle_follow(self, checked: bool) -> None:
-        self.pianoroll.follow = checked
+        if self.pianoroll is not None:
+            self.pianoroll.follow = checked
 
     def show_node_text(self, node) -> None:
         """Double-click in the tree: put the editor on that cell's text."""

@@ -14,17 +14,17 @@ from pathlib import Path
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, Signal
-from PySide6.QtGui import QColor
 from PySide6.QtWidgets import QGraphicsItem, QLabel, QVBoxLayout, QWidget
 
-from lsys_studio.music.events import ControlChange, Marker, Note, Performance, PitchBend
+from lsys_studio.music.events import ControlChange, Note, Performance, PitchBend
 from lsys_studio.music.theory import midi_to_name
 from lsys_studio.timing.tempo import format_bbt
 
+from .engine_bridge import section_spans
+from .players_panel import PLAYER_COLORS, player_color
+
 __all__ = ["PianoRoll", "render_png", "player_color", "section_spans", "LANES", "PLAYER_COLORS"]
 
-#: One colour per player, in order of appearance (colour-blind-safe palette, then repeats).
-PLAYER_COLORS = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#56b4e9", "#8c6d31", "#7f3c8d")
 #: Controller lanes: title, controllers plotted (CC numbers, or "bend"), value range.
 LANES = (
     ("volume", (7, 11), (0, 127)),
@@ -33,31 +33,6 @@ LANES = (
 )
 _SECTION_BRUSHES = ("#eef3fb", "#fbf3e6")
 pg.setConfigOptions(antialias=False, background="w", foreground="#333333")
-
-
-def player_color(index: int) -> QColor:
-    return QColor(PLAYER_COLORS[index % len(PLAYER_COLORS)])
-
-
-def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
-    """(start, end, label) of the piece's main sections. Section markers may nest (``sonata``,
-    ``sonata::exposition``, ``sonata::exposition::bridge``): the shallowest level with more than one
-    section is shown, each labelled by its last name."""
-    markers = [e for e in performance.events if isinstance(e, Marker) and e.kind == "section"]
-    if not markers:
-        return []
-    by_depth: dict[int, list[Marker]] = {}
-    for m in markers:
-        by_depth.setdefault(m.text.count("::"), []).append(m)
-    level = next((d for d in sorted(by_depth) if len({m.text for m in by_depth[d]}) > 1), min(by_depth))
-    chosen = sorted(by_depth[level], key=lambda m: m.start_beats)
-    end = max(performance.end_beats, 1.0)
-    spans = []
-    for i, m in enumerate(chosen):
-        stop = chosen[i + 1].start_beats if i + 1 < len(chosen) else end
-        if stop > m.start_beats:
-            spans.append((m.start_beats, stop, m.text.rsplit("::", 1)[-1]))
-    return spans
 
 
 class PianoRoll(QWidget):

@@ -8,6 +8,7 @@ are monitoring, as on a DAW's mixer: they go straight to the engine's mixer and 
 from __future__ import annotations
 
 from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QColor
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -22,11 +23,17 @@ from PySide6.QtWidgets import (
 from lsys_studio.music.gm import GM_PROGRAMS
 
 from .engine_bridge import ChannelMix
-from .pianoroll import player_color
 
-__all__ = ["PlayersPanel", "COLUMNS"]
+__all__ = ["PlayersPanel", "COLUMNS", "PLAYER_COLORS", "player_color"]
 
 COLUMNS = ("Player", "Channel", "Program", "Mute", "Solo", "Volume")
+#: One colour per player, in order of appearance (colour-blind-safe palette, then repeats); the piano
+#: roll, the players panel and the evolution window's thumbnails all use it.
+PLAYER_COLORS = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#56b4e9", "#8c6d31", "#7f3c8d")
+
+
+def player_color(index: int) -> QColor:
+    return QColor(PLAYER_COLORS[index % len(PLAYER_COLORS)])
 
 
 class PlayersPanel(QTableWidget):
