@@ -385,10 +385,13 @@ class LibraryPanel(QWidget):
         self.tree.setDragDropMode(QAbstractItemView.DragDropMode.DragOnly)
         self.tree.startDrag = self._start_drag  # type: ignore[method-assign]
         self.splice_button = QToolButton()
-        self.splice_button.setText("Splice into composition")
+        self.splice_button.setText("Splice in")
+        self.splice_button.setToolTip("Insert the chosen system, module or production after the tree's selection "
+                                      "(or drag it onto the tree)")
         self.splice_button.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextOnly)
         self.splice_button.clicked.connect(self._splice)
         self.status = QLabel("loading library…")
+        self.status.setWordWrap(True)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(2, 2, 2, 2)
         layout.addWidget(self.tree, 1)
@@ -435,7 +438,9 @@ class LibraryPanel(QWidget):
                 file_item.addChild(child)
                 count += 1
             group.setExpanded(True)
-        self.status.setText(f"{count} systems, modules and productions in {len(entries)} programs")
+        self.status.setText(f"{count} parts of {len(entries)} programs")
+        self.status.setToolTip(f"{count} systems, modules and productions in {len(entries)} programs of "
+                               + ", ".join(str(f) for f in self.folders))
 
     def fragment(self) -> str | None:
         item = self.tree.currentItem()

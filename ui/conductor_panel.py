@@ -324,7 +324,10 @@ class ConductorPanel(QWidget):
             box.addItem(first, "")
             for p in ports:
                 box.addItem(p, p)
-            if saved and saved not in ports:
+            matches = [p for p in ports if saved and saved.lower() in p.lower()]
+            if saved and saved not in ports and len(matches) == 1:
+                saved = matches[0]  # a unique part of a name is accepted, as on the command line
+            elif saved and saved not in ports:
                 box.addItem(f"{saved} (absent)", saved)
             index = box.findData(saved)
             box.setCurrentIndex(max(index, 0))
@@ -363,7 +366,7 @@ class ConductorPanel(QWidget):
         start, end = self.bridge.range_beats
         self.start_edit.setText(self.fmt.format(start))
         self.end_edit.setText(self.fmt.format(end) if end is not None else "")
-        self.end_edit.setPlaceholderText(f"end of piece ({self.fmt.format(self.length_beats)})")
+        self.end_edit.setPlaceholderText(f"end: {self.fmt.format(self.length_beats)}")
 
     def _range_edited(self) -> None:
         try:

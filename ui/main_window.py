@@ -20,6 +20,7 @@ from PySide6.QtWidgets import (
     QMainWindow,
     QMessageBox,
     QStyle,
+    QVBoxLayout,
     QWidget,
 )
 
@@ -94,9 +95,13 @@ class MainWindow(QMainWindow):
         self.docks: dict[str, QDockWidget] = {}
         self.pianoroll = None  # built just after the window shows (pyqtgraph is the slowest part to load)
         self._pending_performance = None
-        placeholder = QLabel("Loading the piano roll…")
-        placeholder.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.setCentralWidget(placeholder)
+        self._placeholder = QLabel("Loading the piano roll…")
+        self._placeholder.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        central = QWidget()  # the piano roll goes inside later: the window's layout is not redone
+        self._central_layout = QVBoxLayout(central)
+        self._central_layout.setContentsMargins(0, 0, 0, 0)
+        self._central_layout.addWidget(self._placeholder)
+        self.setCentralWidget(central)
         QTimer.singleShot(30, self._build_pianoroll)  # after the window's first paint
         self.conductor = ConductorPanel(self.bridge, self.settings)
         self._dock("Conductor", self.conductor, Qt.DockWidgetArea.TopDockWidgetArea, "conductor")
@@ -127,7 +132,8 @@ class MainWindow(QMainWindow):
         self.pianoroll = PianoRoll()
         self.pianoroll.follow = self.actions_["follow"].isChecked()
         self.pianoroll.noteClicked.connect(lambda note: self.tree.select_source(note.source))
-        self.setCentralWidget(self.pianoroll)
+        self._central_layout.replaceWidget(self._placeholder, self.pianoroll)
+        self._placeholder.deleteLater()
         if self._pending_performance is not None:
             self.pianoroll.set_performance(self._pending_performance)
         self.pianoroll.set_position(self.bridge.position_beats)

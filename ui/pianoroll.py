@@ -88,9 +88,11 @@ class PianoRoll(QWidget):
             plot.addItem(line, ignoreBounds=True)
         self._items: list = []
         self._section_labels: list = []
+        self._spans: list[tuple[float, float, str]] = []
         self.sections: list[tuple[float, str]] = []
         self.notes_plot.scene().sigMouseClicked.connect(self._clicked)
         self.notes_plot.getViewBox().sigXRangeChanged.connect(lambda *_a: self._fit_section_labels())
+        self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_section_labels())
 
     # ---- content
     def set_performance(self, performance: Performance) -> None:
@@ -150,7 +152,8 @@ class PianoRoll(QWidget):
     def _draw_sections(self, performance: Performance, end: float) -> None:
         self._section_labels = []
         self.sections = []
-        for i, (start, stop, text) in enumerate(section_spans(performance)):
+        self._spans = section_spans(performance)
+        for i, (start, stop, text) in enumerate(self._spans):
             band = pg.LinearRegionItem((start, stop), movable=False,
                                        brush=pg.mkBrush(_SECTION_BRUSHES[i % 2]), pen=pg.mkPen(None))
             band.setZValue(-10)
@@ -168,8 +171,7 @@ class PianoRoll(QWidget):
         (x0, x1), _ = vb.viewRange()
         width_px = max(vb.width(), 1.0)
         per_beat = width_px / max(x1 - x0, 1e-9)
-        ends = [s for s, _t in self.sections[1:]] + [max(self.performance.end_beats, 1.0)]
-        for label, (start, text), end in zip(self._section_labels, self.sections, ends, strict=True):
+        for label, (start, end, text) in zip(self._section_labels, self._spans, strict=True):
             label.setVisible((end - start) * per_beat >= 7.5 * len(text) + 6)
 
     def _draw_controllers(self, index: int, events, end: float) -> None:
