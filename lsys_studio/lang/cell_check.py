@@ -249,6 +249,7 @@ class _Checker:
         self.src = src
         self.r = Resolver(program)
         self.warnings: list[Diagnostic] = []
+        self.contains: dict[tuple[str, ...], list[tuple[tuple[str, ...], CellRef]]] = {}  # axioms' systems
 
     def error(self, msg: str, node, length: int = 1):
         return self.src.error(msg, node.line, node.column, length)
@@ -306,11 +307,35 @@ class _Checker:
         self.check_geom(system.geom, types, names)
         if path != (ROOT,):
             self.check_cells(system.axiom, path, types, names, None, "axiom")
+            for c in system.axiom:
+                target = self.r.lookup(c.name, path) if c.name not in ("[", "]", "(", ")") else None
+                if target is not None and isinstance(target.defn, SystemDef):
+                    self.contains.setdefault(path, []).append((target.path, c))
         for d in system.definitions:
             if isinstance(d, SystemDef):
                 self.check_scope(d, (*path, d.name))
             else:
                 self.check_module(d, (*path, d.name))
+
+    def check_axiom_cycles(self) -> None:
+        """Axioms that hold each other's systems would be born inside each other without end."""
+        state: dict[tuple[str, ...], int] = {}
+
+        def visit(path, trail):
+            state[path] = 1
+            for target, ref in self.contains.get(path, ()):
+                if state.get(target) == 1:
+                    loop = [*trail[trail.index(target):], target] if target in trail else [path, target]
+                    names = " -> ".join("::".join(p[1:]) for p in loop)
+                    raise self.error(f"the axioms of these systems hold each other, so each birth would start "
+                                     f"another without end: {names}", ref, len(ref.name))
+                if state.get(target) is None:
+                    visit(target, [*trail, target])
+            state[path] = 2
+
+        for path in list(self.contains):
+            if state.get(path) is None:
+                visit(path, [path])
 
     def _where(self, path: tuple[str, ...]) -> str:
         return "the top level" if path == (ROOT,) else f"system '{'::'.join(path[1:])}'"
@@ -554,6 +579,7 @@ def check_program(program: CellProgram, src: Source) -> list[Diagnostic]:
         raise src.error("the program has no system to run: define one with 'system name() { ... } axiom;'",
                         len(lines), len(lines[-1]) + 1, expanded=False)
     c.check_scope(program.root, (ROOT,))
+    c.check_axiom_cycles()
     top = program.top_system()
     if top is not None and top.params:
         c.warnings.append(src.diag(f"the top-level system '{top.name}' runs with its parameters at 0; wrap it "

@@ -124,3 +124,12 @@ def test_the_whole_world_has_a_cell_limit_too(cells):
 def test_the_trace_shows_a_nested_system_as_its_own_pool(cells):
     world = cells.world("system s2 { module B() { } } B B; system s1 { module A() { } } A s2 A;")
     assert compact(world.root.sub.cells()[0]) == "s1::A s2::B s2::B s1::A"
+
+
+def test_axioms_that_multiply_stop_at_the_world_limit(cells):
+    text = """system leaf { module x { } } x x x x x x x x x x;
+    system branch { } leaf leaf leaf leaf leaf leaf leaf leaf leaf leaf;
+    system tree { } branch branch branch branch branch branch branch branch branch branch;"""
+    world = cells.world(text, max_cells=300)
+    assert world._ncells <= 300
+    assert any("over the world's 300 cells" in w.message for w in world.warnings)

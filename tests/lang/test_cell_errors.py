@@ -89,6 +89,8 @@ CASES = [
     ("division by zero in a setting", "set timestep = 1/0; system s { } ;", 1, 16, 1, "division by zero in set timestep"),
     ("module inside a module", "system s { module A() { module B() { } } } A();", 1, 25, 6,
      "a module cannot contain definitions; put this module inside a system"),
+    ("axioms holding each other", "system a { } b; system b { } a;", 1, 30, 1,
+     "the axioms of these systems hold each other, so each birth would start another without end: a -> b -> a"),
     ("stray character", "system s { module A() { rules: : age > 1 $ 2 : -> ; } } A();", 1, 42, 1,
      "unexpected '$'; expected ':', ',', ')', ';', an operator"),
 ]

@@ -96,13 +96,23 @@ class Lifecycle:
             want = pool.width * pool.height
             if items and len(items) < want:
                 items = [items[k % len(items)] for k in range(want)]
-        if len(items) > pool.limit:
-            self._over_limit(pool, len(items), t)
-            items = items[:pool.limit]
+        room = self.max_cells - self._ncells
+        if len(items) > pool.limit or len(items) > room:
+            self._over_limit(pool, len(items), t, world=len(items) <= pool.limit)
+            items = items[:max(0, min(pool.limit, room))]
         cells = []
         for s in items:
             args = self._args(s, c, c.s, 0.0, t, (), "the axiom of")
             master = s.master
+            if master.is_system:
+                p = c
+                while p is not None:
+                    if p.master is master:
+                        raise EvaluationError(Diagnostic(
+                            f"the axiom of '{m.display}' puts system '{master.display}' inside itself (the cell "
+                            f"hierarchy is a tree, thesis 9.2.1)", self.program.name, max(1, s.line),
+                            max(1, s.column)))
+                    p = p.parent
             cells.append(self._new_cell(master, args, c, t, born))
         pool.fill(cells)
         for cell in cells:

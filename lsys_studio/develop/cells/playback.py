@@ -11,6 +11,7 @@ __all__ = ["Playback"]
 
 _LOOKAHEAD = 256.0  # a note still sounding this far past the time asked for is cut there
 _PROBE = 1024.0  # how far end_beats looks for the moment a piece stops changing
+_PROBE_UPDATES = 20_000  # ... and how many cell updates it may spend looking
 
 
 class Playback:
@@ -62,20 +63,24 @@ class Playback:
         return self._probe
 
     def _probe_end(self) -> float | None:
-        """Develop ahead (on a copy of the state) to the time the piece stops changing, if it does so
-        within ``_PROBE`` beats; rate equations still running after 64 beats count as never stopping."""
+        """Develop ahead (on a copy of the state, without interpreters) to the time the piece stops
+        changing, if it does so within ``_PROBE`` beats and ``_PROBE_UPDATES`` cell updates; rate
+        equations still running after 64 beats count as never stopping."""
         snap = self.snapshot()
-        t = self.now
-        last = None
-        while t < _PROBE:
-            t += 16.0
-            self.develop(t)
-            if self._inert:
-                last = self.now
-                break
-            if t >= 64.0 and self._ode is not None and (self._ode[1] or self._ode[3]):
-                break
-        self.restore(snap)
+        interpreters, self.interpreters = self.interpreters, []
+        t, start, last = self.now, self.updates, None
+        try:
+            while t < _PROBE and self.updates - start < _PROBE_UPDATES:
+                t += 16.0
+                self.develop(t)
+                if self._inert:
+                    last = self.now
+                    break
+                if t >= 64.0 and self._ode is not None and (self._ode[1] or self._ode[3]):
+                    break
+        finally:
+            self.interpreters = interpreters
+            self.restore(snap)
         if last is None:
             return None
         return max(last, 1e-9)

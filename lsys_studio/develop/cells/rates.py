@@ -124,9 +124,10 @@ class Rates:
                 seg = integrate(self._rhs(groups, layout, vectors), t0, y0, t1, rtol=self.rtol, atol=self.atol,
                                 h=self._h)
             except (OdeError, *_ERRORS) as exc:
-                c = groups[0][0] if groups else None
-                line, col = (c.master.defn.line, c.master.defn.column) if c is not None else (1, 1)
-                raise evaluation_error(self.program, "the rate equations", line, col, exc, t0) from None
+                m = groups[0][0].master if groups else (vectors[0].master if vectors else None)
+                line, col = (m.defn.line, m.defn.column) if m is not None else (1, 1)
+                what = f"the rate equations of '{m.display}'" if m is not None else "the rate equations"
+                raise evaluation_error(self.program, what, line, col, exc, t0) from None
             self._segment = seg
         return seg
 

@@ -151,7 +151,7 @@ class Updates:
         for pool, ch in changes.values():
             size = pool.size_after(ch)
             if size > pool.limit or self._ncells > self.max_cells:
-                self._over_limit(pool, size, t)
+                self._over_limit(pool, size, t, world=size <= pool.limit)
                 for exp in ch.values():
                     for x in exp:
                         cell = x[0] if isinstance(x, tuple) else x
@@ -183,11 +183,11 @@ class Updates:
             if c.status == Status.ALIVE:
                 self._schedule(c, t)
 
-    def _over_limit(self, pool: Pool, size: int, t: float) -> None:
+    def _over_limit(self, pool: Pool, size: int, t: float, world: bool = False) -> None:
+        """Stop a pool that would outgrow its limit (or the world's, ``world``), with one warning."""
         pool.frozen = True
         owner = pool.owner.master
-        which = f"the world's {self.max_cells} cells" if self._ncells > self.max_cells else \
-            f"its limit of {pool.limit} cells"
+        which = f"the world's {self.max_cells} cells" if world else f"its limit of {pool.limit} cells"
         self.warn(("limit", owner.path),
                   f"the pool of system '{owner.display}' would grow to {size} cells, over {which}, at "
                   f"{t:.6g} beats: its development stops there (set 'pool limit(N);' to change the limit)",
