@@ -202,6 +202,8 @@ def register(sub) -> None:
     p.add_argument("--interpret", choices=INTERPRET_MODES, help="play every derivation word in turn (all) or "
                    "only the last (final); default: the file's 'interpret', else all")
     p.add_argument("--max-modules", type=int, metavar="M", help="word size limit (default 10,000,000)")
+    p.add_argument("--progress", action="store_true", help="show progress from the start (by default it "
+                   "appears once a render has taken more than a second)")
     p.set_defaults(func=cmd_render)
 
 
@@ -212,7 +214,7 @@ def cmd_render(args) -> int:
         raise UsageError("--steps must be 0 or more")
     if not os.path.exists(args.file):
         raise UsageError(f"no such file: {args.file}")
-    progress = _Progress()
+    progress = _Progress(after=0.0 if args.progress else 1.0)
     try:
         summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
                               steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,

@@ -82,7 +82,8 @@ def test_steps_beats_and_seed_options(tmp_path, capsys):
 
 def test_a_long_render_shows_progress_on_stderr(tmp_path, capsys):
     mid = tmp_path / "long.mid"
-    assert main(["render", str(GRAMMARS / "markov_11_5_3.lsys"), "-o", str(mid), "--steps", "30000"]) == 0
+    assert main(["render", str(GRAMMARS / "markov_11_5_3.lsys"), "-o", str(mid), "--steps", "30000",
+                 "--progress"]) == 0
     err = capsys.readouterr().err
     assert "render: derivation step" in err and f"render: writing {mid}" in err
 
