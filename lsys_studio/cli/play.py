@@ -138,8 +138,8 @@ def cmd_play(args) -> int:
     chasing = args.sync in ("mtc", "clock")
     if args.sync_in and not chasing:
         raise UsageError("--sync-in needs --sync mtc or --sync clock")
-    if args.mtc_out and args.sync in ("mtc", "free"):
-        raise UsageError(f"--mtc-out needs real time from the internal clock or MIDI clock, not --sync {args.sync}")
+    if args.mtc_out and args.sync != "internal":
+        raise UsageError(f"--mtc-out runs on the internal clock: it cannot be used with --sync {args.sync}")
     if args.clock_out and args.sync in ("clock", "free"):
         raise UsageError(f"--clock-out cannot be used with --sync {args.sync}")
     sync_in = _resolve(args.sync_in, "input", "--sync-in") if args.sync_in else None

@@ -10,8 +10,8 @@
 
 The masters only *schedule* (on their own scheduler, for their own port): the Conductor calls
 ``start``/``post``/``stop``/``locate`` from its post-processing stage with each interval's deadlines.
-Their streams come from :class:`~lsys_studio.midi.mtc.MtcGenerator` and
-:class:`~lsys_studio.midi.clock.ClockGenerator`, anchored at the start (absolute deadlines, no drift).
+MTC is :class:`~lsys_studio.midi.mtc.MtcGenerator`'s stream anchored at the start (absolute deadlines,
+no drift: it needs the internal clock's real time); clock pulses are placed interval by interval.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ import math
 from collections.abc import Callable, Iterator
 from fractions import Fraction
 
-from lsys_studio.midi.clock import ClockFollower, ClockGenerator
+from lsys_studio.midi.clock import PPQ, START_LEAD_NS, ClockFollower, ClockGenerator
+from lsys_studio.midi.messages import CLOCK, CONTINUE, START
 from lsys_studio.midi.mtc import ChaseState, MtcGenerator
 from lsys_studio.timing.smpte import FrameRate, Timecode
 from lsys_studio.timing.tempo import Number, TempoMap, as_fraction
@@ -90,24 +91,48 @@ class MtcMaster(SyncMaster):
         self.locate(piece_s, now_ns)
 
 
-class ClockMaster(SyncMaster):
-    """MIDI clock out for the piece's tempo map (``tempo`` is a map or a function returning the current one)."""
+class ClockMaster:
+    """MIDI clock out: Start (or Song Position + Continue) when the transport starts, then 24 pulses per
+    quarter note placed by the Conductor's own beats-to-deadline mapping of each interval (so any tempo
+    map, and any speed of a followed source, is exact), Stop when it stops, Song Position on a locate."""
 
-    def __init__(self, scheduler, tempo: TempoMap | Callable[[], TempoMap] | None = None) -> None:
-        super().__init__(scheduler)
-        self._tempo = tempo if callable(tempo) else (lambda: tempo or TempoMap())
+    def __init__(self, scheduler) -> None:
+        self.scheduler = scheduler
+        self._next: int | None = None  # index of the next pulse (beats * 24)
+
+    @property
+    def rolling(self) -> bool:
+        return self._next is not None
 
     def start(self, beats: Number, at_ns: int) -> None:
-        """Start rolling from ``beats`` (sounding at ``at_ns``): Start at 0, else Song Position + Continue."""
-        self._roll(ClockGenerator(self._tempo()).play(max(as_fraction(beats), Fraction(0)), at_ns))
+        """Start rolling from ``beats`` (sounding at ``at_ns``): the first pulse is on the next sixteenth."""
+        first = Fraction(math.ceil(max(as_fraction(beats), Fraction(0)) * 4), 4)
+        messages = [bytes((START,))] if first == 0 else [ClockGenerator.song_position(first), bytes((CONTINUE,))]
+        self.scheduler.schedule_many([(at_ns - START_LEAD_NS, m) for m in messages])
+        self._next = int(first * PPQ)
+
+    def post(self, end_beats: Fraction, deadline: Callable[[Fraction], int | None]) -> None:
+        """Schedule the pulses before ``end_beats``; ``deadline(beats)`` says when each beat sounds."""
+        if self._next is None:
+            return
+        k, batch = self._next, []
+        while Fraction(k, PPQ) < end_beats:
+            t = deadline(Fraction(k, PPQ))
+            if t is None:
+                break
+            batch.append((t, bytes((CLOCK,))))
+            k += 1
+        self._next = k
+        if batch:
+            self.scheduler.schedule_many(batch)
 
     def stop(self, now_ns: int = 0) -> None:
-        self._halt()
+        self._next = None
         self.scheduler.schedule(now_ns, ClockGenerator.stop())
 
     def locate(self, beats: Number, now_ns: int = 0) -> None:
         """Song Position of the sixteenth at or before ``beats`` (sent while stopped)."""
-        self._halt()
+        self._next = None
         sixteenth = Fraction(math.floor(max(as_fraction(beats), Fraction(0)) * 4), 4)
         self.scheduler.schedule(now_ns, ClockGenerator.song_position(min(sixteenth, Fraction(16383, 4))))
 
@@ -153,7 +178,7 @@ class SyncLinks:
         self.input = None
 
     @property
-    def masters(self) -> list[SyncMaster]:
+    def masters(self) -> list[MtcMaster | ClockMaster]:
         return [m for m in (self.mtc, self.clock) if m is not None]
 
     def flush(self) -> None:
@@ -161,9 +186,12 @@ class SyncLinks:
         for master in self.masters:
             master.scheduler.flush()
 
-    def post(self, until_ns: int) -> None:
-        for master in self.masters:
-            master.post(until_ns)
+    def post(self, until_ns: int, end_beats: Fraction, deadline: Callable[[Fraction], int | None]) -> None:
+        """One interval: MTC due before ``until_ns``, clock pulses before ``end_beats`` (``deadline(beats)``)."""
+        if self.mtc is not None:
+            self.mtc.post(until_ns)
+        if self.clock is not None:
+            self.clock.post(end_beats, deadline)
 
     def start(self, piece_s: Number, beats: Number, at_ns: int) -> None:
         if self.mtc is not None:

@@ -142,7 +142,7 @@ class Conductor:
         self.scheduler = self._scheduler(output)
         self.links = SyncLinks(
             None if mtc_out is None else MtcMaster(self._scheduler(mtc_out), self.mtc_rate, self.start_timecode_s),
-            None if clock_out is None else ClockMaster(self._scheduler(clock_out), lambda: self.main.tempo))
+            None if clock_out is None else ClockMaster(self._scheduler(clock_out)))
         self.voicing = LiveVoicing()
         self.sinks: list = []  # callables given every Buffer after the post stage (recorders, tests)
         self.index_when_idle = index_when_idle
@@ -164,7 +164,8 @@ class Conductor:
         self._playing = False  # the transport rolls (or waits for sync); the GUI reads this
         self._state = "stopped"
         self._pos_s = Fraction(0)  # performance seconds where the next interval starts
-        self._heard: Buffer | None = None  # the last buffer performed in real time (what sounds now)
+        self._heard: Buffer | None = None  # the newest buffer performed in real time
+        self._run_s = Fraction(0)  # where the current run (since play or a relocation) began
         self._chase: list[Timed] = []
         self._ended = False
         self._indexed = not index_when_idle
@@ -218,14 +219,18 @@ class Conductor:
         return min(ends) if ends else None
 
     def _heard_s(self) -> Fraction:
-        """Performance seconds sounding now (the transport position a listener hears)."""
+        """Performance seconds sounding now (what a listener hears; intervals are computed ahead of it).
+
+        The newest real-time buffer's mapping from time to music, followed back to now: the intervals of a
+        run are contiguous on one time line, so this is exact.
+        """
         buf = self._heard
         if buf is None or buf.at_ns is None or buf.real_s is None or not self._playing:
             return self._pos_s
         span = buf.end_s - buf.start_s
         speed = span / buf.real_s if buf.real_s else Fraction(1)
         t = buf.start_s + ns_to_seconds(self.clock.now_ns() - buf.at_ns) * speed
-        return min(max(t, buf.start_s), self._pos_s)
+        return min(max(t, self._run_s), self._pos_s)
 
     # --- status -------------------------------------------------------------------------------------------
     @property
@@ -276,8 +281,8 @@ class Conductor:
     def set_sync(self, source: str, port: str | None = None) -> None:
         if source not in SYNC_SOURCES:
             raise UsageError(f"sync source must be one of {', '.join(SYNC_SOURCES)}, not {source!r}")
-        if source == "mtc" and self.links.mtc is not None:
-            raise UsageError("cannot chase MTC while sending MTC (--mtc-out): choose one")
+        if source != "internal" and self.links.mtc is not None:
+            raise UsageError(f"MTC out runs on the internal clock: cannot send it with sync {source!r}")
         if source == "clock" and self.links.clock is not None:
             raise UsageError("cannot follow MIDI clock while sending it (--clock-out): choose one")
         self._post("sync", (source, port))
@@ -385,8 +390,8 @@ class Conductor:
         if send and self.scheduler is not None and buffer.messages:
             self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in buffer.messages])
         until = buffer.deadline_ns(buffer.end_s)
-        if send and until is not None:
-            self.links.post(until)
+        if send and until is not None and self.links.masters:
+            self.links.post(until, self.beats_at(buffer.end_s), lambda b: buffer.deadline_ns(self.seconds_at(b)))
         for sink in list(self.sinks):
             sink(buffer)
         self._events_out.extend(buffer.events())
@@ -491,7 +496,7 @@ class Conductor:
         if self._playing:
             return
         stop_s = self._stop_s()
-        if stop_s is not None and self._pos_s >= stop_s:
+        if self._pos_s < self._start_s() or (stop_s is not None and self._pos_s >= stop_s):
             self._seek_start()
         self._playing, self._ended = True, False
         self._roll()
@@ -536,7 +541,10 @@ class Conductor:
 
     def _do_sync(self, arg: tuple[str, str | None]) -> None:
         source, port = arg
+        heard = self._heard_s()
         self._silence()
+        if self._playing:
+            self._relocate(heard)  # what was queued ahead is dropped: play on from what was heard
         self.links.close_input()
         self.sync_source, self.sync_port = source, port
         self._ticker = None
@@ -600,7 +608,7 @@ class Conductor:
 
     def _relocate(self, seconds: Fraction) -> None:
         self._chase = self.root.locate(seconds)
-        self._pos_s = seconds
+        self._pos_s = self._run_s = seconds
         self._ended = False
         self._heard = None
         self._notify("relocated", (float(self.beats_at(seconds)), float(seconds)))
@@ -609,6 +617,7 @@ class Conductor:
         """(Re)start the ticker of the sync source from the current position."""
         source = self.sync_source
         ticker = self._ticker
+        self._run_s = self._pos_s
         if source == "internal":
             if not isinstance(ticker, RealTimeTicker):
                 ticker = RealTimeTicker(self._pos_s, self.adaptive.current, self.lookahead_s, self.clock)

@@ -12,13 +12,16 @@ The same file drives them (``peer``, ``finish``, ``chase_daw``) for the tests an
 load it by path (pytest's importlib mode lets test modules import no siblings).
 
 A plan is a list of segments played back to back: ``{"tc": "01:00:00:00", "rate": "25", "seconds": 2}``
-sends quarter-frames from that timecode; ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame;
-``{"silence": 1.5}`` sends nothing for a while.
+sends quarter-frames from that timecode (``"mangle": SEED`` adds garbage and drops, duplicates and swaps
+some of them); ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame; ``{"silence": 1.5}`` sends
+nothing for a while. :class:`Timeline` gives the DAW's timecode at any moment from what it sent.
 """
 
 from __future__ import annotations
 
+import bisect
 import json
+import random
 import subprocess
 import sys
 import threading
@@ -80,6 +83,54 @@ def full_frame(tc: pypi_timecode.Timecode, rate: str) -> bytes:
     return bytes((0xF0, 0x7F, 0x7F, 1, 1, (RATE_CODES[rate] << 5) | tc.hrs, tc.mins, tc.secs, tc.frs, 0xF7))
 
 
+def mangle(events: list[tuple[int, bytes]], seed: int) -> list[tuple[int, bytes]]:
+    """A bad cable: about a third of the quarter-frames dropped, duplicated, swapped with the next, or
+    replaced by garbage (random quarter-frame nibbles, impossible full frames, stray system messages)."""
+    rng = random.Random(seed)
+    garbage = [lambda: bytes((0xF1, rng.randrange(128))),
+               lambda: bytes((0xF0, 0x7F, 0x7F, 1, 1, rng.randrange(128), rng.randrange(60, 128), 0x7F, 0x7F, 0xF7)),
+               lambda: bytes((0xF2, rng.randrange(128), rng.randrange(128))),
+               lambda: bytes((rng.choice((0xF6, 0xF8, 0xFA, 0xFB, 0xFC)),))]
+    out: list[tuple[int, bytes]] = []
+    i = 0
+    while i < len(events):
+        t, data = events[i]
+        r = rng.random()
+        if r < 0.08:  # dropped
+            pass
+        elif r < 0.16:
+            out += [(t, data), (t, data)]
+        elif r < 0.24 and i + 1 < len(events):
+            out += [(t, events[i + 1][1]), (events[i + 1][0], data)]
+            i += 1
+        elif r < 0.34:
+            out.append((t, rng.choice(garbage)()))
+        else:
+            out.append((t, data))
+        i += 1
+    return out
+
+
+class Timeline:
+    """The DAW's timecode (seconds since 00:00:00:00) at any monotonic ns, by interpolating the stamps of
+    ``count`` clean quarter-frames ``sent[first:]`` that began at ``label`` (seconds via PyPI timecode)."""
+
+    def __init__(self, sent: list, label: str, rate: str, first: int = 0, count: int | None = None) -> None:
+        chunk = sent[first:] if count is None else sent[first:first + count]
+        self.times = [t for t, _ in chunk]
+        self.fps = FPS[rate]
+        self.base = pypi_timecode.Timecode(PYPI_RATES[rate], label).frame_number / self.fps
+        self.quarter = 1 / (4 * self.fps)
+
+    def seconds(self, t_ns: int) -> float:
+        times = self.times
+        i = min(max(bisect.bisect_right(times, t_ns) - 1, 0), len(times) - 2)
+        return self.base + (i + (t_ns - times[i]) / (times[i + 1] - times[i])) * self.quarter
+
+    def covers(self, t_ns: int) -> bool:
+        return self.times[0] <= t_ns <= self.times[-1]
+
+
 def daw(name: str, plan: list[dict]) -> None:
     peer = Peer(name)
     port = peer.client.midi_outports.register("mtc")
@@ -120,7 +171,8 @@ def daw(name: str, plan: list[dict]) -> None:
             continue
         count = round(segment["seconds"] * FPS[rate] * 4)
         step = 1e9 / (4 * FPS[rate])
-        events += [(t + round(k * step), quarter_frame(k % 8, tc + 2 * (k // 8), rate)) for k in range(count)]
+        frames = [(t + round(k * step), quarter_frame(k % 8, tc + 2 * (k // 8), rate)) for k in range(count)]
+        events += mangle(frames, segment["mangle"]) if "mangle" in segment else frames
         t += round(count * step)
     with lock:
         queue.extend(events)
