@@ -1,12 +1,16 @@
-"""Timing benchmark on a real JACK server: note arrival error and drift, MTC lock latency.
+"""Timing benchmark on a real JACK server: note arrival error and drift, MTC lock latency, relocation.
 
 Starts its own ``jackd -d dummy`` (private name), plays notes through LSys Studio's scheduler into a
 separate receiver process (JACK-Client, stamps from frame offsets) and chases a separate "DAW" process
-sending MTC. Prints a table beside the reference measured in the same run: the JACK period.
+sending MTC. Prints a table beside the reference measured in the same run: the JACK period. Relocation
+(the Conductor's seek: restore the nearest snapshot, develop the rest) is timed on ten-minute pieces,
+beside the reference of rendering the whole piece offline in the same run.
 
     python benchmarks/timing.py [--duration 60] [--rate 48000] [--period 64] [--relocations 6]
+    python benchmarks/timing.py --relocation-only [--seeks 50]
 
-Targets (issue 6): p99 arrival error <= one period + 1 ms; drift < 1 ms per minute.
+Targets (issue 6): p99 arrival error <= one period + 1 ms; drift < 1 ms per minute; relocation to any
+point of a ten-minute piece < 250 ms.
 """
 
 from __future__ import annotations
@@ -114,13 +118,78 @@ def measure_lock(rate: str, start: str, jumps: list[str]) -> list[float]:
     return [(lock - s) * fps / 1e9 for lock, s in zip(locks, report["starts_ns"], strict=False)]
 
 
+#: Ten-minute pieces of each kind of development: the Markov walk of 11.5.3 (1201 quarter notes at 120 bpm)
+#: and the three players of 11.6.2 for 250 bars at 100 bpm (L-system compositions), the timed drum rhythm
+#: of (11.3) for 1200 beats (a timed L-system), the cell chord progressions of Figures 11-11..11-13 for
+#: 1200 beats (a cell world: its snapshots are deep copies of the world).
+TEN_MINUTES = [("Markov walk 11.5.3", "markov_11_5_3.lsys", {"steps": 1200}),
+               ("trio 11.6.2", "trio_players_11_6_2.lsys", {"steps": 249}),
+               ("timed rhythm (11.3)", "rhythm_11_3.lsys", {"beats": 1200}),
+               ("cell chords 11-11", "cell_chord_progression.cell", {"beats": 1200})]
+
+
+def measure_relocation(seeks: int) -> list[tuple[str, str, str, str]]:
+    """Rows: for each ten-minute piece, the render (reference), indexing, and seeks to random points."""
+    import random
+
+    from lsys_studio import load
+    from lsys_studio.interpret.composition import development_for
+    from lsys_studio.timing.conductor import Conductor
+    from lsys_studio.timing.events import TDevelopment
+
+    rows = []
+    for label, name, options in TEN_MINUTES:
+        model = load(str(ROOT / "grammars" / name))
+        began = time.perf_counter()
+        performance = Conductor(development_for(model, **options), snapshots=False).render()
+        render_s = time.perf_counter() - began
+        leaf = TDevelopment(development_for(model, **options))
+        cold = time.perf_counter()
+        leaf.locate(leaf.duration_s() * 9 / 10)  # a first seek, before any index: develops the way there
+        cold_s = time.perf_counter() - cold
+        began = time.perf_counter()
+        leaf.prepare()
+        index_s = time.perf_counter() - began
+        length = float(leaf.duration_s())
+        rng = random.Random(6)
+        times = []
+        for _ in range(seeks):
+            t = rng.uniform(0, length)
+            began = time.perf_counter()
+            leaf.locate(t)
+            times.append(time.perf_counter() - began)
+        worst, median = max(times), statistics.median(times)
+        rows += [
+            (f"render {label} (reference)", f"{1000 * render_s:.0f} ms",
+             f"{length / 60:.1f} min, {len(performance.notes())} notes", ""),
+            ("index it (snapshots)", f"{1000 * index_s:.0f} ms", f"{index_s / render_s:.2f} x render; "
+             f"{len(leaf.seeker.marks)} snapshots every {leaf.seeker.every} beats", ""),
+            ("first seek, no index", f"{1000 * cold_s:.0f} ms", f"{cold_s / render_s:.2f} x render (to 9/10)", ""),
+            ("relocate in a 10-minute piece", f"{1000 * worst:.1f} ms", f"max of {seeks}; median "
+             f"{1000 * median:.1f} ms = {median / render_s:.4f} x render",
+             "ok" if worst < 0.25 else "MISSED (< 250 ms)"),
+        ]
+    return rows
+
+
+def print_rows(rows) -> None:
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    for r in rows:
+        print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="seconds of notes (default 60)")
     parser.add_argument("--rate", type=int, default=48000, help="JACK sample rate")
     parser.add_argument("--period", type=int, default=64, help="JACK frames per period")
     parser.add_argument("--relocations", type=int, default=6, help="MTC jumps per frame rate")
+    parser.add_argument("--seeks", type=int, default=50, help="random relocations per ten-minute piece")
+    parser.add_argument("--relocation-only", action="store_true", help="only the relocation rows (no JACK)")
     args = parser.parse_args()
+    if args.relocation_only:
+        print_rows(measure_relocation(args.seeks))
+        return
     period_ms = args.period / args.rate * 1000
     with jack_server(args.rate, args.period) as log:
         errors, times, realtime, lost = measure_notes(args.duration)
@@ -149,10 +218,8 @@ def main() -> None:
             rows.append((f"MTC lock latency {label}", f"{statistics.median(locks):.2f} frames",
                          f"min {min(locks):.2f}, max {max(locks):.2f} over {len(locks)} locks",
                          "ok" if max(locks) <= 2.25 else "MISSED (<= 2.25 frames)"))
-    rows.append(("relocate in a 10-minute piece", "n/a", "measured by the Conductor benchmark", ""))
-    widths = [max(len(r[i]) for r in rows) for i in range(4)]
-    for r in rows:
-        print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip())
+    rows += measure_relocation(args.seeks)
+    print_rows(rows)
 
 
 if __name__ == "__main__":

@@ -118,7 +118,7 @@ class _Reporter:
         if kind == "events":
             self.notes += sum(isinstance(e, Note) for e in payload)
         elif kind == "state":
-            where = self.conductor.timecode()
+            where = self.conductor.timecode().format(subframes=False)
             print(f"play: {payload} at {where}", file=sys.stderr, flush=True)
         elif kind in ("warning", "error"):
             print(f"play: {kind}: {payload}", file=sys.stderr, flush=True)
@@ -129,12 +129,14 @@ class _Reporter:
 def cmd_play(args) -> int:
     from ..midi.ports import MidiOutput, MidiPortError, midi_api_name
     from ..timing.conductor import Conductor
+    from ..timing.events import as_offset
     from ..timing.smpte import FrameRate
 
     if args.steps is not None and args.steps < 0:
         raise UsageError("--steps must be 0 or more")
     duration = parse_duration(args.duration) if args.duration else None
     rate = FrameRate.parse(args.fps)
+    start = as_offset(args.start, rate)  # a bad timecode is refused before any port is opened
     chasing = args.sync in ("mtc", "clock")
     if args.sync_in and not chasing:
         raise UsageError("--sync-in needs --sync mtc or --sync clock")
@@ -161,7 +163,7 @@ def cmd_play(args) -> int:
                 outputs.append(clock)
         except MidiPortError as exc:
             raise UsageError(str(exc)) from None
-        conductor = Conductor(root, output=out, start_timecode=args.start, mtc_rate=rate, mtc_out=mtc,
+        conductor = Conductor(root, output=out, start_timecode=start, mtc_rate=rate, mtc_out=mtc,
                               clock_out=clock)
         return _play(conductor, args, duration, sync_in, out, midi_api_name())
     finally:
@@ -191,7 +193,7 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
         if chasing:
             source = sync_in or f"{api} input '{conductor.links.VIRTUAL_INPUT}'"
             print(f"play: waiting for {args.sync.upper()} from {source}; playing {where}; the piece begins at "
-                  f"{conductor.timecode(0)}", file=sys.stderr, flush=True)
+                  f"{conductor.timecode(0).format(subframes=False)}", file=sys.stderr, flush=True)
         else:
             print(f"play: {', '.join(args.files)} {where}", file=sys.stderr, flush=True)
         while not reporter.ended.wait(0.2):
@@ -199,7 +201,7 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
                 break
         conductor.drained(timeout=30)
         time.sleep(0.05)  # the last note-offs are on the wire
-        print(f"played {reporter.notes} notes, to {conductor.timecode()}", flush=True)
+        print(f"played {reporter.notes} notes, to {conductor.timecode().format(subframes=False)}", flush=True)
         return 0
     except KeyboardInterrupt:
         print("play: stopped; all notes off", file=sys.stderr, flush=True)

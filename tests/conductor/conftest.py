@@ -95,6 +95,35 @@ def note_ons(pairs):
     return [(t, m) for t, m in pairs if m.type == "note_on" and m.velocity]
 
 
+def chase(jack_peers, name: str, plan: list[dict], piece: str, **options):
+    """Play ``piece`` into a receiver peer, chasing a DAW peer that plays ``plan``; returns the DAW's
+    report, what the receiver got as (ns, message), the Conductor's notifications as (ns, kind, payload),
+    and whether its worker was still alive at the end."""
+    import json
+
+    from lsys_studio.midi.ports import MidiOutput
+    from lsys_studio.timing.conductor import Conductor
+
+    seen = []
+    with jack_peers.peer("receive", f"{name}-recv") as recv, \
+            jack_peers.peer("daw", f"{name}-daw", json.dumps(plan)) as daw:
+        out = MidiOutput(f"{name}-recv:in")
+        c = Conductor(development(piece), output=out, **options)
+        c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
+        c.prepare()
+        c.set_sync("mtc", f"{name}-daw:mtc")
+        c.play()
+        c.sync()
+        daw.stdin.write("go\n")
+        daw.stdin.flush()
+        report = json.loads(daw.stdout.readline())
+        time.sleep(0.8)  # free-wheel, then stop
+        alive = c._thread.is_alive()
+        c.close()
+        out.close()
+        return report, received(jack_peers.finish(recv)), seen, alive
+
+
 class Live:
     WALK, FAST, TEMPO_CHANGES, GRAMMARS = WALK, FAST, TEMPO_CHANGES, GRAMMARS
     Recorder = Recorder
@@ -104,6 +133,7 @@ class Live:
     sounding = staticmethod(sounding)
     received = staticmethod(received)
     note_ons = staticmethod(note_ons)
+    chase = staticmethod(chase)
 
 
 @pytest.fixture(scope="session")

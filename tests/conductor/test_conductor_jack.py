@@ -8,7 +8,6 @@ ports, scheduler, chaser and Conductor on the other side.
 
 from __future__ import annotations
 
-import json
 import random
 import time
 
@@ -95,24 +94,7 @@ def test_chases_a_daw_locks_plays_on_the_timecode_follows_a_jump_and_stops(
     plan = [{"tc": daw_start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
 
     def run():
-        seen = []
-        with jack_peers.peer("receive", "cond-chase") as recv, \
-                jack_peers.peer("daw", "cond-daw", json.dumps(plan)) as daw:
-            out = MidiOutput("cond-chase:in")
-            c = Conductor(live.development(live.WALK), output=out, start_timecode=piece_start, mtc_rate=rate)
-            c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
-            c.prepare()
-            c.set_sync("mtc", "cond-daw:mtc")
-            c.play()
-            c.sync()
-            daw.stdin.write("go\n")
-            daw.stdin.flush()
-            report = json.loads(daw.stdout.readline())
-            time.sleep(0.8)  # free-wheel, then stop
-            alive = c._thread.is_alive()
-            c.close()
-            out.close()
-            return report, live.received(jack_peers.finish(recv)), seen, alive
+        return live.chase(jack_peers, "cond-chase", plan, live.WALK, start_timecode=piece_start, mtc_rate=rate)
 
     def check(result, missed):
         report, got, seen, alive = result
@@ -166,22 +148,7 @@ def test_bad_timecode_never_crashes_it_and_it_relocks_on_clean_timecode(live, ja
             {"tc": "01:00:10:00", "rate": "25", "seconds": 2.0}]
 
     def run():
-        seen = []
-        with jack_peers.peer("receive", "cond-bad") as recv, jack_peers.peer("daw", "cond-baddaw", json.dumps(plan)) as daw:
-            out = MidiOutput("cond-bad:in")
-            c = Conductor(live.development(live.WALK), output=out, start_timecode="01:00:00:00")
-            c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
-            c.set_sync("mtc", "cond-baddaw:mtc")
-            c.play()
-            c.sync()
-            daw.stdin.write("go\n")
-            daw.stdin.flush()
-            report = json.loads(daw.stdout.readline())
-            time.sleep(0.8)
-            alive = c._thread.is_alive()
-            c.close()
-            out.close()
-            return report, live.received(jack_peers.finish(recv)), seen, alive
+        return live.chase(jack_peers, "cond-bad", plan, live.WALK, start_timecode="01:00:00:00")
 
     def check(result, missed):
         report, got, seen, alive = result
