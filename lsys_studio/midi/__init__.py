@@ -1,4 +1,5 @@
-"""MIDI for the engine: message layouts, ports (ALSA or JACK), the real-time scheduler, MTC and MIDI clock.
+"""MIDI for the engine: message layouts, ports (ALSA or JACK), the real-time scheduler, MTC and MIDI clock,
+and the sync links the Conductor drives (MTC and clock masters, clock chase).
 
 Goes through mido with the python-rtmidi backend; the pure parts (codecs, chaser, follower) take
 injected clocks so they are tested without ports.
@@ -17,21 +18,26 @@ from lsys_studio.midi.ports import (
     resolve_port,
 )
 from lsys_studio.midi.scheduler import Scheduler
+from lsys_studio.midi.sync import ClockChase, ClockMaster, MtcMaster, SyncLinks
 
 __all__ = [
     "CLIENT_NAME",
     "PPQ",
     "ChasePosition",
     "ChaseState",
+    "ClockChase",
     "ClockFollower",
     "ClockGenerator",
+    "ClockMaster",
     "FollowPosition",
     "MidiInput",
     "MidiOutput",
     "MidiPortError",
     "MtcChaser",
     "MtcGenerator",
+    "MtcMaster",
     "Scheduler",
+    "SyncLinks",
     "list_ports",
     "midi_api",
     "midi_api_name",

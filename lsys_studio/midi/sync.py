@@ -139,7 +139,7 @@ class ClockMaster:
 
 class ClockChase:
     """An incoming MIDI clock seen as a chaser: ``position()`` gives (state, seconds, speed) through the
-    piece's tempo map, ``epoch`` changes on Start, Continue and Song Position."""
+    piece's tempo map (the piece's own tempo until the second pulse tells the clock's)."""
 
     def __init__(self, follower: ClockFollower, tempo: TempoMap | Callable[[], TempoMap]) -> None:
         self.follower = follower
@@ -147,7 +147,8 @@ class ClockChase:
 
     @property
     def epoch(self) -> int:
-        return self.follower.epoch
+        """Changes on Start, Continue, Song Position and when the first pulse after them starts playback."""
+        return 2 * self.follower.epoch + self.follower.playing
 
     def feed(self, data: bytes, t_ns: int | None = None) -> None:
         self.follower.feed(data, t_ns)

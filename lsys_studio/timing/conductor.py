@@ -137,6 +137,7 @@ class Conductor(Transport):
         self.mtc_rate = mtc_rate if isinstance(mtc_rate, FrameRate) else FrameRate.parse(mtc_rate)
         self.start_timecode_s = as_offset(start_timecode, self.mtc_rate)
         self.output = output
+        self._observers: list[_Observer] = []
         self.scheduler = self._scheduler(output)
         self.links = SyncLinks(
             None if mtc_out is None else MtcMaster(self._scheduler(mtc_out), self.mtc_rate, self.start_timecode_s),
@@ -144,7 +145,6 @@ class Conductor(Transport):
         self.voicing = LiveVoicing()
         self.sinks: list = []  # callables given every Buffer after the post stage (recorders, tests)
         self.index_when_idle = index_when_idle
-        self._observers: list[_Observer] = []
         self._lock = threading.RLock()  # held while performing; the worker owns the development
         self._commands: queue.SimpleQueue = queue.SimpleQueue()
         self._wake = threading.Event()
@@ -178,7 +178,28 @@ class Conductor(Transport):
             return None
         if isinstance(output, Scheduler):
             return output
-        return Scheduler(output, clock=self.clock).start()
+        scheduler = Scheduler(output, clock=self.clock).start()
+        if hasattr(output, "on_lost"):  # a MidiOutput: report a lost port, carry on when it is back
+            self._watch(output, scheduler)
+        return scheduler
+
+    def _watch(self, port, scheduler: Scheduler) -> None:
+        lost, restored = port.on_lost, port.on_restored
+
+        def on_lost(name: str) -> None:
+            scheduler.port_lost(name)
+            self._notify("warning", f"MIDI port {name} is gone: the performance goes on and it is re-opened "
+                                    "when it returns")
+            if lost is not None:
+                lost(name)
+
+        def on_restored(name: str) -> None:
+            scheduler.port_restored(name)
+            self._notify("warning", f"MIDI port {name} is back")
+            if restored is not None:
+                restored(name)
+
+        port.on_lost, port.on_restored = on_lost, on_restored
 
     # --- observers --------------------------------------------------------------------------------------
     def add_observer(self, observer) -> None:

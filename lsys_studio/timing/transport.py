@@ -292,6 +292,8 @@ class Transport:
             ticker.locate(self._pos_s)
             self._set_state("playing")
         else:
+            if source == "clock":  # a clock's beats become seconds through the piece's tempo: learn it
+                self.main.learn_to(self.beats_at(self._pos_s) + Fraction(1, 1000))  # (a relocation follows)
             if not isinstance(ticker, MtcTicker):
                 if self.links.chaser is None:
                     self._open_input()

@@ -8,6 +8,7 @@ ports, scheduler, chaser and Conductor on the other side.
 
 from __future__ import annotations
 
+import json
 import random
 import time
 
@@ -250,5 +251,91 @@ def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, jack_retry, jack_s
         if max(errors) > 2 * jack_server.period_seconds * 1e9 + 1e6 + slack * 1e9:
             return f"clock pulses up to {max(errors) / 1e6:.2f} ms off the beat"
         return None
+
+    jack_retry(run, check)
+
+
+def test_follows_a_midi_clock_start_to_stop(live, jack_peers, jack_retry):
+    reference = live.offline(live.WALK)  # 240 bpm; the DAW's clock runs at 180: the piece follows it
+    onsets = [(n.start_beats, n.pitch) for n in reference.notes()]
+    plan = [{"clock": 180, "beats": 8}]
+
+    def run():
+        seen = []
+        with jack_peers.peer("receive", "cond-clkin") as recv, \
+                jack_peers.peer("daw", "cond-clkdaw", json.dumps(plan)) as daw:
+            out = MidiOutput("cond-clkin:in")
+            c = Conductor(live.development(live.WALK), output=out)
+            c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
+            c.set_sync("clock", "cond-clkdaw:mtc")
+            c.play()
+            c.sync()
+            daw.stdin.write("go\n")
+            daw.stdin.flush()
+            report = json.loads(daw.stdout.readline())
+            time.sleep(0.4)
+            state = c.status.state
+            c.close()
+            out.close()
+            return report["starts_ns"][0], live.received(jack_peers.finish(recv)), seen, state
+
+    def check(result, missed):
+        t0, got, seen, state = result
+        states = [p for _, k, p in seen if k == "state"]
+        if states[-2:] != ["locked", "stopped"] or state != "stopped":
+            return f"states {states}, at the end {state}"
+        heard = [((t - t0) / 1e9 * 3, m.note) for t, m in live.note_ons(got)]  # beats of the clock's 180 bpm
+        want = [(b, p) for b, p in onsets if b < 8 - 0.01]
+        if [p for _, p in heard] != [p for _, p in want]:
+            return "the notes are not the render's, beat for beat"
+        late = [abs(b - w) * 1000 / 3 for (b, _), (w, _) in zip(heard, want, strict=True)]
+        if max(late) > 3 + 20 * bool(missed):  # missed cycles bunch the pulses the tempo is measured on
+            return f"notes up to {max(late):.2f} ms off the clock's beats"
+        if live.sounding(m for _, m in got):
+            return "notes left sounding after Stop"
+        return None
+
+    jack_retry(run, check)
+
+
+def test_a_lost_port_is_reported_and_the_performance_goes_on_when_it_returns(live, jack_peers, jack_retry):
+    reference = live.offline(live.WALK)
+    onsets = [(reference.seconds_at(n.start_beats), n.pitch) for n in reference.notes()]
+
+    def run():
+        seen = []
+        with jack_peers.peer("receive", "cond-flaky") as first:
+            out = MidiOutput("cond-flaky:in", watch_interval_s=0.05)
+            c = Conductor(live.development(live.WALK), output=out)
+            c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
+            c.play()
+            time.sleep(1.0)
+            first.stdin.close()  # the synthesiser goes away in the middle of the piece
+            first.wait(10)
+        time.sleep(0.5)
+        with jack_peers.peer("receive", "cond-flaky") as second:
+            time.sleep(1.5)
+            status = c.status
+            c.close()
+            out.close()
+            got = live.received(jack_peers.finish(second))
+        return seen, got, status
+
+    def check(result, missed):
+        seen, got, status = result
+        said = [p for _, k, p in seen if k == "warning"]
+        if len(said) != 2 or "is gone" not in said[0] or "is back" not in said[1]:
+            return f"warnings: {said}"
+        if status.state != "playing" or status.position_seconds < 2.5:
+            return f"the performance did not go on: {status}"
+        back = next(t for t, k, p in seen if k == "warning" and "is back" in p)
+        ons = [m.note for t, m in live.note_ons(got)]
+        heard = [p for s, p in onsets]
+        tail = next((i for i in range(len(heard)) if heard[i:i + len(ons)] == ons), None)
+        if len(ons) < 4 or tail is None:
+            return "after the port came back, the notes are not the render's, in order"
+        if live.sounding(m for _, m in got):
+            return "notes left sounding"
+        return None if back else "no restore"
 
     jack_retry(run, check)

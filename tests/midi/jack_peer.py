@@ -13,8 +13,8 @@ load it by path (pytest's importlib mode lets test modules import no siblings).
 
 A plan is a list of segments played back to back: ``{"tc": "01:00:00:00", "rate": "25", "seconds": 2}``
 sends quarter-frames from that timecode (``"mangle": SEED`` adds garbage and drops, duplicates and swaps
-some of them); ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame; ``{"silence": 1.5}`` sends
-nothing for a while. :class:`Timeline` gives the DAW's timecode at any moment from what it sent.
+some of them); ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame; ``{"clock": 180, "beats": 8}``
+sends MIDI clock (Start, 24 pulses per beat at that tempo, Stop); ``{"silence": 1.5}`` sends nothing for a while. :class:`Timeline` gives the DAW's timecode at any moment from what it sent.
 """
 
 from __future__ import annotations
@@ -161,6 +161,15 @@ def daw(name: str, plan: list[dict]) -> None:
         if "silence" in segment:
             t += round(segment["silence"] * 1e9)
             starts.append(None)
+            continue
+        if "clock" in segment:
+            step = 60e9 / (segment["clock"] * 24)
+            pulses = round(segment["beats"] * 24)
+            starts.append(t)
+            events.append((t - 1_000_000, bytes((0xFA,))))
+            events += [(t + round(k * step), bytes((0xF8,))) for k in range(pulses)]
+            t += round(pulses * step)
+            events.append((t, bytes((0xFC,))))
             continue
         rate = segment["rate"]
         key = "full" if "full" in segment else "tc"
