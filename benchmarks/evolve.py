@@ -46,8 +46,9 @@ def _size(path: Path, model, steps: int | None) -> int:
 
 
 def germinals() -> list[tuple[Path, object, int | None, str]]:
-    """The sonata if the cell engine plays it, else the largest .lsys example (most modules and notes); then, to
-    show the pool's speed-up on real work, the largest example with two more derivation steps."""
+    """The sonata (else the largest .lsys example: most modules and notes); then, to show the pool's speed-up
+    on real work, the largest example with two more derivation steps."""
+    out = []
     sonatas = sorted(GRAMMARS.glob("*sonata*.cell"))
     if sonatas:
         sonata = load(sonatas[0])
@@ -56,15 +57,19 @@ def germinals() -> list[tuple[Path, object, int | None, str]]:
         except UsageError:
             pass
         else:
-            return [(sonatas[0], sonata, None, "the sonata (thesis Figure 11-10)")]
+            out.append((sonatas[0], sonata, None, "the sonata (thesis Figure 11-10)"))
     models = {p: load(p) for p in sorted(GRAMMARS.glob("*.lsys"))}
-    own = {p: _size(p, m, None) for p, m in models.items()}
+    if not out:
+        own = {p: _size(p, m, None) for p, m in models.items()}
+        why = "no *sonata*.cell yet" if not sonatas else "the cell engine cannot play the sonata yet"
+        a = max(own, key=own.get)
+        out.append((a, models[a], None, f"the largest .lsys example ({why})"))
     steps = {p: int(m.settings_dict.get("steps", 1)) + 2 for p, m in models.items()}
     more = {p: _size(p, m, steps[p]) for p, m in models.items()}
-    why = "no *sonata*.cell yet" if not sonatas else "the cell engine cannot play the sonata yet"
-    a, b = max(own, key=own.get), max(more, key=more.get)
-    return [(a, models[a], None, f"the largest .lsys example ({why})"),
-            (b, models[b], steps[b], f"a heavier generation: the largest example at {steps[b]} steps")]
+    b = max(more, key=more.get)
+    out.append((b, models[b], steps[b], f"a heavier generation, to see the pool's speed-up on real work: the "
+                                        f"largest .lsys example at {steps[b]} steps"))
+    return out
 
 
 def bench_generation(path: Path, model, steps: int | None, why: str, children: int) -> bool:

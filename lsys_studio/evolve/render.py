@@ -221,7 +221,9 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
         return dropped(f"evaluation error: {exc} (reported without its place in the program)")
     except MemoryError:
         return dropped("size limit: the child needs more memory than there is")
-    except (LSysError, RecursionError) as exc:
+    except RecursionError:
+        return dropped("size limit: the child nests (systems in systems, or expressions) too deeply")
+    except LSysError as exc:
         return dropped(f"error: {type(exc).__name__}: {exc}")
     text = str(word) if word is not None else ""
     return Phenotype(True, "", time.perf_counter() - start, steps=steps,
