@@ -95,8 +95,8 @@ def note_ons(pairs):
     return [(t, m) for t, m in pairs if m.type == "note_on" and m.velocity]
 
 
-def chase(jack_peers, name: str, plan: list[dict], piece: str, **options):
-    """Play ``piece`` into a receiver peer, chasing a DAW peer that plays ``plan``; returns the DAW's
+def chase(jack_peers, name: str, plan: list[dict], piece: str, sync: str = "mtc", **options):
+    """Play ``piece`` into a receiver peer, chasing (``sync`` mtc or clock) a DAW peer that plays ``plan``; the DAW's
     report, what the receiver got as (ns, message), the Conductor's notifications as (ns, kind, payload),
     and whether its worker was still alive at the end."""
     import json
@@ -111,7 +111,7 @@ def chase(jack_peers, name: str, plan: list[dict], piece: str, **options):
         c = Conductor(development(piece), output=out, **options)
         c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
         c.prepare()
-        c.set_sync("mtc", f"{name}-daw:mtc")
+        c.set_sync(sync, f"{name}-daw:mtc")
         c.play()
         c.sync()
         daw.stdin.write("go\n")

@@ -15,6 +15,7 @@ from lsys_studio.errors import UsageError
 from lsys_studio.export.midifile import resolve_overlaps
 from lsys_studio.midi.clock import ClockFollower
 from lsys_studio.midi.mtc import ChaseState, MtcChaser, MtcGenerator
+from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.music.events import Note
 from lsys_studio.timing.buffer import Buffer, LiveVoicing
 from lsys_studio.timing.conductor import AdaptiveInterval, Conductor, Status
@@ -125,18 +126,19 @@ def play_fast(c: Conductor, rec, seen: Events) -> None:
 
 def test_playing_to_the_end_sends_the_offline_render_on_time(live):
     reference = live.offline(FAST)
-    rec, seen = live.Recorder(), Events()
-    c = Conductor(live.development(FAST), output=rec)
+    rec, seen, sent = live.Recorder(), Events(), []
+    scheduler = Scheduler(rec, on_sent=lambda deadline, _sent, message: sent.append((deadline, message))).start()
+    c = Conductor(live.development(FAST), output=scheduler)
     began = time.monotonic_ns()
     play_fast(c, rec, seen)
     c.close()
-    got = [(t, m) for t, m in rec.got if m.type == "note_on" and m.velocity]
+    got = [(t, m) for t, m in sent if m.type == "note_on" and m.velocity]
     assert [m.note for _, m in got] == [n.pitch for n in reference.notes()]
-    t0 = got[0][0] - reference.seconds_at(reference.notes()[0].start_beats) * 1e9
+    t0 = got[0][0]
     errors = [abs(t - t0 - reference.seconds_at(n.start_beats) * 1e9)
               for (t, _), n in zip(got, reference.notes(), strict=True)]
-    assert max(errors) < 5e6  # a recording Sender stamps on the scheduler thread: a few ms on a busy machine
-    assert 0.09e9 < got[0][0] - began < 0.5e9  # the first note leaves one lookahead after play
+    assert max(errors) <= 1  # deadlines to the nanosecond: absolute, never summed
+    assert 0.09e9 < t0 - began < 0.5e9  # the first note sounds one lookahead (0.1 s) after play
     assert live.sounding(rec.messages()) == 0
     assert seen.of("state") == ["playing", "stopped"] and seen.of("end") == [reference.end_beats]
     assert c.status == Status("stopped", reference.end_beats, pytest.approx(reference.end_seconds), c.status.load)
@@ -282,7 +284,11 @@ def test_bad_sync_requests_are_refused_with_reasons(live):
 
 def test_mtc_and_clock_out_follow_the_transport(live):
     mtc, clock, notes = live.Recorder(), live.Recorder(), live.Recorder()
-    c = Conductor(live.development(FAST), output=notes, mtc_out=mtc, clock_out=clock,
+    # a follower reads the messages at their deadlines (send times jitter on a busy machine)
+    mtc_times, clock_times = [], []
+    mtc_out = Scheduler(mtc, on_sent=lambda deadline, _sent, message: mtc_times.append((deadline, message)))
+    clock_out = Scheduler(clock, on_sent=lambda deadline, _sent, message: clock_times.append((deadline, message)))
+    c = Conductor(live.development(FAST), output=notes, mtc_out=mtc_out.start(), clock_out=clock_out.start(),
                   start_timecode="01:00:00:00", mtc_rate="25")
     c.play()
     time.sleep(0.8)
@@ -298,18 +304,18 @@ def test_mtc_and_clock_out_follow_the_transport(live):
     quarters = [data for _, data in generator.quarter_frames(start, 0, count=len(sent) - 2)]
     assert sent[1:-1] == quarters and len(quarters) > 60  # 100 a second
     assert sent[-1] == generator.full_frame(Timecode.from_seconds(3600 + stopped_at, FrameRate.FPS_25))
-    chaser = MtcChaser()  # what a DAW following us would read, at the times the messages left
-    for t, m in mtc.got[:-1]:
+    chaser = MtcChaser()  # what a DAW following us would read
+    for t, m in mtc_times[:-1]:
         chaser.feed(bytes(m.bytes()), t)
-    state, seconds, _ = chaser.position(mtc.got[-2][0])
-    assert state is ChaseState.LOCKED and seconds == pytest.approx(3600 + stopped_at, abs=0.08)
+    state, seconds, _ = chaser.position(mtc_times[-2][0])
+    assert state is ChaseState.LOCKED and seconds == pytest.approx(3600 + stopped_at, abs=0.04)  # a frame
     follower = ClockFollower()
-    for t, m in clock.got:
+    for t, m in clock_times:
         follower.feed(bytes(m.bytes()), t)
     kinds = [m.type for m in clock.messages()]
     assert kinds[0] == "start" and kinds[-1] == "stop" and set(kinds[1:-1]) == {"clock"}
     assert follower.position() == ("stopped", pytest.approx(960 / 60 * stopped_at, abs=0.1),
-                                   pytest.approx(960, rel=0.02))
+                                   pytest.approx(960, rel=0.001))
 
 
 def test_a_locate_while_stopped_tells_the_followers_where(live):

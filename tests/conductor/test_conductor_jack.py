@@ -8,7 +8,6 @@ ports, scheduler, chaser and Conductor on the other side.
 
 from __future__ import annotations
 
-import json
 import random
 import time
 
@@ -257,37 +256,26 @@ def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, jack_retry, jack_s
 
 def test_follows_a_midi_clock_start_to_stop(live, jack_peers, jack_retry):
     reference = live.offline(live.WALK)  # 240 bpm; the DAW's clock runs at 180: the piece follows it
+    # It locks on the first pulse (the tempo is the piece's until the second pulse measures the clock's).
     onsets = [(n.start_beats, n.pitch) for n in reference.notes()]
     plan = [{"clock": 180, "beats": 8}]
 
     def run():
-        seen = []
-        with jack_peers.peer("receive", "cond-clkin") as recv, \
-                jack_peers.peer("daw", "cond-clkdaw", json.dumps(plan)) as daw:
-            out = MidiOutput("cond-clkin:in")
-            c = Conductor(live.development(live.WALK), output=out)
-            c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
-            c.set_sync("clock", "cond-clkdaw:mtc")
-            c.play()
-            c.sync()
-            daw.stdin.write("go\n")
-            daw.stdin.flush()
-            report = json.loads(daw.stdout.readline())
-            time.sleep(0.4)
-            state = c.status.state
-            c.close()
-            out.close()
-            return report["starts_ns"][0], live.received(jack_peers.finish(recv)), seen, state
+        return live.chase(jack_peers, "cond-clk", plan, live.WALK, sync="clock")
 
     def check(result, missed):
-        t0, got, seen, state = result
+        report, got, seen, alive = result
+        t0 = report["starts_ns"][0]
         states = [p for _, k, p in seen if k == "state"]
-        if states[-2:] != ["locked", "stopped"] or state != "stopped":
-            return f"states {states}, at the end {state}"
+        if not alive or states[-2:] != ["locked", "stopped"]:
+            return f"states {states}"
+        locked = next(p for _, k, p in seen if k == "relocated")[0]  # a note before the lock cannot be caught
         heard = [((t - t0) / 1e9 * 3, m.note) for t, m in live.note_ons(got)]  # beats of the clock's 180 bpm
-        want = [(b, p) for b, p in onsets if b < 8 - 0.01]
-        if [p for _, p in heard] != [p for _, p in want]:
-            return "the notes are not the render's, beat for beat"
+        heard = [(b, p) for b, p in heard if b < 8 - 0.01]  # a note on the very beat of Stop may go either way
+        want = [(b, p) for b, p in onsets if locked <= b < 8 - 0.01]
+        if locked > 2 / 24 or [p for _, p in heard] != [p for _, p in want]:
+            return (f"locked at beat {locked:.3f}: the notes are not the render's, beat for beat: heard "
+                    f"{[(round(b, 3), p) for b, p in heard]}, want {want}")
         late = [abs(b - w) * 1000 / 3 for (b, _), (w, _) in zip(heard, want, strict=True)]
         if max(late) > 3 + 20 * bool(missed):  # missed cycles bunch the pulses the tempo is measured on
             return f"notes up to {max(late):.2f} ms off the clock's beats"
