@@ -9,7 +9,7 @@ opens in a small editor of its own (Figure 9-25) for replacing it.
 
 from __future__ import annotations
 
-import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from PySide6.QtCore import QMimeData, QObject, Qt, Signal
@@ -368,6 +368,26 @@ def library_entries(folders: list[Path]) -> list[tuple[str, str, list[tuple[str,
     return out
 
 
+_LIBRARY_CACHE: dict[tuple, list] = {}
+_POOL: list[ThreadPoolExecutor] = []
+
+
+def _library_key(folders: list[Path]) -> tuple:
+    """The folders and the names and modification times of their programs: a change reloads."""
+    out = []
+    for folder in folders:
+        if folder.is_dir():
+            out.append((str(folder), tuple((p.name, p.stat().st_mtime_ns) for p in sorted(folder.iterdir())
+                                           if p.suffix in (".cell", ".lsys"))))
+    return tuple(out)
+
+
+def _library_pool() -> ThreadPoolExecutor:
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="library"))
+    return _POOL[0]
+
+
 class _Loader(QObject):
     done = Signal(list)
 
@@ -404,19 +424,27 @@ class LibraryPanel(QWidget):
         self.folders: list[Path] = []
 
     def load(self, folders: list[Path]) -> None:
-        """Read the folders' programs in a worker thread and show them when parsed."""
+        """Read the folders' programs in the library's worker thread (once per process and state of the
+        files) and show them when parsed."""
         self.folders = [Path(f) for f in folders if f]
+        key = _library_key(self.folders)
+        cached = _LIBRARY_CACHE.get(key)
+        if cached is not None:
+            self._fill(cached)
+            return
         self.status.setText("loading library…")
         loader, folders = self._loader, list(self.folders)
 
         def work() -> None:
-            entries = library_entries(folders)
+            entries = _LIBRARY_CACHE.get(key)
+            if entries is None:
+                entries = _LIBRARY_CACHE[key] = library_entries(folders)
             try:
                 loader.done.emit(entries)
             except RuntimeError:  # the window closed while the library was being read
                 pass
 
-        threading.Thread(target=work, name="library", daemon=True).start()
+        _library_pool().submit(work)
 
     def _fill(self, entries: list) -> None:
         self.tree.clear()

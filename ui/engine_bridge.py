@@ -25,15 +25,14 @@ __all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_cl
            "section_spans"]
 
 DEFAULT_INTERVAL_S = 0.04
+OPEN_ENDED_BEATS = 64.0  # how much of a piece that grows for ever is rendered for the piano roll
 DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 times a second
 
 
 def conductor_class():
-    """The engine's Conductor when it exists, else the stand-in with the same API."""
-    try:
-        from lsys_studio.timing.conductor import Conductor  # type: ignore[import-not-found]
-    except ImportError:
-        from .conductor_standin import StandInConductor as Conductor
+    """The engine's Conductor (imported when first needed)."""
+    from lsys_studio.timing.conductor import Conductor
+
     return Conductor
 
 
@@ -123,13 +122,32 @@ def _has_drawing(geometry) -> bool:
     return geometry is not None and any(len(getattr(geometry, part)) for part in ("lines", "cylinders", "primitives"))
 
 
+#: How many times a cell world's geometry is sampled over the piece for the 3D view.
+CELL_GEOMETRY_FRAMES = 32
+
+
+def cell_geometry_track(model, performance: Performance) -> GeometryTrack:
+    """A cell program's geometry read at evenly spaced times of the piece (from a world of its own)."""
+    from lsys_studio.interpret.cell_geom import cell_geometry
+    from lsys_studio.interpret.composition import development_for
+
+    world = development_for(model)
+    end = max(performance.end_beats, 1.0)
+    frames = []
+    for k in range(CELL_GEOMETRY_FRAMES):
+        t = end * k / (CELL_GEOMETRY_FRAMES - 1)
+        frames.append((t, cell_geometry(world, t)))
+    return GeometryTrack(tuple(frames))
+
+
 def geometry_track(model, performance: Performance) -> GeometryTrack:
-    """The turtle geometry of each derivation step of an L-system model, placed at the step's section
-    marker; models without words (or a build without the turtle) give an empty track."""
-    try:
-        from lsys_studio.interpret.turtle import Turtle
-    except ImportError:
-        return GeometryTrack()
+    """The turtle geometry over time: for an L-system, each derivation step's word placed at the step's
+    section marker; for a cell program, the cells' geom lists read through the piece. A program that
+    draws nothing gives an empty track."""
+    if getattr(model, "kind", None) == "cell" and hasattr(model, "root"):
+        return cell_geometry_track(model, performance)
+    from lsys_studio.interpret.turtle import Turtle
+
     if not hasattr(model, "compiled"):
         return GeometryTrack()
     steps = int(model.settings_dict.get("steps", 1))
@@ -215,6 +233,7 @@ class EngineBridge(QObject):
         self.interval_s = interval_s
         self.range_beats: tuple[float, float | None] = (0.0, None)
         self.tempo_bpm: float | None = None
+        self.rolling = False
         self.options: dict = {}
         self._generation = 0
         self._jobs = 0
@@ -276,9 +295,16 @@ class EngineBridge(QObject):
         from lsys_studio.interpret.composition import development_for, perform
 
         shown = development_for(model, **options)
-        performance = perform(shown)
+        warnings = []
+        beats = None
+        if shown.end_beats is None:  # grows for ever: show (and play) a first stretch of it
+            beats = options.get("beats") or OPEN_ENDED_BEATS
+            warnings.append(Diagnostic(f"this piece grows for ever: the piano roll shows its first {beats:g} beats "
+                                       "(set 'beats' in the program for another length)",
+                                       getattr(model, "name", ""), severity="warning"))
+        performance = perform(shown, beats=beats)
         playing = development_for(model, **options)
-        warnings = list(getattr(shown, "warnings", ()))
+        warnings[:0] = list(getattr(shown, "warnings", ()))
         try:
             geometry = geometry_track(model, performance)
         except LSysError as exc:
@@ -290,7 +316,7 @@ class EngineBridge(QObject):
     def _swap_conductor(self, development, tempo: TempoMap, generation: int):
         """(engine thread) Replace the Conductor, keeping position, transport state, sync and range."""
         old = self.conductor
-        was_playing = self.state in ("playing", "locked", "freewheeling")
+        was_playing = self.rolling
         position = self.position_beats
         if old is not None:
             old.close() if hasattr(old, "close") else old.stop()
@@ -332,12 +358,15 @@ class EngineBridge(QObject):
         return True
 
     def play(self) -> None:
+        self.rolling = True  # the transport is on, even while waiting for timecode
         self._call(self.conductor, "play")
 
     def pause(self) -> None:
+        self.rolling = False
         self._call(self.conductor, "pause")
 
     def stop(self) -> None:
+        self.rolling = False
         self._call(self.conductor, "stop")
 
     def rewind(self) -> None:
@@ -356,14 +385,10 @@ class EngineBridge(QObject):
 
     def toggle(self) -> None:
         """Space bar: play when stopped, pause when playing (or waiting for sync)."""
-        if self.state in ("playing", "locked", "freewheeling") or self._waiting_for_sync():
+        if self.rolling:
             self.pause()
         else:
             self.play()
-
-    def _waiting_for_sync(self) -> bool:
-        status = getattr(self.conductor, "_playing", False)
-        return bool(status) and self.sync_source in ("mtc", "clock")
 
     def set_sync(self, source: str, port: str | None = None) -> None:
         self.sync_source, self.sync_port = source, port or None
@@ -463,6 +488,7 @@ class EngineBridge(QObject):
             beats = float(payload)
             seconds = float(self.performance.tempo_map().seconds_at(beats)) if self.performance else 0.0
             self.position_beats, self.position_seconds = beats, seconds
+            self.rolling = False
             self._show_position()
             self.ended.emit(beats)
         elif kind in ("warning", "error"):

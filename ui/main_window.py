@@ -245,8 +245,8 @@ class MainWindow(QMainWindow):
 
     # The cyclic garbage collector stops every thread while it scans; over the heap of Qt, pyqtgraph and a
     # developed piece a full pass takes 100-200 ms. Each time a piece is ready the heap so far is frozen
-    # (gc.freeze: long-lived objects are no longer scanned; reference counting still frees them), so a
-    # collection while the music plays only scans what is new.
+    # (gc.freeze: long-lived objects are no longer scanned; reference counting still frees them), and
+    # while the transport rolls the collector is off (it runs again, and catches up, once stopped).
 
     # ---- document <-> editor <-> engine
     def _editor_changed(self) -> None:
@@ -286,6 +286,10 @@ class MainWindow(QMainWindow):
 
     def _state_changed(self, state: str) -> None:
         playing = state in ("playing", "locked", "freewheeling")
+        if playing:  # no cyclic collection pauses while the music plays; reference counting still frees
+            gc.disable()
+        elif not gc.isenabled():
+            gc.enable()
         icon = QStyle.StandardPixmap.SP_MediaPause if playing else QStyle.StandardPixmap.SP_MediaPlay
         self.actions_["play_pause"].setIcon(self.style().standardIcon(icon))
         self.statusBar().showMessage(f"{state} — {self.conductor.time_label.text()}", 3000)
@@ -451,6 +455,7 @@ class MainWindow(QMainWindow):
         self.checker.shutdown()
         self.bridge.close()
         self.view3d.release()
+        gc.enable()
         event.accept()
 
     def _about(self) -> None:

@@ -118,8 +118,13 @@ class Gui:
 
     def wait_developed(self, window, timeout: int = 20_000) -> None:
         """Until the editor's text is parsed and the engine has developed and rendered it."""
-        self.qtbot.waitUntil(lambda: window.bridge.performance is not None and not window.bridge.busy()
-                             and not window.checker.pending(), timeout=timeout)
+        try:
+            self.qtbot.waitUntil(lambda: window.bridge.performance is not None and not window.bridge.busy()
+                                 and not window.checker.pending(), timeout=timeout)
+        except Exception as exc:  # say what the window was waiting for
+            raise AssertionError(f"not developed: performance={window.bridge.performance is not None} "
+                                 f"engine jobs={window.bridge._jobs} checking={window.checker.pending()} "
+                                 f"messages={window.messages.rows()}") from exc
 
     def wait_settled(self, window, timeout: int = 20_000) -> None:
         """Until the latest text is checked and the engine has developed it."""
@@ -149,3 +154,4 @@ class Gui:
 @pytest.fixture
 def gui(qtbot) -> Gui:
     return Gui(qtbot)
+
