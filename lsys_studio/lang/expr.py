@@ -151,12 +151,13 @@ def is_boolean(expr: Expr) -> bool:
     return (isinstance(expr, Binary) and expr.op in _BOOL_OPS) or (isinstance(expr, Unary) and expr.op == "!")
 
 
-def is_constant(expr: Expr) -> bool:
-    """No variables and no impure (random, data) calls: the value can be folded at load time."""
+def is_constant(expr: Expr, known: Mapping[str, float] | None = None) -> bool:
+    """No variables (beyond constants and ``known`` names) and no impure (random, data) calls: the value
+    can be folded at load time."""
     stack = [expr]
     while stack:
         e = stack.pop()
-        if isinstance(e, Var) and e.name not in CONSTANTS:
+        if isinstance(e, Var) and e.name not in CONSTANTS and (known is None or e.name not in known):
             return False
         if isinstance(e, Call):
             if FUNCTIONS[e.name].uses_env:
@@ -247,10 +248,11 @@ def evaluate(expr: Expr, bindings: Mapping[str, float], env: Env | None = None, 
     raise TypeError(expr)
 
 
-def fold_constant(expr: Expr, src: Source, what: str = "expression") -> float:
+def fold_constant(expr: Expr, src: Source, what: str = "expression",
+                  bindings: Mapping[str, float] | None = None) -> float:
     """Evaluate a constant expression at load time, turning arithmetic failures into SourceErrors."""
     try:
-        value = evaluate(expr, {})
+        value = evaluate(expr, bindings or {})
     except ZeroDivisionError:
         raise src.error(f"division by zero in {what}", expr.line, expr.column) from None
     except (FunctionError, OverflowError, ValueError) as exc:

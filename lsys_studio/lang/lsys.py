@@ -343,7 +343,7 @@ class _Builder:
                 name_tok = st.children[0]
                 e = from_tree(st.children[1])
                 check_expr(e, self.src, settings, "")
-                settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}")
+                settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}", settings)
             elif kind == "production":
                 productions.append(self.production(st, settings))
             elif kind == "devfn_stmt":
@@ -419,9 +419,9 @@ class _Builder:
         if weight_tree is not None:
             we = from_tree(weight_tree)
             check_expr(we, self.src, names, " in a weight")
-            if not is_constant(we):
+            if not is_constant(we, settings):
                 raise self.src.error("a production weight must be a constant number", we.line, we.column)
-            weight = fold_constant(we, self.src, "weight")
+            weight = fold_constant(we, self.src, "weight", settings)
             if not (0 < weight <= 1):
                 raise self.src.error(f"a production weight must be in (0, 1], not {weight:g}", we.line, we.column)
         return Production(strict=strict, successor=tuple(successor), left=tuple(left), right=tuple(right),

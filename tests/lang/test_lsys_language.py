@@ -103,3 +103,14 @@ def test_noise_functions_are_smooth_and_bounded():
 def test_every_function_in_the_table_has_a_doc_and_group():
     for fn in FUNCTIONS.values():
         assert fn.doc and fn.group in {"maths", "interpolation", "random", "noise", "environment"}
+
+
+def test_set_constants_can_use_earlier_ones():
+    model = parse_lsys("set a = 2; set b = a * 3 + 1; axiom: A(b);")
+    assert model.settings_dict == {"a": 2.0, "b": 7.0}
+    assert str(model.derive(0)) == "A(7)"
+
+
+def test_weights_may_use_set_constants():
+    model = parse_lsys("set p = 0.25; axiom: C; C -> D : p; C -> E : 1 - p;")
+    assert [p.weight for p in model.productions] == [0.25, 0.75]
