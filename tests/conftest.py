@@ -71,11 +71,28 @@ class JackServer:
         return self.period / self.sample_rate
 
 
+def _clear_stale_jack_registry() -> None:
+    """jackd2 keeps at most 8 server slots in /dev/shm and frees a dead server's slot only when a server
+    of the same name starts again; runs that were killed leave theirs behind ("Too many servers already
+    active"). When no jackd is running at all, every entry there is stale and is removed."""
+    running = subprocess.run(["pgrep", "-x", "jackd"], capture_output=True).returncode == 0
+    if running:
+        return
+    for entry in Path("/dev/shm").glob("jack*"):
+        try:
+            entry.unlink()
+        except (IsADirectoryError, PermissionError):
+            pass
+        except FileNotFoundError:
+            pass
+
+
 @pytest.fixture(scope="session")
 def jack_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[JackServer]:
     jackd = _require("jackd")
     jack_lsp = _require("jack_lsp")
     name, rate, period = f"lsys-test-{os.getpid()}", 48000, 64
+    _clear_stale_jack_registry()
     log = tmp_path_factory.mktemp("jack") / "jackd.log"
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("JACK_DEFAULT_SERVER", name)
