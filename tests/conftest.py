@@ -75,9 +75,12 @@ def _clear_stale_jack_registry() -> None:
     """jackd2 keeps at most 8 server slots in /dev/shm and frees a dead server's slot only when a server
     of the same name starts again; runs that were killed leave theirs behind ("Too many servers already
     active"). When no jackd is running at all, every entry there is stale and is removed."""
-    running = subprocess.run(["pgrep", "-x", "jackd"], capture_output=True).returncode == 0
-    if running:
-        return
+    for comm in Path("/proc").glob("[0-9]*/comm"):
+        try:
+            if comm.read_text().strip() == "jackd":
+                return
+        except OSError:
+            continue
     for entry in Path("/dev/shm").glob("jack*"):
         try:
             entry.unlink()
