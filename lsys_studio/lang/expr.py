@@ -329,7 +329,10 @@ def expr_text(expr: Expr, parent: int = 0) -> str:
     if isinstance(expr, Binary):
         p = _PREC[expr.op]
         if expr.op == "^":
-            text = f"{expr_text(expr.left, 9)}^{expr_text(expr.right, 7)}"
+            base = expr_text(expr.left, 9)
+            if isinstance(expr.left, Unary):  # -x^2 would read as -(x^2)
+                base = f"({base})"
+            text = f"{base}^{expr_text(expr.right, 7)}"
         else:
             text = f"{expr_text(expr.left, p)} {expr.op} {expr_text(expr.right, p + 1)}"
         return f"({text})" if p < parent else text

@@ -294,9 +294,11 @@ class _Builder:
     # ---- statements
     def build(self, tree: Tree) -> LSystem:
         stmts = tree.children
+        explicit: list[str] = []  # names from 'module' statements: the model keeps only these
         for st in stmts:
             if st.data == "module_stmt":
-                self.declared.extend(str(t) for t in st.children if isinstance(t, Token) and t.type.endswith("NAME"))
+                explicit.extend(str(t) for t in st.children if isinstance(t, Token) and t.type.endswith("NAME"))
+                self.declared.extend(explicit)
             elif st.data == "equiv_stmt":
                 self.declared.extend(str(t) for t in st.children if t.type == "RUN" and len(str(t)) > 1)
         self.declared.extend(n for n in dev.block_names(stmts) if len(n) > 1)
@@ -366,7 +368,7 @@ class _Builder:
         dev.check_terminal_ages(self, productions)
         dev.check_music_context(self, productions, equiv)
         model = LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),
-                        declared=tuple(dict.fromkeys(self.declared)),
+                        declared=tuple(dict.fromkeys(explicit)),
                         equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                         settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
                         warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),

@@ -114,3 +114,18 @@ def test_set_constants_can_use_earlier_ones():
 def test_weights_may_use_set_constants():
     model = parse_lsys("set p = 0.25; axiom: C; C -> D : p; C -> E : 1 - p;")
     assert [p.weight for p in model.productions] == [0.25, 0.75]
+
+
+def test_equiv_names_are_not_printed_as_module_declarations():
+    model = parse_lsys("equiv C2 K; equiv F#2 HC; module bar; axiom: K HC bar;")
+    assert model.declared == ("bar",)
+    again = parse_lsys(model.to_text())
+    assert [m.name for m in again.axiom] == ["K", "HC", "bar"]
+
+
+def test_a_negated_base_of_a_power_keeps_its_meaning_when_printed():
+    from lsys_studio.lang.expr import Binary, Num, Unary, expr_text
+
+    e = Binary(1, 1, "^", Unary(1, 1, "-", Num(1, 1, 2.0)), Num(1, 1, 2.0))
+    assert expr_text(e) == "(-2)^2"
+    assert parse_lsys(f"axiom: A({expr_text(e)});").derive(0)[0].params == (4.0,)
