@@ -202,14 +202,15 @@ def register(sub) -> None:
     p.add_argument("--interpret", choices=INTERPRET_MODES, help="play every derivation word in turn (all) or "
                    "only the last (final); default: the file's 'interpret', else all")
     p.add_argument("--max-modules", type=int, metavar="M", help="word size limit (default 10,000,000)")
+    p.add_argument("--pianoroll", metavar="OUT.png", help="also draw the piano roll (the GUI's widget, headless)")
     p.add_argument("--progress", action="store_true", help="show progress from the start (by default it "
                    "appears once a render has taken more than a second)")
     p.set_defaults(func=cmd_render)
 
 
 def cmd_render(args) -> int:
-    if not (args.output or args.musicxml or args.wav):
-        raise UsageError("nothing to write: give -o OUT.mid (and/or --musicxml, --wav)")
+    if not (args.output or args.musicxml or args.wav or args.pianoroll):
+        raise UsageError("nothing to write: give -o OUT.mid (and/or --musicxml, --wav, --pianoroll)")
     if args.steps is not None and args.steps < 0:
         raise UsageError("--steps must be 0 or more")
     if not os.path.exists(args.file):
@@ -223,5 +224,10 @@ def cmd_render(args) -> int:
         progress.done()
     for w in summary.warnings:
         print(w.format(), file=sys.stderr)
+    if args.pianoroll:
+        from ui.pianoroll import render_png  # the GUI's own widget, drawn off screen
+
+        render_png(summary.performance, args.pianoroll)
+        summary.written.append(("piano roll", args.pianoroll))
     print(summary.text())
     return 0

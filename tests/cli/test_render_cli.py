@@ -149,3 +149,11 @@ def test_render_default_writes_what_demo_shows(tmp_path):
     assert names == ["default.mid", "default.musicxml", "default.wav"]
     assert summary.notes == 17 and summary.skipped == []
     assert "17 notes from derivation steps 0..5 in turn" in summary.text()
+
+
+def test_render_writes_the_piano_roll_image_headlessly(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    png = tmp_path / "roll.png"
+    assert main(["render", str(GRAMMARS / "eq_11_2_melody.lsys"), "--pianoroll", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
+    assert f"wrote {png} (piano roll)" in capsys.readouterr().out
