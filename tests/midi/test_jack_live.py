@@ -203,7 +203,7 @@ def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cl
             t0 = time.monotonic_ns() + 200_000_000
             sched.schedule(t0 - 1_000_000, gen.full_frame(start))
             sched.schedule_many(gen.quarter_frames(start, t0, count=80))  # across the drop at 00:01:00
-            time.sleep(0.2 + 80 / 120 + 0.2)
+            time.sleep(0.2 + 80 / 119.88 + 0.8)  # all 80 sent and through JACK before closing
             sched.close()
             out.close()
             return jp.finish(proc)
