@@ -19,6 +19,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -175,3 +176,15 @@ def artifacts_dir() -> Path:
     path = REPO_ROOT / "artifacts"
     path.mkdir(exist_ok=True)
     return path
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item: pytest.Item) -> None:
+    """Qt fixes its platform once per process: a test that makes the QApplication without the Xvfb
+    screen (e.g. offscreen) would silently turn every later GUI test into an offscreen one."""
+    widgets = sys.modules.get("PySide6.QtWidgets")
+    app = widgets.QApplication.instance() if widgets else None
+    if app is not None and app.platformName() != "xcb":
+        pytest.fail(f"{item.nodeid} created the QApplication on the {app.platformName()!r} platform; "
+                    "GUI tests need the Xvfb screen (use the qapp/qtbot fixtures, or a child process)",
+                    pytrace=False)

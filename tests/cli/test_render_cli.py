@@ -151,9 +151,16 @@ def test_render_default_writes_what_demo_shows(tmp_path):
     assert "17 notes from derivation steps 0..5 in turn" in summary.text()
 
 
-def test_render_writes_the_piano_roll_image_headlessly(tmp_path, capsys, monkeypatch):
-    monkeypatch.delenv("DISPLAY", raising=False)
+def test_render_writes_the_piano_roll_image_headlessly(tmp_path):
+    # A child process: Qt's platform is fixed once per process, and this one must be "offscreen" (no
+    # DISPLAY) without deciding the platform of the GUI tests that share this pytest process.
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
     png = tmp_path / "roll.png"
-    assert main(["render", str(GRAMMARS / "eq_11_2_melody.lsys"), "--pianoroll", str(png)]) == 0
+    done = subprocess.run(
+        [sys.executable, "-m", "lsys_studio.cli", "render", str(GRAMMARS / "eq_11_2_melody.lsys"),
+         "--pianoroll", str(png)],
+        env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
-    assert f"wrote {png} (piano roll)" in capsys.readouterr().out
+    assert f"wrote {png} (piano roll)" in done.stdout
