@@ -23,6 +23,7 @@ from ..lang.functions import Env, FunctionError
 from ..lang.model import LSystem, Production
 from . import vectorized as vec
 from .codegen import LimitExceeded, generate_step
+from .provenance import Trace
 from .word import Alphabet, Word
 
 __all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
@@ -152,9 +153,11 @@ class CompiledLSystem:
         pieces = [np.arange(size, dtype=np.int32)]
         starts, lengths = list(range(size)), [1] * size
         offset = size
+        self._entry_productions: list[Production | None] = [None] * size  # who makes each entry (traces)
         for u in all_units:
             u.entry = len(starts)
             for m in u.members:
+                self._entry_productions.append(m.production)
                 arr = np.array([ord(ch) for ch in m.codes], dtype=np.int32)
                 pieces.append(arr)
                 starts.append(offset)
@@ -291,6 +294,22 @@ class CompiledLSystem:
             return self._step_generated(word, step)
         return self._step_general(word, step)
 
+    def step_traced(self, word: Word, step: int = 0) -> tuple[Word, Trace]:
+        """:meth:`step` that also says, for each new module, which module of ``word`` and which production
+        (None: copied unchanged) made it. The new word and the random draws are those of :meth:`step`:
+        the numpy path is traced where :meth:`step` takes it; elsewhere the interpreter draws as the
+        generated code does (one draw per stochastic choice, in module order)."""
+        if self.vectorised and not self.is_d0l and len(word) >= self.small_word:
+            entry = self._vector_entries(word, step)
+            counts = self._lengths[entry]
+            out = vec.gather_successors(entry, self._flat, self._starts, self._lengths)
+            made_by = self._entry_productions
+            productions = [made_by[e] for e in np.repeat(entry, counts).tolist()]
+            parents = np.repeat(np.arange(len(word)), counts).tolist()
+            return Word(self.alphabet, vec.array_to_codes(out, len(self.alphabet))), Trace(parents, productions)
+        trace = Trace([], [])
+        return self._step_general(word, step, trace), trace
+
     def _step_generated(self, word: Word, step: int) -> Word:
         codes = word.codes
         n = len(codes)
@@ -327,6 +346,12 @@ class CompiledLSystem:
 
     def _step_vector(self, word: Word, step: int) -> Word:
         """A non-parametric step on the whole word at once (context and stochastic choice in numpy)."""
+        entry = self._vector_entries(word, step)
+        out = vec.gather_successors(entry, self._flat, self._starts, self._lengths)
+        return Word(self.alphabet, vec.array_to_codes(out, len(self.alphabet)))
+
+    def _vector_entries(self, word: Word, step: int) -> np.ndarray:
+        """Each module's entry in the successor table (its identity when no production applies)."""
         size = len(self.alphabet)
         arr = vec.codes_to_array(word.codes, size)
         entry = arr.astype(np.int64)  # identity unless a production applies
@@ -385,10 +410,10 @@ class CompiledLSystem:
         total = int(self._lengths[entry].sum())
         if total > self.size_limit:
             raise self._limit_error(total, step)
-        out = vec.gather_successors(entry, self._flat, self._starts, self._lengths)
-        return Word(self.alphabet, vec.array_to_codes(out, size))
+        return entry
 
-    def _step_general(self, word: Word, step: int) -> Word:
+    def _step_general(self, word: Word, step: int, trace: Trace | None = None) -> Word:
+        """The reference interpreter, module by module; with ``trace``, fills in each new module's origin."""
         codes = word.codes
         n = len(codes)
         params = word.params if word.params is not None else [None] * n
@@ -404,6 +429,9 @@ class CompiledLSystem:
         append_p = out_params.append
         extend_p = out_params.extend
         size = 0
+        tracing = trace is not None
+        if tracing:
+            parents, made_by = trace.parents, trace.productions
         for i in range(n):
             c = codes[i]
             units = units_by.get(c)
@@ -411,6 +439,9 @@ class CompiledLSystem:
                 append_c(c)
                 if parametric:
                     append_p(params[i])
+                if tracing:
+                    parents.append(i)
+                    made_by.append(None)
                 size += 1
                 continue
             p = params[i]
@@ -454,6 +485,9 @@ class CompiledLSystem:
                 append_c(c)
                 if parametric:
                     append_p(p)
+                if tracing:
+                    parents.append(i)
+                    made_by.append(None)
                 size += 1
                 continue
             members = chosen.members
@@ -462,6 +496,9 @@ class CompiledLSystem:
             else:
                 m = members[bisect_right(chosen.cumulative, rng.random())]
             append_c(m.codes)
+            if tracing:
+                parents.extend([i] * m.length)
+                made_by.extend([m.production] * m.length)
             size += m.length
             if size > limit:
                 raise self._limit_error(size, step)

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from lsys_studio.develop.provenance import Provenance
 from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.model import INTERPRET_MODES, LSystem, PlayerSpec
@@ -39,6 +40,9 @@ __all__ = ["LSystemComposition", "register_development", "development_for", "per
 DEFAULT_SEED = 1
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16
+#: Notes name the production that made them (see :mod:`lsys_studio.develop.provenance`) while words stay
+#: below this many modules; larger words name only their derivation step.
+PROVENANCE_MODULES = 100_000
 _EPS = 1e-9
 
 #: (model type, predicate or None, factory(model, **options) -> Development), newest first.
@@ -114,6 +118,7 @@ class _System:
     compiled: object
     seed: int
     word: object = None
+    provenance: Provenance | None = None  # who made each module of ``word``; None: not traced
 
 
 def _locator(model: LSystem):
@@ -143,12 +148,13 @@ class LSystemComposition:
 
     ``steps`` (default: the file's ``set steps``, else 1), ``beats`` (cut the piece there), ``seed``
     (overrides every L-system's seed), ``interpret`` ("all" or "final"; default: the file's), ``markers``
-    (a section marker at each step; default: the file's ``set markers``, else on up to MARKER_STEPS steps).
+    (a section marker at each step; default: the file's ``set markers``, else on up to MARKER_STEPS steps),
+    ``provenance`` (each note's ``source`` names the production that made its module; else "step k").
     """
 
     def __init__(self, model: LSystem, *, steps: int | None = None, beats: float | None = None,
                  seed: int | None = None, interpret: str | None = None, markers: bool | None = None,
-                 size_limit: int | None = None):
+                 size_limit: int | None = None, provenance: bool = True):
         settings = model.settings_dict
         self.model = model
         self.title = _title(model)
@@ -172,6 +178,7 @@ class LSystemComposition:
         self.meter = model.meter or (4, 4)
         self.seed = seed
         self.size_limit = size_limit
+        self.provenance = provenance
         self.on_step: Callable[[int], None] | None = None  # told each derivation step as it is played
         specs = model.players or (PlayerSpec(_default_player_name(model)),)
         locate = _locator(model)
@@ -195,7 +202,7 @@ class LSystemComposition:
     # ---- the Development protocol
     def reset(self) -> None:
         for s in self._systems.values():
-            s.word = None
+            s.word = s.provenance = None
         for v in self._voices:
             v.player.reset()
         self._step = 0  # next derivation step to play
@@ -235,16 +242,18 @@ class LSystemComposition:
 
     def snapshot(self):
         return {
-            "systems": {k: (s.word, s.compiled.env.rng.getstate()) for k, s in self._systems.items()},
+            "systems": {k: (s.word, s.compiled.env.rng.getstate(), s.provenance and s.provenance.copy())
+                        for k, s in self._systems.items()},
             "players": [v.player.snapshot() for v in self._voices],
             "state": (self._step, self._start, list(self._buffer[self._head:]), self._now, self._done,
                       getattr(self, "_end", None)),
         }
 
     def restore(self, snap) -> None:
-        for k, (word, rng_state) in snap["systems"].items():
+        for k, (word, rng_state, provenance) in snap["systems"].items():
             s = self._systems[k]
             s.word = word
+            s.provenance = provenance and provenance.copy()
             s.compiled.env.rng.setstate(rng_state)
         for v, ps in zip(self._voices, snap["players"], strict=True):
             v.player.restore(ps)
@@ -278,10 +287,17 @@ class LSystemComposition:
 
     def _word(self, system: _System, k: int):
         """mu_k of a system (k is the next step after the one held, or 0)."""
+        compiled = system.compiled
         if k == 0:  # the derivation's own start: it seeds the system's generator and gives mu_0
-            system.word = next(iter(system.compiled.derivation(0, system.seed)))
+            system.word = next(iter(compiled.derivation(0, system.seed)))
+            traced = self.provenance and hasattr(compiled, "step_traced")
+            system.provenance = Provenance(system.model, len(system.word)) if traced else None
+        elif system.provenance is not None and len(system.word) <= PROVENANCE_MODULES:
+            system.word, trace = compiled.step_traced(system.word, k)  # the same word and draws as step()
+            system.provenance.advance(trace, k)
         else:
-            system.word = system.compiled.step(system.word, k)
+            system.provenance = None
+            system.word = compiled.step(system.word, k)
         return system.word
 
     def _play_step(self) -> None:
@@ -303,9 +319,11 @@ class LSystemComposition:
         start = self._start
         events: list[Event] = []
         ends = [start]
+        sources = {name: s.provenance.sources(k) if s.provenance is not None else None
+                   for name, s in self._systems.items()}
         for v in self._voices:
             v.player.source = f"step {k}"
-            ev, end = v.player.play_word(self._systems[v.system].word, start, step=k)
+            ev, end = v.player.play_word(self._systems[v.system].word, start, step=k, sources=sources[v.system])
             events.extend(ev)
             ends.append(end)
         length = self.step_beats if self.step_beats is not None else max(ends) - start

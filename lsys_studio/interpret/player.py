@@ -141,7 +141,7 @@ class Player:
         self._chord_timed = False
         self._chord_depth = 0
         self._dots = self._trips = self._ties = 0
-        self._tied: list | None = None  # pending tied sounds: [start, duration, pitch, vel, rel, chan]
+        self._tied: list | None = None  # pending tied sounds: [start, duration, pitch, vel, rel, chan, source]
         self._out: list[Event] = []
         self._where: Diagnostic | None = None
         self._context: tuple | None = None
@@ -158,10 +158,12 @@ class Player:
         out, self._out = self._out, []
         return out
 
-    def play_word(self, word, start_beats: float | None = None, *, step: int | None = None) -> tuple[list[Event], float]:
+    def play_word(self, word, start_beats: float | None = None, *, step: int | None = None,
+                  sources=None) -> tuple[list[Event], float]:
         """Interpret every module of ``word`` (a Word or any iterable of (name, params)) from
         ``start_beats``; returns the events and where the word ends. A chord or tie left open at the
-        end of the word is closed (so each word's music is complete)."""
+        end of the word is closed (so each word's music is complete). ``sources`` (one text per module)
+        is put on the notes each module plays, instead of :attr:`source`."""
         if start_beats is not None:
             self.now_beats = float(start_beats)
         self._where = None
@@ -174,7 +176,13 @@ class Player:
             names, params = [m[0] for m in modules], [m[1] for m in modules]
         self._context = [step, 0, names, params]  # where we are, for warnings (read only when warning)
         ctx = self._context
-        if params is None:
+        if sources is not None:
+            fallback = self.source
+            for index, name in enumerate(names):
+                ctx[1] = index
+                self.source = sources[index]
+                dispatch(name, None if params is None else params[index])
+        elif params is None:
             for index, name in enumerate(names):
                 ctx[1] = index
                 dispatch(name, None)
@@ -184,6 +192,8 @@ class Player:
                 dispatch(name, params[index])
         self._context = None
         self._flush()
+        if sources is not None:
+            self.source = fallback
         out, self._out = self._out, []
         return out, self.now_beats
 
@@ -368,7 +378,7 @@ class Player:
         sound = None
         if pitch is not None:
             sound = [d, self._out_pitch(pitch), st.velocity if velocity is None else velocity,
-                     st.release_velocity if release is None else release, st.channel]
+                     st.release_velocity if release is None else release, st.channel, self.source]
         if self._chord is not None:
             self._chord_timed = True
             self._chord_length = max(self._chord_length, d)
@@ -389,8 +399,8 @@ class Player:
             if not self._ties:
                 self._emit_tied()
         else:
-            for d, p, v, r, ch in sounds:
-                self._out.append(Note(start, d, p, v, r, ch, self.name, self.source))
+            for d, p, v, r, ch, source in sounds:
+                self._out.append(Note(start, d, p, v, r, ch, self.name, source))
         if self._dots:
             self._dots -= 1
         if self._trips:
@@ -398,8 +408,8 @@ class Player:
         self.now_beats = round((start + length) * TIME_GRID) / TIME_GRID  # no drift from repeated thirds
 
     def _emit_tied(self) -> None:
-        for start, d, p, v, r, ch in self._tied or ():
-            self._out.append(Note(start, d, p, v, r, ch, self.name, self.source))
+        for start, d, p, v, r, ch, source in self._tied or ():
+            self._out.append(Note(start, d, p, v, r, ch, self.name, source))
         self._tied = None
 
     def _flush(self) -> None:

@@ -169,8 +169,11 @@ def test_seed_changes_a_stochastic_composition_and_the_same_seed_repeats_it():
 
 def test_each_note_names_its_player_and_step():
     perf = play(TWO_SYSTEMS)
-    assert {(n.player, n.source) for n in perf.notes() if n.start_beats == 4} == {("lead", "step 1"),
-                                                                                 ("low", "step 1")}
+    assert {(n.player, n.source) for n in perf.notes() if n.start_beats == 4} == {
+        ("lead", "C -> C E · line 3 · step 1"), ("low", "axiom: WN c2 . · line 4 · step 1 (made at step 0)")}
+    without = play(TWO_SYSTEMS, provenance=False)
+    assert {(n.player, n.source) for n in without.notes() if n.start_beats == 4} == {("lead", "step 1"),
+                                                                                    ("low", "step 1")}
 
 
 @pytest.mark.parametrize("text, line, column, message", [
