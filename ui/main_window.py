@@ -131,7 +131,7 @@ class MainWindow(QMainWindow):
             return
         self.pianoroll = PianoRoll()
         self.pianoroll.follow = self.actions_["follow"].isChecked()
-        self.pianoroll.noteClicked.connect(lambda note: self.tree.select_source(note.source))
+        self.pianoroll.noteClicked.connect(self._note_clicked)
         self._central_layout.replaceWidget(self._placeholder, self.pianoroll)
         self._placeholder.deleteLater()
         if self._pending_performance is not None:
@@ -302,9 +302,18 @@ class MainWindow(QMainWindow):
         """Double-click in the tree: put the editor on that cell's text."""
         self.docks["editor"].show()
         self.docks["editor"].raise_()
-        if node.line > 0:
-            self.editor.go_to(node.line, max(node.column, 1), len(node.label.splitlines()[0]) if node.label else 0)
+        self._show_line(node)
         self.editor.setFocus()
+
+    def _show_line(self, node) -> None:
+        """Put the editor's cursor on the first line of ``node``'s text."""
+        if node is not None and node.line > 0:
+            self.editor.go_to(node.line, max(node.column, 1), len(node.label.splitlines()[0]) if node.label else 0)
+
+    def _note_clicked(self, note) -> None:
+        """A note clicked in the piano roll: select the cell or production that made it, and show its line."""
+        if self.tree.select_source(note.source):
+            self._show_line(self.tree.selected_node())
 
     def _locate_in_editor(self, line: int, column: int, length: int) -> None:
         self.editor.go_to(line, column, length)

@@ -238,12 +238,13 @@ class LSystemAdapter:
         return self.insert(removed, _shift(anchor, path), text, where)
 
     def find_source(self, model, source: str | None) -> tuple | None:
-        """The node a note's provenance names (a production's line ``line N`` or a predecessor name)."""
+        """The node a note's provenance names (the production or axiom at ``· line N``, see
+        :mod:`lsys_studio.develop.provenance`, or a predecessor name)."""
         if not source:
             return None
-        m = re.search(r"line (\d+)", source)
+        m = re.search(r"(?:^|· )line (\d+)", source)
         for node in self.tree(model).walk():
-            if m and node.line == int(m.group(1)) and node.kind == "production":
+            if m and node.line == int(m.group(1)) and node.kind in ("production", "axiom"):
                 return node.path
             if node.kind in ("production", "lsystem", "player") and node.name == source:
                 return node.path
