@@ -10,6 +10,11 @@ on itself (keyed choices, birth = parent's death), this equals rewriting one ins
 temporal context ("what was played before") the order matters, so each instant is processed on its
 own, earliest first: modules due within ``epsilon`` of each other are rewritten in parallel
 (MIN_CHANGE_EPSILON, Figure 8-33), and the notes born at one instant form one onset.
+
+Births come out in one total order, whatever the steps ``advance`` is called with: by time, then by
+position in the word just after that instant. A pass may rewrite several instants at once, so one
+instant's births can be made by several passes; their word positions are carried through later passes
+until no module left can die at that instant (:meth:`TimedState._carry`).
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ class Birth:
     """A module born during ``advance``: when, which symbol, its parameters, and when it will die."""
 
     time: float
-    order: int  # position among the modules born at this instant, in word order
+    order: int  # position among the modules born at this instant, in word order (whatever the sampling)
     name: str
     params: tuple[float, ...] | None
     death: float
@@ -92,20 +97,31 @@ class TimedState:
         self.next_change = float(self.death.min()) if n else math.inf
         self.onset_times: list[float] = []
         self.onsets: list[tuple] = []
-        self.births: list[Birth] = []
+        self._clear_births()
         self._record(np.arange(n), 0.0)
 
+    def _clear_births(self) -> None:
+        self.births: list[Birth] = []  # births whose instant is complete, in time and word order
+        # Births whose instant may still grow, in word order, as arrays: place (2 * row, or 2 * row - 1 for
+        # the gap before a row once the module is rewritten), time, code, npar, parameters, death, age0.
+        w = self.P.shape[1]
+        self._open = (np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int32), np.zeros(0, np.int16),
+                      np.zeros((0, w)), np.zeros(0), np.zeros(0))
+
     def snapshot(self):
+        """A copy of the state, with the births not yet returned (after a reset: the axiom's)."""
         arrays = tuple(a.copy() for a in (self.code, self.npar, self.P, self.birth, self.age0, self.death, self.key,
                                           self.flags))
-        return arrays, self.now, self.next_change, list(self.onset_times), list(self.onsets)
+        births = list(self.births), self._open  # (open arrays are replaced, never changed in place)
+        return arrays, self.now, self.next_change, list(self.onset_times), list(self.onsets), births
 
     def restore(self, snap) -> None:
-        arrays, self.now, self.next_change, times, onsets = snap
+        arrays, self.now, self.next_change, times, onsets, births = snap
         (self.code, self.npar, self.P, self.birth, self.age0, self.death, self.key, self.flags) = (
             a.copy() for a in arrays)
         self.onset_times, self.onsets = list(times), list(onsets)
-        self.births = []
+        done, self._open = births
+        self.births = list(done)
 
     def __len__(self) -> int:
         return len(self.code)
@@ -128,9 +144,11 @@ class TimedState:
                     due = self.death < limit
                 self._pass(np.flatnonzero(due), self.next_change)
                 self.next_change = float(self.death.min()) if len(self.death) else math.inf
+                if len(self._open[1]) and self._open[1].min() < self.next_change:
+                    self._close(self.next_change)
         self.now = max(self.now, t)
+        self._close(math.inf)
         out, self.births = self.births, []
-        out.sort(key=lambda b: (b.time, b.order))
         return out
 
     def _pass(self, idx: np.ndarray, instant: float) -> None:
@@ -151,11 +169,16 @@ class TimedState:
             if all(u.vectorised for u in units):
                 rows = self._vector_units(units, rows, arity, counts, vector_jobs)
             else:
+                kept = []
                 for r in rows.tolist():
-                    children = s.rewrite(self._module(r), self._before(r) if s.has_context else None)
+                    m = self._module(r)
+                    children = s.rewrite(m, self._before(r) if s.has_context else None)
+                    if len(children) == 1 and children[0][5] == m[5]:  # untimed, nothing applied: kept (its key), not born
+                        kept.append(r)
+                        continue
                     scalar_jobs[r] = children
                     counts[r] = len(children)
-                rows = rows[:0]
+                rows = np.array(kept, dtype=rows.dtype)
             if len(rows):
                 if (code, arity) in s._beta:
                     counts[rows] = 0  # a timed module nothing rewrites dies (Figure 8-32)
@@ -243,6 +266,11 @@ class TimedState:
         arrays = (code, npar, P, birth, age0, death, key, flags)
         born = self._fill(vector_jobs, scalar_jobs, starts, arrays)
         self.code, self.npar, self.P, self.birth, self.age0, self.death, self.key, self.flags = arrays
+        if len(self._open[0]):
+            gone = due
+            for rows in keep_rows:
+                gone[rows] = False
+            self._carry(starts, gone, total)
         if born:
             self._record(np.sort(np.concatenate(born)), instant)
 
@@ -251,9 +279,43 @@ class TimedState:
         for rows in keep_rows:
             self.death[rows] += 1.0
         arrays = (self.code, self.npar, self.P, self.birth, self.age0, self.death, self.key, self.flags)
-        born = self._fill(vector_jobs, scalar_jobs, np.arange(len(self.code)), arrays)
+        n = len(self.code)
+        born = self._fill(vector_jobs, scalar_jobs, np.arange(n), arrays)
+        if len(self._open[0]):
+            gone = np.zeros(n, dtype=bool)
+            for rows, _m, _o in vector_jobs:
+                gone[rows] = True
+            gone[list(scalar_jobs)] = True
+            self._carry(np.arange(n), gone, n)
         if born:
             self._record(np.sort(np.concatenate(born)), instant)
+
+    def _carry(self, starts: np.ndarray, gone: np.ndarray, total: int) -> None:
+        """Move the open births' places through a pass: row r went to ``starts[r]`` (``gone``: replaced by
+        its successors, so its place is the gap before them); the order among the open births never changes."""
+        k, *rest = self._open
+        row = (k + 1) >> 1  # 2r -> r; 2g - 1 (the gap before row g) -> g
+        ext_starts = np.append(starts, total)
+        ext_gone = np.append(gone, True)
+        self._open = (2 * ext_starts[row] - ext_gone[row], *rest)
+
+    def _close(self, before: float) -> None:
+        """Births before ``before`` are final (no module left dies earlier): out in time, then word, order."""
+        times = self._open[1]
+        done = times < before
+        if not done.any():
+            return
+        closing = np.flatnonzero(done)
+        closing = closing[np.argsort(times[closing], kind="stable")]
+        _k, time, code, npar, P, death, age0 = (a[closing].tolist() for a in self._open)
+        names = self.system.alphabet.names
+        births, last, order = self.births, None, 0
+        for b, c, k, p, d, a in zip(time, code, npar, P, death, age0, strict=True):
+            order = order + 1 if b == last else 0
+            last = b
+            births.append(Birth(b, order, names[c], tuple(p[:k]) if k >= 0 else None, d, a))
+        keep = np.flatnonzero(~done)
+        self._open = tuple(a[keep] for a in self._open)
 
     def _fill(self, vector_jobs, scalar_jobs, starts, arrays) -> list:
         code, npar, P, birth, age0, death, key, flags = arrays
@@ -326,11 +388,14 @@ class TimedState:
                 self.onsets.append(tuple(notes) if notes else toks[:1])
         if not self.record_births:
             return
-        for order, r in enumerate(positions.tolist()):
-            k = int(self.npar[r])
-            self.births.append(Birth(float(self.birth[r]), order, names[int(self.code[r])],
-                                     tuple(self.P[r, :k].tolist()) if k >= 0 else None, float(self.death[r]),
-                                     float(self.age0[r])))
+        new = (2 * positions.astype(np.int64), *(a[positions] for a in (self.birth, self.code, self.npar, self.P,
+                                                                          self.death, self.age0)))
+        if not len(self._open[0]):
+            self._open = new
+            return
+        both = [np.concatenate([a, b]) for a, b in zip(self._open, new, strict=True)]
+        merged = np.argsort(both[0], kind="stable")  # the open births keep their order among themselves
+        self._open = tuple(a[merged] for a in both)
 
     # ---- sampling
     def ages(self) -> np.ndarray:

@@ -32,19 +32,11 @@ GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 MUSIC = sorted(p.name for p in GRAMMARS.iterdir() if p.suffix in (".lsys", ".cell") and p.name not in {
     "cell_chord_progression.cell", "cell_oscillator.cell", "cell_reaction_diffusion.cell", "cell_grow.cell",
     "cell_sub_lsystem.cell", "turtle_5_1_tree.lsys", "turtle_plant_3d.lsys", "cell_legged_figure.cell"})
-# Timed L-systems order simultaneous events by how development was chunked (their bug, reported): for
-# them two renders are compared instant by instant, as multisets.
-CHUNK_ORDERED = {"rhythm_11_3.lsys", "timed_8_3.lsys"}
 
 
-def same_music(a, b, name) -> bool:
-    if name not in CHUNK_ORDERED:
-        return list(a) == list(b)
-
-    def key(e):
-        return e.start_beats, repr(e)
-
-    return sorted(a, key=key) == sorted(b, key=key)
+def same_music(a, b) -> bool:
+    """The same events in the same order (simultaneous ones too: every Development orders them one way)."""
+    return list(a) == list(b)
 
 
 @pytest.mark.parametrize("name", MUSIC)
@@ -52,7 +44,7 @@ def test_render_through_the_conductor_is_the_development_played_through(live, na
     path = GRAMMARS / name
     reference = perform(live.development(path))
     rendered = live.offline(path)
-    assert same_music(rendered.events, reference.events, name)
+    assert same_music(rendered.events, reference.events)
     assert rendered.players == reference.players and rendered.title == reference.title
 
 
@@ -78,7 +70,7 @@ def test_a_seek_anywhere_gives_exactly_the_music_playing_through_gives(live, nam
     for t in points:
         beats = leaf.beats_at(t)
         expected = [e for e in reference.events if e.start_beats >= beats]
-        assert same_music(play_from(leaf, t), expected, name), f"seek to {float(t):.3f} s"
+        assert same_music(play_from(leaf, t), expected), f"seek to {float(t):.3f} s"
     assert len(leaf.seeker.marks) > 1
 
 

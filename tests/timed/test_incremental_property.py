@@ -119,3 +119,50 @@ def test_two_sampling_schedules_reach_the_same_word(text, times_a, times_b):
             assume(False)
         words.append(state.word())
     assert _same(words[0], words[1])
+
+
+def _births(system, times):
+    state = system.state()
+    out = []
+    for t in times:
+        out += state.advance(t)
+    return out
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(timed_programs(), sample_times())
+def test_births_come_out_in_one_order_whatever_the_sampling(text, times):
+    # Simultaneous births (one instant) used to come out in an order that depended on how the passes fell.
+    system = lsys_studio.load(text).timed(size_limit=4000)
+    end = 6.0
+    try:
+        whole = _births(system, [end])
+    except GrowthLimitError:
+        assume(False)
+    assert _births(system, [*times, end]) == whole, text
+    assert [b.time for b in whole] == sorted(b.time for b in whole)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
+@given(timed_programs())
+def test_births_of_an_instant_are_in_the_order_of_the_word_just_after_it(text):
+    # The oracle is D(axiom, t) (a depth-first expansion, in word order by construction), just after each
+    # instant: the modules born then and still alive are exactly the births, in the same order. (The untimed
+    # U is left out: one rewritten at the step of its birth is gone, one whose condition fails lives on.)
+    system = lsys_studio.load(text).timed(size_limit=4000)
+    try:
+        births = _births(system, [4.0])
+    except GrowthLimitError:
+        assume(False)
+    after = 2e-9
+    instants = sorted({b.time for b in births})
+    assume(len(births) > len(instants))  # some instant has more than one birth
+    for t in instants:
+        born = [(b.name, b.params) for b in births if b.time == t and b.death > t + after and b.name != "U"]
+        word = system.word_at(t + after).modules()
+        expected = [(m.name, m.params) for m in word if m.name != "U" and m.birth == t]
+        assert [n for n, _p in born] == [n for n, _p in expected], f"at t={t}\n{text}"
+        for (_n, p), (_m, q) in zip(born, expected, strict=True):
+            assert (p is None) == (q is None) and (p is None or all(
+                math.isclose(x, y, rel_tol=1e-12, abs_tol=1e-12) for x, y in zip(p, q, strict=True)))
+        assert [b.order for b in births if b.time == t] == list(range(sum(b.time == t for b in births)))

@@ -51,7 +51,7 @@ def test_events_do_not_depend_on_the_sampling_and_snapshots_restart_exactly():
     dev = TimedDevelopment(lsys_studio.load(PIECE))
     coarse = _play(dev, [6.0 + 1e-6])
     fine = _play(dev, [k / 25 for k in range(1, 151)] + [6.0 + 1e-6])
-    assert sorted(coarse) == sorted(fine)
+    assert coarse == fine  # the same sequence, simultaneous events included
     dev.reset()
     head = dev.advance(1.2)
     snap = dev.snapshot()
