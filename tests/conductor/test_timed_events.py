@@ -48,6 +48,30 @@ def test_render_through_the_conductor_is_the_development_played_through(live, na
     assert rendered.players == reference.players and rendered.title == reference.title
 
 
+def _messages(development, intervals) -> list:
+    conductor = Conductor(development)
+    out, t = [], Fraction(0)
+    for d in intervals:
+        out += [(m.seconds, m.message.bytes()) for m in conductor.perform(t, d).messages]
+        t += d
+    return out
+
+
+@pytest.mark.parametrize("name", ["rhythm_11_3.lsys", "timed_8_3.lsys"])
+def test_a_timed_piece_sends_the_same_messages_in_live_intervals_as_in_one(live, name):
+    # Live playback performs intervals of about a frame; a render, long ones. Simultaneous notes and note
+    # ends (a hi-hat and a snare on one beat, a note ending where the next of its pitch starts) must go
+    # out in one order either way.
+    path = GRAMMARS / name
+    length_s = Fraction(live.development(path).end_beats + 1) / 2  # 120 bpm, and a beat more
+    one = _messages(live.development(path), [length_s])
+    rng = random.Random(name)
+    pieces = []
+    while sum(pieces) < length_s:
+        pieces.append(Fraction(rng.choice([1, 1, 2, 3, 5]), 200))  # 5 ms to 25 ms
+    assert one and _messages(live.development(path), pieces) == one
+
+
 def play_from(leaf: TDevelopment, t: Fraction, step: Fraction = Fraction(1, 7)) -> list:
     """Locate ``leaf`` to ``t`` seconds and perform to the end in steps: the events that start."""
     leaf.locate(t)
