@@ -196,7 +196,8 @@ def main() -> None:
         jumps = [f"01:{2 * k + 2:02d}:00" for k in range(args.relocations)]
         lock25 = measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
         lock2997 = measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
-        missed = log.read_text(errors="replace").count("was not finished")
+        text = log.read_text(errors="replace")
+        missed = text.count("was not finished") + text.count("Process XRun")
     p50, p99 = statistics.quantiles(errors, n=100)[49], statistics.quantiles(errors, n=100)[98]
     drift = drift_ms_per_minute(errors, times)
     rows = [

@@ -71,6 +71,12 @@ class JackServer:
     def period_seconds(self) -> float:
         return self.period / self.sample_rate
 
+    def xruns(self) -> int:
+        """JACK cycles that went wrong so far: a client that did not finish its cycle, or the (dummy)
+        driver itself waking late. Either can lose that cycle's MIDI whatever the code under test does."""
+        text = self.log.read_text(errors="replace")
+        return text.count("was not finished") + text.count("Process XRun")
+
 
 def _clear_stale_jack_registry() -> None:
     """jackd2 keeps at most 8 server slots in /dev/shm and frees a dead server's slot only when a server

@@ -148,7 +148,7 @@ def jack_retry(jack_server):
     missed cycle loses its MIDI whatever LSys Studio does, so such a run says nothing about it."""
 
     def missed() -> int:
-        return jack_server.log.read_text(errors="replace").count("was not finished")
+        return jack_server.xruns()
 
     def attempt(run, check, tries: int = 3):
         for i in range(tries):

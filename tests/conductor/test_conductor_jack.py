@@ -229,9 +229,12 @@ def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, jack_retry, jack_s
             return "MTC did not begin with a full frame of the start"
         quarters = [(t, d) for t, d in raw if d[0] == 0xF1]
         tc = jack_peers.pypi_timecode.Timecode("25", "00:59:59:00")
-        if [d for _, d in quarters] != [jack_peers.quarter_frame(k % 8, tc + 2 * (k // 8), "25")
-                                        for k in range(len(quarters))]:
-            return "MTC quarter-frames differ from the independent encoder's"
+        expected = [jack_peers.quarter_frame(k % 8, tc + 2 * (k // 8), "25") for k in range(len(quarters))]
+        got = [d for _, d in quarters]
+        if got != expected:
+            k = next(i for i, (a, b) in enumerate(zip(got, expected, strict=True)) if a != b)
+            return (f"MTC quarter-frames differ from the independent encoder's from #{k} of {len(got)}: "
+                    f"{[d.hex() for d in got[max(0, k - 2):k + 3]]} != {[d.hex() for d in expected[max(0, k - 2):k + 3]]}")
         if raw[-1][1][0] != 0xF0:
             return "no full frame at the stop"
         timeline = jack_peers.Timeline([[t, d.hex()] for t, d in quarters], "00:59:59:00", "25")

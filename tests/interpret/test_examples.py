@@ -17,7 +17,10 @@ from lsys_studio.music.events import ControlChange, Note
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 MUSIC_EXAMPLES = ["default.lsys", "eq_11_2_melody.lsys", "eq_11_2_melody_relative.lsys", "markov_11_5_3.lsys",
                   "chord_11_6_2_absolute.lsys", "chord_11_6_2_relative.lsys", "arpeggio_11_6_2_absolute.lsys",
-                  "arpeggio_11_6_2_relative.lsys", "figure_11_5_durations.lsys", "trio_players_11_6_2.lsys"]
+                  "arpeggio_11_6_2_relative.lsys", "figure_11_5_durations.lsys", "trio_players_11_6_2.lsys",
+                  "context_11_6_3.lsys", "hierarchical_11_5_5.lsys", "markov_bwv66_6.lsys", "rhythm_11_3.lsys",
+                  "hilbert_11_2.lsys", "cell_sonata.cell", "cell_scale.cell",
+                  "cell_triad.cell"]
 
 
 def performance(name, **options):

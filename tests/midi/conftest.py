@@ -25,12 +25,12 @@ def jack_peers():
 def attempt_cleanly(jack_server):
     """``attempt_cleanly(fn, tries=4)``: run ``fn()`` until no JACK client missed a cycle; (result, missed).
 
-    A missed cycle (jackd logs "client ... was not finished") loses that cycle's MIDI whatever the
+    A missed cycle (jackd logs an XRun: a client not finished, or the driver late) loses that cycle's MIDI whatever the
     code under test does: on a CPU-starved machine such a run says nothing about LSys Studio.
     """
 
     def missed() -> int:
-        return jack_server.log.read_text(errors="replace").count("was not finished")
+        return jack_server.xruns()
 
     def attempt(fn, tries: int = 4):
         for i in range(tries):
