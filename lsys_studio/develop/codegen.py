@@ -9,7 +9,7 @@ ever executed. Strategies other than "first" and "specific" keep the general int
 
 from __future__ import annotations
 
-from ..lang.expr import is_boolean, to_python
+from ..lang.expr import Var, is_boolean, to_python
 
 __all__ = ["generate_step", "LimitExceeded"]
 
@@ -27,6 +27,16 @@ def _bind(lines: list[str], indent: str, var: str, arity: int, names: list[str])
         lines.append(f"{indent}{names[0]} = {var}[0]")
     elif arity:
         lines.append(f"{indent}{', '.join(names)} = {var}")
+
+
+def _passed_through(args, local: dict[str, str], whole: dict[tuple[str, ...], str]) -> str | None:
+    """The matched module whose parameters ``args`` repeat unchanged (``B(x) -> B(x) ...``), if any.
+
+    Its tuple is then reused instead of rebuilt: words of such systems share most of their tuples,
+    which is most of a parametric word's memory."""
+    if not args or not all(isinstance(a, Var) for a in args):
+        return None
+    return whole.get(tuple(local.get(a.name, "") for a in args))
 
 
 def _unit_block(u, settings: dict[str, str], indent: str, lines: list[str]) -> None:
@@ -76,6 +86,13 @@ def _unit_block(u, settings: dict[str, str], indent: str, lines: list[str]) -> N
         cur += "    "
         _bind(lines, cur, f"params[{jv}]", arity, offsets[len(u.left) + 1 + k])
         j_prev = jv
+    # the parameter tuples of the matched modules, by the locals they were bound to
+    whole = {tuple(offsets[len(u.left)]): "p"}
+    for k in range(len(u.left)):
+        whole.setdefault(tuple(offsets[k]), f"params[jl{k}]")
+    for k in range(len(u.right)):
+        whole.setdefault(tuple(offsets[len(u.left) + 1 + k]), f"params[jr{k}]")
+    whole.pop((), None)
     if u.keyed:
         lines.append(f"{cur}_mkey = (float(ord(c)), *p) if p else ()")
     if prod.condition is not None:
@@ -98,8 +115,11 @@ def _unit_block(u, settings: dict[str, str], indent: str, lines: list[str]) -> N
         else:
             parts = []
             for t in m.production.successor:
+                same = _passed_through(t.args, local, whole)
                 if t.args is None:
                     parts.append("None")
+                elif same is not None:
+                    parts.append(same)  # the matched module's own tuple: shared, not rebuilt
                 else:
                     items = [f"float({to_python(a, local)})" if is_boolean(a) else to_python(a, local)
                              for a in t.args]
