@@ -187,31 +187,49 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
 
 
 @pytest.mark.parametrize("piece", ["example", "tour"])
-def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece):
+def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece,
+                                                                     starvation_probe):
     path = gui.example_piece() if piece == "example" else gui.data / "tour.lsys"
     window = make_window(path, receiver)
     window.docks["view3d"].show()
-    gaps: list[float] = []
-    last = [time.perf_counter()]
-
-    def beat() -> None:
-        now = time.perf_counter()
-        gaps.append(now - last[0])
-        last[0] = now
-
-    watchdog = QTimer()
-    watchdog.setInterval(5)
-    watchdog.timeout.connect(beat)
     end = min(window.bridge.performance.end_beats, 16.0)
     window.bridge.set_range(0.0, end)
-    window.bridge.locate(0.0)
-    last[0] = time.perf_counter()
-    watchdog.start()
-    window.bridge.play()
-    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
-    qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
-    watchdog.stop()
-    assert len(receiver.note_ons()) == len(gui.expected_notes(window, 0, end)) > 0
-    assert window.pianoroll.position_beats == pytest.approx(end)  # the playhead followed to the end
-    print(f"\n{path.name}: {len(gaps)} watchdog beats, longest gap {1000 * max(gaps):.1f} ms")
-    assert max(gaps) < 0.050, f"the GUI thread was blocked for {1000 * max(gaps):.1f} ms"
+
+    def run() -> list[tuple[float, float]]:
+        """Play the range once; the GUI thread's gaps as (start, end) on the monotonic clock."""
+        gaps: list[tuple[float, float]] = []
+        last = [time.monotonic()]
+
+        def beat() -> None:
+            now = time.monotonic()
+            gaps.append((last[0], now))
+            last[0] = now
+
+        watchdog = QTimer()
+        watchdog.setInterval(5)
+        watchdog.timeout.connect(beat)
+        receiver.received.clear()
+        window.bridge.locate(0.0)
+        last[0] = time.monotonic()
+        watchdog.start()
+        window.bridge.play()
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
+        watchdog.stop()
+        assert len(receiver.note_ons()) == len(gui.expected_notes(window, 0, end)) > 0
+        assert window.pianoroll.position_beats == pytest.approx(end)  # the playhead followed to the end
+        return gaps
+
+    tries = 3
+    for _ in range(tries):
+        with starvation_probe() as probe:
+            gaps = run()
+        longest = max(b - a for a, b in gaps)
+        ours = [b - a for a, b in gaps if b - a >= 0.050 and not probe.shared(a, b)]
+        print(f"\n{path.name}: {len(gaps)} watchdog beats, longest gap {1000 * longest:.1f} ms "
+              f"({len(probe.gaps)} gaps of the bystander process)")
+        assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (the machine was not)"
+        if longest < 0.050:
+            return
+    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms, "
+                "a bystander process was kept waiting too)", pytrace=False)
