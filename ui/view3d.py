@@ -58,6 +58,18 @@ def _offscreen_canvas(size: tuple[int, int]):
         return canvas
 
 
+def _release_egl(canvas) -> None:
+    """Leave no EGL context current on the GUI thread after a render: Mesa then refuses Qt's own
+    (GLX) contexts on that thread, and any QOpenGLWidget of the process would stop drawing. vispy
+    makes its context current again at the start of every render."""
+    if getattr(canvas.app.backend_name, "lower", lambda: "")() != "egl":
+        return
+    from vispy.app.backends import _egl
+    from vispy.ext import egl
+
+    egl.eglMakeCurrent(_egl._EGL_DISPLAY, egl.EGL_NO_SURFACE, egl.EGL_NO_SURFACE, egl.EGL_NO_CONTEXT)
+
+
 class View3D(QWidget):
     """``set_track(GeometryTrack)`` then ``set_position(beats)``; ``canvas`` is the vispy SceneCanvas."""
 
@@ -168,6 +180,7 @@ class View3D(QWidget):
         if tuple(self.canvas.size) != self._size():
             self.canvas.size = self._size()
         rgb = np.ascontiguousarray(self.canvas.render(alpha=False)[..., :3])
+        _release_egl(self.canvas)
         h, w, _ = rgb.shape
         self.image = QImage(rgb.data, w, h, 3 * w, QImage.Format.Format_RGB888).copy()
         self.renders += 1
