@@ -23,6 +23,7 @@ from lsys_studio.music.events import (
     ChannelPressure,
     ControlChange,
     Event,
+    InstantRank,
     KeySignature,
     Marker,
     Note,
@@ -40,8 +41,10 @@ __all__ = ["DEFAULT_PPQ", "to_midifile", "write_midi", "key_name", "resolve_over
 
 DEFAULT_PPQ = 480
 
-# Order of messages that share a tick.
-_OFF, _META, _SYSEX, _PROGRAM, _CONTROL, _BEND, _ON, _TOUCH = range(8)
+# Order of messages that share a tick (the same as in live playback).
+_OFF, _META, _SYSEX, _PROGRAM, _CONTROL, _BEND, _ON, _TOUCH = (
+    InstantRank.NOTE_OFF, InstantRank.META, InstantRank.SYSEX, InstantRank.PROGRAM, InstantRank.CONTROL,
+    InstantRank.BEND, InstantRank.NOTE_ON, InstantRank.TOUCH)
 
 
 def key_name(ks: KeySignature) -> str:

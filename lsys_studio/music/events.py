@@ -11,6 +11,7 @@ import bisect
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 from lsys_studio.music.theory import MAJOR, MODES, Key
 from lsys_studio.timing.tempo import TempoMap
@@ -20,7 +21,7 @@ __all__ = [
     "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure", "PolyPressure", "SysEx",
     "Tempo", "TimeSignature", "KeySignature", "Marker",
     "CONDUCTOR_TYPES", "DEFAULT_BPM", "DRUM_CHANNEL",
-    "PlayerInfo", "Performance",
+    "PlayerInfo", "Performance", "InstantRank", "instant_rank",
 ]
 
 DEFAULT_BPM = 120
@@ -380,3 +381,31 @@ class Performance:
 def _start(e: Event) -> float:
     return e.start_beats
 
+
+class InstantRank(IntEnum):
+    """Order of the MIDI messages that share one instant (a tick of a file, a moment of playback):
+    ends free their keys before anything starts again, and programs, controllers and bends are set
+    before the notes they colour. The file writer and the live buffer both sort by it."""
+
+    NOTE_OFF = 0
+    META = 1
+    SYSEX = 2
+    PROGRAM = 3
+    CONTROL = 4
+    BEND = 5
+    NOTE_ON = 6
+    TOUCH = 7
+    OTHER = 8
+
+
+_RANKS = ((SysEx, InstantRank.SYSEX), (ProgramChange, InstantRank.PROGRAM), (ControlChange, InstantRank.CONTROL),
+          (PitchBend, InstantRank.BEND), (Note, InstantRank.NOTE_ON), (ChannelPressure, InstantRank.TOUCH),
+          (PolyPressure, InstantRank.TOUCH))
+
+
+def instant_rank(event: Event) -> InstantRank:
+    """The rank of the message that starts ``event`` (a Note's end is :attr:`InstantRank.NOTE_OFF`)."""
+    for kind, rank in _RANKS:
+        if isinstance(event, kind):
+            return rank
+    return InstantRank.OTHER

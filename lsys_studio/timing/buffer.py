@@ -22,21 +22,20 @@ from lsys_studio.music.events import (
     ChannelPressure,
     ControlChange,
     Event,
+    InstantRank,
     Note,
     PitchBend,
     PolyPressure,
     ProgramChange,
     SysEx,
+    instant_rank,
 )
 from lsys_studio.timing.events import END, START, Timed
 from lsys_studio.timing.tempo import seconds_to_ns
 
 __all__ = ["Buffer", "LiveVoicing", "Stamped", "event_message"]
 
-# Order of messages that share an instant (as lsys_studio.export.midifile orders a tick).
-_OFF, _SYSEX, _PROGRAM, _CONTROL, _BEND, _ON, _TOUCH, _OTHER = range(8)
-_RANKS = ((SysEx, _SYSEX), (ProgramChange, _PROGRAM), (ControlChange, _CONTROL), (PitchBend, _BEND),
-          (Note, _ON), (ChannelPressure, _TOUCH), (PolyPressure, _TOUCH))
+_OFF, _ON = InstantRank.NOTE_OFF, InstantRank.NOTE_ON
 
 
 class Stamped(NamedTuple):
@@ -97,13 +96,6 @@ def event_message(event: Event) -> mido.Message | None:
     return None
 
 
-def _rank(event: Event) -> int:
-    for kind, rank in _RANKS:
-        if isinstance(event, kind):
-            return rank
-    return _OTHER
-
-
 class LiveVoicing:
     """Items to messages with the retrigger policy; tracks, per (channel, key), the notes not yet ended."""
 
@@ -128,7 +120,7 @@ class LiveVoicing:
                 continue
             message = event_message(event)
             if message is not None:
-                rows.append((item.seconds, _rank(event), len(rows), message))
+                rows.append((item.seconds, instant_rank(event), len(rows), message))
         rows.sort(key=lambda r: r[:3])
         return [Stamped(t, buffer.deadline_ns(t), m) for t, _, _, m in rows]
 
