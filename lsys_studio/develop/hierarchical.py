@@ -11,6 +11,12 @@ it keeps it (copied from step to step).
 The word a player hears is the *flattened* word: each instance replaced, in place, by its own current
 word (recursively). Every random draw comes from the top system's generator, and each word carries the
 whole tree of instances (:class:`HierarchicalWord`), so a step depends on the word alone.
+
+Bad hierarchies stop with a located error, never a bare exception: blocks whose axioms hold each other
+(they could never finish starting) at compile time; instances nested deeper than :data:`MAX_NESTING`,
+or more than :data:`MAX_INNER_STEPS` instance steps in one step of the top system (a runaway ``rate``),
+with :class:`~lsys_studio.errors.GrowthLimitError`; arithmetic failing in a bound block's axiom with
+:class:`~lsys_studio.errors.EvaluationError`.
 """
 
 from __future__ import annotations
@@ -20,14 +26,18 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-from ..errors import GrowthLimitError
-from ..lang.expr import Num
+from ..errors import EvaluationError, GrowthLimitError, SourceError
+from ..lang.expr import Num, evaluate
 from ..lang.model import LSystem, ModuleTemplate
+from .discrete import _RUNTIME_ERRORS, _diag
 from .word import Alphabet, Word
 
-__all__ = ["HierarchicalLSystem", "HierarchicalWord", "Instance", "compile_hierarchical", "RATE_SETTING"]
+__all__ = ["HierarchicalLSystem", "HierarchicalWord", "Instance", "compile_hierarchical", "RATE_SETTING",
+           "MAX_NESTING", "MAX_INNER_STEPS"]
 
 RATE_SETTING = "rate"
+MAX_NESTING = 64  # instances inside instances, at most this deep
+MAX_INNER_STEPS = 100_000  # rewriting steps of all instances together in one step of the top system
 _ID = "\x00instance"  # hidden first parameter of an instance module: its id in the holder's table
 
 
@@ -84,6 +94,35 @@ def _all_names(model: LSystem) -> list[str]:
     return names
 
 
+def _templates(model: LSystem) -> list[ModuleTemplate]:
+    return [*model.axiom, *(t for p in model.productions for t in p.successor)]
+
+
+def _axiom_cycle(blocks: dict[str, LSystem]) -> tuple[list[str], ModuleTemplate] | None:
+    """A chain of blocks each holding the next in its axiom, back to the first, and the template closing it."""
+    done: set[str] = set()
+
+    def visit(name: str, path: list[str]):
+        for t in blocks[name].axiom:
+            if t.name not in blocks:
+                continue
+            if t.name in path:
+                return [*path[path.index(t.name):], t.name], t
+            if t.name not in done:
+                found = visit(t.name, [*path, t.name])
+                if found:
+                    return found
+        done.add(name)
+        return None
+
+    for name in blocks:
+        if name not in done:
+            found = visit(name, [name])
+            if found:
+                return found
+    return None
+
+
 class _Level:
     """A grammar ready to run as a holder of instances (the top system, or one bound block)."""
 
@@ -113,9 +152,30 @@ class HierarchicalLSystem:
         for name, block in self.blocks.items():
             rate = block.settings_dict.get(RATE_SETTING, 1.0)
             if not (math.isfinite(rate) and rate >= 0):
-                from .discrete import _diag
-
                 raise GrowthLimitError(_diag(block, f"lsystem '{name}': rate must be a number >= 0, not {rate:g}"))
+        cycle = _axiom_cycle(self.blocks)
+        if cycle is not None:
+            chain, t = cycle
+            raise SourceError(_diag(model, f"lsystem '{chain[-2]}' holds '{t.name}' in its axiom, which leads back "
+                                    f"to itself ({' -> '.join(chain)}): its instances could never finish starting",
+                                    t.line, t.column))
+        self._depth = 0  # instances being started or stepped inside each other just now
+        self._inner_steps = 0  # instance steps taken in the current step of the top system
+
+    def _where(self, name: str, blocks_first: bool = False) -> tuple[int, int]:
+        """The first place the program writes an instance of block ``name`` (in the blocks first, if asked)."""
+        owners = (*self.blocks.values(), self.model) if blocks_first else (self.model, *self.blocks.values())
+        for owner in owners:
+            for t in _templates(owner):
+                if t.name == name:
+                    return t.line, t.column
+        return 0, 0
+
+    def _enter(self, name: str) -> None:
+        self._depth += 1
+        if self._depth > MAX_NESTING:
+            raise GrowthLimitError(_diag(self.model, f"more than {MAX_NESTING} lsystem instances nest inside each "
+                                         f"other (the deepest an instance of '{name}')", *self._where(name, True)))
 
     # ---- levels
     def _level(self, name: str, args: tuple[float, ...]) -> _Level:
@@ -144,17 +204,42 @@ class HierarchicalLSystem:
                 name = level.engine.alphabet.name(c)
                 args = tuple(params[i][1:])
                 child = self._level(name, args)
-                instances[next_id] = Instance(name, args, self._start(child), 0, at)
+                self._enter(name)
+                try:
+                    instances[next_id] = Instance(name, args, self._start(child, name, args), 0, at)
+                finally:
+                    self._depth -= 1
                 params[i] = (float(next_id), *args)
                 next_id += 1
                 changed = True
         return Word(own.alphabet, own.codes, params) if changed else own
 
-    def _start(self, level: _Level) -> HierarchicalWord:
-        own = level.engine.axiom_word()
+    def _start(self, level: _Level, name: str | None = None, args: tuple[float, ...] = ()) -> HierarchicalWord:
+        try:
+            own = level.engine.axiom_word()
+        except _RUNTIME_ERRORS as exc:
+            raise self._axiom_error(level, name, args, exc) from None
         instances: dict[int, Instance] = {}
         own = self._adopt(level, own, instances, 0)
         return self._flatten(own, instances, 0)
+
+    def _axiom_error(self, level: _Level, name: str | None, args: tuple[float, ...], exc: Exception):
+        """A located error for an axiom argument of a bound block that cannot be evaluated."""
+        what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
+        line, column = self._where(name) if name else (0, 0)
+        for t in level.model.axiom:
+            for a in t.args or ():
+                try:
+                    evaluate(a, level.model.settings_dict, level.engine.env)
+                except _RUNTIME_ERRORS:
+                    line, column = a.line, a.column
+                    break
+            else:
+                continue
+            break
+        given = ", ".join(f"{v:g}" for v in args)
+        return EvaluationError(_diag(self.model, f"{what} in the axiom of lsystem '{name}' (started as "
+                                     f"{name}({given}))", line, column))
 
     def _step_level(self, level: _Level, word: HierarchicalWord, step: int) -> HierarchicalWord:
         own = level.engine.step(word.own, step)
@@ -174,7 +259,16 @@ class HierarchicalLSystem:
         word, steps = inst.word, inst.steps
         while steps < due:
             steps += 1
-            word = self._step_level(level, word, steps)
+            self._inner_steps += 1
+            if self._inner_steps > MAX_INNER_STEPS:
+                raise GrowthLimitError(_diag(
+                    self.model, f"lsystem '{inst.name}' (rate {level.rate:g}) and the instances around it would "
+                    f"take more than {MAX_INNER_STEPS:,} steps in one step of the top system", *self._where(inst.name)))
+            self._enter(inst.name)
+            try:
+                word = self._step_level(level, word, steps)
+            finally:
+                self._depth -= 1
         return replace(inst, word=word, steps=steps) if steps != inst.steps else inst
 
     def _flatten(self, own: Word, instances: dict[int, Instance], level_steps: int) -> HierarchicalWord:
@@ -187,8 +281,6 @@ class HierarchicalLSystem:
             if name in self.block_names and p is not None:
                 modules.extend(instances[int(p[0])].word)
                 if len(modules) > self.size_limit:
-                    from .discrete import _diag
-
                     raise GrowthLimitError(_diag(self.model, f"the flattened hierarchical word would hold more "
                                                  f"than {self.size_limit:,} modules"))
             else:
@@ -199,11 +291,13 @@ class HierarchicalLSystem:
     # ---- the CompiledLSystem interface
     def axiom_word(self) -> HierarchicalWord:
         self.top.engine.env.rng = self.env.rng
+        self._depth = 0
         return self._start(self.top)
 
     def step(self, word: HierarchicalWord, step: int = 0) -> HierarchicalWord:
         if not isinstance(word, HierarchicalWord):
             raise TypeError("a hierarchical system steps the words it made (HierarchicalWord)")
+        self._depth, self._inner_steps = 0, 0
         return self._step_level(self.top, word, step)
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[HierarchicalWord]:

@@ -117,6 +117,8 @@ def check_expr(expr: Expr, src: Source, names: Mapping[str, object], context: st
     stack = [expr]
     while stack:
         e = stack.pop()
+        if isinstance(e, Num) and not math.isfinite(e.value):  # compiled code could not even spell it
+            raise src.error("this number is too large (more than 1.8e308)", e.line, e.column)
         if isinstance(e, Var):
             if e.name not in names and e.name not in CONSTANTS:
                 known = ", ".join(sorted(names)) if names else "none"

@@ -3,7 +3,9 @@ axioms, death taking a system's contents with it. A part of :class:`~.world.Cell
 
 from __future__ import annotations
 
-from ...errors import Diagnostic, EvaluationError
+import math
+
+from ...errors import Diagnostic, EvaluationError, GrowthLimitError
 from .cell import Cell, Status
 from .compile import RUNTIME_ERRORS as _ERRORS
 from .compile import Master, evaluation_error
@@ -77,15 +79,40 @@ class Lifecycle:
         except _ERRORS as exc:
             raise evaluation_error(self.program, f"the pool of '{m.display}'", m.defn.line, m.defn.column, exc,
                                    t) from None
+        if limit < 0:
+            raise EvaluationError(self._pool_diag(m, f"the pool limit of system '{m.display}' must be 0 cells or "
+                                                     f"more, not {limit}"))
+        if spec is not None and spec.kind == "grid":
+            self._check_grid(m, args, limit)
         try:
             if spec is None:
                 pool = make_pool("list", c, limit)
             else:
                 pool = make_pool(spec.kind, c, limit, args, spec.wrap, spec.neighbourhood)
         except (PoolError, ValueError, OverflowError) as exc:
-            raise EvaluationError(Diagnostic(f"{exc} (pool of system '{m.display}')", self.program.name,
-                                             max(1, spec.line), max(1, spec.column))) from None
+            raise EvaluationError(self._pool_diag(m, f"{exc} (pool of system '{m.display}')")) from None
         c.sub = pool
+
+    def _pool_diag(self, m: Master, message: str) -> Diagnostic:
+        """A problem with system ``m``'s pool, placed at its ``pool`` statement (or the system)."""
+        spec = m.pool
+        line, column = (spec.line, spec.column) if spec is not None else (m.defn.line, m.defn.column)
+        lines = self.program.source_text.splitlines()
+        return Diagnostic(message, self.program.name, max(1, line), max(1, column),
+                          lines[line - 1] if 0 < line <= len(lines) else "")
+
+    def _check_grid(self, m: Master, args: tuple, limit: int) -> None:
+        """A grid may have no more sites than its pool, or the world, may hold cells (its axiom fills every
+        site), so a huge grid is a growth-limit error before anything is allocated."""
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in args):
+            return  # make_pool says what is wrong with the size
+        w, h = (int(v) for v in args)
+        if w < 1 or h < 1 or w * h <= min(limit, self.max_cells):
+            return
+        which = f"its limit of {limit} cells" if limit <= self.max_cells else f"the world's {self.max_cells} cells"
+        raise GrowthLimitError(self._pool_diag(
+            m, f"the grid pool of system '{m.display}' would have {w} x {h} = {w * h:,} sites, more than {which} "
+               f"(set 'pool limit(N);' to change the limit)"))
 
     def _fill_axiom(self, c: Cell, t: float, born: list[Cell]) -> None:
         """Instantiate a system's axiom into its pool (a grid repeats the axiom until it is full)."""

@@ -40,7 +40,7 @@ _P = np.array([
     [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
 ])
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
-_MAX_STEPS = 1_000_000
+_MAX_STEPS = 2_000  # accepted steps in one tick (the examples need at most 12): more is too stiff
 
 
 class OdeError(ArithmeticError):
@@ -144,8 +144,9 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                     h_abs *= factor
                 break
             h_abs *= max(_MIN_FACTOR, _SAFETY * err ** -0.2) if math.isfinite(err) else _MIN_FACTOR
-    else:  # pragma: no cover - a pathological system
-        raise OdeError(f"more than {_MAX_STEPS} steps between {t0:g} and {t1:g} beats")
+    else:
+        raise OdeError(f"the rate equations are too stiff (or too erratic) to follow: more than {_MAX_STEPS:,} "
+                       f"integration steps between {t0:g} and {t1:g} beats")
     seg.y1 = y
     seg.last_h = h_abs
     return seg
