@@ -54,12 +54,62 @@ def midi_api_name(api: int | None = None) -> str:
     return "ALSA" if (midi_api() if api is None else api) == rtmidi.API_LINUX_ALSA else "JACK"
 
 
+_WHAT_TO_DO = {
+    rtmidi.API_UNIX_JACK: "no JACK server is running: start one (QjackCtl, or `jackd -d alsa`) and connect a "
+                          "synthesiser to LSys Studio's port, or use ALSA with LSYS_MIDI_API=alsa",
+    rtmidi.API_LINUX_ALSA: "the ALSA sequencer (/dev/snd/seq) is not available: load the snd-seq module, or "
+                           "use JACK with LSYS_MIDI_API=jack",
+}
+_LIBJACK_NOISE = ("Cannot connect to server", "JackShmReadWritePtr", "jack server is not running",
+                  "Cannot open", "connect(2) call to", "attempt to connect to server failed")
+_stderr_lock = threading.Lock()
+
+
 def _client(direction: Direction, api: int, name: str) -> rtmidi.MidiIn | rtmidi.MidiOut:
+    """An rtmidi client; when the MIDI system is missing, one message that says what to do (libjack's
+    own lines about the server socket, printed straight to file descriptor 2, are held back)."""
     cls = rtmidi.MidiIn if direction == "input" else rtmidi.MidiOut
-    try:
-        return cls(api, name)
-    except rtmidi.RtMidiError as err:  # no server, no sequencer
-        raise MidiPortError(f"cannot reach the {midi_api_name(api)} MIDI system: {err}") from err
+    with _stderr_lock, _held_stderr() as held:
+        try:
+            client = cls(api, name)
+        except rtmidi.RtMidiError as err:  # no server, no sequencer
+            held.drop(_LIBJACK_NOISE)
+            raise MidiPortError(f"cannot reach the {midi_api_name(api)} MIDI system: "
+                                f"{_WHAT_TO_DO[api]} (rendering to files works without it)") from err
+    return client
+
+
+class _held_stderr:  # noqa: N801 - used as a context manager, like contextlib's
+    """Send file descriptor 2 to a temporary file for a moment, then write what came back out
+    (less the lines :meth:`drop` names): C libraries print there directly."""
+
+    def __enter__(self) -> _held_stderr:
+        import tempfile
+
+        self._drop: tuple[str, ...] = ()
+        self._file = tempfile.TemporaryFile()
+        try:
+            self._saved = os.dup(2)
+            os.dup2(self._file.fileno(), 2)
+        except OSError:  # no descriptor 2 at all: nothing to hold
+            self._saved = None
+        return self
+
+    def drop(self, prefixes: tuple[str, ...]) -> None:
+        self._drop = prefixes
+
+    def __exit__(self, *exc: object) -> None:
+        if self._saved is None:
+            self._file.close()
+            return
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        self._file.seek(0)
+        text = self._file.read().decode(errors="replace")
+        self._file.close()
+        kept = [line for line in text.splitlines(keepends=True) if not any(d in line for d in self._drop)]
+        if kept:
+            os.write(2, "".join(kept).encode())
 
 
 def list_ports(direction: Direction = "output", api: int | None = None) -> list[str]:
