@@ -520,7 +520,8 @@ class _Checker:
 
     def _check_cycle(self, ref: CellRef, target: Target, scope: tuple[str, ...]) -> None:
         if scope[:len(target.path)] == target.path:
-            raise self.error(f"system '{target.display}' cannot contain an instance of itself or of a system "
+            which = f"system '{target.display}'" if target.display else f"the root system '{ref.name}'"
+            raise self.error(f"{which} cannot contain an instance of itself or of a system "
                              f"that contains it (the cell hierarchy is a tree, thesis 9.2.1)", ref, len(ref.name))
 
     def check_geom(self, geom: tuple[GeomCmd, ...], types, names) -> None:
