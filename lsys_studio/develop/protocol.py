@@ -3,7 +3,7 @@
 A D0L composition (one derivation per bar, strings played in turn), a timed L-system and a cell
 world all implement :class:`Development`, so the Conductor, the exporters and the GUI never ask
 which kind they hold. Time is musical time in beats (quarter note = 1.0). A development is
-deterministic for a given seed: ``reset()`` then advancing to t always yields the same events,
+deterministic for a given seed: ``reset()`` then advancing to t always yields the same events in the same order,
 whatever the sizes of the steps taken to get there (what you hear is what you export).
 """
 
