@@ -105,6 +105,7 @@ class CompiledLSystem:
 
     def __init__(self, model: LSystem, size_limit: int | None = None):
         self.model = model
+        self._axiom_codes: str | None = None  # mu_0 codes, made once
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         names = ["[", "]", "(", ")"]
         names += [m.name for m in model.axiom]
@@ -226,17 +227,19 @@ class CompiledLSystem:
 
     # ---- development
     def axiom_word(self) -> Word:
-        env = self.env
-        modules = []
-        for t in self.model.axiom:
-            if t.args is None:
-                modules.append((t.name, None))
-            else:
-                modules.append((t.name, tuple(float(evaluate(a, self.model.settings_dict, env)) for a in t.args)))
-        word = Word.from_modules(self.alphabet, modules)
-        if self.parametric and word.params is None:
-            word.params = [None] * len(word)
-        return word
+        """mu_0; its parameters are evaluated afresh (they may draw random numbers)."""
+        axiom = self.model.axiom
+        if self._axiom_codes is None:
+            index = self.alphabet.index
+            self._axiom_codes = "".join([chr(index[t.name]) for t in axiom])
+        params = None
+        if any(t.args is not None for t in axiom):
+            env, settings = self.env, self.model.settings_dict
+            params = [None if t.args is None else tuple(float(evaluate(a, settings, env)) for a in t.args)
+                      for t in axiom]
+        elif self.parametric:
+            params = [None] * len(axiom)
+        return Word(self.alphabet, self._axiom_codes, params)
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]:
         """Yield mu_0 ... mu_n."""
