@@ -145,7 +145,9 @@ def best_of(fn, repeat):
 
 
 def ours(model, n):
-    compiled = _compiled.setdefault(id(model), model.compiled(size_limit=50_000_000))  # compile once
+    if id(model) not in _compiled:  # compile once (not in the timing)
+        _compiled[id(model)] = model.compiled(size_limit=50_000_000)
+    compiled = _compiled[id(model)]
     produced = 0
     word = None
     for k, word in enumerate(compiled.derivation(n)):

@@ -232,8 +232,9 @@ class CompiledLSystem:
         if self._axiom_codes is None:
             index = self.alphabet.index
             self._axiom_codes = "".join([chr(index[t.name]) for t in axiom])
+            self._axiom_has_args = any(t.args is not None for t in axiom)
         params = None
-        if any(t.args is not None for t in axiom):
+        if self._axiom_has_args:
             env, settings = self.env, self.model.settings_dict
             params = [None if t.args is None else tuple(float(evaluate(a, settings, env)) for a in t.args)
                       for t in axiom]
