@@ -6,7 +6,9 @@ from pathlib import Path
 
 from .errors import SourceError, UsageError
 
-__all__ = ["load", "read_program"]
+__all__ = ["load", "read_program", "PROGRAM_SUFFIXES"]
+
+PROGRAM_SUFFIXES = (".lsys", ".cell")  # what a program file is called; check skips anything else
 
 
 def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
@@ -18,7 +20,13 @@ def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
             text = path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise UsageError(f"no such file: {path}") from None
-        except (OSError, UnicodeDecodeError) as exc:
+        except IsADirectoryError:
+            raise UsageError(f"{path} is a folder, not a program") from None
+        except UnicodeDecodeError:
+            raise UsageError(f"cannot read {path}: it is not a text file (UTF-8)") from None
+        except PermissionError:
+            raise UsageError(f"cannot read {path}: permission denied") from None
+        except OSError as exc:
             raise UsageError(f"cannot read {path}: {exc}") from None
         return text, str(path), path.resolve().parent
     return str(path_or_text), "<string>", None

@@ -12,7 +12,7 @@ import sys
 
 from ..errors import LSysError, SourceError, UsageError
 
-__all__ = ["main", "COMMAND_MODULES"]
+__all__ = ["main", "COMMAND_MODULES", "plural"]
 
 # Each module defines ``register(subparsers)``; add a line here to add a family of commands.
 COMMAND_MODULES = [
@@ -25,6 +25,33 @@ COMMAND_MODULES = [
     "lsys_studio.cli.turtle",
     "lsys_studio.cli.markov",
 ]
+
+
+def plural(count: int, noun: str, many: str | None = None) -> str:
+    """``1 note``, ``2 notes``: a count with its noun in the right number (``many`` for irregular plurals)."""
+    return f"{count:,} {noun if count == 1 else (many or noun + 's')}"
+
+
+class _Commands:
+    """The sub-command registry handed to each module's ``register``: a sub-command's ``--help`` starts with
+    its one-line description (its ``help``) unless it gives a longer one."""
+
+    def __init__(self, action) -> None:
+        self.action = action
+
+    def add_parser(self, name: str, **kwargs):
+        kwargs.setdefault("description", kwargs.get("help"))
+        return self.action.add_parser(name, **kwargs)
+
+
+def _deepest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The (sub-)sub-command parser that ``args`` were parsed by, so its usage goes with its errors."""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        chosen = getattr(args, subs[0].dest, None) if subs else None
+        if chosen is None or chosen not in subs[0].choices:
+            return parser
+        parser = subs[0].choices[chosen]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,13 +68,15 @@ def build_parser() -> argparse.ArgumentParser:
         except ImportError as exc:  # a family whose optional parts are missing must not break the rest
             print(f"lsys-studio: commands in {name} unavailable: {exc}", file=sys.stderr)
             continue
-        module.register(sub)
+        module.register(_Commands(sub))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # argparse would blame the top-level command; the sub-command's usage is the helpful one
+        _deepest(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

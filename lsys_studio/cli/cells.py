@@ -20,7 +20,7 @@ def register(sub) -> None:
     from ..interpret import cell_music  # noqa: F401  (registers the cell world for 'render')
 
     p = sub.add_parser("trace", help="print a .cell program's pools step by step (thesis 9.3.3)")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help="the .cell program")
     p.add_argument("-n", "--steps", type=int, default=5, help="how many steps to print (default 5)")
     p.add_argument("--every", type=float, default=None, metavar="T",
                    help="beats between printed steps (default: the time step)")
@@ -57,13 +57,14 @@ def cmd_trace(args) -> int:
     from ..lang.cell import parse_cell
 
     if args.steps < 0:
-        raise UsageError("--steps must be 0 or more")
+        raise UsageError("-n/--steps must be 0 or more")
     for name, value in (("--every", args.every), ("--timestep", args.timestep)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise UsageError(f"{name} must be a positive number of beats")
     text, name, folder = read_program(Path(args.file))
     if not name.endswith(".cell"):
-        raise UsageError(f"{name}: trace reads .cell programs")
+        raise UsageError(f"{name}: trace reads .cell programs; for an .lsys program use "
+                         f"'lsys-studio derive {name} --all' (its word at each step)")
     model = parse_cell(text, name, folder, system=args.system)
     for w in model.warnings:
         print(w.format(), file=sys.stderr)

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
-from ..errors import SourceError
-from ..loader import load
+from ..errors import SourceError, UsageError
+from ..loader import PROGRAM_SUFFIXES, load
 
 __all__ = ["register"]
 
@@ -14,36 +15,57 @@ DEFAULT_COMPOSITION = Path(__file__).resolve().parents[2] / "grammars" / "defaul
 
 
 def register(sub) -> None:
-    p = sub.add_parser("check", help="parse and validate programs; print problems or 'ok'")
-    p.add_argument("files", nargs="+", metavar="FILE")
+    p = sub.add_parser("check", help="parse and validate programs; print problems or 'ok'",
+                       description="Parse and validate each .lsys or .cell FILE; print its problems, or "
+                                   "'FILE: ok'. Other files (README.md, notes) are skipped with a warning.")
+    p.add_argument("files", nargs="+", metavar="FILE", help=".lsys or .cell programs")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("derive", help="print the word after N derivation steps")
-    p.add_argument("file", metavar="FILE")
+    p = sub.add_parser("derive", help="print the word after N derivation steps",
+                       description="Print an .lsys program's word after N derivation steps (or every word "
+                                   "on the way, or a timed system's word at a time). For a .cell program "
+                                   "use 'lsys-studio trace'.")
+    p.add_argument("file", metavar="FILE", help="the .lsys program")
     p.add_argument("-n", "--steps", type=int, default=None, dest="n",
                    help="number of derivation steps (default: the program's 'set steps', else 1)")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the program's 'seed')")
     p.add_argument("--all", action="store_true", help="print every word mu_0 ... mu_N, one per line")
-    p.add_argument("--max-modules", type=int, default=None, help="word size limit (default 10,000,000)")
+    p.add_argument("--max-modules", type=int, default=None, metavar="N",
+                   help="word size limit in modules (default 10,000,000)")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="timed L-systems: print the word at global time T with each module's age")
     p.set_defaults(func=cmd_derive)
 
-    p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)")
-    p.add_argument("-o", "--output", default="demo-output", help="folder for the rendered files")
+    p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)",
+                       description=f"Render the bundled default composition ({DEFAULT_COMPOSITION.name}) as "
+                                   "MIDI, MusicXML and (with FluidSynth) WAV, and open it in the GUI if a "
+                                   "display exists.")
+    p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
+                   help="folder for the rendered files, created if needed (default: demo-output)")
     p.add_argument("--no-gui", action="store_true", help="only render, even where a display exists")
     p.set_defaults(func=cmd_demo)
 
 
 def cmd_check(args) -> int:
-    status = 0
+    """Exit 0 when every program is ok, 1 when one has a problem, 2 when a file cannot be read at all.
+    Files that are not programs are skipped with a warning, so ``check grammars/*`` checks the programs."""
+    status, programs = 0, [n for n in args.files if Path(n).suffix in PROGRAM_SUFFIXES or Path(n).is_dir()]
+    if not programs:
+        raise UsageError(f"{args.files[0]}: not a program: expected .lsys or .cell")
     for name in args.files:
+        if name not in programs:
+            print(f"{name}: warning: skipped: not a program (expected .lsys or .cell)", file=sys.stderr)
+            continue
         try:
             model = load(Path(name))
         except SourceError as exc:
             for d in exc.diagnostics:
                 print(d.format(), file=sys.stderr)
-            status = 1
+            status = max(status, 1)
+            continue
+        except UsageError as exc:
+            print(f"lsys-studio check: {exc}", file=sys.stderr)
+            status = 2
             continue
         for w in getattr(model, "warnings", ()):
             print(w.format(), file=sys.stderr)
@@ -54,18 +76,18 @@ def cmd_check(args) -> int:
 def steps_of(model, n: int | None) -> int:
     if n is not None:
         if n < 0:
-            from ..errors import UsageError
-
-            raise UsageError("-n must be 0 or more")
+            raise UsageError("-n/--steps must be 0 or more")
         return n
     return int(dict(getattr(model, "settings", ())).get("steps", 1))
 
 
 def cmd_derive(args) -> int:
     model = load(Path(args.file))
+    if not hasattr(model, "compiled"):
+        raise UsageError(f"{args.file}: derive reads .lsys programs; for a .cell program use "
+                         f"'lsys-studio trace {args.file}' (its cells step by step) or 'lsys-studio render'")
     if args.time is not None:
         from ..develop.timed import timed_word_text
-        from ..errors import UsageError
 
         if args.time < 0:
             raise UsageError("--time must be 0 or more")
@@ -84,14 +106,21 @@ def cmd_derive(args) -> int:
     return 0
 
 
+def _shown(path: Path) -> str:
+    """A path as a composer can find it: relative to the current folder when inside it, else absolute."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path.resolve())
+
+
 def cmd_demo(args) -> int:
     """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
-    import os
-
     from .render import render_default
 
     summary = render_default(args.output)
-    print(f"demo: rendered the bundled default composition {DEFAULT_COMPOSITION.name}")
+    print(f"demo: rendered the bundled default composition {_shown(DEFAULT_COMPOSITION)} into "
+          f"{Path(args.output).resolve()}{os.sep}")
     print(summary.text())
     if getattr(args, "no_gui", False) or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         print("demo: no display, so the GUI was not opened (run 'lsys-studio gui FILE' on a desktop)")

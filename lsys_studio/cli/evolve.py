@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import random
+import shutil
 import sys
 from pathlib import Path
 
@@ -16,6 +17,8 @@ from ..errors import UsageError
 from ..evolve.population import PARENT, Population
 from ..evolve.probabilities import GROUPS, Probabilities
 from ..evolve.render import RenderOptions
+from ..export.atomic import check_output_folder
+from . import plural
 
 __all__ = ["register", "PICKS"]
 
@@ -24,19 +27,25 @@ PICKS = ("random", "first", "most-notes", "fewest-notes", "longest-word")
 
 def register(sub) -> None:
     p = sub.add_parser("evolve", help="breed generations of mutated children of a program and write them out",
-                       description=__doc__)
+                       description="Breed generations of mutated children of FILE (thesis chapter 10) without "
+                                   "a human choosing each parent. DIR gets g000 (the germinal program), "
+                                   "gen-001/ ... (each generation's kept children, the dropped ones under "
+                                   "dropped/, a listing.txt) and lineage.json; --pick chooses the next parent.")
     p.add_argument("file", metavar="FILE", help="the germinal genotype (.lsys or .cell)")
     p.add_argument("--children", type=int, default=16, help="children per generation (default 16)")
     p.add_argument("--generations", type=int, default=1, help="number of generations (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the whole run (default 0)")
-    p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the generations")
+    p.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="folder for the generations: new (its parent must exist) or empty")
+    p.add_argument("--force", action="store_true",
+                   help="write into a folder an earlier run filled, removing that run's files first")
     p.add_argument("--pick", choices=PICKS, default="random",
                    help="how the next parent is chosen among the kept children (default random)")
     p.add_argument("--steps", type=int, default=None, help="derivation steps per child (default: the program's)")
-    p.add_argument("--beats", type=float, default=None, help="cut each child's music here")
+    p.add_argument("--beats", type=float, default=None, help="cut each child's music here (default: no cut)")
     p.add_argument("--time-limit", type=float, default=5.0, help="seconds of development per child (default 5)")
-    p.add_argument("--size-limit", type=int, default=200_000, help="modules per word (default 200000)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--size-limit", type=int, default=200_000, help="modules per word (default 200,000)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes, 1 or more (default: all cores)")
     p.add_argument("--psi", default=None, metavar="SYMBOLS",
                    help="the mutable alphabet, symbols separated by spaces (default: every symbol)")
     p.add_argument("--rates", default=None, metavar="JSON", help="a JSON file of mutation probabilities "
@@ -87,12 +96,37 @@ def _pick(children, how: str, rng: random.Random) -> int:
     return max(range(len(children)), key=lambda i: key(children[i]))
 
 
+_RUN_FILES = ("g000.*", "lineage.json", "gen-[0-9][0-9][0-9]")  # what a run writes into DIR
+
+
+def prepare_output(folder: str, force: bool) -> Path:
+    """The output folder, checked before any breeding: a new folder (its parent must exist, as render's
+    outputs' folders must) or an empty one; with ``force``, one an earlier run filled, its files removed."""
+    out = Path(check_output_folder(folder, "the generations into"))
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise UsageError(f"{folder} is not empty (an earlier run?): give a new or empty folder, or --force "
+                             "to remove the earlier run's g000, gen-NNN/ and lineage.json first")
+        for pattern in _RUN_FILES:
+            for path in out.glob(pattern):
+                shutil.rmtree(path) if path.is_dir() else path.unlink()
+    out.mkdir(exist_ok=True)
+    return out
+
+
 def cmd_evolve(args) -> int:
     if args.generations < 1:
         raise UsageError("--generations must be 1 or more")
+    if args.children < 1:
+        raise UsageError("--children must be 1 or more")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers must be 1 or more (leave it out to use every core)")
+    if not Path(args.file).is_file():
+        raise UsageError(f"{args.file} is a folder, not a program" if Path(args.file).is_dir()
+                         else f"no such file: {args.file}")
     options = RenderOptions(steps=args.steps, beats=args.beats, time_limit=args.time_limit,
                             size_limit=args.size_limit)
-    out = Path(args.output)
+    out = prepare_output(args.output, args.force)
     psi = args.psi.split() if args.psi is not None else None
     with Population(Path(args.file), children=args.children, probabilities=probabilities_from_args(args),
                     psi=psi, seed=args.seed, options=options, workers=args.workers) as pop:
@@ -117,5 +151,5 @@ def cmd_evolve(args) -> int:
             sys.stdout.write(listing)
             if number < args.generations:
                 gen = pop.select(index)
-    print(f"evolve: {args.generations} generation(s) written to {out}/")
+    print(f"evolve: {plural(args.generations, 'generation')} written to {out}/")
     return 0

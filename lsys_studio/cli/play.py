@@ -24,6 +24,8 @@ from fractions import Fraction
 
 from ..errors import UsageError
 from ..loader import load
+from . import plural
+from .render import foresee_growth
 
 __all__ = ["register", "parse_duration", "split_offset"]
 
@@ -100,6 +102,7 @@ def _developments(args):
         model = load(path)
         dev = development_for(model, steps=args.steps, beats=args.beats, seed=args.seed,
                               interpret=args.interpret, size_limit=args.max_modules)
+        foresee_growth(model, dev, args.max_modules)
         parts.append(TDevelopment(dev, offset, name=os.path.splitext(os.path.basename(path))[0]))
     return parts[0] if len(parts) == 1 and parts[0].offset_s == 0 else TSynchro(parts)
 
@@ -133,7 +136,7 @@ def cmd_play(args) -> int:
     from ..timing.smpte import FrameRate
 
     if args.steps is not None and args.steps < 0:
-        raise UsageError("--steps must be 0 or more")
+        raise UsageError("-n/--steps must be 0 or more")
     duration = parse_duration(args.duration) if args.duration else None
     rate = FrameRate.parse(args.fps)
     start = as_offset(args.start, rate)  # a bad timecode is refused before any port is opened
@@ -201,7 +204,7 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
                 break
         conductor.drained(timeout=30)
         time.sleep(0.05)  # the last note-offs are on the wire
-        print(f"played {reporter.notes} notes, to {conductor.timecode().format(subframes=False)}", flush=True)
+        print(f"played {plural(reporter.notes, 'note')}, to {conductor.timecode().format(subframes=False)}", flush=True)
         return 0
     except KeyboardInterrupt:
         print("play: stopped; all notes off", file=sys.stderr, flush=True)
@@ -223,7 +226,8 @@ def register(sub) -> None:
     p = sub.add_parser("play", help="play programs live into a MIDI port, optionally synced to MTC or MIDI clock",
                        description="Develop FILE and play it in real time. Several files play together; "
                                    "FILE@OFFSET starts one later (SMPTE hh:mm:ss:ff, or seconds).")
-    p.add_argument("files", nargs="+", metavar="FILE[@OFFSET]")
+    p.add_argument("files", nargs="+", metavar="FILE[@OFFSET]",
+                   help=".lsys or .cell programs, each optionally @ an offset (SMPTE or seconds)")
     p.add_argument("--port", metavar="NAME", help="MIDI output (as 'lsys-studio ports' lists it, or a unique "
                    "part of it); default: a virtual output 'LSys Studio'")
     p.add_argument("--sync", choices=SYNC_SOURCES, default="internal",
@@ -236,9 +240,10 @@ def register(sub) -> None:
     p.add_argument("--start", metavar="SMPTE", default=None,
                    help="timecode at which the piece begins (default 00:00:00:00)")
     p.add_argument("--duration", metavar="D", help="play only D: seconds, minutes:seconds or SMPTE")
-    p.add_argument("--steps", type=int, metavar="N", help="play derivation steps 0..N")
+    p.add_argument("-n", "--steps", type=int, metavar="N", help="play derivation steps 0..N (default: the "
+                   "file's 'set steps', else 1)")
     p.add_argument("--beats", type=float, metavar="B", help="stop the development after B beats")
     p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides the file's 'seed')")
     p.add_argument("--interpret", choices=INTERPRET_MODES, help="play every derivation word (all) or the last")
-    p.add_argument("--max-modules", type=int, metavar="M", help="word size limit (default 10,000,000)")
+    p.add_argument("--max-modules", type=int, metavar="N", help="word size limit in modules (default 10,000,000)")
     p.set_defaults(func=cmd_play)

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import Diagnostic, UsageError
+from ..export.atomic import check_output, check_output_folder
 from ..loader import load
+from . import plural
 
 __all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
 
@@ -57,12 +59,12 @@ class RenderSummary:
         parts = []
         for p in players:
             timbre = "drums" if p.is_drums else gm.program_name(p.program)
-            parts.append(f"{p.name} ({counts.get(p.name, 0)} notes, channel {p.channel}, {timbre})")
-        lines.append(f"{len(players)} player{'s' * (len(players) != 1)}: {', '.join(parts)}")
+            parts.append(f"{p.name} ({plural(counts.get(p.name, 0), 'note')}, channel {p.channel}, {timbre})")
+        lines.append(f"{plural(len(players), 'player')}: {', '.join(parts)}")
         seconds = perf.end_seconds
-        bars = _number(self.bars())
-        lines.append(f"{self.notes} notes" + (f" from {self.played}" if self.played else "")
-                     + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({_number(perf.end_beats)} beats)")
+        bars, beats = _number(self.bars()), _number(perf.end_beats)
+        lines.append(plural(self.notes, "note") + (f" from {self.played}" if self.played else "")
+                     + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({beats} beat{'s' * (beats != '1')})")
         return "\n".join(lines)
 
 
@@ -112,15 +114,15 @@ def _played(dev) -> str:
     return f"derivation step{'s 0..' if last > 0 else ' '}{max(last, 0)} in turn"
 
 
-def _check_output(path: str | None, what: str) -> str | None:
-    if path is None:
-        return None
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise UsageError(f"cannot write {what} {path}: folder {folder} does not exist")
-    if os.path.isdir(path):
-        raise UsageError(f"cannot write {what} {path}: it is a folder")
-    return path
+def foresee_growth(model, dev, size_limit: int | None) -> None:
+    """Refuse at once a piece whose word would outgrow the size limit on the way to its last step, where
+    the engine foresees sizes (D0L), instead of playing every step up to the failing one first."""
+    if getattr(dev, "limit_beats", None) is not None or not hasattr(model, "system"):
+        return  # a piece cut at a beat may end before the step that grows too much
+    for name in dict.fromkeys(p.system for p in model.players) or (None,):
+        compiled = model.system(name).compiled(size_limit)
+        if hasattr(compiled, "check_growth"):
+            compiled.check_growth(getattr(dev, "steps", 0))
 
 
 def render_file(source, *, midi: str | None = None, musicxml: str | None = None, wav: str | None = None,
@@ -133,13 +135,14 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     from ..interpret.composition import development_for
     from ..timing.conductor import Conductor
 
-    midi, musicxml, wav = (_check_output(midi, "MIDI file"), _check_output(musicxml, "MusicXML file"),
-                           _check_output(wav, "WAV file"))
+    midi, musicxml, wav = (check_output(midi, "MIDI file"), check_output(musicxml, "MusicXML file"),
+                           check_output(wav, "WAV file"))
     if beats is not None and not (math.isfinite(beats) and beats > 0):
         raise UsageError(f"--beats must be a positive number, not {beats:g}")
     model = load(source) if isinstance(source, (str, os.PathLike)) else source
     say = progress or (lambda message, force=False: None)
     dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit)
+    foresee_growth(model, dev, size_limit)
     total = getattr(dev, "steps", None)
 
     def on_chunk(now: float, end: float | None) -> None:
@@ -169,7 +172,7 @@ def render_default(out_dir: str | os.PathLike) -> RenderSummary:
     ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
     from ..export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
 
-    out = Path(out_dir)
+    out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
     wav: str | None = str(out / "default.wav")
     reason = None
@@ -191,17 +194,18 @@ def register(sub) -> None:
     p = sub.add_parser("render", help="develop a program and write MIDI (and MusicXML, WAV) files",
                        description="Develop FILE and write what its players play. Prints the files written, "
                                    "the players, the number of notes and the length in bars and in time.")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help="the .lsys or .cell program")
     p.add_argument("-o", "--output", metavar="OUT.mid", help="Standard MIDI File to write")
     p.add_argument("--musicxml", metavar="OUT.musicxml", help="also write MusicXML")
     p.add_argument("--wav", metavar="OUT.wav", help="also write audio (FluidSynth, General-MIDI soundfont)")
-    p.add_argument("--steps", type=int, metavar="N", help="play derivation steps 0..N (default: the file's "
-                   "'set steps', else 1)")
+    p.add_argument("-n", "--steps", type=int, metavar="N", help="play derivation steps 0..N (default: the "
+                   "file's 'set steps', else 1)")
     p.add_argument("--beats", type=float, metavar="B", help="stop after B beats")
     p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides the file's 'seed')")
     p.add_argument("--interpret", choices=INTERPRET_MODES, help="play every derivation word in turn (all) or "
                    "only the last (final); default: the file's 'interpret', else all")
-    p.add_argument("--max-modules", type=int, metavar="M", help="word size limit (default 10,000,000)")
+    p.add_argument("--max-modules", type=int, metavar="N",
+                   help="word size limit in modules (default 10,000,000)")
     p.add_argument("--pianoroll", metavar="OUT.png", help="also draw the piano roll (the GUI's widget, headless)")
     p.add_argument("--progress", action="store_true", help="show progress from the start (by default it "
                    "appears once a render has taken more than a second)")
@@ -212,9 +216,10 @@ def cmd_render(args) -> int:
     if not (args.output or args.musicxml or args.wav or args.pianoroll):
         raise UsageError("nothing to write: give -o OUT.mid (and/or --musicxml, --wav, --pianoroll)")
     if args.steps is not None and args.steps < 0:
-        raise UsageError("--steps must be 0 or more")
+        raise UsageError("-n/--steps must be 0 or more")
     if not os.path.exists(args.file):
         raise UsageError(f"no such file: {args.file}")
+    check_output(args.pianoroll, "piano roll")
     progress = _Progress(after=0.0 if args.progress else 1.0)
     try:
         summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,

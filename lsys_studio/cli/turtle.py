@@ -12,14 +12,16 @@ import sys
 from pathlib import Path
 
 from ..errors import UsageError
+from ..export.atomic import check_output
 from ..loader import load
+from . import plural
 from .core import steps_of
 
 __all__ = ["register", "turtle_geometry"]
 
 
 def _common(p) -> None:
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help="the .lsys program")
     p.add_argument("-n", "--steps", type=int, default=None, dest="n",
                    help="derivation steps (default: the program's 'set steps', else 1)")
     p.add_argument("--time", type=float, default=None, metavar="T",
@@ -69,19 +71,21 @@ def turtle_geometry(args, links: bool = False):
         return model, anim.frame(args.time, links=links), f"time {args.time:g}"
     n = steps_of(model, args.n)
     word = model.derive(n, args.seed)
-    return model, turtle.interpret(word, links=links), f"derivation {n} ({len(word)} modules)"
+    return model, turtle.interpret(word, links=links), f"derivation {n} ({plural(len(word), 'module')})"
 
 
 def cmd_geometry(args) -> int:
     from ..geometry import write_obj
 
+    check_output(args.output, "OBJ file")
     _model, geometry, what = turtle_geometry(args)
     counts = write_obj(geometry, args.output)
     lo, hi = geometry.bounds()
     box = " to ".join("(" + ", ".join(f"{v:.4g}" for v in c) + ")" for c in (lo, hi))
-    print(f"wrote {args.output} (OBJ): {counts.vertices} vertices, {counts.faces} faces, {counts.lines} lines")
-    print(f"{what}: {len(geometry.lines)} lines, {len(geometry.cylinders)} cylinders, "
-          f"{len(geometry.primitives)} primitives; bounds {box}")
+    print(f"wrote {args.output} (OBJ): {plural(counts.vertices, 'vertex', 'vertices')}, "
+          f"{plural(counts.faces, 'face')}, {plural(counts.lines, 'line')}")
+    print(f"{what}: {plural(len(geometry.lines), 'line')}, {plural(len(geometry.cylinders), 'cylinder')}, "
+          f"{plural(len(geometry.primitives), 'primitive')}; bounds {box}")
     return 0
 
 
@@ -94,6 +98,8 @@ def cmd_sonify(args) -> int:
     if not 3.6 <= args.tempo <= 1000:
         raise UsageError("--tempo must be 3.6-1000 beats per minute")
     key, pitch_range = parse_key(args.key), parse_range(args.pitch_range)
+    check_output(args.output, "MIDI file")
+    check_output(args.musicxml, "MusicXML file")
     _model, geometry, what = turtle_geometry(args, links=True)
     perf = sonify_performance(geometry, title=Path(args.file).stem, bpm=args.tempo, program=args.program,
                               key=key, mapping=args.map, pitch_range=pitch_range,
@@ -105,7 +111,7 @@ def cmd_sonify(args) -> int:
         written.append(write_musicxml(perf, args.musicxml))
     for path in written:
         print(f"wrote {path}")
-    print(f"{what}: {len(geometry.path)} moves -> {len(perf.notes())} notes ({args.map} map, "
+    print(f"{what}: {plural(len(geometry.path), 'move')} -> {plural(len(perf.notes()), 'note')} ({args.map} map, "
           f"{key.tonic_name} {key.mode}, {args.pitch_range}), {perf.end_beats:g} beats")
     return 0
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import random
 from bisect import bisect_right
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -30,6 +30,7 @@ __all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matche
 
 DEFAULT_SEED = 1
 _SMALL_WORD = 200  # below this many modules numpy's fixed costs exceed the interpreter's per-module cost
+_PREDICTED_STEPS = 10_000  # check_growth looks this far ahead at most (a word growing past it grows slowly)
 _RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
 
 
@@ -272,8 +273,8 @@ class CompiledLSystem:
         for step in range(1, n + 1):
             new_lengths = {c: sum(lengths.get(t, 1) for t in succ[c]) for c in growing}
             size = sum(new_lengths.get(c, 1) for c in axiom_codes)
-            if size > self.size_limit:
-                raise self._limit_error(size, step)
+            if size > self.size_limit:  # mu_(step-1), at most the limit, tells which production grows most
+                raise self._limit_error(size, step, "".join([powers.get(c, chr(c)) for c in axiom_codes]).count)
             if sum(new_lengths.values()) > 4 * size + 1_000_000:  # memo would dwarf the word: step plainly
                 word = Word(self.alphabet, "".join(powers.get(c, chr(c)) for c in axiom_codes) if powers
                             else axiom.codes)
@@ -329,22 +330,49 @@ class CompiledLSystem:
         try:
             out_c, out_p = self._generated(codes, params, left, right, self.size_limit, self.env.rng.random, n)
         except LimitExceeded as exc:
-            raise self._limit_error(exc.args[0], step) from None
+            raise self._limit_error(exc.args[0], step, word.codes.count) from None
         except _RUNTIME_ERRORS:
             self._step_general(word, step)  # raises the error with the production and module named
             raise
         return Word(self.alphabet, "".join(out_c), out_p if self.parametric else None)
 
-    def _limit_error(self, size: int, step: int) -> GrowthLimitError:
+    def _limit_error(self, size: int, step: int, count=None) -> GrowthLimitError:
+        """The size limit's error, at the production adding most modules (``count(code)``: occurrences of
+        a symbol in the word being rewritten). The Python keyword is ``size_limit=``; users read the CLI's."""
+        growth = [((m.length - 1) * (count(c) if count else 1), m.production)
+                  for c, us in self.units.items() for u in us for m in u.members]
+        grows, prod = max(growth, key=lambda g: g[0], default=(0, None))
+        line, column = (prod.line, prod.column) if prod is not None and grows > 0 else (0, 0)
         return GrowthLimitError(_diag(
             self.model, f"derivation step {step} would make a word of {size:,} modules, more than the limit of "
-            f"{self.size_limit:,} (raise it with size_limit= or --max-modules)"))
+            f"{self.size_limit:,} (raise it with --max-modules N)", line, column))
+
+    def check_growth(self, n: int) -> None:
+        """Raise at once the GrowthLimitError that deriving ``n`` steps would raise, where sizes are known
+        without rewriting (D0L: symbol counts, a vector per step); other systems are not checked."""
+        if not self.is_d0l:
+            return
+        succ = {chr(c): Counter(codes) for c, codes in self._table.items()}
+        counts, seen = Counter(self.axiom_word().codes), set()
+        for step in range(1, min(n, _PREDICTED_STEPS) + 1):
+            new: Counter = Counter()
+            for c, k in counts.items():
+                for t, j in succ.get(c, {c: 1}).items():
+                    new[t] += k * j
+            size = sum(new.values())
+            if size > self.size_limit:
+                raise self._limit_error(size, step, counts.__getitem__)
+            state = frozenset(new.items())
+            if state in seen:  # the counts cycle: the sizes never grow beyond those already seen
+                return
+            seen.add(state)
+            counts = new
 
     def _step_d0l(self, word: Word, step: int) -> Word:
         codes = word.codes
         size = len(codes) + sum(codes.count(chr(c)) * g for c, g in self._growth.items() if g)
         if size > self.size_limit:
-            raise self._limit_error(size, step)
+            raise self._limit_error(size, step, codes.count)
         table = self._full_table
         return Word(self.alphabet, "".join(map(table.__getitem__, codes)))
 
@@ -413,7 +441,7 @@ class CompiledLSystem:
                     entry[sel] = u.entry + np.searchsorted(cum, rng.random(len(sel)), side="right")
         total = int(self._lengths[entry].sum())
         if total > self.size_limit:
-            raise self._limit_error(total, step)
+            raise self._limit_error(total, step, word.codes.count)
         return entry
 
     def _step_general(self, word: Word, step: int, trace: Trace | None = None) -> Word:
@@ -467,7 +495,7 @@ class CompiledLSystem:
                     try:
                         ok = u.cond((float(ord(c)), *p) if u.keyed and p else None, *vals)
                     except _RUNTIME_ERRORS as exc:
-                        raise self._eval_error(u.production, exc, c, p, step) from None
+                        raise self._eval_error(u.production, exc, c, p, step, vals) from None
                     if not ok:
                         continue
                 if strategy == "first":
@@ -505,7 +533,7 @@ class CompiledLSystem:
                 made_by.extend([m.production] * m.length)
             size += m.length
             if size > limit:
-                raise self._limit_error(size, step)
+                raise self._limit_error(size, step, codes.count)
             if parametric:
                 if m.constant:
                     extend_p(m.succ)
@@ -513,7 +541,7 @@ class CompiledLSystem:
                     try:
                         extend_p(m.succ((float(ord(c)), *p) if chosen.keyed and p else None, *values))
                     except _RUNTIME_ERRORS as exc:
-                        raise self._eval_error(m.production, exc, c, p, step) from None
+                        raise self._eval_error(m.production, exc, c, p, step, values) from None
         return Word(self.alphabet, "".join(out_codes), out_params if parametric else None)
 
     def _context(self, codes: str, params: list, match: list[int], i: int, u: _Unit) -> tuple | None:
@@ -583,13 +611,34 @@ class CompiledLSystem:
             vals.extend(t)
         return tuple(vals)
 
-    def _eval_error(self, prod: Production, exc: Exception, code: str, p, step: int) -> EvaluationError:
+    def _eval_error(self, prod: Production, exc: Exception, code: str, p, step: int,
+                    values: tuple = ()) -> EvaluationError:
+        """An arithmetic failure, with its caret on the innermost failing sub-expression (``x/0``) when
+        walking the production's expressions with the module's ``values`` finds it, else on the production."""
         from .word import Module
 
         what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
         module = Module(self.alphabet.name(code), p)
+        bindings = {**self.model.settings_dict, **dict(zip(prod.formal_names(), values, strict=False))}
+        key = (float(ord(code)), *p) if p else ()
+        exprs = [*([prod.condition] if prod.condition is not None else []),
+                 *(a for t in prod.successor for a in t.args or ())]
+        where = next((f for f in (_failing(e, bindings, self.env, key) for e in exprs) if f is not None), prod)
         return EvaluationError(_diag(self.model, f"{what} (rewriting {module} at derivation step {step})",
-                                     prod.line, prod.column))
+                                     where.line, where.column))
+
+
+def _failing(expr, bindings: dict, env: Env, key: tuple):
+    """The innermost sub-expression of ``expr`` whose evaluation fails (None when ``expr`` evaluates)."""
+    try:
+        evaluate(expr, bindings, env, key)
+        return None
+    except (*_RUNTIME_ERRORS, KeyError):
+        pass
+    children = (getattr(expr, "operand", None), getattr(expr, "left", None), getattr(expr, "right", None),
+                *getattr(expr, "args", ()))
+    return next((f for f in (_failing(c, bindings, env, key) for c in children if c is not None) if f is not None),
+                expr)
 
 
 def _diag(model: LSystem, message: str, line: int = 0, column: int = 0):

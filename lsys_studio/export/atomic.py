@@ -14,7 +14,39 @@ import tempfile
 from collections.abc import Iterator
 from typing import IO
 
-__all__ = ["atomic_path", "atomic_write"]
+from ..errors import UsageError
+
+__all__ = ["atomic_path", "atomic_write", "check_output", "check_output_folder"]
+
+
+def check_output(path: str | os.PathLike | None, what: str = "file") -> str | None:
+    """Refuse, before any work, an output ``path`` that cannot be written: its folder is missing, or it
+    is itself a folder. Returns ``path`` (None stays None) so a caller can check and assign at once."""
+    if path is None:
+        return None
+    text = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(text))
+    if not os.path.isdir(folder):
+        where = "is a file, not a folder" if os.path.exists(folder) else "does not exist"
+        raise UsageError(f"cannot write {what} {text}: folder {folder} {where}")
+    if os.path.isdir(text):
+        raise UsageError(f"cannot write {what} {text}: it is a folder")
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f"cannot write {what} {text}: folder {folder} is not writable")
+    return text
+
+
+def check_output_folder(path: str | os.PathLike, what: str = "folder") -> str:
+    """Refuse, before any work, an output folder that cannot be made: its parent folder is missing (as
+    :func:`check_output` refuses a file there), or ``path`` is an existing file."""
+    text = os.fspath(path)
+    if os.path.exists(text) and not os.path.isdir(text):
+        raise UsageError(f"cannot write {what} {text}: it is a file, not a folder")
+    if not os.path.isdir(text):
+        check_output(text, what)
+    elif not os.access(text, os.W_OK):
+        raise UsageError(f"cannot write {what} {text}: it is not writable")
+    return text
 
 
 def _final_mode(path: str) -> int:
@@ -48,7 +80,11 @@ def atomic_path(path: str | os.PathLike, require_data: bool = True) -> Iterator[
     target = os.path.abspath(os.fspath(path))
     directory, name = os.path.split(target)
     ext = os.path.splitext(name)[1]
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{name}.", suffix=f".tmp{ext}")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{name}.", suffix=f".tmp{ext}")
+    except OSError as exc:  # name the file the caller asked for, never the temporary one
+        check_output(target)
+        raise OSError(f"cannot write {target}: {exc.strerror or exc}") from None
     os.close(fd)
     try:
         yield tmp
