@@ -244,28 +244,44 @@ class PianoRoll(QWidget):
 
 def render_png(performance: Performance, path: str | os.PathLike, width: int = 1600, height: int = 900) -> Path:
     """Draw ``performance`` as a piano roll into a PNG file, without a screen if there is none."""
+    import sys
+
+    from PySide6.QtCore import qInstallMessageHandler
     from PySide6.QtWidgets import QApplication
 
     from lsys_studio.export.atomic import atomic_path
 
-    app = QApplication.instance()
-    if app is None:
-        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-            os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
-        app = QApplication(["lsys-studio"])
-    roll = PianoRoll()
-    roll.setAttribute(Qt.WidgetAttribute.WA_DontShowOnScreen, True)
-    roll.resize(width, height)
-    roll.info.setText(f"{performance.title or 'LSys Studio'} · {len(performance.notes())} notes · "
-                      f"{performance.end_beats:g} beats")
-    roll.show()
-    roll.follow = False
-    roll.set_performance(performance)
-    roll.notes_plot.setXRange(0, max(performance.end_beats, 1.0), padding=0.01)
-    app.processEvents()
-    image = roll.grab().toImage()
-    roll.close()
-    roll.deleteLater()
+    def quiet(kind, context, message) -> None:  # drops only the offscreen platform's known-harmless line
+        if "This plugin does not support propagateSizeHints()" in message:
+            return
+        if previous is not None:
+            previous(kind, context, message)
+        else:
+            sys.stderr.write(message + "\n")
+
+    previous = qInstallMessageHandler(quiet)
+    try:
+        app = QApplication.instance()
+        if app is None:
+            if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+                os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+            app = QApplication(["lsys-studio"])
+        roll = PianoRoll()
+        roll.setAttribute(Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+        roll.resize(width, height)
+        roll.info.setText(f"{performance.title or 'LSys Studio'} · {len(performance.notes())} notes · "
+                          f"{performance.end_beats:g} beats")
+        roll.show()
+        roll.follow = False
+        roll.set_performance(performance)
+        roll.notes_plot.setXRange(0, max(performance.end_beats, 1.0), padding=0.01)
+        app.processEvents()
+        image = roll.grab().toImage()
+        roll.close()
+        roll.deleteLater()
+        app.processEvents()
+    finally:
+        qInstallMessageHandler(previous)
     target = Path(path)
     with atomic_path(target) as tmp:
         if not image.save(tmp, "PNG"):
