@@ -31,11 +31,14 @@ from lsys_studio.timing.tempo import Meter, TempoMap, TimeSignature, format_bbt,
 
 from .settings import FRAME_RATES, SYNC_SOURCES, TIME_FORMATS, Settings
 
-__all__ = ["ConductorPanel", "TimeBar", "TimeFormat", "STATE_COLORS", "SYNC_LABELS", "FORMAT_LABELS"]
+__all__ = ["ConductorPanel", "TimeBar", "TimeFormat", "STATE_COLORS", "SYNC_LABELS", "FORMAT_LABELS", "NO_OUTPUT"]
 
 SYNC_LABELS = {"internal": "Internal clock", "mtc": "MIDI Time Code", "clock": "MIDI clock", "free": "Free run"}
 FORMAT_LABELS = {"smpte": "SMPTE", "bbt": "Bars:beats:ticks", "seconds": "Seconds"}
 STATE_COLORS = {"stopped": "#607d8b", "playing": "#2e7d32", "locked": "#1565c0", "freewheeling": "#ef6c00"}
+NO_OUTPUT = "no MIDI output"
+_PORT_TIPS = {True: "The MIDI port the music is played into",
+              False: "Where MIDI Time Code or MIDI clock comes in (with Sync set to one of them)"}
 _STATE_TEXT = {"stopped": "STOPPED", "playing": "PLAYING", "locked": "LOCKED", "freewheeling": "FREE-WHEELING"}
 
 
@@ -218,9 +221,9 @@ class ConductorPanel(QWidget):
         self.sync_box.setCurrentIndex(SYNC_SOURCES.index(self.settings.sync_source))
         self.sync_box.setToolTip("Sync source: may be changed while playing")
         self.sync_port_box = QComboBox()
-        self.sync_port_box.setToolTip("Where MIDI Time Code or MIDI clock comes in")
+        self.sync_port_box.setToolTip(_PORT_TIPS[False])
         self.output_box = QComboBox()
-        self.output_box.setToolTip("The MIDI port the music is played into")
+        self.output_box.setToolTip(_PORT_TIPS[True])
         for box in (self.sync_port_box, self.output_box):
             box.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
             box.setMinimumContentsLength(16)
@@ -264,6 +267,7 @@ class ConductorPanel(QWidget):
         root.addWidget(self.time_bar)
         root.addLayout(fields)
         self.fill_ports([], [])
+        self._enable_sync_port()
 
     def _connect(self) -> None:
         b, bridge = self.buttons, self.bridge
@@ -290,6 +294,7 @@ class ConductorPanel(QWidget):
         bridge.performanceReady.connect(self.set_performance)
         bridge.portsListed.connect(self.fill_ports)
         bridge.outputChanged.connect(self._output_opened)
+        bridge.midiUnavailable.connect(self.show_no_midi)
 
     # ---- from the engine
     def set_performance(self, performance) -> None:
@@ -314,6 +319,15 @@ class ConductorPanel(QWidget):
         self._refresh_fields()
         self._show_position(self.bridge.position_beats)
 
+    def show_no_midi(self, reason: str) -> None:
+        """No MIDI system: the boxes say so (rather than offer a virtual port that goes nowhere)."""
+        for box, text in ((self.output_box, NO_OUTPUT), (self.sync_port_box, "no MIDI input")):
+            box.blockSignals(True)
+            box.clear()
+            box.addItem(text, None)
+            box.setToolTip(f"{reason}\nPress the refresh button to look again.")
+            box.blockSignals(False)
+
     def fill_ports(self, outputs: list[str], inputs: list[str]) -> None:
         for box, ports, first, saved in ((self.output_box, outputs, "LSys Studio (virtual port)",
                                           self.settings.output_port),
@@ -321,6 +335,7 @@ class ConductorPanel(QWidget):
                                           self.settings.sync_port)):
             box.blockSignals(True)
             box.clear()
+            box.setToolTip(_PORT_TIPS[box is self.output_box])
             box.addItem(first, "")
             for p in ports:
                 box.addItem(p, p)
@@ -388,7 +403,12 @@ class ConductorPanel(QWidget):
         self.settings.interval_ms = int(ms)
         self.bridge.set_interval(ms / 1000)
 
+    def _enable_sync_port(self) -> None:
+        """The sync port matters only while following MIDI Time Code or MIDI clock."""
+        self.sync_port_box.setEnabled(self.sync_box.currentData() in ("mtc", "clock"))
+
     def _sync_changed(self, _index: int = 0) -> None:
+        self._enable_sync_port()
         source = self.sync_box.currentData()
         port = self.sync_port_box.currentData() or None
         self.settings.sync_source = source
@@ -396,7 +416,9 @@ class ConductorPanel(QWidget):
         self.bridge.set_sync(source, port)
 
     def _output_chosen(self, _index: int) -> None:
-        name = self.output_box.currentData() or ""
+        name = self.output_box.currentData()
+        if name is None:  # "no MIDI output": nothing to open
+            return
         self.settings.output_port = name
         self.bridge.set_output(name)
 

@@ -96,8 +96,9 @@ class Document(QObject):
 
     @property
     def title(self) -> str:
-        """Window title with Qt's modified placeholder: ``LSys Studio — sonata.cell[*]``."""
-        return f"{PRODUCT} — {self.display_name}[*]"
+        """Window title with Qt's modified placeholder: ``sonata.cell[*] — LSys Studio``. It ends with the
+        application's display name, so Qt does not append that name a second time."""
+        return f"{self.display_name}[*] — {PRODUCT}"
 
     @property
     def dirty(self) -> bool:

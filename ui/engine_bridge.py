@@ -189,6 +189,13 @@ def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
     return spans
 
 
+@dataclass(frozen=True)
+class _NoMidi:
+    """(engine thread -> GUI) the MIDI system cannot be reached; ``reason`` is the engine's message."""
+
+    reason: str
+
+
 class _Observer:
     """What the Conductor calls from its thread; forwards to a queued Qt signal."""
 
@@ -211,6 +218,7 @@ class EngineBridge(QObject):
     playersChanged = Signal(list)  # PlayerInfo list
     portsListed = Signal(list, list)  # outputs, inputs
     outputChanged = Signal(str)  # name of the port now played into
+    midiUnavailable = Signal(str)  # no MIDI system to play into (the engine's reason); said once
     message = Signal(str, str, object)  # severity, text, Diagnostic or None
     busyChanged = Signal(bool)
     ended = Signal(float)
@@ -238,6 +246,8 @@ class EngineBridge(QObject):
         self._generation = 0
         self._jobs = 0
         self._closed = False
+        self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
+        self._wanted_output: str | None = None
         self._engine_note.connect(self._on_engine_note)
         self._job_done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
@@ -416,22 +426,52 @@ class EngineBridge(QObject):
 
     @staticmethod
     def _list_ports():
-        from lsys_studio.midi.ports import list_ports
+        from lsys_studio.midi.ports import MidiPortError, list_ports
 
-        return list_ports("output"), list_ports("input")
+        try:
+            return list_ports("output"), list_ports("input")
+        except MidiPortError as exc:  # no MIDI system at all (no JACK server, no ALSA sequencer)
+            return _NoMidi(str(exc))
 
     def _done_ports(self, result) -> None:
+        if isinstance(result, _NoMidi):
+            self._no_midi(result.reason)
+            return
         outputs, inputs = result
+        was_missing = self.midi_problem is not None
+        self.midi_problem = None
         self.portsListed.emit([p for p in outputs if not p.startswith("LSys Studio")], inputs)
+        if was_missing and self.output is None and self._wanted_output is not None:
+            self.set_output(self._wanted_output)  # the MIDI system is back: open what was asked for
+
+    def _no_midi(self, reason: str) -> None:
+        """Say once (per distinct reason) that there is no MIDI system, and what to do about it."""
+        if reason == self.midi_problem:
+            return
+        self.midi_problem = reason
+        advice = ("" if "LSYS_MIDI_API" in reason else
+                  " Start the JACK server (jackd, QjackCtl) or a synthesiser that offers MIDI ports, or use the "
+                  "ALSA sequencer (start LSys Studio with LSYS_MIDI_API=alsa).")
+        self.message.emit("warning", f"no MIDI output — {reason.rstrip('.')}.{advice} Then press the refresh "
+                          "button beside Output. Editing, the piano roll and exports work meanwhile.", None)
+        self.midiUnavailable.emit(reason)
 
     def set_output(self, name: str) -> None:
         """Play into port ``name`` ("" = LSys Studio's own virtual output, for a DAW to connect to)."""
+        self._wanted_output = name
         self._submit("output", self._open_output, name)
 
     def _open_output(self, name: str):
-        from lsys_studio.midi.ports import MidiOutput
+        from lsys_studio.midi.ports import MidiOutput, MidiPortError, list_ports
 
-        new = MidiOutput(name) if name else MidiOutput(virtual=True)
+        try:
+            new = MidiOutput(name) if name else MidiOutput(virtual=True)
+        except MidiPortError as exc:
+            try:
+                list_ports("output")
+            except MidiPortError:  # not this port: the whole MIDI system is missing
+                return _NoMidi(str(exc))
+            raise
         old = self.output
         scheduler = getattr(self.conductor, "scheduler", None)
         if scheduler is not None:
@@ -442,7 +482,10 @@ class EngineBridge(QObject):
             old.close()
         return new.name
 
-    def _done_output(self, name: str) -> None:
+    def _done_output(self, name) -> None:
+        if isinstance(name, _NoMidi):
+            self._no_midi(name.reason)
+            return
         self.output_name = name
         self.outputChanged.emit(name)
         self.message.emit("info", f"MIDI output: {name}", None)

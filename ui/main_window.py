@@ -11,8 +11,8 @@ import gc
 import time
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, Qt, QTimer
-from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtCore import QByteArray, Qt, QTimer, QUrl
+from PySide6.QtGui import QAction, QDesktopServices, QKeySequence
 from PySide6.QtWidgets import (
     QDockWidget,
     QFileDialog,
@@ -36,9 +36,10 @@ from .players_panel import PlayersPanel
 from .settings import Settings
 from .view3d import View3D
 
-__all__ = ["MainWindow", "GRAMMARS", "FILE_FILTER"]
+__all__ = ["MainWindow", "GRAMMARS", "FILE_FILTER", "USER_GUIDE"]
 
 GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
+USER_GUIDE = Path(__file__).resolve().parents[1] / "docs" / "user-guide.md"
 FILE_FILTER = "LSys Studio programs (*.lsys *.cell);;L-systems (*.lsys);;Cell programs (*.cell);;All files (*)"
 STARTER = "// A new composition: the D0L melody of thesis equation (11.2).\nset steps = 5;\naxiom: C;\nC -> E;\nE -> C G C;\nG -> ;\n"
 
@@ -57,6 +58,8 @@ class MainWindow(QMainWindow):
         self._developed: str | None = None
         self._syncing_editor = False
         self.recovery_box: QMessageBox | None = None
+        self.evolution = None  # the evolution window, once opened
+        self._geometry_empty: bool | None = None
         self.setDockOptions(QMainWindow.DockOption.AnimatedDocks | QMainWindow.DockOption.AllowNestedDocks
                             | QMainWindow.DockOption.AllowTabbedDocks)
         self._build_panels()
@@ -119,10 +122,23 @@ class MainWindow(QMainWindow):
         self.messages = MessagesPanel()
         messages_dock = self._dock("Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea, "messages")
         self.splitDockWidget(view_dock, messages_dock, Qt.Orientation.Horizontal)
-        self.resizeDocks([self.docks["splicer"], editor_dock], [330, 470], Qt.Orientation.Horizontal)
-        self.resizeDocks([editor_dock, players_dock], [420, 170], Qt.Orientation.Vertical)
-        self.resizeDocks([view_dock], [230], Qt.Orientation.Vertical)
-        self.resizeDocks([view_dock, messages_dock], [520, 700], Qt.Orientation.Horizontal)
+        # the composer edits text most: the program gets the widest column, the players a short strip
+        self.resizeDocks([self.docks["splicer"], editor_dock], [290, 580], Qt.Orientation.Horizontal)
+        self._size_view3d(empty=True)
+
+    def _size_view3d(self, empty: bool) -> None:
+        """The 3D view gets room beside the messages only when the program draws something."""
+        self.resizeDocks([self.docks["view3d"], self.docks["messages"]], [260, 1300] if empty else [640, 920],
+                         Qt.Orientation.Horizontal)
+        self.resizeDocks([self.docks["view3d"]], [170 if empty else 270], Qt.Orientation.Vertical)
+        self.resizeDocks([self.docks["players"]], [112], Qt.Orientation.Vertical)  # header and three players
+
+    def _geometry_ready(self, track) -> None:
+        self.view3d.set_track(track)
+        empty = track is None or track.empty
+        if empty != self._geometry_empty:
+            self._geometry_empty = empty
+            self._size_view3d(empty)
 
     def _build_pianoroll(self) -> None:
         from .pianoroll import PianoRoll
@@ -207,15 +223,16 @@ class MainWindow(QMainWindow):
         m = bar.addMenu("&View")
         for dock in self.docks.values():
             m.addAction(dock.toggleViewAction())
+        m = bar.addMenu("T&ools")
+        a["evolve"] = self._action(m, "&Evolve…", self.open_evolution,
+                                   tip="Breed variations of this program and choose among them (evolution window)")
         m = bar.addMenu("&Help")
-        self._action(m, "About LSys Studio", self._about)
+        a["user_guide"] = self._action(m, "&User guide", self.open_user_guide, K.HelpContents)
+        a["about"] = self._action(m, "About LSys Studio", self._about)
 
-        tools = self.addToolBar("Main")
+        tools = self.addToolBar("Main")  # the transport buttons are the Conductor's (one set)
         tools.setObjectName("toolbar")
         for key in ("new", "open", "save", "undo", "redo"):
-            tools.addAction(a[key])
-        tools.addSeparator()
-        for key in ("rewind", "play_pause", "stop", "step"):
             tools.addAction(a[key])
         self._fill_recent()
 
@@ -231,7 +248,7 @@ class MainWindow(QMainWindow):
         self.checker.checked.connect(doc.set_parsed)
         bridge.performanceReady.connect(self._performance_ready)
         bridge.playersChanged.connect(self.players.set_players)
-        bridge.geometryReady.connect(self.view3d.set_track)
+        bridge.geometryReady.connect(self._geometry_ready)
         bridge.positionChanged.connect(self._position_changed)
         bridge.message.connect(lambda sev, text, d: self.messages.add(sev, text, d))
         bridge.stateChanged.connect(self._state_changed)
@@ -292,7 +309,8 @@ class MainWindow(QMainWindow):
             gc.enable()
         icon = QStyle.StandardPixmap.SP_MediaPause if playing else QStyle.StandardPixmap.SP_MediaPlay
         self.actions_["play_pause"].setIcon(self.style().standardIcon(icon))
-        self.statusBar().showMessage(f"{state} — {self.conductor.time_label.text()}", 3000)
+        silent = " — no MIDI output, nothing is heard" if playing and self.bridge.midi_problem else ""
+        self.statusBar().showMessage(f"{state} — {self.conductor.time_label.text()}{silent}", 3000)
 
     def _toggle_follow(self, checked: bool) -> None:
         if self.pianoroll is not None:
@@ -409,6 +427,7 @@ class MainWindow(QMainWindow):
         self.recent_menu.setEnabled(bool(self.settings.recent_files))
 
     def _update_title(self) -> None:
+        self.setWindowFilePath(str(self.document.path or ""))
         self.setWindowTitle(self.document.title)
         self.setWindowModified(self.document.dirty)
 
@@ -464,8 +483,38 @@ class MainWindow(QMainWindow):
         self.checker.shutdown()
         self.bridge.close()
         self.view3d.release()
+        if self.evolution is not None:
+            self.evolution.close()
         gc.enable()
         event.accept()
+
+    # ---- tools and help
+    def open_evolution(self):
+        """The evolution window, with the current program (as checked, saved or not) as the germinal parent."""
+        from .evolution import EvolutionWindow
+
+        model = self.document.model
+        if model is None:
+            self.messages.add("warning", "Evolve: the program has errors; fix them first (see the messages)")
+            return None
+        if self.evolution is not None:
+            self.evolution.close()
+        path = self.document.path  # children are saved beside the program (else the window's default folder)
+        self.evolution = EvolutionWindow(model, output_port=self.settings.output_port,
+                                         save_folder=path.parent / f"{path.stem}-evolved" if path else "")
+        self.evolution.setWindowTitle(f"{self.document.display_name} — evolution")
+        self.evolution.show()
+        return self.evolution
+
+    def open_user_guide(self) -> bool:
+        """Open docs/user-guide.md in the desktop's viewer for it."""
+        if not USER_GUIDE.is_file():
+            self.messages.add("warning", f"the user guide is not installed here ({USER_GUIDE} is missing)")
+            return False
+        if not QDesktopServices.openUrl(QUrl.fromLocalFile(str(USER_GUIDE))):
+            self.messages.add("warning", f"no program to show {USER_GUIDE} with; open it in a browser or text editor")
+            return False
+        return True
 
     def _about(self) -> None:
         QMessageBox.about(self, PRODUCT, f"{PRODUCT}: grow music and form from L-systems and developmental cell "

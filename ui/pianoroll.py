@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt, Signal
-from PySide6.QtWidgets import QGraphicsItem, QLabel, QVBoxLayout, QWidget
+from PySide6.QtCore import QSize, Qt, Signal
+from PySide6.QtGui import QPainter
+from PySide6.QtWidgets import QGraphicsItem, QLabel, QSizePolicy, QVBoxLayout, QWidget
 
 from lsys_studio.music.events import ControlChange, Note, Performance, PitchBend
 from lsys_studio.music.theory import midi_to_name
@@ -23,7 +24,8 @@ from lsys_studio.timing.tempo import format_bbt
 from .engine_bridge import section_spans
 from .players_panel import PLAYER_COLORS, player_color
 
-__all__ = ["PianoRoll", "render_png", "player_color", "section_spans", "LANES", "PLAYER_COLORS"]
+__all__ = ["PianoRoll", "ElidedLabel", "render_png", "player_color", "section_spans", "LANES", "PLAYER_COLORS",
+           "MIN_NOTE_PX"]
 
 #: Controller lanes: title, controllers plotted (CC numbers, or "bend"), value range.
 LANES = (
@@ -32,6 +34,40 @@ LANES = (
     ("pitch bend", ("bend",), (-8192, 8191)),
 )
 _SECTION_BRUSHES = ("#eef3fb", "#fbf3e6")
+MIN_NOTE_PX = 6  # a note bar is never drawn thinner than this (a whole-note chord is not a grid line)
+_NOTE_HEIGHT = 0.84  # of a semitone, when the zoom leaves room for it
+
+
+class ElidedLabel(QLabel):
+    """One line of text cut short with "…" to the width it is given (full text in its tooltip): it never
+    asks the window for more room, however long the text (a production can be hundreds of characters)."""
+
+    def __init__(self, text: str = "", parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
+        self.setText(text)
+
+    def setText(self, text: str) -> None:  # noqa: N802 - Qt's name
+        super().setText(text)
+        self.setToolTip(text)
+        self.update()
+
+    def sizeHint(self) -> QSize:  # noqa: N802 - Qt's name
+        return QSize(100, self.fontMetrics().height() + 4)
+
+    def minimumSizeHint(self) -> QSize:  # noqa: N802 - Qt's name
+        return QSize(0, self.fontMetrics().height() + 4)
+
+    def shown_text(self) -> str:
+        """The text as drawn (elided to the label's width)."""
+        return self.fontMetrics().elidedText(" ".join(self.text().split()), Qt.TextElideMode.ElideRight,
+                                             self.contentsRect().width())
+
+    def paintEvent(self, _event) -> None:  # noqa: N802 - Qt's name
+        p = QPainter(self)
+        p.setPen(self.palette().color(self.foregroundRole()))
+        p.drawText(self.contentsRect(), Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter, self.shown_text())
+        p.end()
 pg.setConfigOptions(antialias=False, background="w", foreground="#333333")
 
 
@@ -52,8 +88,7 @@ class PianoRoll(QWidget):
         layout.setSpacing(2)
         self.view = pg.GraphicsLayoutWidget()
         layout.addWidget(self.view, 1)
-        self.info = QLabel("Click a note to see what made it.")
-        self.info.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.info = ElidedLabel("Click a note to see what made it.")
         layout.addWidget(self.info)
 
         self.notes_plot = self.view.addPlot(row=0, col=0)
@@ -93,6 +128,10 @@ class PianoRoll(QWidget):
         self.notes_plot.scene().sigMouseClicked.connect(self._clicked)
         self.notes_plot.getViewBox().sigXRangeChanged.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_section_labels())
+        self.notes_plot.getViewBox().sigYRangeChanged.connect(lambda *_a: self._fit_note_heights())
+        self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_note_heights())
+        self._bars: list[tuple[pg.BarGraphItem, np.ndarray]] = []
+        self.note_height = _NOTE_HEIGHT
 
     # ---- content
     def set_performance(self, performance: Performance) -> None:
@@ -103,6 +142,7 @@ class PianoRoll(QWidget):
                 plot.removeItem(item)
         self._items = []
         self._notes = []
+        self._bars = []
         end = max(performance.end_beats, 1.0)
         names = performance.player_names()
         by_player = performance.by_player()
@@ -114,9 +154,12 @@ class PianoRoll(QWidget):
             if notes:
                 rows = np.array([(n.start_beats, n.end_beats, n.pitch) for n in notes], dtype=float)
                 low, high = min(low, int(rows[:, 2].min())), max(high, int(rows[:, 2].max()))
-                bars = pg.BarGraphItem(x0=rows[:, 0], width=rows[:, 1] - rows[:, 0], y0=rows[:, 2] - 0.42,
-                                       height=0.84, brush=color, pen=pg.mkPen(color.darker(150), width=1))
+                duration = rows[:, 1] - rows[:, 0]  # a small gap ends each note: repeated chords stay apart
+                bars = pg.BarGraphItem(x0=rows[:, 0], width=duration - np.minimum(0.06 * duration, 0.12),
+                                       y0=rows[:, 2] - self.note_height / 2, height=self.note_height, brush=color,
+                                       pen=pg.mkPen(color.darker(170), width=1))
                 bars.setZValue(10)
+                self._bars.append((bars, rows))
                 bars.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)  # the playhead only blits
                 self._add(self.notes_plot, bars)
                 self._notes.append((name, rows, notes))
@@ -136,6 +179,18 @@ class PianoRoll(QWidget):
         self.notes_plot.setXRange(0, min(end, 64.0), padding=0.02)
         self.set_position(self.position_beats)
         self._fit_section_labels()
+
+    def _fit_note_heights(self) -> None:
+        """Keep note bars at least MIN_NOTE_PX tall on screen, whatever the pitch range shown."""
+        vb = self.notes_plot.getViewBox()
+        _, (y0, y1) = vb.viewRange()
+        px_per_pitch = max(vb.height(), 1.0) / max(y1 - y0, 1e-9)
+        height = min(max(_NOTE_HEIGHT, MIN_NOTE_PX / px_per_pitch), 4.0)
+        if abs(height - self.note_height) < 1e-3:
+            return
+        self.note_height = height
+        for bars, rows in self._bars:
+            bars.setOpts(y0=rows[:, 2] - height / 2, height=height)
 
     def legend_html(self) -> str:
         """The players and their colours, as the plot's title."""
@@ -227,9 +282,11 @@ class PianoRoll(QWidget):
             return
         where = format_bbt(note.start_beats)
         made = note.source or "unknown"
-        self.info.setText(f"{midi_to_name(note.pitch)} (MIDI {note.pitch}) · player {note.player or '-'} · "
-                          f"ch {note.channel} · at {where} · {note.duration_beats:g} beats · "
-                          f"velocity {note.velocity} · made by: {made}")
+        # the player's name only where it tells something: several players, or one named by the program
+        named = len(self.performance.player_names()) > 1 or note.player not in ("", "player")
+        who = f"player: {note.player} · " if named and note.player else ""
+        self.info.setText(f"{midi_to_name(note.pitch)} (MIDI {note.pitch}) · {who}ch {note.channel} · "
+                          f"at {where} · {note.duration_beats:g} beats · velocity {note.velocity} · made by: {made}")
         self.noteClicked.emit(note)
 
     def _clicked(self, event) -> None:

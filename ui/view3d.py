@@ -22,6 +22,9 @@ __all__ = ["View3D", "geometry_arrays"]
 
 _EMPTY_TEXT = ("No turtle geometry yet: this program's words have no turtle commands\n"
                "(F f + - & ^ \\ / | and so on). Open a program that draws to see it grow here.")
+_NOTHING_YET_TEXT = ("Nothing drawn at this time: the word here has no turtle commands yet.\n"
+                     "The form appears as the system grows (play, or click later in the time bar).")
+_FRAME_MARGIN = 1.1  # the camera frames the grown form's bounding box with this much room
 
 
 def geometry_arrays(geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -83,6 +86,7 @@ class View3D(QWidget):
         self.renders = 0
         self._lines = self._points = None
         self._drag: QPointF | None = None
+        self._framed = False
         self._render_timer = QTimer(self, singleShot=True, interval=15)
         self._render_timer.timeout.connect(self.render_now)
         self.setMinimumSize(160, 120)
@@ -122,20 +126,30 @@ class View3D(QWidget):
         self.track = track
         self.current = None
         self.image = None
+        self._framed = False
         if track is not None and not track.empty:
             self.ensure_canvas()
-            self.set_position(0.0, fit=True)
+            self.set_position(0.0)
         self.update()
 
     def set_position(self, beats: float, fit: bool = False) -> None:
-        """Show the geometry in force at ``beats`` (rendered only when it changes)."""
+        """Show the geometry in force at ``beats`` (rendered only when it changes). The camera frames the
+        form the first time something is drawn (a form that starts empty is framed when it appears)."""
         if self.track is None or self.track.empty:
             return
         geometry = self.track.at(beats)
         if geometry is self.current and not fit:
             return
         self.current = geometry
+        if self.drawn() and not self._framed:
+            fit, self._framed = True, True
         self._load(geometry, fit)
+        self.update()
+
+    def drawn(self) -> bool:
+        """Whether the geometry shown now draws anything."""
+        g = self.current
+        return g is not None and bool(len(g.lines) + len(g.cylinders) + len(g.primitives))
 
     def segment_count(self) -> int:
         return 0 if self.current is None else len(self.current.lines) + len(self.current.cylinders)
@@ -167,7 +181,7 @@ class View3D(QWidget):
             if bounds is not None:
                 lo, hi = bounds
                 self.view.camera.center = tuple((lo + hi) / 2)
-                self.view.camera.scale_factor = float(max(np.max(hi - lo), 1e-3) * 1.4)
+                self.view.camera.scale_factor = float(max(np.max(hi - lo), 1e-3) * _FRAME_MARGIN)
         self.schedule_render()
 
     # ---- rendering
@@ -179,6 +193,9 @@ class View3D(QWidget):
             return
         if tuple(self.canvas.size) != self._size():
             self.canvas.size = self._size()
+            # vispy's EGL canvas emits no resize event: without this the scene keeps its first size,
+            # drawn small in one corner of a larger image
+            self.canvas.central_widget.size = self.canvas.size
         rgb = np.ascontiguousarray(self.canvas.render(alpha=False)[..., :3])
         _release_egl(self.canvas)
         h, w, _ = rgb.shape
@@ -188,13 +205,14 @@ class View3D(QWidget):
 
     def paintEvent(self, _event) -> None:  # noqa: N802 - Qt's name
         p = QPainter(self)
-        p.fillRect(self.rect(), QColor("#101418") if self.image is not None else QColor("#fafafa"))
-        if self.image is not None:
+        shown = self.image is not None and self.drawn()
+        p.fillRect(self.rect(), QColor("#101418") if shown else QColor("#fafafa"))
+        if shown:
             p.drawImage(QRect(0, 0, self.image.width(), self.image.height()), self.image)
         else:
             p.setPen(QColor("#607d8b"))
             p.drawText(self.rect().adjusted(12, 12, -12, -12), Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap,
-                       _EMPTY_TEXT)
+                       _NOTHING_YET_TEXT if self.track is not None and not self.track.empty else _EMPTY_TEXT)
         p.end()
 
     def resizeEvent(self, event) -> None:  # noqa: N802 - Qt's name

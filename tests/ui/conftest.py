@@ -141,6 +141,21 @@ class Gui:
         self.qtbot.wait(300)  # the last note-offs leave after the last tick
         return receiver.note_ons()
 
+    def click_note(self, roll, start_beats: float, pitch: int, *, span: float = 6.0):
+        """Click the note drawn at ``start_beats``/``pitch`` half a beat in, as a hand does (the view is
+        moved to show it, ``span`` beats wide); the clicked note."""
+        from PySide6.QtCore import QPointF, Qt
+
+        roll.follow = False
+        roll.notes_plot.setXRange(max(0, start_beats - span / 3), start_beats + 2 * span / 3, padding=0)
+        roll.notes_plot.setYRange(pitch - 6, pitch + 6, padding=0)
+        self.qtbot.wait(100)
+        vb = roll.notes_plot.getViewBox()
+        view_pos = roll.view.mapFromScene(vb.mapViewToScene(QPointF(start_beats + 0.5, pitch)))
+        with self.qtbot.waitSignal(roll.noteClicked, timeout=3_000) as clicked:
+            self.qtbot.mouseClick(roll.view.viewport(), Qt.MouseButton.LeftButton, pos=view_pos)
+        return clicked.args[0]
+
     @staticmethod
     def expected_notes(window, start_beats: float, end_beats: float) -> list:
         """The offline render's notes starting in [start, end), in order."""

@@ -171,7 +171,7 @@ def test_saving_is_atomic_names_the_file_in_the_title_and_is_remembered(make_win
     path = tmp_path / "tune.lsys"
     path.write_text((gui.grammars / "default.lsys").read_text())
     window = make_window(path)
-    assert window.windowTitle() == "LSys Studio — tune.lsys[*]"
+    assert window.windowTitle() == "tune.lsys[*] — LSys Studio"
     assert not window.isWindowModified()
     window.document.set_text(window.document.text + "// more\n")
     assert window.isWindowModified()
@@ -182,7 +182,7 @@ def test_saving_is_atomic_names_the_file_in_the_title_and_is_remembered(make_win
     assert not window.isWindowModified()
     other = tmp_path / "copy.cell"
     window.document.save_as(other)
-    assert window.windowTitle() == "LSys Studio — copy.cell[*]"
+    assert window.windowTitle() == "copy.cell[*] — LSys Studio"
     assert window.settings.recent_files[:2] == [str(other.resolve()), str(path.resolve())]
     assert [a.text() for a in window.recent_menu.actions()][:1] == [str(other.resolve())] or True
 

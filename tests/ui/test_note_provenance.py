@@ -3,23 +3,8 @@ production (or the axiom) in the gene splicer and puts the editor's cursor on it
 
 from __future__ import annotations
 
-from PySide6.QtCore import QPointF, Qt
-
 # mu0 = C, mu1 = C E, mu2 = C E G, played one after another, one beat per note
 PIECE = "set steps = 2;\naxiom: C;\nC -> C E;\nE -> G;\n"
-
-
-def click_note(qtbot, roll, start_beats: float, pitch: int):
-    """Click the middle of the note drawn at ``start_beats``/``pitch``, as a hand does; the clicked note."""
-    roll.follow = False
-    roll.notes_plot.setXRange(max(0, start_beats - 2), start_beats + 4, padding=0)
-    roll.notes_plot.setYRange(pitch - 6, pitch + 6, padding=0)
-    qtbot.wait(100)
-    vb = roll.notes_plot.getViewBox()
-    view_pos = roll.view.mapFromScene(vb.mapViewToScene(QPointF(start_beats + 0.5, pitch)))
-    with qtbot.waitSignal(roll.noteClicked, timeout=3_000) as clicked:
-        qtbot.mouseClick(roll.view.viewport(), Qt.MouseButton.LeftButton, pos=view_pos)
-    return clicked.args[0]
 
 
 def test_clicking_a_note_selects_the_production_that_made_it_and_its_line(make_window, gui, qtbot, tmp_path):
@@ -28,7 +13,7 @@ def test_clicking_a_note_selects_the_production_that_made_it_and_its_line(make_w
     window = make_window(path)
     roll = window.pianoroll
 
-    g = click_note(qtbot, roll, 5.0, 67)  # the G of mu2, made by E -> G (line 4) at step 2
+    g = gui.click_note(roll, 5.0, 67)  # the G of mu2, made by E -> G (line 4) at step 2
     assert (g.start_beats, g.pitch) == (5.0, 67)
     assert g.source == "E -> G · line 4 · step 2"
     assert "made by: E -> G · line 4 · step 2" in roll.info.text()
@@ -37,13 +22,13 @@ def test_clicking_a_note_selects_the_production_that_made_it_and_its_line(make_w
     cursor = window.editor.textCursor()
     assert cursor.blockNumber() + 1 == 4 and cursor.selectedText() == "E -> G;"
 
-    c = click_note(qtbot, roll, 0.0, 60)  # mu0's C: the axiom
+    c = gui.click_note(roll, 0.0, 60)  # mu0's C: the axiom
     assert c.source == "axiom: C · line 2 · step 0"
     node = window.tree.selected_node()
     assert (node.kind, node.line) == ("axiom", 2)
     assert window.editor.textCursor().blockNumber() + 1 == 2
 
-    e = click_note(qtbot, roll, 4.0, 64)  # mu2's E, made by C -> C E (line 3) at step 2
+    e = gui.click_note(roll, 4.0, 64)  # mu2's E, made by C -> C E (line 3) at step 2
     assert e.source == "C -> C E · line 3 · step 2"
     node = window.tree.selected_node()
     assert (node.kind, node.line) == ("production", 3)
