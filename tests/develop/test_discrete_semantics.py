@@ -95,7 +95,7 @@ def test_division_by_zero_at_derivation_time_names_the_production():
     with pytest.raises(EvaluationError) as err:
         model.derive(1)
     d = err.value.first
-    assert (d.line, d.column) == (2, 1)
+    assert (d.line, d.column) == (2, 11)  # the failing sub-expression 1/x, not the production's start
     assert d.message == "division by zero (rewriting A(0) at derivation step 1)"
 
 
