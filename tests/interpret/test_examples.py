@@ -36,6 +36,30 @@ def test_example_renders_and_its_musicxml_opens_in_musescore(tmp_path, name, mus
     musescore(xml)
 
 
+# The other examples are forms, words or sounds first; whatever notes they make must still notate.
+SILENT_EXAMPLES = {  # examples that make no notes, and why
+    "cell_grow.cell": "geometry: cells divide until the pool limit",
+    "cell_oscillator.cell": "a controller curve (volume), no notes",
+    "cell_reaction_diffusion.cell": "a grid of concentrations, drawn, not played",
+    "cell_sub_lsystem.cell": "the word of its sub-L-system, traced",
+}
+FOR_EVER = {name: 32.0 for name in ("cell_chord_progression.cell", "cell_oscillator.cell", "cell_sub_lsystem.cell",
+                                     "cell_reaction_diffusion.cell")}  # they grow for ever: play 32 beats
+OTHER_EXAMPLES = sorted(p.name for p in GRAMMARS.iterdir()
+                        if p.suffix in (".lsys", ".cell") and p.name not in MUSIC_EXAMPLES)
+
+
+@pytest.mark.parametrize("name", OTHER_EXAMPLES)
+def test_every_other_example_notates_in_musescore_or_is_known_to_be_silent(tmp_path, name, musescore):
+    xml = tmp_path / "out.musicxml"
+    summary = render_file(GRAMMARS / name, musicxml=str(xml), beats=FOR_EVER.get(name))
+    if name in SILENT_EXAMPLES:
+        assert summary.notes == 0, f"{name} plays now: move it out of SILENT_EXAMPLES"
+        return
+    assert summary.notes > 0
+    musescore(xml)
+
+
 def pitches_by_onset(perf):
     out: dict[float, list[int]] = {}
     for n in perf.notes():
