@@ -172,50 +172,20 @@ def gui(qtbot) -> Gui:
 
 
 
-_PROBE = """
-import sys, time, threading
-gaps, stop = [], threading.Event()
-threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True).start()
-print("ready", flush=True)
-last = time.monotonic()
-while not stop.is_set():
-    time.sleep(0.005)
-    now = time.monotonic()
-    if now - last > 0.025:
-        gaps.append((last, now))
-    last = now
-print(repr(gaps), flush=True)
-"""
 
-
-class StarvationProbe:
-    """Another process that only sleeps 5 ms at a time and notes when it woke late (its gaps).
-
-    A gap of the GUI thread that this bystander shared was the machine's (CPU starved by other
-    work), not LSys Studio's: such a run says nothing about the window, as a missed JACK cycle says
-    nothing about the MIDI (see ``jack_retry``)."""
-
-    def __enter__(self) -> StarvationProbe:
-        import subprocess
-        import sys
-
-        self.proc = subprocess.Popen([sys.executable, "-c", _PROBE], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, text=True)
-        assert self.proc.stdout.readline().strip() == "ready"
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        import ast
-
-        out, _ = self.proc.communicate("", timeout=10)
-        self.gaps = ast.literal_eval(out.strip().splitlines()[-1])
-
-    def shared(self, start: float, end: float) -> bool:
-        """Whether the bystander was also kept waiting during (start, end) (time.monotonic seconds)."""
-        return any(a < end and b > start for a, b in self.gaps)
+def _run_queue_wait() -> float:
+    """Seconds the threads of this process have spent runnable but not running (waiting for a CPU
+    the machine gave to other work), summed, from the kernel's /proc/self/task/*/schedstat."""
+    total = 0
+    for stat in Path("/proc/self/task").glob("*/schedstat"):
+        try:
+            total += int(stat.read_text().split()[1])
+        except (OSError, IndexError, ValueError):  # a thread that just ended
+            continue
+    return total / 1e9
 
 
 @pytest.fixture
-def starvation_probe():
-    """``with starvation_probe() as probe: ...``; then ``probe.shared(start, end)``."""
-    return StarvationProbe
+def run_queue_wait():
+    """``run_queue_wait()``: seconds this process's threads have waited for a CPU so far."""
+    return _run_queue_wait

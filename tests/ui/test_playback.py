@@ -188,7 +188,7 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
 
 @pytest.mark.parametrize("piece", ["example", "tour"])
 def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece,
-                                                                     starvation_probe):
+                                                                     run_queue_wait):
     path = gui.example_piece() if piece == "example" else gui.data / "tour.lsys"
     window = make_window(path, receiver)
     window.docks["view3d"].show()
@@ -196,21 +196,21 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
     window.bridge.set_range(0.0, end)
 
     def run() -> list[tuple[float, float]]:
-        """Play the range once; the GUI thread's gaps as (start, end) on the monotonic clock."""
+        """Play the range once; the GUI thread's gaps as (seconds, of which the process waited for a CPU)."""
         gaps: list[tuple[float, float]] = []
-        last = [time.monotonic()]
+        last = [time.monotonic(), run_queue_wait()]
 
         def beat() -> None:
-            now = time.monotonic()
-            gaps.append((last[0], now))
-            last[0] = now
+            now, waited = time.monotonic(), run_queue_wait()
+            gaps.append((now - last[0], waited - last[1]))
+            last[:] = now, waited
 
         watchdog = QTimer()
         watchdog.setInterval(5)
         watchdog.timeout.connect(beat)
         receiver.received.clear()
         window.bridge.locate(0.0)
-        last[0] = time.monotonic()
+        last[:] = time.monotonic(), run_queue_wait()
         watchdog.start()
         window.bridge.play()
         qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
@@ -220,16 +220,17 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
         assert window.pianoroll.position_beats == pytest.approx(end)  # the playhead followed to the end
         return gaps
 
+    # A gap is the window's fault unless the kernel says this process's threads were kept off the CPU
+    # for that long by other work on the machine (then the run says nothing about the window: retried).
     tries = 3
     for _ in range(tries):
-        with starvation_probe() as probe:
-            gaps = run()
-        longest = max(b - a for a, b in gaps)
-        ours = [b - a for a, b in gaps if b - a >= 0.050 and not probe.shared(a, b)]
-        print(f"\n{path.name}: {len(gaps)} watchdog beats, longest gap {1000 * longest:.1f} ms "
-              f"({len(probe.gaps)} gaps of the bystander process)")
-        assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (the machine was not)"
+        gaps = run()
+        longest = max(g for g, _ in gaps)
+        ours = [g for g, waited in gaps if g - waited >= 0.050]
+        print(f"\n{path.name}: {len(gaps)} watchdog beats, longest gap {1000 * longest:.1f} ms, "
+              f"{sum(w for _, w in gaps):.3f} s waiting for a CPU")
+        assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (not by the machine's load)"
         if longest < 0.050:
             return
     pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms, "
-                "a bystander process was kept waiting too)", pytrace=False)
+                "this process's threads waiting for a CPU for most of it)", pytrace=False)
