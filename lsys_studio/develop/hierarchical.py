@@ -11,6 +11,8 @@ it keeps it (copied from step to step).
 The word a player hears is the *flattened* word: each instance replaced, in place, by its own current
 word (recursively). Every random draw comes from the top system's generator, and each word carries the
 whole tree of instances (:class:`HierarchicalWord`), so a step depends on the word alone.
+:meth:`HierarchicalLSystem.step_traced` also says which production of which block made each module of
+the flattened word (:mod:`.provenance`).
 
 Bad hierarchies stop with a located error, never a bare exception: blocks whose axioms hold each other
 (they could never finish starting) at compile time; instances nested deeper than :data:`MAX_NESTING`,
@@ -30,6 +32,7 @@ from ..errors import EvaluationError, GrowthLimitError, SourceError
 from ..lang.expr import Num, evaluate
 from ..lang.model import LSystem, ModuleTemplate
 from .discrete import _RUNTIME_ERRORS, _diag
+from .provenance import Maker, Trace
 from .word import Alphabet, Word
 
 __all__ = ["HierarchicalLSystem", "HierarchicalWord", "Instance", "compile_hierarchical", "RATE_SETTING",
@@ -124,13 +127,18 @@ def _axiom_cycle(blocks: dict[str, LSystem]) -> tuple[list[str], ModuleTemplate]
 
 
 class _Level:
-    """A grammar ready to run as a holder of instances (the top system, or one bound block)."""
+    """A grammar ready to run as a holder of instances (the top system, or one bound block). ``origin``
+    maps each engine production (written with hidden ids) to its maker: the production as written, or
+    the block's :class:`Maker` for it (``makers``: id of the written production -> Maker)."""
 
-    def __init__(self, model: LSystem, names: set[str], size_limit: int):
+    def __init__(self, model: LSystem, names: set[str], size_limit: int, makers: dict[int, Maker] | None = None):
         self.model = model
-        self.engine = _with_ids(model, names).compiled(size_limit)
+        ided = _with_ids(model, names)
+        self.engine = ided.compiled(size_limit)
         rate = model.settings_dict.get(RATE_SETTING, 1.0)
         self.rate = float(rate)
+        self.origin = {id(q): makers[id(p)] if makers else p
+                       for q, p in zip(ided.productions, model.productions, strict=True)}
 
 
 class HierarchicalLSystem:
@@ -142,6 +150,9 @@ class HierarchicalLSystem:
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         self.blocks = dict(model.subsystems)
         self.block_names = set(self.blocks)
+        # per block: the Maker of its axiom, and of each production (by the written production's id)
+        self._makers = {name: (Maker(name, block, None), {id(p): Maker(name, block, p) for p in block.productions})
+                        for name, block in self.blocks.items()}
         self.top = _Level(model, self.block_names, self.size_limit)
         self.env = self.top.engine.env
         names = ["[", "]", "(", ")", *_all_names(model)]
@@ -184,7 +195,7 @@ class HierarchicalLSystem:
         if level is None:
             block = self.blocks[name]
             bound = block.with_changes(settings=(*block.settings, *zip(block.formals, args, strict=True)))
-            level = _Level(bound, self.block_names, self.size_limit)
+            level = _Level(bound, self.block_names, self.size_limit, self._makers[name][1])
             if not bound.has_music_context:  # context engines keep nothing between steps either, but stay apart
                 self._levels[key] = level
         level.engine.env.rng = self.env.rng
@@ -241,19 +252,68 @@ class HierarchicalLSystem:
         return EvaluationError(_diag(self.model, f"{what} in the axiom of lsystem '{name}' (started as "
                                      f"{name}({given}))", line, column))
 
-    def _step_level(self, level: _Level, word: HierarchicalWord, step: int) -> HierarchicalWord:
-        own = level.engine.step(word.own, step)
+    def _step_level(self, level: _Level, word: HierarchicalWord, step: int,
+                    traced: bool = False) -> tuple[HierarchicalWord, Trace | None]:
+        """One step of a level; with ``traced``, also the :class:`Trace` of its flattened word (the engines'
+        traced steps make the same words and draws as their plain ones, so tracing changes nothing)."""
+        own, own_trace = level.engine.step_traced(word.own, step) if traced else (level.engine.step(word.own, step), None)
         done = word.level_steps + 1
         instances = dict(word.instances)
+        traces: dict[int, Trace] | None = {} if traced else None
         for key, inst in word.instances.items():
-            instances[key] = self._advance(inst, done)
+            instances[key] = self._advance(inst, done, traces, key)
         own = self._adopt(level, own, instances, done)
         live = {int(p[0]) for c, p in zip(own.codes, own.params or (), strict=False)
                 if p is not None and level.engine.alphabet.name(c) in self.block_names}
         instances = {k: v for k, v in instances.items() if k in live}
-        return self._flatten(own, instances, done)
+        new = self._flatten(own, instances, done)
+        return new, None if own_trace is None else self._flat_trace(level, word, new, own_trace, traces)
 
-    def _advance(self, inst: Instance, holder_steps: int) -> Instance:
+    def _flat_trace(self, level: _Level, old: HierarchicalWord, new: HierarchicalWord, own_trace: Trace,
+                    traces: dict[int, Trace]) -> Trace:
+        """The trace of ``old`` => ``new`` as flattened words, from the trace of the holder's own word and those
+        of the instances that stepped. An instance born in this step was made by its block's axiom."""
+        starts, at = [], 0  # where each module of old.own begins in the flattened old word
+        for name, p in old.own:
+            starts.append(at)
+            at += len(old.instances[int(p[0])].word) if name in self.block_names and p is not None else 1
+        parents: list[int] = []
+        makers: list = []
+        origin = level.origin
+        for (name, p), parent, made in zip(new.own, own_trace.parents, own_trace.productions, strict=True):
+            at = starts[parent]
+            if name not in self.block_names or p is None:
+                parents.append(at)
+                makers.append(None if made is None else origin[id(made)])
+                continue
+            key = int(p[0])
+            inst = new.instances[key]
+            if key not in old.instances:
+                sub = self._origins(inst.word, self._makers[inst.name][0])
+                parents.extend([at] * len(sub))
+                makers.extend(sub)
+            elif key in traces:
+                parents.extend([at + q for q in traces[key].parents])
+                makers.extend(traces[key].productions)
+            else:  # it did not step: copied whole
+                parents.extend(range(at, at + len(inst.word)))
+                makers.extend([None] * len(inst.word))
+        return Trace(parents, makers)
+
+    def _origins(self, word: HierarchicalWord, axiom: Maker | None) -> list[Maker | None]:
+        """Makers of a word no step has touched yet: its own modules by ``axiom``, its instances' by theirs."""
+        out: list[Maker | None] = []
+        for name, p in word.own:
+            if name in self.block_names and p is not None:
+                inst = word.instances[int(p[0])]
+                out.extend(self._origins(inst.word, self._makers[inst.name][0]))
+            else:
+                out.append(axiom)
+        return out
+
+    def _advance(self, inst: Instance, holder_steps: int, traces: dict[int, Trace] | None = None,
+                 key: int = 0) -> Instance:
+        """``inst`` caught up with its holder's step; with ``traces``, its trace (if it stepped) goes to traces[key]."""
         level = self._level(inst.name, inst.args)
         due = math.floor((holder_steps - inst.born_at) * level.rate + 1e-9)
         word, steps = inst.word, inst.steps
@@ -266,9 +326,11 @@ class HierarchicalLSystem:
                     f"take more than {MAX_INNER_STEPS:,} steps in one step of the top system", *self._where(inst.name)))
             self._enter(inst.name)
             try:
-                word = self._step_level(level, word, steps)
+                word, trace = self._step_level(level, word, steps, traces is not None)
             finally:
                 self._depth -= 1
+            if trace is not None:
+                traces[key] = traces[key].then(trace) if key in traces else trace
         return replace(inst, word=word, steps=steps) if steps != inst.steps else inst
 
     def _flatten(self, own: Word, instances: dict[int, Instance], level_steps: int) -> HierarchicalWord:
@@ -298,7 +360,19 @@ class HierarchicalLSystem:
         if not isinstance(word, HierarchicalWord):
             raise TypeError("a hierarchical system steps the words it made (HierarchicalWord)")
         self._depth, self._inner_steps = 0, 0
-        return self._step_level(self.top, word, step)
+        return self._step_level(self.top, word, step)[0]
+
+    def step_traced(self, word: HierarchicalWord, step: int = 0) -> tuple[HierarchicalWord, Trace]:
+        """:meth:`step` that also says, for each module of the new flattened word, its parent in ``word`` and
+        its maker: a production of the top system, a :class:`Maker` of a block, or None (copied)."""
+        if not isinstance(word, HierarchicalWord):
+            raise TypeError("a hierarchical system steps the words it made (HierarchicalWord)")
+        self._depth, self._inner_steps = 0, 0
+        return self._step_level(self.top, word, step, True)
+
+    def origins(self, word: HierarchicalWord) -> list[Maker | None]:
+        """The makers of mu_0's flattened modules: the top axiom (None), or the axioms of the blocks it holds."""
+        return self._origins(word, None)
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[HierarchicalWord]:
         gen = self.top.engine.derivation(0, seed)  # seeds the generator every level draws from

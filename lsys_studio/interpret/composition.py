@@ -14,12 +14,13 @@ model (the ``.cell`` language) plug in with :func:`register_development`; :func:
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lsys_studio.develop.provenance import Provenance
-from lsys_studio.errors import Diagnostic, UsageError
+from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.music.events import (
@@ -173,8 +174,9 @@ class LSystemComposition:
             markers = bool(settings["markers"]) if "markers" in settings else self.steps <= MARKER_STEPS
         self.markers = markers
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
-        if not 3.6 <= self.bpm <= 1000:
-            raise UsageError(f"{model.name}: set bpm = {self.bpm:g} is outside 3.6..1000")
+        if not 3.6 <= self.bpm <= 1000:  # what a MIDI file can hold (music.events.Tempo)
+            raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between 3.6 and 1000 "
+                                 "beats per minute")
         self.meter = model.meter or (4, 4)
         self.seed = seed
         self.size_limit = size_limit
@@ -291,7 +293,9 @@ class LSystemComposition:
         if k == 0:  # the derivation's own start: it seeds the system's generator and gives mu_0
             system.word = next(iter(compiled.derivation(0, system.seed)))
             traced = self.provenance and hasattr(compiled, "step_traced")
-            system.provenance = Provenance(system.model, len(system.word)) if traced else None
+            origins = getattr(compiled, "origins", None)  # a hierarchical mu_0 also holds blocks' axioms
+            system.provenance = Provenance(system.model, len(system.word), origins and origins(system.word)) \
+                if traced else None
         elif system.provenance is not None and len(system.word) <= PROVENANCE_MODULES:
             system.word, trace = compiled.step_traced(system.word, k)  # the same word and draws as step()
             system.provenance.advance(trace, k)
@@ -363,6 +367,25 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
             e = replace(e, duration_beats=stop - e.start_beats)
         out.append(e)
     return out
+
+
+def _setting_error(model: LSystem, key: str, message: str) -> SourceError:
+    """A SourceError at the file's own ``set KEY`` statement in force (the last outside any ``lsystem`` block)."""
+    from lsys_studio.lang.source import preprocess
+
+    src = preprocess(model.source_text, model.name, model.folder)  # comments gone, columns mapped back
+    statement = re.compile(rf"[{{}}]|\bset\s+{re.escape(key)}\b[^;]*;?")
+    depth, found = 0, None
+    for number, line in enumerate(src.expanded.split("\n"), 1):
+        for m in statement.finditer(line):
+            if m.group() in "{}":
+                depth += 1 if m.group() == "{" else -1
+            elif depth == 0:  # the statement's first and last columns in the text as written
+                first, last = src.original_column(number, m.start() + 1), src.original_column(number, m.end())
+                found = number, first, last - first + 1
+    if found is None:
+        return SourceError(Diagnostic(message, model.name))
+    return SourceError(src.diag(message, *found, expanded=False))
 
 
 def _start_of(e: Event) -> float:

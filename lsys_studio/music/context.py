@@ -31,6 +31,7 @@ from bisect import bisect_right
 from collections import deque
 from collections.abc import Iterator, Sequence
 
+from ..develop.provenance import Trace
 from ..develop.word import Word
 from ..errors import EvaluationError
 from ..lang.expr import evaluate
@@ -275,6 +276,16 @@ class ContextLSystem:
 
     def step(self, word: Word, step: int = 0) -> ContextWord:
         """mu_i => mu_(i+1). What was played before ``word`` rides on it (:class:`ContextWord`)."""
+        return self._step(word, step, None)
+
+    def step_traced(self, word: Word, step: int = 0) -> tuple[ContextWord, Trace]:
+        """:meth:`step` that also says, for each new module, which module of ``word`` and which production
+        (None: copied) made it; the same word and random draws as :meth:`step`. A music-context match
+        over several modules (a chord) names its first module as the parent."""
+        trace = Trace([], [])
+        return self._step(word, step, trace), trace
+
+    def _step(self, word: Word, step: int, trace: Trace | None) -> ContextWord:
         names = word.names()
         n = len(names)
         params = word.params if word.params is not None else [None] * n
@@ -290,7 +301,14 @@ class ContextLSystem:
             else:
                 i += 1
         before = tuple((history + events)[-self.memory:]) if self.concatenated and self.memory else ()
-        out = self.inner.step(word, step) if not replaced else self._assemble(word, params, replaced, step)
+        if replaced:
+            out = self._assemble(word, params, replaced, step, trace)
+        elif trace is not None:
+            out, inner = self.inner.step_traced(word, step)
+            trace.parents.extend(inner.parents)
+            trace.productions.extend(inner.productions)
+        else:
+            out = self.inner.step(word, step)
         return ContextWord(out.alphabet, out.codes, out.params, before)
 
     def _groups_for(self, name: str) -> list[_Group]:
@@ -360,7 +378,7 @@ class ContextLSystem:
             chosen = self._choose(g, bindings, names, params, i, step)
             if chosen is None:
                 continue
-            return end, self._successor(chosen, bindings, shift, step)
+            return end, self._successor(chosen, bindings, shift, step), chosen
         return None
 
     def _choose(self, g: _Group, bindings, names, params, i, step) -> Production | None:
@@ -389,7 +407,9 @@ class ContextLSystem:
         except _RUNTIME_ERRORS as exc:
             raise self._eval_error(prod, exc, t.name, None, step) from None
 
-    def _assemble(self, word: Word, params, replaced: dict, step: int) -> Word:
+    def _assemble(self, word: Word, params, replaced: dict, step: int, trace: Trace | None = None) -> Word:
+        """The ordinary productions' step of the whole word (each module's successor kept apart by a mark),
+        with each matched range replaced by its music-context successor; ``trace`` gets the origins."""
         n = len(word)
         mark = self._mark
         codes = mark.join(word.codes) + mark
@@ -399,7 +419,12 @@ class ContextLSystem:
             for p in params:
                 inter_params.append(p)
                 inter_params.append(None)
-        out = self.inner.step(Word(self.alphabet, codes, inter_params), step)
+        marked = Word(self.alphabet, codes, inter_params)
+        if trace is None:
+            out = self.inner.step(marked, step)
+        else:
+            out, inner = self.inner.step_traced(marked, step)
+            parents, made_by = trace.parents, trace.productions
         chunks = out.codes.split(mark)
         code = self.alphabet.code
         out_codes: list[str] = []
@@ -410,18 +435,24 @@ class ContextLSystem:
         for k in range(n):
             chunk = chunks[k]
             if k in replaced:
-                end, modules = replaced[k]
+                end, modules, production = replaced[k]
                 skip_to = end
                 for name, args in modules:
                     out_codes.append(code(name))
                     out_params.append(args)
                     any_params = any_params or args is not None
+                if trace is not None:
+                    parents.extend([k] * len(modules))
+                    made_by.extend([production] * len(modules))
             elif k > skip_to:
                 out_codes.append(chunk)
                 if out.params is not None:
                     out_params.extend(out.params[offset:offset + len(chunk)])
                 else:
                     out_params.extend([None] * len(chunk))
+                if trace is not None:
+                    parents.extend([k] * len(chunk))
+                    made_by.extend(inner.productions[offset:offset + len(chunk)])
             offset += len(chunk) + 1
         result = Word(self.alphabet, "".join(out_codes), out_params if any_params else None)
         if len(result) > self.size_limit:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from lsys_studio.errors import LSysError, SourceError, UsageError
+from lsys_studio.errors import LSysError, SourceError
 from lsys_studio.evolve import mutate
 from lsys_studio.interpret.cell_geom import cell_geometry
 from lsys_studio.interpret.composition import development_for, perform
@@ -28,9 +28,7 @@ BEATS = 3.0
 LIMITS = {"cell": {"pool_limit": 300, "max_cells": 1200, "timestep": 0.25},
           "lsys": {"size_limit": 3000, "steps": 6}}
 SMALLER = {"cell_reaction_diffusion.cell": ("(128, 128)", "(8, 8)")}  # within the limits above, so it grows
-CASES_PER_FILE = 220
-# interpret/composition.py checks the tempo with a UsageError naming only the file (reported; not this suite's)
-KNOWN_ELSEWHERE = tuple(f"{p.name}: set bpm = " for p in HIERARCHICAL)  # token-level mutants of each example (model-level ones are a quarter of this)
+CASES_PER_FILE = 220  # token-level mutants of each example (model-level ones are a quarter of this)
 
 _TOKEN = re.compile(r"\d+\.\d*(?:[eE][-+]?\d+)?|\.\d+|\d+(?:[eE][-+]?\d+)?|[A-Za-z_][A-Za-z_0-9]*|::|->|&&|\|\||"
                     r"[<>!=]=|//[^\n]*|/\*.*?\*/|\s+|.", re.S)
@@ -117,8 +115,6 @@ def _parse(text: str, kind: str, name: str):
 
 def _check_message(exc: LSysError, name: str) -> None:
     """Our error, and its message says where: ``file:line:col`` for a program's problems."""
-    if isinstance(exc, UsageError) and str(exc).startswith(KNOWN_ELSEWHERE):
-        return
     if isinstance(exc, SourceError):
         for d in exc.diagnostics:
             assert d.file == name and d.line >= 1 and d.column >= 1, f"{type(exc).__name__} without a place: {exc}"

@@ -7,7 +7,7 @@ import pytest
 
 import lsys_studio
 from lsys_studio.develop.discrete import CompiledLSystem
-from lsys_studio.develop.provenance import Provenance
+from lsys_studio.develop.provenance import Maker, Provenance
 from lsys_studio.lang import parse_lsys
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
@@ -163,3 +163,106 @@ def test_stochastic_choices_match_untraced_for_the_same_seed(text, numpy):
         assert runs[0] == runs[1]
         finals.add(runs[0][-1])
     assert len(finals) > 1  # the seed matters: the words do depend on the draws
+
+
+# ---- hierarchical L-systems (11.5.5) and music-context productions (11.6.3)
+
+# mu0 = D A; mu1 = D [melody: C]; mu2 = D [C E G]: melody runs at rate 2, two of its steps (C, C E, C E G) in one
+MELODY = ("set steps = 2;\nlsystem melody {\n    set rate = 2;\n    axiom: C;\n    C -> C E;\n    E -> G;\n}\n"
+          "axiom: D A;\nA -> melody;\n")
+
+
+def test_hierarchical_trace_by_hand_names_the_block_and_composes_its_steps():
+    model = parse_lsys(MELODY)
+    compiled = model.compiled()
+    (mu0, _), (mu1, t1), (mu2, t2) = traced(compiled, 2)
+    assert (str(mu0), str(mu1), str(mu2)) == ("D A", "D C", "D C E G")
+    assert compiled.origins(mu0) == [None, None]
+    axiom, by_production = compiled._makers["melody"]
+    c_ce, e_g = (by_production[id(p)] for p in dict(model.subsystems)["melody"].productions)
+    # the D is copied; the C is melody's axiom, born where A was (module 1)
+    assert t1.parents == [0, 1] and t1.productions == [None, axiom]
+    # melody's two steps: C -> C E, then C -> C E again and E -> G: all three from the old C (module 1)
+    assert t2.parents == [0, 1, 1, 1]
+    assert t2.productions == [None, c_ce, c_ce, e_g]
+
+
+def test_hierarchical_sources_name_the_block_its_production_and_line():
+    model = parse_lsys(MELODY)
+    compiled = model.compiled()
+    word = next(iter(compiled.derivation(0, 1)))
+    prov = Provenance(model, len(word), compiled.origins(word))
+    for k in (1, 2):
+        word, trace = compiled.step_traced(word, k)
+        prov.advance(trace, k)
+    assert prov.sources(2) == [
+        "axiom: D A · line 8 · step 2 (made at step 0)",
+        *["melody: C -> C E · line 5 · step 2"] * 2,
+        "melody: E -> G · line 6 · step 2",
+    ]
+
+
+def test_a_hierarchical_axiom_holding_a_block_names_the_blocks_axiom():
+    model = parse_lsys("lsystem m {\n    axiom: E;\n}\naxiom: C m;\n")
+    compiled = model.compiled()
+    word = compiled.derive(0)
+    prov = Provenance(model, len(word), compiled.origins(word))
+    assert prov.sources(0) == ["axiom: C m · line 4 · step 0", "m: axiom: E · line 2 · step 0"]
+
+
+def _check_hierarchical_trace(old, new, trace, compiled):
+    """Every new module is its parent copied, a module of the successor of the top production that made it,
+    or of the successor (or axiom) of the block production its Maker names."""
+    assert len(trace.parents) == len(trace.productions) == len(new)
+    assert trace.parents == sorted(trace.parents)
+    old_modules = list(old)
+    for module, parent, made in zip(new, trace.parents, trace.productions, strict=True):
+        if made is None:
+            assert module == old_modules[parent]
+        elif isinstance(made, Maker):
+            assert compiled.blocks[made.system] is made.model
+            written = made.model.axiom if made.production is None else made.production.successor
+            assert made.production is None or made.production in made.model.productions
+            assert module.name in {t.name for t in written}
+        else:
+            assert made in compiled.model.productions
+            assert module.name in {t.name for t in made.successor}
+
+
+STOCHASTIC_HIERARCHY = ("lsystem voice(p) {\n    set rate = 3/2;\n    axiom: [ NR(p) C ];\n    C -> C E : 1/2;\n"
+                        "    C -> G : 1/2;\n    E -> voice(p + 1) D;\n}\naxiom: a;\na -> a voice(1) : 1/2;\na -> b a : 1/2;\n")
+
+
+def test_music_context_trace_by_hand():
+    model = parse_lsys("axiom: (C E G) C E G;\n(C E G) -> (G B D);\nC E | G -> D;\nE -> F;\n")
+    chord, before, e_f = model.productions
+    (_, _), (mu1, t1) = traced(model.compiled(), 1)
+    # the chord (modules 0-4) by the chord production, its first module the parent; C copied; E by E -> F;
+    # the G after C E by the played-before production
+    assert str(mu1) == "( G B D ) C F D"
+    assert t1.parents == [0, 0, 0, 0, 0, 5, 6, 7]
+    assert t1.productions == [chord] * 5 + [None, e_f, before]
+
+
+STOCHASTIC_CONTEXT = "axiom: C E G C;\nC E | G -> D : 1/2;\nC E | G -> (C E) : 1/2;\nC -> C E : 2/3;\nC -> G : 1/3;\n"
+
+
+@pytest.mark.parametrize("source", ["hierarchical_11_5_5", "context_11_6_3", "stochastic hierarchy",
+                                    "stochastic context"])
+def test_hierarchical_and_music_context_tracing_gives_the_same_words_and_draws(source):
+    stochastic = {"stochastic hierarchy": STOCHASTIC_HIERARCHY, "stochastic context": STOCHASTIC_CONTEXT}
+    model = parse_lsys(stochastic.get(source) or (GRAMMARS / f"{source}.lsys").read_text())
+    finals = set()
+    for seed in range(1, 6):
+        plain = [str(w) for w in untraced(model.compiled(size_limit=20_000), 6, seed)]
+        compiled = model.compiled(size_limit=20_000)
+        run = traced(compiled, 6, seed)
+        assert [str(w) for w, _t in run] == plain
+        for (old, _), (new, trace) in zip(run, run[1:], strict=False):
+            if model.is_hierarchical:
+                _check_hierarchical_trace(old, new, trace, compiled)
+            else:
+                _check_trace(old, new, trace, model)
+        finals.add(plain[-1])
+    if source in stochastic:
+        assert len(finals) > 1  # the seed matters: the words do depend on the draws
