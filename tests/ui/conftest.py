@@ -173,11 +173,11 @@ def gui(qtbot) -> Gui:
 
 
 
-def _run_queue_wait() -> float:
-    """Seconds the threads of this process have spent runnable but not running (waiting for a CPU
-    the machine gave to other work), summed, from the kernel's /proc/self/task/*/schedstat."""
+def _run_queue_wait(pid: int | str = "self") -> float:
+    """Seconds the threads of a process (this one by default) have spent runnable but not running
+    (waiting for a CPU the machine gave to other work), summed, from /proc/PID/task/*/schedstat."""
     total = 0
-    for stat in Path("/proc/self/task").glob("*/schedstat"):
+    for stat in Path(f"/proc/{pid}/task").glob("*/schedstat"):
         try:
             total += int(stat.read_text().split()[1])
         except (OSError, IndexError, ValueError):  # a thread that just ended
@@ -187,5 +187,5 @@ def _run_queue_wait() -> float:
 
 @pytest.fixture
 def run_queue_wait():
-    """``run_queue_wait()``: seconds this process's threads have waited for a CPU so far."""
+    """``run_queue_wait(pid="self")``: seconds a process's threads have waited for a CPU so far."""
     return _run_queue_wait
