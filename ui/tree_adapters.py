@@ -243,9 +243,14 @@ class LSystemAdapter:
         if not source:
             return None
         m = re.search(r"(?:^|· )line (\d+)", source)
-        for node in self.tree(model).walk():
-            if m and node.line == int(m.group(1)) and node.kind in ("production", "axiom"):
+        block = re.match(r"(?!axiom:)([A-Za-z_]\w*): ", source)  # "motif: ..." names an lsystem block's maker
+        kind = "axiom" if source[block.end() if block else 0:].startswith("axiom:") else "production"
+        root = self.tree(model)
+        within = next((n for n in root.children if n.kind == "lsystem" and block and n.name == block.group(1)), root)
+        for node in within.walk():  # the kind too: an axiom and a production may share a line
+            if m and node.line == int(m.group(1)) and node.kind == kind:
                 return node.path
+        for node in root.walk():
             if node.kind in ("production", "lsystem", "player") and node.name == source:
                 return node.path
         return None
