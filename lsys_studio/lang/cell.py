@@ -36,8 +36,9 @@ from .cell_model import (
     Rule,
     SystemDef,
 )
-from .expr import Expr, args_children, check_expr, fold_constant, from_tree
+from .expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
 from .source import Source, preprocess
+from .syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
 
 __all__ = ["parse_cell"]
 
@@ -47,9 +48,8 @@ _WORDS = {
     "CALL_OPEN": "a name with arguments", "SYM_OPEN": "a command", "SYMCHAR": "a command", "NUMBER": "a number",
     "STRING": "a string", "TYPE": "a type", "SYSTEM": "'system'", "MODULE": "'module'", "RULES": "'rules:'",
     "GEOM": "'geom:'", "POOL": "'pool'", "RATE": "'rate'", "ME": "'me'", "ME_OPEN": "'me('", "EQUAL": "'='",
-    "$END": "end of file", "SET": "'set'",
+    "$END": "end of file", "SET": "'set'", "NOTE": "a note", "NOTE_OPEN": "a note with arguments",
 }
-_OPERATORS = ("OROP", "ANDOP", "EQOP", "RELOP", "ADDOP", "MULOP", "POWOP", "UNOP")
 
 
 @functools.cache
@@ -59,15 +59,19 @@ def _parser() -> Lark:
 
 
 def _describe(expected) -> str:
-    names: list[str] = []
-    for t in sorted(set(expected)):
-        base = t.rsplit("__", 1)[-1]
-        text = "an operator" if base in _OPERATORS else _WORDS.get(base, base.lower())
-        if text not in names:
-            names.append(text)
-    if len(names) > 6:
-        names = names[:6] + ["..."]
-    return ", ".join(names)
+    return describe_expected(expected, _WORDS)
+
+
+def _parse(text: str) -> Tree:
+    return _parser().parse(text)
+
+
+def _statement(holders: tuple[Tree, ...]) -> str | None:
+    """What a ';' inserted by a repair ends, when naming it helps (see :mod:`.syntax_errors`)."""
+    if holders[0].data == "system_def":
+        name, cells = holders[0].children[1], holders[0].children[-2]
+        return f"the axiom of system '{name}'" if cells is not None else f"system '{name}'"
+    return None
 
 
 def _check_braces(src: Source) -> None:
@@ -92,6 +96,20 @@ def _check_braces(src: Source) -> None:
         raise src.error("this '{' is never closed with '}'", ln, col)
 
 
+def _unknown_type(src: Source, exc: UnexpectedToken) -> Diagnostic | None:
+    """Two names in a row where a parameter or declaration is written: the first is a misspelt type."""
+    prev = exc.token_history[-1] if getattr(exc, "token_history", None) else None
+    expected = {t.rsplit("__", 1)[-1] for t in exc.expected}
+    if prev is None or prev.type != "NAME" or exc.token.type != "NAME":
+        return None
+    word = str(prev)
+    hint = suggest(word, TYPES)
+    if expected <= {"COMMA", "RPAR"} or (expected == {"EQUAL"} and hint):  # 'integr n)' or 'integr x;'
+        return src.diag(f"unknown type '{word}'{hint or ' (types: ' + ', '.join(TYPES) + ')'}", prev.line,
+                        prev.column, len(word))
+    return None
+
+
 def _lark_diagnostic(src: Source, exc: LarkError) -> Diagnostic:
     """A lark exception as a Diagnostic a composer can act on."""
     lines = src.expanded.splitlines() or [""]
@@ -102,6 +120,12 @@ def _lark_diagnostic(src: Source, exc: LarkError) -> Diagnostic:
                             exc.column)
         return src.diag(f"unexpected character '{ch}'", exc.line, exc.column)
     if isinstance(exc, UnexpectedToken):
+        unknown_type = _unknown_type(src, exc)
+        if unknown_type is not None:
+            return unknown_type
+        repair = find_repair(_parse, src.expanded, exc)
+        if repair is not None and repair.decisive:
+            return repair_diagnostic(src, repair, _statement)
         tok = exc.token
         expected = set(exc.expected)
         prev = exc.token_history[-1] if getattr(exc, "token_history", None) else None
@@ -117,7 +141,7 @@ def _lark_diagnostic(src: Source, exc: LarkError) -> Diagnostic:
         if tok.type in ("SEMI", "COMMA") and expected == {"EQUAL"} and prev is not None:
             return src.diag("missing '->' before the successor cells (a state calculation is 'x = value')",
                             prev.line, prev.column, len(str(prev.value)))
-        if base in _OPERATORS and "COLON" in expected and prev is not None and prev.type == "NAME":
+        if base in OPERATORS and "COLON" in expected and prev is not None and prev.type == "NAME":
             return src.diag("a rule is 'context : predicate : actions;': is the ':' before the predicate "
                             "missing?", prev.line, prev.column, len(str(prev.value)))
         if tok.type == "ARROW" and "COLON" in expected:
@@ -137,6 +161,8 @@ def _lark_diagnostic(src: Source, exc: LarkError) -> Diagnostic:
             return src.diag("'rules' takes a single ':'", tok.line, tok.column)
         if tok.type == "NAME" and text in ("rules", "geom"):
             return src.diag(f"missing ':' after '{text}'", tok.line, tok.column + len(text))
+        if repair is not None:
+            return repair_diagnostic(src, repair, _statement)
         return src.diag(f"unexpected '{text}'; expected {_describe(expected)}", tok.line, tok.column, len(text))
     if isinstance(exc, UnexpectedEOF):
         return src.diag("unexpected end of file", len(lines), len(lines[-1]) + 1)
@@ -241,11 +267,7 @@ class _Builder:
                     raise self.src.error("write the pool-size limit as 'limit(N)'", line, col, len(word))
                 limit = targs[0]
             else:
-                import difflib
-
-                options = [*POOL_KINDS, *NEIGHBOURHOODS, "wrap", "limit"]
-                close = difflib.get_close_matches(word, options, n=1)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
+                hint = suggest(word, [*POOL_KINDS, *NEIGHBOURHOODS, "wrap", "limit"])
                 raise self.src.error(f"unknown pool option '{word}'{hint}; a pool is list, grid(w, h) or "
                                      f"spatial(r), with vonneumann, moore, wrap or limit(N)", line, col, len(word))
         if kind != "grid" and (neigh or wrap):

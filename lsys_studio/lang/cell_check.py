@@ -8,7 +8,6 @@ way. State variables are visible in nested definitions (read-only outside their 
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -24,12 +23,13 @@ from .cell_model import (
     Decl,
     Forward,
     GeomCmd,
+    Init,
     ModuleDef,
     Param,
     Rule,
     SystemDef,
 )
-from .expr import Binary, Call, Expr, Num, Str, Unary, Var, check_expr
+from .expr import Binary, Call, Expr, Num, Str, Unary, Var, check_expr, suggest
 from .functions import CONSTANTS
 from .source import Source
 
@@ -242,6 +242,16 @@ def _check_string_value(expr: Expr, types: dict[str, str], src: Source) -> None:
 
 
 # ---------------------------------------------------------------- the checker
+
+_BLANK = {"integer": "0", "real": "0", "vector": "vec(0, 0, 0)", "string": '""'}  # a missing argument's value
+
+
+def _parameters(params: tuple[Param, ...]) -> str:
+    """``2 parameters (start, end)``, ``1 parameter (n)``, ``no parameters``."""
+    if not params:
+        return "no parameters"
+    return f"{len(params)} parameter{'s' if len(params) > 1 else ''} ({', '.join(p.name for p in params)})"
+
 
 class _Checker:
     def __init__(self, program: CellProgram, src: Source):
@@ -474,8 +484,7 @@ class _Checker:
 
     def _unknown_cell(self, node, scope):
         options = self.r.visible_cells(scope)
-        close = difflib.get_close_matches(node.name.split("::")[-1], options, n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        hint = suggest(node.name.split("::")[-1], options)
         if "::" in node.name:
             return self.error(f"no cell '{node.name}': scope names are resolved from here outwards{hint}",
                               node, len(node.name))
@@ -512,11 +521,26 @@ class _Checker:
                         self._check_cycle(c, target, scope)
             args = c.args or ()
             if len(args) > len(params):
-                raise self.error(f"'{c.name}' takes {len(params)} parameter(s), got {len(args)}", c, len(c.name))
+                raise self.error(f"'{c.name}' takes {_parameters(params)}, got {len(args)}"
+                                 f"{' (fewer may be given: the missing ones start at 0)' if params else ''}", c,
+                                 len(c.name))
+            if c.name != "me" and target.defn is not None:
+                self._warn_unset(c, target.defn, len(args))
             for a, p in zip(args, params, strict=False):
                 self.value(a, p.type, types, names, f" in this {what}")
         if stack:
             raise self.error(f"unbalanced '{stack[-1].name}': it is never closed", stack[-1])
+
+    def _warn_unset(self, call: CellRef, defn, given: int) -> None:
+        """A call leaving out parameters that nothing sets at birth: they start at 0 (docs/cells.md)."""
+        items = defn.body if isinstance(defn, ModuleDef) else defn.items
+        set_at_birth = {t for i in items if isinstance(i, Init) for t in i.targets}
+        unset = [p for p in defn.params[given:] if p.name not in set_at_birth]
+        if unset:
+            starts = ", ".join(f"'{p.name}' starts at {_BLANK[p.type]}" for p in unset)
+            self.warnings.append(self.src.diag(
+                f"'{call.name}' is given {given} of its {_parameters(defn.params)}: {starts}", call.line,
+                call.column, len(call.name), "warning"))
 
     def _check_cycle(self, ref: CellRef, target: Target, scope: tuple[str, ...]) -> None:
         if scope[:len(target.path)] == target.path:
@@ -533,8 +557,7 @@ class _Checker:
             limit = command_arity(g.name)
             if limit is False:
                 known = list(music.BY_NAME) + list(turtle.COMMANDS)
-                close = difflib.get_close_matches(g.name, known, n=1)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
+                hint = suggest(g.name, known)
                 raise self.error(f"unknown command '{g.name}' in a geom list{hint}; geom lists hold player and "
                                  f"turtle commands", g, len(g.name))
             n = 0

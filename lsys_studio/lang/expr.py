@@ -19,7 +19,7 @@ from .source import Source
 __all__ = [
     "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",
     "from_tree", "check_expr", "evaluate", "to_python", "runtime_namespace", "is_boolean",
-    "fold_constant", "fold_constant_parts", "is_constant", "expr_text",
+    "fold_constant", "fold_constant_parts", "is_constant", "expr_text", "suggest",
 ]
 
 
@@ -105,7 +105,8 @@ def args_children(args_tree: Tree | None) -> list[Tree]:
     return [c for c in args_tree.children if not isinstance(c, Token)]
 
 
-def _suggest(name: str, options) -> str:
+def suggest(name: str, options) -> str:
+    """`` (did you mean 'x'?)`` for the option closest to a misspelt ``name``, or ``""``."""
     import difflib
 
     close = difflib.get_close_matches(name, list(options), n=1)
@@ -122,12 +123,12 @@ def check_expr(expr: Expr, src: Source, names: Mapping[str, object], context: st
         if isinstance(e, Var):
             if e.name not in names and e.name not in CONSTANTS:
                 known = ", ".join(sorted(names)) if names else "none"
-                raise src.error(f"unknown name '{e.name}'{_suggest(e.name, list(names) + list(CONSTANTS))}"
+                raise src.error(f"unknown name '{e.name}'{suggest(e.name, list(names) + list(CONSTANTS))}"
                                 f" (names available{context}: {known})", e.line, e.column, len(e.name))
         elif isinstance(e, Call):
             fn = FUNCTIONS.get(e.name)
             if fn is None:
-                raise src.error(f"unknown function '{e.name}'{_suggest(e.name, FUNCTIONS)}", e.line, e.column,
+                raise src.error(f"unknown function '{e.name}'{suggest(e.name, FUNCTIONS)}", e.line, e.column,
                                 len(e.name))
             n = len(e.args)
             if n < fn.min_args or (fn.max_args is not None and n > fn.max_args):

@@ -23,6 +23,7 @@ from .development_syntax import TimedPattern
 from .expr import Expr, args_children, check_expr, fold_constant, fold_constant_parts, from_tree, is_constant
 from .model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
 from .source import Source, preprocess
+from .syntax_errors import describe_expected, find_repair, repair_diagnostic
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
@@ -56,18 +57,19 @@ def _parser() -> Lark:
 
 
 def _describe(terminals) -> str:
-    names = []
-    for t in sorted(set(terminals)):
-        base = t.rsplit("__", 1)[-1]
-        if base in ("OROP", "ANDOP", "EQOP", "RELOP", "ADDOP", "MULOP", "POWOP", "UNOP"):
-            base = "an operator"
-        else:
-            base = _TERMINAL_TEXT.get(base, f"'{base.lower()}'" if base.isupper() and len(base) < 8 else base)
-        if base not in names:
-            names.append(base)
-    if len(names) > 6:
-        names = names[:6] + ["..."]
-    return ", ".join(names)
+    return describe_expected(terminals, _TERMINAL_TEXT)
+
+
+def _parse(text: str) -> Tree:
+    return _parser().parse(text)
+
+
+def _statement(holders: tuple[Tree, ...]) -> str | None:
+    """What a ';' inserted by a repair ends, when naming it helps (see :mod:`.syntax_errors`)."""
+    if holders[0].data != "axiom_stmt":
+        return None
+    block = next((t for t in holders if t.data in ("lsystem_stmt", "lsystem_args_stmt")), None)
+    return f"the axiom of lsystem '{str(block.children[0]).rstrip('(')}'" if block is not None else "the axiom"
 
 
 def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program") -> Diagnostic:
@@ -78,6 +80,9 @@ def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program")
             return src.diag("names may not start with '_'", exc.line, exc.column)
         return src.diag(f"unexpected character '{ch}'", exc.line, exc.column)
     if isinstance(exc, UnexpectedToken):
+        repair = find_repair(_parse, src.expanded, exc)
+        if repair is not None and repair.decisive:
+            return repair_diagnostic(src, repair, _statement)
         tok = exc.token
         expected = set(exc.expected)
         prev = getattr(exc, "token_history", None)
@@ -114,6 +119,8 @@ def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program")
             return src.diag("unmatched ')'", tok.line, tok.column)
         if "RPAR" in expected and tok.type in ("SEMI", "ARROW"):
             return src.diag("missing ')'", tok.line, tok.column)
+        if repair is not None:
+            return repair_diagnostic(src, repair, _statement)
         text = str(tok.value)
         return src.diag(f"unexpected '{text}'; expected {_describe(expected)}", tok.line, tok.column, len(text))
     if isinstance(exc, UnexpectedEOF):
@@ -194,9 +201,10 @@ class _Builder:
         if len(parts) > 1:
             flats = [p for p, _ in parts if "&" in p]
             if flats:
+                spaced = " ".join(" ".join(p.replace("&", " & ").split()) for p, _ in parts)  # each '&' alone
                 self.warnings.append(self.src.diag(
                     f"'{text}' reads as {' '.join(p for p, _ in parts)} ('{flats[0]}' is a flat note); "
-                    f"for the turtle's pitch-down write spaces, e.g. '{flats[0][0]} & {flats[0][1:] or ''}'".rstrip(),
+                    f"for the turtle's pitch-down write spaces: '{spaced}'",
                     tok.line, tok.column, len(text), "warning"))
             lowers = [p for p, _ in parts if p.islower()]
             if len(lowers) >= 2 and any(p not in NOTE_LETTERS for p in lowers):
@@ -365,6 +373,7 @@ class _Builder:
             raise self.src.error("the program has no axiom: add a line like 'axiom: F;'", len(lines),
                                  len(lines[-1]) + 1, expanded=False)
         self._check_weights(productions)
+        self._warn_never_applying(axiom or [], productions)
         dev.check_terminal_ages(self, productions)
         dev.check_music_context(self, productions, equiv)
         model = LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),
@@ -429,6 +438,38 @@ class _Builder:
         return Production(strict=strict, successor=tuple(successor), left=tuple(left), right=tuple(right),
                           condition=condition, weight=weight, line=st.meta.line, column=st.meta.column,
                           terminal_age=terminal, before=before, chord=chord)
+
+    def _warn_never_applying(self, axiom: list[ModuleTemplate], productions: list[Production]) -> None:
+        """Warn at a production whose predecessor (or context) has a parameter count no module of that name
+        can have: modules come only from this system's axiom and the successors of productions that can
+        apply (blocks develop on their own). Music-context productions match by sound: skipped."""
+        def arities(templates) -> set[tuple[str, int]]:
+            return {(t.name, len(t.args) if t.args is not None else 0) for t in templates}
+
+        plain = [p for p in productions if not (p.before or p.chord)]
+        made = arities(axiom) | arities(t for p in productions if p.before or p.chord for t in p.successor)
+        grew = True
+        while grew:  # the (name, parameter count) pairs that can ever occur
+            grew = False
+            for p in plain:
+                if all((q.name, q.arity) in made for q in (p.strict, *p.left, *p.right)):
+                    new = arities(p.successor) - made
+                    made |= new
+                    grew = grew or bool(new)
+        counts: dict[str, list[int]] = {}
+        for name, n in sorted(made):
+            counts.setdefault(name, []).append(n)
+        for p in plain:
+            for q in (p.strict, *p.left, *p.right):
+                has = counts.get(q.name)
+                if has and q.arity not in has:
+                    if len(has) == 1:
+                        what = f"always has {has[0] or 'no'} parameter{'' if has[0] == 1 else 's'}"
+                    else:
+                        what = f"has {', '.join(map(str, has[:-1]))} or {has[-1]} parameters"
+                    self.warnings.append(self.src.diag(f"never applies: {q.name} {what} here", q.line, q.column,
+                                                       len(q.name), "warning"))
+                    break
 
     def _check_weights(self, productions: list[Production]) -> None:
         groups: dict[tuple, list[Production]] = {}

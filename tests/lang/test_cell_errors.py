@@ -37,7 +37,22 @@ CASES = [
     ("unknown scoped cell", "system s { module A() { rules: : TRUE : -> s::nope(); } } A();", 1, 44, 7,
      "no cell 's::nope': scope names are resolved from here outwards"),
     ("too many arguments", "system s { module A(real x) { } } A(1, 2);", 1, 35, 1,
-     "'A' takes 1 parameter(s), got 2"),
+     "'A' takes 1 parameter (x), got 2 (fewer may be given: the missing ones start at 0)"),
+    ("arguments to a cell without parameters", "system s { module A() { } } A(1);", 1, 29, 1,
+     "'A' takes no parameters, got 1"),
+    ("misspelt parameter type", "system s { module note(integr n) { } } note(1);", 1, 24, 6,
+     "unknown type 'integr' (did you mean 'integer'?)"),
+    ("misspelt declaration type", "system s { module A() { rael x = 1; } } A();", 1, 25, 4,
+     "unknown type 'rael' (did you mean 'real'?)"),
+    ("unknown parameter type", "system s(integer n, colour c) { } ;", 1, 21, 6,
+     "unknown type 'colour' (types: integer, int, real, vector, string)"),
+    ("missing ';' after a system's axiom (the next system reads as more of it)",
+     "system scale(integer start, integer end) {\n  module note(integer n) { }\n} note(1)\n\n"
+     "system piece() { } scale(60, 8);", 3, 10, 1, "expected ';' after the axiom of system 'scale'"),
+    ("missing ';' after a system without an axiom", "system a { }\nsystem b { } ;", 1, 13, 1,
+     "expected ';' after system 'a'"),
+    ("missing ')' before a rule's ':'", "system s { module A() { rules: : (age > 1 : -> ; } } A();", 1, 43, 1,
+     "missing ')'"),
     ("writing an enclosing system's state", "system s(real k) { module A() { rules: : TRUE : k = 2; } } A();",
      1, 49, 1, "'k' belongs to an enclosing system and is read-only here"),
     ("writing a neighbour's state", "system s { module A(real x) { rules: A(y) me : TRUE : y = 1; } } A();",
@@ -143,3 +158,22 @@ def test_choosing_a_system_that_does_not_exist_is_a_usage_error():
     with pytest.raises(UsageError, match="no top-level system 'nope' .systems: s."):
         parse_cell("system s { } ;", "x.cell", system="nope")
     assert issubclass(UsageError, LSysError)
+
+
+def test_a_call_leaving_out_parameters_is_warned_at_the_call_with_what_they_start_at():
+    text = ("system scale(integer start, integer end) { module note(integer n) { } } note(1);\n"
+            "system piece() { } scale(60);")
+    (w,) = parse_cell(text, "c.cell").warnings
+    assert w.format() == ("c.cell:2:20: warning: 'scale' is given 1 of its 2 parameters (start, end): 'end' starts "
+                          "at 0\n" + caret("system piece() { } scale(60);", 20, 5))
+    both = parse_cell('system s { module A(vector p, string t) { } } A;', "c.cell").warnings
+    assert [x.message for x in both] == ["'A' is given 0 of its 2 parameters (p, t): 'p' starts at vec(0, 0, 0), "
+                                         "'t' starts at \"\""]
+
+
+def test_no_warning_when_the_missing_parameters_are_set_at_birth():
+    # the thesis's reaction-diffusion cell is written R() and sets a and b itself (a = b = 4.0)
+    text = "system s { module R(real a, real b) { a = b = 4.0; } module Q(real x) { } } R() Q(1);"
+    assert parse_cell(text, "c.cell").warnings == ()
+    partly = parse_cell("system s { module R(real a, real b) { a = 1; } } R();", "c.cell").warnings
+    assert [x.message for x in partly] == ["'R' is given 0 of its 2 parameters (a, b): 'b' starts at 0"]

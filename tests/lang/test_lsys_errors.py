@@ -7,8 +7,12 @@ from lsys_studio.lang import parse_lsys
 
 # (program, line, column, message, caret line as printed under the source line)
 CASES = {
-    "missing semicolon": ("axiom: F\nF -> F F;\n", 1, 9, "missing ';' at the end of the statement",
-                          "            ^"),
+    "missing semicolon": ("axiom: F\nF -> F F;\n", 1, 9, "expected ';' after the axiom", "            ^"),
+    "missing semicolon after an axiom, a comment and a blank line": (
+        "axiom: F F\n// grows\n\n+ F -> G;\n", 1, 11, "expected ';' after the axiom", "              ^"),
+    "missing semicolon after a block's axiom": (
+        "lsystem B(x) {\n  axiom: C(x)\n  C(y) -> D;\n}\naxiom: B(1);\n", 2, 14,
+        "expected ';' after the axiom of lsystem 'B'", "                 ^"),
     "missing semicolon before next production": (
         "axiom: F;\nF -> F F\nG -> F;\n", 2, 9, "missing ';' at the end of the statement", "            ^"),
     "missing arrow": ("axiom: F;\nF F F;\n", 2, 6, "missing '->' between predecessor and successor",
@@ -110,6 +114,37 @@ def test_turtle_reading_of_F_flat_is_warned():
     assert [m.name for m in model.axiom] == ["F&", "F"]
     (w,) = model.warnings
     assert w.severity == "warning" and (w.line, w.column) == (1, 8)
-    assert "'F&F' reads as F& F" in w.message
+    assert w.message == ("'F&F' reads as F& F ('F&' is a flat note); for the turtle's pitch-down write spaces: "
+                         "'F & F'")
+    assert w.format().endswith("    axiom: F&F;\n           ^~~")
+    (w2,) = parse_lsys("axiom: Fe&G;").warnings
+    assert w2.message.endswith("write spaces: 'F e & G'")
     spaced = parse_lsys("axiom: F & F;")
     assert [m.name for m in spaced.axiom] == ["F", "&", "F"] and not spaced.warnings
+
+
+def warnings_of(text: str) -> list[str]:
+    return [w.format() for w in parse_lsys(text, "song.lsys").warnings]
+
+
+def test_a_production_whose_parameter_count_never_occurs_is_warned_at_its_predecessor():
+    assert warnings_of("axiom: A(1);\nA(x, y) -> A(x, y);\n") == [
+        "song.lsys:2:1: warning: never applies: A always has 1 parameter here\n    A(x, y) -> A(x, y);\n    ^"]
+    assert warnings_of("axiom: A(1) B A(1, 2, 3);\nB < A(x, y) -> A(x);\nA(x) < B(z) -> C;\n") == [
+        "song.lsys:2:5: warning: never applies: A has 1 or 3 parameters here\n    B < A(x, y) -> A(x);\n        ^",
+        "song.lsys:3:8: warning: never applies: B always has no parameters here\n"
+        "    A(x) < B(z) -> C;\n           ^"]
+
+
+def test_never_applies_is_said_only_when_certain():
+    # a successor of a production that can apply makes A with 2 parameters; a music-context production
+    # (matched by sound) may make G(1); a symbol that never occurs at all is not judged
+    for text in ("axiom: A(1);\nA(x) -> A(x, 1);\nA(x, y) -> B;\n", "axiom: C;\n(C E) -> G(1);\nG(x) -> C;\n",
+                 "axiom: C;\nequiv C D;\nD(x, y) -> D(1);\n", "axiom: A(1);\nA(x) : x > 9 -> B(1, 2);\nB(x, y) -> C;\n"):
+        assert warnings_of(text) == [], text
+
+
+def test_never_applies_is_judged_in_each_lsystem_block_on_its_own():
+    text = "lsystem B(x) {\n  axiom: C(x);\n  C(a, b) -> C(a);\n}\naxiom: B(1) C(1, 2);\nC(a, b) -> C(a, b);\n"
+    assert warnings_of(text) == [
+        "song.lsys:3:3: warning: never applies: C always has 1 parameter here\n      C(a, b) -> C(a);\n      ^"]
