@@ -15,7 +15,8 @@ whole tree of instances (:class:`HierarchicalWord`), so a step depends on the wo
 the flattened word (:mod:`.provenance`).
 
 Bad hierarchies stop with a located error, never a bare exception: blocks whose axioms hold each other
-(they could never finish starting) at compile time; instances nested deeper than :data:`MAX_NESTING`,
+(they could never finish starting; :func:`~lsys_studio.lang.development_syntax.axiom_cycle`) when the
+file is checked, and again at compile time; instances nested deeper than :data:`MAX_NESTING`,
 or more than :data:`MAX_INNER_STEPS` instance steps in one step of the top system (a runaway ``rate``),
 with :class:`~lsys_studio.errors.GrowthLimitError`; arithmetic failing in a bound block's axiom with
 :class:`~lsys_studio.errors.EvaluationError`.
@@ -29,6 +30,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
 from ..errors import EvaluationError, GrowthLimitError, SourceError
+from ..lang.development_syntax import axiom_cycle
 from ..lang.expr import Num, evaluate
 from ..lang.model import LSystem, ModuleTemplate
 from .discrete import _RUNTIME_ERRORS, _diag
@@ -101,31 +103,6 @@ def _templates(model: LSystem) -> list[ModuleTemplate]:
     return [*model.axiom, *(t for p in model.productions for t in p.successor)]
 
 
-def _axiom_cycle(blocks: dict[str, LSystem]) -> tuple[list[str], ModuleTemplate] | None:
-    """A chain of blocks each holding the next in its axiom, back to the first, and the template closing it."""
-    done: set[str] = set()
-
-    def visit(name: str, path: list[str]):
-        for t in blocks[name].axiom:
-            if t.name not in blocks:
-                continue
-            if t.name in path:
-                return [*path[path.index(t.name):], t.name], t
-            if t.name not in done:
-                found = visit(t.name, [*path, t.name])
-                if found:
-                    return found
-        done.add(name)
-        return None
-
-    for name in blocks:
-        if name not in done:
-            found = visit(name, [name])
-            if found:
-                return found
-    return None
-
-
 class _Level:
     """A grammar ready to run as a holder of instances (the top system, or one bound block). ``origin``
     maps each engine production (written with hidden ids) to its maker: the production as written, or
@@ -139,6 +116,7 @@ class _Level:
         self.rate = float(rate)
         self.origin = {id(q): makers[id(p)] if makers else p
                        for q, p in zip(ided.productions, model.productions, strict=True)}
+        self.block_codes = frozenset(self.engine.alphabet.code(n) for n in names if n in self.engine.alphabet)
 
 
 class HierarchicalLSystem:
@@ -164,12 +142,10 @@ class HierarchicalLSystem:
             rate = block.settings_dict.get(RATE_SETTING, 1.0)
             if not (math.isfinite(rate) and rate >= 0):
                 raise GrowthLimitError(_diag(block, f"lsystem '{name}': rate must be a number >= 0, not {rate:g}"))
-        cycle = _axiom_cycle(self.blocks)
+        cycle = axiom_cycle(self.blocks)  # checked by the parser too; a model built in code meets it here
         if cycle is not None:
-            chain, t = cycle
-            raise SourceError(_diag(model, f"lsystem '{chain[-2]}' holds '{t.name}' in its axiom, which leads back "
-                                    f"to itself ({' -> '.join(chain)}): its instances could never finish starting",
-                                    t.line, t.column))
+            message, t = cycle
+            raise SourceError(_diag(model, message, t.line, t.column))
         self._depth = 0  # instances being started or stepped inside each other just now
         self._inner_steps = 0  # instance steps taken in the current step of the top system
 
@@ -273,17 +249,22 @@ class HierarchicalLSystem:
                     traces: dict[int, Trace]) -> Trace:
         """The trace of ``old`` => ``new`` as flattened words, from the trace of the holder's own word and those
         of the instances that stepped. An instance born in this step was made by its block's axiom."""
+        blocks = level.block_codes
         starts, at = [], 0  # where each module of old.own begins in the flattened old word
-        for name, p in old.own:
+        params = old.own.params
+        for i, c in enumerate(old.own.codes):
             starts.append(at)
-            at += len(old.instances[int(p[0])].word) if name in self.block_names and p is not None else 1
+            at += len(old.instances[int(params[i][0])].word) if c in blocks and params[i] is not None else 1
         parents: list[int] = []
         makers: list = []
         origin = level.origin
-        for (name, p), parent, made in zip(new.own, own_trace.parents, own_trace.productions, strict=True):
-            at = starts[parent]
-            if name not in self.block_names or p is None:
+        params = new.own.params
+        for i, c in enumerate(new.own.codes):
+            at = starts[own_trace.parents[i]]
+            p = params[i] if params is not None else None
+            if c not in blocks or p is None:
                 parents.append(at)
+                made = own_trace.productions[i]
                 makers.append(None if made is None else origin[id(made)])
                 continue
             key = int(p[0])

@@ -20,7 +20,7 @@ from .model import DevelopmentFunction, LSystem, ModuleTemplate, Pattern
 
 __all__ = ["TimedPattern", "music_predecessor", "plain_context", "check_timed_successor", "check_terminal_ages",
            "check_music_context", "development_function", "check_development_functions", "parametrised_block",
-           "block_names", "link_subsystems", "BAR"]
+           "block_names", "link_subsystems", "axiom_cycle", "BAR"]
 
 BAR = "|"  # separates what was played before from the predecessor (Table 11-1)
 
@@ -312,8 +312,40 @@ def link_subsystems(b, model: LSystem) -> LSystem:
             if p.strict.name in names:
                 raise b.src.error(f"'{p.strict.name}' is an lsystem block: it develops by its own rules, so no "
                                   f"production may rewrite it", p.strict.line, p.strict.column, len(p.strict.name))
+    cycle = axiom_cycle(table)
+    if cycle is not None:
+        message, t = cycle
+        raise b.src.error(message, t.line, t.column, len(t.name))
     systems = tuple((k, v.with_changes(subsystems=plain) if _references(v, names) else v) for k, v in table.items())
     model = model.with_changes(systems=systems)
     if _references(model, names):
         model = model.with_changes(subsystems=plain)
     return model
+
+
+def axiom_cycle(blocks: dict[str, LSystem]) -> tuple[str, ModuleTemplate] | None:
+    """Blocks whose axioms hold each other (B -> C -> B) could never finish starting an instance: the
+    message and the axiom module that closes the loop, or None."""
+    done: set[str] = set()
+
+    def visit(name: str, path: list[str]):
+        for t in blocks[name].axiom:
+            if t.name not in blocks:
+                continue
+            if t.name in path:
+                return [*path[path.index(t.name):], t.name], t
+            if t.name not in done:
+                found = visit(t.name, [*path, t.name])
+                if found:
+                    return found
+        done.add(name)
+        return None
+
+    for name in blocks:
+        if name not in done:
+            found = visit(name, [name])
+            if found:
+                chain, t = found
+                return (f"lsystem '{chain[-2]}' holds '{t.name}' in its axiom, which leads back to itself "
+                        f"({' -> '.join(chain)}): its instances could never finish starting"), t
+    return None

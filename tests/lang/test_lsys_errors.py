@@ -148,3 +148,12 @@ def test_never_applies_is_judged_in_each_lsystem_block_on_its_own():
     text = "lsystem B(x) {\n  axiom: C(x);\n  C(a, b) -> C(a);\n}\naxiom: B(1) C(1, 2);\nC(a, b) -> C(a, b);\n"
     assert warnings_of(text) == [
         "song.lsys:3:3: warning: never applies: C always has 1 parameter here\n      C(a, b) -> C(a);\n      ^"]
+
+
+def test_blocks_whose_axioms_hold_each_other_are_refused_when_the_file_is_checked():
+    text = "lsystem B { axiom: C; }\nlsystem C { axiom: y B; }\naxiom: B;\n"
+    with pytest.raises(SourceError) as err:
+        parse_lsys(text, "song.lsys")
+    assert err.value.first.format() == (
+        "song.lsys:2:22: error: lsystem 'C' holds 'B' in its axiom, which leads back to itself (B -> C -> B): its "
+        "instances could never finish starting\n    lsystem C { axiom: y B; }\n                         ^")
