@@ -247,10 +247,15 @@ def test_music_context_trace_by_hand():
 STOCHASTIC_CONTEXT = "axiom: C E G C;\nC E | G -> D : 1/2;\nC E | G -> (C E) : 1/2;\nC -> C E : 2/3;\nC -> G : 1/3;\n"
 
 
+CONTEXT_IN_BLOCKS = ("lsystem v(p) {\n    axiom: C E G;\n    C E | G -> D;\n    D -> (C E G) : 1/2;\n    D -> C : 1/2;\n}\n"
+                     "axiom: a;\na -> a v(1);\n")  # a block of music-context productions, a new instance each step
+
+
 @pytest.mark.parametrize("source", ["hierarchical_11_5_5", "context_11_6_3", "stochastic hierarchy",
-                                    "stochastic context"])
+                                    "stochastic context", "stochastic context in blocks"])
 def test_hierarchical_and_music_context_tracing_gives_the_same_words_and_draws(source):
-    stochastic = {"stochastic hierarchy": STOCHASTIC_HIERARCHY, "stochastic context": STOCHASTIC_CONTEXT}
+    stochastic = {"stochastic hierarchy": STOCHASTIC_HIERARCHY, "stochastic context": STOCHASTIC_CONTEXT,
+                  "stochastic context in blocks": CONTEXT_IN_BLOCKS}
     model = parse_lsys(stochastic.get(source) or (GRAMMARS / f"{source}.lsys").read_text())
     finals = set()
     for seed in range(1, 6):
