@@ -286,7 +286,7 @@ class PianoRoll(QWidget):
         named = len(self.performance.player_names()) > 1 or note.player not in ("", "player")
         who = f"player: {note.player} · " if named and note.player else ""
         self.info.setText(f"{midi_to_name(note.pitch)} (MIDI {note.pitch}) · {who}ch {note.channel} · "
-                          f"at {where} · {note.duration_beats:g} beats · velocity {note.velocity} · made by: {made}")
+                          f"at {where} · {_beats(note.duration_beats)} · velocity {note.velocity} · made by: {made}")
         self.noteClicked.emit(note)
 
     def _clicked(self, event) -> None:
@@ -297,6 +297,11 @@ class PianoRoll(QWidget):
         note = self.note_at(p.x(), p.y())
         if note is not None:
             self.select(note)
+
+
+def _beats(b: float) -> str:
+    """``1 beat``, ``0.5 beats``."""
+    return f"{b:g} beat" + ("" if b == 1 else "s")
 
 
 def render_png(performance: Performance, path: str | os.PathLike, width: int = 1600, height: int = 900) -> Path:
@@ -326,8 +331,9 @@ def render_png(performance: Performance, path: str | os.PathLike, width: int = 1
         roll = PianoRoll()
         roll.setAttribute(Qt.WidgetAttribute.WA_DontShowOnScreen, True)
         roll.resize(width, height)
-        roll.info.setText(f"{performance.title or 'LSys Studio'} · {len(performance.notes())} notes · "
-                          f"{performance.end_beats:g} beats")
+        count = len(performance.notes())
+        roll.info.setText(f"{performance.title or 'LSys Studio'} · {count} note{'' if count == 1 else 's'} · "
+                          f"{_beats(performance.end_beats)}")
         roll.show()
         roll.follow = False
         roll.set_performance(performance)
