@@ -153,7 +153,7 @@ def test_cli_markov_learn_writes_a_program_that_renders(tmp_path, capsys):
     out = tmp_path / "bwv66.lsys"
     assert main(["markov", "learn", "bach/bwv66.6", "--order", "2", "--part", "Soprano", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "order-2 model from bach/bwv66.6 (Soprano): 36 notes, 6 phrase(s)" in printed
+    assert "order-2 model from bach/bwv66.6 (Soprano): 36 notes, 6 phrases" in printed
     assert "ergodic: one recurrent class" in printed
     mid = tmp_path / "bwv66.mid"
     assert main(["render", str(out), "-o", str(mid), "--steps", "40"]) == 0

@@ -10,7 +10,7 @@ def test_geometry_writes_obj_and_says_what_it_drew(grammars, tmp_path, capsys):
     out = tmp_path / "tree.obj"
     assert main(["geometry", str(grammars / "turtle_5_1_tree.lsys"), "-n", "3", "--angle", "90", "-o", str(out)]) == 0
     text = capsys.readouterr().out
-    assert f"wrote {out} (OBJ): 1024 vertices, 0 faces, 512 lines" in text
+    assert f"wrote {out} (OBJ): 1,024 vertices, 0 faces, 512 lines" in text
     assert "derivation 3 (1388 modules): 512 lines, 0 cylinders, 0 primitives; bounds (-7, 0, 0) to (7, 15, 0)" in text
     assert sum(1 for line in out.read_text().splitlines() if line.startswith("v ")) == 1024
 
@@ -69,4 +69,4 @@ def test_geometry_of_a_timed_system_at_a_time(tmp_path, capsys):
     src = tmp_path / "grow.lsys"
     src.write_text("module G; equiv F G; g_G(l, age, T) = age; axiom: (G(1), 0);\n")
     assert main(["geometry", str(src), "--time", "2.5", "-o", str(tmp_path / "g.obj")]) == 0
-    assert "time 2.5: 1 lines, 0 cylinders, 0 primitives; bounds (0, 0, 0) to (0, 2.5, 0)" in capsys.readouterr().out
+    assert "time 2.5: 1 line, 0 cylinders, 0 primitives; bounds (0, 0, 0) to (0, 2.5, 0)" in capsys.readouterr().out
