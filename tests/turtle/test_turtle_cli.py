@@ -11,7 +11,7 @@ def test_geometry_writes_obj_and_says_what_it_drew(grammars, tmp_path, capsys):
     assert main(["geometry", str(grammars / "turtle_5_1_tree.lsys"), "-n", "3", "--angle", "90", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert f"wrote {out} (OBJ): 1,024 vertices, 0 faces, 512 lines" in text
-    assert "derivation 3 (1388 modules): 512 lines, 0 cylinders, 0 primitives; bounds (-7, 0, 0) to (7, 15, 0)" in text
+    assert "derivation 3 (1,388 modules): 512 lines, 0 cylinders, 0 primitives; bounds (-7, 0, 0) to (7, 15, 0)" in text
     assert sum(1 for line in out.read_text().splitlines() if line.startswith("v ")) == 1024
 
 
