@@ -95,8 +95,10 @@ def cmd_sonify(args) -> int:
 
     if not 0 <= args.program <= 127:
         raise UsageError("--program must be 0-127")
-    if not 3.6 <= args.tempo <= 1000:
-        raise UsageError("--tempo must be 3.6-1000 beats per minute")
+    from ..music.events import MAX_BPM, MIN_BPM
+
+    if not MIN_BPM <= args.tempo <= MAX_BPM:
+        raise UsageError(f"--tempo must be {MIN_BPM:g}-{MAX_BPM:g} beats per minute")
     key, pitch_range = parse_key(args.key), parse_range(args.pitch_range)
     check_output(args.output, "MIDI file")
     check_output(args.musicxml, "MusicXML file")

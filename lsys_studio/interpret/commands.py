@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from lsys_studio.music.events import DEFAULT_BPM, MAX_BPM, MIN_BPM
 from lsys_studio.music.theory import DURATIONS
 
 __all__ = ["Param", "Command", "COMMANDS", "BY_NAME", "NOTE_ROW", "MULTI_LETTER_NAMES", "DURATION_COMMANDS",
@@ -130,7 +131,7 @@ COMMANDS: tuple[Command, ...] = (
             "controller", "Appendix B"),
     Command("at", (_p("n", 0, 0, 1),), "Polyphonic aftertouch `n` (normalised) on the current pitch and "
             "channel.", "controller", "Appendix B"),
-    Command("bpm", (_p("x", 120, 3.6, 1000),), "Set the master tempo to `x` beats (quarter notes) per "
+    Command("bpm", (_p("x", DEFAULT_BPM, MIN_BPM, MAX_BPM),), "Set the master tempo to `x` beats (quarter notes) per "
             "minute.", "tempo", "Appendix B"),
     Command("sysex", (_p("b", None, 0, 127, integer=True),), "Send a system exclusive message with the "
             "given data bytes (without F0 and F7).", "system", "Appendix B", variadic=True),

@@ -26,6 +26,8 @@ from lsys_studio.lang.model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.music.events import (
     DEFAULT_BPM,
     DRUM_CHANNEL,
+    MAX_BPM,
+    MIN_BPM,
     Event,
     Marker,
     Note,
@@ -174,8 +176,8 @@ class LSystemComposition:
             markers = bool(settings["markers"]) if "markers" in settings else self.steps <= MARKER_STEPS
         self.markers = markers
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
-        if not 3.6 <= self.bpm <= 1000:  # what a MIDI file can hold (music.events.Tempo)
-            raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between 3.6 and 1000 "
+        if not MIN_BPM <= self.bpm <= MAX_BPM:  # what a MIDI file can hold (music.events.Tempo)
+            raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
                                  "beats per minute")
         self.meter = model.meter or (4, 4)
         self.seed = seed

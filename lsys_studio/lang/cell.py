@@ -14,6 +14,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
 from ..errors import Diagnostic, SourceError
+from ..music.events import MAX_BPM, MIN_BPM
 from .cell_check import check_program
 from .cell_model import (
     NEIGHBOURHOODS,
@@ -507,8 +508,8 @@ class _Builder:
                 value = fold_constant(e, self.src, f"set {key}")
                 if key in ("timestep", "resolution", "control") and not value > 0:
                     raise self.src.error(f"'{key}' must be a positive number of beats", e.line, e.column)
-                if key == "bpm" and not 3.6 <= value <= 1000:
-                    raise self.src.error("'bpm' must lie in 3.6..1000", e.line, e.column)
+                if key == "bpm" and not MIN_BPM <= value <= MAX_BPM:
+                    raise self.src.error(f"'bpm' must lie in {MIN_BPM:g}..{MAX_BPM:g}", e.line, e.column)
                 if key == "seed" and not float(value).is_integer():
                     raise self.src.error("the seed must be a whole number", e.line, e.column)
                 settings[key] = float(value)

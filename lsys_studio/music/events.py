@@ -20,11 +20,12 @@ __all__ = [
     "Event", "ChannelEvent",
     "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure", "PolyPressure", "SysEx",
     "Tempo", "TimeSignature", "KeySignature", "Marker",
-    "CONDUCTOR_TYPES", "DEFAULT_BPM", "DRUM_CHANNEL",
+    "CONDUCTOR_TYPES", "DEFAULT_BPM", "MIN_BPM", "MAX_BPM", "DRUM_CHANNEL",
     "PlayerInfo", "Performance", "InstantRank", "instant_rank",
 ]
 
 DEFAULT_BPM = 120
+MIN_BPM, MAX_BPM = 3.6, 1000.0  # the tempi a MIDI file can hold (and the range every tempo setting accepts)
 DRUM_CHANNEL = 10
 MARKER_KINDS = ("section", "marker")
 
@@ -187,8 +188,8 @@ class Tempo(Event):
 
     def __post_init__(self) -> None:
         _check_time("start_beats", self.start_beats)
-        if not (math.isfinite(self.bpm) and 3.6 <= self.bpm <= 1000):
-            raise ValueError(f"bpm must be in 3.6..1000, not {self.bpm!r}")
+        if not (math.isfinite(self.bpm) and MIN_BPM <= self.bpm <= MAX_BPM):
+            raise ValueError(f"bpm must be in {MIN_BPM:g}..{MAX_BPM:g}, not {self.bpm!r}")
 
 
 @dataclass(frozen=True, slots=True)
