@@ -157,10 +157,13 @@ def ours(model, n):
 
 
 def _peak_rss_mib(code: str) -> list[str]:
-    """Run ``code`` in a fresh interpreter; its output followed by its peak RSS in KiB."""
+    """Run ``code`` in a fresh interpreter; its output followed by its peak RSS in KiB.
+
+    The peak is the process's own VmHWM: getrusage's ru_maxrss survives fork and exec on Linux, so a
+    child of this (by then large) benchmark would report at least the parent's size."""
     root = str(Path(__file__).resolve().parents[1])
-    prog = f"import resource, sys\nsys.path.insert(0, {root!r})\n{code}\n" \
-           "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    prog = f"import sys\nsys.path.insert(0, {root!r})\n{code}\n" \
+           "print(next(line.split()[1] for line in open('/proc/self/status') if line.startswith('VmHWM')))"
     return subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, check=True).stdout.split()
 
 
