@@ -3,7 +3,8 @@ with remove, insert, replace, duplicate and drag-and-drop of branches, and a lib
 modules from ``grammars/`` and a user folder to splice in.
 
 The widgets are generic over the model-tree adapters of :mod:`.tree_adapters`; an edit emits
-``edited(new_model, label)`` and the window makes it one undoable step of the document. A cell's text
+``edited(new_model, label, new_text)`` — the document's text with only the edited node's characters changed —
+and the window makes it one undoable step of the document. A cell's text
 opens in a small editor of its own (Figure 9-25) for replacing it.
 """
 
@@ -101,7 +102,8 @@ class _Tree(QTreeWidget):
 class CellTree(QWidget):
     """The program's tree with editing buttons; works for ``.cell`` and ``.lsys`` models alike."""
 
-    edited = Signal(object, str)  # new model, undo label
+    edited = Signal(object, str, str)  # new model, undo label, new text
+    reprinted = Signal(str)  # an edit had to print the whole program again: what the composer lost
     nodeActivated = Signal(object)  # Node double-clicked: show its text
     nodeSelected = Signal(object)
     failed = Signal(str, object)  # message, SourceError or None
@@ -220,8 +222,14 @@ class CellTree(QWidget):
         except (LSysError, ValueError, IndexError, StopIteration) as exc:
             self.failed.emit(f"{label}: {exc}", None)
             return False
-        self.edited.emit(new, label)
+        self._emit(new, label)
         return True
+
+    def _emit(self, edit, label: str) -> None:
+        if edit.reprinted:
+            self.reprinted.emit(f"{label}: the program was re-printed (the edited part is not where the text "
+                                f"says, e.g. inside a macro): comments in it were lost and macros expanded")
+        self.edited.emit(edit.model, label, edit.text)
 
     def remove_selected(self) -> bool:
         node = self.selected_node()
@@ -285,7 +293,7 @@ class CellTree(QWidget):
                     new = self.adapter.insert(self.model, anchor.path, fragment, "into" if not anchor.path else "after")
             except SourceError as exc:
                 return exc
-            self.edited.emit(new, title)
+            self._emit(new, title)
             return None
 
         self._dialog = FragmentDialog(title, text, self.adapter.kind, apply, self)

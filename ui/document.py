@@ -159,9 +159,10 @@ class Document(QObject):
         if text != self.text:
             self.undo_stack.push(_TextChange(self, self.text, text, label, merge))
 
-    def apply_model(self, model, label: str) -> None:
-        """An edit made on the model (tree, players panel): printed to text, pushed as one undo step."""
-        text = model_text(model)
+    def apply_model(self, model, label: str, text: str | None = None) -> None:
+        """An edit made on the model, pushed as one undo step: ``text`` is the new program text (a tree edit
+        splices the composer's text, see :mod:`.source_splice`); without it the model is printed (players panel)."""
+        text = model_text(model) if text is None else text
         if text != self.text:
             self.undo_stack.push(_TextChange(self, self.text, text, label, False, model, self.model))
 

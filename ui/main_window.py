@@ -255,6 +255,7 @@ class MainWindow(QMainWindow):
         self.tree.edited.connect(doc.apply_model)
         self.tree.nodeActivated.connect(self.show_node_text)
         self.tree.failed.connect(self._tree_failed)
+        self.tree.reprinted.connect(lambda text: self.messages.add("warning", text))
         self.library.spliceRequested.connect(lambda text: self.tree.insert_text(text))
         self.players.voicingChanged.connect(self._voicing_changed)
         self.players.mixChanged.connect(bridge.set_mix)

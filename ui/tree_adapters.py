@@ -2,9 +2,11 @@
 
 The gene splicer (:mod:`.cell_tree`) is generic over these. ``.cell`` programs are systems holding
 modules and systems (thesis 9.2); ``.lsys`` programs are the axiom, productions, ``lsystem`` blocks and
-players. Every edit ends as program text parsed again — the language printer and parser round-trip —
-so a tree edit and the same edit typed in the editor give the same model, and a fragment that does not
-fit is refused with its diagnostics (lines counted within the fragment).
+players. An edit (an :class:`Edit`) changes only the edited node's characters of the composer's text
+(:mod:`.source_splice`) and parses the result again, so a tree edit and the same edit typed in the editor
+give the same model, and a fragment that does not fit is refused with its diagnostics (lines counted
+within the fragment). The ``_Printed*`` classes make the new program with the language printer instead:
+the fallback for a node written by a macro, whose ``Edit`` says ``reprinted``.
 """
 
 from __future__ import annotations
@@ -16,9 +18,21 @@ from pathlib import Path
 
 from lsys_studio.errors import Diagnostic, SourceError
 
+from .document import model_text
 from .editor import parse_program
+from .source_splice import (
+    Edit,
+    Splice,
+    SpliceError,
+    apply_edits,
+    before_close,
+    cut,
+    node_source,
+    put,
+    substitute,
+)
 
-__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "adapter_for"]
+__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "Edit", "adapter_for"]
 
 SENTINEL = "lsysStudioSplice"
 
@@ -45,11 +59,6 @@ class Node:
 
     def find(self, path: tuple) -> Node | None:
         return next((n for n in self.walk() if n.path == path), None)
-
-
-class SpliceError(SourceError):
-    """An edit whose result is not a valid program; diagnostics are relative to the fragment when they
-    fall inside it."""
 
 
 def _splice(model, text: str, fragment: str, kind: str) -> object:
@@ -91,7 +100,7 @@ def _fragment_kind(fragment: str) -> str:
     return {"lsystem": "lsystem", "player": "player", "axiom": "axiom"}.get(head, "production")
 
 
-class LSystemAdapter:
+class _PrintedLSystem:
     """``.lsys``: program → axiom, productions, lsystem blocks (→ their axiom and productions), players."""
 
     kind = "lsys"
@@ -217,8 +226,12 @@ class LSystemAdapter:
             return self.insert(removed, (*path[:-1], (kind, 0)), fragment, "before")
         return self.insert(removed, path[:-1], fragment, "into")
 
+    def _source(self, model, path: tuple) -> str:
+        """The node's text to copy: printed here; the program's own text in :class:`LSystemAdapter`."""
+        return self.text_of(model, path)
+
     def duplicate(self, model, path: tuple):
-        text = self.text_of(model, path)
+        text = self._source(model, path)
         kind, i = path[-1]
         if kind == "lsystem":
             name = model.systems[i][0]
@@ -277,7 +290,7 @@ def _unique(name: str, taken) -> str:
     return f"{name}_{k}"
 
 
-class CellAdapter:
+class _PrintedCell:
     """``.cell``: the root system → its systems and modules, nested as the program nests them."""
 
     kind = "cell"
@@ -390,6 +403,157 @@ class CellAdapter:
                 if names[-len(parts):] == parts:
                     return node.path
         return best
+
+
+class LSystemAdapter(_PrintedLSystem):
+    """``.lsys`` tree edits as splices of the program's own text (see :mod:`.source_splice`)."""
+
+    def _span(self, model, path: tuple) -> tuple:
+        owner, _put = self._owner(model, path)
+        kind, i = path[-1]
+        if kind == "axiom":
+            return owner.axiom_span
+        if kind == "production":
+            return owner.productions[i].span
+        if kind == "player":
+            return model.players[i].span
+        return model.systems[i][1].span
+
+    def _source(self, model, path: tuple) -> str:
+        span = self._span(model, path) if model.source_text else ()
+        return node_source(model.source_text, span) if span else self.text_of(model, path)
+
+    def _place(self, model, anchor: tuple, fragment: str, where: str) -> Splice | None:
+        """Where ``insert`` puts ``fragment`` in the text, as the printer would order it; None: not found."""
+        text, fkind = model.source_text, _fragment_kind(fragment)
+        if fkind in ("lsystem", "player"):
+            if anchor and anchor[-1][0] == fkind and len(anchor) == 1 and where != "into":
+                span = self._span(model, anchor)
+                return put(text, span, fragment, where) if span else None
+            blocks = [b.span for _n, b in model.systems]
+            players = [p.span for p in model.players]
+            if not all(blocks + players):
+                return None
+            if fkind == "lsystem" and blocks:
+                return put(text, blocks[-1], fragment, "after")
+            if fkind == "lsystem" and players:
+                return put(text, players[0], fragment, "before")
+            if fkind == "player" and players:
+                return put(text, players[-1], fragment, "after")
+            return put(text, None, fragment, "after")
+        if where == "into" or not anchor or anchor[-1][0] not in ("production", "axiom"):
+            container = anchor if (anchor and anchor[-1][0] == "lsystem") else ()
+            owner, _put = self._owner(model, (*container, ("production", 0)))
+            spans = [p.span for p in owner.productions] or [owner.axiom_span]
+            return put(text, spans[-1], fragment, "after") if all(spans) else None
+        span = self._span(model, anchor)
+        if not span:
+            return None
+        return put(text, span, fragment, "after" if anchor[-1][0] == "axiom" else where)
+
+    def _edit(self, model, path, splices, fallback, unchecked=None) -> Edit:
+        if model.source_text and all(s is not None for s in splices):
+            return apply_edits(model, splices, "lsys", unchecked)
+        new = fallback(_PrintedLSystem())
+        return Edit(new, model_text(new), reprinted=True)
+
+    def remove(self, model, path: tuple, *, check: bool = True) -> Edit:
+        kind, _i = path[-1]
+        if kind == "axiom":
+            raise SpliceError(Diagnostic(f"the {kind} cannot be removed", model.name))
+        span = self._span(model, path) if model.source_text else ()
+        return self._edit(model, path, [cut(model.source_text, span) if span else None],
+                          lambda p: p.remove(model, path, check=check),
+                          None if check else lambda: _PrintedLSystem().remove(model, path, check=False))
+
+    def insert(self, model, anchor: tuple, fragment: str, where: str = "after") -> Edit:
+        if _fragment_kind(fragment) == "axiom" and anchor and anchor[-1][0] == "axiom":
+            return self.replace(model, anchor, fragment)
+        splice = self._place(model, anchor, fragment, where) if model.source_text else None
+        return self._edit(model, anchor, [splice], lambda p: p.insert(model, anchor, fragment, where))
+
+    def replace(self, model, path: tuple, fragment: str) -> Edit:
+        span = self._span(model, path) if model.source_text else ()
+        return self._edit(model, path, [substitute(model.source_text, span, fragment) if span else None],
+                          lambda p: p.replace(model, path, fragment))
+
+    def move(self, model, path: tuple, anchor: tuple, where: str) -> Edit:
+        if anchor[:len(path)] == path:
+            raise SpliceError(Diagnostic("a node cannot be moved into itself", model.name))
+        text = self._source(model, path)
+        span = self._span(model, path) if model.source_text else ()
+        splices = [cut(model.source_text, span) if span else None,
+                   self._place(model, anchor, text, where) if span else None]
+        return self._edit(model, path, splices, lambda p: p.move(model, path, anchor, where))
+
+
+class CellAdapter(_PrintedCell):
+    """``.cell`` tree edits as splices of the program's own text (see :mod:`.source_splice`)."""
+
+    def _span(self, model, path: tuple) -> tuple:
+        return self._item(model, path).span if path and model.source_text else ()
+
+    def _place(self, model, anchor: tuple, fragment: str, where: str) -> Splice | None:
+        from lsys_studio.lang.cell_model import ModuleDef, SystemDef
+
+        text = model.source_text
+        if not text:
+            return None
+        if where != "into" and anchor:
+            span = self._span(model, anchor)
+            return put(text, span, fragment, where) if span else None
+        parent = self._item(model, anchor)
+        defs = [i.span for i in parent.items if isinstance(i, ModuleDef | SystemDef)]
+        if not all(defs):
+            return None
+        if defs:
+            return put(text, defs[-1], fragment, "after")
+        if not anchor:
+            return put(text, None, fragment, "after")
+        span = self._span(model, anchor)
+        return before_close(text, span, fragment) if span else None
+
+    def _edit(self, model, splices, fallback, unchecked=None) -> Edit:
+        if model.source_text and all(s is not None for s in splices):
+            return apply_edits(model, splices, "cell", unchecked)
+        new = fallback(_PrintedCell())
+        return Edit(new, model_text(new), reprinted=True)
+
+    def remove(self, model, path: tuple, *, check: bool = True) -> Edit:
+        if not path:
+            raise SpliceError(Diagnostic("the root system cannot be removed", model.name))
+        span = self._span(model, path)
+        return self._edit(model, [cut(model.source_text, span) if span else None],
+                          lambda p: p.remove(model, path, check=check),
+                          None if check else lambda: _PrintedCell().remove(model, path, check=False))
+
+    def insert(self, model, anchor: tuple, fragment: str, where: str = "after") -> Edit:
+        return self._edit(model, [self._place(model, anchor, fragment, where)],
+                          lambda p: p.insert(model, anchor, fragment, where))
+
+    def replace(self, model, path: tuple, fragment: str) -> Edit:
+        span = self._span(model, path)
+        return self._edit(model, [substitute(model.source_text, span, fragment) if span else None],
+                          lambda p: p.replace(model, path, fragment))
+
+    def duplicate(self, model, path: tuple) -> Edit:
+        item = self._item(model, path)
+        span = self._span(model, path)
+        if not span:
+            return self._edit(model, [None], lambda p: p.duplicate(model, path))
+        taken = [getattr(i, "name", "") for i in self._item(model, path[:-1]).items]
+        text = re.sub(rf"\b({item.kind}\s+){re.escape(item.name)}\b", rf"\g<1>{_unique(item.name, taken)}",
+                      node_source(model.source_text, span), count=1)
+        return self.insert(model, path, text, "after")
+
+    def move(self, model, path: tuple, anchor: tuple, where: str) -> Edit:
+        if anchor[:len(path)] == path:
+            raise SpliceError(Diagnostic("a system cannot be moved into itself", model.name))
+        span = self._span(model, path)
+        text = node_source(model.source_text, span) if span else ""
+        splices = [cut(model.source_text, span) if span else None,
+                   self._place(model, anchor, text, where) if span else None]
+        return self._edit(model, splices, lambda p: p.move(model, path, anchor, where))
 
 
 def adapter_for(model):

@@ -446,14 +446,19 @@ class _Builder:
                 raise self.src.error(f"a module cannot contain definitions; put this {kind[:-4]} inside a system",
                                      it.meta.line, it.meta.column, 6)
         return ModuleDef(str(name_tok), params, tuple(body), rules or (), tuple(geom or ()), name_tok.line,
-                         name_tok.column, has)
+                         name_tok.column, has, self._span(tree))
 
     def system(self, tree: Tree) -> SystemDef:
         _kw, name_tok, params_tree, _lb, *items, _rb, cells, _semi = tree.children
         params, has = self.params(params_tree)
         built, geom = self.items(items, str(name_tok))
         return SystemDef(str(name_tok), params, tuple(built), tuple(geom or ()), self.cells(cells), name_tok.line,
-                         name_tok.column, has)
+                         name_tok.column, has, self._span(tree))
+
+    def _span(self, tree: Tree) -> tuple:
+        """Where a definition is in the original text (for tree edits), or () inside a macro expansion."""
+        m = tree.meta
+        return self.src.original_span(m.line, m.column, m.end_line, m.end_column)
 
     def items(self, items, owner: str) -> tuple[list, list[GeomCmd] | None]:
         built: list = []

@@ -196,6 +196,7 @@ class ModuleDef:
     line: int = _pos()
     column: int = _pos()
     has_parens: bool = True
+    span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
 
     kind = "module"
 
@@ -213,6 +214,7 @@ class SystemDef:
     line: int = _pos()
     column: int = _pos()
     has_parens: bool = True
+    span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
 
     kind = "system"
 

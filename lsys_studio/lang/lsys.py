@@ -179,6 +179,11 @@ class _Builder:
         return sub
 
     # ---- words
+    def span(self, tree: Tree) -> tuple:
+        """Where a statement is in the original text (for tree edits), or () inside a macro expansion."""
+        m = tree.meta
+        return self.src.original_span(m.line, m.column, m.end_line, m.end_column)
+
     def _pos(self, node) -> tuple[int, int]:
         if isinstance(node, Token):
             return node.line, node.column
@@ -314,6 +319,7 @@ class _Builder:
         blocks: list[tuple[str, LSystem]] = []
         axiom: list[ModuleTemplate] | None = None
         axiom_pos = None
+        axiom_span = ()
         productions: list[Production] = []
         equiv: list[tuple[str, tuple[str, ...]]] = []
         ignore: list[str] = []
@@ -328,6 +334,7 @@ class _Builder:
                                          st.meta.line, st.meta.column, 5)
                 axiom = self.word(st.children[0])
                 axiom_pos = (st.meta.line, st.meta.column)
+                axiom_span = self.span(st)
                 for m in axiom:
                     for a in m.args or ():
                         check_expr(a, self.src, dict.fromkeys([*settings, *self.formals]), " in an axiom")
@@ -365,6 +372,7 @@ class _Builder:
             if name in dict(composition["systems"]):
                 raise self.src.error(f"a second lsystem named '{name}'", block.axiom[0].line if block.axiom else 1, 1)
         composition["systems"] = composition["systems"] + tuple(blocks)
+        _give_spans(self, stmts, composition)
         if axiom is None and self.block is not None:
             raise self.src.error(f"lsystem '{self.block}' has no axiom: add a line like 'axiom: C;' inside its "
                                  f"braces", self.block.line, self.block.column, len(self.block))
@@ -381,7 +389,7 @@ class _Builder:
                         equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                         settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
                         warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),
-                        **composition)
+                        axiom_span=axiom_span, **composition)
         dev.check_development_functions(self, model)
         return dev.link_subsystems(self, model) if self.block is None else model
 
@@ -437,7 +445,7 @@ class _Builder:
                 raise self.src.error(f"a production weight must be in (0, 1], not {weight:g}", we.line, we.column)
         return Production(strict=strict, successor=tuple(successor), left=tuple(left), right=tuple(right),
                           condition=condition, weight=weight, line=st.meta.line, column=st.meta.column,
-                          terminal_age=terminal, before=before, chord=chord)
+                          terminal_age=terminal, before=before, chord=chord, span=self.span(st))
 
     def _warn_never_applying(self, axiom: list[ModuleTemplate], productions: list[Production]) -> None:
         """Warn at a production whose predecessor (or context) has a parameter count no module of that name
@@ -491,6 +499,19 @@ class _Builder:
                 raise self.src.error(
                     f"the weights of the {len(weighted)} productions for '{first.strict.name}' sum to "
                     f"{total:.6g}; they must sum to 1", first.line, first.column, len(first.strict.name))
+
+
+def _give_spans(b: _Builder, stmts, composition: dict) -> None:
+    """Each ``lsystem`` block and player gets its statement's span, matched by name (tree edits splice there)."""
+    spans = {}
+    for st in stmts:
+        if st.data in ("lsystem_stmt", "player_stmt"):
+            spans[(st.data[0], str(st.children[0]))] = b.span(st)
+        elif st.data == "lsystem_args_stmt":
+            spans[("l", str(st.children[0])[:-1])] = b.span(st)
+    composition["systems"] = tuple((name, block.with_changes(span=spans.get(("l", name), ())))
+                                   for name, block in composition["systems"])
+    composition["players"] = tuple(replace(p, span=spans.get(("p", p.name), ())) for p in composition["players"])
 
 
 def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | None) -> dict:

@@ -67,6 +67,7 @@ class Production:
     terminal_age: float | None = None
     before: tuple[tuple[Pattern, ...], ...] = ()
     chord: tuple[Pattern, ...] = ()
+    span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
 
     @property
     def is_music_context(self) -> bool:
@@ -172,6 +173,7 @@ class PlayerSpec:
     pan: float | None = None
     line: int = 0
     column: int = 0
+    span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
 
     def to_text(self) -> str:
         parts = [f"player {self.name}" + (f": {self.system}" if self.system else "")]
@@ -210,6 +212,9 @@ class LSystem:
     development: tuple[DevelopmentFunction, ...] = ()
     formals: tuple[str, ...] = ()  # an 'lsystem B(x, y) { }' block's parameters, bound per instance
     subsystems: tuple[tuple[str, LSystem], ...] = ()  # blocks this system may instantiate in a successor
+    # ---- where tree edits splice: an 'lsystem' block's span and the axiom statement's (see Production.span)
+    span: tuple = field(default=(), compare=False, repr=False)
+    axiom_span: tuple = field(default=(), compare=False, repr=False)
 
     def system(self, name: str | None) -> LSystem:
         """The L-system a player names (None: this file's main one)."""

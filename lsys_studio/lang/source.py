@@ -56,6 +56,28 @@ class Source:
             return cmap[-1] + 1 + (column - len(cmap))
         return column
 
+    def _from_macro(self, line: int, column: int) -> bool:
+        """The expanded character at (line, column) was written by a macro body, not by the composer."""
+        cmap = self.colmaps[line - 1] if 1 <= line <= len(self.colmaps) else []
+        if not cmap or not 1 <= column <= len(cmap):
+            return False
+        at = cmap[column - 1]
+        original = self.text.split("\n")[line - 1]
+        shared = (column > 1 and cmap[column - 2] == at) or (column < len(cmap) and cmap[column] == at)
+        expanded = self.expanded.split("\n")[line - 1]
+        return shared or at >= len(original) or original[at] != expanded[column - 1]
+
+    def original_span(self, line: int, column: int, end_line: int, end_column: int) -> tuple[int, int, int, int]:
+        """A node's span in the original text from its expanded start and exclusive end (lark's meta), or
+        ``()`` when it cannot be mapped cleanly: it ends inside a macro expansion or starts within one."""
+        if self._from_macro(end_line, end_column - 1):
+            return ()
+        cmap = self.colmaps[line - 1] if 1 <= line <= len(self.colmaps) else []
+        if self._from_macro(line, column) and column > 1 and cmap[column - 2] == cmap[column - 1]:
+            return ()
+        return (line, self.original_column(line, column), end_line,
+                self.original_column(end_line, end_column - 1) + 1)
+
     def diag(self, message: str, line: int, column: int, length: int = 1, severity: str = "error",
              expanded: bool = True) -> Diagnostic:
         """A Diagnostic at a position; ``expanded`` says the column counts in the expanded text."""
