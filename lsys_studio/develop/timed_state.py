@@ -193,7 +193,11 @@ class TimedState:
             if not len(rows):
                 break
             if u.cond_vector is not None:
-                ok = np.asarray(u.cond_vector(*params.T)[0]) != 0
+                try:
+                    ok = np.asarray(u.cond_vector(*params.T)[0]) != 0
+                except _RUNTIME_ERRORS:
+                    self._raise_scalar(rows)  # the module-by-module path names the production and module
+                    raise
                 if ok.shape != rows.shape:
                     ok = np.broadcast_to(ok, rows.shape)
                 if ok.all():
@@ -214,7 +218,11 @@ class TimedState:
                     mrows, mp = matched[sel], mparams[sel]
                 if not len(mrows):
                     continue
-                outs = m.vector(*mp.T)
+                try:
+                    outs = m.vector(*mp.T)
+                except _RUNTIME_ERRORS:
+                    self._raise_scalar(mrows)
+                    raise
                 if not all(np.isfinite(o).all() for o in outs if isinstance(o, np.ndarray)):
                     self._raise_scalar(mrows)
                 jobs.append((mrows, m, outs))

@@ -140,6 +140,16 @@ def test_division_by_zero_names_the_module_and_time():
             run()
 
 
+@pytest.mark.parametrize("production", ["(A(x), 1) -> (A((x - x) ^ (-1)), 0);",
+                                        "(A(x), 1) : (x - x) ^ (-1) > 0 -> (A(x), 0);"])
+def test_a_function_error_in_the_vectorised_step_names_the_module_and_time(production):
+    # 0 ^ -1 raises inside numpy's element loop (not an inf to spot afterwards): still a located error
+    ts = timed(f"axiom: (A(0), 0);\n{production}\n")
+    for run in (lambda: ts.word_at(1.5), lambda: ts.state().advance(1.5)):
+        with pytest.raises(EvaluationError, match=r"0 \^ -1 is not a real number \(rewriting A\(0\) at time 1\)"):
+            run()
+
+
 def test_a_chord_predecessor_cannot_be_timed():
     with pytest.raises(EvaluationError, match="chord predecessor"):
         timed("axiom: (X, 0);\n(X, 1) -> (X, 0);\n(C E G) -> (G B D);\n")
