@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -196,8 +197,9 @@ def main() -> None:
         jumps = [f"01:{2 * k + 2:02d}:00" for k in range(args.relocations)]
         lock25 = measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
         lock2997 = measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
-        text = log.read_text(errors="replace")
-        missed = text.count("was not finished") + text.count("Process XRun")
+        text = log.read_text(errors="replace")  # clients that did not finish, the driver a period or more late
+        missed = text.count("was not finished") + sum(
+            int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
     p50, p99 = statistics.quantiles(errors, n=100)[49], statistics.quantiles(errors, n=100)[98]
     drift = drift_ms_per_minute(errors, times)
     rows = [

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -73,9 +74,12 @@ class JackServer:
 
     def xruns(self) -> int:
         """JACK cycles that went wrong so far: a client that did not finish its cycle, or the (dummy)
-        driver itself waking late. Either can lose that cycle's MIDI whatever the code under test does."""
+        driver itself waking a period or more late ("Process XRun = N usec"; a few microseconds of timer
+        jitter are routine and harmless). Either can lose that cycle's MIDI whatever the code under
+        test does."""
         text = self.log.read_text(errors="replace")
-        return text.count("was not finished") + text.count("Process XRun")
+        late = [int(m) for m in re.findall(r"Process XRun = (\d+) usec", text)]
+        return text.count("was not finished") + sum(us >= self.period_seconds * 1e6 for us in late)
 
 
 def _clear_stale_jack_registry() -> None:
