@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
     QFrame,
     QGridLayout,
     QHBoxLayout,
+    QHeaderView,
     QLabel,
     QLineEdit,
     QMainWindow,
@@ -189,6 +190,7 @@ class PopulationGrid(QWidget):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.tiles: list[ChildTile] = []
+        self.columns = COLUMNS
         self.grid = QGridLayout(self)
         self.grid.setSpacing(10)
         self.grid.setAlignment(Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignLeft)
@@ -202,12 +204,25 @@ class PopulationGrid(QWidget):
         self.tiles = []
         for i, child in enumerate(children):
             tile = ChildTile(i, child, self)
-            self.grid.addWidget(tile, i // COLUMNS, i % COLUMNS)
+            self.grid.addWidget(tile, i // self.columns, i % self.columns)
             for w in (tile, *tile.findChildren(QWidget)):
                 w.setMouseTracking(True)
                 w.installEventFilter(self)
             self.tiles.append(tile)
         return self.tiles
+
+    def reflow(self, width: int) -> None:
+        """As many tiles a row as ``width`` holds (at most COLUMNS), so no column hides behind a scrollbar;
+        the parent stays first, top left."""
+        step = _TILE_W + self.grid.spacing()
+        columns = max(1, min(COLUMNS, (width - 2 * self.grid.contentsMargins().left() + self.grid.spacing()) // step))
+        if columns == self.columns:
+            return
+        self.columns = columns
+        for t in self.tiles:
+            self.grid.removeWidget(t)
+        for i, t in enumerate(self.tiles):
+            self.grid.addWidget(t, i // columns, i % columns)
 
     def tile_rects(self) -> list[tuple[float, float, float, float]]:
         return [(t.x(), t.y(), t.width(), t.height()) for t in self.tiles]
@@ -234,7 +249,11 @@ class RatesPanel(QWidget):
         layout.setContentsMargins(4, 4, 4, 4)
         self.tree = QTreeWidget()
         self.tree.setHeaderLabels(["operator", "probability"])
-        self.tree.setColumnWidth(0, 240)
+        header = self.tree.header()  # the operator's text gives way (its tooltip has it all), never the rate
+        header.setStretchLastSection(False)
+        header.setSectionResizeMode(0, QHeaderView.ResizeMode.Stretch)
+        header.setSectionResizeMode(1, QHeaderView.ResizeMode.Fixed)
+        self.tree.setColumnWidth(1, 90)
         self.rates: dict[str, QDoubleSpinBox] = {}
         self.groups: dict[str, QDoubleSpinBox] = {}
         for group in GROUPS:
@@ -333,7 +352,16 @@ class EvolutionWindow(QMainWindow):
         self.engine = _Engine(self)
         self.engine.done.connect(self._done)
         self._build(save_folder)
-        self.resize(COLUMNS * (_TILE_W + 10) + 380, 3 * (_TILE_H + 10) + 260)
+        width, height = COLUMNS * (_TILE_W + 10) + 380, 3 * (_TILE_H + 10) + 260
+        screen = self.screen().availableGeometry() if self.screen() is not None else None
+        if screen is not None:  # never larger than the screen: the grid reflows into what there is
+            width, height = min(width, screen.width()), min(height, screen.height())
+        self.resize(width, height)
+
+    def eventFilter(self, obj: QObject, event: QEvent) -> bool:  # noqa: N802 - Qt's name
+        if event.type() == QEvent.Type.Resize and obj is self._scroll.viewport():
+            self.grid.reflow(self._scroll.viewport().width())
+        return super().eventFilter(obj, event)
 
     # ---- layout
     def _build(self, save_folder) -> None:
@@ -342,6 +370,8 @@ class EvolutionWindow(QMainWindow):
         scroll = QScrollArea()
         scroll.setWidgetResizable(True)
         scroll.setWidget(self.grid)
+        scroll.viewport().installEventFilter(self)
+        self._scroll = scroll
         self.setCentralWidget(scroll)
         self.rates = RatesPanel()
         self.rates.changed.connect(self._rates_changed)

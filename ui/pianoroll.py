@@ -60,7 +60,7 @@ class ElidedLabel(QLabel):
 
     def shown_text(self) -> str:
         """The text as drawn (elided to the label's width)."""
-        return self.fontMetrics().elidedText(" ".join(self.text().split()), Qt.TextElideMode.ElideRight,
+        return self.fontMetrics().elidedText(" ".join(self.text().split()), Qt.TextElideMode.ElideMiddle,
                                              self.contentsRect().width())
 
     def paintEvent(self, _event) -> None:  # noqa: N802 - Qt's name

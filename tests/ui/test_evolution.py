@@ -111,3 +111,27 @@ def test_mate_two_children_then_undo_the_generation(qtbot, gui, tmp_path):
         _click(qtbot, window, "undo")
     assert window.generation is first and [t.child.id for t in window.tiles][1:] == [c.id for c in first.children]
     window.close()
+
+
+def test_the_child_grid_reflows_to_the_window_and_the_rates_stay_readable(qtbot, gui, tmp_path):
+    from ui.evolution import COLUMNS, EvolutionWindow, RatesPanel
+
+    window = EvolutionWindow(gui.grammars / "eq_11_2_melody.lsys", seed=5, children=8, workers=1,
+                             save_folder=tmp_path / "saved")
+    qtbot.addWidget(window)
+    window.show()
+    qtbot.waitExposed(window)
+    with qtbot.waitSignal(window.generationShown, timeout=60_000):
+        _click(qtbot, window, "breed")
+    assert window.frameGeometry().width() <= window.screen().availableGeometry().width()
+    for width in (900, 1300):
+        window.resize(width, 800)
+        qtbot.waitUntil(lambda: window.grid.columns < COLUMNS, timeout=2_000)
+        qtbot.wait(50)
+        scroll = window.centralWidget()
+        assert not scroll.horizontalScrollBar().isVisible(), f"tiles hidden behind a scrollbar at {width} px"
+        rightmost = max(x + w for x, _y, w, _h in window.grid.tile_rects())
+        assert rightmost <= scroll.viewport().width()
+    panel = window.findChildren(RatesPanel)[0]
+    spin = next(iter(panel.rates.values()))
+    assert panel.tree.columnWidth(1) >= spin.sizeHint().width() - 4  # the rate's box is not clipped

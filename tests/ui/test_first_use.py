@@ -40,7 +40,8 @@ def test_a_note_with_a_very_long_source_changes_no_panel_or_window_size(make_win
     assert _layout(window) == before
     assert info.height() == info_height
     assert f"made by: {clicked.source}" in info.text() and info.toolTip() == info.text()
-    assert info.shown_text().endswith("…") and len(info.shown_text()) < len(info.text())
+    shown = info.shown_text()  # cut in the middle: the note (start) and its line and step (end) stay
+    assert "…" in shown and len(shown) < len(info.text()) and shown.endswith(info.text()[-12:])
     assert window.frameGeometry().right() < window.screen().geometry().width()
 
 
