@@ -261,7 +261,8 @@ class _SystemMutation:
         result = []
         for t in out:
             if t.args:
-                t = replace(t, args=tuple(mutate_expr(m, a, names, where=f"{where}, {t.name}") for a in t.args))
+                args = tuple(mutate_expr(m, a, names, where=f"{where}, {t.name}") for a in t.args)
+                t = replace(t, args=_in_command_range(t.name, args) if args != t.args else args)
             age = t.age
             if age is not None and m.chance("T.1"):
                 new_age = _mutate_age(m, age, names)
@@ -407,6 +408,35 @@ def _mutate_age(m: Mutator, age: Expr, names: Sequence[str]) -> Expr:
     except (ArithmeticError, ValueError, LSysError):
         return age
     return make_num(_perturb_age(value, m.rng, terminal=False))
+
+
+def _in_command_range(name: str, args: tuple[Expr, ...]) -> tuple[Expr, ...]:
+    """A music command's constant arguments kept inside the range its table row gives (a mutated volume
+    stays in 0..1, a controller number in 0..127, a count whole): the player would clamp them anyway, and
+    the child's text then says what it plays."""
+    from ..interpret.commands import BY_NAME
+
+    command = BY_NAME.get(name)
+    if command is None or not command.params:
+        return args
+    out = []
+    for k, a in enumerate(args):
+        param = command.params[min(k, len(command.params) - 1)] if command.variadic or k < len(command.params) \
+            else None
+        if param is None or not is_constant(a):
+            out.append(a)
+            continue
+        try:
+            value = float(evaluate(a, {}, None))
+        except (LSysError, ArithmeticError, ValueError):
+            out.append(a)
+            continue
+        clamped = min(max(value, param.low if param.low is not None else value),
+                      param.high if param.high is not None else value)
+        if param.integer:
+            clamped = float(round(clamped))
+        out.append(a if clamped == value else make_num(clamped))
+    return tuple(out)
 
 
 def _perturb_age(value: float, rng: random.Random, *, terminal: bool) -> float:

@@ -141,3 +141,21 @@ def test_t2_a_development_function_mutates_like_an_expression(helpers):
             stack.extend(getattr(e, "args", ()) or [getattr(e, n) for n in ("left", "right", "operand")
                                                        if hasattr(e, n)])
     assert names <= {"l", "t", "T"}  # only the function's own arguments
+
+
+def test_d2_keeps_a_music_command_inside_the_range_of_its_table_row(helpers):
+    # vol(x) is 0..1, cc(n, v) 0..127 and whole; unmutated arguments and non-commands are left as they are
+    model = helpers.lsys("axiom: a;\na -> vol(0.9) cc(74, 120) a(7.5);\n")
+    seen_vol, seen_cc, seen_a = set(), set(), set()
+    for child in helpers.mutants(model, ["D.2"], n=80, value=1.0):
+        for t in child.model.productions[0].successor:
+            args = [evaluate(a, {}) for a in t.args or ()]
+            if t.name == "vol":
+                seen_vol.update(args)
+            elif t.name == "cc":
+                seen_cc.update(args)
+            elif t.name == "a":
+                seen_a.update(args)
+    assert seen_vol and all(0 <= v <= 1 for v in seen_vol) and 1.0 in seen_vol  # pushed over 1: clamped
+    assert seen_cc and all(0 <= v <= 127 and v == int(v) for v in seen_cc) and 127.0 in seen_cc
+    assert any(v < 0 or v > 127 for v in seen_a)  # a(x) is no command: D.2 may take it anywhere
