@@ -24,8 +24,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lsys_studio.develop.cells import CellWorld  # noqa: E402
-from lsys_studio.interpret.composition import perform  # noqa: E402
-from lsys_studio.lang.cell import parse_cell  # noqa: E402
+from lsys_studio.interpret.cell_music import cell_development
+from lsys_studio.interpret.select import perform  # noqa: E402
+from lsys_studio.lang.cell_parser import parse_cell  # noqa: E402
 
 GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
 
@@ -91,7 +92,7 @@ def concert_program():
 
 
 def render(model, beats: float, every_tick: bool = False):
-    world = CellWorld.from_model(model, beats=beats)
+    world = cell_development(model, beats=beats)
     if every_tick:  # the reference: every cell re-read at every tick, as a plain loop would
         for m in world.compiled.masters.values():
             m.needs_ticks = m.needs_ticks or bool(m.rules)

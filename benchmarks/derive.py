@@ -20,6 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from lsys_studio.develop.engines import compile_model
 from lsys_studio.lang import evaluate, parse_lsys  # noqa: E402
 
 ALGAE = "axiom: A; A -> A B; B -> A;"
@@ -146,7 +147,7 @@ def best_of(fn, repeat):
 
 def ours(model, n):
     if id(model) not in _compiled:  # compile once (not in the timing)
-        _compiled[id(model)] = model.compiled(size_limit=50_000_000)
+        _compiled[id(model)] = compile_model(model, size_limit=50_000_000)
     compiled = _compiled[id(model)]
     produced = 0
     word = None
@@ -169,8 +170,8 @@ def _peak_rss_mib(code: str) -> list[str]:
 
 def memory_of_ten_million() -> tuple[int, float]:
     """Modules in mu_34 of the algae system (> 10 million) and its peak memory above a bare import."""
-    out = _peak_rss_mib("from lsys_studio.lang import parse_lsys\n"
-                        "w = parse_lsys('axiom: A; A -> A B; B -> A;').derive(34, size_limit=20_000_000)\n"
+    out = _peak_rss_mib("from lsys_studio.lang import parse_lsys\nfrom lsys_studio.develop.engines import derive\n"
+                        "w = derive(parse_lsys('axiom: A; A -> A B; B -> A;'), 34, size_limit=20_000_000)\n"
                         "print(len(w))")
     base = _peak_rss_mib("import lsys_studio.lang")
     return int(out[0]), (int(out[1]) - int(base[0])) / 1024.0
@@ -178,9 +179,9 @@ def memory_of_ten_million() -> tuple[int, float]:
 
 def memory_of_ten_million_parametric() -> tuple[int, float]:
     """The same for a parametric word: every module carries its own parameter tuple."""
-    out = _peak_rss_mib("from lsys_studio.lang import parse_lsys\n"
-                        "w = parse_lsys('axiom: F(1) F(1) F(1) F(1) F(1); F(x) -> F(x) F(x + 1);')"
-                        ".derive(21, size_limit=20_000_000)\nprint(len(w))")
+    out = _peak_rss_mib("from lsys_studio.lang import parse_lsys\nfrom lsys_studio.develop.engines import derive\n"
+                        "w = derive(parse_lsys('axiom: F(1) F(1) F(1) F(1) F(1); F(x) -> F(x) F(x + 1);'),"
+                        " 21, size_limit=20_000_000)\nprint(len(w))")
     base = _peak_rss_mib("import lsys_studio.lang")
     return int(out[0]), (int(out[1]) - int(base[0])) / 1024.0
 

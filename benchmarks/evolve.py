@@ -25,8 +25,8 @@ from pathlib import Path
 from lsys_studio.errors import UsageError
 from lsys_studio.evolve import RenderOptions, RenderPool, RenderTask, develop_child, mutate
 from lsys_studio.evolve.population import genotype_text, kind_of
-from lsys_studio.interpret.composition import development_for
-from lsys_studio.loader import load
+from lsys_studio.interpret.select import development_for
+from lsys_studio.lang.loader import load
 
 GENERATION_TARGET_S = 5.0
 ROOT = Path(__file__).resolve().parents[1]

@@ -13,8 +13,9 @@ import sys
 import time
 from pathlib import Path
 
-from lsys_studio.interpret.composition import LSystemComposition, development_for, perform
-from lsys_studio.loader import load
+from lsys_studio.interpret.lsystem_music import LSystemComposition
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.lang.loader import load
 
 GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
 TARGET_RATIO = 1.5

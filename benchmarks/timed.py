@@ -21,6 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from lsys_studio.develop.engines import timed_system
 from lsys_studio.lang import parse_lsys  # noqa: E402
 
 # 10 000 voices; each module is a note whose length (WN, HN, QN or EN) comes from its parameter, so the
@@ -42,7 +43,7 @@ def system(voices: int):
         d = LENGTHS[k % 4]
         offset = (k % 97) / 97 * d  # already part-way through its note
         mods.append(f"(N({k % 12}, {d!r}), {4 - d + offset!r})")
-    return parse_lsys(PROGRAM.format(axiom=" ".join(mods))).timed(size_limit=10 * voices)
+    return timed_system(parse_lsys(PROGRAM.format(axiom=" ".join(mods))), size_limit=10 * voices)
 
 
 def _sample(ts, frames: int, beats_per_frame: float):

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import mido
 
-from lsys_studio.midi.ports import MidiOutput
+from lsys_studio.devices.midi_ports import MidiOutput
 from lsys_studio.midi.scheduler import Scheduler
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -134,9 +134,9 @@ def measure_relocation(seeks: int) -> list[tuple[str, str, str, str]]:
     import random
 
     from lsys_studio import load
-    from lsys_studio.interpret.composition import development_for
-    from lsys_studio.timing.conductor import Conductor
-    from lsys_studio.timing.events import TDevelopment
+    from lsys_studio.interpret.select import development_for
+    from lsys_studio.playback.conductor import Conductor
+    from lsys_studio.playback.tevents import TDevelopment
 
     rows = []
     for label, name, options in TEN_MINUTES:

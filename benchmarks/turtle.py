@@ -26,6 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lsys_studio import load  # noqa: E402
+from lsys_studio.develop.engines import derive
 from lsys_studio.interpret.turtle import Turtle  # noqa: E402
 from lsys_studio.interpret.turtle_reference import ReferenceTurtle  # noqa: E402
 
@@ -79,7 +80,7 @@ def best(fn, repeat: int) -> tuple[float, object]:
 
 def run(label: str, text: str, n: int, repeat: int) -> float:
     model = load(text)
-    word = model.derive(n)
+    word = derive(model, n)
     turtle = Turtle.for_model(model)
     reference = ReferenceTurtle(turtle.settings, turtle.equivalents)
     t_vec, g = best(lambda: turtle.interpret(word), repeat)

@@ -5,7 +5,7 @@ The engine never imports Qt; the GUI in ``ui/`` drives it through this public AP
 
 __version__ = "0.1.0"
 
-from .errors import LSysError, SourceError  # noqa: E402
-from .loader import load  # noqa: E402
+from lsys_studio.errors import LSysError, SourceError  # noqa: E402
+from lsys_studio.lang.loader import load  # noqa: E402
 
 __all__ = ["load", "LSysError", "SourceError", "__version__"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = [
+__all__ = ["MidiPortError",
     "Diagnostic",
     "LSysError",
     "SourceError",
@@ -86,3 +86,7 @@ class EvaluationError(SourceError):
 
 class GrowthLimitError(SourceError):
     """Development stopped because a word or pool would exceed its size limit."""
+
+
+class MidiPortError(LSysError):
+    """A MIDI port that cannot be found, is ambiguous, or cannot be opened."""

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import derive
 
 GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
 EXAMPLES = sorted(p for p in GRAMMARS.iterdir() if p.suffix in (".lsys", ".cell"))
@@ -20,5 +21,5 @@ def test_every_example_is_listed_in_the_index():
 def test_every_lsys_example_parses_and_develops(path):
     model = lsys_studio.load(path)
     steps = int(model.settings_dict.get("steps", 3))
-    word = model.derive(min(steps, 8))
+    word = derive(model, min(steps, 8))
     assert len(word) > 0

@@ -20,10 +20,10 @@ def display_available() -> bool:
 #: source of every module imported later (shibokensupport's __feature__ check), which adds up to a few
 #: hundred milliseconds of start-up for the engine's modules.
 ENGINE_MODULES = (
-    "lsys_studio.loader", "lsys_studio.lang.lsys", "lsys_studio.lang.cell", "lsys_studio.interpret.composition",
-    "lsys_studio.develop.cells", "lsys_studio.interpret.turtle", "lsys_studio.midi.ports",
+    "lsys_studio.lang.loader", "lsys_studio.lang.lsys_parser", "lsys_studio.lang.cell_parser", "lsys_studio.interpret.select",
+    "lsys_studio.develop.cells", "lsys_studio.interpret.turtle", "lsys_studio.devices.midi_ports",
     "lsys_studio.midi.scheduler", "lsys_studio.midi.mtc", "lsys_studio.midi.clock", "lsys_studio.timing.tickers",
-    "lsys_studio.timing.smpte", "lsys_studio.timing.conductor", "lsys_studio.music.gm",
+    "lsys_studio.timing.smpte", "lsys_studio.playback.conductor", "lsys_studio.music.gm",
     "lsys_studio.export.atomic", "numpy",
 )
 

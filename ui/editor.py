@@ -44,11 +44,11 @@ def parse_program(text: str, kind: str, name: str = "<string>", folder: Path | N
     """Parse program text of ``kind`` ("lsys" or "cell") into its model (raises SourceError)."""
     if kind == "cell":
         try:
-            from lsys_studio.lang.cell import parse_cell
+            from lsys_studio.lang.cell_parser import parse_cell
         except ImportError:
             raise SourceError(Diagnostic("the .cell language is not available in this build", name)) from None
         return parse_cell(text, name, folder)
-    from lsys_studio.lang.lsys import parse_lsys
+    from lsys_studio.lang.lsys_parser import parse_lsys
 
     return parse_lsys(text, name, folder)
 
@@ -73,8 +73,8 @@ class Highlighter(QSyntaxHighlighter):
 
     def __init__(self, document, kind: str = "lsys") -> None:
         super().__init__(document)
-        from lsys_studio.interpret.commands import BY_NAME
         from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS
+        from lsys_studio.music.commands import BY_NAME
 
         self.kind = kind
         self.rules = [

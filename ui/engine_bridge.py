@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import mido
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
 
+from lsys_studio.develop.engines import compile_model
+from lsys_studio.devices.midi_ports import MidiInput
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
 from lsys_studio.music.events import Marker, Performance
 from lsys_studio.timing.tempo import TempoMap
@@ -31,7 +33,7 @@ DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 tim
 
 def conductor_class():
     """The engine's Conductor (imported when first needed)."""
-    from lsys_studio.timing.conductor import Conductor
+    from lsys_studio.playback.conductor import Conductor
 
     return Conductor
 
@@ -129,7 +131,7 @@ CELL_GEOMETRY_FRAMES = 32
 def cell_geometry_track(model, performance: Performance) -> GeometryTrack:
     """A cell program's geometry read at evenly spaced times of the piece (from a world of its own)."""
     from lsys_studio.interpret.cell_geom import cell_geometry
-    from lsys_studio.interpret.composition import development_for
+    from lsys_studio.interpret.select import development_for
 
     world = development_for(model)
     end = max(performance.end_beats, 1.0)
@@ -148,7 +150,7 @@ def geometry_track(model, performance: Performance) -> GeometryTrack:
         return cell_geometry_track(model, performance)
     from lsys_studio.interpret.turtle import Turtle
 
-    if not hasattr(model, "compiled"):
+    if model.kind != "lsys":
         return GeometryTrack()
     steps = int(model.settings_dict.get("steps", 1))
     players = getattr(model, "players", ())
@@ -156,7 +158,7 @@ def geometry_track(model, performance: Performance) -> GeometryTrack:
     if not system.axiom:
         return GeometryTrack()
     seed = system.seed if system.seed is not None else 1
-    words = list(system.compiled().derivation(steps, seed))
+    words = list(compile_model(system).derivation(steps, seed))
     starts = [m.start_beats for m in performance.events if isinstance(m, Marker) and m.kind == "section"]
     turtle = Turtle.for_model(system)
     frames = []
@@ -302,7 +304,7 @@ class EngineBridge(QObject):
         self._submit("model", self._build, model, self._generation, dict(options))
 
     def _build(self, model, generation: int, options: dict):
-        from lsys_studio.interpret.composition import development_for, perform
+        from lsys_studio.interpret.select import development_for, perform
 
         shown = development_for(model, **options)
         warnings = []
@@ -335,7 +337,7 @@ class EngineBridge(QObject):
 
         tempo = TempoMap([(0, self.tempo_bpm)]) if self.tempo_bpm else tempo
         conductor = Conductor(development, ticker=RealTimeTicker(0, self.interval_s), output=self.mixer,
-                              tempo_map=tempo)
+                              tempo_map=tempo, midi_input=MidiInput)
         conductor.add_observer(_Observer(self, generation))
         self._call(conductor, "set_interval", self.interval_s)
         self._call(conductor, "set_range", *self.range_beats)
@@ -426,7 +428,7 @@ class EngineBridge(QObject):
 
     @staticmethod
     def _list_ports():
-        from lsys_studio.midi.ports import MidiPortError, list_ports
+        from lsys_studio.devices.midi_ports import MidiPortError, list_ports
 
         try:
             return list_ports("output"), list_ports("input")
@@ -462,7 +464,7 @@ class EngineBridge(QObject):
         self._submit("output", self._open_output, name)
 
     def _open_output(self, name: str):
-        from lsys_studio.midi.ports import MidiOutput, MidiPortError, list_ports
+        from lsys_studio.devices.midi_ports import MidiOutput, MidiPortError, list_ports
 
         try:
             new = MidiOutput(name) if name else MidiOutput(virtual=True)

@@ -560,7 +560,7 @@ class EvolutionWindow(QMainWindow):
         self._enable()
 
     def _make_conductor(self, old, performances, solo):
-        from lsys_studio.midi.ports import MidiOutput
+        from lsys_studio.devices.midi_ports import MidiOutput
         from lsys_studio.timing.tickers import RealTimeTicker
 
         from .engine_bridge import conductor_class

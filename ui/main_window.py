@@ -347,7 +347,7 @@ class MainWindow(QMainWindow):
     def _voicing_changed(self, player: str, channel: int, program: int) -> None:
         from dataclasses import replace
 
-        from lsys_studio.lang.model import LSystem, PlayerSpec
+        from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
 
         model = self.document.model
         if not isinstance(model, LSystem):

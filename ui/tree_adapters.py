@@ -111,7 +111,7 @@ class _PrintedLSystem:
                     tooltip="the whole program")
 
     def _children(self, m, base: tuple) -> tuple[Node, ...]:
-        from lsys_studio.lang.model import word_text
+        from lsys_studio.lang.lsystem_model import word_text
 
         out = []
         if m.axiom:
@@ -146,7 +146,7 @@ class _PrintedLSystem:
         return model, lambda new: new
 
     def text_of(self, model, path: tuple) -> str:
-        from lsys_studio.lang.model import LSystem, word_text
+        from lsys_studio.lang.lsystem_model import LSystem, word_text
 
         if not path:
             return model.to_text()
@@ -177,7 +177,7 @@ class _PrintedLSystem:
 
     def insert(self, model, anchor: tuple, fragment: str, where: str = "after"):
         """Put ``fragment`` (statements) before/after the node at ``anchor``, or into it (a container)."""
-        from lsys_studio.lang.model import LSystem, Pattern, PlayerSpec, Production
+        from lsys_studio.lang.lsystem_model import LSystem, Pattern, PlayerSpec, Production
 
         fkind = _fragment_kind(fragment)
         sentinel_p = Production(Pattern(SENTINEL), ())
@@ -210,7 +210,7 @@ class _PrintedLSystem:
         return _splice(model, put(owner.with_changes(productions=tuple(productions))).to_text(), fragment, "lsys")
 
     def replace(self, model, path: tuple, fragment: str):
-        from lsys_studio.lang.model import ModuleTemplate
+        from lsys_studio.lang.lsystem_model import ModuleTemplate
 
         owner, put = self._owner(model, path)
         kind, i = path[-1]

@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-from ..errors import LSysError, SourceError, UsageError
+from lsys_studio.errors import LSysError, SourceError, UsageError
 
 __all__ = ["main", "COMMAND_MODULES", "plural"]
 
@@ -55,7 +55,7 @@ def _deepest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argpa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .. import __version__
+    from lsys_studio import __version__
 
     parser = argparse.ArgumentParser(
         prog="lsys-studio",

@@ -1,5 +1,5 @@
 import sys
 
-from . import main
+from lsys_studio.cli import main
 
 sys.exit(main())

@@ -10,14 +10,14 @@ import math
 import sys
 from pathlib import Path
 
-from ..errors import UsageError
-from ..loader import read_program
+from lsys_studio.errors import UsageError
+from lsys_studio.lang.loader import read_program
 
 __all__ = ["register", "cmd_trace", "trace_lines"]
 
 
 def register(sub) -> None:
-    from ..interpret import cell_music  # noqa: F401  (registers the cell world for 'render')
+    from lsys_studio.interpret import cell_music  # noqa: F401  (registers the cell world for 'render')
 
     p = sub.add_parser("trace", help="print a .cell program's pools step by step (thesis 9.3.3)")
     p.add_argument("file", metavar="FILE", help="the .cell program")
@@ -36,8 +36,8 @@ def register(sub) -> None:
 
 def trace_lines(world, steps: int, every: float, *, pools: bool = False, times: bool = False) -> list[str]:
     """The printed trace: ``steps`` states, ``every`` beats apart, from time 0."""
-    from ..develop.cells.trace import compact
-    from ..develop.cells.trace import pools as pool_lines
+    from lsys_studio.develop.cells.trace import compact
+    from lsys_studio.develop.cells.trace import pools as pool_lines
 
     out = []
     for k in range(steps):
@@ -53,8 +53,8 @@ def trace_lines(world, steps: int, every: float, *, pools: bool = False, times: 
 
 
 def cmd_trace(args) -> int:
-    from ..develop.cells import CellWorld
-    from ..lang.cell import parse_cell
+    from lsys_studio.develop.cells import CellWorld
+    from lsys_studio.lang.cell_parser import parse_cell
 
     if args.steps < 0:
         raise UsageError("-n/--steps must be 0 or more")

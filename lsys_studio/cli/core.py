@@ -6,8 +6,9 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import SourceError, UsageError
-from ..loader import PROGRAM_SUFFIXES, load
+from lsys_studio.develop.engines import compile_model
+from lsys_studio.errors import SourceError, UsageError
+from lsys_studio.lang.loader import PROGRAM_SUFFIXES, load
 
 __all__ = ["register"]
 
@@ -83,11 +84,11 @@ def steps_of(model, n: int | None) -> int:
 
 def cmd_derive(args) -> int:
     model = load(Path(args.file))
-    if not hasattr(model, "compiled"):
+    if model.kind != "lsys":
         raise UsageError(f"{args.file}: derive reads .lsys programs; for a .cell program use "
                          f"'lsys-studio trace {args.file}' (its cells step by step) or 'lsys-studio render'")
     if args.time is not None:
-        from ..develop.timed import timed_word_text
+        from lsys_studio.develop.timed import timed_word_text
 
         if args.time < 0:
             raise UsageError("--time must be 0 or more")
@@ -96,7 +97,7 @@ def cmd_derive(args) -> int:
         sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules) + "\n")
         return 0
     n = steps_of(model, args.n)
-    compiled = model.compiled(args.max_modules)
+    compiled = compile_model(model, args.max_modules)
     out = sys.stdout
     if args.all:
         for word in compiled.derivation(n, args.seed):
@@ -116,7 +117,7 @@ def _shown(path: Path) -> str:
 
 def cmd_demo(args) -> int:
     """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
-    from .render import render_default
+    from lsys_studio.cli.render import render_default
 
     summary = render_default(args.output)
     print(f"demo: rendered the bundled default composition {_shown(DEFAULT_COMPOSITION)} into "

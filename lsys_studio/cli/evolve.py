@@ -13,12 +13,12 @@ import shutil
 import sys
 from pathlib import Path
 
-from ..errors import UsageError
-from ..evolve.population import PARENT, Population
-from ..evolve.probabilities import GROUPS, Probabilities
-from ..evolve.render import RenderOptions
-from ..export.atomic import check_output_folder
-from . import plural
+from lsys_studio.cli import plural
+from lsys_studio.errors import UsageError
+from lsys_studio.evolve.offspring import RenderOptions
+from lsys_studio.evolve.population import PARENT, Population
+from lsys_studio.evolve.probabilities import GROUPS, Probabilities
+from lsys_studio.export.atomic import check_output_folder
 
 __all__ = ["register", "PICKS"]
 

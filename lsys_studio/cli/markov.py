@@ -10,9 +10,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import UsageError
-from ..export.atomic import check_output
-from . import plural
+from lsys_studio.cli import plural
+from lsys_studio.errors import UsageError
+from lsys_studio.export.atomic import check_output
 
 __all__ = ["register", "cmd_learn"]
 
@@ -38,9 +38,9 @@ def register(sub) -> None:
 
 
 def cmd_learn(args) -> int:
-    from ..export.atomic import atomic_write
-    from ..loader import load
-    from ..music.markov import _MIDI_EXT, _XML_EXT, learn  # the file kinds markov reads
+    from lsys_studio.export.atomic import atomic_write
+    from lsys_studio.lang.loader import load
+    from lsys_studio.music.markov import _MIDI_EXT, _XML_EXT, learn  # the file kinds markov reads
 
     if args.order < 1:
         raise UsageError("--order must be 1 or more")

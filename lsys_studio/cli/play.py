@@ -22,10 +22,10 @@ import threading
 import time
 from fractions import Fraction
 
-from ..errors import UsageError
-from ..loader import load
-from . import plural
-from .render import foresee_growth
+from lsys_studio.cli import plural
+from lsys_studio.cli.render import foresee_growth
+from lsys_studio.errors import UsageError
+from lsys_studio.lang.loader import load
 
 __all__ = ["register", "parse_duration", "split_offset"]
 
@@ -34,8 +34,8 @@ _OFFSET = re.compile(r"^(?P<file>.+)@(?P<offset>\d{1,2}[:;]\d{1,2}[:;]\d{1,2}[:;
 
 def parse_duration(text: str) -> Fraction:
     """Seconds of ``--duration``: ``90``, ``1:30`` (minutes:seconds) or an SMPTE ``00:01:30:00``."""
-    from ..timing.events import as_offset
-    from ..timing.tempo import TimingError
+    from lsys_studio.playback.tevents import as_offset
+    from lsys_studio.timing.tempo import TimingError
 
     value = text.strip()
     try:
@@ -63,13 +63,13 @@ def split_offset(argument: str) -> tuple[str, str | None]:
 
 
 def _ports(direction: str) -> list[str]:
-    from ..midi.ports import list_ports
+    from lsys_studio.devices.midi_ports import list_ports
 
     return list_ports(direction)  # type: ignore[arg-type]
 
 
 def _resolve(name: str, direction: str, option: str) -> str:
-    from ..midi.ports import MidiPortError, resolve_port
+    from lsys_studio.devices.midi_ports import MidiPortError, resolve_port
 
     try:
         return resolve_port(name, _ports(direction), direction)  # type: ignore[arg-type]
@@ -78,7 +78,7 @@ def _resolve(name: str, direction: str, option: str) -> str:
 
 
 def cmd_ports(args) -> int:
-    from ..midi.ports import midi_api_name
+    from lsys_studio.devices.midi_ports import midi_api_name
 
     api = midi_api_name()
     for direction, what in (("output", "outputs (play --port, --mtc-out, --clock-out)"),
@@ -91,8 +91,8 @@ def cmd_ports(args) -> int:
 
 def _developments(args):
     """The TEvent to play: one development, or several together each at its own offset."""
-    from ..interpret.composition import development_for
-    from ..timing.events import TDevelopment, TSynchro
+    from lsys_studio.interpret.select import development_for
+    from lsys_studio.playback.tevents import TDevelopment, TSynchro
 
     parts = []
     for argument in args.files:
@@ -116,7 +116,7 @@ class _Reporter:
         self.ended = threading.Event()
 
     def notify(self, kind: str, payload) -> None:
-        from ..music.events import Note
+        from lsys_studio.music.events import Note
 
         if kind == "events":
             self.notes += sum(isinstance(e, Note) for e in payload)
@@ -130,10 +130,10 @@ class _Reporter:
 
 
 def cmd_play(args) -> int:
-    from ..midi.ports import MidiOutput, MidiPortError, midi_api_name
-    from ..timing.conductor import Conductor
-    from ..timing.events import as_offset
-    from ..timing.smpte import FrameRate
+    from lsys_studio.devices.midi_ports import MidiInput, MidiOutput, MidiPortError, midi_api_name
+    from lsys_studio.playback.conductor import Conductor
+    from lsys_studio.playback.tevents import as_offset
+    from lsys_studio.timing.smpte import FrameRate
 
     if args.steps is not None and args.steps < 0:
         raise UsageError("-n/--steps must be 0 or more")
@@ -167,7 +167,7 @@ def cmd_play(args) -> int:
         except MidiPortError as exc:
             raise UsageError(str(exc)) from None
         conductor = Conductor(root, output=out, start_timecode=start, mtc_rate=rate, mtc_out=mtc,
-                              clock_out=clock)
+                              clock_out=clock, midi_input=MidiInput)
         return _play(conductor, args, duration, sync_in, out, midi_api_name())
     finally:
         for o in dict.fromkeys(outputs):
@@ -216,8 +216,8 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
 
 
 def register(sub) -> None:
-    from ..lang.model import INTERPRET_MODES
-    from ..timing.conductor import SYNC_SOURCES
+    from lsys_studio.lang.lsystem_model import INTERPRET_MODES
+    from lsys_studio.playback.conductor import SYNC_SOURCES
 
     p = sub.add_parser("ports", help="list the MIDI ports to play into and to sync from",
                        description="List MIDI outputs and inputs, named as play's options accept them.")

@@ -15,10 +15,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import Diagnostic, UsageError
-from ..export.atomic import check_output, check_output_folder
-from ..loader import load
-from . import plural
+from lsys_studio.cli import plural
+from lsys_studio.develop.engines import compile_model
+from lsys_studio.errors import Diagnostic, UsageError
+from lsys_studio.export.atomic import check_output, check_output_folder
+from lsys_studio.lang.loader import load
 
 __all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
 
@@ -40,7 +41,7 @@ class RenderSummary:
         return len(self.performance.notes())
 
     def bars(self) -> float:
-        from ..music.events import TimeSignature
+        from lsys_studio.music.events import TimeSignature
 
         sig = next(iter(self.performance.of_type(TimeSignature)), None)
         measure = sig.measure_beats if sig is not None else 4.0
@@ -51,7 +52,7 @@ class RenderSummary:
         counts: dict[str, int] = {}
         for n in perf.notes():
             counts[n.player] = counts.get(n.player, 0) + 1
-        from ..music import gm
+        from lsys_studio.music import gm
 
         lines = [f"wrote {path} ({kind})" for kind, path in self.written]
         lines += [f"skipped {what}" for what in self.skipped]
@@ -120,7 +121,7 @@ def foresee_growth(model, dev, size_limit: int | None) -> None:
     if getattr(dev, "limit_beats", None) is not None or not hasattr(model, "system"):
         return  # a piece cut at a beat may end before the step that grows too much
     for name in dict.fromkeys(p.system for p in model.players) or (None,):
-        compiled = model.system(name).compiled(size_limit)
+        compiled = compile_model(model.system(name), size_limit)
         if hasattr(compiled, "check_growth"):
             compiled.check_growth(getattr(dev, "steps", 0))
 
@@ -129,11 +130,11 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
                 steps: int | None = None, beats: float | None = None, seed: int | None = None,
                 interpret: str | None = None, size_limit: int | None = None, progress=None) -> RenderSummary:
     """Load ``source`` (a path, program text or a model), develop it, write the requested files."""
-    from ..export.audio import render_wav
-    from ..export.midifile import write_midi
-    from ..export.musicxml import write_musicxml
-    from ..interpret.composition import development_for
-    from ..timing.conductor import Conductor
+    from lsys_studio.export.audio import render_wav
+    from lsys_studio.export.midifile import write_midi
+    from lsys_studio.export.musicxml import write_musicxml
+    from lsys_studio.interpret.select import development_for
+    from lsys_studio.playback.conductor import Conductor
 
     midi, musicxml, wav = (check_output(midi, "MIDI file"), check_output(musicxml, "MusicXML file"),
                            check_output(wav, "WAV file"))
@@ -170,7 +171,7 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
 def render_default(out_dir: str | os.PathLike) -> RenderSummary:
     """Render the bundled default composition into ``out_dir`` (created if needed) as ``default.mid``,
     ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
-    from ..export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
+    from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
 
     out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
@@ -189,7 +190,7 @@ def render_default(out_dir: str | os.PathLike) -> RenderSummary:
 
 
 def register(sub) -> None:
-    from ..lang.model import INTERPRET_MODES
+    from lsys_studio.lang.lsystem_model import INTERPRET_MODES
 
     p = sub.add_parser("render", help="develop a program and write MIDI (and MusicXML, WAV) files",
                        description="Develop FILE and write what its players play. Prints the files written, "

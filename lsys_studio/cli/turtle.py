@@ -11,11 +11,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import UsageError
-from ..export.atomic import check_output
-from ..loader import load
-from . import plural
-from .core import steps_of
+from lsys_studio.cli import plural
+from lsys_studio.cli.core import steps_of
+from lsys_studio.develop.engines import derive
+from lsys_studio.errors import UsageError
+from lsys_studio.export.atomic import check_output
+from lsys_studio.lang.loader import load
 
 __all__ = ["register", "turtle_geometry"]
 
@@ -54,28 +55,28 @@ def register(sub) -> None:
 
 def turtle_geometry(args, links: bool = False):
     """(model, geometry, what was interpreted) for the command-line arguments."""
-    from ..interpret.turtle import Turtle, check_program
+    from lsys_studio.interpret.turtle import Turtle, check_program
 
     model = load(Path(args.file))
-    if not hasattr(model, "derive"):
+    if model.kind != "lsys":
         raise UsageError(f"{args.file}: the turtle commands read .lsys programs")
     for w in (*getattr(model, "warnings", ()), *check_program(model)):
         print(w.format(), file=sys.stderr)
     turtle = Turtle.for_model(model, angle=args.angle, length=args.length)
     if args.time is not None:
-        from ..interpret.turtle_time import TurtleAnimation
+        from lsys_studio.interpret.turtle_time import TurtleAnimation
 
         if args.time < 0:
             raise UsageError("--time must be 0 or more")
         anim = TurtleAnimation(model, turtle, seed=args.seed)
         return model, anim.frame(args.time, links=links), f"time {args.time:g}"
     n = steps_of(model, args.n)
-    word = model.derive(n, args.seed)
+    word = derive(model, n, args.seed)
     return model, turtle.interpret(word, links=links), f"derivation {n} ({plural(len(word), 'module')})"
 
 
 def cmd_geometry(args) -> int:
-    from ..geometry import write_obj
+    from lsys_studio.export.obj import write_obj
 
     check_output(args.output, "OBJ file")
     _model, geometry, what = turtle_geometry(args)
@@ -90,12 +91,12 @@ def cmd_geometry(args) -> int:
 
 
 def cmd_sonify(args) -> int:
-    from ..export.midifile import write_midi
-    from ..interpret.sonify import parse_key, parse_range, sonify_performance
+    from lsys_studio.export.midifile import write_midi
+    from lsys_studio.interpret.sonify import parse_key, parse_range, sonify_performance
 
     if not 0 <= args.program <= 127:
         raise UsageError("--program must be 0-127")
-    from ..music.events import MAX_BPM, MIN_BPM
+    from lsys_studio.music.events import MAX_BPM, MIN_BPM
 
     if not MIN_BPM <= args.tempo <= MAX_BPM:
         raise UsageError(f"--tempo must be {MIN_BPM:g}-{MAX_BPM:g} beats per minute")
@@ -108,7 +109,7 @@ def cmd_sonify(args) -> int:
                               beats_per_step=args.beats_per_step)
     written = [write_midi(perf, args.output)]
     if args.musicxml:
-        from ..export.musicxml import write_musicxml
+        from lsys_studio.export.musicxml import write_musicxml
 
         written.append(write_musicxml(perf, args.musicxml))
     for path in written:

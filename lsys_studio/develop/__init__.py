@@ -7,11 +7,11 @@ rewrites L-systems in parallel steps (with the fast paths of :mod:`.vectorized` 
 :mod:`.cells` the cell engine of chapter 9.
 """
 
-from .discrete import CompiledLSystem, compile_lsystem
-from .hierarchical import HierarchicalLSystem, compile_hierarchical
-from .protocol import Development
-from .timed import TimedSystem, TimedWord, timed_word_text
-from .word import Alphabet, Module, Word
+from lsys_studio.develop.discrete import CompiledLSystem, compile_lsystem
+from lsys_studio.develop.hierarchical import HierarchicalLSystem, compile_hierarchical
+from lsys_studio.develop.protocol import Development
+from lsys_studio.develop.timed import TimedSystem, TimedWord, timed_word_text
+from lsys_studio.develop.word import Alphabet, Module, Word
 
 __all__ = ["CompiledLSystem", "compile_lsystem", "Word", "Module", "Alphabet", "Development",
            "TimedSystem", "TimedWord", "timed_word_text", "HierarchicalLSystem", "compile_hierarchical"]

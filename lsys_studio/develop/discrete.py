@@ -17,14 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import EvaluationError, GrowthLimitError
-from ..lang.expr import evaluate, is_boolean, runtime_namespace, to_python
-from ..lang.functions import Env, FunctionError
-from ..lang.model import LSystem, Production
-from . import vectorized as vec
-from .codegen import LimitExceeded, generate_step
-from .provenance import Trace
-from .word import Alphabet, Word
+from lsys_studio.develop import vectorized as vec
+from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
+from lsys_studio.develop.provenance import Trace
+from lsys_studio.develop.word import Alphabet, Word
+from lsys_studio.errors import EvaluationError, GrowthLimitError
+from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
+from lsys_studio.lang.functions import Env, FunctionError
+from lsys_studio.lang.lsystem_model import LSystem, Production
 
 __all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
 
@@ -84,8 +84,8 @@ def bracket_matches(codes: str, open_code: str, close_code: str) -> list[int]:
 
 
 def _uses_keyed(expr) -> bool:
-    from ..lang.expr import Binary, Call, Unary
-    from ..lang.functions import FUNCTIONS
+    from lsys_studio.lang.expr import Binary, Call, Unary
+    from lsys_studio.lang.functions import FUNCTIONS
 
     stack = [expr]
     while stack:
@@ -615,7 +615,7 @@ class CompiledLSystem:
                     values: tuple = ()) -> EvaluationError:
         """An arithmetic failure, with its caret on the innermost failing sub-expression (``x/0``) when
         walking the production's expressions with the module's ``values`` finds it, else on the production."""
-        from .word import Module
+        from lsys_studio.develop.word import Module
 
         what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
         module = Module(self.alphabet.name(code), p)
@@ -642,7 +642,7 @@ def _failing(expr, bindings: dict, env: Env, key: tuple):
 
 
 def _diag(model: LSystem, message: str, line: int = 0, column: int = 0):
-    from ..errors import Diagnostic
+    from lsys_studio.errors import Diagnostic
 
     lines = model.source_text.splitlines()
     source_line = lines[line - 1] if 1 <= line <= len(lines) else ""

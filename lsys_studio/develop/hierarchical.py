@@ -29,13 +29,14 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-from ..errors import EvaluationError, GrowthLimitError, SourceError
-from ..lang.development_syntax import axiom_cycle
-from ..lang.expr import Num, evaluate
-from ..lang.model import LSystem, ModuleTemplate
-from .discrete import _RUNTIME_ERRORS, _diag
-from .provenance import Maker, Trace
-from .word import Alphabet, Word
+from lsys_studio.develop.context import compile_with_context
+from lsys_studio.develop.discrete import _RUNTIME_ERRORS, _diag, compile_lsystem
+from lsys_studio.develop.provenance import Maker, Trace
+from lsys_studio.develop.word import Alphabet, Word
+from lsys_studio.errors import EvaluationError, GrowthLimitError, SourceError
+from lsys_studio.lang.development_syntax import axiom_cycle
+from lsys_studio.lang.expr import Num, evaluate
+from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate
 
 __all__ = ["HierarchicalLSystem", "HierarchicalWord", "Instance", "compile_hierarchical", "RATE_SETTING",
            "MAX_NESTING", "MAX_INNER_STEPS"]
@@ -111,7 +112,9 @@ class _Level:
     def __init__(self, model: LSystem, names: set[str], size_limit: int, makers: dict[int, Maker] | None = None):
         self.model = model
         ided = _with_ids(model, names)
-        self.engine = ided.compiled(size_limit)
+        # a level holds no blocks of its own (_with_ids drops them): context or core rewriting
+        self.engine = (compile_with_context(ided, size_limit) if ided.has_music_context
+                       else compile_lsystem(ided, size_limit))
         rate = model.settings_dict.get(RATE_SETTING, 1.0)
         self.rate = float(rate)
         self.origin = {id(q): makers[id(p)] if makers else p

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..lang.model import LSystem, Production, word_text
+from lsys_studio.lang.lsystem_model import LSystem, Production, word_text
 
 __all__ = ["Trace", "Maker", "Provenance", "made_text"]
 

@@ -28,52 +28,27 @@ import random
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
-from ..errors import EvaluationError, GrowthLimitError
-from ..lang.expr import evaluate, is_boolean, runtime_namespace, to_python
-from ..lang.functions import Env, FunctionError
-from ..lang.model import LSystem, Production
-from ..lang.vector_expr import compile_vector, vectorizable
-from .discrete import DEFAULT_SEED, _diag, _uses_keyed
-from .word import Alphabet, Word, format_number
+from lsys_studio.develop.discrete import DEFAULT_SEED, _diag, _uses_keyed
+from lsys_studio.develop.timed_state import TimedState
+from lsys_studio.develop.timed_word import (
+    _MASK,
+    _RUNTIME_ERRORS,
+    EPSILON,
+    SHOWN,
+    TimedModule,
+    TimedWord,
+    key_uniform,
+    mix_key,
+)
+from lsys_studio.develop.word import Alphabet
+from lsys_studio.errors import EvaluationError, GrowthLimitError
+from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
+from lsys_studio.lang.functions import Env
+from lsys_studio.lang.lsystem_model import LSystem, Production
+from lsys_studio.lang.vector_expr import compile_vector, vectorizable
 
 __all__ = ["TimedSystem", "TimedWord", "TimedModule", "timed_word_text", "EPSILON", "mix_key"]
-
-EPSILON = 1e-9  # MIN_CHANGE_EPSILON (8.5.2.8): changes this close together happen in parallel
-_MASK = (1 << 64) - 1
-_RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
-SHOWN, BY_STEP = 1, 2  # module flags: print with its age; born by an untimed derivation step
-
-
-def mix_key(x: int) -> int:
-    """splitmix64 finaliser: a module instance's key from its parent's (same in numpy, see timed_state)."""
-    x = (x + 0x9E3779B97F4A7C15) & _MASK
-    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
-    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK
-    return x ^ (x >> 31)
-
-
-def key_uniform(key: int) -> float:
-    """A uniform number in [0, 1) drawn from a key (the module's stochastic choice)."""
-    return (mix_key(key ^ 0x5DEECE66D) >> 11) * (1.0 / 9007199254740992.0)
-
-
-class TimedModule(NamedTuple):
-    """A module of the word at some time: symbol, parameters, current age, terminal age (inf: never dies)."""
-
-    name: str
-    params: tuple[float, ...] | None
-    age: float
-    terminal: float
-    birth: float
-    timed: bool
-
-    def __str__(self) -> str:
-        body = self.name if self.params is None else \
-            f"{self.name}({','.join(format_number(p) for p in self.params)})"
-        return f"({body}, {format_number(self.age)})" if self.timed else body
-
 
 @dataclass(slots=True)
 class _Member:
@@ -106,43 +81,6 @@ class _Unit:
                 and not self.before and not self.uses_env and not self.keyed)
 
 
-class TimedWord:
-    """The word at global time ``t``: modules with their ages; ``str`` prints ``(A(-1), 0.5) (B(1), 0.5)``."""
-
-    def __init__(self, system: TimedSystem, modules: list, t: float):
-        self.system = system
-        self.raw = modules  # (code, params, birth, age0, death, key, flags)
-        self.t = t
-
-    def __len__(self) -> int:
-        return len(self.raw)
-
-    def __iter__(self):
-        names = self.system.alphabet.names
-        terminal = self.system.terminal_age
-        t = self.t
-        for code, params, birth, age0, _death, _key, flags in self.raw:
-            yield TimedModule(names[code], params, age0 + (t - birth),
-                              terminal(code, len(params) if params else 0), birth, bool(flags & SHOWN))
-
-    def modules(self) -> list[TimedModule]:
-        return list(self)
-
-    def __str__(self) -> str:
-        return " ".join(str(m) for m in self)
-
-    def __eq__(self, other) -> bool:
-        return str(self) == str(other) if isinstance(other, TimedWord | str) else NotImplemented
-
-    def __repr__(self) -> str:
-        text = str(self)
-        return f"TimedWord(t={self.t:g}, {text[:60]!r}{'...' if len(text) > 60 else ''})"
-
-    def word(self) -> Word:
-        """The plain word (no ages), for players and the discrete tools."""
-        return Word.from_modules(self.system.alphabet, [(m.name, m.params) for m in self])
-
-
 class TimedSystem:
     """A timed L-system compiled for development; see the module docstring."""
 
@@ -154,7 +92,7 @@ class TimedSystem:
         for p in model.productions:
             names += [p.strict.name, *(t.name for t in p.successor)]
         if model.settings_dict.get("context_intervals") and model.has_music_context:
-            from ..music.context import transpose_name
+            from lsys_studio.develop.context import transpose_name
 
             names += [transpose_name(t.name, k) for p in model.productions if p.before for t in p.successor
                       for k in range(1, 12)]
@@ -182,7 +120,7 @@ class TimedSystem:
         return ns[tag]
 
     def _compile(self) -> None:
-        from ..music.context import sound_token
+        from lsys_studio.develop.context import sound_token
 
         groups: dict[tuple, list[Production]] = {}
         for p in self.model.productions:
@@ -246,7 +184,7 @@ class TimedSystem:
         exprs = [a for t in p.successor for a in (t.args or ())] + [t.age for t in p.successor if t.age is not None]
         vector = None
         if all(vectorizable(e) for e in exprs):
-            from ..lang.expr import Num
+            from lsys_studio.lang.expr import Num
 
             flat = [a for t in p.successor for a in (t.args or ())]
             flat += [t.age if t.age is not None else Num(0, 0, 0.0) for t in p.successor]
@@ -335,7 +273,7 @@ class TimedSystem:
 
     def _context_shift(self, u: _Unit, code: int, before: Sequence[tuple] | None) -> int | None:
         """The transposition under which what sounded before matches (0 without the interval option), or None."""
-        from ..music.context import INTERVALS_SETTING, match_events, sound_token
+        from lsys_studio.develop.context import INTERVALS_SETTING, match_events, sound_token
 
         if before is None or len(before) < len(u.before):
             return None
@@ -349,13 +287,13 @@ class TimedSystem:
         return match_events(pattern, actual, bool(self.settings.get(INTERVALS_SETTING, 0)))
 
     def _transposed(self, codes: tuple[int, ...], shift: int) -> tuple[int, ...]:
-        from ..music.context import transpose_name
+        from lsys_studio.develop.context import transpose_name
 
         names = self.alphabet.names
         return tuple(self.code[transpose_name(names[c], shift)] for c in codes)
 
     def _eval_error(self, prod: Production, exc: Exception, code: int, params, t: float) -> EvaluationError:
-        from .word import Module
+        from lsys_studio.develop.word import Module
 
         what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
         return EvaluationError(_diag(self.model, f"{what} (rewriting {Module(self.alphabet.names[code], params)} "
@@ -393,8 +331,6 @@ class TimedSystem:
 
     def state(self, seed: int | None = None):
         """Incremental development from the axiom (8.5.2): ``advance(t)`` forward, ``word()`` at any point."""
-        from .timed_state import TimedState
-
         return TimedState(self, seed)
 
 

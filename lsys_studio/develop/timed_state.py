@@ -22,12 +22,16 @@ from __future__ import annotations
 import math
 from bisect import bisect_left
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import EvaluationError
-from ..lang.vector_expr import compile_vector
-from .timed import _RUNTIME_ERRORS, TimedSystem, TimedWord
+from lsys_studio.develop.timed_word import _RUNTIME_ERRORS, TimedWord
+from lsys_studio.errors import EvaluationError
+from lsys_studio.lang.vector_expr import compile_vector
+
+if TYPE_CHECKING:
+    from lsys_studio.develop.timed import TimedSystem
 
 __all__ = ["TimedState", "Birth", "mix_keys"]
 
@@ -386,7 +390,7 @@ class TimedState:
         s = self.system
         names = s.alphabet.names
         if s.has_context:
-            from ..music.context import sound_token
+            from lsys_studio.develop.context import sound_token
 
             toks = [sound_token(names[int(c)], s.equivalents) for c in self.code[positions]]
             toks = [t for t in toks if t is not None]
@@ -440,7 +444,7 @@ class TimedState:
                 with np.errstate(all="ignore"):
                     scale = np.asarray(fn(*self.P[rows, :arity].T, ages[rows], beta)[0], dtype=float)
             except _RUNTIME_ERRORS as exc:
-                from .discrete import _diag
+                from lsys_studio.develop.discrete import _diag
 
                 raise EvaluationError(_diag(self.system.model, f"{exc} in g_{g.symbol}", g.line, g.column)) from None
             out[rows, :arity] *= np.broadcast_to(scale, (n,))[:, None]

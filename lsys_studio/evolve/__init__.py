@@ -3,12 +3,25 @@ and ``.cell`` programs with grouped probabilities, crossover, populations with l
 children of a generation in parallel worker processes with time and size limits, and hearing a population
 by pointing at it (11.8)."""
 
-from .audition import AuditionMix, proximity_weights
-from .mutate_cell import crossover_cells, mutate_cell
-from .mutate_lsys import Mutant, MutationError, RoundTripError, crossover_lsystems, mutate_lsystem
-from .population import PARENT, Child, Generation, Genotype, Population, crossover, mutate
-from .probabilities import GROUPS, OPERATORS, Operator, Probabilities
-from .render import Phenotype, RenderOptions, RenderPool, RenderTask, develop_child, render_all
+from lsys_studio.evolve.audition import AuditionMix, proximity_weights
+from lsys_studio.evolve.mutate_cell import crossover_cells, mutate_cell
+from lsys_studio.evolve.mutate_lsys import (
+    Mutant,
+    MutationError,
+    RoundTripError,
+    crossover_lsystems,
+    mutate_lsystem,
+)
+from lsys_studio.evolve.offspring import (
+    Phenotype,
+    RenderOptions,
+    RenderPool,
+    RenderTask,
+    develop_child,
+    render_all,
+)
+from lsys_studio.evolve.population import PARENT, Child, Generation, Genotype, Population, crossover, mutate
+from lsys_studio.evolve.probabilities import GROUPS, OPERATORS, Operator, Probabilities
 
 __all__ = [
     "Probabilities", "Operator", "OPERATORS", "GROUPS",

@@ -15,8 +15,8 @@ from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import replace
 
-from ..errors import UsageError
-from ..music.events import Note, Performance, PlayerInfo
+from lsys_studio.errors import UsageError
+from lsys_studio.music.events import Note, Performance, PlayerInfo
 
 __all__ = ["proximity_weights", "AuditionMix", "DEFAULT_REACH"]
 

@@ -16,14 +16,21 @@ from collections import Counter
 from collections.abc import Collection, Sequence
 from dataclasses import replace
 
-from ..errors import SourceError
-from ..lang.cell import parse_cell
-from ..lang.cell_check import BUILTINS, Resolver, scope_vars
-from ..lang.cell_model import ROOT, CellProgram, CellRef, Decl, Init, ModuleDef, Rule, SystemDef
-from ..lang.expr import Expr
-from .mutate_lsys import MAX_SUCCESSOR, Mutant, MutationError, RoundTripError
-from .operators import Mutator, balance, mutate_expr, numbers_in, random_operand, sequence_op
-from .probabilities import Probabilities
+from lsys_studio.errors import SourceError
+from lsys_studio.evolve.mutate_lsys import MAX_SUCCESSOR, Mutant, MutationError, RoundTripError
+from lsys_studio.evolve.operators import (
+    Mutator,
+    balance,
+    mutate_expr,
+    numbers_in,
+    random_operand,
+    sequence_op,
+)
+from lsys_studio.evolve.probabilities import Probabilities
+from lsys_studio.lang.cell_check import BUILTINS, Resolver, scope_vars
+from lsys_studio.lang.cell_model import ROOT, CellProgram, CellRef, Decl, Init, ModuleDef, Rule, SystemDef
+from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.expr import Expr
 
 __all__ = ["mutate_cell", "crossover_cells", "validated_cell"]
 

@@ -15,12 +15,8 @@ from collections import Counter
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
-from ..errors import LSysError, SourceError
-from ..lang.expr import Expr, Var, evaluate, expr_text, is_constant
-from ..lang.functions import CONSTANTS
-from ..lang.lsys import parse_lsys, split_run
-from ..lang.model import LSystem, ModuleTemplate, Pattern, Production, word_text
-from .operators import (
+from lsys_studio.errors import LSysError, SourceError
+from lsys_studio.evolve.operators import (
     Mutator,
     balance,
     make_num,
@@ -32,7 +28,11 @@ from .operators import (
     random_operand,
     rename_vars,
 )
-from .probabilities import OPERATORS, Probabilities
+from lsys_studio.evolve.probabilities import OPERATORS, Probabilities
+from lsys_studio.lang.expr import Expr, Var, evaluate, expr_text, is_constant
+from lsys_studio.lang.functions import CONSTANTS
+from lsys_studio.lang.lsys_parser import parse_lsys, split_run
+from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Pattern, Production, word_text
 
 __all__ = ["Mutant", "MutationError", "RoundTripError", "mutate_lsystem", "crossover_lsystems", "validated",
            "program_text",
@@ -414,7 +414,7 @@ def _in_command_range(name: str, args: tuple[Expr, ...]) -> tuple[Expr, ...]:
     """A music command's constant arguments kept inside the range its table row gives (a mutated volume
     stays in 0..1, a controller number in 0..127, a count whole): the player would clamp them anyway, and
     the child's text then says what it plays."""
-    from ..interpret.commands import BY_NAME
+    from lsys_studio.music.commands import BY_NAME
 
     command = BY_NAME.get(name)
     if command is None or not command.params:

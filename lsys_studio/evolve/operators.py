@@ -11,9 +11,9 @@ import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
-from ..lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
-from ..lang.functions import CONSTANTS
-from .probabilities import Probabilities
+from lsys_studio.evolve.probabilities import Probabilities
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from lsys_studio.lang.functions import CONSTANTS
 
 __all__ = ["Mutator", "ARITHMETIC", "ARITHMETIC_WEIGHTS", "RELATIONAL", "LOGICAL", "MAX_EXPR_NODES", "make_num", "perturb",
            "node_count", "mutate_expr", "printable", "random_operand", "random_comparison", "negate_comparison",

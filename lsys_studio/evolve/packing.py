@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..music.events import Note, Performance
+from lsys_studio.music.events import Note, Performance
 
 __all__ = ["PackedPerformance", "pack_performance", "roll_of", "ROLL_DTYPE"]
 

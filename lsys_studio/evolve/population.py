@@ -2,7 +2,7 @@
 children per generation; the user picks the next parent (or two, to mate), can undo a generation, and saves
 any genotype as an ordinary ``.lsys``/``.cell`` file with its lineage.
 
-Children develop in a :class:`~lsys_studio.evolve.render.RenderPool`; those that pass the time or size
+Children develop in a :class:`~lsys_studio.evolve.offspring.RenderPool`; those that pass the time or size
 limit are dropped with the reason (10.3.4). Mutation probabilities and the mutable alphabet psi may be
 changed between generations. A seed makes a whole run repeatable: child k of generation g of parent P
 is mutated with ``random.Random(f"{seed}:{g}:{P}:{k}")``.
@@ -16,14 +16,14 @@ from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import LSysError, UsageError
-from ..export.atomic import atomic_write
-from ..lang.cell_model import CellProgram
-from ..lang.model import LSystem
-from ..loader import load
-from .mutate_lsys import MutationError, crossover_lsystems, mutate_lsystem, program_text
-from .probabilities import Probabilities
-from .render import Phenotype, RenderOptions, RenderPool, RenderTask, parse_task
+from lsys_studio.errors import LSysError, UsageError
+from lsys_studio.evolve.mutate_lsys import MutationError, crossover_lsystems, mutate_lsystem, program_text
+from lsys_studio.evolve.offspring import Phenotype, RenderOptions, RenderPool, RenderTask, parse_task
+from lsys_studio.evolve.probabilities import Probabilities
+from lsys_studio.export.atomic import atomic_write
+from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.loader import load
+from lsys_studio.lang.lsystem_model import LSystem
 
 __all__ = ["Genotype", "Child", "Generation", "Population", "DEFAULT_CHILDREN", "PARENT", "mutate", "crossover",
            "kind_of", "genotype_text"]
@@ -46,7 +46,7 @@ def mutate(model, rng: random.Random, probabilities: Probabilities | None = None
            psi: Collection[str] | None = None):
     """A valid mutant of any genotype (``.lsys`` or ``.cell``): a :class:`~.mutate_lsys.Mutant`."""
     if kind_of(model) == "cell":
-        from .mutate_cell import mutate_cell
+        from lsys_studio.evolve.mutate_cell import mutate_cell
 
         return mutate_cell(model, rng, probabilities, psi)
     return mutate_lsystem(model, rng, probabilities, psi)
@@ -64,7 +64,7 @@ def crossover(a, b, rng: random.Random):
     if kind_of(a) != kind_of(b):
         raise UsageError("only genotypes of the same language can be mated")
     if kind_of(a) == "cell":
-        from .mutate_cell import crossover_cells
+        from lsys_studio.evolve.mutate_cell import crossover_cells
 
         return crossover_cells(a, b, rng)
     return crossover_lsystems(a, b, rng)

@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ..errors import UsageError
+from lsys_studio.errors import UsageError
 
 __all__ = ["Operator", "OPERATORS", "GROUPS", "Probabilities"]
 

@@ -1,4 +1,4 @@
-"""The worker process of :class:`~lsys_studio.evolve.render.RenderPool`: ``python -m lsys_studio.evolve.worker
+"""The worker process of :class:`~lsys_studio.evolve.offspring.RenderPool`: ``python -m lsys_studio.evolve.worker
 IN_FD OUT_FD`` develops one child at a time, read from IN_FD and answered on OUT_FD, until EOF."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ __all__ = ["serve", "main"]
 
 def serve(inbox: Connection, outbox: Connection) -> None:
     """Receive (index, task, options), send back (index, phenotype), until EOF or ``None``."""
-    from .render import _READY, Phenotype, RenderOptions, RenderTask, develop_child
+    from lsys_studio.evolve.offspring import _READY, Phenotype, RenderOptions, RenderTask, develop_child
 
     develop_child(RenderTask("axiom: C;\n"), RenderOptions())  # warm up: imports, parser tables
     outbox.send(_READY)

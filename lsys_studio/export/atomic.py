@@ -14,7 +14,7 @@ import tempfile
 from collections.abc import Iterator
 from typing import IO
 
-from ..errors import UsageError
+from lsys_studio.errors import UsageError
 
 __all__ = ["atomic_path", "atomic_write", "check_output", "check_output_folder"]
 

@@ -12,10 +12,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from lsys_studio.geometry.meshes import PRIMITIVE_KINDS, primitive_extent
+
 __all__ = ["Lines", "Cylinders", "Primitives", "TurtlePath", "Geometry", "PRIMITIVE_KINDS"]
 
-#: Primitive kind codes, as in :data:`lsys_studio.interpret.turtle_commands.PRIMITIVES`.
-PRIMITIVE_KINDS = ("sphere", "box", "torus", "cone", "disc")
+#: Primitive kind codes, as in :data:`lsys_studio.geometry.turtle_commands.PRIMITIVES`.
 
 
 class _Rows:
@@ -130,8 +131,6 @@ class Geometry:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) corners of the box around everything drawn (cylinder and primitive extents
         included); two zero vectors when nothing is drawn."""
-        from .meshes import primitive_extent
-
         lows, highs = [], []
         for pts in (self.lines.start, self.lines.end):
             if len(pts):

@@ -11,7 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Mesh", "sides", "cylinder_mesh", "primitive_mesh", "primitive_extent"]
+__all__ = ["Mesh", "sides", "cylinder_mesh", "primitive_mesh", "primitive_extent", "PRIMITIVE_KINDS"]
+
+#: The instanced shapes, in the order of ``Primitives.kind`` codes.
+PRIMITIVE_KINDS = ("sphere", "box", "torus", "cone", "disc")
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,8 +122,6 @@ def primitive_mesh(kind: str, size, lod: float) -> Mesh:
 
 def primitive_extent(prims) -> tuple[np.ndarray, np.ndarray]:
     """World-space bounding corners of primitives (their local boxes transformed; vectorised)."""
-    from .arrays import PRIMITIVE_KINDS
-
     s = prims.size
     lo = np.zeros((len(s), 3))
     hi = np.zeros((len(s), 3))

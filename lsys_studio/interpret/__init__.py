@@ -9,15 +9,16 @@ vectorised turtle, :mod:`.turtle_time` geometry of timed systems at any time, :m
 geometric sonification of 11.4.2.
 """
 
-from .commands import BY_NAME, COMMANDS, Command, Param
-from .composition import LSystemComposition, development_for, perform, register_development
-from .player import HeldNote, Player, PlayerState
-from .sonify import sonify, sonify_performance
-from .turtle import Turtle, TurtleError, TurtleSettings, check_program
-from .turtle_commands import COMMANDS as TURTLE_COMMANDS
-from .turtle_time import TurtleAnimation
+from lsys_studio.geometry.turtle_commands import COMMANDS as TURTLE_COMMANDS
+from lsys_studio.interpret.lsystem_music import LSystemComposition
+from lsys_studio.interpret.player import HeldNote, Player, PlayerState
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.interpret.sonify import sonify, sonify_performance
+from lsys_studio.interpret.turtle import Turtle, TurtleError, TurtleSettings, check_program
+from lsys_studio.interpret.turtle_time import TurtleAnimation
+from lsys_studio.music.commands import BY_NAME, COMMANDS, Command, Param
 
 __all__ = ["COMMANDS", "BY_NAME", "Command", "Param", "Player", "PlayerState", "HeldNote",
-           "LSystemComposition", "development_for", "perform", "register_development",
+           "LSystemComposition", "development_for", "perform",
            "Turtle", "TurtleSettings", "TurtleError", "check_program", "TurtleAnimation", "TURTLE_COMMANDS",
            "sonify", "sonify_performance"]

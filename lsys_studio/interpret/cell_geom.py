@@ -9,8 +9,8 @@ that a view can say which cell drew what.
 
 from __future__ import annotations
 
-from ..develop.word import Alphabet, Word
-from .turtle_commands import COMMANDS
+from lsys_studio.develop.word import Alphabet, Word
+from lsys_studio.geometry.turtle_commands import COMMANDS
 
 __all__ = ["turtle_commands", "cell_word", "cell_geometry"]
 
@@ -38,7 +38,7 @@ def cell_word(world, t: float | None = None) -> tuple[Word, list[int]]:
 
 def cell_geometry(world, t: float | None = None, turtle=None):
     """The geometry the cells draw at ``t`` (a Turtle for the program's settings unless one is given)."""
-    from .turtle import Turtle, TurtleSettings
+    from lsys_studio.interpret.turtle import Turtle, TurtleSettings
 
     word, ids = cell_word(world, t)
     if turtle is None:

@@ -17,9 +17,11 @@ import copy
 from dataclasses import replace
 from pathlib import Path
 
-from ..errors import Diagnostic
-from ..lang.cell_model import CellProgram
-from ..music.events import (
+from lsys_studio.develop.cells.world import CellWorld
+from lsys_studio.errors import Diagnostic
+from lsys_studio.interpret.player import HeldNote, Player
+from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.music.events import (
     ControlChange,
     KeySignature,
     Marker,
@@ -29,8 +31,7 @@ from ..music.events import (
     Tempo,
     TimeSignature,
 )
-from ..music.theory import parse_note_name
-from .player import HeldNote, Player
+from lsys_studio.music.theory import parse_note_name
 
 __all__ = ["CellMusic", "cell_development"]
 
@@ -212,17 +213,9 @@ class CellMusic:
             setattr(self, k, v)
 
 
-def cell_development(model: CellProgram, *, seed: int | None = None, beats: float | None = None, **options):
-    """The Development that plays a ``.cell`` program (registered for :func:`development_for`)."""
-    from ..develop.cells.world import CellWorld
-
-    return CellWorld.from_model(model, seed=seed, beats=beats, **options)
-
-
-def _register() -> None:
-    from .composition import register_development
-
-    register_development(CellProgram, cell_development)
-
-
-_register()
+def cell_development(model: CellProgram, *, seed: int | None = None, beats: float | None = None, **options) -> CellWorld:
+    """The Development that plays a ``.cell`` program: its world with the music interpreter attached."""
+    world = CellWorld.from_model(model, seed=seed, beats=beats, **options)
+    world.interpreters.append(CellMusic(model))
+    world.reset()
+    return world

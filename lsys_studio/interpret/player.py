@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 
 from lsys_studio.develop.word import Word
 from lsys_studio.errors import Diagnostic
-from lsys_studio.interpret.commands import BY_NAME, DURATION_COMMANDS, NOTE_ROW, Command
+from lsys_studio.music.commands import BY_NAME, DURATION_COMMANDS, NOTE_ROW, Command
 from lsys_studio.music.events import (
     ControlChange,
     Event,

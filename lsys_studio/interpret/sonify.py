@@ -25,9 +25,9 @@ import re
 
 import numpy as np
 
-from ..errors import UsageError
-from ..music.events import KeySignature, Note, Performance, PlayerInfo, Tempo, TimeSignature
-from ..music.theory import MAJOR, MINOR, Key, note_to_midi
+from lsys_studio.errors import UsageError
+from lsys_studio.music.events import KeySignature, Note, Performance, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.music.theory import MAJOR, MINOR, Key, note_to_midi
 
 __all__ = ["MAPPINGS", "sonify", "sonify_performance", "scale_pitches", "parse_key", "parse_range",
            "DEFAULT_RANGE"]

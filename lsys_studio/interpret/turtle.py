@@ -17,10 +17,17 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from ..errors import Diagnostic, LSysError, SourceError
-from ..geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
-from .turtle_commands import ACTIONS, COMMANDS, PRIMITIVES, SETTINGS, TurtleCommand, default_value
-from .turtle_math import (
+from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
+from lsys_studio.geometry.turtle_commands import (
+    ACTIONS,
+    COMMANDS,
+    PRIMITIVES,
+    SETTINGS,
+    TurtleCommand,
+    default_value,
+)
+from lsys_studio.interpret.turtle_math import (
     INITIAL_FRAME,
     Q0,
     Q0_INV,
@@ -30,7 +37,7 @@ from .turtle_math import (
     shear_matrix,
     world_frames,
 )
-from .turtle_tree import BracketTree, PathValues, UnbalancedBracket, mat3_mul, quat_mul
+from lsys_studio.interpret.turtle_tree import BracketTree, PathValues, UnbalancedBracket, mat3_mul, quat_mul
 
 __all__ = ["Turtle", "TurtleSettings", "TurtleError", "resolve_command", "check_program", "word_codes",
            "INITIAL_FRAME"]

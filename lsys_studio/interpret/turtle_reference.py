@@ -13,10 +13,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
-from .turtle import TurtleError, TurtleSettings, resolve_command
-from .turtle_commands import PRIMITIVES, default_value
-from .turtle_math import frames_to_quat, hsv_to_rgb, quat_to_frames, shear_matrix
+from lsys_studio.geometry import Cylinders, Geometry, Lines, Primitives, TurtlePath
+from lsys_studio.geometry.turtle_commands import PRIMITIVES, default_value
+from lsys_studio.interpret.turtle import TurtleError, TurtleSettings, resolve_command
+from lsys_studio.interpret.turtle_math import frames_to_quat, hsv_to_rgb, quat_to_frames, shear_matrix
 
 __all__ = ["ReferenceTurtle"]
 

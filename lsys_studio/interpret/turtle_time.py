@@ -14,8 +14,9 @@ from collections.abc import Hashable
 
 import numpy as np
 
-from ..lang.expr import evaluate
-from .turtle import Turtle
+from lsys_studio.develop.engines import timed_system
+from lsys_studio.interpret.turtle import Turtle
+from lsys_studio.lang.expr import evaluate
 
 __all__ = ["TurtleAnimation", "development_scales"]
 
@@ -46,7 +47,7 @@ class TurtleAnimation:
     def __init__(self, model, turtle: Turtle | None = None, seed: int | None = None,
                  size_limit: int | None = None):
         self.model = model
-        self.system = model.timed(size_limit)
+        self.system = timed_system(model, size_limit)
         self.turtle = turtle or Turtle.for_model(model)
         self.seed = seed
         self._detached: dict[Hashable, tuple] = {}  # '%' instance key -> (position, quaternion) at birth

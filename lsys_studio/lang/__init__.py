@@ -4,11 +4,11 @@
 (:mod:`.expr`, :mod:`.functions`) is shared with the ``.cell`` language.
 """
 
-from .expr import Expr, evaluate
-from .functions import CONSTANTS, FUNCTIONS
-from .lsys import parse_lsys
-from .model import LSystem, ModuleTemplate, Pattern, Production
-from .source import Source, preprocess
+from lsys_studio.lang.expr import Expr, evaluate
+from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS
+from lsys_studio.lang.lsys_parser import parse_lsys
+from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Pattern, Production
+from lsys_studio.lang.source import Source, preprocess
 
 __all__ = ["parse_lsys", "LSystem", "Production", "Pattern", "ModuleTemplate", "Expr", "evaluate",
            "FUNCTIONS", "CONSTANTS", "Source", "preprocess"]

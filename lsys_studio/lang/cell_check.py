@@ -11,11 +11,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from ..errors import Diagnostic
-from ..interpret import commands as music
-from ..interpret import turtle_commands as turtle
-from ..music.theory import parse_note_name
-from .cell_model import (
+from lsys_studio.errors import Diagnostic
+from lsys_studio.geometry import turtle_commands as turtle
+from lsys_studio.lang.cell_model import (
     ROOT,
     CellProgram,
     CellRef,
@@ -29,9 +27,11 @@ from .cell_model import (
     Rule,
     SystemDef,
 )
-from .expr import Binary, Call, Expr, Num, Str, Unary, Var, check_expr, suggest
-from .functions import CONSTANTS
-from .source import Source
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, check_expr, suggest
+from lsys_studio.lang.functions import CONSTANTS
+from lsys_studio.lang.source import Source
+from lsys_studio.music import commands as music
+from lsys_studio.music.theory import parse_note_name
 
 __all__ = ["BUILTINS", "TRUTH", "COMPONENTS", "STRING_OPS", "Resolver", "Target", "lower", "lower_vector", "command_arity",
            "is_command", "check_program", "scope_vars", "subexpressions"]

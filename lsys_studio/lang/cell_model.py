@@ -12,8 +12,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import Diagnostic
-from .expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from lsys_studio.errors import Diagnostic
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
 
 __all__ = [
     "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS",
@@ -247,6 +247,8 @@ class CellProgram:
     """A parsed ``.cell`` program: the implicit ``root`` system holds the top-level items; ``top``
     names the system chosen to become the root's axiom (None: the last one defined). ``top`` is a
     choice made when loading (``--system``), so the printer does not write it."""
+
+    kind = "cell"  # the Program kind (not a field)
 
     root: SystemDef
     top: str | None = None

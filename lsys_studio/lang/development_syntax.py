@@ -15,8 +15,17 @@ from typing import NamedTuple
 
 from lark import Token, Tree
 
-from .expr import Expr, Var, args_children, check_expr, fold_constant, fold_constant_parts, from_tree
-from .model import DevelopmentFunction, LSystem, ModuleTemplate, Pattern
+from lsys_studio.lang.expr import (
+    Expr,
+    Var,
+    args_children,
+    check_expr,
+    fold_constant,
+    fold_constant_parts,
+    from_tree,
+)
+from lsys_studio.lang.lsystem_model import DevelopmentFunction, LSystem, ModuleTemplate, Pattern
+from lsys_studio.music.theory import sound_token
 
 __all__ = ["TimedPattern", "music_predecessor", "plain_context", "check_timed_successor", "check_terminal_ages",
            "check_music_context", "development_function", "check_development_functions", "parametrised_block",
@@ -159,7 +168,7 @@ def check_timed_successor(b, successor: list[ModuleTemplate], names) -> None:
             continue
         a = m.age
         if isinstance(a, Var) and a.name not in names:
-            from .expr import CONSTANTS
+            from lsys_studio.lang.expr import CONSTANTS
 
             if a.name not in CONSTANTS:
                 raise b.src.error(f"'({m.name}, {a.name})' reads as a timed module with birth age '{a.name}', "
@@ -190,8 +199,6 @@ def check_terminal_ages(b, productions) -> None:
 
 def check_music_context(b, productions, equiv) -> None:
     """What was played before and a chord predecessor hold only what sounds: notes, '.', rests (11.6.3)."""
-    from ..music.context import sound_token
-
     equivalents = {alias: base for base, aliases in equiv for alias in aliases}
     for p in productions:
         for q in (*(q for ev in p.before for q in ev), *p.chord):

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 from lark import Token, Tree
 
-from .functions import CONSTANTS, FUNCTIONS, Env, FunctionError, power
-from .source import Source
+from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, Env, FunctionError, power
+from lsys_studio.lang.source import Source
 
 __all__ = [
     "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",

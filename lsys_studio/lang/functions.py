@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import LSysError
+from lsys_studio.errors import LSysError
 
 __all__ = ["Function", "FUNCTIONS", "CONSTANTS", "Env", "FunctionError"]
 

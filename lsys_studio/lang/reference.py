@@ -11,7 +11,7 @@ import re
 import sys
 from pathlib import Path
 
-from .functions import CONSTANTS, FUNCTIONS
+from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS
 
 __all__ = ["functions_markdown", "constants_markdown", "music_commands_markdown", "update_document", "BLOCKS"]
 
@@ -38,8 +38,8 @@ def constants_markdown() -> str:
 
 
 def music_commands_markdown() -> str:
-    """The player's command table (docs/music.md), from :data:`lsys_studio.interpret.commands.COMMANDS`."""
-    from ..interpret.commands import reference_markdown
+    """The player's command table (docs/music.md), from :data:`lsys_studio.music.commands.COMMANDS`."""
+    from lsys_studio.music.commands import reference_markdown
 
     return reference_markdown()
 

@@ -11,7 +11,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import Diagnostic, SourceError
+from lsys_studio.errors import Diagnostic, SourceError
 
 __all__ = ["Source", "Macro", "preprocess", "MAX_NESTING"]
 

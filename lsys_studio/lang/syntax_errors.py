@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from lark import Token, Tree
 from lark.exceptions import LarkError, UnexpectedInput, UnexpectedToken
 
-from ..errors import Diagnostic
-from .source import Source
+from lsys_studio.errors import Diagnostic
+from lsys_studio.lang.source import Source
 
 __all__ = ["Repair", "find_repair", "repair_diagnostic", "describe_expected", "OPERATORS"]
 

@@ -13,8 +13,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .expr import Binary, Call, Expr, Num, Str, Unary, Var
-from .functions import CONSTANTS, FUNCTIONS, power
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var
+from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, power
 
 __all__ = ["vectorizable", "to_numpy", "compile_vector"]
 

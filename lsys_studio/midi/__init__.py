@@ -7,21 +7,10 @@ injected clocks so they are tested without ports.
 
 from lsys_studio.midi.clock import PPQ, ClockFollower, ClockGenerator, FollowPosition
 from lsys_studio.midi.mtc import ChasePosition, ChaseState, MtcChaser, MtcGenerator
-from lsys_studio.midi.ports import (
-    CLIENT_NAME,
-    MidiInput,
-    MidiOutput,
-    MidiPortError,
-    list_ports,
-    midi_api,
-    midi_api_name,
-    resolve_port,
-)
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.midi.sync import ClockChase, ClockMaster, MtcMaster, SyncLinks
 
 __all__ = [
-    "CLIENT_NAME",
     "PPQ",
     "ChasePosition",
     "ChaseState",
@@ -30,16 +19,9 @@ __all__ = [
     "ClockGenerator",
     "ClockMaster",
     "FollowPosition",
-    "MidiInput",
-    "MidiOutput",
-    "MidiPortError",
     "MtcChaser",
     "MtcGenerator",
     "MtcMaster",
     "Scheduler",
     "SyncLinks",
-    "list_ports",
-    "midi_api",
-    "midi_api_name",
-    "resolve_port",
 ]

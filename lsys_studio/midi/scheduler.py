@@ -36,7 +36,7 @@ REALTIME_PRIORITY = 1  # SCHED_FIFO priority of the sending thread: above normal
 
 
 class Sender(Protocol):
-    """Where messages go: a :class:`~lsys_studio.midi.ports.MidiOutput`, a mido output port, a recorder."""
+    """Where messages go: a :class:`~lsys_studio.devices.midi_ports.MidiOutput`, a mido output port, a recorder."""
 
     def send(self, message: mido.Message) -> object: ...
 

@@ -20,9 +20,10 @@ import math
 from collections.abc import Callable, Iterator
 from fractions import Fraction
 
+from lsys_studio.errors import MidiPortError
 from lsys_studio.midi.clock import PPQ, START_LEAD_NS, ClockFollower, ClockGenerator
 from lsys_studio.midi.messages import CLOCK, CONTINUE, START
-from lsys_studio.midi.mtc import ChaseState, MtcGenerator
+from lsys_studio.midi.mtc import ChaseState, MtcChaser, MtcGenerator
 from lsys_studio.timing.smpte import FrameRate, Timecode
 from lsys_studio.timing.tempo import Number, TempoMap, as_fraction
 
@@ -173,8 +174,9 @@ class SyncLinks:
 
     VIRTUAL_INPUT = "LSys Studio sync in"
 
-    def __init__(self, mtc: MtcMaster | None = None, clock: ClockMaster | None = None) -> None:
+    def __init__(self, mtc: MtcMaster | None = None, clock: ClockMaster | None = None, midi_input=None) -> None:
         self.mtc, self.clock = mtc, clock
+        self.midi_input = midi_input  # opens a port: MidiInput(port | virtual=True, client_name=, callback=)
         self.chaser = None
         self.input = None
 
@@ -214,10 +216,11 @@ class SyncLinks:
 
     def open_input(self, source: str, port: str | None, tempo: Callable[[], TempoMap],
                    on_epoch: Callable[[], None]) -> None:
-        """Chase ``source`` ("mtc" or "clock") from ``port``; raises MidiPortError if it cannot be opened."""
-        from lsys_studio.midi.mtc import MtcChaser
-        from lsys_studio.midi.ports import MidiInput
-
+        """Chase ``source`` ("mtc" or "clock") from ``port``; raises MidiPortError if it cannot be opened
+        (or when these links were made without a way to open MIDI inputs)."""
+        if self.midi_input is None:
+            raise MidiPortError("no MIDI input to chase from: this Conductor was made without midi_input "
+                                "(pass lsys_studio.devices.midi_ports.MidiInput)")
         self.close_input()
         chaser = MtcChaser() if source == "mtc" else ClockChase(ClockFollower(), tempo)
 
@@ -229,9 +232,9 @@ class SyncLinks:
 
         self.chaser = chaser
         if port:
-            self.input = MidiInput(port, callback=feed)
+            self.input = self.midi_input(port, callback=feed)
         else:
-            self.input = MidiInput(virtual=True, client_name=self.VIRTUAL_INPUT, callback=feed)
+            self.input = self.midi_input(virtual=True, client_name=self.VIRTUAL_INPUT, callback=feed)
 
     def close_input(self) -> None:
         if self.input is not None:

@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
-from ..errors import UsageError
-from .theory import DURATIONS, midi_to_name, parse_note_name
+from lsys_studio.errors import UsageError
+from lsys_studio.music.theory import DURATIONS, midi_to_name, parse_note_name
 
 __all__ = ["Melody", "MarkovModel", "ChainReport", "learn", "melodies_from", "from_matrix", "BOUNDARY",
            "duration_suffix"]

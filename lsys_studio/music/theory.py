@@ -216,3 +216,30 @@ class Key:
         """The key ``fifths`` steps round the circle of fifths (clamped to -7..7), same mode."""
         return Key(max(-7, min(7, self.sharps + fifths)), self.mode)
 
+
+#: Event tokens of what sounds (thesis 11.6.3): a rest, and '.', a note whose pitch only the player knows.
+REST = ("rest",)
+UNKNOWN = ("note", None, None)
+LETTER_PC = {"C": 0, "D": 2, "E": 4, "F": 5, "G": 7, "A": 9, "B": 11}
+
+
+def sound_token(name: str, equivalents: dict[str, str] | None = None):
+    """The event token of a module name: ``("note", pc, register)``, REST, UNKNOWN, or None (silent).
+
+    A symbol made equivalent to a note sounds that note and keeps its own name as a fourth element:
+    a pattern naming the symbol matches only that symbol, a pattern naming the note matches it too."""
+    alias = None
+    if equivalents and name in equivalents:
+        alias, name = name, equivalents[name]
+    if name == ",":
+        return REST
+    if name == ".":
+        return UNKNOWN
+    if name and name[0] in LETTER_PC:
+        try:
+            n = parse_note_name(name)
+        except ValueError:
+            return None
+        tok = ("note", (LETTER_PC[n.letter] + n.alter) % 12, n.register)
+        return tok if alias is None else (*tok, alias)
+    return None

@@ -6,8 +6,9 @@ import pytest
 
 import lsys_studio
 from lsys_studio.develop.cells import CellWorld, Interpreter
-from lsys_studio.interpret.composition import perform
-from lsys_studio.lang.cell import parse_cell
+from lsys_studio.interpret.cell_music import cell_development
+from lsys_studio.interpret.select import perform
+from lsys_studio.lang.cell_parser import parse_cell
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 
@@ -50,7 +51,7 @@ class Helpers:
     def music(model_or_text, beats=None, **options):
         """The Performance a program plays (through the Development protocol)."""
         model = parse_cell(model_or_text, "test.cell") if isinstance(model_or_text, str) else model_or_text
-        return perform(CellWorld.from_model(model, beats=beats, **options), beats=beats)
+        return perform(cell_development(model, beats=beats, **options), beats=beats)
 
     @staticmethod
     def of_type(perf, name):

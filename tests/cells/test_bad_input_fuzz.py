@@ -19,7 +19,7 @@ import pytest
 from lsys_studio.errors import LSysError, SourceError
 from lsys_studio.evolve import mutate
 from lsys_studio.interpret.cell_geom import cell_geometry
-from lsys_studio.interpret.composition import development_for, perform
+from lsys_studio.interpret.select import development_for, perform
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 CELLS = sorted(GRAMMARS.glob("*.cell"))
@@ -105,10 +105,10 @@ def _run(text: str, kind: str, name: str) -> str:
 
 def _parse(text: str, kind: str, name: str):
     if kind == "cell":
-        from lsys_studio.lang.cell import parse_cell
+        from lsys_studio.lang.cell_parser import parse_cell
 
         return parse_cell(text, name, GRAMMARS)
-    from lsys_studio.lang.lsys import parse_lsys
+    from lsys_studio.lang.lsys_parser import parse_lsys
 
     return parse_lsys(text, name, GRAMMARS)
 

@@ -5,7 +5,8 @@ import pytest
 
 from lsys_studio.develop.cells import CellWorld
 from lsys_studio.develop.protocol import Development
-from lsys_studio.interpret.composition import development_for
+from lsys_studio.interpret.cell_music import cell_development
+from lsys_studio.interpret.select import development_for
 
 
 def play(world, steps):
@@ -24,7 +25,7 @@ def key(e):
 
 @pytest.mark.parametrize("example", ["cell_sonata.cell", "cell_triad.cell", "cell_chord_progression.cell"])
 def test_the_events_do_not_depend_on_the_sizes_of_the_steps_taken(cells, example):
-    world = CellWorld.from_model(cells.example(example), beats=48)
+    world = cell_development(cells.example(example), beats=48)
     assert isinstance(world, Development)
     whole = play(world, [48.0])
     small = play(world, [0.1] * 480)
@@ -34,7 +35,7 @@ def test_the_events_do_not_depend_on_the_sizes_of_the_steps_taken(cells, example
 
 
 def test_advance_hands_out_each_event_once_in_the_window_asked_for(cells):
-    world = CellWorld.from_model(cells.example("cell_scale.cell"))
+    world = cell_development(cells.example("cell_scale.cell"))
     first = world.advance(2.5)
     assert [e.start_beats for e in first if type(e).__name__ == "Note"] == [0.0, 1.0, 2.0]
     assert all(e.start_beats < 2.5 for e in first)
@@ -44,13 +45,13 @@ def test_advance_hands_out_each_event_once_in_the_window_asked_for(cells):
 
 
 def test_a_note_started_before_the_window_ends_is_handed_out_with_its_whole_length(cells):
-    world = CellWorld.from_model(cells.example("cell_triad.cell"))
+    world = cell_development(cells.example("cell_triad.cell"))
     notes = [e for e in world.advance(0.5) if type(e).__name__ == "Note"]
     assert sorted(n.duration_beats for n in notes) == [16.0, 16.0, 16.0]
 
 
 def test_snapshot_and_restore_continue_exactly_as_playing_through(cells):
-    world = CellWorld.from_model(cells.example("cell_chord_progression.cell"), seed=5)
+    world = cell_development(cells.example("cell_chord_progression.cell"), seed=5)
     world.advance(30)
     snap = world.snapshot()
     rest = world.advance(90)
@@ -61,16 +62,16 @@ def test_snapshot_and_restore_continue_exactly_as_playing_through(cells):
 
 
 def test_reset_starts_again_from_the_axiom_with_the_same_seed(cells):
-    world = CellWorld.from_model(cells.example("cell_chord_progression.cell"), seed=2)
+    world = cell_development(cells.example("cell_chord_progression.cell"), seed=2)
     a = world.advance(40)
     world.reset()
     assert list(map(key, world.advance(40))) == list(map(key, a))
 
 
 def test_end_beats_is_where_a_finite_piece_stops_changing(cells):
-    assert CellWorld.from_model(cells.example("cell_sonata.cell")).end_beats == 64.0
-    assert CellWorld.from_model(cells.example("cell_chord_progression.cell")).end_beats is None
-    assert CellWorld.from_model(cells.example("cell_chord_progression.cell"), beats=16).end_beats == 16
+    assert cell_development(cells.example("cell_sonata.cell")).end_beats == 64.0
+    assert cell_development(cells.example("cell_chord_progression.cell")).end_beats is None
+    assert cell_development(cells.example("cell_chord_progression.cell"), beats=16).end_beats == 16
 
 
 def test_a_length_cuts_the_notes_sounding_at_the_end(cells):

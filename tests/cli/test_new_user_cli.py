@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from lsys_studio.develop.engines import compile_model
+
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 ROOT = GRAMMARS.parent
 
@@ -112,10 +114,10 @@ def test_render_reaching_the_size_limit_fails_before_playing_at_the_growing_prod
 
 def test_the_prediction_is_the_derivations_own_error(tmp_path):
     from lsys_studio.errors import GrowthLimitError
-    from lsys_studio.loader import load
+    from lsys_studio.lang.loader import load
 
     model = load("axiom: A B;\nA -> A B;\nB -> A;\n")  # Fibonacci lengths
-    compiled = model.compiled(1000)
+    compiled = compile_model(model, 1000)
     with pytest.raises(GrowthLimitError) as derived:
         compiled.derive(30)
     with pytest.raises(GrowthLimitError) as predicted:
@@ -123,16 +125,16 @@ def test_the_prediction_is_the_derivations_own_error(tmp_path):
     assert str(predicted.value) == str(derived.value)
     assert "derivation step 14 would make a word of 1,597 modules" in str(predicted.value)
     compiled.check_growth(13)  # the last step within the limit
-    load("axiom: A;\nA -> B;\nB -> A;\n").compiled(10).check_growth(10**9)  # cycling counts end at once
+    compile_model(load("axiom: A;\nA -> B;\nB -> A;\n"), 10).check_growth(10**9)  # cycling counts end at once
 
 
 def test_a_growth_limit_in_a_parametric_system_points_at_its_growing_production(tmp_path):
     from lsys_studio.errors import GrowthLimitError
-    from lsys_studio.loader import load
+    from lsys_studio.lang.loader import load
 
     model = load("axiom: B(1) A(1);\nB(x) -> B(x);\nA(x) -> A(x) A(x + 1);\n")
     with pytest.raises(GrowthLimitError) as err:
-        model.compiled(100).derive(20)
+        compile_model(model, 100).derive(20)
     d = err.value.diagnostics[0]
     assert (d.line, d.column) == (3, 1) and "--max-modules N" in d.message and "size_limit=" not in d.message
 

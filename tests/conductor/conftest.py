@@ -47,14 +47,14 @@ def model(text_or_path):
 
 
 def development(text_or_path, **options):
-    from lsys_studio.interpret.composition import development_for
+    from lsys_studio.interpret.select import development_for
 
     return development_for(model(text_or_path), **options)
 
 
 def offline(text_or_path, **options):
     """The offline render (the Conductor's free-run path) of a program."""
-    from lsys_studio.timing.conductor import Conductor
+    from lsys_studio.playback.conductor import Conductor
 
     return Conductor(development(text_or_path, **options)).render()
 
@@ -101,14 +101,14 @@ def chase(jack_peers, name: str, plan: list[dict], piece: str, sync: str = "mtc"
     and whether its worker was still alive at the end."""
     import json
 
-    from lsys_studio.midi.ports import MidiOutput
-    from lsys_studio.timing.conductor import Conductor
+    from lsys_studio.devices.midi_ports import MidiInput, MidiOutput
+    from lsys_studio.playback.conductor import Conductor
 
     seen = []
     with jack_peers.peer("receive", f"{name}-recv") as recv, \
             jack_peers.peer("daw", f"{name}-daw", json.dumps(plan)) as daw:
         out = MidiOutput(f"{name}-recv:in")
-        c = Conductor(development(piece), output=out, **options)
+        c = Conductor(development(piece), output=out, midi_input=MidiInput, **options)
         c.add_observer(lambda kind, payload: seen.append((time.monotonic_ns(), kind, payload)))
         c.prepare()
         c.set_sync(sync, f"{name}-daw:mtc")

@@ -17,9 +17,9 @@ from lsys_studio.midi.clock import ClockFollower
 from lsys_studio.midi.mtc import ChaseState, MtcChaser, MtcGenerator
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.music.events import Note
-from lsys_studio.timing.buffer import Buffer, LiveVoicing
-from lsys_studio.timing.conductor import AdaptiveInterval, Conductor, Status
-from lsys_studio.timing.events import END, START, Timed
+from lsys_studio.playback.buffer import Buffer, LiveVoicing
+from lsys_studio.playback.conductor import AdaptiveInterval, Conductor, Status
+from lsys_studio.playback.tevents import END, START, Timed
 from lsys_studio.timing.smpte import FrameRate, Timecode
 
 FAST = "set bpm = 960; set steps = 20;\naxiom: C D E;\nC -> D : 1/2; C -> E : 1/2;\nD -> E; E -> F; F -> G; G -> C;\n"

@@ -13,9 +13,9 @@ import time
 
 import pytest
 
+from lsys_studio.devices.midi_ports import MidiOutput
 from lsys_studio.export.midifile import resolve_overlaps
-from lsys_studio.midi.ports import MidiOutput
-from lsys_studio.timing.conductor import Conductor
+from lsys_studio.playback.conductor import Conductor
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 
 PPQ = 3840  # the player's time grid: resolve_overlaps at this resolution keeps every note where it is

@@ -10,10 +10,11 @@ from pathlib import Path
 import pytest
 
 from lsys_studio.errors import UsageError
-from lsys_studio.interpret.composition import perform
+from lsys_studio.interpret.select import perform
 from lsys_studio.music.events import ControlChange, Note, ProgramChange
-from lsys_studio.timing.conductor import Conductor
-from lsys_studio.timing.events import (
+from lsys_studio.playback.conductor import Conductor
+from lsys_studio.playback.seek import Seeker
+from lsys_studio.playback.tevents import (
     CHASE,
     END,
     START,
@@ -23,7 +24,6 @@ from lsys_studio.timing.events import (
     as_offset,
     performance_of,
 )
-from lsys_studio.timing.seek import Seeker
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 from lsys_studio.timing.tempo import TimingError
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lsys_studio.develop.engines import derive, timed_system
 from lsys_studio.errors import LSysError
 from lsys_studio.lang import parse_lsys
 
@@ -30,12 +31,12 @@ def _check(text: str) -> None:
     except LSysError:
         return
     try:
-        model.derive(3, size_limit=5_000)
+        derive(model, 3, size_limit=5_000)
     except LSysError:
         pass
     if model.is_timed:
         try:
-            system = model.timed(size_limit=5_000)
+            system = timed_system(model, size_limit=5_000)
             system.word_at(2.5)
             state = system.state()
             state.advance(1.25)

@@ -6,12 +6,13 @@ from __future__ import annotations
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.context import match_events, sound_token, transpose_name, word_events
+from lsys_studio.develop.engines import compile_model, derivation, derive
 from lsys_studio.errors import SourceError
-from lsys_studio.music.context import match_events, sound_token, transpose_name, word_events
 
 
 def words(text: str, n: int) -> list[str]:
-    return [str(w) for w in lsys_studio.load(text).derivation(n)]
+    return [str(w) for w in derivation(lsys_studio.load(text), n)]
 
 
 # ---- Table 11-1, row by row
@@ -60,7 +61,7 @@ def test_with_interpret_final_before_stays_within_the_word():
 
 
 def test_what_was_played_before_rides_on_the_word_so_steps_restart_exactly():
-    compiled = lsys_studio.load("axiom: C;\nC -> E;\nE -> G;\nG -> C;\nC E | G -> D;\n").compiled()
+    compiled = compile_model(lsys_studio.load("axiom: C;\nC -> E;\nE -> G;\nG -> C;\nC E | G -> D;\n"))
     w = compiled.axiom_word()
     w1 = compiled.step(w, 1)
     w2 = compiled.step(w1, 2)
@@ -133,7 +134,7 @@ def test_music_context_and_ordinary_productions_rewrite_in_parallel():
 
 def test_stochastic_music_context_productions_choose_with_their_weights():
     text = "seed 3;\naxiom: C E G;\nC E | G -> D : 0.5;\nC E | G -> A : 0.5;\n"
-    picks = {str(lsys_studio.load(text.replace("seed 3", f"seed {s}")).derive(1))[-1] for s in range(1, 30)}
+    picks = {str(derive(lsys_studio.load(text.replace("seed 3", f"seed {s}")), 1))[-1] for s in range(1, 30)}
     assert picks == {"D", "A"}
 
 

@@ -5,6 +5,7 @@ from hypothesis import strategies as st
 
 from lsys_studio.develop import vectorized as vec
 from lsys_studio.develop.discrete import bracket_matches
+from lsys_studio.develop.engines import compile_model, derivation, derive
 from lsys_studio.lang import parse_lsys
 
 
@@ -29,14 +30,14 @@ RULES = [
 
 def vectorised(model, n, seed):
     """Develop with the numpy whole-word steps even for tiny words."""
-    c = model.compiled()
+    c = compile_model(model)
     c.small_word = 0
     return [str(w) for w in c.derivation(n, seed)]
 
 
 def interpreted(model, n, seed):
     """Develop with the general module-by-module interpreter only."""
-    c = model.compiled()
+    c = compile_model(model)
     c.vectorised = False
     c._generated = None
     c.is_d0l = False
@@ -65,15 +66,15 @@ def test_generated_parametric_steps_equal_the_interpreter(axiom, strategy):
             "A(x) < B(y) -> B(x + y); B(y) > A(x) : y < 20 -> A(y * 2) [ C ]; A(x) : x > 3 -> A(x - 1) C;"
             "C -> A(0.5);")
     model = parse_lsys(text)
-    assert [str(w) for w in model.derivation(4)] == interpreted(model, 4, 1)
+    assert [str(w) for w in derivation(model, 4)] == interpreted(model, 4, 1)
 
 
 @settings(max_examples=200, deadline=None)
 @given(bracketed_words())
 def test_numpy_bracket_matching_equals_the_scan(word_text):
     model = parse_lsys(f"axiom: {word_text};")
-    word = model.derive(0)
-    compiled = model.compiled()
+    word = derive(model, 0)
+    compiled = compile_model(model)
     lb, rb = compiled.alphabet.code("["), compiled.alphabet.code("]")
     arr = vec.codes_to_array(word.codes, len(compiled.alphabet))
     assert vec.bracket_match(arr, ord(lb), ord(rb)).tolist() == bracket_matches(word.codes, lb, rb)
@@ -81,7 +82,7 @@ def test_numpy_bracket_matching_equals_the_scan(word_text):
 
 def test_d0l_powers_equal_step_by_step_rewriting():
     model = parse_lsys("axiom: F X; F -> F F R [ R F L ] X; X -> F [ L X ] ;")
-    fast = [str(w) for w in model.derivation(6)]
+    fast = [str(w) for w in derivation(model, 6)]
     assert fast == interpreted(model, 6, 1)
 
 
@@ -89,8 +90,8 @@ def test_d0l_powers_equal_step_by_step_rewriting():
 @given(bracketed_words(), st.booleans())
 def test_neighbours_of_chosen_positions_equal_the_whole_word_arrays(word_text, ignore):
     model = parse_lsys(f"{'ignore + -;' if ignore else ''} axiom: {word_text};")
-    compiled = model.compiled()
-    word = model.derive(0)
+    compiled = compile_model(model)
+    word = derive(model, 0)
     lb, rb = ord(compiled.alphabet.code("[")), ord(compiled.alphabet.code("]"))
     ign = [ord(compiled.alphabet.code(s)) for s in ("+", "-")] if ignore else []
     arr = vec.codes_to_array(word.codes, len(compiled.alphabet))

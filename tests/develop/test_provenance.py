@@ -7,6 +7,7 @@ import pytest
 
 import lsys_studio
 from lsys_studio.develop.discrete import CompiledLSystem
+from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.provenance import Maker, Provenance
 from lsys_studio.lang import parse_lsys
 
@@ -36,7 +37,7 @@ def untraced(compiled, n, seed=1):
 def test_algae_origins_by_hand():
     model = parse_lsys(ALGAE)
     pa, pb = model.productions
-    (_, _), (mu1, t1), (mu2, t2) = traced(model.compiled(), 2)
+    (_, _), (mu1, t1), (mu2, t2) = traced(compile_model(model), 2)
     assert str(mu1) == "a b" and t1.parents == [0, 0] and t1.productions == [pa, pa]
     # mu1 = a b: the a becomes "a b" (both from module 0 by a -> a b), the b becomes "a" (module 1, b -> a)
     assert str(mu2) == "a b a"
@@ -47,7 +48,7 @@ def test_algae_origins_by_hand():
 def test_eq_5_1_second_step_every_F_is_rewritten_and_the_rest_copied():
     model = lsys_studio.load(GRAMMARS / "eq_5_1_d0l.lsys")
     (p,) = model.productions
-    (_, _), (mu1, t1), (mu2, t2) = traced(model.compiled(), 2)
+    (_, _), (mu1, t1), (mu2, t2) = traced(compile_model(model), 2)
     assert t1.parents == [0] * 20 and t1.productions == [p] * 20
     mu1_text = "FFR[RFLFLF]L[LFRFRF]"
     parents, productions = [], []
@@ -62,7 +63,7 @@ def test_eq_5_1_second_step_every_F_is_rewritten_and_the_rest_copied():
 def test_eq_5_2_context_the_first_A_by_p1_the_second_by_p3():
     model = lsys_studio.load(GRAMMARS / "eq_5_2_context.lsys")  # axiom A B A B, resolve first
     p1, _p2, p3 = model.productions
-    (_, _), (mu1, t1) = traced(model.compiled(), 1)
+    (_, _), (mu1, t1) = traced(compile_model(model), 1)
     # the first A sees B A B to its right (p1 -> C); the second sees only B (p3 -> E); the Bs are copied
     assert str(mu1) == "C B E B"
     assert t1.parents == [0, 1, 2, 3]
@@ -72,7 +73,7 @@ def test_eq_5_2_context_the_first_A_by_p1_the_second_by_p3():
 def test_parametric_with_a_condition():
     model = parse_lsys("axiom: B(1) A(5);\nB(x) -> A(x + 1) B(x);\nA(x) : x > 3 -> A(x - 1);\n")
     pb, pa = model.productions
-    (_, _), (mu1, t1), (mu2, t2) = traced(model.compiled(), 2)
+    (_, _), (mu1, t1), (mu2, t2) = traced(compile_model(model), 2)
     assert str(mu1) == "A(2) B(1) A(4)"
     assert t1.parents == [0, 0, 1] and t1.productions == [pb, pb, pa]
     # A(2) fails x > 3 (copied), B(1) -> A(2) B(1), A(4) -> A(3)
@@ -82,7 +83,7 @@ def test_parametric_with_a_condition():
 
 def test_provenance_follows_copies_back_to_the_production_that_made_a_module():
     model = lsys_studio.load(GRAMMARS / "eq_5_2_context.lsys")
-    compiled = model.compiled()
+    compiled = compile_model(model)
     word = compiled.derive(0)
     prov = Provenance(model, len(word))
     for k in (1, 2):  # step 2 copies everything: C, E and the Bs keep their makers
@@ -102,7 +103,7 @@ def compiled_grammars():
         model = lsys_studio.load(path)
         if model.is_timed or model.is_hierarchical or model.has_music_context:
             continue
-        if isinstance(model.compiled(), CompiledLSystem):
+        if isinstance(compile_model(model), CompiledLSystem):
             out.append(pytest.param(model, id=path.stem))
     return out
 
@@ -128,7 +129,7 @@ def test_tracing_gives_the_same_words_and_draws(model, path):
     steps = min(int(model.settings_dict.get("steps", 4)), 6)
     words = {}
     for mode in ("plain", "traced"):
-        compiled = model.compiled()
+        compiled = compile_model(model)
         if path == "interpreter":
             compiled.vectorised, compiled._generated, compiled.is_d0l = False, None, False
         elif path == "numpy":
@@ -155,7 +156,7 @@ def test_stochastic_choices_match_untraced_for_the_same_seed(text, numpy):
     for seed in range(1, 5):
         runs = []
         for mode in ("plain", "traced"):
-            compiled = model.compiled()
+            compiled = compile_model(model)
             if numpy:
                 compiled.small_word = 0
             words = untraced(compiled, 8, seed) if mode == "plain" else [w for w, _t in traced(compiled, 8, seed)]
@@ -174,7 +175,7 @@ MELODY = ("set steps = 2;\nlsystem melody {\n    set rate = 2;\n    axiom: C;\n 
 
 def test_hierarchical_trace_by_hand_names_the_block_and_composes_its_steps():
     model = parse_lsys(MELODY)
-    compiled = model.compiled()
+    compiled = compile_model(model)
     (mu0, _), (mu1, t1), (mu2, t2) = traced(compiled, 2)
     assert (str(mu0), str(mu1), str(mu2)) == ("D A", "D C", "D C E G")
     assert compiled.origins(mu0) == [None, None]
@@ -189,7 +190,7 @@ def test_hierarchical_trace_by_hand_names_the_block_and_composes_its_steps():
 
 def test_hierarchical_sources_name_the_block_its_production_and_line():
     model = parse_lsys(MELODY)
-    compiled = model.compiled()
+    compiled = compile_model(model)
     word = next(iter(compiled.derivation(0, 1)))
     prov = Provenance(model, len(word), compiled.origins(word))
     for k in (1, 2):
@@ -204,7 +205,7 @@ def test_hierarchical_sources_name_the_block_its_production_and_line():
 
 def test_a_hierarchical_axiom_holding_a_block_names_the_blocks_axiom():
     model = parse_lsys("lsystem m {\n    axiom: E;\n}\naxiom: C m;\n")
-    compiled = model.compiled()
+    compiled = compile_model(model)
     word = compiled.derive(0)
     prov = Provenance(model, len(word), compiled.origins(word))
     assert prov.sources(0) == ["axiom: C m · line 4 · step 0", "m: axiom: E · line 2 · step 0"]
@@ -236,7 +237,7 @@ STOCHASTIC_HIERARCHY = ("lsystem voice(p) {\n    set rate = 3/2;\n    axiom: [ N
 def test_music_context_trace_by_hand():
     model = parse_lsys("axiom: (C E G) C E G;\n(C E G) -> (G B D);\nC E | G -> D;\nE -> F;\n")
     chord, before, e_f = model.productions
-    (_, _), (mu1, t1) = traced(model.compiled(), 1)
+    (_, _), (mu1, t1) = traced(compile_model(model), 1)
     # the chord (modules 0-4) by the chord production, its first module the parent; C copied; E by E -> F;
     # the G after C E by the played-before production
     assert str(mu1) == "( G B D ) C F D"
@@ -259,8 +260,8 @@ def test_hierarchical_and_music_context_tracing_gives_the_same_words_and_draws(s
     model = parse_lsys(stochastic.get(source) or (GRAMMARS / f"{source}.lsys").read_text())
     finals = set()
     for seed in range(1, 6):
-        plain = [str(w) for w in untraced(model.compiled(size_limit=20_000), 6, seed)]
-        compiled = model.compiled(size_limit=20_000)
+        plain = [str(w) for w in untraced(compile_model(model, size_limit=20_000), 6, seed)]
+        compiled = compile_model(model, size_limit=20_000)
         run = traced(compiled, 6, seed)
         assert [str(w) for w, _t in run] == plain
         for (old, _), (new, trace) in zip(run, run[1:], strict=False):

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from lsys_studio.evolve import Probabilities, mutate_lsystem
-from lsys_studio.lang.cell import parse_cell
-from lsys_studio.lang.lsys import parse_lsys
-from lsys_studio.lang.model import word_text
+from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.lsys_parser import parse_lsys
+from lsys_studio.lang.lsystem_model import word_text
 
 PROGRAMS = Path(__file__).resolve().parent / "programs"
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"

@@ -6,8 +6,8 @@ from __future__ import annotations
 import random
 
 from lsys_studio.evolve import Probabilities, crossover_cells, mutate_cell
-from lsys_studio.lang.cell import parse_cell
 from lsys_studio.lang.cell_model import Decl, ModuleDef, cells_text, structure
+from lsys_studio.lang.cell_parser import parse_cell
 from lsys_studio.lang.expr import expr_text, is_boolean
 
 

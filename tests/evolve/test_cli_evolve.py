@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from lsys_studio.cli import main
-from lsys_studio.loader import load
+from lsys_studio.lang.loader import load
 
 
 def _run(helpers, out, *extra):

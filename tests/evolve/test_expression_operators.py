@@ -10,7 +10,7 @@ import pytest
 from lsys_studio.evolve import MutationError, Probabilities
 from lsys_studio.evolve.operators import MAX_EXPR_NODES, Mutator, mutate_expr, node_count, printable
 from lsys_studio.lang.expr import Binary, Call, Num, Unary, Var, evaluate, expr_text, is_boolean
-from lsys_studio.lang.lsys import parse_lsys
+from lsys_studio.lang.lsys_parser import parse_lsys
 
 
 def _expr(text: str):

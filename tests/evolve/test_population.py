@@ -9,7 +9,7 @@ import pytest
 
 from lsys_studio.errors import UsageError
 from lsys_studio.evolve import PARENT, Population, Probabilities, RenderOptions, RenderPool, RenderTask
-from lsys_studio.loader import load
+from lsys_studio.lang.loader import load
 
 OPTIONS = RenderOptions(time_limit=3.0, size_limit=50_000)
 

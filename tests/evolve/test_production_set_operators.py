@@ -11,7 +11,7 @@ from lsys_studio.evolve.mutate_lsys import (
     sigma_interval,
     split_production,
 )
-from lsys_studio.lang.model import word_text
+from lsys_studio.lang.lsystem_model import word_text
 
 
 def _weights(prods):

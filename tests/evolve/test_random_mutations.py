@@ -9,7 +9,7 @@ from collections import Counter
 
 from lsys_studio.evolve import RenderOptions, RenderPool, RenderTask, mutate
 from lsys_studio.evolve.population import genotype_text, kind_of
-from lsys_studio.loader import load
+from lsys_studio.lang.loader import load
 
 DROPS = ("time limit: ", "size limit: ", "evaluation error: ")
 

@@ -6,13 +6,14 @@ from __future__ import annotations
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import derive
 from lsys_studio.develop.hierarchical import MAX_INNER_STEPS, MAX_NESTING
 from lsys_studio.errors import EvaluationError, GrowthLimitError, SourceError
 
 
 def _error(text: str, steps: int = 4):
     with pytest.raises(SourceError) as info:
-        lsys_studio.load(text).derive(steps)
+        derive(lsys_studio.load(text), steps)
     return info.value
 
 
@@ -29,7 +30,7 @@ def test_blocks_whose_axioms_hold_each_other_are_refused_where_the_cycle_closes(
 
 def test_instances_that_keep_nesting_stop_at_the_nesting_limit():
     text = "lsystem B(k) { axiom: x; x -> B(k + 1); }\naxiom: B(0);\n"
-    assert str(lsys_studio.load(text).derive(MAX_NESTING - 1)) == "x"  # just inside the limit develops
+    assert str(derive(lsys_studio.load(text), MAX_NESTING - 1)) == "x"  # just inside the limit develops
     exc = _error(text, MAX_NESTING + 5)
     assert isinstance(exc, GrowthLimitError) and (exc.line, exc.column) == (1, 31)
     assert f"more than {MAX_NESTING} lsystem instances nest" in exc.message

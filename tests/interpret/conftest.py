@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from lsys_studio.cli.render import render_file
-from lsys_studio.lang.lsys import parse_lsys
+from lsys_studio.develop.engines import derive
+from lsys_studio.lang.lsys_parser import parse_lsys
 
 REPO = Path(__file__).resolve().parents[2]
 GRAMMARS = REPO / "grammars"
@@ -121,4 +122,4 @@ def musescore(tmp_path):
 @pytest.fixture
 def word():
     """word(text) -> the axiom of ``axiom: text;`` as a Word (the parser splits the modules)."""
-    return lambda text: parse_lsys(f"axiom: {text};").derive(0)
+    return lambda text: derive(parse_lsys(f"axiom: {text};"), 0)

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import pytest
 
+from lsys_studio.develop.engines import derive
 from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import SourceError
 from lsys_studio.interpret import LSystemComposition, development_for, perform
-from lsys_studio.lang.lsys import parse_lsys
+from lsys_studio.lang.lsys_parser import parse_lsys
 from lsys_studio.music.events import Marker, PlayerInfo, ProgramChange, Tempo, TimeSignature
 
 TWO_SYSTEMS = """
@@ -72,7 +73,7 @@ def test_a_fixed_step_length_cuts_longer_parts():
 
 def test_interpret_final_plays_only_the_last_word():
     text = "set steps = 3;\naxiom: C;\nC -> C E;\nE -> G;\n"
-    word = parse_lsys(text).derive(3)
+    word = derive(parse_lsys(text), 3)
     final = play("interpret final;\n" + text)
     assert [n.pitch for n in final.notes()] == [{"C": 60, "E": 64, "G": 67}[m.name] for m in word]
     assert [n.start_beats for n in final.notes()] == [float(i) for i in range(len(word))]

@@ -3,7 +3,7 @@
 import pytest
 
 from lsys_studio.errors import SourceError
-from lsys_studio.interpret.composition import development_for
+from lsys_studio.interpret.select import development_for
 from lsys_studio.lang import parse_lsys
 
 TEXT = """// set bpm = 5;

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from lsys_studio.interpret.commands import BY_NAME, COMMANDS, reference_markdown
+from lsys_studio.music.commands import BY_NAME, COMMANDS, reference_markdown
 
 PC0 = (0, (0xC0, 0))  # the writer's program change at a track's start (after metas and sysex of tick 0)
 

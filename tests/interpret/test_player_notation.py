@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from lsys_studio.develop.engines import derivation, derive
 from lsys_studio.interpret import Player
-from lsys_studio.lang.lsys import parse_lsys
+from lsys_studio.lang.lsys_parser import parse_lsys
 from lsys_studio.music.events import Note
 
 
@@ -23,7 +24,7 @@ def test_equation_11_2_concatenated_derivation_plays_the_seventeen_quarter_notes
     model = parse_lsys((__import__("pathlib").Path(__file__).parents[2] / "grammars" / "eq_11_2_melody.lsys")
                        .read_text())
     p, t, out = Player(), 0.0, []
-    for w in model.derivation(5):
+    for w in derivation(model, 5):
         events, t = p.play_word(w, t)
         out += notes(events)
     names = {60: "C", 64: "E", 67: "G"}
@@ -105,7 +106,7 @@ def test_symbols_without_musical_meaning_are_ignored(word):
 def test_equivalent_symbols_play_like_their_base():
     model = parse_lsys("module melody; equiv C X Y; axiom: X Y C;")
     p = Player(aliases=model.equivalents)
-    events, _ = p.play_word(model.derive(0), 0.0)
+    events, _ = p.play_word(derive(model, 0), 0.0)
     assert [n[2] for n in notes(events)] == [60, 60, 60]
 
 
@@ -128,7 +129,7 @@ def test_note_parameter_indexes_the_duration_table_without_changing_the_duration
 def test_out_of_range_pitch_is_clamped_with_a_warning_naming_the_module_and_step():
     model = parse_lsys("axiom: C absN(60);\nC -> absN(200) N;\n", "song.lsys")
     p = Player(file="song.lsys", locate=lambda name: (2, 6, "C -> absN(200) N;", 4) if name == "absN" else None)
-    words = model.derivation(1)
+    words = derivation(model, 1)
     p.play_word(words[0], 0.0, step=0)
     events, _ = p.play_word(words[1], 2.0, step=1)
     assert notes(events) == [(2.0, 1.0, 127, 100)]

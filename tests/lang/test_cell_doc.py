@@ -3,8 +3,8 @@
 import re
 from pathlib import Path
 
-from lsys_studio.develop.cells import CellWorld
-from lsys_studio.lang.cell import parse_cell
+from lsys_studio.interpret.cell_music import cell_development
+from lsys_studio.lang.cell_parser import parse_cell
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "cells.md"
 
@@ -15,7 +15,7 @@ def test_every_cell_example_in_the_reference_parses_prints_back_and_runs():
     for code in examples:
         model = parse_cell(code, "cells.md")
         assert parse_cell(model.to_text()).same_as(model)
-        world = CellWorld.from_model(model, beats=8)
+        world = cell_development(model, beats=8)
         world.advance(8)
 
 

@@ -3,7 +3,7 @@
 import pytest
 
 from lsys_studio.errors import LSysError, SourceError
-from lsys_studio.lang.cell import parse_cell
+from lsys_studio.lang.cell_parser import parse_cell
 
 
 def diagnose(text: str) -> str:

@@ -7,7 +7,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lsys_studio.errors import LSysError
-from lsys_studio.lang.cell import parse_cell
+from lsys_studio.interpret.cell_music import cell_development
+from lsys_studio.lang.cell_parser import parse_cell
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 
@@ -40,10 +41,9 @@ def _check(text: str) -> None:
     except LSysError:
         return
     assert model.same_as(parse_cell(model.to_text(), "printed.cell")), "the printer must round-trip"
-    from lsys_studio.develop.cells import CellWorld
 
     try:
-        world = CellWorld.from_model(model, pool_limit=200, max_cells=2000, timestep=0.25)
+        world = cell_development(model, pool_limit=200, max_cells=2000, timestep=0.25)
         world.advance(6.0)
     except LSysError:
         pass

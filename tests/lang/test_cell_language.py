@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 import lsys_studio
-from lsys_studio.lang.cell import parse_cell
 from lsys_studio.lang.cell_model import CellProgram, Context, ModuleDef, Pattern, SystemDef
+from lsys_studio.lang.cell_parser import parse_cell
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 CELL_FILES = sorted(GRAMMARS.glob("*.cell"))

@@ -3,6 +3,7 @@
 import re
 from pathlib import Path
 
+from lsys_studio.develop.engines import derive
 from lsys_studio.lang import parse_lsys
 from lsys_studio.lang.reference import update_document
 
@@ -18,4 +19,4 @@ def test_every_lsys_example_in_the_reference_parses_and_derives():
     examples = re.findall(r"```lsys\n(.*?)```", DOC.read_text(), re.S)
     assert len(examples) >= 6
     for code in examples:
-        parse_lsys(code, "language.md").derive(2)
+        derive(parse_lsys(code, "language.md"), 2)

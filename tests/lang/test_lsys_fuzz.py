@@ -3,6 +3,7 @@
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lsys_studio.develop.engines import derive
 from lsys_studio.errors import LSysError
 from lsys_studio.lang import parse_lsys
 
@@ -30,7 +31,7 @@ def _check(text: str) -> None:
         return
     # A program that parses must also derive, or fail with our own errors only.
     try:
-        model.derive(2, size_limit=10_000)
+        derive(model, 2, size_limit=10_000)
     except LSysError:
         pass
 

@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from lsys_studio.develop.engines import derive
 from lsys_studio.lang import FUNCTIONS, parse_lsys
 
 
@@ -34,27 +35,27 @@ def test_parenthesis_right_after_a_module_opens_its_parameters_after_a_space_a_g
 
 
 def test_group_chords_survive_derivation_as_bracket_modules():
-    assert str(parse_lsys("axiom: c (. + + + . + + + .);").derive(0)) == "c ( . + + + . + + + . )"
+    assert str(derive(parse_lsys("axiom: c (. + + + . + + + .);"), 0)) == "c ( . + + + . + + + . )"
 
 
 def test_comments_and_block_comments_are_removed():
     model = parse_lsys("// a comment\naxiom: A /* inline */ B; /* block\nover lines */ A -> C;")
-    assert str(model.derive(1)) == "C B"
+    assert str(derive(model, 1)) == "C B"
 
 
 def test_set_statements_define_constants_usable_in_expressions():
     model = parse_lsys("set growth = 2; axiom: A(1); A(x) -> A(x * growth);")
     assert model.settings_dict == {"growth": 2.0}
-    assert str(model.derive(3)) == "A(8)"
+    assert str(derive(model, 3)) == "A(8)"
 
 
 def test_operators_follow_c_precedence_and_power_is_right_associative():
-    word = parse_lsys("axiom: A(1 + 2 * 3, 2 ^ 3 ^ 2, -2 ^ 2, 7 % 4, 1 < 2 == 1, !0 + 1);").derive(0)
+    word = derive(parse_lsys("axiom: A(1 + 2 * 3, 2 ^ 3 ^ 2, -2 ^ 2, 7 % 4, 1 < 2 == 1, !0 + 1);"), 0)
     assert word[0].params == (7.0, 512.0, -4.0, 3.0, 1.0, 2.0)
 
 
 def test_duration_and_pi_constants():
-    word = parse_lsys("axiom: A(WN, QN, XN, PI);").derive(0)
+    word = derive(parse_lsys("axiom: A(WN, QN, XN, PI);"), 0)
     assert word[0].params == (4.0, 1.0, 0.0625, math.pi)
 
 
@@ -66,7 +67,7 @@ def test_printer_round_trips_to_the_same_model():
     model = parse_lsys(text)
     again = parse_lsys(model.to_text())
     assert again.to_text() == model.to_text()
-    assert str(again.derive(3)) == str(model.derive(3))
+    assert str(derive(again, 3)) == str(derive(model, 3))
 
 
 @pytest.mark.parametrize("call, expected", [
@@ -77,12 +78,12 @@ def test_printer_round_trips_to_the_same_model():
     ("ceil(1.2)", 2.0), ("log(100)", 2.0), ("ln(E)", 1.0), ("pow(2, 10)", 1024.0), ("sqrt(27, 3)", 3.0),
 ])
 def test_builtin_functions(call, expected):
-    assert parse_lsys(f"axiom: A({call});").derive(0)[0].params[0] == pytest.approx(expected)
+    assert derive(parse_lsys(f"axiom: A({call});"), 0)[0].params[0] == pytest.approx(expected)
 
 
 def test_random_distributions_have_the_right_moments():
     n = 4000
-    word = parse_lsys("axiom: " + "A " * n + "; A -> B(gaussian(5, 2)) C(poisson(3)) D(irandom(1, 6));").derive(1)
+    word = derive(parse_lsys("axiom: " + "A " * n + "; A -> B(gaussian(5, 2)) C(poisson(3)) D(irandom(1, 6));"), 1)
     g = [m.params[0] for m in word if m.name == "B"]
     p = [m.params[0] for m in word if m.name == "C"]
     d = {m.params[0] for m in word if m.name == "D"}
@@ -108,7 +109,7 @@ def test_every_function_in_the_table_has_a_doc_and_group():
 def test_set_constants_can_use_earlier_ones():
     model = parse_lsys("set a = 2; set b = a * 3 + 1; axiom: A(b);")
     assert model.settings_dict == {"a": 2.0, "b": 7.0}
-    assert str(model.derive(0)) == "A(7)"
+    assert str(derive(model, 0)) == "A(7)"
 
 
 def test_weights_may_use_set_constants():
@@ -128,4 +129,4 @@ def test_a_negated_base_of_a_power_keeps_its_meaning_when_printed():
 
     e = Binary(1, 1, "^", Unary(1, 1, "-", Num(1, 1, 2.0)), Num(1, 1, 2.0))
     assert expr_text(e) == "(-2)^2"
-    assert parse_lsys(f"axiom: A({expr_text(e)});").derive(0)[0].params == (4.0,)
+    assert derive(parse_lsys(f"axiom: A({expr_text(e)});"), 0)[0].params == (4.0,)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from lsys_studio.lang.cell import parse_cell
-from lsys_studio.lang.lsys import parse_lsys
+from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.lsys_parser import parse_lsys
 from lsys_studio.lang.source import preprocess
 
 LSYS = """\

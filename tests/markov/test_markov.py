@@ -12,6 +12,7 @@ import pytest
 
 import lsys_studio
 from lsys_studio.cli import main
+from lsys_studio.develop.engines import derivation
 from lsys_studio.errors import UsageError
 from lsys_studio.music.markov import BOUNDARY, from_matrix, learn, melodies_from
 
@@ -21,7 +22,7 @@ FIGURE_11_1 = {"C": {"D": F(2, 3), "E": F(1, 3)}, "D": {"C": F(3, 10), "D": F(3,
 
 
 def generate(text: str, n: int) -> list[str]:
-    return [str(w) for w in lsys_studio.load(text).derivation(n)]
+    return [str(w) for w in derivation(lsys_studio.load(text), n)]
 
 
 def test_figure_11_1_compiled_generated_for_50000_notes_and_relearned_comes_back_within_1_percent():

@@ -230,8 +230,8 @@ def chase_daw(name: str, plan: list[dict], sample_s: float | None = 0.005, linge
 
     Returns (times of each lock/relocation, ``(t, state, seconds)`` samples, the DAW's report).
     """
+    from lsys_studio.devices.midi_ports import MidiInput
     from lsys_studio.midi.mtc import MtcChaser  # the side under test; the peers themselves never import it
-    from lsys_studio.midi.ports import MidiInput
 
     chaser = MtcChaser()
     relocations: list[int] = []

@@ -13,9 +13,9 @@ import time
 import mido
 import pytest
 
+from lsys_studio.devices.midi_ports import MidiInput, MidiOutput, MidiPortError, list_ports
 from lsys_studio.midi.clock import ClockFollower, ClockGenerator
 from lsys_studio.midi.mtc import ChaseState, MtcGenerator
-from lsys_studio.midi.ports import MidiInput, MidiOutput, MidiPortError, list_ports
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 from lsys_studio.timing.tempo import TempoMap

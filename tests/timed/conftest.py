@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import timed_system
 
 EQ_8_3 = """\
 axiom: (A(1), 0);
@@ -21,4 +22,4 @@ def eq_8_3():
 
 def timed(text: str):
     """The compiled timed system of a program text."""
-    return lsys_studio.load(text).timed()
+    return timed_system(lsys_studio.load(text))

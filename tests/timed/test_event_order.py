@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 import lsys_studio
-from lsys_studio.develop.timed_music import TimedDevelopment
+from lsys_studio.develop.engines import timed_system
+from lsys_studio.interpret.timed_music import TimedDevelopment
 from lsys_studio.music.events import Note
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
@@ -88,7 +89,7 @@ def test_simultaneous_drums_sound_in_the_order_of_the_word():
     # At beat 3 of (11.3) the kick rests and a snare and a closed hi-hat are born together; the word then
     # reads RK S HC(6), so the snare's note comes before the hi-hat's, in a render and in live chunks.
     model = lsys_studio.load(GRAMMARS / "rhythm_11_3.lsys")
-    word = [m.name for m in model.timed().word_at(3.0 + 1e-6).modules() if m.birth == 3.0]
+    word = [m.name for m in timed_system(model).word_at(3.0 + 1e-6).modules() if m.birth == 3.0]
     assert word == ["RK", "S", "HC"]
     pitches = {"S": 38, "HC": 42}
     dev = TimedDevelopment(model)
@@ -100,8 +101,7 @@ def test_simultaneous_drums_sound_in_the_order_of_the_word():
 def test_a_module_left_as_it_is_by_a_step_is_not_born_again():
     # U's condition (with a random draw, so evaluated one module at a time) fails at every step: U stays,
     # and stays one birth; it used to be reported born again (at its old birth time) at each step.
-    state = lsys_studio.load("axiom: U(0) (A, 0);\nU(x) : x > 5 + random(0, 1) -> U(x);\n(A, 1) -> (A, 0);\n") \
-        .timed().state()
+    state = timed_system(lsys_studio.load("axiom: U(0) (A, 0);\nU(x) : x > 5 + random(0, 1) -> U(x);\n(A, 1) -> (A, 0);\n")).state()
     births = state.advance(3.5)
     assert [(b.time, b.name) for b in births] == [(0.0, "U"), (0.0, "A"), (1.0, "A"), (2.0, "A"), (3.0, "A")]
     assert str(state.word()) == "U(0) (A, 0.5)"

@@ -11,6 +11,7 @@ import pytest
 
 import lsys_studio
 from lsys_studio.cli.render import render_file
+from lsys_studio.develop.engines import derivation, derive
 from lsys_studio.develop.timed import timed_word_text
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
@@ -48,7 +49,7 @@ def test_timed_example_is_table_8_1_and_sounds_its_modules():
 
 def test_hierarchical_example_instances_develop_on_their_own_clocks():
     model = lsys_studio.load(GRAMMARS / "hierarchical_11_5_5.lsys")
-    word = model.derive(4)
+    word = derive(model, 4)
     motifs = [i for i in word.instances.values() if i.name == "motif"]
     drones = [i for i in word.instances.values() if i.name == "drone"]
     assert [i.args for i in motifs] == [(0.0,), (7.0,), (14.0,), (21.0,)]
@@ -57,6 +58,6 @@ def test_hierarchical_example_instances_develop_on_their_own_clocks():
 
 
 def test_context_example_applies_each_row_of_table_11_1():
-    words = [str(w) for w in lsys_studio.load(GRAMMARS / "context_11_6_3.lsys").derivation(3)]
+    words = [str(w) for w in derivation(lsys_studio.load(GRAMMARS / "context_11_6_3.lsys"), 3)]
     assert words[1] == "( G B D ) C E D"  # rows 1 and 2
     assert words[3].startswith("C E D ( C E )")  # row 3, from ( C E ) ( G C ) in mu_2

@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import lsys_studio
+from lsys_studio.develop.engines import timed_system
 from lsys_studio.errors import GrowthLimitError
 
 BETAS = [0.25, 0.5, 0.75, 1.0, 1.5, 1 / 3]
@@ -91,7 +92,7 @@ def _same(a, b) -> bool:
 @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
 @given(timed_programs(), sample_times())
 def test_incremental_development_equals_the_derivation_function_at_every_sample(text, times):
-    system = lsys_studio.load(text).timed(size_limit=4000)
+    system = timed_system(lsys_studio.load(text), size_limit=4000)
     try:
         reference = [system.word_at(t) for t in times]
     except GrowthLimitError:
@@ -107,7 +108,7 @@ def test_incremental_development_equals_the_derivation_function_at_every_sample(
 @settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
 @given(timed_programs(), sample_times(), sample_times())
 def test_two_sampling_schedules_reach_the_same_word(text, times_a, times_b):
-    system = lsys_studio.load(text).timed(size_limit=4000)
+    system = timed_system(lsys_studio.load(text), size_limit=4000)
     end = 6.0
     words = []
     for times in (times_a, times_b):
@@ -133,7 +134,7 @@ def _births(system, times):
 @given(timed_programs(), sample_times())
 def test_births_come_out_in_one_order_whatever_the_sampling(text, times):
     # Simultaneous births (one instant) used to come out in an order that depended on how the passes fell.
-    system = lsys_studio.load(text).timed(size_limit=4000)
+    system = timed_system(lsys_studio.load(text), size_limit=4000)
     end = 6.0
     try:
         whole = _births(system, [end])
@@ -149,7 +150,7 @@ def test_births_of_an_instant_are_in_the_order_of_the_word_just_after_it(text):
     # The oracle is D(axiom, t) (a depth-first expansion, in word order by construction), just after each
     # instant: the modules born then and still alive are exactly the births, in the same order. (The untimed
     # U is left out: one rewritten at the step of its birth is gone, one whose condition fails lives on.)
-    system = lsys_studio.load(text).timed(size_limit=4000)
+    system = timed_system(lsys_studio.load(text), size_limit=4000)
     try:
         births = _births(system, [4.0])
     except GrowthLimitError:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import lsys_studio
 from lsys_studio.develop.protocol import Development
-from lsys_studio.develop.timed_music import TimedDevelopment
+from lsys_studio.interpret.timed_music import TimedDevelopment
 from lsys_studio.music.events import ControlChange, Note
 
 PIECE = """\

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import timed_system
 from lsys_studio.develop.timed import mix_key
 from lsys_studio.develop.timed_state import mix_keys
 from lsys_studio.errors import EvaluationError, GrowthLimitError, SourceError
@@ -62,7 +63,7 @@ def test_modules_due_within_epsilon_are_rewritten_in_parallel():
 
 
 def test_sampling_between_rewrites_only_compares_with_the_predicted_next_change():
-    state = lsys_studio.load(EQ_8_3).timed().state()
+    state = timed_system(lsys_studio.load(EQ_8_3)).state()
     state.advance(1.5)
     assert state.next_change == 2.0
     before = state.word()
@@ -71,7 +72,7 @@ def test_sampling_between_rewrites_only_compares_with_the_predicted_next_change(
 
 
 def test_advance_returns_the_births_in_time_and_word_order():
-    state = lsys_studio.load(EQ_8_3).timed().state()
+    state = timed_system(lsys_studio.load(EQ_8_3)).state()
     births = state.advance(2.5)
     assert [(b.time, b.name, b.params) for b in births] == [
         (0.0, "A", (1.0,)), (1.0, "A", (-1.0,)), (1.0, "B", (1.0,)), (2.0, "B", (-1.0,)), (2.0, "A", (1.0,)),
@@ -79,14 +80,14 @@ def test_advance_returns_the_births_in_time_and_word_order():
 
 
 def test_going_back_in_time_is_an_error():
-    state = lsys_studio.load(EQ_8_3).timed().state()
+    state = timed_system(lsys_studio.load(EQ_8_3)).state()
     state.advance(2.0)
     with pytest.raises(ValueError, match="already developed to time 2"):
         state.advance(1.0)
 
 
 def test_snapshot_and_restore_continue_identically():
-    state = lsys_studio.load(EQ_8_3).timed().state()
+    state = timed_system(lsys_studio.load(EQ_8_3)).state()
     state.advance(3.3)
     snap = state.snapshot()
     state.advance(6.7)
@@ -109,7 +110,7 @@ def test_stochastic_choice_is_keyed_to_the_module_not_to_the_sampling():
 
 
 def test_frame_sampling_of_a_growing_system_matches_the_axiom_at_every_frame():
-    ts = lsys_studio.load(EQ_8_3).timed()
+    ts = timed_system(lsys_studio.load(EQ_8_3))
     state = ts.state()
     for frame in range(1, 25 * 9):
         t = frame / 25

@@ -9,11 +9,12 @@ import mido
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import timed_system
 from lsys_studio.develop.timed import timed_word_text
-from lsys_studio.develop.timed_music import TimedDevelopment
 from lsys_studio.errors import EvaluationError
 from lsys_studio.export.midifile import write_midi
-from lsys_studio.interpret.composition import development_for, perform
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.interpret.timed_music import TimedDevelopment
 
 GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
 
@@ -26,7 +27,7 @@ TABLE_8_1 = {
 
 @pytest.mark.parametrize("t", sorted(TABLE_8_1))
 def test_table_8_1_derivation_function_from_the_axiom(eq_8_3, t):
-    assert str(eq_8_3.timed().word_at(t)) == TABLE_8_1[t]
+    assert str(timed_system(eq_8_3).word_at(t)) == TABLE_8_1[t]
 
 
 @pytest.mark.parametrize("t", sorted(TABLE_8_1))
@@ -35,34 +36,34 @@ def test_table_8_1_is_the_text_derive_prints(eq_8_3, t):
 
 
 def test_table_8_1_by_incremental_development_sampled_in_turn(eq_8_3):
-    state = eq_8_3.timed().state()
+    state = timed_system(eq_8_3).state()
     for t in sorted(TABLE_8_1):
         state.advance(t)
         assert str(state.word()) == TABLE_8_1[t]
 
 
 def test_table_8_1_module_ages_parameters_and_terminal_ages(eq_8_3):
-    mods = eq_8_3.timed().word_at(2.5).modules()
+    mods = timed_system(eq_8_3).word_at(2.5).modules()
     assert [(m.name, m.params, m.age, m.terminal, m.birth) for m in mods] == [
         ("B", (-1.0,), 0.5, 1.0, 2.0), ("A", (1.0,), 0.5, 1.0, 2.0), ("A", (1.0,), 0.5, 1.0, 2.0)]
 
 
 def test_at_the_instant_of_a_rewrite_the_old_module_is_shown_at_its_terminal_age(eq_8_3):
     # Rule 2 of D: (s, lambda, tau + t) while tau + t <= beta.
-    assert str(eq_8_3.timed().word_at(1.0)) == "(A(1), 1)"
-    assert str(eq_8_3.timed().word_at(1.0 + 1e-6)) == "(A(-1), 1e-06) (B(1), 1e-06)"
+    assert str(timed_system(eq_8_3).word_at(1.0)) == "(A(1), 1)"
+    assert str(timed_system(eq_8_3).word_at(1.0 + 1e-6)) == "(A(-1), 1e-06) (B(1), 1e-06)"
 
 
 def test_birth_age_expression_of_production_8_2_shortens_the_life():
     # (A(t), 3.0) -> (A(t+1), 3.0/t): the child of A(2) is born aged 1.5 and lives 1.5.
-    ts = lsys_studio.load("axiom: (A(2), 0);\n(A(t), 3.0) -> (A(t+1), 3.0/t);\n").timed()
+    ts = timed_system(lsys_studio.load("axiom: (A(2), 0);\n(A(t), 3.0) -> (A(t+1), 3.0/t);\n"))
     assert str(ts.word_at(3.5)) == "(A(3), 2)"  # born at 3 aged 1.5
     assert str(ts.word_at(5.0)) == "(A(4), 1.5)"  # born at 4.5 aged 3/3 = 1
     assert ts.word_at(4.5).modules()[0].params == (3.0,)
 
 
 def test_production_8_2_from_a_1_would_be_born_at_its_terminal_age():
-    ts = lsys_studio.load("axiom: (A(1), 0);\n(A(t), 3.0) -> (A(t+1), 3.0/t);\n").timed()
+    ts = timed_system(lsys_studio.load("axiom: (A(1), 0);\n(A(t), 3.0) -> (A(t+1), 3.0/t);\n"))
     with pytest.raises(EvaluationError) as info:
         ts.word_at(4)
     assert "born at age 3, not below its terminal age 3" in str(info.value)
@@ -70,14 +71,14 @@ def test_production_8_2_from_a_1_would_be_born_at_its_terminal_age():
 
 def test_production_8_1_with_two_parameters_and_a_condition():
     text = ("axiom: (A(1, 3), 0);\n(A(j, k), 3.0) : j < k -> (B(j * k), 0.0) (C(j + 1, k - 1), 0.5);\n")
-    ts = lsys_studio.load(text).timed()
+    ts = timed_system(lsys_studio.load(text))
     assert str(ts.word_at(3.25)) == "(B(3), 0.25) (C(2,2), 0.75)"
 
 
 def test_development_function_scales_the_parameters_interpretation_sees():
     # g_s (8.4): lambda' = g_s . lambda; here g grows linearly over the module's life.
     text = "axiom: (F(2), 0);\n(F(l), 4) -> (F(l), 0);\ng_F(l, age, T) = age / T;\n"
-    state = lsys_studio.load(text).timed().state()
+    state = timed_system(lsys_studio.load(text)).state()
     state.advance(1.0)
     assert state.developed()[0, 0] == pytest.approx(0.5)
     state.advance(3.0)

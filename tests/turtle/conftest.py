@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from lsys_studio.develop.word import Alphabet, Word
-from lsys_studio.interpret.turtle_commands import COMMANDS
+from lsys_studio.geometry.turtle_commands import COMMANDS
 
 ALL_NAMES = (*COMMANDS, "X")  # X: a module the turtle ignores
 

@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 
-from lsys_studio.geometry import write_obj
+from lsys_studio.develop.engines import derive
+from lsys_studio.export.obj import write_obj
 from lsys_studio.interpret.turtle import Turtle
 
 
@@ -67,7 +68,7 @@ def test_the_5_1_tree_exports_two_vertices_per_segment(grammars, tmp_path):
     import lsys_studio
 
     model = lsys_studio.load(grammars / "turtle_5_1_tree.lsys")
-    g = Turtle.for_model(model).interpret(model.derive(3))
+    g = Turtle.for_model(model).interpret(derive(model, 3))
     write_obj(g, tmp_path / "tree.obj")
     verts, _c, lines, faces, _o = read_obj(tmp_path / "tree.obj")
     assert len(verts) == 2 * 512 and len(lines) == 512 and not faces

@@ -3,6 +3,7 @@
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import derive
 from lsys_studio.errors import UsageError
 from lsys_studio.interpret.sonify import parse_key, parse_range, scale_pitches, sonify, sonify_performance
 from lsys_studio.interpret.turtle import Turtle, TurtleSettings
@@ -12,7 +13,7 @@ from lsys_studio.music.theory import Key
 
 def hilbert(grammars, order):
     model = lsys_studio.load(grammars / "hilbert_11_2.lsys")
-    return Turtle.for_model(model).interpret(model.derive(order), links=True)
+    return Turtle.for_model(model).interpret(derive(model, order), links=True)
 
 
 def notes(geometry, **options):

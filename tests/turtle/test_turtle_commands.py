@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import derive
 from lsys_studio.errors import SourceError
+from lsys_studio.geometry.turtle_commands import COMMANDS, default_value, reference_markdown
 from lsys_studio.interpret.turtle import Turtle, TurtleError, TurtleSettings, check_program
-from lsys_studio.interpret.turtle_commands import COMMANDS, default_value, reference_markdown
 
 
 def ends(g):
@@ -50,7 +51,7 @@ def test_parameters_override_the_defaults_and_the_program_sets_length_and_angle(
     p1 = (-2 * math.sin(a), 2 * math.cos(a))
     np.testing.assert_allclose(g.lines.end[:, :2], [p1, (p1[0] - 0.5, p1[1])], atol=1e-12)
     model = lsys_studio.load("set length = 3; set angle = 45; axiom: + F;")
-    g = Turtle.for_model(model).interpret(model.derive(0))
+    g = Turtle.for_model(model).interpret(derive(model, 0))
     np.testing.assert_allclose(g.lines.end[0], [-3 / math.sqrt(2), 3 / math.sqrt(2), 0], atol=1e-12)
 
 
@@ -66,7 +67,7 @@ def test_small_f_moves_without_drawing(make_word):
 
 def test_equiv_aliases_act_like_their_base_symbol():
     model = lsys_studio.load("module turn, grow; equiv + turn; equiv F grow; axiom: grow turn grow(2);")
-    g = Turtle.for_model(model).interpret(model.derive(0))
+    g = Turtle.for_model(model).interpret(derive(model, 0))
     assert ends(g) == [(0, 1, 0), (-2, 1, 0)]
 
 

@@ -4,7 +4,8 @@ import mido
 import pytest
 
 import lsys_studio
-from lsys_studio.geometry import write_obj
+from lsys_studio.develop.engines import derive
+from lsys_studio.export.obj import write_obj
 from lsys_studio.interpret.sonify import sonify_performance
 from lsys_studio.interpret.turtle import Turtle, check_program
 
@@ -17,7 +18,7 @@ def test_example_draws_and_exports(grammars, tmp_path, name):
 
     model = lsys_studio.load(grammars / name)
     assert check_program(model) == [] and not model.warnings
-    word = model.derive(int(model.settings_dict["steps"]))
+    word = derive(model, int(model.settings_dict["steps"]))
     g = Turtle.for_model(model).interpret(word, links=True)
     assert g.segment_count > 0
     counts = write_obj(g, tmp_path / "out.obj")
@@ -30,7 +31,7 @@ def test_example_draws_and_exports(grammars, tmp_path, name):
 
 def test_the_3d_plant_is_three_dimensional_with_stems_leaves_and_flowers(grammars):
     model = lsys_studio.load(grammars / "turtle_plant_3d.lsys")
-    g = Turtle.for_model(model).interpret(model.derive(6))
+    g = Turtle.for_model(model).interpret(derive(model, 6))
     lo, hi = g.bounds()
     assert (hi - lo).min() > 1.0  # it has depth as well as width and height
     assert len(g.cylinders) > 100 and len(g.lines) == 0

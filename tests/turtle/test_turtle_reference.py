@@ -5,8 +5,9 @@ import random
 import numpy as np
 import pytest
 
+from lsys_studio.develop.engines import derive
+from lsys_studio.geometry.turtle_commands import COMMANDS
 from lsys_studio.interpret.turtle import Turtle, TurtleSettings
-from lsys_studio.interpret.turtle_commands import COMMANDS
 from lsys_studio.interpret.turtle_reference import ReferenceTurtle
 
 TURNS = "+-&^\\/"
@@ -63,7 +64,7 @@ def test_a_derived_plant_is_drawn_alike(grammars, same_geometry):
     import lsys_studio
 
     model = lsys_studio.load(grammars / "turtle_plant_3d.lsys")
-    word = model.derive(5)
+    word = derive(model, 5)
     turtle = Turtle.for_model(model)
     same_geometry(turtle.interpret(word, links=True),
                   ReferenceTurtle(turtle.settings, turtle.equivalents).interpret(word))

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import lsys_studio
+from lsys_studio.develop.engines import derive
 from lsys_studio.interpret.turtle import Turtle
 
 TREE = Path(__file__).resolve().parents[2] / "grammars" / "turtle_5_1_tree.lsys"
@@ -17,7 +18,7 @@ def test_the_first_derivation_draws_the_segments_worked_out_by_hand():
     # up (0,0)-(0,1)-(0,2); branch 1 turns right twice (down), then left, left: (0,2)-(0,1)-(1,1)-(1,2);
     # branch 2 starts heading up again after R then L: left, then right, right: (0,2)-(-1,2)-(-1,3)-(0,3).
     model = lsys_studio.load(TREE)
-    g = Turtle.for_model(model, angle=90).interpret(model.derive(1))
+    g = Turtle.for_model(model, angle=90).interpret(derive(model, 1))
     segments = [tuple(map(tuple, np.round(s, 12) + 0.0)) for s in zip(g.lines.start[:, :2], g.lines.end[:, :2],
                                                                        strict=True)]
     assert segments == [((0, 0), (0, 1)), ((0, 1), (0, 2)), ((0, 2), (0, 1)), ((0, 1), (1, 1)), ((1, 1), (1, 2)),
@@ -30,7 +31,7 @@ def test_derivation_3_at_90_degrees_has_the_hand_derived_segment_count_and_bound
     # eight rotated, translated box_(n-1): box_1 = [-1,1]x[0,3], box_2 = [-3,3]x[0,7], box_3 = [-7,7]x[0,15].
     # Segments: 8^3 = 512.
     model = lsys_studio.load(TREE)
-    g = Turtle.for_model(model, angle=90).interpret(model.derive(3))
+    g = Turtle.for_model(model, angle=90).interpret(derive(model, 3))
     assert g.segment_count == 512
     lo, hi = g.bounds()
     assert lo.tolist() == [-7.0, 0.0, 0.0]
@@ -67,7 +68,7 @@ def _self_similar_segments(n: int, delta: float) -> np.ndarray:
 @pytest.mark.parametrize("delta", [22.5, 90.0, 25.7])
 def test_derivation_3_matches_the_self_similar_construction(delta):
     model = lsys_studio.load(TREE)
-    g = Turtle.for_model(model, angle=delta).interpret(model.derive(3))
+    g = Turtle.for_model(model, angle=delta).interpret(derive(model, 3))
     expected = _self_similar_segments(3, delta)
     assert g.segment_count == len(expected) == 512
     got = np.stack([g.lines.start[:, :2], g.lines.end[:, :2]], axis=1)

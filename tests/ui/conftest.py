@@ -59,7 +59,7 @@ class Receiver:
 
 @pytest.fixture
 def receiver(jack_server):
-    from lsys_studio.midi.ports import MidiInput
+    from lsys_studio.devices.midi_ports import MidiInput
 
     client = f"lsys-gui-rx-{os.getpid()}-{next(_names)}"
     rx = Receiver(None, client)

@@ -11,7 +11,7 @@ from pathlib import Path
 from PySide6.QtCore import QPointF, Qt
 
 from lsys_studio.errors import SourceError
-from lsys_studio.lang.lsys import parse_lsys
+from lsys_studio.lang.lsys_parser import parse_lsys
 
 
 def parse_error(text: str, name: str):
@@ -52,7 +52,7 @@ def test_a_cell_program_error_is_marked_too(make_window, gui, qtbot, tmp_path):
     broken = text.replace("rules:", "rulez:", 1)
     editor.setPlainText(broken)
     qtbot.waitUntil(lambda: bool(editor.diagnostics), timeout=5_000)
-    from lsys_studio.lang.cell import parse_cell
+    from lsys_studio.lang.cell_parser import parse_cell
 
     try:
         parse_cell(broken, str(path))

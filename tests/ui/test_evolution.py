@@ -8,7 +8,7 @@ import json
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtWidgets import QToolBar
 
-from lsys_studio.loader import load
+from lsys_studio.lang.loader import load
 
 
 def _click(qtbot, window, key: str) -> None:

@@ -103,7 +103,7 @@ class Daw:
     """A stand-in DAW: a virtual JACK output that sends MTC or MIDI clock in real time."""
 
     def __init__(self) -> None:
-        from lsys_studio.midi.ports import MidiOutput
+        from lsys_studio.devices.midi_ports import MidiOutput
         from lsys_studio.midi.scheduler import Scheduler
 
         self.name = f"lsys-gui-daw-{os.getpid()}-{next(_daws)}"

@@ -14,8 +14,8 @@ def test_render_png_draws_the_piano_roll_without_a_screen(tmp_path, gui):
     out = tmp_path / "roll.png"
     script = textwrap.dedent(f"""
         from pathlib import Path
-        from lsys_studio.loader import load
-        from lsys_studio.interpret.composition import development_for, perform
+        from lsys_studio.lang.loader import load
+        from lsys_studio.interpret.select import development_for, perform
         from ui.pianoroll import render_png
         perf = perform(development_for(load(Path({str(gui.example_piece())!r}))))
         render_png(perf, {str(out)!r}, 1200, 700)
@@ -35,9 +35,9 @@ def test_render_png_draws_the_piano_roll_without_a_screen(tmp_path, gui):
 def test_the_engine_never_imports_qt_pyqtgraph_or_vispy():
     script = textwrap.dedent("""
         import sys
-        import lsys_studio, lsys_studio.loader, lsys_studio.cli
-        import lsys_studio.interpret.composition, lsys_studio.timing.conductor, lsys_studio.midi.ports
-        import lsys_studio.develop.cells, lsys_studio.lang.cell, lsys_studio.export.musicxml
+        import lsys_studio, lsys_studio.lang.loader, lsys_studio.cli
+        import lsys_studio.interpret.lsystem_music, lsys_studio.playback.conductor, lsys_studio.devices.midi_ports
+        import lsys_studio.develop.cells, lsys_studio.lang.cell_parser, lsys_studio.export.musicxml
         lsys_studio.cli.build_parser()
         bad = sorted(m for m in sys.modules if m.split('.')[0] in ('PySide6', 'pyqtgraph', 'vispy', 'ui'))
         print(bad)

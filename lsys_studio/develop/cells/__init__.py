@@ -2,13 +2,13 @@
 hierarchical systems, pools, rules updated in parallel, ``rate`` equations with event location.
 
 :class:`CellWorld` runs a :class:`~lsys_studio.lang.cell_model.CellProgram`; it implements the
-Development protocol (``CellWorld.from_model(model, seed=...)`` attaches the music interpreter).
+Development protocol (``interpret.cell_music.cell_development(model, seed=...)`` attaches the music interpreter).
 """
 
-from .cell import Cell, Status
-from .compile import CompiledProgram, Master, compile_program
-from .pools import GridPool, ListPool, Pool, SpatialPool
-from .world import DEFAULT_MAX_CELLS, DEFAULT_POOL_LIMIT, CellWorld, Interpreter
+from lsys_studio.develop.cells.cell import Cell, Status
+from lsys_studio.develop.cells.compile import CompiledProgram, Master, compile_program
+from lsys_studio.develop.cells.pools import GridPool, ListPool, Pool, SpatialPool
+from lsys_studio.develop.cells.world import DEFAULT_MAX_CELLS, DEFAULT_POOL_LIMIT, CellWorld, Interpreter
 
 __all__ = ["CellWorld", "Interpreter", "Cell", "Status", "Pool", "ListPool", "GridPool", "SpatialPool",
            "Master", "CompiledProgram", "compile_program", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS"]

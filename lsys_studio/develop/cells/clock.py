@@ -7,10 +7,10 @@ from __future__ import annotations
 import heapq
 import math
 
-from .cell import Cell
-from .compile import ETA, evaluation_error
-from .compile import RUNTIME_ERRORS as _ERRORS
-from .ode import locate
+from lsys_studio.develop.cells.cell import Cell
+from lsys_studio.develop.cells.compile import ETA, evaluation_error
+from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
+from lsys_studio.develop.cells.ode import locate
 
 __all__ = ["ClockEvents"]
 

@@ -14,12 +14,23 @@ from __future__ import annotations
 import zlib
 from dataclasses import dataclass, field
 
-from ...errors import Diagnostic, EvaluationError
-from ...lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
-from ...lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
-from ...lang.expr import Binary, Call, Expr, Var, evaluate
-from ...lang.functions import Env, FunctionError
-from .codegen import Gen, Names, affine, comparisons, deps, is_played_note, note_of, py, value_code, walk
+from lsys_studio.develop.cells.rule_codegen import (
+    Gen,
+    Names,
+    affine,
+    comparisons,
+    deps,
+    is_played_note,
+    note_of,
+    py,
+    value_code,
+    walk,
+)
+from lsys_studio.errors import Diagnostic, EvaluationError
+from lsys_studio.lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
+from lsys_studio.lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
+from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate
+from lsys_studio.lang.functions import Env, FunctionError
 
 __all__ = ["Master", "CommandMaster", "CompiledRule", "Succ", "Comparison", "CompiledProgram", "compile_program",
            "ETA", "evaluation_error", "RUNTIME_ERRORS"]
@@ -321,8 +332,8 @@ class _Compiler:
         self._classify_geom(m)
 
     def _classify_geom(self, m: Master) -> None:
-        from ...interpret import commands as music
-        from ...interpret import turtle_commands as turtle
+        from lsys_studio.geometry import turtle_commands as turtle
+        from lsys_studio.music import commands as music
 
         for g in m.defn.geom:
             if g.name in music.BY_NAME and g.name not in "[]()" or note_of(g.name) is not None:

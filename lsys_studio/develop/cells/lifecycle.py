@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import math
 
-from ...errors import Diagnostic, EvaluationError, GrowthLimitError
-from .cell import Cell, Status
-from .compile import RUNTIME_ERRORS as _ERRORS
-from .compile import Master, evaluation_error
-from .pools import GridPool, PoolError, make_pool
-from .vector import VectorGrid, vectorisable
+from lsys_studio.develop.cells.cell import Cell, Status
+from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
+from lsys_studio.develop.cells.compile import Master, evaluation_error
+from lsys_studio.develop.cells.pools import GridPool, PoolError, make_pool
+from lsys_studio.develop.cells.vector import VectorGrid, vectorisable
+from lsys_studio.errors import Diagnostic, EvaluationError, GrowthLimitError
 
 __all__ = ["Lifecycle"]
 

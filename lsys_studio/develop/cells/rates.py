@@ -9,10 +9,10 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from .cell import Cell
-from .compile import ETA, evaluation_error
-from .compile import RUNTIME_ERRORS as _ERRORS
-from .ode import OdeError, Segment, integrate, locate
+from lsys_studio.develop.cells.cell import Cell
+from lsys_studio.develop.cells.compile import ETA, evaluation_error
+from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
+from lsys_studio.develop.cells.ode import OdeError, Segment, integrate, locate
 
 __all__ = ["Rates"]
 

@@ -3,7 +3,7 @@ as the cells of its pool, so ``I [s2::A] s1::A`` is the pool of s1 holding an s2
 
 from __future__ import annotations
 
-from ...develop.word import format_number
+from lsys_studio.develop.word import format_number
 
 __all__ = ["compact", "pools"]
 

@@ -4,11 +4,11 @@ A part of :class:`~.world.CellWorld`."""
 
 from __future__ import annotations
 
-from ...errors import Diagnostic, EvaluationError
-from .cell import Cell, Status
-from .compile import ETA, evaluation_error
-from .compile import RUNTIME_ERRORS as _ERRORS
-from .pools import ME, GridPool, Pool, PoolError
+from lsys_studio.develop.cells.cell import Cell, Status
+from lsys_studio.develop.cells.compile import ETA, evaluation_error
+from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
+from lsys_studio.develop.cells.pools import ME, GridPool, Pool, PoolError
+from lsys_studio.errors import Diagnostic, EvaluationError
 
 __all__ = ["Updates"]
 

@@ -17,19 +17,19 @@ import math
 import random
 from collections.abc import Iterator
 
-from ...errors import Diagnostic, EvaluationError, UsageError
-from ...lang.cell_model import CellProgram
-from ...lang.functions import Env
-from .cell import Cell
-from .clock import ClockEvents
-from .compile import RUNTIME_ERRORS as _ERRORS
-from .compile import CompiledProgram, compile_program, evaluation_error
-from .lifecycle import Lifecycle
-from .playback import Playback
-from .pools import GridPool
-from .rates import _SEGMENT, Rates
-from .update import Updates
-from .vector import VectorGrid
+from lsys_studio.develop.cells.cell import Cell
+from lsys_studio.develop.cells.clock import ClockEvents
+from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
+from lsys_studio.develop.cells.compile import CompiledProgram, compile_program, evaluation_error
+from lsys_studio.develop.cells.lifecycle import Lifecycle
+from lsys_studio.develop.cells.playback import Playback
+from lsys_studio.develop.cells.pools import GridPool
+from lsys_studio.develop.cells.rates import _SEGMENT, Rates
+from lsys_studio.develop.cells.update import Updates
+from lsys_studio.develop.cells.vector import VectorGrid
+from lsys_studio.errors import Diagnostic, EvaluationError, UsageError
+from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.functions import Env
 
 __all__ = ["CellWorld", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS", "Interpreter"]
 
@@ -106,20 +106,16 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
         self.reset()
 
     @classmethod
-    def from_model(cls, model: CellProgram, *, seed: int | None = None, music: bool = True, **options) -> CellWorld:
-        """A world for ``model`` with the music interpreter attached (``music=False``: development only)."""
+    def from_model(cls, model: CellProgram, *, seed: int | None = None, **options) -> CellWorld:
+        """A world for ``model`` taking the options every Development takes (``size_limit`` is the pool
+        limit; ``steps`` and ``interpret`` mean nothing here). Development only: the music interpreter is
+        attached by :func:`lsys_studio.interpret.cell_music.cell_development`."""
         options.pop("steps", None)
         options.pop("interpret", None)
         size_limit = options.pop("size_limit", None)
         if size_limit is not None:
             options["pool_limit"] = size_limit
-        world = cls(model, seed=seed, **options)
-        if music:
-            from ...interpret.cell_music import CellMusic
-
-            world.interpreters.append(CellMusic(model))
-            world.reset()
-        return world
+        return cls(model, seed=seed, **options)
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self) -> None:

@@ -17,7 +17,7 @@ from typing import Literal
 
 import rtmidi
 
-from lsys_studio.errors import LSysError
+from lsys_studio.errors import MidiPortError
 
 __all__ = [
     "CLIENT_NAME",
@@ -33,10 +33,6 @@ __all__ = [
 CLIENT_NAME = "LSys Studio"
 Direction = Literal["input", "output"]
 _APIS = {"alsa": rtmidi.API_LINUX_ALSA, "jack": rtmidi.API_UNIX_JACK}
-
-
-class MidiPortError(LSysError):
-    """A MIDI port that cannot be found, is ambiguous, or cannot be opened."""
 
 
 def midi_api() -> int:

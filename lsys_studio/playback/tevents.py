@@ -6,7 +6,7 @@ its own time into :class:`Timed` items stamped with performance seconds.
 
 * :class:`TDevelopment` is a leaf: one Development (an L-system composition, a timed L-system, a cell
   world) with its own tempo map -- learnt from the Tempo events it emits, unless a fixed map is given --
-  relocated through a :class:`~lsys_studio.timing.seek.Seeker`.
+  relocated through a :class:`~lsys_studio.playback.seek.Seeker`.
 * :class:`TSequence` plays its children one after another: each starts when the one before ends, plus
   its own offset. :class:`TSynchro` plays them together: each starts at the group's start plus its offset.
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from lsys_studio.music.events import Event, Note, Tempo
-from lsys_studio.timing.seek import SNAPSHOT_BEATS, Seeker
+from lsys_studio.playback.seek import SNAPSHOT_BEATS, Seeker
 from lsys_studio.timing.smpte import FrameRate, Timecode, parse_timecode
 from lsys_studio.timing.tempo import DEFAULT_BPM, Number, TempoMap, TimingError, as_fraction
 

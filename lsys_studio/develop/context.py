@@ -31,48 +31,22 @@ from bisect import bisect_right
 from collections import deque
 from collections.abc import Iterator, Sequence
 
-from ..develop.provenance import Trace
-from ..develop.word import Word
-from ..errors import EvaluationError
-from ..lang.expr import evaluate
-from ..lang.functions import FunctionError
-from ..lang.model import LSystem, ModuleTemplate, Production
-from ..music.theory import parse_note_name, pitch_class_name
+from lsys_studio.develop.discrete import _diag, compile_lsystem
+from lsys_studio.develop.provenance import Trace
+from lsys_studio.develop.word import Module, Word
+from lsys_studio.errors import EvaluationError, GrowthLimitError
+from lsys_studio.lang.expr import evaluate
+from lsys_studio.lang.functions import FunctionError
+from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Production
+from lsys_studio.music.theory import LETTER_PC, REST, UNKNOWN, parse_note_name, pitch_class_name, sound_token
 
 __all__ = ["ContextLSystem", "ContextWord", "compile_with_context", "sound_token", "word_events", "match_events",
            "transpose_name", "REST", "UNKNOWN", "INTERVALS_SETTING"]
 
 INTERVALS_SETTING = "context_intervals"
-REST = ("rest",)
-UNKNOWN = ("note", None, None)  # '.': a note whose pitch is only known to the player
 _MARK = "\x00|"  # separates each module's successor in the rewritten word (ignored by '<' '>' context)
 _EXTRA = "\x00names"  # carries names only music-context successors produce into the alphabet
 _RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
-
-
-def sound_token(name: str, equivalents: dict[str, str] | None = None):
-    """The event token of a module name: ``("note", pc, register)``, REST, UNKNOWN, or None (silent).
-
-    A symbol made equivalent to a note sounds that note and keeps its own name as a fourth element:
-    a pattern naming the symbol matches only that symbol, a pattern naming the note matches it too."""
-    alias = None
-    if equivalents and name in equivalents:
-        alias, name = name, equivalents[name]
-    if name == ",":
-        return REST
-    if name == ".":
-        return UNKNOWN
-    if name and name[0] in _PC:
-        try:
-            n = parse_note_name(name)
-        except ValueError:
-            return None
-        tok = ("note", (_PC[n.letter] + n.alter) % 12, n.register)
-        return tok if alias is None else (*tok, alias)
-    return None
-
-
-_PC = {"C": 0, "D": 2, "E": 4, "F": 5, "G": 7, "A": 9, "B": 11}
 
 
 def _pitched(t) -> bool:
@@ -126,13 +100,13 @@ def match_events(pattern: Sequence[tuple], actual: Sequence[tuple], intervals: b
 
 def transpose_name(name: str, shift: int) -> str:
     """A note name moved up ``shift`` semitones (flats stay flats, case and register kept); others as is."""
-    if not shift or name[:1].upper() not in _PC or not name[:1]:
+    if not shift or name[:1].upper() not in LETTER_PC or not name[:1]:
         return name
     try:
         n = parse_note_name(name)
     except ValueError:
         return name
-    pc = (_PC[n.letter] + n.alter) % 12
+    pc = (LETTER_PC[n.letter] + n.alter) % 12
     up = shift if shift <= 6 else shift - 12
     new = pitch_class_name(pc + up, prefer_flats="&" in n.accidental)
     if n.register is not None:
@@ -230,7 +204,7 @@ class ContextLSystem:
                                          equiv=(*model.equiv, (_EXTRA, tuple(dict.fromkeys(extra)))),
                                          subsystems=())
         limit = size_limit if size_limit is not None else model.size_limit
-        self.inner = inner_model.compiled(2 * limit + 2)
+        self.inner = compile_lsystem(inner_model, 2 * limit + 2)  # ordinary productions only
         self.size_limit = limit
         self.alphabet = self.inner.alphabet
         self.env = self.inner.env
@@ -456,16 +430,12 @@ class ContextLSystem:
             offset += len(chunk) + 1
         result = Word(self.alphabet, "".join(out_codes), out_params if any_params else None)
         if len(result) > self.size_limit:
-            from ..develop.discrete import _diag
-            from ..errors import GrowthLimitError
 
             raise GrowthLimitError(_diag(self.model, f"derivation step {step} would make a word of {len(result):,} "
                                          f"modules, more than the limit of {self.size_limit:,}"))
         return result
 
     def _eval_error(self, prod: Production, exc: Exception, name: str, p, step: int) -> EvaluationError:
-        from ..develop.discrete import _diag
-        from ..develop.word import Module
 
         what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
         return EvaluationError(_diag(self.model, f"{what} (rewriting {Module(name, p)} at derivation step {step})",

@@ -1,7 +1,7 @@
-"""Parse ``.lsys`` text into an :class:`~lsys_studio.lang.model.LSystem` (grammar: ``lsys.lark``).
+"""Parse ``.lsys`` text into an :class:`~lsys_studio.lang.lsystem_model.LSystem` (grammar: ``lsys.lark``).
 
 Words are lexed as runs of letters; a run is split here into modules: a declared multi-character
-name or a player command (``absN``, ``velN``, ``QN``: :mod:`lsys_studio.interpret.commands`) is one
+name or a player command (``absN``, ``velN``, ``QN``: :mod:`lsys_studio.music.commands`) is one
 module, a note name (``C#4``, ``e&``) is one module, any other letter is a module of
 its own. Every problem becomes a :class:`~lsys_studio.errors.SourceError` with a caret; lark's own
 exceptions never escape.
@@ -17,13 +17,22 @@ from pathlib import Path
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
-from ..errors import Diagnostic, SourceError
-from . import development_syntax as dev
-from .development_syntax import TimedPattern
-from .expr import Expr, args_children, check_expr, fold_constant, fold_constant_parts, from_tree, is_constant
-from .model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
-from .source import Source, preprocess
-from .syntax_errors import describe_expected, find_repair, repair_diagnostic
+from lsys_studio.errors import Diagnostic, SourceError
+from lsys_studio.lang import development_syntax as dev
+from lsys_studio.lang.composition_syntax import build_composition
+from lsys_studio.lang.development_syntax import TimedPattern
+from lsys_studio.lang.expr import (
+    Expr,
+    args_children,
+    check_expr,
+    fold_constant,
+    fold_constant_parts,
+    from_tree,
+    is_constant,
+)
+from lsys_studio.lang.lsystem_model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
+from lsys_studio.lang.source import Source, preprocess
+from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
@@ -44,8 +53,8 @@ _TERMINAL_TEXT = {
 def _player_command_names() -> frozenset[str]:
     """The interpreters' multi-letter commands (player: absN, velN, QN, ...; turtle: SX, sphere, ...):
     each is one module without a declaration."""
-    from ..interpret.commands import MULTI_LETTER_NAMES
-    from ..interpret.turtle_commands import command_names
+    from lsys_studio.geometry.turtle_commands import command_names
+    from lsys_studio.music.commands import MULTI_LETTER_NAMES
 
     return MULTI_LETTER_NAMES | frozenset(command_names(multi_character_only=True))
 
@@ -280,7 +289,7 @@ class _Builder:
             return ModuleTemplate(name, args, line, col)
         params: list[str] = []
         for a in args or ():
-            from .expr import Var
+            from lsys_studio.lang.expr import Var
 
             if not isinstance(a, Var):
                 raise self.src.error("formal parameters in a predecessor must be names, like A(x, y)",
@@ -515,9 +524,7 @@ def _give_spans(b: _Builder, stmts, composition: dict) -> None:
 
 
 def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | None) -> dict:
-    """The composition statements (lsystem blocks, players, interpret, meter): see lang/composition.py."""
-    from .composition import build_composition
-
+    """The composition statements (lsystem blocks, players, interpret, meter): see lang/composition_syntax.py."""
     return build_composition(b, stmts, settings, seed)
 
 

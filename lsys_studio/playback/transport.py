@@ -4,7 +4,7 @@ the sync source, as commands.
 A call from any thread (the GUI's, the CLI's) only posts a command and wakes the worker; the worker thread,
 which alone touches the development, handles the commands one at a time between intervals. Every command
 that moves or stops the music first silences it (the scheduler's note-offs, then all-notes-off), so no
-note is ever left hanging. :class:`~lsys_studio.timing.conductor.Conductor` builds on this class.
+note is ever left hanging. :class:`~lsys_studio.playback.conductor.Conductor` builds on this class.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import queue
 import threading
 from fractions import Fraction
 
-from lsys_studio.errors import UsageError
-from lsys_studio.timing.buffer import Buffer
-from lsys_studio.timing.events import as_offset
+from lsys_studio.errors import MidiPortError, UsageError
+from lsys_studio.playback.buffer import Buffer
+from lsys_studio.playback.tevents import as_offset
 from lsys_studio.timing.smpte import Timecode
 from lsys_studio.timing.tempo import Number, TempoMap, as_fraction
 from lsys_studio.timing.tickers import FreeRunTicker, MtcTicker, RealTimeTicker
@@ -304,8 +304,6 @@ class Transport:
         self._warned = False
 
     def _open_input(self) -> None:
-        from lsys_studio.midi.ports import MidiPortError
-
         try:
             self.links.open_input(self.sync_source, self.sync_port, lambda: self.main.tempo, self._sync_moved)
         except MidiPortError as exc:

@@ -9,7 +9,7 @@ ever executed. Strategies other than "first" and "specific" keep the general int
 
 from __future__ import annotations
 
-from ..lang.expr import Var, is_boolean, to_python
+from lsys_studio.lang.expr import Var, is_boolean, to_python
 
 __all__ = ["generate_step", "LimitExceeded"]
 

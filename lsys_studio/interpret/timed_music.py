@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import math
 
-from ..lang.model import LSystem, PlayerSpec
-from ..music.events import DEFAULT_BPM, Event, Note, PlayerInfo, Tempo, TimeSignature
-from .timed import TimedSystem
+from lsys_studio.develop.timed import TimedSystem
+from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
+from lsys_studio.music.events import DEFAULT_BPM, Event, Note, PlayerInfo, Tempo, TimeSignature
 
 __all__ = ["TimedDevelopment", "LENGTH_SETTING"]
 
@@ -28,8 +28,8 @@ class TimedDevelopment:
 
     def __init__(self, model: LSystem, *, beats: float | None = None, seed: int | None = None,
                  size_limit: int | None = None, **_options):
-        from ..interpret.player import Player
-        from ..music.context import sound_token
+        from lsys_studio.develop.context import sound_token
+        from lsys_studio.interpret.player import Player
 
         self.model = model
         self.title = "Untitled" if model.name.startswith("<") else model.name.rsplit("/", 1)[-1].rsplit(".", 1)[0]
@@ -97,7 +97,7 @@ class TimedDevelopment:
         return [e for e in p.note_off(held, end) if isinstance(e, Note)]
 
     def _developed(self, g, code: int, params: tuple, age: float) -> tuple:
-        from ..lang.expr import evaluate
+        from lsys_studio.lang.expr import evaluate
 
         arity = len(g.params)
         bindings = dict(self.system.settings)
@@ -126,12 +126,3 @@ class TimedDevelopment:
         self.state.restore(state)
         self.player.restore(player)
         self._pending = list(pending)
-
-
-def _register() -> None:
-    from ..interpret.composition import register_development
-
-    register_development(LSystem, TimedDevelopment, when=lambda m: m.is_timed)
-
-
-_register()

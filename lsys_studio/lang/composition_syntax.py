@@ -13,9 +13,9 @@ import difflib
 
 from lark import Token, Tree
 
-from ..errors import LSysError
-from .expr import Str, check_expr, evaluate, from_tree
-from .model import PlayerSpec
+from lsys_studio.errors import LSysError
+from lsys_studio.lang.expr import Str, check_expr, evaluate, from_tree
+from lsys_studio.lang.lsystem_model import PlayerSpec
 
 __all__ = ["build_composition", "PLAYER_OPTIONS", "BLOCK_ONLY_TOP_LEVEL"]
 
@@ -51,7 +51,7 @@ def _value(b, e, settings: dict[str, float], option: str):
 
 
 def _player(b, st: Tree, settings: dict[str, float]) -> PlayerSpec:
-    from ..music.gm import GM_PROGRAMS, program_number
+    from lsys_studio.music.gm import GM_PROGRAMS, program_number
 
     children = st.children
     name_tok, system_tok = children[0], children[1]
@@ -103,8 +103,6 @@ def _meter(b, st: Tree) -> tuple[int, int]:
 
 def build_composition(b, stmts, settings: dict[str, float], seed: int | None) -> dict:
     """Fields of the LSystem model for the composition statements among ``stmts`` (builder ``b``)."""
-    from .lsys import _Builder
-
     systems: dict[str, object] = {}
     players: list[PlayerSpec] = []
     interpret, meter = "all", None
@@ -120,7 +118,7 @@ def build_composition(b, stmts, settings: dict[str, float], seed: int | None) ->
             if str(name_tok) in systems:
                 raise b.src.error(f"a second lsystem named '{name_tok}'", name_tok.line, name_tok.column,
                                   len(name_tok))
-            sub = _Builder(b.src)
+            sub = type(b)(b.src)  # a builder of the same kind for the block's own statements
             sub.declared = list(b.declared)
             sub.warnings = b.warnings
             sub.base_settings = dict(settings)

@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..errors import Diagnostic
-from .expr import Expr, expr_text
+from lsys_studio.errors import Diagnostic
+from lsys_studio.lang.expr import Expr, expr_text
 
 __all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "DevelopmentFunction",
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
@@ -71,7 +71,7 @@ class Production:
 
     @property
     def is_music_context(self) -> bool:
-        """Matched against what sounds now and what was played before (:mod:`lsys_studio.music.context`)."""
+        """Matched against what sounds now and what was played before (:mod:`lsys_studio.develop.context`)."""
         return bool(self.before or self.chord)
 
     @property
@@ -188,7 +188,9 @@ class PlayerSpec:
 
 @dataclass(frozen=True)
 class LSystem:
-    """A parsed ``.lsys`` program. ``derive(n)`` gives the word mu_n (see :mod:`lsys_studio.develop`)."""
+    """A parsed ``.lsys`` program: data only; :mod:`lsys_studio.develop.engines` chooses what develops it."""
+
+    kind = "lsys"  # the Program kind (not a field)
 
     axiom: tuple[ModuleTemplate, ...]
     productions: tuple[Production, ...] = ()
@@ -240,7 +242,7 @@ class LSystem:
 
     @property
     def is_timed(self) -> bool:
-        """Some module carries an age (thesis 8.2): develop it in continuous time with :meth:`timed`."""
+        """Some module carries an age (thesis 8.2): developed in continuous time (``develop.engines.timed_system``)."""
         return any(p.terminal_age is not None for p in self.productions) or any(
             t.age is not None for t in self.axiom) or any(
             t.age is not None for p in self.productions for t in p.successor)
@@ -256,34 +258,6 @@ class LSystem:
         names = {name for name, _ in self.subsystems}
         return bool(names) and (any(t.name in names for t in self.axiom) or any(
             t.name in names for p in self.productions for t in p.successor))
-
-    # ---- development
-    def compiled(self, size_limit: int | None = None):
-        if self.is_hierarchical:
-            from ..develop.hierarchical import compile_hierarchical
-
-            return compile_hierarchical(self, size_limit)
-        if self.has_music_context:
-            from ..music.context import compile_with_context
-
-            return compile_with_context(self, size_limit)
-        from ..develop.discrete import compile_lsystem
-
-        return compile_lsystem(self, size_limit)
-
-    def timed(self, size_limit: int | None = None):
-        """The timed system (thesis 8.2, 8.5): the word at any time ``t`` and incremental development."""
-        from ..develop.timed import TimedSystem
-
-        return TimedSystem(self, size_limit)
-
-    def derive(self, n: int, seed: int | None = None, size_limit: int | None = None):
-        """The word mu_n after ``n`` parallel rewriting steps from the axiom."""
-        return self.compiled(size_limit).derive(n, seed)
-
-    def derivation(self, n: int, seed: int | None = None, size_limit: int | None = None):
-        """The developmental sequence mu_0 ... mu_n as a list of words."""
-        return list(self.compiled(size_limit).derivation(n, seed))
 
     # ---- printing
     def to_text(self) -> str:

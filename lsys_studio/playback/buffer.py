@@ -1,6 +1,6 @@
 """The Conductor's output buffer (thesis Figure 9-21): one interval's events as time-stamped MIDI messages.
 
-:class:`Buffer` is allocated in the pre-processing stage, filled with :class:`~lsys_studio.timing.events.Timed`
+:class:`Buffer` is allocated in the pre-processing stage, filled with :class:`~lsys_studio.playback.tevents.Timed`
 items in the inner stage, and turned into :class:`Stamped` messages -- performance seconds and, in real
 time, the monotonic nanosecond deadline -- in the post stage, which hands them to the scheduler.
 
@@ -30,7 +30,7 @@ from lsys_studio.music.events import (
     SysEx,
     instant_rank,
 )
-from lsys_studio.timing.events import END, START, Timed
+from lsys_studio.playback.tevents import END, START, Timed
 from lsys_studio.timing.tempo import seconds_to_ns
 
 __all__ = ["Buffer", "LiveVoicing", "Stamped", "event_message"]

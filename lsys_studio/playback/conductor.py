@@ -1,5 +1,5 @@
 """The Conductor (thesis 9.6.1.6-9.6.1.8, 9.6.2): transport, synchronisation and the timed performance of
-a development -- or of a tree of timed events (:mod:`lsys_studio.timing.events`) -- into MIDI.
+a development -- or of a tree of timed events (:mod:`lsys_studio.playback.tevents`) -- into MIDI.
 
 A worker thread takes intervals from a ticker (:mod:`lsys_studio.timing.tickers`) and performs each in
 three stages (:meth:`Conductor.perform`): *pre* allocates the output buffer, *inner* develops the event
@@ -7,7 +7,7 @@ tree over the interval, *post* turns the buffer into time-stamped messages and h
 scheduler (and to the MTC / MIDI clock masters, observers and sinks). Offline rendering
 (:meth:`Conductor.render`) runs the same ``perform`` with the free-run ticker: what you hear is what you
 export. Under real time the interval adapts (9.6.1.7, :class:`AdaptiveInterval`). The transport commands
-and the worker that runs them are :class:`~lsys_studio.timing.transport.Transport`, which this extends.
+and the worker that runs them are :class:`~lsys_studio.playback.transport.Transport`, which this extends.
 
 API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
 
@@ -45,12 +45,12 @@ from lsys_studio.errors import UsageError
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.midi.sync import ClockMaster, MtcMaster, SyncLinks
 from lsys_studio.music.events import Performance
-from lsys_studio.timing.buffer import Buffer, LiveVoicing
-from lsys_studio.timing.events import TDevelopment, TEvent, Timed, as_offset, performance_of
+from lsys_studio.playback.buffer import Buffer, LiveVoicing
+from lsys_studio.playback.tevents import TDevelopment, TEvent, Timed, as_offset, performance_of
+from lsys_studio.playback.transport import CHASING, SYNC_SOURCES, Transport
 from lsys_studio.timing.smpte import FrameRate, Timecode
 from lsys_studio.timing.tempo import Number, TempoMap, as_fraction, ns_to_seconds, seconds_to_ns
 from lsys_studio.timing.tickers import Clock, FreeRunTicker, MonotonicClock, MtcTicker, RealTimeTicker
-from lsys_studio.timing.transport import CHASING, SYNC_SOURCES, Transport
 
 __all__ = ["SYNC_SOURCES", "AdaptiveInterval", "Conductor", "Status"]
 
@@ -123,7 +123,7 @@ class Conductor(Transport):
                  min_interval_s: Number = Fraction(1, 200), max_interval_s: Number = Fraction(1, 2),
                  start_timecode: Timecode | str | Number | None = None, mtc_out=None,
                  mtc_rate: FrameRate | str = FrameRate.FPS_25, clock_out=None, clock: Clock | None = None,
-                 snapshots: bool = True, index_when_idle: bool = True) -> None:
+                 snapshots: bool = True, index_when_idle: bool = True, midi_input=None) -> None:
         self.root: TEvent = development if isinstance(development, TEvent) else TDevelopment(
             development, tempo_map=tempo_map, snapshots=snapshots)
         leaves = list(self.root.leaves())
@@ -141,7 +141,7 @@ class Conductor(Transport):
         self.scheduler = self._scheduler(output)
         self.links = SyncLinks(
             None if mtc_out is None else MtcMaster(self._scheduler(mtc_out), self.mtc_rate, self.start_timecode_s),
-            None if clock_out is None else ClockMaster(self._scheduler(clock_out)))
+            None if clock_out is None else ClockMaster(self._scheduler(clock_out)), midi_input)
         self.voicing = LiveVoicing()
         self.sinks: list = []  # callables given every Buffer after the post stage (recorders, tests)
         self.index_when_idle = index_when_idle

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import SourceError, UsageError
+from lsys_studio.errors import SourceError, UsageError
 
 __all__ = ["load", "read_program", "PROGRAM_SUFFIXES"]
 
@@ -38,12 +38,12 @@ def load(path_or_text: str | Path, *, kind: str | None = None):
     if kind is None:
         kind = "cell" if name.endswith(".cell") else "lsys"
     if kind == "lsys":
-        from .lang.lsys import parse_lsys
+        from lsys_studio.lang.lsys_parser import parse_lsys
 
         return parse_lsys(text, name, folder)
     if kind == "cell":
         try:
-            from .lang.cell import parse_cell  # type: ignore[attr-defined]
+            from lsys_studio.lang.cell_parser import parse_cell  # type: ignore[attr-defined]
         except ImportError:
             raise UsageError("the .cell language is not available in this build") from None
         return parse_cell(text, name, folder)

@@ -13,10 +13,9 @@ from pathlib import Path
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
-from ..errors import Diagnostic, SourceError
-from ..music.events import MAX_BPM, MIN_BPM
-from .cell_check import check_program
-from .cell_model import (
+from lsys_studio.errors import Diagnostic, SourceError
+from lsys_studio.lang.cell_check import check_program
+from lsys_studio.lang.cell_model import (
     NEIGHBOURHOODS,
     POOL_KINDS,
     ROOT,
@@ -37,9 +36,10 @@ from .cell_model import (
     Rule,
     SystemDef,
 )
-from .expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
-from .source import Source, preprocess
-from .syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
+from lsys_studio.lang.expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
+from lsys_studio.lang.source import Source, preprocess
+from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
+from lsys_studio.music.events import MAX_BPM, MIN_BPM
 
 __all__ = ["parse_cell"]
 
@@ -199,7 +199,7 @@ class _Builder:
             _rewrite_rate_of(tree)
             if tree.data == "rate_of":
                 name = tree.children[1]
-                from .expr import Var
+                from lsys_studio.lang.expr import Var
 
                 return Var(tree.meta.line, tree.meta.column, f"rate {name}")
         return from_tree(tree)
@@ -523,7 +523,7 @@ class _Builder:
         built, _geom = self.items(items, ROOT)
         root = SystemDef(ROOT, (), tuple(built), (), (), 0, 0, False)
         if system is not None and root.find(system) is None:
-            from ..errors import UsageError
+            from lsys_studio.errors import UsageError
 
             names = ", ".join(s.name for s in root.systems) or "none"
             raise UsageError(f"{name}: no top-level system '{system}' (systems: {names})")

@@ -24,9 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
-from ..music.events import Performance
-from .packing import ROLL_DTYPE, PackedPerformance, pack_performance, roll_of
+from lsys_studio.develop.engines import compile_model
+from lsys_studio.errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
+from lsys_studio.evolve.packing import ROLL_DTYPE, PackedPerformance, pack_performance, roll_of
+from lsys_studio.music.events import Performance
 
 __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_child", "render_all", "parse_task"]
 
@@ -151,10 +152,10 @@ def parse_task(task: RenderTask):
     """The model of a task's program text (its language chosen by ``task.kind``)."""
     folder = Path(task.folder) if task.folder else None
     if task.kind == "cell":
-        from ..lang.cell import parse_cell  # type: ignore[attr-defined]
+        from lsys_studio.lang.cell_parser import parse_cell  # type: ignore[attr-defined]
 
         return parse_cell(task.text, task.name, folder)
-    from ..lang.lsys import parse_lsys
+    from lsys_studio.lang.lsys_parser import parse_lsys
 
     return parse_lsys(task.text, task.name, folder)
 
@@ -190,7 +191,7 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
         model = parse_task(task)
         steps = _steps(model, options)
         word, performance, warnings = None, None, 0
-        compiled = model.compiled(options.size_limit) if hasattr(model, "compiled") else None
+        compiled = compile_model(model, options.size_limit) if model.kind == "lsys" else None
         if compiled is not None and (options.form or not options.music):
             for w in compiled.derivation(steps, options.seed):
                 word = w
@@ -235,7 +236,7 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
 
 
 def _music(model, steps: int, options: RenderOptions, check):
-    from ..interpret.composition import development_for, perform
+    from lsys_studio.interpret.select import development_for, perform
 
     dev = development_for(model, steps=steps, beats=options.beats, seed=options.seed,
                           size_limit=options.size_limit)
@@ -252,8 +253,8 @@ def _music(model, steps: int, options: RenderOptions, check):
 
 def _cell_form(world):
     """What a cell world's turtle commands draw at the end of the music, or the reason it draws nothing."""
-    from ..interpret.cell_geom import cell_geometry
-    from ..interpret.turtle import TurtleError
+    from lsys_studio.interpret.cell_geom import cell_geometry
+    from lsys_studio.interpret.turtle import TurtleError
 
     try:
         return cell_geometry(world), ""
@@ -263,7 +264,7 @@ def _cell_form(world):
 
 def _form(model, word):
     """Turtle geometry of the last word (:class:`~lsys_studio.geometry.Geometry`), or the reason it has none."""
-    from ..interpret.turtle import Turtle, TurtleError
+    from lsys_studio.interpret.turtle import Turtle, TurtleError
 
     try:
         return Turtle.for_model(model).interpret(word), ""

@@ -8,11 +8,11 @@ expression through it (user text is never executed: only code generated from the
 
 from __future__ import annotations
 
-from ...lang.cell_check import COMPONENTS, STRING_OPS, TRUTH, lower, lower_vector, subexpressions
-from ...lang.cell_model import CellProgram
-from ...lang.expr import Binary, Call, Expr, Str, Unary, Var, runtime_namespace, to_python
-from ...lang.functions import FUNCTIONS, Env
-from ...music.theory import parse_note_name
+from lsys_studio.lang.cell_check import COMPONENTS, STRING_OPS, TRUTH, lower, lower_vector, subexpressions
+from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.expr import Binary, Call, Expr, Str, Unary, Var, runtime_namespace, to_python
+from lsys_studio.lang.functions import FUNCTIONS, Env
+from lsys_studio.music.theory import parse_note_name
 
 __all__ = ["Gen", "Names", "walk", "py", "value_code", "deps", "affine", "comparisons", "note_of", "is_played_note",
            "REL"]

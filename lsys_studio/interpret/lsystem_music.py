@@ -6,9 +6,8 @@ concatenation of 11.5.2; ``final`` plays only mu_N. Derivation step k starts for
 when the longest part of step k-1 has ended (or every ``step_beats`` beats when the file sets a step
 length; a part longer than its step is cut there). Step boundaries get "section" markers.
 
-A file without ``player`` statements is a one-player composition of its main L-system. Other kinds of
-model (the ``.cell`` language) plug in with :func:`register_development`; :func:`development_for` and
-:func:`perform` then treat them all alike.
+A file without ``player`` statements is a one-player composition of its main L-system.
+:func:`lsys_studio.interpret.select.development_for` chooses this Development for untimed models.
 """
 
 from __future__ import annotations
@@ -19,10 +18,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.provenance import Provenance
 from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.interpret.player import Player
-from lsys_studio.lang.model import INTERPRET_MODES, LSystem, PlayerSpec
+from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.music.events import (
     DEFAULT_BPM,
     DRUM_CHANNEL,
@@ -31,14 +31,12 @@ from lsys_studio.music.events import (
     Event,
     Marker,
     Note,
-    Performance,
     PlayerInfo,
     Tempo,
     TimeSignature,
 )
 
-__all__ = ["LSystemComposition", "register_development", "development_for", "perform", "DEFAULT_SEED", "MARKER_STEPS",
-           "DEVELOPMENTS"]
+__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS"]
 
 DEFAULT_SEED = 1
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
@@ -47,66 +45,6 @@ MARKER_STEPS = 16
 #: below this many modules; larger words name only their derivation step.
 PROVENANCE_MODULES = 100_000
 _EPS = 1e-9
-
-#: (model type, predicate or None, factory(model, **options) -> Development), newest first.
-DEVELOPMENTS: list[tuple[type, Callable | None, Callable]] = []
-
-
-def register_development(model_type: type, factory: Callable, when: Callable | None = None) -> None:
-    """Make :func:`development_for` build ``factory(model, steps=, beats=, seed=, interpret=, size_limit=)``
-    for models of ``model_type`` (for which ``when(model)`` is true, if given). Newer registrations win,
-    so a timed or cellular development can claim the models it knows."""
-    DEVELOPMENTS.insert(0, (model_type, when, factory))
-
-
-#: Modules that register developments when imported (timed L-systems, cell programs): loaded on first use.
-PLUGINS = ("lsys_studio.develop.timed_music", "lsys_studio.interpret.cell_music")
-_plugins_loaded = False
-
-
-def _load_plugins() -> None:
-    global _plugins_loaded
-    if _plugins_loaded:
-        return
-    _plugins_loaded = True
-    import importlib
-
-    for name in PLUGINS:
-        try:
-            importlib.import_module(name)
-        except ModuleNotFoundError as exc:  # a plug-in not in this build; its own import errors still show
-            if exc.name != name:
-                raise
-
-
-def development_for(model, **options):
-    """The Development that plays ``model`` (an LSystem, or any registered model type)."""
-    _load_plugins()
-    for model_type, when, factory in DEVELOPMENTS:
-        if isinstance(model, model_type) and (when is None or when(model)):
-            return factory(model, **options)
-    raise UsageError(f"cannot play a {type(model).__name__}: no development is registered for it")
-
-
-def perform(development, *, beats: float | None = None, title: str = "",
-            progress: Callable[[float, float | None], None] | None = None, chunk_beats: float = 64.0) -> Performance:
-    """Advance ``development`` from its start to its end (or ``beats``) and collect the events.
-    ``progress(now_beats, end_beats)`` is called after each chunk."""
-    development.reset()
-    end = development.end_beats if beats is None else beats
-    if end is None:
-        raise UsageError("this development grows for ever: say how long to play it (--beats)")
-    events: list[Event] = []
-    t = 0.0
-    while True:
-        t = min(t + chunk_beats, end)
-        events.extend(development.advance(t + (_EPS if t >= end else 0.0)))
-        if progress is not None:
-            progress(t, end)
-        if t >= end:
-            break
-    return Performance(tuple(events), title or getattr(development, "title", ""), tuple(development.players()))
-
 
 @dataclass
 class _Voice:
@@ -200,7 +138,7 @@ class LSystemComposition:
             if v.system not in self._systems:
                 sub = model.system(v.system)
                 own = seed if seed is not None else (sub.seed if sub.seed is not None else DEFAULT_SEED)
-                self._systems[v.system] = _System(sub, sub.compiled(size_limit), own)
+                self._systems[v.system] = _System(sub, compile_model(sub, size_limit), own)
         self.reset()
 
     # ---- the Development protocol
@@ -409,5 +347,3 @@ def _block_steps(model: LSystem) -> float:
     values = [v for v in values if v is not None]
     return max(values) if values else 1
 
-
-register_development(LSystem, LSystemComposition)

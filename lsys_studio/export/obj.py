@@ -14,9 +14,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..export.atomic import atomic_write
-from .arrays import PRIMITIVE_KINDS, Geometry
-from .meshes import cylinder_mesh, primitive_mesh, sides
+from lsys_studio.export.atomic import atomic_write
+from lsys_studio.geometry.arrays import PRIMITIVE_KINDS, Geometry
+from lsys_studio.geometry.meshes import cylinder_mesh, primitive_mesh, sides
 
 __all__ = ["ObjCounts", "write_obj", "obj_text"]
 

@@ -1,0 +1,53 @@
+"""The one choice of rewriting engine for an ``.lsys`` model, in plain code.
+
+Models are data (:mod:`lsys_studio.lang`) and know no engine; this module decides which engine develops
+one: hierarchical (11.5.5) when a successor or the axiom instantiates a block, music context (11.6.3)
+when a production matches what sounds or was played, else the core parallel rewriter (chapter 5).
+Timed models (8.2) develop in continuous time through :func:`timed_system`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Protocol
+
+from lsys_studio.develop.context import ContextLSystem, compile_with_context
+from lsys_studio.develop.discrete import CompiledLSystem, compile_lsystem
+from lsys_studio.develop.hierarchical import HierarchicalLSystem, compile_hierarchical
+from lsys_studio.develop.timed import TimedSystem
+from lsys_studio.develop.word import Word
+from lsys_studio.lang.lsystem_model import LSystem
+
+__all__ = ["RewritingSystem", "compile_model", "derive", "derivation", "timed_system"]
+
+
+class RewritingSystem(Protocol):
+    """What every compiled discrete engine offers: mu_n and the sequence mu_0 ... mu_n."""
+
+    def derive(self, n: int, seed: int | None = None) -> Word: ...
+
+    def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]: ...
+
+
+def compile_model(model: LSystem, size_limit: int | None = None) -> CompiledLSystem | ContextLSystem | HierarchicalLSystem:
+    """The discrete rewriting engine that develops ``model`` (see the module docstring for the order)."""
+    if model.is_hierarchical:
+        return compile_hierarchical(model, size_limit)
+    if model.has_music_context:
+        return compile_with_context(model, size_limit)
+    return compile_lsystem(model, size_limit)
+
+
+def timed_system(model: LSystem, size_limit: int | None = None) -> TimedSystem:
+    """The timed system (thesis 8.2, 8.5): the word at any time ``t`` and incremental development."""
+    return TimedSystem(model, size_limit)
+
+
+def derive(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None) -> Word:
+    """The word mu_n after ``n`` parallel rewriting steps from the axiom."""
+    return compile_model(model, size_limit).derive(n, seed)
+
+
+def derivation(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None) -> list[Word]:
+    """The developmental sequence mu_0 ... mu_n as a list of words."""
+    return list(compile_model(model, size_limit).derivation(n, seed))

@@ -1,0 +1,1 @@
+"""Sinks that are devices: MIDI ports (and the built-in synthesiser)."""

@@ -1,0 +1,1 @@
+"""The Conductor and what it plays through: transport, seek, output buffer, TEvents."""
