@@ -7,8 +7,15 @@ pool) by a player that starts each reading from its initial state, so commands e
 an upper-case note name) sounds from the cell's birth to its death, with the pitch it had when it
 started. Controllers (``vol``, ``pan``, ``expr``, ``cc``, ``pb``) are sent when their value changes,
 at updates and on a fine fixed grid in between, so a value driven by ``rate`` becomes a smooth
-controller stream (Figure 11-8). A system's birth is a "section" marker, the birth of a module whose
-geom only changes the player's state (a chord, a key change) a "marker".
+controller stream (Figure 11-8). A system's birth is a "section" marker named after the system
+(``exposition``), the birth of a module whose geom only changes the player's state (a chord, a key change)
+a "marker".
+
+Players (``player bass: walker, program "Acoustic Bass";``, the options of ``.lsys`` players): a cell plays
+on the player bound to its own module or system, else on the one bound to the nearest system around it,
+else on the default player (the one declared without ``:``, or one named after the file). Each player
+keeps its own state while the pools are read, so a bass line does not take its pitch from the melody;
+each is its own track and part. Key signatures and tempo stay global (the last one read wins).
 """
 
 from __future__ import annotations
@@ -20,8 +27,10 @@ from pathlib import Path
 from lsys_studio.develop.cells.world import CellWorld
 from lsys_studio.errors import Diagnostic
 from lsys_studio.interpret.player import HeldNote, Player
-from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.cell_model import CellProgram, SystemDef
+from lsys_studio.lang.lsystem_model import PlayerSpec
 from lsys_studio.music.events import (
+    DRUM_CHANNEL,
     ControlChange,
     KeySignature,
     Marker,
@@ -56,25 +65,66 @@ def _note_name(name: str):
 
 
 class CellMusic:
-    """The music interpreter of a cell world (see the module docstring); ``name`` names the player."""
+    """The music interpreter of a cell world (see the module docstring); ``name`` names the default player."""
 
     def __init__(self, model: CellProgram, name: str | None = None):
         self.model = model
         self.name = name or (Path(model.name).stem if not model.name.startswith("<") else "cells")
-        self.player = Player(self.name, file=model.name)
+        specs = list(model.players)
+        default = next((s for s in specs if not s.cells), None)
+        if default is None and (not specs or _default_needed(model)):
+            default = PlayerSpec(self.name)
+            specs.insert(0, default)
+        used = {s.channel for s in specs if s.channel is not None}
+        free = (c for c in range(1, 17) if c != DRUM_CHANNEL and c not in used)
+        self._specs: list[PlayerSpec] = specs
+        self._voices: list[Player] = []
+        for s in specs:
+            channel = s.channel if s.channel is not None else next(free, 1)
+            self._voices.append(Player(s.name, channel=channel, program=s.program or 0, transpose=s.transpose,
+                                       velocity=s.velocity, file=model.name))
+        self._default_index = specs.index(default) if default is not None else 0
+        self.player = self._voices[self._default_index]  # the default player
+        self._binds = [(i, tuple(c.split("::"))) for i, s in enumerate(specs) for c in s.cells]
+        self._bound: dict[int, int | None] = {}  # id(master) -> index of the player bound to it, or None
         self._lines = model.source_text.splitlines()
         self._where: dict[tuple[int, int], Diagnostic] = {}
         self._notes: dict[str, object] = {}
 
+    def _player_of(self, cell) -> int:
+        """Index of the player a cell plays on: its own binding, else its nearest system's, else the default."""
+        if not self._binds:
+            return self._default_index
+        c = cell
+        while c is not None:
+            m = c.master
+            key = id(m)
+            idx = self._bound.get(key, -1)
+            if idx == -1:
+                idx = None
+                path = tuple(getattr(m, "path", ())[1:]) or ((m.name,) if m.is_command else ())
+                for i, want in self._binds:
+                    if not m.is_command and path[-len(want):] == want:
+                        idx = i
+                        break
+                self._bound[key] = idx
+            if idx is not None:
+                return idx
+            c = c.parent
+        return self._default_index
+
     # ---- the Interpreter hooks
     def start(self, world) -> None:
-        self.player.reset()
+        for v in self._voices:
+            v.reset()
         bpm = self.model.setting("bpm")
         self._out: list = [Tempo(0.0, bpm), TimeSignature(0.0, 4, 4)]
-        self._sounding: dict[tuple[int, int], HeldNote] = {}
-        self._cc: dict[tuple[int, int], int] = {}
-        self._bend: dict[int, int] = {}
-        self._program: dict[int, int] = {}
+        for v, s in zip(self._voices, self._specs, strict=True):
+            self._out.extend(v.initial_events(volume=s.volume, pan=s.pan, program=s.program is not None))
+        self._sounding: dict[tuple[int, int], tuple[HeldNote, int]] = {}
+        self._cc: dict[tuple[int, int, int], int] = {}
+        self._bend: dict[tuple[int, int], int] = {}
+        self._program: dict[tuple[int, int], int] = {}
         self._key: tuple[int, str] | None = None
         self._tempo = bpm
         self._last_control = -1.0
@@ -84,7 +134,7 @@ class CellMusic:
         if m.is_command or cell.parent is None:
             return
         if m.is_system:
-            self._out.append(Marker(t, m.display, "section"))
+            self._out.append(Marker(t, m.name, "section"))
         elif m.geom and not m.sounding and not m.turtle_geom:
             self._out.append(Marker(t, m.display, "marker"))
 
@@ -105,16 +155,20 @@ class CellMusic:
         controller sample between updates."""
         if not full and t <= self._last_control:
             return
-        p = self.player
-        p.reset()
-        p.now_beats = t
+        voices = self._voices
+        for v in voices:
+            v.reset()
+            v.now_beats = t
         sounding: set[tuple[int, int]] = set()
-        started: dict[tuple[int, int], HeldNote] = {}
-        cc: dict[tuple[int, int], int] = {}
-        bend: dict[int, int] = {}
-        program: dict[int, int] = {}
+        started: dict[tuple[int, int], tuple[HeldNote, int]] = {}
+        cc: dict[tuple[int, int, int], int] = {}
+        bend: dict[tuple[int, int], int] = {}
+        program: dict[tuple[int, int], int] = {}
         key, tempo = None, None
+        player_of = self._player_of
         for cell, _depth, cmds in world.walk(t, music=True):
+            vi = player_of(cell)
+            p = voices[vi]
             for i, (name, args, line, col) in enumerate(cmds):
                 where = self._diag(line, col)
                 note = None if name in _SOUNDING or name in ("[", "]", "(", ")") else _note_name(name)
@@ -128,7 +182,7 @@ class CellMusic:
                     if k not in self._sounding:
                         v = args[0] if name == "N" and args else None
                         p.source = cell.master.display
-                        started[k] = p.note_on(t, velocity=v, where=where)
+                        started[k] = (p.note_on(t, velocity=v, where=where), vi)
                         if name == "N" and args and len(args) > 1:
                             self._notes[k] = args[1]
                     continue
@@ -137,11 +191,11 @@ class CellMusic:
                     continue  # restoring the saved state is not a change of the music
                 for e in events:
                     if isinstance(e, ControlChange):
-                        cc[(e.channel, e.controller)] = e.value
+                        cc[(vi, e.channel, e.controller)] = e.value
                     elif isinstance(e, PitchBend):
-                        bend[e.channel] = e.value
+                        bend[(vi, e.channel)] = e.value
                     elif isinstance(e, ProgramChange):
-                        program[e.channel] = e.program
+                        program[(vi, e.channel)] = e.program
                     elif isinstance(e, KeySignature):
                         key = (e.sharps, e.mode)
                     elif isinstance(e, Tempo):
@@ -149,24 +203,24 @@ class CellMusic:
         out = self._out
         if full:
             for k in [k for k in self._sounding if k not in sounding]:
-                held = self._sounding.pop(k)
-                out.extend(p.note_off(held, t, self._notes.pop(k, None)))
+                held, vi = self._sounding.pop(k)
+                out.extend(voices[vi].note_off(held, t, self._notes.pop(k, None)))
             self._sounding.update(started)
             if key is not None and key != self._key:
                 out.append(KeySignature(t, key[0], key[1]))
                 self._key = key
-        for (ch, n), v in cc.items():
-            if self._cc.get((ch, n)) != v:
-                self._cc[(ch, n)] = v
-                out.append(ControlChange(t, n, v, ch, self.name))
-        for ch, v in bend.items():
-            if self._bend.get(ch) != v:
-                self._bend[ch] = v
-                out.append(PitchBend(t, v, ch, self.name))
-        for ch, v in program.items():
-            if self._program.get(ch) != v:
-                self._program[ch] = v
-                out.append(ProgramChange(t, v, ch, self.name))
+        for (vi, ch, n), v in cc.items():
+            if self._cc.get((vi, ch, n)) != v:
+                self._cc[(vi, ch, n)] = v
+                out.append(ControlChange(t, n, v, ch, voices[vi].name))
+        for (vi, ch), v in bend.items():
+            if self._bend.get((vi, ch)) != v:
+                self._bend[(vi, ch)] = v
+                out.append(PitchBend(t, v, ch, voices[vi].name))
+        for (vi, ch), v in program.items():
+            if self._program.get((vi, ch)) != v:
+                self._program[(vi, ch)] = v
+                out.append(ProgramChange(t, v, ch, voices[vi].name))
         if tempo is not None and tempo != self._tempo:
             self._tempo = tempo
             out.append(Tempo(t, tempo))
@@ -181,27 +235,27 @@ class CellMusic:
         return give
 
     def has_open(self, t: float) -> bool:
-        return any(h.start_beats < t for h in self._sounding.values())
+        return any(h.start_beats < t for h, _vi in self._sounding.values())
 
     def finish(self, t: float) -> None:
         """End every note still sounding at ``t`` (the end of the piece)."""
         for k in list(self._sounding):
-            held = self._sounding.pop(k)
-            self._out.extend(self.player.note_off(held, t, self._notes.pop(k, None)))
+            held, vi = self._sounding.pop(k)
+            self._out.extend(self._voices[vi].note_off(held, t, self._notes.pop(k, None)))
 
     def split(self, t: float) -> None:
         """A note that sounds on past ``t`` is handed out up to ``t`` and goes on as a new note from ``t``."""
-        for k, held in list(self._sounding.items()):
+        for k, (held, vi) in list(self._sounding.items()):
             if held.start_beats < t:
-                self._out.extend(self.player.note_off(held, t, self._notes.get(k)))
-                self._sounding[k] = replace(held, start_beats=t)
+                self._out.extend(self._voices[vi].note_off(held, t, self._notes.get(k)))
+                self._sounding[k] = (replace(held, start_beats=t), vi)
 
     def players(self) -> tuple[PlayerInfo, ...]:
-        return (self.player.info,)
+        return tuple(v.info for v in self._voices)
 
     @property
     def warnings(self) -> list[Diagnostic]:
-        return self.player.warnings
+        return [w for v in self._voices for w in v.warnings]
 
     _STATE = ("_out", "_sounding", "_cc", "_bend", "_program", "_key", "_tempo", "_last_control", "_notes")
 
@@ -211,6 +265,28 @@ class CellMusic:
     def restore(self, snap) -> None:
         for k, v in copy.deepcopy(snap).items():
             setattr(self, k, v)
+
+
+def _default_needed(model: CellProgram) -> bool:
+    """Whether a program whose players are all bound still needs a default player: some definition with a
+    geom list is neither bound nor inside a bound system (read from the text; cells placed at run time
+    inside a bound system play on that system's player)."""
+    binds = [tuple(c.split("::")) for p in model.players for c in p.cells]
+
+    def bound(path: tuple[str, ...]) -> bool:
+        return any(path[-len(w):] == w for w in binds)
+
+    stack = [((), model.root, False)]
+    while stack:
+        path, system, inside = stack.pop()
+        for d in system.definitions:
+            here = (*path, d.name)
+            covered = inside or bound(here)
+            if d.geom and not covered:
+                return True
+            if isinstance(d, SystemDef):
+                stack.append((here, d, covered))
+    return False
 
 
 def cell_development(model: CellProgram, *, seed: int | None = None, beats: float | None = None, **options) -> CellWorld:

@@ -257,6 +257,7 @@ class CellProgram:
     folder: Path | None = None
     warnings: tuple[Diagnostic, ...] = ()
     source_text: str = ""
+    players: tuple = ()  # PlayerSpec of each 'player' statement, in order (none: one default player)
 
     kind = "cell"
 
@@ -291,7 +292,9 @@ class CellProgram:
 
     def structure(self) -> tuple:
         """The model without positions or file details: equal structures mean the same program."""
-        return structure((self.root, self.top, self.settings))
+        players = tuple((p.name, p.cells, p.channel, p.program, p.transpose, p.velocity, p.volume, p.pan)
+                        for p in self.players)
+        return structure((self.root, self.top, self.settings, players))
 
     def same_as(self, other: CellProgram) -> bool:
         return self.structure() == other.structure()
@@ -301,6 +304,7 @@ class CellProgram:
         out: list[str] = []
         for key, value in self.settings:
             out.append(f"set {key} = {_num(value)};")
+        out.extend(p.to_text() for p in self.players)
         for item in self.root.items:
             out.extend(_item_text(item, 0))
         if self.root.geom:

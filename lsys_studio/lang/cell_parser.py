@@ -36,7 +36,9 @@ from lsys_studio.lang.cell_model import (
     Rule,
     SystemDef,
 )
+from lsys_studio.lang.composition_syntax import option_pairs, player_options
 from lsys_studio.lang.expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
+from lsys_studio.lang.lsystem_model import PlayerSpec
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.events import MAX_BPM, MIN_BPM
@@ -49,7 +51,7 @@ _WORDS = {
     "CALL_OPEN": "a name with arguments", "SYM_OPEN": "a command", "SYMCHAR": "a command", "NUMBER": "a number",
     "STRING": "a string", "TYPE": "a type", "SYSTEM": "'system'", "MODULE": "'module'", "RULES": "'rules:'",
     "GEOM": "'geom:'", "POOL": "'pool'", "RATE": "'rate'", "ME": "'me'", "ME_OPEN": "'me('", "EQUAL": "'='",
-    "$END": "end of file", "SET": "'set'", "NOTE": "a note", "NOTE_OPEN": "a note with arguments",
+    "$END": "end of file", "SET": "'set'", "PLAYER": "'player'", "NOTE": "a note", "NOTE_OPEN": "a note with arguments",
 }
 
 
@@ -498,11 +500,22 @@ class _Builder:
                 raise self.src.error("'set' is only allowed at the top level", it.meta.line, it.meta.column, 3)
         return built, geom
 
+    def player(self, tree: Tree, settings: dict[str, float]) -> PlayerSpec:
+        """``player NAME [: cells], option value, ...;`` with the options (and checks) of ``.lsys`` players."""
+        _kw, name_tok, binds, *rest = tree.children
+        cells = tuple(str(t) for t in binds.children if isinstance(t, Token) and t.type != "COLON") \
+            if binds is not None else ()
+        fields = player_options(self.src, option_pairs(rest), settings)
+        return PlayerSpec(str(name_tok), None, line=name_tok.line, column=name_tok.column, cells=cells, **fields)
+
     def program(self, tree: Tree, name: str, folder: Path | None, system: str | None) -> CellProgram:
         settings: dict[str, float] = {}
         items = []
+        player_trees = []
         for it in tree.children:
-            if isinstance(it, Tree) and it.data == "set_stmt":
+            if isinstance(it, Tree) and it.data == "player_stmt":
+                player_trees.append(it)
+            elif isinstance(it, Tree) and it.data == "set_stmt":
                 name_tok, value_tree, _semi = it.children
                 key = str(name_tok)
                 if key not in SETTINGS:
@@ -527,7 +540,8 @@ class _Builder:
 
             names = ", ".join(s.name for s in root.systems) or "none"
             raise UsageError(f"{name}: no top-level system '{system}' (systems: {names})")
-        return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text)
+        players = _check_players([self.player(t, settings) for t in player_trees], root, self.src)
+        return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text, players)
 
 
 def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
@@ -546,4 +560,45 @@ def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
     program = builder.program(tree, name, folder, system)
     warnings = check_program(program, src)
     return CellProgram(program.root, program.top, program.settings, name, folder,
-                       tuple(builder.warnings) + tuple(warnings), text)
+                       tuple(builder.warnings) + tuple(warnings), text, program.players)
+
+
+def _check_players(players: list[PlayerSpec], root: SystemDef, src: Source) -> tuple[PlayerSpec, ...]:
+    """Players have distinct names, at most one is unbound (the default), and each bound name is a
+    system or module of the program (a plain name binds every definition of that name)."""
+    paths = [tuple(path[1:]) + (d.name,) for path, d in _definitions(root)]
+    seen: dict[str, PlayerSpec] = {}
+    bound_by: dict[str, str] = {}
+    default = None
+    for p in players:
+        if p.name in seen:
+            raise src.error(f"a second player named '{p.name}' (the first is on line {seen[p.name].line})",
+                            p.line, p.column, len(p.name))
+        seen[p.name] = p
+        if not p.cells:
+            if default is not None:
+                raise src.error(f"players '{default.name}' and '{p.name}' are both unbound: only one player can "
+                                f"play the cells no player is bound to; bind this one: 'player {p.name}: "
+                                f"SYSTEM'", p.line, p.column, len(p.name))
+            default = p
+        for c in p.cells:
+            want = tuple(c.split("::"))
+            if not any(path[-len(want):] == want for path in paths):
+                names = sorted({path[-1] for path in paths})
+                raise src.error(f"player '{p.name}' plays '{c}', which is no system or module of this program"
+                                f"{suggest(c.split('::')[-1], names)}", p.line, p.column, len(p.name))
+            if c in bound_by:
+                raise src.error(f"'{c}' is bound to two players, '{bound_by[c]}' and '{p.name}'", p.line,
+                                p.column, len(p.name))
+            bound_by[c] = p.name
+    return tuple(players)
+
+
+def _definitions(root: SystemDef):
+    stack = [((ROOT,), root)]
+    while stack:
+        path, system = stack.pop()
+        for d in system.definitions:
+            yield path, d
+            if isinstance(d, SystemDef):
+                stack.append(((*path, d.name), d))

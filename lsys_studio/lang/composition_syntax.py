@@ -17,7 +17,7 @@ from lsys_studio.errors import LSysError
 from lsys_studio.lang.expr import Str, check_expr, evaluate, from_tree
 from lsys_studio.lang.lsystem_model import PlayerSpec
 
-__all__ = ["build_composition", "PLAYER_OPTIONS", "BLOCK_ONLY_TOP_LEVEL"]
+__all__ = ["build_composition", "player_options", "option_pairs", "PLAYER_OPTIONS", "BLOCK_ONLY_TOP_LEVEL"]
 
 #: Player options: (kind, low, high) with kind "int", "float" or "program" (a GM name or number 1-128).
 PLAYER_OPTIONS: dict[str, tuple[str, float, float]] = {
@@ -38,52 +38,64 @@ def _suggest(name: str, options) -> str:
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
-def _value(b, e, settings: dict[str, float], option: str):
+def _value(src, e, settings: dict[str, float], option: str):
     """A player option's value: a string, or a number from an expression over the file's settings."""
     if isinstance(e, Str):
         return e.value
-    check_expr(e, b.src, settings, " in a player statement")
+    check_expr(e, src, settings, " in a player statement")
     try:
         value = evaluate(e, settings)
     except (ZeroDivisionError, OverflowError, ValueError, LSysError) as exc:
-        raise b.src.error(f"cannot evaluate player option '{option}': {exc}", e.line, e.column) from None
+        raise src.error(f"cannot evaluate player option '{option}': {exc}", e.line, e.column) from None
     return value if isinstance(value, str) else float(value)
 
 
-def _player(b, st: Tree, settings: dict[str, float]) -> PlayerSpec:
+def player_options(src, pairs, settings: dict[str, float]) -> dict[str, object]:
+    """The PlayerSpec fields of ``pairs`` ((option token, expression tree), ...) checked against
+    PLAYER_OPTIONS: the one reading of player options, for ``.lsys`` and ``.cell`` players alike."""
     from lsys_studio.music.gm import GM_PROGRAMS, program_number
 
-    children = st.children
-    name_tok, system_tok = children[0], children[1]
     fields: dict[str, object] = {}
-    rest = [c for c in children[2:] if not (isinstance(c, Token) and c.type in ("COMMA", "SEMI"))]
-    for opt_tok, expr_tree in zip(rest[0::2], rest[1::2], strict=True):
+    for opt_tok, expr_tree in pairs:
         option = str(opt_tok)
         if option not in PLAYER_OPTIONS:
-            raise b.src.error(f"unknown player option '{option}'{_suggest(option, PLAYER_OPTIONS)} (options: "
-                              f"{', '.join(PLAYER_OPTIONS)})", opt_tok.line, opt_tok.column, len(option))
+            raise src.error(f"unknown player option '{option}'{_suggest(option, PLAYER_OPTIONS)} (options: "
+                            f"{', '.join(PLAYER_OPTIONS)})", opt_tok.line, opt_tok.column, len(option))
         if option in fields:
-            raise b.src.error(f"player option '{option}' is given twice", opt_tok.line, opt_tok.column,
-                              len(option))
+            raise src.error(f"player option '{option}' is given twice", opt_tok.line, opt_tok.column,
+                            len(option))
         e = from_tree(expr_tree)
-        value = _value(b, e, settings, option)
+        value = _value(src, e, settings, option)
         kind, low, high = PLAYER_OPTIONS[option]
         if kind == "program" and isinstance(value, str):
             try:
                 fields[option] = program_number(value)
             except ValueError:
                 names = [n for n, _cls in GM_PROGRAMS]
-                raise b.src.error(f"unknown General MIDI program \"{value}\"{_suggest(value, names)} (write a GM "
-                                  f"name such as \"Flute\" or a number 1-128)", e.line, e.column) from None
+                raise src.error(f"unknown General MIDI program \"{value}\"{_suggest(value, names)} (write a GM "
+                                f"name such as \"Flute\" or a number 1-128)", e.line, e.column) from None
             continue
         if isinstance(value, str):
-            raise b.src.error(f"player option '{option}' takes a number, not a string", e.line, e.column)
+            raise src.error(f"player option '{option}' takes a number, not a string", e.line, e.column)
         if kind in ("int", "program") and not float(value).is_integer():
-            raise b.src.error(f"player option '{option}' must be a whole number, not {value:g}", e.line, e.column)
+            raise src.error(f"player option '{option}' must be a whole number, not {value:g}", e.line, e.column)
         if not low <= value <= high:
-            raise b.src.error(f"player option '{option}' must be in {low:g}..{high:g}, not {value:g}",
-                              e.line, e.column)
+            raise src.error(f"player option '{option}' must be in {low:g}..{high:g}, not {value:g}",
+                            e.line, e.column)
         fields[option] = int(value) - 1 if kind == "program" else (int(value) if kind == "int" else value)
+    return fields
+
+
+def option_pairs(children) -> list[tuple[Token, Tree]]:
+    """(option name token, value tree) pairs of a player statement's ``, NAME expr`` tail."""
+    rest = [c for c in children if not (isinstance(c, Token) and c.type in ("COMMA", "SEMI"))]
+    return list(zip(rest[0::2], rest[1::2], strict=True))
+
+
+def _player(b, st: Tree, settings: dict[str, float]) -> PlayerSpec:
+    children = st.children
+    name_tok, system_tok = children[0], children[1]
+    fields = player_options(b.src, option_pairs(children[2:]), settings)
     return PlayerSpec(str(name_tok), str(system_tok) if system_tok is not None else None,
                       line=name_tok.line, column=name_tok.column, **fields)
 

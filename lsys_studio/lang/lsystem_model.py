@@ -161,7 +161,9 @@ class PlayerSpec:
     """``player NAME [: SYSTEM], channel 2, program "Flute", transpose -12, ...;`` (thesis 11.6.2).
 
     ``system`` None: the file's main L-system. ``program`` is the MIDI byte 0-127 (GM number minus one);
-    ``velocity``, ``volume`` and ``pan`` are normalised 0-1; None means "not set"."""
+    ``velocity``, ``volume`` and ``pan`` are normalised 0-1; None means "not set". In a ``.cell`` program
+    (``player NAME: a b::c, ...;``) ``cells`` names the systems and modules the player plays (none: the
+    default player, which plays every cell no other player is bound to)."""
 
     name: str
     system: str | None = None
@@ -174,9 +176,11 @@ class PlayerSpec:
     line: int = 0
     column: int = 0
     span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
+    cells: tuple[str, ...] = ()
 
     def to_text(self) -> str:
-        parts = [f"player {self.name}" + (f": {self.system}" if self.system else "")]
+        bound = self.system or " ".join(self.cells)
+        parts = [f"player {self.name}" + (f": {bound}" if bound else "")]
         for key in ("channel", "program", "transpose", "velocity", "volume", "pan"):
             value = getattr(self, key)
             if key == "program" and value is not None:

@@ -1,0 +1,31 @@
+"""Existing programs render the same notes as the previous release (issue 14): every grammars/ example's
+MIDI notes against tests/interpret/fixtures/notes_1c00ce3.json, made from commit 1c00ce3 by
+tests/interpret/notes_reference.py, apart from the examples changed on purpose (listed, with why)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.interpret.notes_reference import digest, example_notes, examples
+
+REFERENCE = json.loads((Path(__file__).with_name("fixtures") / "notes_1c00ce3.json").read_text())
+#: Examples whose notes issue 14 changes on purpose, and why.
+CHANGED = {}
+
+
+@pytest.mark.parametrize("example", [p for p in examples() if p.name in REFERENCE], ids=lambda p: p.name)
+def test_example_renders_the_notes_of_the_previous_release(example):
+    if example.name in CHANGED:
+        pytest.skip(f"changed on purpose: {CHANGED[example.name]}")
+    ref = REFERENCE[example.name]
+    notes = example_notes(example)
+    assert [list(n) for n in notes[:40]] == ref["first"]
+    assert (len(notes), digest(notes)) == (ref["count"], ref["sha256"])
+
+
+def test_every_example_of_the_previous_release_is_still_there_or_listed():
+    names = {p.name for p in examples()}
+    assert set(REFERENCE) - names <= set(CHANGED)
