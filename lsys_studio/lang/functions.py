@@ -335,6 +335,13 @@ def _if(c, x, y):
     return x if c != 0 else y
 
 
+def _pick(i, *items):
+    """Element floor(i) of the list, counting from 0 and wrapping around it (a melody or a chord table)."""
+    if not math.isfinite(i):
+        raise FunctionError(f"pick: the index must be a finite number, not {i}")
+    return items[int(math.floor(i)) % len(items)]
+
+
 def _data(env, filename, line):
     return env.data(filename, line)
 
@@ -367,6 +374,8 @@ def _table() -> dict[str, Function]:
     add("max", 2, None, max, "largest argument", "maths")
     add("fmod", 2, 2, math.fmod, "remainder of x / y with the sign of x", "maths")
     add("if", 3, 3, _if, "x if c is not 0, else y: if(c, x, y)", "maths")
+    add("pick", 2, None, _pick, "element floor(i) of the list, from 0, wrapping round: pick(i, a, b, c, ...)",
+        "maths")
     add("step", 2, 2, _step, "0 if x < a, 1 if x >= a: step(a, x)", "interpolation")
     add("pulse", 3, 3, _pulse, "1 if min <= x <= max, else 0: pulse(min, max, x)", "interpolation")
     add("clamp", 3, 3, _clamp, "x limited to [min, max]: clamp(x, min, max)", "interpolation")
