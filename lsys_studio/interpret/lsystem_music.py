@@ -4,7 +4,9 @@ master tempo, played through the :class:`~lsys_studio.develop.protocol.Developme
 Interpretation modes: ``all`` (default) plays every derivation word mu_0 ... mu_N in turn, the
 concatenation of 11.5.2; ``final`` plays only mu_N. Derivation step k starts for every player at once,
 when the longest part of step k-1 has ended (or every ``step_beats`` beats when the file sets a step
-length; a part longer than its step is cut there). Step boundaries get "section" markers.
+length; a part longer than its step is cut there). Step boundaries get "section" markers, named by a
+``sections: theme variation coda;`` statement (of the main L-system, or of an ``lsystem`` block a player
+plays), else "step k".
 
 A file without ``player`` statements is a one-player composition of its main L-system.
 :func:`lsys_studio.interpret.select.development_for` chooses this Development for untimed models.
@@ -113,6 +115,9 @@ class LSystemComposition:
         if markers is None:
             markers = bool(settings["markers"]) if "markers" in settings else self.steps <= MARKER_STEPS
         self.markers = markers
+        #: names of derivation steps 0, 1 ... ('sections:' of the main L-system, else of the first player's)
+        self.sections = model.sections or next(
+            (model.system(p.system).sections for p in model.players if model.system(p.system).sections), ())
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
         if not MIN_BPM <= self.bpm <= MAX_BPM:  # what a MIDI file can hold (music.events.Tempo)
             raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
@@ -278,8 +283,8 @@ class LSystemComposition:
                 v.player.now_beats = stop
         if self.limit_beats is not None:
             events = _cut(events, self.limit_beats)
-        if self.markers and length > 0:
-            events.insert(0, Marker(start, f"step {k}", "section"))
+        if (self.markers or k < len(self.sections)) and length > 0:
+            events.insert(0, Marker(start, self.sections[k] if k < len(self.sections) else f"step {k}", "section"))
         events.sort(key=_start_of)
         self._buffer.extend(events)
         self._step = k + 1

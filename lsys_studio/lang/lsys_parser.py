@@ -334,6 +334,7 @@ class _Builder:
         ignore: list[str] = []
         resolve = "first"
         seed = self.base_seed
+        sections: tuple[str, ...] = ()
         settings: dict[str, float] = dict(self.base_settings)
         for st in stmts:
             kind = st.data
@@ -370,6 +371,10 @@ class _Builder:
                 e = from_tree(st.children[1])
                 check_expr(e, self.src, settings, "")
                 settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}", settings)
+            elif kind == "sections_stmt":
+                if sections:
+                    raise self.src.error("a second 'sections' statement", st.meta.line, st.meta.column, 8)
+                sections = tuple(str(t) for t in st.children if isinstance(t, Token) and t.type == "RUN")
             elif kind == "production":
                 productions.append(self.production(st, settings))
             elif kind == "devfn_stmt":
@@ -398,7 +403,7 @@ class _Builder:
                         equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                         settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
                         warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),
-                        axiom_span=axiom_span, **composition)
+                        axiom_span=axiom_span, sections=sections, **composition)
         dev.check_development_functions(self, model)
         return dev.link_subsystems(self, model) if self.block is None else model
 

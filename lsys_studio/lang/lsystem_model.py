@@ -214,6 +214,7 @@ class LSystem:
     players: tuple[PlayerSpec, ...] = ()
     interpret: str = "all"
     meter: tuple[int, int] | None = None
+    sections: tuple[str, ...] = ()  # 'sections: theme variation coda;' names derivation steps 0, 1, 2 ...
     # ---- timed and hierarchical L-systems (thesis 8.2, 11.5.5)
     development: tuple[DevelopmentFunction, ...] = ()
     formals: tuple[str, ...] = ()  # an 'lsystem B(x, y) { }' block's parameters, bound per instance
@@ -282,6 +283,8 @@ class LSystem:
             out.append(f"meter {self.meter[0]}/{self.meter[1]};")
         if self.interpret != "all":
             out.append(f"interpret {self.interpret};")
+        if self.sections:
+            out.append(f"sections: {' '.join(self.sections)};")
         if self.axiom or not self.systems:
             out.append(f"axiom: {word_text(self.axiom)};")
         out.extend(p.to_text() for p in self.productions)

@@ -270,6 +270,20 @@ class Conductor(Transport):
         end = self._stop_s()
         return None if end is None else float(self.beats_at(end))
 
+    def sections(self) -> list[tuple[float, str]]:
+        """(beats, name) of the piece's named sections known so far, in order: the main development's
+        "section" markers, learnt as it develops (all of them once the piece is indexed: :meth:`prepare`)."""
+        return sorted(self.main.sections)
+
+    def locate_section(self, name: str) -> float:
+        """Move the transport to the first section called ``name``; returns its beat."""
+        for beats, text in self.sections():
+            if text == name:
+                self.locate(beats)
+                return beats
+        known = ", ".join(dict.fromkeys(t for _b, t in self.sections())) or "none known yet"
+        raise UsageError(f"no section named '{name}' (sections: {known})")
+
     def timecode(self, seconds: Number | None = None) -> Timecode:
         """SMPTE label of performance ``seconds`` (default: now), at the MTC rate, from the start timecode."""
         t = self._heard_s() if seconds is None else as_fraction(seconds)

@@ -24,7 +24,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
 
-from lsys_studio.music.events import Event, Note, Tempo
+from lsys_studio.music.events import Event, Marker, Note, Tempo
 from lsys_studio.playback.seek import SNAPSHOT_BEATS, Seeker
 from lsys_studio.timing.smpte import FrameRate, Timecode, parse_timecode
 from lsys_studio.timing.tempo import DEFAULT_BPM, Number, TempoMap, TimingError, as_fraction
@@ -159,6 +159,7 @@ class TDevelopment(TEvent):
         self.development = development
         self.fixed_tempo = tempo_map
         self._known: dict[Fraction, Fraction] = {}  # tempo changes learnt (deterministic: never unlearnt)
+        self.sections: dict[tuple[float, str], None] = {}  # section markers learnt: (beats, name), the form
         self.tempo = tempo_map or TempoMap(default_bpm=DEFAULT_BPM)
         self._floats()
         self.tempo_version = 0  # counts changes of the learnt tempo map
@@ -210,10 +211,12 @@ class TDevelopment(TEvent):
         return TempoMap(sorted(self._known.items()), default_bpm=DEFAULT_BPM)
 
     def _learn(self, events: Iterable[Event]) -> None:
-        """(Seeker listener) Take in the tempo changes among ``events``."""
+        """(Seeker listener) Take in the tempo changes and the named sections among ``events``."""
         changed = False
         for e in events:
-            if type(e) is Tempo:
+            if type(e) is Marker and e.kind == "section":
+                self.sections[(e.start_beats, e.text)] = None
+            elif type(e) is Tempo:
                 beat, bpm = as_fraction(e.start_beats), as_fraction(e.bpm)
                 if self._known.get(beat) != bpm:
                     self._known[beat] = bpm
