@@ -35,10 +35,21 @@ class RenderSummary:
     warnings: list[Diagnostic] = field(default_factory=list)
     played: str = ""  # which derivation words were played, e.g. "derivation steps 0..5 in turn"
     skipped: list[str] = field(default_factory=list)
+    silence: str = ""  # why a program that plays no notes is silent
 
     @property
     def notes(self) -> int:
-        return len(self.performance.notes())
+        """The notes a MIDI file of the piece holds (a unison a player plays twice at once is one note)."""
+        return sum(self.counts().values())
+
+    def counts(self) -> dict[str, int]:
+        """Notes per player as a MIDI file holds them (:func:`~lsys_studio.export.midifile.resolve_overlaps`)."""
+        from lsys_studio.export.midifile import resolve_overlaps
+
+        by_player: dict[str, list] = {}
+        for n in self.performance.notes():
+            by_player.setdefault(n.player, []).append(n)
+        return {name: len(resolve_overlaps(notes)) for name, notes in by_player.items()}
 
     def bars(self) -> float:
         from lsys_studio.music.events import TimeSignature
@@ -49,9 +60,7 @@ class RenderSummary:
 
     def text(self) -> str:
         perf = self.performance
-        counts: dict[str, int] = {}
-        for n in perf.notes():
-            counts[n.player] = counts.get(n.player, 0) + 1
+        counts = self.counts()
         from lsys_studio.music import gm
 
         lines = [f"wrote {path} ({kind})" for kind, path in self.written]
@@ -66,6 +75,8 @@ class RenderSummary:
         bars, beats = _number(self.bars()), _number(perf.end_beats)
         lines.append(plural(self.notes, "note") + (f" from {self.played}" if self.played else "")
                      + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({beats} beat{'s' * (beats != '1')})")
+        if not self.notes:
+            lines.append(f"no sound: {self.silence or 'nothing in this program plays a note'}")
         return "\n".join(lines)
 
 
@@ -152,7 +163,8 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     if hasattr(dev, "on_step"):
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
-    summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev))
+    summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev),
+                            silence=_silence(model, dev))
     if midi:
         say(f"render: writing {midi}", True)
         write_midi(perf, midi)
@@ -166,6 +178,23 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
         render_wav(perf, wav)
         summary.written.append(("WAV", wav))
     return summary
+
+
+def _silence(model, dev) -> str:
+    """Why a program would make no sound (said only when it plays no notes)."""
+    from lsys_studio.interpret.cell_music import draws
+    from lsys_studio.interpret.lsystem_music import is_turtle_program
+    from lsys_studio.lang.cell_model import CellProgram
+
+    if isinstance(model, CellProgram):
+        if draws(model):
+            return ("this program draws: its geom lists are turtle commands (F and f move the turtle, they are "
+                    "not notes); see it in the studio's 3D view")
+        return "its cells play no note (N, '.' or a note name like C4 in a geom list)"
+    if getattr(dev, "turtle", False) or (hasattr(model, "players") and is_turtle_program(model)):
+        return ("a turtle program (it sets the turtle's angle or length): F and f draw, they are not notes; see "
+                "it with 'lsys-studio geometry', hear its shape with 'lsys-studio sonify'")
+    return "nothing in this program plays a note"
 
 
 def render_default(out_dir: str | os.PathLike) -> RenderSummary:

@@ -26,9 +26,11 @@ from pathlib import Path
 
 from lsys_studio.develop.cells.world import CellWorld
 from lsys_studio.errors import Diagnostic
+from lsys_studio.geometry.turtle_commands import COMMANDS as TURTLE_COMMANDS
 from lsys_studio.interpret.player import HeldNote, Player
 from lsys_studio.lang.cell_model import CellProgram, SystemDef
 from lsys_studio.lang.lsystem_model import PlayerSpec
+from lsys_studio.music.commands import BY_NAME
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     ControlChange,
@@ -45,6 +47,7 @@ from lsys_studio.music.theory import parse_note_name
 __all__ = ["CellMusic", "cell_development"]
 
 _SOUNDING = ("N", ".")
+_TURTLE_MOVES = ("F", "f")
 
 
 _NOTES: dict[str, object] = {}
@@ -90,6 +93,7 @@ class CellMusic:
         self._lines = model.source_text.splitlines()
         self._where: dict[tuple[int, int], Diagnostic] = {}
         self._notes: dict[str, object] = {}
+        self.draws = draws(model)  # F and f are the turtle's here, not notes
 
     def _player_of(self, cell) -> int:
         """Index of the player a cell plays on: its own binding, else its nearest system's, else the default."""
@@ -170,6 +174,8 @@ class CellMusic:
             vi = player_of(cell)
             p = voices[vi]
             for i, (name, args, line, col) in enumerate(cmds):
+                if self.draws and name in _TURTLE_MOVES:
+                    continue
                 where = self._diag(line, col)
                 note = None if name in _SOUNDING or name in ("[", "]", "(", ")") else _note_name(name)
                 if name in _SOUNDING or (note is not None and note.upper):
@@ -265,6 +271,14 @@ class CellMusic:
     def restore(self, snap) -> None:
         for k, v in copy.deepcopy(snap).items():
             setattr(self, k, v)
+
+
+def draws(model: CellProgram) -> bool:
+    """A program that draws: some geom list uses a turtle command that is no player command (``f``,
+    ``sphere``, ``&``, ``hsv`` ...). In it a bare ``F`` or ``f`` is the turtle's move, not the note F (write
+    the note with its register, ``F4``), so a drawing does not drone."""
+    only_turtle = {n for n in TURTLE_COMMANDS if n not in BY_NAME and n != "F"}
+    return any(g.name in only_turtle for _path, d in model.walk() for g in d.geom)
 
 
 def _default_needed(model: CellProgram) -> bool:

@@ -38,7 +38,7 @@ from lsys_studio.music.events import (
     TimeSignature,
 )
 
-__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS"]
+__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS", "is_turtle_program"]
 
 DEFAULT_SEED = 1
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
@@ -127,6 +127,7 @@ class LSystemComposition:
         self.size_limit = size_limit
         self.provenance = provenance
         self.on_step: Callable[[int], None] | None = None  # told each derivation step as it is played
+        self.turtle = is_turtle_program(model)
         specs = model.players or (PlayerSpec(_default_player_name(model)),)
         locate = _locator(model)
         self._voices: list[_Voice] = []
@@ -136,7 +137,7 @@ class LSystemComposition:
             channel = s.channel if s.channel is not None else next(free, 1)
             player = Player(s.name, channel=channel, program=s.program or 0, transpose=s.transpose,
                             velocity=s.velocity, aliases=model.system(s.system).equivalents, file=model.name,
-                            locate=locate)
+                            locate=locate, turtle=self.turtle)
             self._voices.append(_Voice(s, player, s.system))
         self._systems: dict[str | None, _System] = {}
         for v in self._voices:
@@ -341,6 +342,15 @@ def _title(model: LSystem) -> str:
     if model.name.startswith("<"):
         return "Untitled"
     return Path(model.name).stem.replace("_", " ")
+
+
+def is_turtle_program(model: LSystem) -> bool:
+    """A turtle program: no ``player`` statements and a turtle setting (``set angle``, ``length``, ``width``,
+    ``lod``). Its ``F`` and ``f`` are the turtle's moves, not notes: it is seen in the 3D view and heard
+    through its shape (``lsys-studio sonify``), not droned by the player."""
+    from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
+
+    return not model.players and any(k in TURTLE_SETTINGS for k, _v in model.settings)
 
 
 def _default_player_name(model: LSystem) -> str:

@@ -104,7 +104,7 @@ class Player:
     def __init__(self, name: str = "player", *, channel: int = 1, program: int = 0, transpose: int = 0,
                  velocity: float | None = None, aliases: dict[str, str] | None = None, file: str = "<string>",
                  locate: Callable[[str], tuple[int, int, str, int] | None] | None = None,
-                 max_warnings: int = _MAX_WARNINGS):
+                 max_warnings: int = _MAX_WARNINGS, turtle: bool = False):
         self.name = name
         self.channel = channel
         self.program = program
@@ -123,6 +123,8 @@ class Player:
                    tuple(p.default for p in cmd.params if not p.optional) if not cmd.variadic else ())
             for name, cmd in BY_NAME.items()}
         self.source: str | None = None  # provenance put on each note (e.g. "step 3")
+        if turtle:  # a turtle program: F and f are the turtle's moves, not the note F
+            self._note_cache["F"] = self._note_cache["f"] = None
         self.reset()
 
     # ------------------------------------------------------------------ public API

@@ -19,7 +19,7 @@ MUSIC_EXAMPLES = ["default.lsys", "eq_11_2_melody.lsys", "eq_11_2_melody_relativ
                   "chord_11_6_2_absolute.lsys", "chord_11_6_2_relative.lsys", "arpeggio_11_6_2_absolute.lsys",
                   "arpeggio_11_6_2_relative.lsys", "figure_11_5_durations.lsys", "trio_players_11_6_2.lsys",
                   "context_11_6_3.lsys", "hierarchical_11_5_5.lsys", "markov_bwv66_6.lsys", "rhythm_11_3.lsys",
-                  "hilbert_11_2.lsys", "cell_sonata.cell", "cell_scale.cell",
+                  "cell_sonata.cell", "cell_scale.cell",
                   "cell_triad.cell"]
 
 
@@ -42,6 +42,10 @@ SILENT_EXAMPLES = {  # examples that make no notes, and why
     "cell_oscillator.cell": "a controller curve (volume), no notes",
     "cell_reaction_diffusion.cell": "a grid of concentrations, drawn, not played",
     "cell_sub_lsystem.cell": "the word of its sub-L-system, traced",
+    "cell_legged_figure.cell": "figures drawn by the turtle (F is the turtle's, not a note)",
+    "hilbert_11_2.lsys": "a turtle program, heard through sonify",
+    "turtle_5_1_tree.lsys": "a turtle program: F draws",
+    "turtle_plant_3d.lsys": "a turtle program: F draws",
 }
 FOR_EVER = {name: 32.0 for name in ("cell_chord_progression.cell", "cell_oscillator.cell", "cell_sub_lsystem.cell",
                                      "cell_reaction_diffusion.cell")}  # they grow for ever: play 32 beats
@@ -55,6 +59,9 @@ def test_every_other_example_notates_in_musescore_or_is_known_to_be_silent(tmp_p
     summary = render_file(GRAMMARS / name, musicxml=str(xml), beats=FOR_EVER.get(name))
     if name in SILENT_EXAMPLES:
         assert summary.notes == 0, f"{name} plays now: move it out of SILENT_EXAMPLES"
+        assert "no sound: " in summary.text()  # the render summary says why
+        header = (GRAMMARS / name).read_text().split("\n", 3)[:3]
+        assert any("Silent" in line or "no notes" in line for line in header), "its header says it is silent"
         return
     assert summary.notes > 0
     musescore(xml)

@@ -13,7 +13,12 @@ from tests.interpret.notes_reference import digest, example_notes, examples
 
 REFERENCE = json.loads((Path(__file__).with_name("fixtures") / "notes_1c00ce3.json").read_text())
 #: Examples whose notes issue 14 changes on purpose, and why.
-CHANGED = {}
+CHANGED = {
+    "turtle_5_1_tree.lsys": "a turtle program: F draws, it no longer drones F4 (585 notes -> none)",
+    "turtle_plant_3d.lsys": "a turtle program: F draws, it no longer drones F4 (319 notes -> none)",
+    "hilbert_11_2.lsys": "a turtle program: F draws (81 F4s -> none); it is heard through sonify",
+    "cell_legged_figure.cell": "a program that draws: F(1) is the turtle's segment, not a held F4",
+}
 
 
 @pytest.mark.parametrize("example", [p for p in examples() if p.name in REFERENCE], ids=lambda p: p.name)
