@@ -97,7 +97,9 @@ def test_showcase_sonata_has_programs_tracks_and_named_sections(rendered):
     programs = {}
     for track in mid.tracks:
         name = next((m.name for m in track if m.type == "track_name"), "")
-        programs.update({name: m.program for m in track if m.type == "program_change"})
+        changes = [m.program for m in track if m.type == "program_change"]
+        if changes:
+            programs[name] = changes[0]
     assert programs == {"violin": 40, "piano": 0, "cello": 42}  # GM Violin, Acoustic Grand Piano, Cello
     markers = [m.text for track in mid.tracks for m in track if m.type == "marker"]
     assert [t for t in markers if t != "sonata"] == ["exposition", "development", "recapitulation", "coda"]
