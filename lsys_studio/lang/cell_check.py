@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.geometry import turtle_commands as turtle
+from lsys_studio.music.theory import flat_spelling
 from lsys_studio.lang.cell_model import (
     ROOT,
     CellProgram,
@@ -557,7 +558,9 @@ class _Checker:
             limit = command_arity(g.name)
             if limit is False:
                 known = list(music.BY_NAME) + list(turtle.COMMANDS)
-                hint = suggest(g.name, known)
+                flat = flat_spelling(g.name)
+                hint = (f" ('b' is not a flat: the flat is '&', write '{flat}')" if flat
+                        else suggest(g.name, known))
                 raise self.error(f"unknown command '{g.name}' in a geom list{hint}; geom lists hold player and "
                                  f"turtle commands", g, len(g.name))
             n = 0

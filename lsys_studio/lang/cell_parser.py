@@ -38,7 +38,7 @@ from lsys_studio.lang.cell_model import (
 )
 from lsys_studio.lang.composition_syntax import option_pairs, player_options
 from lsys_studio.lang.expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
-from lsys_studio.lang.lsystem_model import PlayerSpec
+from lsys_studio.lang.lsystem_model import SETTING_SYNONYMS, PlayerSpec
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.events import MAX_BPM, MIN_BPM
@@ -519,7 +519,9 @@ class _Builder:
                 name_tok, value_tree, _semi = it.children
                 key = str(name_tok)
                 if key not in SETTINGS:
-                    raise self.src.error(f"unknown setting '{key}' (settings: {', '.join(SETTINGS)})",
+                    hint = f" (did you mean '{SETTING_SYNONYMS[key]}'?)" if SETTING_SYNONYMS.get(key) in SETTINGS \
+                        else suggest(key, SETTINGS)
+                    raise self.src.error(f"unknown setting '{key}'{hint} (settings: {', '.join(SETTINGS)})",
                                          name_tok.line, name_tok.column, len(key))
                 e = self.expr(value_tree)
                 check_expr(e, self.src, {}, "")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,9 +30,19 @@ from lsys_studio.lang.expr import (
     fold_constant_parts,
     from_tree,
     is_constant,
+    suggest,
 )
-from lsys_studio.lang.lsystem_model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
+from lsys_studio.lang.lsystem_model import (
+    KNOWN_SETTINGS,
+    RESOLVE_STRATEGIES,
+    SETTING_SYNONYMS,
+    LSystem,
+    ModuleTemplate,
+    Pattern,
+    Production,
+)
 from lsys_studio.lang.source import Source, preprocess
+from lsys_studio.music.theory import flat_spelling
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
@@ -198,9 +209,26 @@ class _Builder:
             return node.line, node.column
         return node.meta.line, node.meta.column
 
+    def _warn_unread_setting(self, name_tok: Token) -> None:
+        """``set tempo = 90;``: a name LSys Studio does not read and no expression uses does nothing."""
+        name = str(name_tok)
+        if name in KNOWN_SETTINGS or len(re.findall(rf"\b{re.escape(name)}\b", self.src.expanded)) > 1:
+            return
+        hint = f" (did you mean '{SETTING_SYNONYMS[name]}'?)" if name in SETTING_SYNONYMS else \
+            suggest(name, KNOWN_SETTINGS)
+        self.warnings.append(self.src.diag(
+            f"'set {name}' does nothing: LSys Studio reads no setting '{name}' and no expression uses it"
+            f"{hint or ' (settings: ' + ', '.join(KNOWN_SETTINGS) + ')'}", name_tok.line, name_tok.column,
+            len(name), "warning"))
+
     def _run_modules(self, tok: Token, with_params: bool) -> list[tuple[str, int]]:
         text = str(tok)
         declared = frozenset(self.declared) | _player_command_names()
+        flat = flat_spelling(text) if text not in declared else None
+        if flat:
+            self.warnings.append(self.src.diag(
+                f"'{text}' is not a flat: 'b' is the note B, so it reads as {text[0]} b{text[2:]}; the flat is '&': "
+                f"write '{flat}'", tok.line, tok.column, len(text), "warning"))
         try:
             parts = split_run(text, declared)
         except ValueError as exc:
@@ -371,6 +399,7 @@ class _Builder:
                 e = from_tree(st.children[1])
                 check_expr(e, self.src, settings, "")
                 settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}", settings)
+                self._warn_unread_setting(name_tok)
             elif kind == "sections_stmt":
                 if sections:
                     raise self.src.error("a second 'sections' statement", st.meta.line, st.meta.column, 8)
@@ -396,6 +425,13 @@ class _Builder:
                                  len(lines[-1]) + 1, expanded=False)
         self._check_weights(productions)
         self._warn_never_applying(axiom or [], productions)
+        if (self.block is None and axiom and not productions and "steps" not in settings and not development
+                and not composition["systems"] and not any(m.age is not None for m in axiom)):
+            line, col = axiom_pos
+            self.warnings.append(self.src.diag(
+                "the axiom will be played twice: without 'set steps', derivation steps 0 and 1 are both played "
+                "and no production changes the word; add 'set steps = 0;' to play it once", line, col, 5,
+                "warning"))
         dev.check_terminal_ages(self, productions)
         dev.check_music_context(self, productions, equiv)
         model = LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),

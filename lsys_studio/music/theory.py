@@ -243,3 +243,13 @@ def sound_token(name: str, equivalents: dict[str, str] | None = None):
         tok = ("note", (LETTER_PC[n.letter] + n.alter) % 12, n.register)
         return tok if alias is None else (*tok, alias)
     return None
+
+
+_B_FLAT = re.compile(r"^([A-Ga-g])b(-?[0-9])?$")
+
+
+def flat_spelling(name: str) -> str | None:
+    """The note a musician meant by ``Bb4`` or ``Eb`` (``B&4``, ``E&``): 'b' is not a flat in LSys Studio
+    ('&' is); None when ``name`` is not written that way."""
+    m = _B_FLAT.match(name)
+    return f"{m.group(1)}&{m.group(2) or ''}" if m else None
