@@ -271,9 +271,17 @@ class Conductor(Transport):
         return None if end is None else float(self.beats_at(end))
 
     def sections(self) -> list[tuple[float, str]]:
-        """(beats, name) of the piece's named sections known so far, in order: the main development's
-        "section" markers, learnt as it develops (all of them once the piece is indexed: :meth:`prepare`)."""
-        return sorted(self.main.sections)
+        """(beats, name) of the piece's named sections, in order: the main development's "section"
+        markers. Stopped, a piece with an end is developed ahead to its end (and back) to learn them all;
+        playing, or growing for ever, the ones learnt so far."""
+        main = self.main
+        with self._lock:
+            end = main.end_beats
+            if not self._playing and end is not None and main.seeker.now < end:
+                here = main.seeker.now
+                main.seeker.seek(end)
+                main.seeker.seek(here)
+        return sorted(main.sections)
 
     def locate_section(self, name: str) -> float:
         """Move the transport to the first section called ``name``; returns its beat."""
