@@ -37,9 +37,9 @@ def register(sub) -> None:
                    help="timed L-systems: print the word at global time T with each module's age")
     p.set_defaults(func=cmd_derive)
 
-    p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)",
-                       description=f"Render the bundled default composition ({DEFAULT_COMPOSITION.name}) as "
-                                   "MIDI, MusicXML and (with FluidSynth) WAV, and open it in the GUI if a "
+    p = sub.add_parser("demo", help="render the showcase sonata (and open it in the studio if a display exists)",
+                       description="Render the showcase sonata (grammars/showcase/sonata.cell) as MIDI, "
+                                   "MusicXML and (with FluidSynth) WAV, and open it in the studio if a "
                                    "display exists.")
     p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
                    help="folder for the rendered files, created if needed (default: demo-output)")
@@ -116,11 +116,11 @@ def _shown(path: Path) -> str:
 
 
 def cmd_demo(args) -> int:
-    """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
-    from lsys_studio.cli.render import render_default
+    """Render the showcase sonata (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
+    from lsys_studio.cli.render import DEMO_PIECE, render_default
 
     summary = render_default(args.output)
-    print(f"demo: rendered the bundled default composition {_shown(DEFAULT_COMPOSITION)} into "
+    print(f"demo: rendered the showcase sonata {_shown(DEMO_PIECE)} into "
           f"{Path(args.output).resolve()}{os.sep}")
     print(summary.text())
     if getattr(args, "no_gui", False) or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -131,4 +131,4 @@ def cmd_demo(args) -> int:
     except ImportError as exc:
         print(f"demo: GUI unavailable ({exc})")
         return 0
-    return int(run(str(DEFAULT_COMPOSITION)) or 0)
+    return int(run(str(DEMO_PIECE)) or 0)

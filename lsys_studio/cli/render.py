@@ -21,9 +21,11 @@ from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.export.atomic import check_output, check_output_folder
 from lsys_studio.lang.loader import load
 
-__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
+__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION", "DEMO_PIECE"]
 
 DEFAULT_COMPOSITION = Path(__file__).resolve().parents[2] / "grammars" / "default.lsys"
+#: What ``make demo`` (``lsys-studio demo``) plays: the showcase sonata.
+DEMO_PIECE = Path(__file__).resolve().parents[2] / "grammars" / "showcase" / "sonata.cell"
 
 
 @dataclass
@@ -197,24 +199,24 @@ def _silence(model, dev) -> str:
     return "nothing in this program plays a note"
 
 
-def render_default(out_dir: str | os.PathLike) -> RenderSummary:
-    """Render the bundled default composition into ``out_dir`` (created if needed) as ``default.mid``,
-    ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
+def render_default(out_dir: str | os.PathLike, piece: str | os.PathLike = DEMO_PIECE) -> RenderSummary:
+    """Render ``piece`` (the showcase sonata) into ``out_dir`` (created if needed) as ``NAME.mid``,
+    ``NAME.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``NAME.wav``."""
     from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
 
     out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
-    wav: str | None = str(out / "default.wav")
+    stem = Path(piece).stem
+    wav: str | None = str(out / f"{stem}.wav")
     reason = None
     try:
         find_fluidsynth()
         find_soundfont()
     except MissingSynthesizerError as exc:
         wav, reason = None, str(exc)
-    summary = render_file(DEFAULT_COMPOSITION, midi=str(out / "default.mid"),
-                          musicxml=str(out / "default.musicxml"), wav=wav)
+    summary = render_file(piece, midi=str(out / f"{stem}.mid"), musicxml=str(out / f"{stem}.musicxml"), wav=wav)
     if reason:
-        summary.skipped.append(f"default.wav: {reason}")
+        summary.skipped.append(f"{stem}.wav: {reason}")
     return summary
 
 

@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.geometry import turtle_commands as turtle
-from lsys_studio.music.theory import flat_spelling
 from lsys_studio.lang.cell_model import (
     ROOT,
     CellProgram,
@@ -32,7 +31,7 @@ from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, chec
 from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.source import Source
 from lsys_studio.music import commands as music
-from lsys_studio.music.theory import parse_note_name
+from lsys_studio.music.theory import flat_spelling, parse_note_name
 
 __all__ = ["BUILTINS", "TRUTH", "COMPONENTS", "STRING_OPS", "Resolver", "Target", "lower", "lower_vector", "command_arity",
            "is_command", "check_program", "scope_vars", "subexpressions"]

@@ -42,8 +42,8 @@ from lsys_studio.lang.lsystem_model import (
     Production,
 )
 from lsys_studio.lang.source import Source, preprocess
-from lsys_studio.music.theory import flat_spelling
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
+from lsys_studio.music.theory import flat_spelling
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 

@@ -246,7 +246,7 @@ def test_demo_says_where_its_files_are(tmp_path):
     r = run("demo", "--no-gui", "-o", "out", cwd=tmp_path)
     assert r.returncode == 0
     first = r.stdout.splitlines()[0]
-    assert str(GRAMMARS / "default.lsys") in first and str(tmp_path / "out") in first
+    assert str(GRAMMARS / "showcase" / "sonata.cell") in first and str(tmp_path / "out") in first
 
 
 def test_pianoroll_render_drops_only_qts_known_harmless_line(tmp_path):

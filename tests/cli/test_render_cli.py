@@ -146,9 +146,9 @@ def test_render_default_writes_what_demo_shows(tmp_path):
         pytest.fail("fluidsynth not installed: run `make test`", pytrace=False)
     summary = render_default(tmp_path / "demo")
     names = sorted(os.listdir(tmp_path / "demo"))
-    assert names == ["default.mid", "default.musicxml", "default.wav"]
-    assert summary.notes == 17 and summary.skipped == []
-    assert "17 notes from derivation steps 0..5 in turn" in summary.text()
+    assert names == ["sonata.mid", "sonata.musicxml", "sonata.wav"]  # the showcase sonata (issue 14)
+    assert summary.notes == 991 and summary.skipped == []
+    assert "4 players: violin (279 notes, channel 1, Violin), piano (456 notes" in summary.text()
 
 
 def test_render_writes_the_piano_roll_image_headlessly(tmp_path):

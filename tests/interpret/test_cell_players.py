@@ -6,10 +6,10 @@ from __future__ import annotations
 import mido
 import pytest
 
-from lsys_studio.lang.cell_parser import parse_cell as load
 from lsys_studio.errors import SourceError
 from lsys_studio.export.midifile import write_midi
 from lsys_studio.interpret import development_for, perform
+from lsys_studio.lang.cell_parser import parse_cell as load
 from lsys_studio.playback.conductor import Conductor
 
 DUET = """
