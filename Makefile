@@ -11,7 +11,7 @@ STAMP_TEST := $(VENV)/.installed-test
 
 .PHONY: demo test lint bench clean distclean system-deps rtmidi-jack
 
-## demo: create the venv, install the project, render the bundled default composition (GUI if a display exists)
+## demo: create the venv, install the project, render the showcase sonata (GUI if a display exists)
 demo: $(STAMP_RUN)
 	$(BIN)/lsys-studio demo
 
