@@ -178,6 +178,11 @@ class ConductorPanel(QWidget):
             b.setObjectName(f"transport-{name}")
             transport.addWidget(b)
             self.buttons[name] = b
+        self.section_box = QComboBox()  # the piece's named sections: choosing one goes there
+        self.section_box.setObjectName("transport-sections")
+        self.section_box.setToolTip("Go to a section of the piece")
+        self.section_box.setEnabled(False)
+        transport.addWidget(self.section_box)
         self.time_label = QLabel()
         font = QFontDatabase.systemFont(QFontDatabase.SystemFont.FixedFont)
         font.setPointSize(18)
@@ -278,6 +283,7 @@ class ConductorPanel(QWidget):
         b["step"].clicked.connect(bridge.step)
         self.time_bar.locateRequested.connect(bridge.locate)
         self.time_bar.locateRequested.connect(self._show_position)  # at once; the engine confirms
+        self.section_box.activated.connect(self._section_chosen)
         self.format_box.currentIndexChanged.connect(self._format_changed)
         self.rate_box.currentIndexChanged.connect(self._format_changed)
         self.sync_box.currentIndexChanged.connect(self._sync_changed)
@@ -311,6 +317,10 @@ class ConductorPanel(QWidget):
         self.length_beats = performance.end_beats
         self.time_bar.set_length(max(self.length_beats, 1.0))
         self.time_bar.sections = [(start, text) for start, _stop, text in section_spans(performance)]
+        self.section_box.clear()
+        for start, text in self.time_bar.sections:
+            self.section_box.addItem(f"{text} ({self.fmt.format(start)})", start)
+        self.section_box.setEnabled(bool(self.time_bar.sections))
         tempos = performance.tempos()
         if tempos and not self.bridge.tempo_bpm:
             self.tempo_box.blockSignals(True)
@@ -318,6 +328,12 @@ class ConductorPanel(QWidget):
             self.tempo_box.blockSignals(False)
         self._refresh_fields()
         self._show_position(self.bridge.position_beats)
+
+    def _section_chosen(self, index: int) -> None:
+        beats = self.section_box.itemData(index)
+        if beats is not None:
+            self.bridge.locate(float(beats))
+            self._show_position(float(beats))
 
     def show_no_midi(self, reason: str) -> None:
         """No MIDI system: the boxes say so (rather than offer a virtual port that goes nowhere)."""
