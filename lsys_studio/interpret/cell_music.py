@@ -8,7 +8,7 @@ an upper-case note name) sounds from the cell's birth to its death, with the pit
 started. Controllers (``vol``, ``pan``, ``expr``, ``cc``, ``pb``) are sent when their value changes,
 at updates and on a fine fixed grid in between, so a value driven by ``rate`` becomes a smooth
 controller stream (Figure 11-8). A system's birth is a "section" marker named after the system
-(``exposition``), the birth of a module whose geom only changes the player's state (a chord, a key change)
+(``exposition``; not the top system's, which is the piece itself), the birth of a module whose geom only changes the player's state (a chord, a key change)
 a "marker".
 
 Players (``player bass: walker, program "Acoustic Bass";``, the options of ``.lsys`` players): a cell plays
@@ -138,7 +138,8 @@ class CellMusic:
         if m.is_command or cell.parent is None:
             return
         if m.is_system:
-            self._out.append(Marker(t, m.name, "section"))
+            if cell.parent.parent is not None:  # the top system is the piece itself, not one of its sections
+                self._out.append(Marker(t, m.name, "section"))
         elif m.geom and not m.sounding and not m.turtle_geom:
             self._out.append(Marker(t, m.display, "marker"))
 

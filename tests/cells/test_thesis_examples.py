@@ -136,7 +136,7 @@ def test_triad_crescendo_then_diminished_decrescendo_as_smooth_controller_stream
 def test_sonata_renders_its_sections_in_order_with_markers_and_key_changes(cells):
     perf = cells.music(cells.example("cell_sonata.cell"))
     sections = [(m.start_beats, m.text) for m in cells.of_type(perf, "Marker") if m.kind == "section"]
-    assert sections == [(0.0, "sonata"), (0.0, "exposition"), (24.0, "development"),
+    assert sections == [(0.0, "exposition"), (24.0, "development"),
                         (36.0, "recapitulation")]
     parts = [(m.start_beats, m.text.split("::")[-1]) for m in cells.of_type(perf, "Marker") if m.kind == "marker"]
     assert parts == [(0.0, "groupA"), (8.0, "bridge"), (12.0, "groupB"), (20.0, "codetta"),

@@ -100,7 +100,7 @@ def test_conductor_lists_the_sections_of_a_cell_piece_and_locates_one():
     """
     c = Conductor(development_for(load(text)))
     try:
-        assert [s for s in c.sections() if s[1] != "piece"] == [(0.0, "first"), (4.0, "second")]
+        assert c.sections() == [(0.0, "first"), (4.0, "second")]
         assert c.locate_section("second") == 4.0
         with pytest.raises(Exception, match="no section named 'third'"):
             c.locate_section("third")

@@ -102,7 +102,7 @@ def test_showcase_sonata_has_programs_tracks_and_named_sections(rendered):
             programs[name] = changes[0]
     assert programs == {"violin": 40, "piano": 0, "cello": 42}  # GM Violin, Acoustic Grand Piano, Cello
     markers = [m.text for track in mid.tracks for m in track if m.type == "marker"]
-    assert [t for t in markers if t != "sonata"] == ["exposition", "development", "recapitulation", "coda"]
+    assert markers == ["exposition", "development", "recapitulation", "coda"]
     assert rendered["sonata.cell"][0].performance.players[3].channel == 10
 
 
@@ -110,7 +110,7 @@ def test_showcase_sonata_engraves_in_musescore_with_its_sections_as_rehearsal_ma
     xml = tmp_path / "sonata.musicxml"
     render_file(SHOWCASE / "sonata.cell", musicxml=str(xml))
     marks = re.findall(r"<rehearsal[^>]*>([^<]*)</rehearsal>", xml.read_text())
-    assert [m for m in marks if m != "sonata"] == ["exposition", "development", "recapitulation", "coda"]
+    assert marks == ["exposition", "development", "recapitulation", "coda"]
     musescore(xml)
 
 

@@ -29,7 +29,7 @@ def test_each_listing_is_its_file_and_renders(name, text):
 def test_the_tutorial_sonatas_are_in_sonata_form():
     form = render_file(ROOT / "grammars/tutorial/sonata_3_form.cell").performance
     sections = [m.text for m in form.events if type(m).__name__ == "Marker" and m.kind == "section"]
-    assert sections == ["sonata", "exposition", "development", "recapitulation", "coda"]
+    assert sections == ["exposition", "development", "recapitulation", "coda"]
     assert [p.name for p in form.players] == ["violin", "piano", "cello"]
     keys = [(k.start_beats, k.sharps) for k in form.events if type(k).__name__ == "KeySignature"]
     assert (16.0, 1) in keys and (48.0, -1) not in keys and (56.0, -1) in keys  # G in the bridge, F in dev.

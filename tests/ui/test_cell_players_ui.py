@@ -17,9 +17,9 @@ def test_cell_players_are_rows_and_sections_can_be_chosen(make_window, qtbot):
     assert [window.players.item(r, 0).text() for r in range(3)] == ["violin", "piano", "cello"]
     assert [window.players.cellWidget(r, 1).value() for r in range(3)] == [1, 2, 3]
     box = window.conductor.section_box
-    qtbot.waitUntil(lambda: box.count() >= 4, timeout=10_000)
+    qtbot.waitUntil(lambda: box.count() == 4, timeout=10_000)
     names = [box.itemText(i).split(" (")[0] for i in range(box.count())]
-    assert [n for n in names if n != "sonata"] == ["exposition", "development", "recapitulation", "coda"]
+    assert names == ["exposition", "development", "recapitulation", "coda"]
     box.activated.emit(names.index("development"))
     qtbot.waitUntil(lambda: abs(window.bridge.position_beats - 48.0) < 1e-9, timeout=5_000)
 
