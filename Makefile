@@ -9,7 +9,7 @@ LINT_PATHS := $(wildcard lsys_studio ui tests benchmarks)
 STAMP_RUN := $(VENV)/.installed-run
 STAMP_TEST := $(VENV)/.installed-test
 
-.PHONY: demo test lint bench clean distclean system-deps rtmidi-jack
+.PHONY: demo test quick lint bench clean distclean system-deps rtmidi-jack
 
 ## demo: create the venv, install the project, render the bundled default composition (GUI if a display exists)
 demo: $(STAMP_RUN)
@@ -21,9 +21,17 @@ test: system-deps $(STAMP_TEST) lint
 	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; fi; \
 	exit $$rc
 
-## lint: ruff over the code
+## quick: the fast loop for developers: every test but the GUI, the real-time JACK and the external-tool ones (a few minutes)
+QUICK_IGNORE := --ignore=tests/ui --ignore=tests/infra --ignore=tests/playback/test_conductor_jack.py \
+	--ignore=tests/midi/test_jack_live.py --ignore=tests/cli/test_play_cli.py
+quick: $(STAMP_TEST)
+	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/python -m pytest -q $(QUICK_IGNORE) $(PYTEST_ARGS)
+
+## lint: ruff over the code, then the architecture contracts (layers, no GUI in the engine, no cycles: pyproject.toml)
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/lint-imports
 
 ## bench: run every benchmarks/*.py
 bench: $(STAMP_RUN)

@@ -27,8 +27,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
+#: Shared fixtures of the test packages (tests/support; pytest's ``pythonpath`` puts tests/ on the path).
+pytest_plugins = ["support.cells", "support.timed", "support.turtle", "support.render", "support.jack_fixtures", "support.live"]
+
+REPO_ROOT = REPO
 _INSTALL_HINT = "run `make test` (as root it installs system packages via scripts/install-system-deps.sh)"
 
 

@@ -1,13 +1,13 @@
 """Every example in grammars/ is indexed in grammars/README.md, and every .lsys example develops."""
 
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.develop.engines import derive
 
-GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
+GRAMMARS = REPO / "grammars"
 EXAMPLES = sorted(p for p in GRAMMARS.iterdir() if p.suffix in (".lsys", ".cell"))
 
 

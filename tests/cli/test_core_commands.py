@@ -2,9 +2,10 @@
 
 import subprocess
 import sys
-from pathlib import Path
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+from support.paths import REPO
+
+GRAMMARS = REPO / "grammars"
 
 
 def run(*args, cwd=None):

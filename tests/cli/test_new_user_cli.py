@@ -6,13 +6,13 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 from lsys_studio.develop.engines import compile_model
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 ROOT = GRAMMARS.parent
 
 

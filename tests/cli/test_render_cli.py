@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.paths import REPO
 
 from lsys_studio.cli import main
 from lsys_studio.cli.render import render_default
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = REPO
 GRAMMARS = REPO / "grammars"
 MELODY = "C E C G C E E C G C C G C E E E E".split()
 PITCH = {"C": 60, "E": 64, "G": 67}

@@ -1,9 +1,9 @@
 """Traced derivation steps: each new module's parent and production, worked out by hand on small systems,
 and tracing never changes the word or the random draws."""
 
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.develop.discrete import CompiledLSystem
@@ -11,7 +11,7 @@ from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.provenance import Maker, Provenance
 from lsys_studio.lang import parse_lsys
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 ALGAE = "axiom: a;\na -> a b;\nb -> a;\n"
 
 

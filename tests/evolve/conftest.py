@@ -7,6 +7,7 @@ import random
 from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 from lsys_studio.evolve import Probabilities, mutate_lsystem
 from lsys_studio.lang.cell_parser import parse_cell
@@ -14,7 +15,7 @@ from lsys_studio.lang.lsys_parser import parse_lsys
 from lsys_studio.lang.lsystem_model import word_text
 
 PROGRAMS = Path(__file__).resolve().parent / "programs"
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 
 
 def lsys(text: str):

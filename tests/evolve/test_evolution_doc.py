@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from support.paths import REPO
 
 from lsys_studio.evolve import OPERATORS
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "evolution.md"
+DOC = REPO / "docs" / "evolution.md"
 
 
 def test_the_operator_table_matches_the_probability_table():

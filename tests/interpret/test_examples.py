@@ -4,17 +4,17 @@ MuseScore 3 without a warning, and each plays what its header says."""
 from __future__ import annotations
 
 import wave
-from pathlib import Path
 
 import numpy as np
 import pytest
+from support.paths import REPO
 
 from lsys_studio import load
 from lsys_studio.cli.render import render_file
 from lsys_studio.interpret import development_for, perform
 from lsys_studio.music.events import ControlChange, Note
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 MUSIC_EXAMPLES = ["default.lsys", "eq_11_2_melody.lsys", "eq_11_2_melody_relative.lsys", "markov_11_5_3.lsys",
                   "chord_11_6_2_absolute.lsys", "chord_11_6_2_relative.lsys", "arpeggio_11_6_2_absolute.lsys",
                   "arpeggio_11_6_2_relative.lsys", "figure_11_5_durations.lsys", "trio_players_11_6_2.lsys",

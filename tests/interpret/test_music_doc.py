@@ -1,13 +1,14 @@
 """docs/music.md stays true: its command table is generated from the player's table, its examples play."""
 
 import re
-from pathlib import Path
+
+from support.paths import REPO
 
 from lsys_studio.interpret import development_for, perform
 from lsys_studio.lang import parse_lsys
 from lsys_studio.lang.reference import update_document
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "music.md"
+DOC = REPO / "docs" / "music.md"
 
 
 def test_command_table_matches_the_players_table():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from support.paths import REPO
 
 from lsys_studio.develop.engines import derivation, derive
 from lsys_studio.interpret import Player
@@ -21,7 +22,7 @@ def play(word, text, player=None):
 
 
 def test_equation_11_2_concatenated_derivation_plays_the_seventeen_quarter_notes():
-    model = parse_lsys((__import__("pathlib").Path(__file__).parents[2] / "grammars" / "eq_11_2_melody.lsys")
+    model = parse_lsys((REPO / "grammars" / "eq_11_2_melody.lsys")
                        .read_text())
     p, t, out = Player(), 0.0, []
     for w in derivation(model, 5):

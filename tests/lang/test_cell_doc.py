@@ -1,12 +1,13 @@
 """docs/cells.md stays true: every example in the .cell reference parses, prints back and runs."""
 
 import re
-from pathlib import Path
+
+from support.paths import REPO
 
 from lsys_studio.interpret.cell_music import cell_development
 from lsys_studio.lang.cell_parser import parse_cell
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "cells.md"
+DOC = REPO / "docs" / "cells.md"
 
 
 def test_every_cell_example_in_the_reference_parses_prints_back_and_runs():

@@ -1,16 +1,16 @@
 """Property tests: whatever .cell text arrives, only the project's own errors come out of the parser,
 the engine and the music interpreter."""
 
-from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support.paths import REPO
 
 from lsys_studio.errors import LSysError
 from lsys_studio.interpret.cell_music import cell_development
 from lsys_studio.lang.cell_parser import parse_cell
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 
 FRAGMENTS = [
     "system", "module", "s", "A", "B", "x", "y", "n", "me", "me(1)", "rules:", "geom:", "pool", "grid(3, 3)",

@@ -2,15 +2,15 @@
 back as text that parses to the same model (the tree editor relies on it)."""
 
 import dataclasses
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.lang.cell_model import CellProgram, Context, ModuleDef, Pattern, SystemDef
 from lsys_studio.lang.cell_parser import parse_cell
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 CELL_FILES = sorted(GRAMMARS.glob("*.cell"))
 
 EVERY_FORM = '''

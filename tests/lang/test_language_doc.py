@@ -1,13 +1,14 @@
 """docs/language.md stays true: its generated tables match the code and its examples parse."""
 
 import re
-from pathlib import Path
+
+from support.paths import REPO
 
 from lsys_studio.develop.engines import derive
 from lsys_studio.lang import parse_lsys
 from lsys_studio.lang.reference import update_document
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "language.md"
+DOC = REPO / "docs" / "language.md"
 
 
 def test_generated_tables_match_the_function_and_constant_tables():

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import mido
 import pytest
+from support.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = REPO
 DATA = Path(__file__).resolve().parent / "data"
 GRAMMARS = REPO / "grammars"
 _names = itertools.count()

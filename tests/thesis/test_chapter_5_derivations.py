@@ -1,14 +1,14 @@
 """The thesis's worked examples of chapter 5 and 11.2, reproduced exactly."""
 
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.develop.engines import derivation, derive
 from lsys_studio.lang import parse_lsys
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 MU1_5_1 = "FFR[RFLFLF]L[LFRFRF]"
 
 

@@ -1,6 +1,5 @@
 """Shared helpers for the cell-engine tests (test modules cannot import each other)."""
 
-from pathlib import Path
 
 import pytest
 
@@ -9,8 +8,9 @@ from lsys_studio.develop.cells import CellWorld, Interpreter
 from lsys_studio.interpret.cell_music import cell_development
 from lsys_studio.interpret.select import perform
 from lsys_studio.lang.cell_parser import parse_cell
+from support.paths import REPO
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 
 
 class Recorder(Interpreter):

@@ -7,14 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from support.timed import EQ_8_3, timed
 
 import lsys_studio
 from lsys_studio.develop.engines import timed_system
 from lsys_studio.develop.timed import mix_key
 from lsys_studio.develop.timed_state import mix_keys
 from lsys_studio.errors import EvaluationError, GrowthLimitError, SourceError
-
-from .conftest import EQ_8_3, timed
 
 
 def test_untimed_modules_rewrite_at_integer_steps_the_axiom_at_time_0():

@@ -3,18 +3,17 @@ mido) and a MusicXML file (read back with music21), and plays what its header sa
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mido
 import music21
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.cli.render import render_file
 from lsys_studio.develop.engines import derivation, derive
 from lsys_studio.develop.timed import timed_word_text
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 EXAMPLES = ["timed_8_3.lsys", "rhythm_11_3.lsys", "hierarchical_11_5_5.lsys", "context_11_6_3.lsys",
             "markov_bwv66_6.lsys"]
 

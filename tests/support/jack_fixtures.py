@@ -1,7 +1,7 @@
 """Fixtures for the real-JACK MIDI tests: the peer processes and a way to discount CPU-starved runs.
 
-pytest runs with --import-mode=importlib, so ``jack_peer.py`` (the peers, their encoder and the
-helpers that drive them) is loaded by path and handed out as the ``jack_peers`` fixture.
+``jack_peer.py`` (the peers, their encoder and the helpers that drive them) is also a script the peers run
+as, so it is loaded by path and handed out as the ``jack_peers`` fixture.
 """
 
 from __future__ import annotations

@@ -3,10 +3,9 @@ function (8.4-8.5), and the rhythm of (11.3) rendered to a MIDI file and read ba
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mido
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.develop.engines import timed_system
@@ -16,7 +15,7 @@ from lsys_studio.export.midifile import write_midi
 from lsys_studio.interpret.select import development_for, perform
 from lsys_studio.interpret.timed_music import TimedDevelopment
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 
 TABLE_8_1 = {
     0.5: "(A(1), 0.5)",

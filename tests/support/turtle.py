@@ -15,6 +15,7 @@ import pytest
 
 from lsys_studio.develop.word import Alphabet, Word
 from lsys_studio.geometry.turtle_commands import COMMANDS
+from support.paths import REPO
 
 ALL_NAMES = (*COMMANDS, "X")  # X: a module the turtle ignores
 
@@ -48,4 +49,4 @@ def same_geometry():
 
 @pytest.fixture
 def grammars() -> Path:
-    return Path(__file__).resolve().parents[2] / "grammars"
+    return REPO / "grammars"

@@ -4,11 +4,12 @@ MIDI file, walks the chain with the matrix's transition frequencies."""
 from __future__ import annotations
 
 from collections import Counter
-from pathlib import Path
+
+from support.paths import REPO
 
 from lsys_studio.cli.render import render_file
 
-GRAMMARS_DIR = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS_DIR = REPO / "grammars"
 
 # Figure 11-1: rows = current note, columns = next note; empty cells are 0.
 MATRIX = {

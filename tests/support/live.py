@@ -1,7 +1,5 @@
-"""Fixtures for the Conductor tests: the JACK peers of tests/midi, test pieces, and a MIDI receiver model.
-
-pytest runs with --import-mode=importlib, so tests/midi/conftest.py (``jack_peers``, ``attempt_cleanly``)
-is loaded by path and its fixtures re-exported here; the helpers the tests share are the ``live`` fixture.
+"""Fixtures for the Conductor tests (tests/playback, tests/cli): test pieces, a MIDI receiver model, the
+``live`` helpers and ``jack_retry``; the JACK peers come from :mod:`support.jack_fixtures`.
 """
 
 from __future__ import annotations
@@ -14,7 +12,9 @@ from pathlib import Path
 import mido
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from support.paths import REPO
+
+REPO = REPO
 GRAMMARS = REPO / "grammars"
 
 
@@ -25,7 +25,6 @@ def _load(name: str, path: Path):
     return module
 
 
-jack_peers = _load("midi_conftest", REPO / "tests" / "midi" / "conftest.py").jack_peers
 
 #: A stochastic walk of quarter notes at 240 bpm for 150 s: long enough for a jump to 01:02:00:00 from a
 #: start at 01:00:01:00, and random, so a relocation that lost the generator's state would be heard.

@@ -1,16 +1,16 @@
 """The thesis's turtle example, L-system (5.1) at derivation 3 (6.4, Figure 6-4), against hand derivations."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.develop.engines import derive
 from lsys_studio.interpret.turtle import Turtle
 
-TREE = Path(__file__).resolve().parents[2] / "grammars" / "turtle_5_1_tree.lsys"
+TREE = REPO / "grammars" / "turtle_5_1_tree.lsys"
 
 
 def test_the_first_derivation_draws_the_segments_worked_out_by_hand():

@@ -15,8 +15,9 @@ import pytest
 from lsys_studio.cli.render import render_file
 from lsys_studio.develop.engines import derive
 from lsys_studio.lang.lsys_parser import parse_lsys
+from support.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = REPO
 GRAMMARS = REPO / "grammars"
 
 

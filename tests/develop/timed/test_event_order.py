@@ -8,16 +8,16 @@ must therefore give the same sequence, simultaneous events included.
 from __future__ import annotations
 
 import random
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 import lsys_studio
 from lsys_studio.develop.engines import timed_system
 from lsys_studio.interpret.timed_music import TimedDevelopment
 from lsys_studio.music.events import Note
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 TIMED_EXAMPLES = sorted(p.name for p in GRAMMARS.glob("*.lsys") if lsys_studio.load(p).is_timed)
 
 

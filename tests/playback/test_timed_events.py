@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import random
 from fractions import Fraction
-from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 from lsys_studio.errors import UsageError
 from lsys_studio.interpret.select import perform
@@ -27,7 +27,7 @@ from lsys_studio.playback.tevents import (
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 from lsys_studio.timing.tempo import TimingError
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 # Every example with music that ends within a few minutes (the others grow too long to test in full).
 MUSIC = sorted(p.name for p in GRAMMARS.iterdir() if p.suffix in (".lsys", ".cell") and p.name not in {
     "cell_chord_progression.cell", "cell_oscillator.cell", "cell_reaction_diffusion.cell", "cell_grow.cell",

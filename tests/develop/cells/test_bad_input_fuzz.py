@@ -15,13 +15,14 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
 from lsys_studio.errors import LSysError, SourceError
 from lsys_studio.evolve import mutate
 from lsys_studio.interpret.cell_geom import cell_geometry
 from lsys_studio.interpret.select import development_for, perform
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = REPO / "grammars"
 CELLS = sorted(GRAMMARS.glob("*.cell"))
 HIERARCHICAL = [p for p in sorted(GRAMMARS.glob("*.lsys")) if re.search(r"^\s*lsystem\s", p.read_text(), re.M)]
 BEATS = 3.0

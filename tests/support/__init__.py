@@ -1,0 +1,1 @@
+"""Helpers and fixtures the test packages share (registered as plugins in tests/conftest.py)."""
