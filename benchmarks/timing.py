@@ -37,8 +37,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _load_peers():
-    """tests/midi/jack_peer.py: the receiver and "DAW" processes, and the helpers that drive them."""
-    spec = importlib.util.spec_from_file_location("jack_peer", ROOT / "tests" / "midi" / "jack_peer.py")
+    """tests/support/jack_peer.py: the receiver and "DAW" processes, and the helpers that drive them."""
+    spec = importlib.util.spec_from_file_location("jack_peer", ROOT / "tests" / "support" / "jack_peer.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
