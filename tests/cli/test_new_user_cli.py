@@ -155,7 +155,7 @@ def test_division_by_zero_puts_its_caret_on_the_sub_expression(tmp_path):
 def test_check_skips_files_that_are_not_programs_and_names_folders(tmp_path):
     (tmp_path / "README.md").write_text("# Example programs\n")
     (tmp_path / "notes.txt").write_text("axiom: A;\n")
-    (tmp_path / "a.lsys").write_text("axiom: A;\n")
+    (tmp_path / "a.lsys").write_text("axiom: A;\nA -> A B;\n")
     (tmp_path / "adir").mkdir()
     r = run("check", "README.md", "a.lsys", "notes.txt", cwd=tmp_path)
     assert r.returncode == 0 and r.stdout == "a.lsys: ok\n"
@@ -166,7 +166,7 @@ def test_check_skips_files_that_are_not_programs_and_names_folders(tmp_path):
     r = run("check", "adir", "a.lsys", cwd=tmp_path)
     assert r.returncode == 2 and "adir is a folder, not a program" in r.stderr and r.stdout == "a.lsys: ok\n"
     assert "Errno" not in r.stderr
-    r = run("check", *sorted(str(p) for p in GRAMMARS.iterdir()))
+    r = run("check", *sorted(str(p) for p in GRAMMARS.iterdir() if p.is_file()))
     assert r.returncode == 0 and "README.md: warning: skipped" in r.stderr
 
 

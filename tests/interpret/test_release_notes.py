@@ -1,6 +1,6 @@
 """Existing programs render the same notes as the previous release (issue 14): every grammars/ example's
 MIDI notes against tests/interpret/fixtures/notes_1c00ce3.json, made from commit 1c00ce3 by
-tests/interpret/notes_reference.py, apart from the examples changed on purpose (listed, with why)."""
+tests/support/notes_reference.py, apart from the examples changed on purpose (listed, with why)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
-
-from tests.interpret.notes_reference import digest, example_notes, examples
+from support.notes_reference import digest, example_notes, examples
 
 REFERENCE = json.loads((Path(__file__).with_name("fixtures") / "notes_1c00ce3.json").read_text())
 #: Examples whose notes issue 14 changes on purpose, and why.

@@ -112,15 +112,20 @@ def test_error_inside_a_macro_points_at_the_macro_use():
 def test_turtle_reading_of_F_flat_is_warned():
     model = parse_lsys("axiom: F&F;")
     assert [m.name for m in model.axiom] == ["F&", "F"]
-    (w,) = model.warnings
+    (w,) = flats(model)
     assert w.severity == "warning" and (w.line, w.column) == (1, 8)
     assert w.message == ("'F&F' reads as F& F ('F&' is a flat note); for the turtle's pitch-down write spaces: "
                          "'F & F'")
     assert w.format().endswith("    axiom: F&F;\n           ^~~")
-    (w2,) = parse_lsys("axiom: Fe&G;").warnings
+    (w2,) = flats(parse_lsys("axiom: Fe&G;"))
     assert w2.message.endswith("write spaces: 'F e & G'")
     spaced = parse_lsys("axiom: F & F;")
-    assert [m.name for m in spaced.axiom] == ["F", "&", "F"] and not spaced.warnings
+    assert [m.name for m in spaced.axiom] == ["F", "&", "F"] and not flats(spaced)
+
+
+def flats(model):
+    """The warnings other than 'the axiom will be played twice' (these axioms have no productions)."""
+    return [w for w in model.warnings if "played twice" not in w.message]
 
 
 def warnings_of(text: str) -> list[str]:

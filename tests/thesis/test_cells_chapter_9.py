@@ -85,7 +85,7 @@ def test_grow_stops_at_the_pool_limit_with_one_clear_warning(cells):
     warnings = [w for w in world.warnings if "limit" in w.message]
     assert len(warnings) == 1
     assert warnings[0].format().splitlines()[0].split("/")[-1] == (
-        "cell_grow.cell:12:8: warning: the pool of system 'grow' would grow to 1024 cells, over its limit of "
+        "cell_grow.cell:13:8: warning: the pool of system 'grow' would grow to 1024 cells, over its limit of "
         "1000 cells, at 0.625 beats: its development stops there (set 'pool limit(N);' to change the limit)")
 
 

@@ -1,6 +1,6 @@
 """The notes every ``grammars/`` example writes to its MIDI file, as plain data, for comparing releases.
 
-``python tests/interpret/notes_reference.py OUT.json`` (run with the release's tree first on PYTHONPATH)
+``python tests/support/notes_reference.py OUT.json`` (run with the release's tree first on PYTHONPATH)
 writes the reference: per example, the sorted (channel, pitch, start tick, length in ticks, velocity) of
 every note in the MIDI file ``render`` writes. tests/interpret/test_release_notes.py compares the current
 code's notes with the committed reference made from commit 1c00ce3.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import mido
 
-GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"
+GRAMMARS = Path(__file__).resolve().parents[2] / "grammars"  # also run as a script, outside pytest
 
 
 def midi_notes(path) -> list[tuple[int, int, int, int, int]]:
