@@ -24,8 +24,9 @@ HEADER = """\
 // (scripts/showcase_chorale.py writes this file). Each derivation step every voice sings one note and
 // the next step begins when the longest has ended, so the voices move together like a chorale's, and a
 // shorter note leaves a breath. A rest (',') ends a phrase, as the fermatas do in the chorales. The
-// velocity of each voice drifts around its level (velN follows a damped random walk).
-seed 7;
+// velocity of each voice drifts around its level (velN follows a damped random walk). Seed 8 is the take
+// with the fewest clashes between the voices of the first two dozen seeds (a composer's choice).
+seed 8;
 set steps = 150;
 set bpm = 76;
 meter 4/4;
@@ -37,7 +38,7 @@ def learn(part: str) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / f"{part}.lsys"
         subprocess.run([sys.executable, "-m", "lsys_studio.cli", "markov", "learn", *CHORALES, "--order", "2",
-                        "--durations", "--part", part, "--seed", "7", "-o", str(out)], check=True,
+                        "--durations", "--part", part, "--seed", "8", "-o", str(out)], check=True,
                        stdout=subprocess.DEVNULL)
         return out.read_text()
 

@@ -80,7 +80,7 @@ def test_showcase_piece_has_the_variety_of_music(rendered, name):
 
 PINNED = {  # what the pieces measure now: a change to a piece or the engine that moves these is seen
     "sonata.cell": {"players": 4, "durations": 6, "range": 50},
-    "chorale_markov.lsys": {"players": 3, "durations": 4, "range": 34},
+    "chorale_markov.lsys": {"players": 3, "durations": 5, "range": 36},
     "groove_timed.lsys": {"players": 4, "durations": 13, "range": 47},
     "spirograph.cell": {"players": 4, "durations": 6, "range": 53},
 }
