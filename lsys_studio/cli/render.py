@@ -53,6 +53,15 @@ class RenderSummary:
             by_player.setdefault(n.player, []).append(n)
         return {name: len(resolve_overlaps(notes)) for name, notes in by_player.items()}
 
+    def sections(self) -> list[tuple[str, str]]:
+        """(bar number from 1, name) of each named section: "section" markers other than ``step k``."""
+        from lsys_studio.music.events import Marker, TimeSignature
+
+        sig = next(iter(self.performance.of_type(TimeSignature)), None)
+        measure = sig.measure_beats if sig is not None else 4.0
+        return [(_number(m.start_beats / measure + 1), m.text) for m in self.performance.of_type(Marker)
+                if m.kind == "section" and not (m.text.startswith("step ") and m.text[5:].isdigit())]
+
     def bars(self) -> float:
         from lsys_studio.music.events import TimeSignature
 
@@ -77,6 +86,9 @@ class RenderSummary:
         bars, beats = _number(self.bars()), _number(perf.end_beats)
         lines.append(plural(self.notes, "note") + (f" from {self.played}" if self.played else "")
                      + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({beats} beat{'s' * (beats != '1')})")
+        sections = self.sections()
+        if sections:
+            lines.append("sections: " + ", ".join(f"{name} (bar {bar})" for bar, name in sections))
         if not self.notes:
             lines.append(f"no sound: {self.silence or 'nothing in this program plays a note'}")
         return "\n".join(lines)

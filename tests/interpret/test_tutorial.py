@@ -27,7 +27,10 @@ def test_each_listing_is_its_file_and_renders(name, text):
 
 
 def test_the_tutorial_sonatas_are_in_sonata_form():
-    form = render_file(ROOT / "grammars/tutorial/sonata_3_form.cell").performance
+    summary = render_file(ROOT / "grammars/tutorial/sonata_3_form.cell")
+    assert "sections: exposition (bar 1), development (bar 13), recapitulation (bar 17), coda (bar 29)" in \
+        summary.text()  # the render summary names the form
+    form = summary.performance
     sections = [m.text for m in form.events if type(m).__name__ == "Marker" and m.kind == "section"]
     assert sections == ["exposition", "development", "recapitulation", "coda"]
     assert [p.name for p in form.players] == ["violin", "piano", "cello"]
