@@ -426,7 +426,8 @@ class _Builder:
         self._check_weights(productions)
         self._warn_never_applying(axiom or [], productions)
         if (self.block is None and axiom and not productions and "steps" not in settings and not development
-                and not composition["systems"] and not any(m.age is not None for m in axiom)):
+                and not composition["systems"] and not any(m.age is not None for m in axiom)
+                and _sounds_as_music(axiom, settings)):
             line, col = axiom_pos
             self.warnings.append(self.src.diag(
                 "the axiom will be played twice: without 'set steps', derivation steps 0 and 1 are both played "
@@ -562,6 +563,28 @@ def _give_spans(b: _Builder, stmts, composition: dict) -> None:
     composition["systems"] = tuple((name, block.with_changes(span=spans.get(("l", name), ())))
                                    for name, block in composition["systems"])
     composition["players"] = tuple(replace(p, span=spans.get(("p", p.name), ())) for p in composition["players"])
+
+
+def _sounds_as_music(axiom, settings) -> bool:
+    """An axiom the player would sound (a note name or '.'/N) in a program that is no turtle program (no turtle
+    setting, no turtle-only command): the one a second playing of would be heard."""
+    from lsys_studio.geometry.turtle_commands import COMMANDS, SETTINGS
+    from lsys_studio.music.commands import BY_NAME
+
+    if any(k in SETTINGS for k in settings) or any(m.name in COMMANDS and m.name not in BY_NAME and m.name != "F"
+                                                   for m in axiom):
+        return False
+    return any(m.name in (".", "N") or (m.name[:1].isupper() and flat_spelling(m.name) is None
+                                        and _is_note(m.name)) for m in axiom)
+
+
+def _is_note(name: str) -> bool:
+    from lsys_studio.music.theory import parse_note_name
+
+    try:
+        return parse_note_name(name).upper
+    except ValueError:
+        return False
 
 
 def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | None) -> dict:
