@@ -4,12 +4,12 @@ would play twice, and note counts that count what the MIDI file holds."""
 from __future__ import annotations
 
 import pytest
+from support.paths import GRAMMARS
 
 from lsys_studio.cli.render import render_file
 from lsys_studio.errors import SourceError
 from lsys_studio.lang.cell_parser import parse_cell
 from lsys_studio.lang.lsys_parser import parse_lsys
-from support.paths import GRAMMARS
 
 
 def messages(text: str) -> list[str]:
