@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lsys_studio.develop import vectorized as vec
+from lsys_studio.develop.columnar import MAX_WIDTH, Fallback, build_columnar
 from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
 from lsys_studio.develop.provenance import Trace
 from lsys_studio.develop.word import Alphabet, Word
@@ -25,11 +26,13 @@ from lsys_studio.errors import EvaluationError, GrowthLimitError
 from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
 from lsys_studio.lang.functions import Env, FunctionError
 from lsys_studio.lang.lsystem_model import LSystem, Production
+from lsys_studio.lang.vector_expr import vectorizable
 
 __all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
 
 DEFAULT_SEED = 1
 _SMALL_WORD = 200  # below this many modules numpy's fixed costs exceed the interpreter's per-module cost
+_COLUMNAR_WORD = 2_000  # parametric words this long are rewritten in columns (develop/columnar.py)
 _PREDICTED_STEPS = 10_000  # check_growth looks this far ahead at most (a word growing past it grows slowly)
 _RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
 
@@ -107,6 +110,7 @@ class CompiledLSystem:
     def __init__(self, model: LSystem, size_limit: int | None = None):
         self.model = model
         self._axiom_codes: str | None = None  # mu_0 codes, made once
+        self._axiom_word: Word | None = None  # mu_0 itself, when its parameters are pure
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         names = ["[", "]", "(", ")"]
         names += [m.name for m in model.axiom]
@@ -148,6 +152,26 @@ class CompiledLSystem:
                     us.sort(key=lambda u: -u.context_length)
             self._generated, self.generated_source = generate_step(
                 self.units, self.model.settings_dict, self._ns, self.has_context)
+        self.columnar_word = _COLUMNAR_WORD
+        self._columnar = None
+        if self._generated is not None and self.parametric:
+            self._columnar = build_columnar(self.units, len(self.alphabet), self.model.settings_dict, self._lb,
+                                            self._rb, self._ignore, self._width(), self._arities())
+
+    def _arities(self) -> dict[str, set[int]]:
+        """The arities (-1: no parentheses) each symbol's modules can have in this system's words."""
+        out: dict[str, set[int]] = {}
+        for t in (*self.model.axiom, *(t for p in self.model.productions for t in p.successor)):
+            out.setdefault(self.alphabet.code(t.name), set()).add(-1 if t.args is None else len(t.args))
+        return out
+
+    def _width(self) -> int:
+        """The most parameters any module of this system's words can have."""
+        model = self.model
+        arities = [len(t.args) for t in model.axiom if t.args is not None]
+        arities += [len(t.args) for p in model.productions for t in p.successor if t.args is not None]
+        arities += [q.arity for p in model.productions for q in (*p.left, p.strict, *p.right)]
+        return max(arities, default=0)
 
     def _build_table(self, all_units: list[_Unit]) -> None:
         """Successor table for the numpy path: entries 0..V-1 are identities, then every member."""
@@ -228,12 +252,16 @@ class CompiledLSystem:
 
     # ---- development
     def axiom_word(self) -> Word:
-        """mu_0; its parameters are evaluated afresh (they may draw random numbers)."""
+        """mu_0. Made once when its parameters are pure (no random draw, no file read: the word is then
+        the same on every call, and words are immutable by convention), else evaluated afresh."""
+        if self._axiom_word is not None:
+            return self._axiom_word
         axiom = self.model.axiom
         if self._axiom_codes is None:
             index = self.alphabet.index
             self._axiom_codes = "".join([chr(index[t.name]) for t in axiom])
             self._axiom_has_args = any(t.args is not None for t in axiom)
+        pure = all(vectorizable(a) for t in axiom for a in t.args or ())
         params = None
         if self._axiom_has_args:
             env, settings = self.env, self.model.settings_dict
@@ -241,7 +269,10 @@ class CompiledLSystem:
                       for t in axiom]
         elif self.parametric:
             params = [None] * len(axiom)
-        return Word(self.alphabet, self._axiom_codes, params)
+        word = Word(self.alphabet, self._axiom_codes, params)
+        if pure:
+            self._axiom_word = word
+        return word
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]:
         """Yield mu_0 ... mu_n."""
@@ -295,6 +326,14 @@ class CompiledLSystem:
             return self._step_d0l(word, step)
         if self.vectorised and len(word) >= self.small_word:
             return self._step_vector(word, step)
+        if self._columnar is not None and len(word) >= self.columnar_word:
+            cols = word.columns(self._columnar.width)
+            if cols.values.shape[0] <= MAX_WIDTH:
+                try:
+                    out = self._columnar.step(cols, self.env.rng.random, self.size_limit)
+                    return Word.from_columns(self.alphabet, out)
+                except Fallback:
+                    pass  # the generated step below gives Python's exact result or the located error
         if self._generated is not None:
             return self._step_generated(word, step)
         return self._step_general(word, step)
