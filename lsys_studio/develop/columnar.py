@@ -2,7 +2,7 @@
 
 The word is a code array, an arity array and float parameter columns (:class:`~lsys_studio.develop.word.Columns`).
 For each rewritten symbol the step selects its modules, tries the productions in order on the modules not yet
-claimed (arity, bracket-aware context through :class:`~lsys_studio.develop.vectorized.Neighbours`, the condition
+claimed (arity, bracket-aware context through :func:`~lsys_studio.develop.vectorized.neighbours`, the condition
 as one numpy expression from :mod:`lsys_studio.lang.vector_expr`), draws the stochastic choices in module order
 from the same generator the generated Python step uses, and builds the next word with one gather plus one
 assignment per successor parameter. Results equal those of the generated step (``parametric_codegen``); any
@@ -145,10 +145,12 @@ class ColumnarStep:
         C, A, P = cols
         n = len(C)
         entry = C.astype(np.int64)
-        finder = ext = ext_a = None
+        left_of = right_of = ext = ext_a = None
         if self.has_context:
-            finder = vec.Neighbours(C, self.lb, self.rb, self.ignore)
-            ext = finder.ext
+            left_of, right_of = vec.neighbours(C, self.lb, self.rb, self.ignore)  # as the generated step has them
+            ext = np.empty(n + 1, dtype=np.int32)
+            ext[:n] = C
+            ext[n] = -1
             ext_a = np.empty(n + 1, dtype=np.int8)
             ext_a[:n] = A
             ext_a[n] = -1
@@ -174,17 +176,17 @@ class ColumnarStep:
                     lefts = []
                     j = cand
                     for want, arity in reversed(u.left):
-                        j = finder.left(j)
-                        a = ext_a[j]
-                        good &= (ext[j] == want) & (a == arity if arity else a <= 0)
+                        j = left_of.take(j)
+                        a = ext_a.take(j)
+                        good &= (ext.take(j) == want) & (a == arity if arity else a <= 0)
                         lefts.append(j)
                     lefts.reverse()
                     rights = []
                     j = cand
                     for want, arity in u.right:
-                        j = finder.right(j)
-                        a = ext_a[j]
-                        good &= (ext[j] == want) & (a == arity if arity else a <= 0)
+                        j = right_of.take(j)
+                        a = ext_a.take(j)
+                        good &= (ext.take(j) == want) & (a == arity if arity else a <= 0)
                         rights.append(j)
                     keep = np.flatnonzero(good)
                     if not len(keep):

@@ -23,7 +23,7 @@ from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
 from lsys_studio.develop.provenance import Trace
 from lsys_studio.develop.word import Alphabet, Word
 from lsys_studio.errors import EvaluationError, GrowthLimitError
-from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
+from lsys_studio.lang.expr import Num, evaluate, is_boolean, runtime_namespace, to_python
 from lsys_studio.lang.functions import Env, FunctionError
 from lsys_studio.lang.lsystem_model import LSystem, Production
 from lsys_studio.lang.vector_expr import vectorizable
@@ -261,12 +261,13 @@ class CompiledLSystem:
             index = self.alphabet.index
             self._axiom_codes = "".join([chr(index[t.name]) for t in axiom])
             self._axiom_has_args = any(t.args is not None for t in axiom)
-        pure = all(vectorizable(a) for t in axiom for a in t.args or ())
+        pure = all(type(a) is Num or vectorizable(a) for t in axiom for a in t.args or ())
         params = None
         if self._axiom_has_args:
             env, settings = self.env, self.model.settings_dict
-            params = [None if t.args is None else tuple(float(evaluate(a, settings, env)) for a in t.args)
-                      for t in axiom]
+            params = [None if t.args is None else tuple(
+                float(a.value) if type(a) is Num else float(evaluate(a, settings, env)) for a in t.args)
+                for t in axiom]
         elif self.parametric:
             params = [None] * len(axiom)
         word = Word(self.alphabet, self._axiom_codes, params)
