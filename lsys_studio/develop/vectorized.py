@@ -42,13 +42,21 @@ def bracket_match(arr: np.ndarray, lb: int, rb: int) -> np.ndarray:
     return match
 
 
+def _member(arr: np.ndarray, codes: list[int]) -> np.ndarray:
+    """``np.isin(arr, codes)`` for small non-negative codes, by table lookup."""
+    table = np.zeros(max(int(arr.max(initial=0)), *codes) + 1, dtype=bool)
+    table[codes] = True
+    return table.take(arr)
+
+
 def _jump(ptr: np.ndarray, moving: np.ndarray) -> np.ndarray:
-    """Follow pointers until they land on a position that does not move (pointer jumping)."""
-    while True:
-        still = moving[ptr]
-        if not still.any():
-            return ptr
-        ptr = np.where(still, ptr[ptr], ptr)
+    """Follow pointers until they land on a position that does not move (pointer jumping, in place, on the
+    positions still moving only: most of a word lands at once)."""
+    active = np.flatnonzero(moving.take(ptr))
+    while len(active):
+        ptr[active] = ptr.take(ptr.take(active))
+        active = active[moving.take(ptr.take(active))]
+    return ptr
 
 
 def neighbours(arr: np.ndarray, lb: int, rb: int, ignored: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -66,7 +74,7 @@ def neighbours(arr: np.ndarray, lb: int, rb: int, ignored: list[int]) -> tuple[n
     is_c[:n] = arr == rb
     skip = np.zeros(n + 1, dtype=bool)
     if ignored:
-        skip[:n] = np.isin(arr, ignored)
+        skip[:n] = _member(arr, ignored)
     match = np.full(n + 1, n, dtype=np.int64)
     m = bracket_match(arr, lb, rb)
     has = m >= 0
