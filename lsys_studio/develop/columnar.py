@@ -4,8 +4,10 @@ The word is a code array, an arity array and float parameter columns (:class:`~l
 For each rewritten symbol the step selects its modules, tries the productions in order on the modules not yet
 claimed (arity, bracket-aware context through :func:`~lsys_studio.develop.vectorized.neighbours`, the condition
 as one numpy expression from :mod:`lsys_studio.lang.vector_expr`), draws the stochastic choices in module order
-from the same generator the generated Python step uses, and builds the next word with one gather plus one
-assignment per successor parameter. Results equal those of the generated step (``parametric_codegen``); any
+from the same generator the generated Python step uses, and builds the next word with one gather of the old
+columns (each module copied as many times as its successor is long) plus one assignment per successor module
+and parameter that differs from that copy. Memory: the new columns, the repeat index and one array per
+matched production's positions; parameter values are gathered again when written, never kept per member. Results equal those of the generated step (``parametric_codegen``); any
 arithmetic trouble (a division by zero, an overflow, a domain error) raises :class:`Fallback` and the caller
 redoes the step module by module, which gives the located error or Python's exact value.
 """
@@ -16,12 +18,14 @@ import numpy as np
 
 from lsys_studio.develop import vectorized as vec
 from lsys_studio.develop.word import Columns
+from lsys_studio.lang.expr import Var
 from lsys_studio.lang.functions import FunctionError
 from lsys_studio.lang.vector_expr import compile_vector, vectorizable
 
 __all__ = ["ColumnarStep", "Fallback", "build_columnar", "MAX_WIDTH"]
 
 MAX_WIDTH = 16  # more parameter slots than this and the columns cost more than tuples: keep the tuple path
+_CHUNK = 1 << 18  # modules written at a time (bounds the temporaries of a 10-million-module step)
 _TROUBLE = (FloatingPointError, ArithmeticError, ValueError, TypeError, FunctionError)
 
 
@@ -29,21 +33,32 @@ class Fallback(Exception):
     """The columnar step cannot give the generated step's exact result here; redo this step module by module."""
 
 
+def _take(arr: np.ndarray, index: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``arr.take(index)`` in chunks: numpy converts a 32-bit index to a 64-bit copy first, which for a
+    10-million-module word would be the largest array of the step."""
+    if out is None:
+        out = np.empty(len(index), dtype=arr.dtype)
+    for first in range(0, len(index), _CHUNK):
+        arr.take(index[first:first + _CHUNK], out=out[first:first + _CHUNK])
+    return out
+
+
 class _Slot:
-    """One module of a successor: where it lands (offset in the successor), its arity and its expressions."""
+    """One module of a successor: its offset in the successor, code, arity, where its expressions start,
+    and what it shares with the predecessor it replaces (the copy already holds those)."""
 
-    __slots__ = ("offset", "arity", "first")
+    __slots__ = ("offset", "code", "arity", "first", "keep_code", "keep_arity", "keep_values")
 
-    def __init__(self, offset: int, arity: int, first: int):
-        self.offset, self.arity, self.first = offset, arity, first
+    def __init__(self, offset, code, arity, first, keep_code, keep_arity, keep_values):
+        self.offset, self.code, self.arity, self.first = offset, code, arity, first
+        self.keep_code, self.keep_arity, self.keep_values = keep_code, keep_arity, keep_values
 
 
 class _CMember:
-    __slots__ = ("entry", "slots", "fn", "keeps_arity")
+    __slots__ = ("length", "slots", "fn")
 
-    def __init__(self, entry: int, slots: list[_Slot], fn, keeps_arity: bool):
-        self.entry, self.slots, self.fn = entry, slots, fn
-        self.keeps_arity = keeps_arity  # one module of the predecessor's arity: in place, arity unchanged
+    def __init__(self, length: int, slots: list[_Slot], fn):
+        self.length, self.slots, self.fn = length, slots, fn
 
 
 class _CUnit:
@@ -52,6 +67,10 @@ class _CUnit:
     def __init__(self, arity, sure, left, right, cond, members, cumulative, widths):
         self.arity, self.sure, self.left, self.right, self.cond = arity, sure, left, right, cond
         self.members, self.cumulative, self.widths = members, cumulative, widths
+
+    def values(self, P: np.ndarray, rows: list[np.ndarray]) -> list[np.ndarray]:
+        """The bound parameters, in formal order (left context, predecessor, right context)."""
+        return [P[t].take(r) for r, w in zip(rows, self.widths, strict=True) for t in range(w)]
 
 
 def _exprs_of(unit) -> list:
@@ -81,24 +100,26 @@ class ColumnarStep:
         """``arities``: for each code, the arities (-1: no parentheses) its modules can have in this system's
         words; a unit whose symbol only ever has the unit's arity skips the arity test."""
         self.width = width
-        self.alphabet_size = alphabet_size
-        self.code_dtype = np.uint8 if alphabet_size <= 256 else np.int32
         self.lb, self.rb = ord(lb), ord(rb)
         self.ignore = sorted(ord(c) for c in ignore)
-        pieces = [np.arange(alphabet_size, dtype=np.int64)]
-        lengths = [1] * alphabet_size
-        starts = list(range(alphabet_size))
-        offset = alphabet_size
         self.units: list[tuple[int, list[_CUnit]]] = []
         self.has_context = False
         self.has_empty = False
+        self.all_single = True
         n_units = 0
         for code, units in units_by_code.items():
             compiled = []
+            seen = arities.get(code, set())
             for u in units:
                 n_units += 1
                 prod = u.production
                 formals = prod.formal_names()
+                index_of = {name: i for i, name in enumerate(formals)}
+                strict_at = sum(q.arity for q in prod.left)
+                if u.arity > 0:
+                    known = u.arity  # the arity every matched module has
+                else:
+                    known = next(iter(seen)) if len(seen) == 1 else None
                 cond = None
                 if prod.condition is not None:
                     cond = compile_vector([prod.condition], formals, settings, f"cond{n_units}")
@@ -106,32 +127,23 @@ class ColumnarStep:
                 for m in u.members:
                     slots, exprs = [], []
                     for k, t in enumerate(m.production.successor):
-                        if t.args is None:
-                            slots.append(_Slot(k, -1, 0))
-                        else:
-                            slots.append(_Slot(k, len(t.args), len(exprs)))
-                            exprs.extend(t.args)
+                        arity = -1 if t.args is None else len(t.args)
+                        keep = tuple(type(a) is Var and index_of.get(a.name) == strict_at + j
+                                     for j, a in enumerate(t.args or ()))
+                        slots.append(_Slot(k, ord(m.codes[k]), arity, len(exprs), m.codes[k] == code,
+                                           known is not None and arity == known, keep))
+                        exprs.extend(t.args or ())
                     fn = compile_vector(exprs, formals, settings, f"succ{n_units}") if exprs else None
-                    keeps = len(slots) == 1 and u.arity > 0 and slots[0].arity == u.arity
-                    members.append(_CMember(len(starts), slots, fn, keeps))
-                    pieces.append(np.array([ord(ch) for ch in m.codes], dtype=np.int64))
-                    starts.append(offset)
-                    lengths.append(m.length)
-                    offset += m.length
+                    members.append(_CMember(m.length, slots, fn))
                     self.has_empty = self.has_empty or m.length == 0
+                    self.all_single = self.all_single and m.length == 1
                 widths = [a for _, a in u.left] + [u.arity] + [a for _, a in u.right]
-                seen = arities.get(code, set())
                 sure = seen == {u.arity} or (u.arity == 0 and seen <= {-1, 0})
                 compiled.append(_CUnit(u.arity, sure, tuple((ord(c), a) for c, a in u.left),
                                        tuple((ord(c), a) for c, a in u.right), cond, members,
                                        np.array(u.cumulative[:-1], dtype=np.float64), widths))
                 self.has_context = self.has_context or bool(u.left or u.right)
             self.units.append((ord(code), compiled))
-        self.flat = np.concatenate(pieces).astype(self.code_dtype)
-        self.starts = np.array(starts, dtype=np.int64)
-        self.lengths = np.array(lengths, dtype=np.int64)
-        self.all_single = all(k == 1 for k in lengths)
-        self.single = self.flat.take(np.minimum(self.starts, len(self.flat) - 1))  # entry -> code, length-1 entries
 
     def step(self, cols: Columns, rnd, limit: int) -> Columns:
         """The next word's columns; raises :class:`Fallback` where the generated step must decide."""
@@ -144,7 +156,7 @@ class ColumnarStep:
     def _step(self, cols: Columns, rnd, limit: int) -> Columns:
         C, A, P = cols
         n = len(C)
-        entry = C.astype(np.int64)
+        idx = np.int32 if 2 * n < 2**31 - 1 else np.int64
         left_of = right_of = ext = ext_a = None
         if self.has_context:
             left_of, right_of = vec.neighbours(C, self.lb, self.rb, self.ignore)  # as the generated step has them
@@ -154,10 +166,10 @@ class ColumnarStep:
             ext_a = np.empty(n + 1, dtype=np.int8)
             ext_a[:n] = A
             ext_a[n] = -1
-        chosen: list[tuple[_CMember, np.ndarray, list]] = []
-        stochastic: list[tuple[_CUnit, np.ndarray, list]] = []
+        chosen: list[tuple[_CUnit, _CMember, list[np.ndarray]]] = []  # rows: context..., predecessor, context...
+        stochastic: list[tuple[_CUnit, list[np.ndarray]]] = []
         for code, units in self.units:
-            rem = (C == code).nonzero()[0]
+            rem = (C == code).nonzero()[0].astype(idx)
             for u in units:
                 if not len(rem):
                     break
@@ -188,7 +200,7 @@ class ColumnarStep:
                         a = ext_a.take(j)
                         good &= (ext.take(j) == want) & (a == arity if arity else a <= 0)
                         rights.append(j)
-                    keep = np.flatnonzero(good)
+                    keep = good.nonzero()[0]
                     if not len(keep):
                         continue
                     if len(keep) < len(cand):
@@ -196,9 +208,8 @@ class ColumnarStep:
                         lefts = [j.take(keep) for j in lefts]
                         rights = [j.take(keep) for j in rights]
                     rows = [*lefts, cand, *rights]
-                vals = [P[t].take(r) for r, w in zip(rows, u.widths, strict=True) for t in range(w)]
                 if u.cond is not None:
-                    truth = np.asarray(u.cond(*vals)[0]) != 0
+                    truth = np.asarray(u.cond(*u.values(P, rows))[0]) != 0
                     if truth.ndim == 0:
                         if not truth:
                             continue
@@ -206,8 +217,9 @@ class ColumnarStep:
                         hit = truth.nonzero()[0]
                         if not len(hit):
                             continue
-                        ok, cand = (hit if ok is None else ok.take(hit)), cand.take(hit)
-                        vals = [v.take(hit) for v in vals]
+                        ok = hit if ok is None else ok.take(hit)
+                        rows = [r.take(hit) for r in rows]
+                    del truth
                 if ok is None:
                     rem = rem[:0]
                 else:
@@ -215,66 +227,73 @@ class ColumnarStep:
                     taken[ok] = False
                     rem = rem[taken]
                 if len(u.members) == 1:
-                    m = u.members[0]
-                    entry[cand] = m.entry
-                    chosen.append((m, cand, vals))
+                    chosen.append((u, u.members[0], rows))
                 else:
-                    stochastic.append((u, cand, vals))
+                    stochastic.append((u, rows))
         if stochastic:
-            self._choose(stochastic, chosen, entry, rnd)
+            self._choose(stochastic, chosen, rnd)
         if self.all_single:  # every successor is one module: positions stay
-            lens, total = None, n  # (the generated step checks the limit only where a word grows)
+            out_start = None  # (the generated step checks the limit only where a word grows)
+            out_codes, out_a, out_p = C.copy(), A.copy(), P.copy()
         else:
-            lens = self.lengths.take(entry)
-            total = int(lens.sum())
+            lens = np.ones(n, dtype=idx)
+            for u, m, rows in chosen:
+                if m.length != 1:
+                    lens[rows[len(u.left)]] = m.length
+            total = int(lens.sum(dtype=np.int64))
             if total > limit or (self.has_empty and n + int(np.cumsum(lens - 1).max(initial=0)) > limit):
                 raise Fallback("size limit")  # the generated step raises it, at the production it names
-        if total == n and not self.has_empty:  # every successor is one module: positions stay
-            out_codes = self.single.take(entry)
-            out_a = A.copy()
-            out_p = P.copy()
-            out_start = None
-        else:
-            idx = np.int32 if total < 2**31 - 1 else np.int64
-            lens = lens.astype(idx)
-            ends = np.cumsum(lens, dtype=idx)
-            out_start = ends - lens
-            src = np.cumsum(np.bincount(ends[:-1], minlength=total + 1)[:total], dtype=idx)  # np.repeat(arange)
-            del ends, lens
-            base = (self.starts.take(entry) - out_start).astype(idx).take(src)
-            base += np.arange(total, dtype=idx)
-            out_codes = self.flat.take(base)
-            del base
-            out_a = A.take(src)
-            out_p = P.take(src, axis=1)
+            if total >= 2**31 - 1:
+                lens = lens.astype(np.int64)
+            src = np.repeat(np.arange(n, dtype=lens.dtype), lens)
+            out_start = np.cumsum(lens, dtype=lens.dtype)
+            out_start -= lens
+            del lens
+            out_codes, out_a = _take(C, src), _take(A, src)
+            out_p = np.empty((P.shape[0], total), dtype=P.dtype)
+            for t in range(P.shape[0]):
+                _take(P[t], src, out_p[t])
             del src
-        for m, sel, vals in chosen:
-            o = out_start.take(sel) if out_start is not None else sel
-            res = m.fn(*vals) if m.fn is not None else ()
-            for s in m.slots:
-                at = o + s.offset if s.offset else o
-                if out_start is not None or not m.keeps_arity:
-                    out_a[at] = s.arity
-                for t in range(max(s.arity, 0)):
-                    out_p[t][at] = res[s.first + t]
+        while chosen:
+            u, m, all_rows = chosen.pop()
+            for first in range(0, len(all_rows[0]), _CHUNK):  # in chunks: the temporaries stay small
+                rows = [r[first:first + _CHUNK] for r in all_rows]
+                self._write(u, m, rows, out_start, out_codes, out_a, out_p, P)
         return Columns(out_codes, out_a, out_p)
 
     @staticmethod
-    def _choose(stochastic, chosen, entry, rnd) -> None:
+    def _write(u: _CUnit, m: _CMember, rows, out_start, out_codes, out_a, out_p, P) -> None:
+        """Write member ``m``'s successors of the modules ``rows`` into the new columns."""
+        sel = rows[len(u.left)]
+        o = out_start.take(sel) if out_start is not None else sel
+        res = None
+        for s in m.slots:
+            at = o + s.offset if s.offset else o
+            if not s.keep_code:
+                out_codes[at] = s.code
+            if not s.keep_arity:
+                out_a[at] = s.arity
+            for t, kept in enumerate(s.keep_values):
+                if kept:
+                    continue  # the predecessor's own value, already copied
+                if res is None:
+                    res = m.fn(*u.values(P, rows))
+                out_p[t][at] = res[s.first + t]
+
+    @staticmethod
+    def _choose(stochastic, chosen, rnd) -> None:
         """Stochastic members: one draw per module, in module order, as the generated step draws."""
-        pos = np.concatenate([sel for _, sel, _ in stochastic])
+        strict = [rows[len(u.left)] for u, rows in stochastic]
+        pos = np.concatenate(strict)
         order = np.argsort(pos, kind="stable")
         draws = np.empty(len(pos), dtype=np.float64)
         draws[order] = [rnd() for _ in range(len(pos))]
         at = 0
-        for u, sel, vals in stochastic:
+        for (u, rows), sel in zip(stochastic, strict, strict=True):
             r = draws[at:at + len(sel)]
             at += len(sel)
             which = np.searchsorted(u.cumulative, r, side="right")
             for k, m in enumerate(u.members):
-                hit = np.flatnonzero(which == k)
-                if not len(hit):
-                    continue
-                s = sel[hit]
-                entry[s] = m.entry
-                chosen.append((m, s, [v[hit] if isinstance(v, np.ndarray) else v for v in vals]))
+                hit = (which == k).nonzero()[0]
+                if len(hit):
+                    chosen.append((u, m, [x.take(hit) for x in rows]))
