@@ -14,6 +14,9 @@ redoes the step module by module, which gives the located error or Python's exac
 
 from __future__ import annotations
 
+import random
+import sys
+
 import numpy as np
 
 from lsys_studio.develop import vectorized as vec
@@ -41,6 +44,20 @@ def _take(arr: np.ndarray, index: np.ndarray, out: np.ndarray | None = None) -> 
     for first in range(0, len(index), _CHUNK):
         arr.take(index[first:first + _CHUNK], out=out[first:first + _CHUNK])
     return out
+
+
+def _randoms(rng: random.Random, k: int) -> np.ndarray:
+    """The next ``k`` values of ``rng.random()``, leaving ``rng`` where ``k`` calls would.
+
+    ``random()`` turns two 32-bit Mersenne Twister outputs a, b into (a >> 5, b >> 6) / 2**53; ``getrandbits``
+    of 64k bits returns 2k outputs as one integer, least significant word first (CPython), so the same
+    doubles come out of one call. Generators other than ``random.Random`` itself are called k times."""
+    if type(rng) is not random.Random or sys.byteorder != "little" or k == 0:
+        return np.array([rng.random() for _ in range(k)], dtype=np.float64)
+    words = np.frombuffer(rng.getrandbits(64 * k).to_bytes(8 * k, "little"), dtype="<u4")
+    a = (words[0::2] >> 5).astype(np.float64)
+    b = (words[1::2] >> 6).astype(np.float64)
+    return (a * 67108864.0 + b) * (1.0 / 9007199254740992.0)
 
 
 class _Slot:
@@ -144,22 +161,30 @@ class ColumnarStep:
                                        np.array(u.cumulative[:-1], dtype=np.float64), widths))
                 self.has_context = self.has_context or bool(u.left or u.right)
             self.units.append((ord(code), compiled))
+        slots = [s for _, us in self.units for u in us for m in u.members for s in m.slots]
+        self.codes_fixed = self.all_single and all(s.keep_code for s in slots)
+        self.arities_fixed = self.all_single and all(s.keep_arity for s in slots)
+        self._neighbours: tuple | None = None  # (codes, left, right) of the last step's word
 
-    def step(self, cols: Columns, rnd, limit: int) -> Columns:
+    def step(self, cols: Columns, rng: random.Random, limit: int) -> Columns:
         """The next word's columns; raises :class:`Fallback` where the generated step must decide."""
         with np.errstate(all="raise"):
             try:
-                return self._step(cols, rnd, limit)
+                return self._step(cols, rng, limit)
             except _TROUBLE as exc:
                 raise Fallback(str(exc)) from None
 
-    def _step(self, cols: Columns, rnd, limit: int) -> Columns:
+    def _step(self, cols: Columns, rng: random.Random, limit: int) -> Columns:
         C, A, P = cols
         n = len(C)
         idx = np.int32 if 2 * n < 2**31 - 1 else np.int64
         left_of = right_of = ext = ext_a = None
         if self.has_context:
-            left_of, right_of = vec.neighbours(C, self.lb, self.rb, self.ignore)  # as the generated step has them
+            if self._neighbours is not None and self._neighbours[0] is C:  # the same codes as last step
+                left_of, right_of = self._neighbours[1:]
+            else:
+                left_of, right_of = vec.neighbours(C, self.lb, self.rb, self.ignore)  # as the generated step
+                self._neighbours = (C, left_of, right_of)
             ext = np.empty(n + 1, dtype=np.int32)
             ext[:n] = C
             ext[n] = -1
@@ -231,10 +256,13 @@ class ColumnarStep:
                 else:
                     stochastic.append((u, rows))
         if stochastic:
-            self._choose(stochastic, chosen, rnd)
+            self._choose(stochastic, chosen, rng)
         if self.all_single:  # every successor is one module: positions stay
             out_start = None  # (the generated step checks the limit only where a word grows)
-            out_codes, out_a, out_p = C.copy(), A.copy(), P.copy()
+            # arrays are never changed once made, so codes (and arities) no production changes are shared
+            out_codes = C if self.codes_fixed else C.copy()
+            out_a = A if self.arities_fixed else A.copy()
+            out_p = P.copy()
         else:
             lens = np.ones(n, dtype=idx)
             for u, m, rows in chosen:
@@ -281,13 +309,13 @@ class ColumnarStep:
                 out_p[t][at] = res[s.first + t]
 
     @staticmethod
-    def _choose(stochastic, chosen, rnd) -> None:
+    def _choose(stochastic, chosen, rng) -> None:
         """Stochastic members: one draw per module, in module order, as the generated step draws."""
         strict = [rows[len(u.left)] for u, rows in stochastic]
         pos = np.concatenate(strict)
         order = np.argsort(pos, kind="stable")
         draws = np.empty(len(pos), dtype=np.float64)
-        draws[order] = [rnd() for _ in range(len(pos))]
+        draws[order] = _randoms(rng, len(pos))
         at = 0
         for (u, rows), sel in zip(stochastic, strict, strict=True):
             r = draws[at:at + len(sel)]

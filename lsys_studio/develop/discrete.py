@@ -331,7 +331,7 @@ class CompiledLSystem:
             cols = word.columns(self._columnar.width)
             if cols.values.shape[0] <= MAX_WIDTH:
                 try:
-                    out = self._columnar.step(cols, self.env.rng.random, self.size_limit)
+                    out = self._columnar.step(cols, self.env.rng, self.size_limit)
                     return Word.from_columns(self.alphabet, out)
                 except Fallback:
                     pass  # the generated step below gives Python's exact result or the located error
