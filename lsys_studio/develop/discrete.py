@@ -111,6 +111,7 @@ class CompiledLSystem:
         self.model = model
         self._axiom_codes: str | None = None  # mu_0 codes, made once
         self._axiom_word: Word | None = None  # mu_0 itself, when its parameters are pure
+        self._last: tuple | None = None  # (seed, n, mu_n, generator state after it) of the last derive()
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         names = ["[", "]", "(", ")"]
         names += [m.name for m in model.axiom]
@@ -319,7 +320,22 @@ class CompiledLSystem:
             yield Word(self.alphabet, "".join([powers.get(c, chr(c)) for c in axiom_codes]))
 
     def derive(self, n: int, seed: int | None = None) -> Word:
-        return deque(self.derivation(n, seed), maxlen=1)[0]
+        """mu_n. The last word derived is kept with its seed and the generator's state after it, so deriving
+        it again returns it and deriving further with the same seed continues from it (same words and draws
+        as a fresh derivation: the generator is the only state a step reads besides the word)."""
+        seed = seed if seed is not None else (self.model.seed if self.model.seed is not None else DEFAULT_SEED)
+        last = self._last
+        if last is not None and last[0] == seed and (last[1] == n or (last[1] < n and not self.is_d0l)):
+            _, done, word, state = last
+            self.env.rng = random.Random()
+            self.env.rng.setstate(state)
+            self.env.seed = seed
+            for step in range(done + 1, n + 1):
+                word = self.step(word, step)
+        else:
+            word = deque(self.derivation(n, seed), maxlen=1)[0]
+        self._last = (seed, n, word, self.env.rng.getstate())
+        return word
 
     def step(self, word: Word, step: int = 0) -> Word:
         """One parallel rewriting step mu_i => mu_(i+1)."""

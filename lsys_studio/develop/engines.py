@@ -8,6 +8,8 @@ Timed models (8.2) develop in continuous time through :func:`timed_system`.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Iterator
 from typing import Protocol
 
@@ -43,9 +45,30 @@ def timed_system(model: LSystem, size_limit: int | None = None) -> TimedSystem:
     return TimedSystem(model, size_limit)
 
 
+_COMPILED: OrderedDict[tuple[int, int | None], tuple[LSystem, object]] = OrderedDict()
+_LOCK = threading.RLock()
+_KEEP = 4  # compiled engines kept for derive() (models are frozen data: the same object, the same engine)
+
+
+def _compiled(model: LSystem, size_limit: int | None):
+    """The engine compiled for this very model object and limit, kept for the last few models."""
+    key = (id(model), size_limit)
+    hit = _COMPILED.get(key)
+    if hit is not None and hit[0] is model:
+        _COMPILED.move_to_end(key)
+        return hit[1]
+    engine = compile_model(model, size_limit)
+    _COMPILED[key] = (model, engine)
+    while len(_COMPILED) > _KEEP:
+        _COMPILED.popitem(last=False)
+    return engine
+
+
 def derive(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None) -> Word:
-    """The word mu_n after ``n`` parallel rewriting steps from the axiom."""
-    return compile_model(model, size_limit).derive(n, seed)
+    """The word mu_n after ``n`` parallel rewriting steps from the axiom. Called again on the same model,
+    it reuses the compiled engine (and what that engine keeps: the axiom word, the last word derived)."""
+    with _LOCK:  # a kept engine is shared: one derivation at a time (its generator is its state)
+        return _compiled(model, size_limit).derive(n, seed)
 
 
 def derivation(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None) -> list[Word]:

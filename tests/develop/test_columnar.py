@@ -154,3 +154,30 @@ def test_random_parametric_programs_develop_the_same_in_columns(axiom, rules, st
     except LSysError:
         return  # a combination the checker refuses (e.g. two weights summing over 1) has nothing to compare
     _assert_same(model, 6, seed)
+
+
+# ---------------------------------------------------------------- derive() on an unchanged model
+
+def test_derive_again_reuses_the_axiom_and_the_last_word_and_continues_with_the_same_draws():
+    text = "axiom: " + " ".join(f"A({i})" for i in range(2500)) + \
+        "; A(x) -> A(x + 1) : 0.5; A(x) -> A(x * 2) B : 0.5; B -> B A(random(0, 1));"
+    model = parse_lsys(text)
+    c = compile_model(model)
+    assert c.axiom_word() is c.axiom_word()  # a pure axiom is built once ...
+    drawn = compile_model(parse_lsys("axiom: A(random(0, 1)) B; A(x) -> A(x+1);"))
+    assert drawn.axiom_word() is not drawn.axiom_word()  # ... one that draws is drawn afresh
+    fresh = [str(compile_model(model).derive(k, 3)) for k in (2, 5)]
+    assert str(c.derive(2, 3)) == fresh[0]
+    assert c.derive(2, 3) is c.derive(2, 3)  # the same word again, not rebuilt
+    assert str(c.derive(5, 3)) == fresh[1]  # continued from mu_2 with the generator where it was
+    assert str(c.derive(2, 3)) == fresh[0] and str(c.derive(2, 4)) != fresh[0]
+
+
+def test_engines_derive_keeps_the_compiled_engine_of_an_unchanged_model():
+    from lsys_studio.develop import engines
+
+    model = parse_lsys("axiom: A(1); A(x) -> A(x + 1) B;")
+    first = engines.derive(model, 3)
+    assert engines.derive(model, 3) is first
+    other = parse_lsys("axiom: A(1); A(x) -> A(x + 1) B;")  # an equal but new model compiles anew
+    assert engines.derive(other, 3) is not first and str(engines.derive(other, 3)) == str(first)
