@@ -111,7 +111,8 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
     fy = np.asarray(f(t0, y), dtype=float)
     h_abs = min(h, span) if h else _initial_step(f, t0, y, fy, rtol, atol, span)
     t = t0
-    k = np.empty((7, y.size))
+    k = np.empty((7, y.size))  # a fresh array after each accepted step: the segment keeps the old one
+    tmp = np.empty(y.size)
     for _ in range(_MAX_STEPS):
         if t >= t1:
             break
@@ -125,9 +126,12 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
             k[0] = fy
             for i in range(1, 6):
                 dy = k[0] * _A[i][0]
-                for j in range(1, i):
-                    dy = dy + k[j] * _A[i][j]
-                k[i] = f(t + _C[i] * step, y + step * dy)
+                for j in range(1, i):  # dy = dy + k[j] * a, in place (the same roundings)
+                    np.multiply(k[j], _A[i][j], out=tmp)
+                    dy += tmp
+                dy *= step
+                dy += y
+                k[i] = f(t + _C[i] * step, dy)
             y_new = y + step * (_B @ k[:6])
             f_new = np.asarray(f(t_new, y_new), dtype=float)
             k[6] = f_new
@@ -138,7 +142,8 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 err = _norm(step * (_E @ k) / scale)
             if err < 1:
                 factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err ** -0.2)
-                seg.steps.append((t, step, y, k.copy()))
+                seg.steps.append((t, step, y, k))
+                k = np.empty_like(k)
                 t, y, fy = t_new, y_new, f_new
                 if step >= h_abs * 0.999:  # a step cut short to land on t1 says nothing about h
                     h_abs *= factor

@@ -35,6 +35,18 @@ _NUMPY = {
 }
 
 
+def _wrap_pad(x: np.ndarray, r: int) -> np.ndarray:
+    """``x`` (h x w) with ``r`` rows and columns wrapped round each side (a torus seen through a window)."""
+    h, w = x.shape
+    out = np.empty((h + 2 * r, w + 2 * r), dtype=x.dtype)
+    out[r:r + h, r:r + w] = x
+    out[:r, r:r + w] = x[h - r:]
+    out[r + h:, r:r + w] = x[:r]
+    out[:, :r] = out[:, w:w + r]
+    out[:, r + w:] = out[:, r:2 * r]
+    return out
+
+
 def _numpy_ok(expr) -> bool:
     """Only operators and functions that have array forms (no && || !, no 'rate y')."""
     for e in subexpressions(expr):
@@ -86,7 +98,7 @@ class VectorGrid:
     def _generate(self, outer_names: dict[str, str]):
         m, pool = self.master, self.pool
         lines, shifted, masks = [], {}, []
-        ns = {"__builtins__": {}, "_pow": np.power, "_fmod": np.fmod, "np": np}
+        ns = {"__builtins__": {}, "_pow": np.power, "_fmod": np.fmod, "np": np, "_wrap_pad": _wrap_pad}
         for name, fn in _NUMPY.items():
             ns[f"_f_{name}"] = fn
 
@@ -99,6 +111,9 @@ class VectorGrid:
         for name, i in m.slots.items():
             base[name] = slot_code(i)
         out_slots: dict[int, str] = {}
+        padded: dict[str, str] = {}
+        reach = max((max(abs(dx), abs(dy)) for rule in m.defn.rules if rule.context is not None
+                     for dx, dy, _p in rule.context.offsets()), default=0)
         for r, rule in enumerate(m.defn.rules):
             names = dict(base)
             mask = None
@@ -110,7 +125,18 @@ class VectorGrid:
                         if key not in shifted:
                             var = f"n{len(shifted)}"
                             shifted[key] = var
-                            lines.append(f"{var} = np.roll({slot_code(slots[0])}, ({-dy}, {-dx}), (0, 1))")
+                            src = slot_code(slots[0])
+                            if pool.wrap and reach < min(pool.height, pool.width):
+                                # a view into the slot's array padded round by wrapping (made once per call):
+                                # the same values as np.roll, without one copy per neighbour
+                                if src not in padded:
+                                    padded[src] = f"q{len(padded)}"
+                                    lines.append(f"{padded[src]} = _wrap_pad({src}, {reach})")
+                                q = padded[src]
+                                h, w = pool.height, pool.width
+                                lines.append(f"{var} = {q}[{reach + dy}:{reach + dy + h}, {reach + dx}:{reach + dx + w}]")
+                            else:
+                                lines.append(f"{var} = np.roll({src}, ({-dy}, {-dx}), (0, 1))")
                         names[pname] = shifted[key]
                     if not pool.wrap:
                         yy, xx = np.mgrid[0:pool.height, 0:pool.width]
