@@ -31,8 +31,15 @@ from lsys_studio.lang.cell_parser import parse_cell  # noqa: E402
 GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
 
 
-def rd_program(size: int):
+GUARD = ("rate b = s * (a * b - b - beta)", "rate b = if(b >= 0, s * (a * b - b - beta), 0)")
+
+
+def rd_program(size: int, guarded: bool = False):
+    """The grammar's reaction-diffusion on a size x size grid; ``guarded``: b held at 0 once it reaches it
+    (a guard of the kind the model's blow-up fix adds; the grid path must be as fast with it)."""
     text = (GRAMMARS / "cell_reaction_diffusion.cell").read_text()
+    if guarded and GUARD[0] in text:
+        text = text.replace(*GUARD)
     return parse_cell(text.replace("ReactionDiffusion(128, 128)", f"ReactionDiffusion({size}, {size})"),
                       "cell_reaction_diffusion.cell")
 
@@ -114,8 +121,11 @@ def main() -> None:
     rate = ticks / run.cpu
     fast = n * ticks / run.cpu
     print(f"  vectorised 128x128: built in {build.cpu:.2f} s; {ticks} ticks in {run.cpu:.2f} s CPU "
-          f"({run.wall:.2f} s wall) = {rate:.0f} ticks/s (goal >= 25: {'ok' if rate >= 25 else 'MISSED'}); "
-          f"{fast:,.0f} cell-updates/s")
+          f"({run.wall:.2f} s wall) = {rate:.0f} ticks/s (goal >= 500, issue 13: "
+          f"{'ok' if rate >= 500 else 'MISSED'}); {fast:,.0f} cell-updates/s")
+    _b, grun, _n = time_world(rd_program(128, guarded=True), ticks)
+    print(f"  the same with a b >= 0 guard: {ticks / grun.cpu:.0f} ticks/s CPU ({grun.evaluations / ticks:.1f} "
+          f"evaluations a tick)")
     _b, slow, m = time_world(rd_program(ref_size), ref_ticks, vectorise=False)
     per_cell = m * ref_ticks / slow.cpu
     print(f"  cell by cell (the engine's own path, same equations, same integrator) {ref_size}x{ref_size}: "

@@ -132,14 +132,22 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 dy *= step
                 dy += y
                 k[i] = f(t + _C[i] * step, dy)
-            y_new = y + step * (_B @ k[:6])
+            y_new = _B @ k[:6]  # y + step * (B k), in place (the same roundings; fresh memory is slow to touch)
+            y_new *= step
+            y_new += y
             f_new = np.asarray(f(t_new, y_new), dtype=float)
             k[6] = f_new
             if not np.all(np.isfinite(y_new)):
                 err = math.inf
             else:
-                scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-                err = _norm(step * (_E @ k) / scale)
+                scale = np.abs(y, out=tmp)  # atol + max(|y|, |y_new|) * rtol
+                np.maximum(scale, np.abs(y_new), out=scale)
+                scale *= rtol
+                scale += atol
+                e = _E @ k  # step * (E k) / scale
+                e *= step
+                e /= scale
+                err = _norm(e)
             if err < 1:
                 factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err ** -0.2)
                 seg.steps.append((t, step, y, k))
