@@ -9,6 +9,9 @@ per-cell path compiles. The result is the same system of equations, solved by th
 
 from __future__ import annotations
 
+import ctypes
+import sys
+
 import numpy as np
 
 from lsys_studio.develop.cells.compile import Master
@@ -33,6 +36,28 @@ _NUMPY = {
     "smoothstep": lambda lo, hi, x: (lambda u: u * u * (3 - 2 * u))(np.clip((x - lo) / (hi - lo), 0.0, 1.0)),
     "if": lambda c, x, y: np.where(c != 0, x, y),
 }
+
+
+_MALLOC_TUNED = False
+
+
+def _keep_freed_memory() -> None:
+    """Let glibc keep freed memory for reuse (once per process, when a grid first runs as arrays).
+
+    A 128 x 128 state array is 128 KiB, glibc's default threshold for serving an allocation with its own
+    ``mmap``: every temporary of every right-hand side was then mapped, page-faulted in and unmapped again,
+    which took more time than the arithmetic. Raising the mmap and trim thresholds keeps such blocks on the
+    heap; only memory use after large frees changes (it is returned to the system later)."""
+    global _MALLOC_TUNED
+    if _MALLOC_TUNED or not sys.platform.startswith("linux"):
+        return
+    _MALLOC_TUNED = True
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD: 32 MiB
+        libc.mallopt(-1, 128 << 20)  # M_TRIM_THRESHOLD: 128 MiB
+    except (OSError, AttributeError):
+        pass  # not glibc: nothing to tune
 
 
 def _wrap_pad(x: np.ndarray, r: int) -> np.ndarray:
@@ -81,6 +106,7 @@ class VectorGrid:
 
     def __init__(self, pool, master: Master, outer_names: dict[str, str]):
         self.pool, self.master = pool, master
+        _keep_freed_memory()
         h, w = pool.height, pool.width
         cells = [pool.sites[k] for k in range(w * h)]
         self.cells = cells
@@ -94,6 +120,7 @@ class VectorGrid:
         self.stale = False  # the cells' own state lists lag behind the arrays
         self.calls = 0  # right-hand-side evaluations (for benchmarks)
         self._f = self._generate(outer_names)
+        self._zero = np.zeros((h, w))  # the generated code adds it to make every result a grid; never written
 
     def _generate(self, outer_names: dict[str, str]):
         m, pool = self.master, self.pool
@@ -173,7 +200,7 @@ class VectorGrid:
         h, w = self.pool.height, self.pool.width
         Y = y.reshape(len(self.rated), h, w)
         with np.errstate(all="ignore"):
-            d = self._f(self.S, Y, t, dt, t - self.birth, self.E, np.zeros((h, w)))
+            d = self._f(self.S, Y, t, dt, t - self.birth, self.E, self._zero)
         return d.reshape(-1)
 
     def sync(self) -> None:
