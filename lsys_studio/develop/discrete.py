@@ -346,11 +346,13 @@ class CompiledLSystem:
         if self._columnar is not None and len(word) >= self.columnar_word:
             cols = word.columns(self._columnar.width)
             if cols.values.shape[0] <= MAX_WIDTH:
+                state = self.env.rng.getstate() if self.stochastic else None
                 try:
                     out = self._columnar.step(cols, self.env.rng, self.size_limit)
                     return Word.from_columns(self.alphabet, out)
-                except Fallback:
-                    pass  # the generated step below gives Python's exact result or the located error
+                except Fallback:  # the generated step below gives Python's exact result or the located error,
+                    if state is not None:  # drawing what the columnar step drew
+                        self.env.rng.setstate(state)
         if self._generated is not None:
             return self._step_generated(word, step)
         return self._step_general(word, step)

@@ -181,3 +181,11 @@ def test_engines_derive_keeps_the_compiled_engine_of_an_unchanged_model():
     assert engines.derive(model, 3) is first
     other = parse_lsys("axiom: A(1); A(x) -> A(x + 1) B;")  # an equal but new model compiles anew
     assert engines.derive(other, 3) is not first and str(engines.derive(other, 3)) == str(first)
+
+
+def test_a_step_handed_back_after_its_draws_draws_them_again_as_the_generated_step():
+    # x * 1e300 overflows in numpy (the columnar step hands the step back) but is inf in Python; the
+    # stochastic choice drawn before that must be drawn again, the same, by the generated step
+    axiom = " ".join(f"A({i})" for i in range(2500)) + " B(1e10)"
+    model = parse_lsys(f"axiom: {axiom}; A(x) -> A(x + 1) : 0.5; A(x) -> A(x - 1) : 0.5; B(x) -> B(x * 1e300);")
+    _assert_same(model, 3, seed=7)
