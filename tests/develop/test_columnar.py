@@ -127,6 +127,7 @@ RULES = [
     "A(x) > A(z) -> A(max(x, z) % 3) B(floor(z * 1.5));", "C < A(x) -> A(abs(x - 4) ^ 0.5);",
     "B(y) : y >= 1 && y != 2 -> B(sqrt(y) + sin(y));", "A(x) -> A(x / (x - 1));", "D(a, b) -> D(b, a + b) A(a);",
     "A(x) : x == 1 || x > 10 -> D(x, 1);", "B(y) < C > A(x) -> C A(y - x);", "A(x) -> A(clamp(x * 3, -5, 5));",
+    "B(y) -> B(y * 1e200);",  # overflows in numpy, inf in Python: the step is handed back
 ]
 
 
