@@ -7,9 +7,10 @@ as one numpy expression from :mod:`lsys_studio.lang.vector_expr`), draws the sto
 from the same generator the generated Python step uses, and builds the next word with one gather of the old
 columns (each module copied as many times as its successor is long) plus one assignment per successor module
 and parameter that differs from that copy. Memory: the new columns, the repeat index and one array per
-matched production's positions; parameter values are gathered again when written, never kept per member. Results equal those of the generated step (``parametric_codegen``); any
-arithmetic trouble (a division by zero, an overflow, a domain error) raises :class:`Fallback` and the caller
-redoes the step module by module, which gives the located error or Python's exact value.
+matched production's positions; parameter values are gathered again when written, never kept per member.
+Results equal those of the generated step (``parametric_codegen``); any arithmetic trouble (a division by
+zero, an overflow, a domain error) or the size limit raises :class:`Fallback` and the caller redoes the step
+module by module, which gives the located error or Python's exact value.
 """
 
 from __future__ import annotations
