@@ -12,6 +12,7 @@
 * The peak memory (the child's own VmHWM) of a 10-million-module D0L word and of a 10-million-module
   parametric word with one parameter a module (target < 300 MB).
 
+Rates are modules per CPU second (best of 3), on every side: the machine may be shared.
 Run: ``python benchmarks/derive.py`` (``--quick`` for a smaller run, ``--no-node`` to skip lindenmayer.js).
 """
 
@@ -190,10 +191,11 @@ const ls = new LSystem({axiom, productions, ignoredSymbols: '+-'});
 let best = Infinity, produced = 0, length = 0;
 for (let rep = 0; rep < 3; rep++) {
   ls.setAxiom(axiom.slice());
-  const t0 = process.hrtime.bigint();
+  const t0 = process.cpuUsage();  // CPU time (user + system), as the Python side measures
   produced = 0;
   for (let k = 0; k < steps; k++) { ls.iterate(1); produced += ls.axiom.length; }
-  best = Math.min(best, Number(process.hrtime.bigint() - t0) / 1e9);
+  const used = process.cpuUsage(t0);
+  best = Math.min(best, (used.user + used.system) / 1e6);
   length = ls.axiom.length;
 }
 console.log(JSON.stringify({seconds: best, produced, length}));
@@ -239,11 +241,12 @@ class LindenmayerJS:
 # ------------------------------------------------------------------ measurement
 
 def best_of(fn, repeat):
+    """The least CPU time of ``repeat`` runs (CPU, not wall: the machine may be shared) and the result."""
     best, result = float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         result = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, result
 
 
@@ -343,9 +346,9 @@ def main() -> None:
 
         # derive(n) again on an unchanged model: nothing built before is rebuilt
         big = compile_model(parse_lsys(program_text(issue_axiom(15_000), ISSUE_RULES)), size_limit=50_000_000)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         big.derive(0)
-        first = time.perf_counter() - t0
+        first = time.process_time() - t0
         again, _ = best_of(lambda: big.derive(0), repeat)
         print(f"derive(0) of a {len(big.derive(0)):,}-module parametric axiom: first call {first * 1e3:,.1f} ms, "
               f"again on the unchanged model {again * 1e3:,.3f} ms")

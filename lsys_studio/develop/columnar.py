@@ -313,10 +313,13 @@ class ColumnarStep:
     def _choose(stochastic, chosen, rng) -> None:
         """Stochastic members: one draw per module, in module order, as the generated step draws."""
         strict = [rows[len(u.left)] for u, rows in stochastic]
-        pos = np.concatenate(strict)
-        order = np.argsort(pos, kind="stable")
-        draws = np.empty(len(pos), dtype=np.float64)
-        draws[order] = _randoms(rng, len(pos))
+        if len(strict) == 1:  # one choice point: its positions are in module order already
+            draws = _randoms(rng, len(strict[0]))
+        else:
+            pos = np.concatenate(strict)
+            order = np.argsort(pos, kind="stable")
+            draws = np.empty(len(pos), dtype=np.float64)
+            draws[order] = _randoms(rng, len(pos))
         at = 0
         for (u, rows), sel in zip(stochastic, strict, strict=True):
             r = draws[at:at + len(sel)]
