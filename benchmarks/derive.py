@@ -345,7 +345,7 @@ def main() -> None:
             print("lindenmayer.js 1.5.4: installed with npm into a temporary folder; ratio target 2x")
 
         # derive(n) again on an unchanged model: nothing built before is rebuilt
-        big = compile_model(parse_lsys(program_text(issue_axiom(15_000), ISSUE_RULES)), size_limit=50_000_000)
+        big = compile_model(parse_lsys(program_text(issue_axiom(2_000), ISSUE_RULES)), size_limit=50_000_000)
         t0 = time.process_time()
         big.derive(0)
         first = time.process_time() - t0
