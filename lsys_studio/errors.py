@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["MidiPortError",
+__all__ = ["MidiPortError", "SynthError",
     "Diagnostic",
     "LSysError",
     "SourceError",
@@ -90,3 +90,7 @@ class GrowthLimitError(SourceError):
 
 class MidiPortError(LSysError):
     """A MIDI port that cannot be found, is ambiguous, or cannot be opened."""
+
+
+class SynthError(LSysError):
+    """The built-in synthesiser cannot play: no libfluidsynth, no SoundFont, or no audio system."""

@@ -6,6 +6,10 @@ it (see :class:`~lsys_studio.timing.tickers.MonotonicClock`), so timing never dr
 sleeps do. Every note-on sent is tracked until its note-off; :meth:`Scheduler.flush` (stop, pause,
 locate), port loss and :meth:`Scheduler.close` (exit) send the matching note-offs and then all-notes-off
 (CC 123) on every channel used.
+
+An output that renders messages at their own times (the built-in synthesiser: a :class:`TimedSender`)
+says how early it wants them (``lead_ns``); it gets each ``lead_ns`` before its deadline with the deadline
+(``send_at``), its queue is dropped by ``cancel()`` on a flush, and ``pending()`` counts what it holds.
 """
 
 from __future__ import annotations
@@ -39,6 +43,18 @@ class Sender(Protocol):
     """Where messages go: a :class:`~lsys_studio.devices.midi_ports.MidiOutput`, a mido output port, a recorder."""
 
     def send(self, message: mido.Message) -> object: ...
+
+
+class TimedSender(Sender, Protocol):
+    """An output that plays each message at its deadline itself (``lead_ns > 0``: hand it over that early)."""
+
+    lead_ns: int
+
+    def send_at(self, deadline_ns: int, message: mido.Message) -> object: ...
+
+    def cancel(self) -> None: ...
+
+    def pending(self) -> int: ...
 
 
 def _as_message(message: mido.Message | bytes | bytearray | list[int]) -> mido.Message:
@@ -125,7 +141,12 @@ class Scheduler:
     def pending(self) -> int:
         """Messages queued and not yet sent."""
         with self._lock:
-            return len(self._queue)
+            queued = len(self._queue)
+        return queued + (self.output.pending() if self._lead() else 0)
+
+    def _lead(self) -> int:
+        """How early the output wants its messages (0: at their deadlines, as a MIDI port does)."""
+        return int(getattr(self.output, "lead_ns", 0) or 0)
 
     def sounding(self) -> set[tuple[int, int]]:
         """``(channel 0-15, note)`` of the notes sent on and not yet off."""
@@ -137,16 +158,20 @@ class Scheduler:
         """Send every message whose deadline has come; returns how many were sent."""
         sent = 0
         with self._lock:
-            now = self.clock.now_ns()
+            lead = self._lead()
+            now = self.clock.now_ns() + lead
             while self._queue and self._queue[0][0] <= now:
                 deadline, _, message = heapq.heappop(self._queue)
-                self._send(message, deadline)
+                self._send(message, deadline, timed=lead > 0)
                 sent += 1
         return sent
 
-    def _send(self, message: mido.Message, deadline: int | None = None) -> None:
+    def _send(self, message: mido.Message, deadline: int | None = None, timed: bool = False) -> None:
         self._track(message)
-        self.output.send(message)
+        if timed:
+            self.output.send_at(deadline, message)  # type: ignore[attr-defined]
+        else:
+            self.output.send(message)
         if self.on_sent is not None and deadline is not None:
             self.on_sent(deadline, self.clock.now_ns(), message)
 
@@ -172,7 +197,7 @@ class Scheduler:
                 head = self._queue[0][0] if self._queue else None
             if head is None:
                 self._wake.wait()
-            elif self.clock.sleep_until(head, self._wake):
+            elif self.clock.sleep_until(head - self._lead(), self._wake):
                 self.pump()
 
     # --- silencing -----------------------------------------------------------------------------------
@@ -183,6 +208,8 @@ class Scheduler:
         """
         with self._lock:
             self._queue.clear()
+            if self._lead():
+                self.output.cancel()  # type: ignore[attr-defined]  # what it holds for later goes too
             self._silence()
         self._wake.set()
 

@@ -1,0 +1,164 @@
+"""The built-in synthesiser on a real JACK server (the dummy driver), heard by a separate JACK process.
+
+Nothing is mocked: FluidSynth's own JACK client plays the FluidR3 GM SoundFont, driven by the Conductor
+through the scheduler; ``audio_peer.py`` records its ports in another process, stamping every cycle on the
+monotonic clock. Timing is judged only on runs in which JACK kept time (no XRun); content always.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import random
+import time
+import wave
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lsys_studio.devices.synth import BuiltinSynth
+from lsys_studio.interpret.select import development_for
+from lsys_studio.lang.loader import load
+from lsys_studio.playback.conductor import Conductor
+
+HERE = Path(__file__).resolve().parent
+spec = importlib.util.spec_from_file_location("audio_peer", HERE / "audio_peer.py")
+audio_peer = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(audio_peer)
+
+#: 208 sixteenth notes at 180 bpm on a marimba (a sharp attack: the SoundFont's own onset is < 1 ms).
+MARIMBA = ('set bpm = 180; set steps = 25;\naxiom: SN C D E G A G E D;\nC -> D; D -> E; E -> G; G -> A; A -> C;\n'
+           'player lead, program "Marimba";\n')
+#: One held note on a flute (its fundamental is the strongest partial) and one low on an organ.
+HELD = 'set bpm = 60; set steps = 0;\naxiom: WN A HN R WN C3;\nplayer lead, program "Flute";\n'
+SILENT_RMS = 1e-3  # -60 dBFS: "silent"
+
+
+def development(text: str):
+    return development_for(load(text))
+
+
+@pytest.fixture(scope="module")
+def synth(jack_server):
+    s = BuiltinSynth(audio="jack", autoconnect=False, client_name="lsys-synth-test")
+    assert s.backend == "jack" and s.ports == ["lsys-synth-test:left", "lsys-synth-test:right"]
+    yield s
+    s.close()
+
+
+def note_deadlines(conductor) -> list[tuple[int, int]]:
+    """(deadline ns, note) of every note-on the scheduler hands over, collected as it goes."""
+    got: list[tuple[int, int]] = []
+
+    def on_sent(deadline, _sent, message):
+        if message.type == "note_on" and message.velocity:
+            got.append((deadline, message.note))
+
+    conductor.scheduler.on_sent = on_sent
+    return got
+
+
+def write_wav(path: Path, rec) -> None:
+    """The recording as 16-bit stereo WAV (artifacts/, to listen to)."""
+    data = np.clip(rec.audio, -1, 1)
+    with wave.open(str(path), "wb") as w:
+        w.setnchannels(data.shape[1])
+        w.setsampwidth(2)
+        w.setframerate(rec.rate)
+        w.writeframes((data * 32767).astype("<i2").tobytes())
+
+
+def test_every_note_sounds_at_its_scheduled_time(synth, jack_server, tmp_path, artifacts_dir):
+    period_s = jack_server.period / jack_server.sample_rate
+    for attempt in range(3):
+        xruns = jack_server.xruns()
+        with audio_peer.recorder(synth.ports, tmp_path) as rec:
+            c = Conductor(development(MARIMBA), output=synth)
+            deadlines = note_deadlines(c)
+            c.play()
+            assert c.wait(60) and c.drained(10)
+            time.sleep(0.3)
+            c.close()
+        lost = jack_server.xruns() - xruns
+        recording = rec.result
+        assert len(deadlines) == 208
+        delays = audio_peer.onsets(recording, [t for t, _ in deadlines])
+        missing = [i for i, d in enumerate(delays) if d is None]
+        assert not missing, f"no onset heard for notes {missing[:10]}"
+        if lost == 0:
+            break
+    write_wav(artifacts_dir / "synth_marimba.wav", recording)
+    errors = np.abs(np.array(delays))
+    p99 = float(np.percentile(errors, 99))
+    print(f"onset |error| p50 {1000 * np.median(errors):.2f} ms, p99 {1000 * p99:.2f} ms, "
+          f"max {1000 * errors.max():.2f} ms over {len(errors)} notes; {lost} xruns")
+    if lost == 0:  # JACK kept time: judge timing
+        assert p99 <= period_s + 0.005
+
+
+def test_a_held_notes_spectral_peak_is_its_pitch(synth, jack_server, tmp_path, artifacts_dir):
+    with audio_peer.recorder(synth.ports, tmp_path) as rec:
+        c = Conductor(development(HELD), output=synth)
+        deadlines = note_deadlines(c)
+        c.play()
+        assert c.wait(30) and c.drained(10)
+        time.sleep(0.3)
+        c.close()
+    recording = rec.result
+    write_wav(artifacts_dir / "synth_held.wav", recording)
+    assert len(deadlines) == 2
+    mono = recording.mono()
+    for start_ns, note in deadlines:
+        a = recording.frame_of_ns(start_ns + 300_000_000)
+        chunk = mono[a:a + recording.rate]  # one second of the held note, past its attack
+        assert np.sqrt(np.mean(chunk ** 2)) > 0.005, "the held note is silent"
+        spectrum = np.abs(np.fft.rfft(chunk * np.hanning(len(chunk))))
+        freqs = np.fft.rfftfreq(len(chunk), 1 / recording.rate)
+        peak = freqs[np.argmax(spectrum[1:]) + 1]
+        heard = 69 + 12 * np.log2(peak / 440)
+        assert abs(heard - note) <= 1, f"note {note} sounded with its peak at {peak:.1f} Hz (MIDI {heard:.2f})"
+
+
+def test_silent_after_stop_also_after_200_random_transport_operations(synth, jack_server, tmp_path):
+    rng = random.Random(16)
+    checks: list[tuple[int, int]] = []  # (stop ns, next operation ns): silent from stop + 0.3 s until then
+    with audio_peer.recorder(synth.ports, tmp_path) as rec:
+        c = Conductor(development(MARIMBA), output=synth)
+        c.play()
+        time.sleep(1.0)
+        c.stop()
+        stopped = time.monotonic_ns()
+        time.sleep(0.6)
+        checks.append((stopped, time.monotonic_ns()))
+        for _ in range(200):
+            op = rng.choice(("play", "play", "stop", "locate", "tempo"))
+            if op == "play":
+                c.play()
+            elif op == "stop":
+                c.stop()
+            elif op == "locate":
+                c.locate(rng.uniform(0, 40))
+            else:
+                c.set_tempo(rng.uniform(60, 400))
+            if op == "stop" and rng.random() < 0.25:
+                stopped = time.monotonic_ns()
+                time.sleep(0.5)
+                checks.append((stopped, time.monotonic_ns()))
+            else:
+                time.sleep(rng.uniform(0, 0.08))
+        c.play()
+        time.sleep(0.5)
+        c.stop()
+        stopped = time.monotonic_ns()
+        time.sleep(0.7)
+        checks.append((stopped, time.monotonic_ns()))
+        c.close()
+    recording = rec.result
+    assert recording.rms_after(checks[0][0] - 500_000_000, 0.4) > 0.005, "nothing played before the first stop"
+    loud = []
+    for stop_ns, until_ns in checks:
+        start = stop_ns + 300_000_000
+        level = recording.rms_after(start, (until_ns - start) / 1e9)
+        if level > SILENT_RMS:
+            loud.append((round((stop_ns - checks[0][0]) / 1e9, 2), round(level, 4), [round(recording.rms_after(stop_ns + k * 50_000_000, 0.05), 4) for k in range(12)]))
+    assert len(checks) >= 10 and not loud, f"{len(loud)} of {len(checks)} stops still sounded after 0.3 s: {loud[:5]}"
