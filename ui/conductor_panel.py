@@ -31,12 +31,14 @@ from lsys_studio.timing.tempo import Meter, TempoMap, TimeSignature, format_bbt,
 
 from .settings import FRAME_RATES, SYNC_SOURCES, TIME_FORMATS, Settings
 
-__all__ = ["ConductorPanel", "TimeBar", "TimeFormat", "STATE_COLORS", "SYNC_LABELS", "FORMAT_LABELS", "NO_OUTPUT"]
+__all__ = ["SYNTH_LABEL", "SYNTH_OUTPUT", "ConductorPanel", "TimeBar", "TimeFormat", "STATE_COLORS", "SYNC_LABELS", "FORMAT_LABELS", "NO_OUTPUT"]
 
 SYNC_LABELS = {"internal": "Internal clock", "mtc": "MIDI Time Code", "clock": "MIDI clock", "free": "Free run"}
 FORMAT_LABELS = {"smpte": "SMPTE", "bbt": "Bars:beats:ticks", "seconds": "Seconds"}
 STATE_COLORS = {"stopped": "#607d8b", "playing": "#2e7d32", "locked": "#1565c0", "freewheeling": "#ef6c00"}
 NO_OUTPUT = "no MIDI output"
+SYNTH_OUTPUT = "synth"  # the Output box's data for the built-in synthesiser
+SYNTH_LABEL = "Built-in synth"
 _PORT_TIPS = {True: "The MIDI port the music is played into",
               False: "Where MIDI Time Code or MIDI clock comes in (with Sync set to one of them)"}
 _STATE_TEXT = {"stopped": "STOPPED", "playing": "PLAYING", "locked": "LOCKED", "freewheeling": "FREE-WHEELING"}
@@ -320,12 +322,17 @@ class ConductorPanel(QWidget):
         self._show_position(self.bridge.position_beats)
 
     def show_no_midi(self, reason: str) -> None:
-        """No MIDI system: the boxes say so (rather than offer a virtual port that goes nowhere)."""
+        """No MIDI system: the boxes say so (rather than offer a virtual port that goes nowhere); the
+        built-in synthesiser is still offered, and is what plays."""
         for box, text in ((self.output_box, NO_OUTPUT), (self.sync_port_box, "no MIDI input")):
             box.blockSignals(True)
             box.clear()
+            if box is self.output_box:
+                box.addItem(SYNTH_LABEL, SYNTH_OUTPUT)
             box.addItem(text, None)
             box.setToolTip(f"{reason}\nPress the refresh button to look again.")
+            if box is self.output_box and self.bridge.output_name == SYNTH_LABEL:
+                box.setCurrentIndex(0)
             box.blockSignals(False)
 
     def fill_ports(self, outputs: list[str], inputs: list[str]) -> None:
@@ -336,11 +343,16 @@ class ConductorPanel(QWidget):
             box.blockSignals(True)
             box.clear()
             box.setToolTip(_PORT_TIPS[box is self.output_box])
+            if box is self.output_box:
+                box.addItem(SYNTH_LABEL, SYNTH_OUTPUT)
             box.addItem(first, "")
             for p in ports:
                 box.addItem(p, p)
-            matches = [p for p in ports if saved and saved.lower() in p.lower()]
-            if saved and saved not in ports and len(matches) == 1:
+            builtin = box is self.output_box and saved == SYNTH_OUTPUT
+            matches = [p for p in ports if saved and not builtin and saved.lower() in p.lower()]
+            if builtin:
+                pass
+            elif saved and saved not in ports and len(matches) == 1:
                 saved = matches[0]  # a unique part of a name is accepted, as on the command line
             elif saved and saved not in ports:
                 box.addItem(f"{saved} (absent)", saved)
@@ -423,7 +435,7 @@ class ConductorPanel(QWidget):
         self.bridge.set_output(name)
 
     def _output_opened(self, name: str) -> None:
-        index = self.output_box.findData(name)
+        index = self.output_box.findData(SYNTH_OUTPUT if name == SYNTH_LABEL else name)
         if index < 0 and name:
             index = self.output_box.findText(name)
         if index >= 0:

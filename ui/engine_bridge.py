@@ -27,6 +27,7 @@ __all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_cl
            "section_spans"]
 
 DEFAULT_INTERVAL_S = 0.04
+SYNTH_OUTPUT = "synth"  # set_output's name for the built-in synthesiser
 OPEN_ENDED_BEATS = 64.0  # how much of a piece that grows for ever is rendered for the piano roll
 DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 times a second
 
@@ -85,19 +86,45 @@ class Mixer:
         self._silent = frozenset(silent)
         self._factor = {ch - 1: self.mix.get(p, ChannelMix()).volume for p, ch in self.channels.items()}
 
-    def send(self, message) -> object:
-        target = self.target
-        if target is None:
-            return False
+    def _mixed(self, message):
+        """``message`` as the mix wants it (volume scaled), or None when a muted player's note-on."""
         if message.type == "note_on" and message.velocity > 0 and message.channel in self._silent:
-            return False
+            return None
         if message.type == "control_change" and message.control == 7:
             self._cc7[message.channel] = message.value
             factor = self._factor.get(message.channel, 1.0)
             if factor != 1.0:
                 message = message.copy(value=max(0, min(127, round(message.value * factor))))
+        return message
+
+    def send(self, message) -> object:
+        target = self.target
+        message = None if target is None else self._mixed(message)
+        if message is None:
+            return False
         with self._lock:
             return target.send(message)
+
+    # a target that plays messages at their own times (the built-in synthesiser) is handed them early
+    @property
+    def lead_ns(self) -> int:
+        return int(getattr(self.target, "lead_ns", 0) or 0)
+
+    def send_at(self, deadline_ns, message) -> object:
+        target = self.target
+        message = self._mixed(message)
+        if target is None or message is None:
+            return False
+        return target.send_at(deadline_ns, message) if hasattr(target, "send_at") else target.send(message)
+
+    def cancel(self) -> None:
+        cancel = getattr(self.target, "cancel", None)
+        if cancel is not None:
+            cancel()
+
+    def pending(self) -> int:
+        pending = getattr(self.target, "pending", None)
+        return pending() if pending is not None else 0
 
 
 @dataclass(frozen=True)
@@ -192,6 +219,13 @@ def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
 
 
 @dataclass(frozen=True)
+class _NoSynth:
+    """(engine thread -> GUI) the built-in synthesiser cannot play; ``reason`` says how to fix it."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
 class _NoMidi:
     """(engine thread -> GUI) the MIDI system cannot be reached; ``reason`` is the engine's message."""
 
@@ -250,6 +284,8 @@ class EngineBridge(QObject):
         self._closed = False
         self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
         self._wanted_output: str | None = None
+        self.soundfont = ""  # the built-in synth's SoundFont ("" = the first found)
+        self.synth_problem: str | None = None
         self._engine_note.connect(self._on_engine_note)
         self._job_done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
@@ -451,6 +487,9 @@ class EngineBridge(QObject):
         if reason == self.midi_problem:
             return
         self.midi_problem = reason
+        if self._wanted_output == SYNTH_OUTPUT:  # the built-in synth plays: no MIDI system is needed
+            self.midiUnavailable.emit(reason)
+            return
         advice = ("" if "LSYS_MIDI_API" in reason else
                   " Start the JACK server (jackd, QjackCtl) or a synthesiser that offers MIDI ports, or use the "
                   "ALSA sequencer (start LSys Studio with LSYS_MIDI_API=alsa).")
@@ -466,6 +505,8 @@ class EngineBridge(QObject):
     def _open_output(self, name: str):
         from lsys_studio.devices.midi_ports import MidiOutput, MidiPortError, list_ports
 
+        if name == SYNTH_OUTPUT:
+            return self._open_synth()
         try:
             new = MidiOutput(name) if name else MidiOutput(virtual=True)
         except MidiPortError as exc:
@@ -484,13 +525,49 @@ class EngineBridge(QObject):
             old.close()
         return new.name
 
+    def _open_synth(self):
+        """The built-in synthesiser with the soundfont of the settings (or the first found); its problem,
+        said with the fix, leaves the studio working (silent)."""
+        from lsys_studio.devices.synth import BuiltinSynth, SynthError
+
+        try:
+            new = BuiltinSynth(self.soundfont or None)
+        except SynthError as exc:
+            return _NoSynth(str(exc))
+        self._switch_output(new)
+        return f"{new.name}"
+
+    def _switch_output(self, new) -> None:
+        old = self.output
+        scheduler = getattr(self.conductor, "scheduler", None)
+        if scheduler is not None:
+            scheduler.flush()  # silence the old output before leaving it
+        self.mixer.target = new
+        self.output = new
+        if old is not None:
+            old.close()
+
     def _done_output(self, name) -> None:
+        if isinstance(name, _NoSynth):
+            self.synth_problem = name.reason
+            self.message.emit("warning", f"built-in synth: {name.reason}. Until then nothing is heard; editing, "
+                              "the piano roll and exports work, and a MIDI output can be chosen.", None)
+            return
         if isinstance(name, _NoMidi):
             self._no_midi(name.reason)
             return
+        self.synth_problem = None
         self.output_name = name
         self.outputChanged.emit(name)
-        self.message.emit("info", f"MIDI output: {name}", None)
+        what = (f"built-in synth ({self.output.backend}, {self.output.soundfont.name})"
+                if getattr(self.output, "backend", None) else f"MIDI output: {name}")
+        self.message.emit("info", what if name != "Built-in synth" else f"Output: {what}", None)
+
+    def set_soundfont(self, path: str) -> None:
+        """Use the SoundFont ``path`` ("" = the first found); reopens the built-in synth if it is playing."""
+        self.soundfont = path
+        if self._wanted_output == SYNTH_OUTPUT:
+            self.set_output(SYNTH_OUTPUT)
 
     # ---- export
     def export(self, kind: str, path) -> None:

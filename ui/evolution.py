@@ -568,6 +568,10 @@ class EvolutionWindow(QMainWindow):
         if old is not None:
             old.close()
         port = self.port
+        if port is None and self.output_port == "synth":  # the studio's built-in synthesiser
+            from lsys_studio.devices.synth import BuiltinSynth
+
+            port = BuiltinSynth()
         if port is None:
             port = MidiOutput(self.output_port) if self.output_port else MidiOutput(virtual=True)
         mix = AuditionMix([p for p in performances if p is not None])

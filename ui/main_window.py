@@ -72,6 +72,7 @@ class MainWindow(QMainWindow):
             self.restoreState(self.settings.window_state)
         self.library.load([GRAMMARS, Path(self.settings.user_library)] if self.settings.user_library else [GRAMMARS])
         self.bridge.set_sync(self.settings.sync_source, self.settings.sync_port or None)
+        self.bridge.soundfont = self.settings.soundfont
         if open_output:
             self.bridge.set_output(self.settings.output_port)
         self.bridge.refresh_ports()
@@ -226,6 +227,8 @@ class MainWindow(QMainWindow):
         m = bar.addMenu("T&ools")
         a["evolve"] = self._action(m, "&Evolve…", self.open_evolution,
                                    tip="Breed variations of this program and choose among them (evolution window)")
+        a["soundfont"] = self._action(m, "&Soundfont…", self.soundfont_dialog,
+                                      tip="The SoundFont the built-in synth plays (cancel: the first one found)")
         m = bar.addMenu("&Help")
         a["user_guide"] = self._action(m, "&User guide", self.open_user_guide, K.HelpContents)
         a["about"] = self._action(m, "About LSys Studio", self._about)
@@ -310,8 +313,21 @@ class MainWindow(QMainWindow):
             gc.enable()
         icon = QStyle.StandardPixmap.SP_MediaPause if playing else QStyle.StandardPixmap.SP_MediaPlay
         self.actions_["play_pause"].setIcon(self.style().standardIcon(icon))
-        silent = " — no MIDI output, nothing is heard" if playing and self.bridge.midi_problem else ""
+        silent = " — no output, nothing is heard" if playing and self.bridge.output is None else ""
         self.statusBar().showMessage(f"{state} — {self.conductor.time_label.text()}{silent}", 3000)
+
+    def soundfont_dialog(self) -> None:
+        """Settings > Soundfont: choose the built-in synth's .sf2/.sf3 (cancel keeps the standard places)."""
+        from PySide6.QtWidgets import QFileDialog
+
+        path, _ = QFileDialog.getOpenFileName(self, "Soundfont for the built-in synth",
+                                              self.settings.soundfont or "/usr/share/sounds/sf2",
+                                              "SoundFonts (*.sf2 *.sf3);;All files (*)")
+        self.set_soundfont(path)
+
+    def set_soundfont(self, path: str) -> None:
+        self.settings.soundfont = path
+        self.bridge.set_soundfont(path)
 
     def _toggle_follow(self, checked: bool) -> None:
         if self.pianoroll is not None:

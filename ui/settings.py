@@ -65,7 +65,8 @@ def _convert(raw: Any, kind: type) -> Any:
 class Settings:
     """Typed application settings; each attribute is read from and written to QSettings at once."""
 
-    output_port = _Setting("midi/output_port", str, "")  # "" = LSys Studio's own virtual output
+    output_port = _Setting("midi/output_port", str, "synth")  # "synth": built-in; "": LSys Studio's virtual output
+    soundfont = _Setting("synth/soundfont", str, "")  # "" = the first GM soundfont found in the standard places
     sync_port = _Setting("midi/sync_port", str, "")  # where MTC / MIDI clock comes in
     sync_source = _Setting("transport/sync_source", str, "internal", SYNC_SOURCES)
     time_format = _Setting("transport/time_format", str, "bbt", TIME_FORMATS)

@@ -9,7 +9,8 @@ together, each from its own offset (``piece.lsys@00:00:04:00``, SMPTE, thesis 9.
 timecode at which the piece begins. Without a sync source play starts at once and returns when the piece
 has ended; chasing MTC or MIDI clock it runs until the piece has ended or it is interrupted. Ctrl-C and
 SIGTERM stop cleanly: every sounding note is silenced. A port NAME may be any part of a listed name that
-matches only one port; without ``--port`` LSys Studio opens its own virtual output for others to connect.
+matches only one port; without ``--port`` the built-in synthesiser plays (``--soundfont``, ``--audio``), and
+``--virtual`` opens LSys Studio's own virtual output for others to connect to.
 """
 
 from __future__ import annotations
@@ -155,7 +156,11 @@ def cmd_play(args) -> int:
     outputs = []
     try:
         try:
-            out = MidiOutput(port) if port else MidiOutput(virtual=True)
+            if port or args.virtual:
+                out, api = (MidiOutput(port) if port else MidiOutput(virtual=True)), midi_api_name()
+            else:
+                out = _synth(args)
+                api = f"{out.backend}, {out.soundfont.name}"
             outputs.append(out)
             mtc = clock = None
             if mtc_port:
@@ -168,10 +173,20 @@ def cmd_play(args) -> int:
             raise UsageError(str(exc)) from None
         conductor = Conductor(root, output=out, start_timecode=start, mtc_rate=rate, mtc_out=mtc,
                               clock_out=clock, midi_input=MidiInput)
-        return _play(conductor, args, duration, sync_in, out, midi_api_name())
+        return _play(conductor, args, duration, sync_in, out, api)
     finally:
         for o in dict.fromkeys(outputs):
             o.close()
+
+
+def _synth(args):
+    """The built-in synthesiser (``play`` without ``--port``); its problems say how to fix them."""
+    from lsys_studio.devices.synth import BuiltinSynth, SynthError
+
+    try:
+        return BuiltinSynth(args.soundfont, audio=args.audio)
+    except SynthError as exc:
+        raise UsageError(f"{exc} (or play into a MIDI port with --port NAME)") from None
 
 
 def _play(conductor, args, duration, sync_in, out, api: str) -> int:
@@ -223,13 +238,20 @@ def register(sub) -> None:
                        description="List MIDI outputs and inputs, named as play's options accept them.")
     p.set_defaults(func=cmd_ports)
 
-    p = sub.add_parser("play", help="play programs live into a MIDI port, optionally synced to MTC or MIDI clock",
+    p = sub.add_parser("play", help="play programs live on the built-in synthesiser or into a MIDI port, optionally synced to MTC or MIDI clock",
                        description="Develop FILE and play it in real time. Several files play together; "
                                    "FILE@OFFSET starts one later (SMPTE hh:mm:ss:ff, or seconds).")
     p.add_argument("files", nargs="+", metavar="FILE[@OFFSET]",
                    help=".lsys or .cell programs, each optionally @ an offset (SMPTE or seconds)")
     p.add_argument("--port", metavar="NAME", help="MIDI output (as 'lsys-studio ports' lists it, or a unique "
-                   "part of it); default: a virtual output 'LSys Studio'")
+                   "part of it); default: the built-in synthesiser")
+    p.add_argument("--virtual", action="store_true",
+                   help="play into LSys Studio's own virtual MIDI output (for a DAW to connect to) instead")
+    p.add_argument("--soundfont", metavar="FILE", help="the built-in synthesiser's SoundFont (.sf2/.sf3); default: "
+                   "$LSYS_SOUNDFONT, else the first GM soundfont in ~/.local/share/sounds/sf2 or /usr/share/sounds/sf2")
+    p.add_argument("--audio", choices=("auto", "jack", "pulseaudio", "pipewire", "alsa"), default=None,
+                   help="where the built-in synthesiser plays: JACK when a server runs, else PulseAudio/PipeWire, "
+                        "else ALSA (auto, the default; $LSYS_AUDIO)")
     p.add_argument("--sync", choices=SYNC_SOURCES, default="internal",
                    help="internal clock (default), chase MTC, follow MIDI clock, or free run (as fast as possible)")
     p.add_argument("--sync-in", metavar="PORT", help="MIDI input to chase (default: a virtual input "

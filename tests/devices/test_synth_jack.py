@@ -70,7 +70,7 @@ def write_wav(path: Path, rec) -> None:
 
 def test_every_note_sounds_at_its_scheduled_time(synth, jack_server, tmp_path, artifacts_dir):
     period_s = jack_server.period / jack_server.sample_rate
-    for attempt in range(3):
+    for _attempt in range(3):
         xruns = jack_server.xruns()
         with audio_peer.recorder(synth.ports, tmp_path) as rec:
             c = Conductor(development(MARIMBA), output=synth)

@@ -79,9 +79,9 @@ def make_window(qtbot, tmp_path, jack_server):
     made = []
 
     def make(path: Path | None = None, receiver: Receiver | None = None, settings_dir: Path | None = None,
-             **kwargs):
+             output: str | None = None, **kwargs):
         settings = Settings((settings_dir or tmp_path / "config") / "settings.ini")
-        settings.output_port = receiver.client if receiver is not None else ""
+        settings.output_port = receiver.client if receiver is not None else (output or "")
         window = MainWindow(settings, path, offer_recovery=False, **kwargs)
         # not qtbot.addWidget: pytest-qt would close it before our teardown marks it clean, and a dirty
         # window asks whether to save (a modal question nobody answers)
