@@ -15,7 +15,10 @@
 #   libxkbcommon-x11-0 libxcb-*  the xcb libraries PySide6's "xcb" platform plugin links against
 #   libdbus-1-3 libfontconfig1 libasound2 libglib2.0-0
 #                       other shared libraries the PySide6 wheels load
-#   fluidsynth fluid-soundfont-gm   offline audio rendering with a General-MIDI soundfont
+#   fluidsynth libfluidsynth3 fluid-soundfont-gm
+#                       the built-in synthesiser (libfluidsynth through pyfluidsynth, FluidR3 GM soundfont,
+#                       its JACK / PulseAudio / ALSA audio drivers) and offline audio rendering; the
+#                       fluidsynth program is the MIDI-port reference in benchmarks/synth.py
 #   musescore3          MusicXML checked by a real reader (run with QT_QPA_PLATFORM=offscreen)
 #
 # Usage: sudo scripts/install-system-deps.sh [--rtmidi-build]
@@ -30,7 +33,7 @@ PACKAGES=(
     libxkbcommon-x11-0 libxcb-cursor0 libxcb-icccm4 libxcb-keysyms1 libxcb-shape0 libxcb-xinerama0
     libxcb-randr0 libxcb-render-util0 libxcb-image0 libxcb-xkb1 libxcb-xfixes0 libx11-xcb1
     libdbus-1-3 libfontconfig1 libasound2 libglib2.0-0
-    fluidsynth fluid-soundfont-gm
+    fluidsynth libfluidsynth3 fluid-soundfont-gm
     musescore3
 )
 if [[ "${1:-}" == "--rtmidi-build" ]]; then
