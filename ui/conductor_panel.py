@@ -331,8 +331,8 @@ class ConductorPanel(QWidget):
                 box.addItem(SYNTH_LABEL, SYNTH_OUTPUT)
             box.addItem(text, None)
             box.setToolTip(f"{reason}\nPress the refresh button to look again.")
-            if box is self.output_box and self.bridge.output_name == SYNTH_LABEL:
-                box.setCurrentIndex(0)
+            if box is self.output_box:
+                box.setCurrentIndex(0 if self.bridge.output_name == SYNTH_LABEL else 1)
             box.blockSignals(False)
 
     def fill_ports(self, outputs: list[str], inputs: list[str]) -> None:

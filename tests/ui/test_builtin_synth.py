@@ -60,3 +60,24 @@ def test_two_bars_through_the_builtin_synth_are_heard_on_its_ports(make_window, 
     level = float(np.sqrt(np.mean(audio[: rec.result.frame_of_ns(muted_from - 1_600_000_000)] ** 2)))
     assert level > 0.003, f"two bars through the built-in synth were silent (RMS {level:.5f})"
     assert rec.result.rms_after(muted_from, 0.6) < 1e-3, "muted players were still heard"
+
+
+def test_a_missing_soundfont_is_said_with_its_fix_and_the_studio_works_on(make_window, gui, qtbot, tmp_path,
+                                                                         monkeypatch):
+    monkeypatch.setenv("LSYS_SOUNDFONT", str(tmp_path / "gone.sf2"))
+    window = make_window(gui.grammars / "default.lsys", output=SYNTH_OUTPUT)
+    qtbot.waitUntil(lambda: window.bridge.synth_problem is not None, timeout=15_000)
+    gui.wait_settled(window)
+    rows = [r for r in window.messages.rows() if r[0] in ("warning", "error")]
+    assert len(rows) == 1 and "fluid-soundfont-gm" in rows[0][2] and "Soundfont" in rows[0][2], rows
+    assert window.bridge.output is None
+    window.bridge.play()  # silent, but the transport runs
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+    window.bridge.stop()
+    window.editor.setPlainText(window.document.text.replace("C -> E;", "C -> E G;"))  # still edits and develops
+    gui.wait_settled(window)
+    assert 67 in {n.pitch for n in window.bridge.performance.notes()}
+    monkeypatch.delenv("LSYS_SOUNDFONT")
+    window.set_soundfont("/usr/share/sounds/sf2/FluidR3_GM.sf2")  # Tools > Soundfont: now it plays
+    qtbot.waitUntil(lambda: window.bridge.output_name == SYNTH_LABEL, timeout=15_000)
+    assert window.bridge.output.soundfont.name == "FluidR3_GM.sf2"

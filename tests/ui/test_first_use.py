@@ -154,7 +154,9 @@ def test_without_a_midi_system_one_warning_says_what_to_do_and_the_window_works(
     text = rows[0][2]
     assert "no MIDI output" in text and "JACK" in text and "LSYS_MIDI_API=alsa" in text and "refresh" in text
     conductor = window.conductor
-    assert [conductor.output_box.itemText(i) for i in range(conductor.output_box.count())] == ["no MIDI output"]
+    box = conductor.output_box  # the built-in synth is still offered; the chosen MIDI output is missing
+    assert [box.itemText(i) for i in range(box.count())] == ["Built-in synth", "no MIDI output"]
+    assert box.currentText() == "no MIDI output"
     assert window.bridge.midi_problem in conductor.output_box.toolTip()
     qtbot.mouseClick(conductor.refresh_button, __import__("PySide6.QtCore", fromlist=["Qt"]).Qt.MouseButton.LeftButton)
     gui.wait_settled(window)
