@@ -41,15 +41,18 @@ def conductor_class():
 
 @dataclass(frozen=True)
 class ChannelMix:
-    """A player's monitor settings: mute, solo and a volume factor 0..1 applied to controller 7."""
+    """A player's monitor settings: mute, solo, a volume factor 0..1 applied to controller 7 and a pan
+    shift -1..1 added to controller 10 (0: the music's own pan)."""
 
     mute: bool = False
     solo: bool = False
     volume: float = 1.0
+    pan: float = 0.0
 
 
 class Mixer:
-    """A Sender between the Conductor and the port: mutes/solos players and scales their volume.
+    """A Sender between the Conductor and the output: mutes/solos players, scales their volume and shifts
+    their pan (a timed output such as the built-in synth gets its ``send_at``/``cancel``/``pending`` too).
 
     Works on messages by channel, so any Conductor can play through it. Note-offs always pass (a note
     muted while sounding still ends); only note-ons of silenced channels are dropped.
@@ -62,6 +65,8 @@ class Mixer:
         self._silent: frozenset[int] = frozenset()
         self._factor: dict[int, float] = {}
         self._cc7: dict[int, int] = {}  # last volume the music asked for, per channel (0-15)
+        self._pan: dict[int, float] = {}
+        self._cc10: dict[int, int] = {}  # last pan the music asked for, per channel (0-15)
         self._lock = threading.Lock()
 
     def set_players(self, channels: dict[str, int]) -> None:
@@ -75,6 +80,7 @@ class Mixer:
         if channel is not None:
             ch = channel - 1
             self.send(mido.Message("control_change", channel=ch, control=7, value=self._cc7.get(ch, 100)))
+            self.send(mido.Message("control_change", channel=ch, control=10, value=self._cc10.get(ch, 64)))
 
     def _update(self) -> None:
         solo = {p for p, m in self.mix.items() if m.solo}
@@ -85,6 +91,7 @@ class Mixer:
                 silent.add(channel - 1)
         self._silent = frozenset(silent)
         self._factor = {ch - 1: self.mix.get(p, ChannelMix()).volume for p, ch in self.channels.items()}
+        self._pan = {ch - 1: self.mix.get(p, ChannelMix()).pan for p, ch in self.channels.items()}
 
     def _mixed(self, message):
         """``message`` as the mix wants it (volume scaled), or None when a muted player's note-on."""
@@ -95,6 +102,11 @@ class Mixer:
             factor = self._factor.get(message.channel, 1.0)
             if factor != 1.0:
                 message = message.copy(value=max(0, min(127, round(message.value * factor))))
+        elif message.type == "control_change" and message.control == 10:
+            self._cc10[message.channel] = message.value
+            shift = self._pan.get(message.channel, 0.0)
+            if shift:
+                message = message.copy(value=max(0, min(127, round(message.value + shift * 64))))
         return message
 
     def send(self, message) -> object:

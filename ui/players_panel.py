@@ -26,7 +26,7 @@ from .engine_bridge import ChannelMix
 
 __all__ = ["PlayersPanel", "COLUMNS", "PLAYER_COLORS", "player_color"]
 
-COLUMNS = ("Player", "Channel", "Program", "Mute", "Solo", "Volume")
+COLUMNS = ("Player", "Channel", "Program", "Mute", "Solo", "Volume", "Pan")
 #: One colour per player, in order of appearance (colour-blind-safe palette, then repeats); the piano
 #: roll, the players panel and the evolution window's thumbnails all use it.
 PLAYER_COLORS = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#d55e00", "#56b4e9", "#8c6d31", "#7f3c8d")
@@ -89,6 +89,13 @@ class PlayersPanel(QTableWidget):
             volume.setToolTip("Monitor volume (scales controller 7)")
             volume.valueChanged.connect(lambda _v, r=row: self._mixed(r))
             self.setCellWidget(row, 5, volume)
+            pan = QSlider(Qt.Orientation.Horizontal)
+            pan.setRange(-100, 100)
+            pan.setValue(round(m.pan * 100))
+            pan.setMinimumWidth(70)
+            pan.setToolTip("Monitor pan: moves the music's own pan (controller 10) left or right; centre = as written")
+            pan.valueChanged.connect(lambda _v, r=row: self._mixed(r))
+            self.setCellWidget(row, 6, pan)
 
     def row_of(self, player: str) -> int:
         return next(i for i, p in enumerate(self.players) if p.name == player)
@@ -100,6 +107,6 @@ class PlayersPanel(QTableWidget):
     def _mixed(self, row: int) -> None:
         name = self.players[row].name
         mix = ChannelMix(self.cellWidget(row, 3).isChecked(), self.cellWidget(row, 4).isChecked(),
-                         self.cellWidget(row, 5).value() / 100)
+                         self.cellWidget(row, 5).value() / 100, self.cellWidget(row, 6).value() / 100)
         self.mix[name] = mix
         self.mixChanged.emit(name, mix)

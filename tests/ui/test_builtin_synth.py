@@ -1,6 +1,6 @@
 """The studio plays through the built-in synthesiser: "Built-in synth" is in the Output list and is the default;
 two bars of the example played from the window are heard on its JACK audio ports, recorded by a separate JACK
-process (tests/devices/audio_peer.py); muting every player leaves them silent; a missing SoundFont is said
+process (tests/devices/audio_peer.py); the players' pan and volume reach it; muting every player leaves it silent; a missing SoundFont is said
 with its fix and the studio goes on working."""
 
 from __future__ import annotations
@@ -45,6 +45,21 @@ def test_two_bars_through_the_builtin_synth_are_heard_on_its_ports(make_window, 
         qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
         qtbot.wait(300)
+        # every player panned hard left at half volume: the synth's channels say so and the left is louder
+        channels = dict(window.bridge.mixer.channels)
+        for player in channels:
+            window.bridge.set_mix(player, ChannelMix(volume=0.5, pan=-1.0))
+        window.bridge.locate(0.0)
+        window.bridge.play()
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+        panned_from = time.monotonic_ns()
+        qtbot.wait(1500)
+        panned_to = time.monotonic_ns()
+        window.bridge.stop()
+        qtbot.wait(300)
+        for channel in channels.values():
+            assert synth._synth.get_cc(channel - 1, 10) == 0
+            assert synth._synth.get_cc(channel - 1, 7) <= 64
         # every player muted: nothing more is heard
         for player in window.bridge.mixer.channels:
             window.bridge.set_mix(player, ChannelMix(mute=True))
@@ -56,8 +71,11 @@ def test_two_bars_through_the_builtin_synth_are_heard_on_its_ports(make_window, 
         qtbot.wait(800)
         window.bridge.stop()
         qtbot.wait(300)
+    a, b = rec.result.frame_of_ns(panned_from + 300_000_000), rec.result.frame_of_ns(panned_to)
+    left, right = (float(np.sqrt(np.mean(rec.result.audio[a:b, i] ** 2))) for i in (0, 1))
+    assert left > 0.003 and left > 2 * right, f"panned left: left RMS {left:.4f}, right {right:.4f}"
     audio = rec.result.mono()
-    level = float(np.sqrt(np.mean(audio[: rec.result.frame_of_ns(muted_from - 1_600_000_000)] ** 2)))
+    level = float(np.sqrt(np.mean(audio[: rec.result.frame_of_ns(panned_from)] ** 2)))
     assert level > 0.003, f"two bars through the built-in synth were silent (RMS {level:.5f})"
     assert rec.result.rms_after(muted_from, 0.6) < 1e-3, "muted players were still heard"
 
