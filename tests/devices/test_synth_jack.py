@@ -162,3 +162,33 @@ def test_silent_after_stop_also_after_200_random_transport_operations(synth, jac
         if level > SILENT_RMS:
             loud.append((round((stop_ns - checks[0][0]) / 1e9, 2), round(level, 4), [round(recording.rms_after(stop_ns + k * 50_000_000, 0.05), 4) for k in range(12)]))
     assert len(checks) >= 10 and not loud, f"{len(loud)} of {len(checks)} stops still sounded after 0.3 s: {loud[:5]}"
+
+
+#: A program, volume and pan set once at the start, then long notes: a locate into the middle must chase them.
+CHASED = 'set bpm = 120; set steps = 0;\naxiom: pc(41) vol(0.3) pan(0.2) WN C WN D WN E WN F;\n'
+
+
+def test_after_a_locate_the_program_and_controllers_are_chased_and_nothing_keeps_sounding(synth):
+    import mido
+
+    c = Conductor(development(CHASED), output=synth)
+    try:
+        for message in (mido.Message("program_change", channel=0, program=0),  # another state than the music's
+                        mido.Message("control_change", channel=0, control=7, value=127),
+                        mido.Message("control_change", channel=0, control=10, value=64)):
+            synth.send(message)
+        c.locate(8)
+        c.play()
+        deadline = time.monotonic() + 10
+        while synth.voices() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert synth.voices() > 0, "nothing sounded after the locate"
+        state = synth._synth.program_info(0)[2], synth._synth.get_cc(0, 7), synth._synth.get_cc(0, 10)
+        assert state == (40, round(0.3 * 127), round(0.2 * 127)), state
+        c.locate(2)  # while sounding: the old note is cut, the new one starts
+        time.sleep(0.5)
+        c.stop()
+        time.sleep(0.1)
+        assert synth.voices() == 0
+    finally:
+        c.close()
