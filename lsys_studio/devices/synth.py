@@ -59,7 +59,6 @@ SOUNDFONT_PLACES = (
 )
 _PREFERRED = ("FluidR3_GM.sf2", "default-GM.sf2", "GeneralUser GS.sf2", "TimGM6mb.sf2", "MuseScore_General.sf3")
 LEAD_NS = 150_000_000  # messages reach FluidSynth's sequencer this long before they sound
-RECHECK_NS = 300_000_000  # after a cancel, voices still found sounding are cut for this long (see cancel)
 CLOCK_SLEW = 100e-6  # how fast (s/s) the sample clock may run ahead of the monotonic clock (a sound card's drift)
 _LIBJACK_NOISE = ("Cannot connect to server", "JackShmReadWritePtr", "jack server is not running",
                   "Cannot open", "connect(2) call to", "attempt to connect to server failed",
@@ -132,6 +131,7 @@ if _fs is not None:
     _event_bend = _bind("fluid_event_pitch_bend", _E, _CH, ("val", c_int, 1))
     _event_pressure = _bind("fluid_event_channel_pressure", _E, _CH, ("val", c_int, 1))
     _event_key_pressure = _bind("fluid_event_key_pressure", _E, _CH, ("key", c_short, 1), ("val", c_int, 1))
+    _event_sounds_off = _bind("fluid_event_all_sounds_off", _E, _CH)
     _remove_events = _bind("fluid_sequencer_remove_events", ("seq", c_void_p, 1), ("source", c_short, 1),
                            ("dest", c_short, 1), ("type", c_int, 1))
     _synth_pressure = _fs.cfunc("fluid_synth_channel_pressure", c_int, ("synth", c_void_p, 1), _CH,
@@ -168,8 +168,6 @@ class BuiltinSynth:
         self._offset_ms: float | None = None  # sequencer ms - monotonic ms (smallest seen, slewed)
         self._offset_at = 0
         self.cancelled_ns = 0  # monotonic time of the last cancel
-        self._recheck_until = 0  # until then, voices found sounding with no note-on since the cancel are cut
-        self.recuts = 0  # how often that was needed
         self._closed = False
         self.used: set[int] = set()  # channels that carried anything since the last cancel
         effects = {"synth.reverb.active": int(reverb), "synth.chorus.active": int(reverb)}
@@ -179,7 +177,9 @@ class BuiltinSynth:
         self._synth.setting("audio.pulseaudio.media-role", "music")
         self._synth.setting("audio.period-size", 256)
         self._synth.setting("audio.periods", 2)
-        self._sfid = self._synth.sfload(str(self.soundfont))
+        with _stderr_lock, _held_stderr() as held:  # a bad file makes libfluidsynth/libinstpatch print
+            held.drop(_LIBJACK_NOISE + ("ipatch", "CRITICAL"))
+            self._sfid = self._synth.sfload(str(self.soundfont))
         if self._sfid < 0:
             self._synth.delete()
             raise SynthError(f"cannot load SoundFont {str(self.soundfont)!r} (not a readable .sf2/.sf3 file): "
@@ -245,11 +245,6 @@ class BuiltinSynth:
         while not self._watch_stop.wait(0.003):
             if self._driver is not None:
                 self._observe()
-            if self._recheck_until and self.now_ns() < self._recheck_until and self.voices() > 0:
-                with self._lock:  # a voice FluidSynth started as the cancel ran: cut it too
-                    if self._recheck_until and not self._closed:
-                        self._cut()
-                        self.recuts += 1
 
     def tick_at(self, deadline_ns: int) -> int:
         """The sequencer tick (ms of the sample clock) at which monotonic ``deadline_ns`` sounds."""
@@ -272,8 +267,6 @@ class BuiltinSynth:
             return False
         tick = self.tick_at(deadline_ns)
         with self._lock:
-            if message.type == "note_on":
-                self._recheck_until = 0  # new music: no more re-checks of the last cancel
             self._seq._schedule_event(event, tick, True)
             bisect.insort(self._deadlines, deadline_ns)
         _fs.delete_fluid_event(event)
@@ -314,8 +307,6 @@ class BuiltinSynth:
             return False
         synth, channel, kind = self._synth, message.channel, message.type
         self.used.add(channel)
-        if kind == "note_on":
-            self._recheck_until = 0
         if kind == "note_on" and message.velocity > 0:
             synth.noteon(channel, message.note, message.velocity)
         elif kind in ("note_on", "note_off"):
@@ -346,9 +337,9 @@ class BuiltinSynth:
         """Drop every queued message and cut every voice now (stop, pause, locate): nothing keeps sounding.
         Controllers and programs stay as they are (the Conductor chases them after a locate).
 
-        A note-on FluidSynth's audio thread dispatched while this ran can start its voice just after the
-        cut (seen on JACK about once in ten stops); until new music arrives, the clock thread cuts any
-        voice found sounding in the next 0.3 s as well.
+        The cut is made twice: at once, and by all-sounds-off events queued at the sequencer's current
+        tick, which the audio thread carries out after the note-ons it was dispatching as this ran (with
+        the direct cut alone, such a note started after it: about one stop in five on JACK).
         """
         with self._lock:
             if self._closed:
@@ -356,9 +347,14 @@ class BuiltinSynth:
             _remove_events(self._seq.sequencer, -1, -1, -1)
             self._deadlines.clear()
             self._cut()
+            now = self._tick_ms()
+            for channel in range(16):  # and again in the audio thread, after what it was dispatching
+                event = self._seq._create_event(-1, self._dest)
+                _event_sounds_off(event, channel)
+                self._seq._schedule_event(event, now, True)
+                _fs.delete_fluid_event(event)
             self.used.clear()
             self.cancelled_ns = self.now_ns()
-            self._recheck_until = self.cancelled_ns + RECHECK_NS
 
     def _cut(self) -> None:
         for channel in range(16):
