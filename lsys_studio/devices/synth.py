@@ -62,7 +62,7 @@ LEAD_NS = 150_000_000  # messages reach FluidSynth's sequencer this long before 
 CLOCK_SLEW = 100e-6  # how fast (s/s) the sample clock may run ahead of the monotonic clock (a sound card's drift)
 _LIBJACK_NOISE = ("Cannot connect to server", "JackShmReadWritePtr", "jack server is not running",
                   "Cannot open", "connect(2) call to", "attempt to connect to server failed",
-                  "fluidsynth: error:", "fluidsynth: warning:")
+                  "fluidsynth: error:", "fluidsynth: warning:", "ALSA lib", "pa_context", "PulseAudio")
 
 
 def audio_choice(audio: str | None = None) -> str:
@@ -215,8 +215,9 @@ class BuiltinSynth:
         fix = {"jack": "start a JACK server (QjackCtl, or `jackd -d alsa`)",
                "pulseaudio": "start PipeWire or PulseAudio",
                "alsa": "check the sound card (aplay -l)"}
+        hints = [fix[b] for b in (["jack"] if wanted == "auto" and "jack" not in tried else []) + tried]
         raise SynthError("the built-in synthesiser found no audio system to play on (tried "
-                         f"{', '.join(tried)}): " + "; or ".join(fix[b] for b in tried)
+                         f"{', '.join(tried)}): " + "; or ".join(hints)
                          + "; choose one with LSYS_AUDIO=jack|pulseaudio|alsa")
 
     @property

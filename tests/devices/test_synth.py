@@ -93,3 +93,18 @@ def test_play_without_a_soundfont_says_how_to_fix_it(tmp_path):
                           text=True, timeout=60, env={**env, "PYTHONPATH": ":".join(sys.path)})
     assert proc.returncode == 2
     assert "fluid-soundfont-gm" in proc.stderr and "--port" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_an_audio_system_that_cannot_be_opened_is_said_with_the_fix(monkeypatch, capfd):
+    monkeypatch.setenv("JACK_DEFAULT_SERVER", "lsys-no-such-server")
+    monkeypatch.setenv("JACK_NO_START_SERVER", "1")
+    with pytest.raises(SynthError, match="LSYS_AUDIO=jack"):
+        BuiltinSynth(audio="jack")
+    try:
+        synth = BuiltinSynth()  # auto: no JACK server here, so PulseAudio/PipeWire, else ALSA
+    except SynthError as exc:  # this machine has neither (no sound card): the message says what to do
+        assert "start a JACK server" in str(exc) and "PulseAudio" in str(exc) and "aplay -l" in str(exc)
+    else:
+        assert synth.backend in ("pulseaudio", "alsa")
+        synth.close()
+    assert "ALSA lib" not in capfd.readouterr().err  # the libraries' own lines are held back
