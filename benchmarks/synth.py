@@ -3,7 +3,7 @@
 A four-player piece plays twice through the Conductor: (1) into the built-in synth (FluidSynth inside
 LSys Studio, messages handed over early and rendered at their deadlines by FluidSynth's sequencer);
 (2) the reference: into a JACK MIDI port of a separate ``fluidsynth`` process (the same library and
-SoundFont, messages sent at their deadlines). A third process (tests/devices/audio_peer.py) records the
+SoundFont, messages sent at their deadlines). A third process (tests/support/audio_peer.py) records the
 audio of each; onsets are measured against the scheduled time of every note-on. CPU is the CPU time of
 the processes that make the sound, per second of music.
 
@@ -33,11 +33,11 @@ from lsys_studio.interpret.select import development_for  # noqa: E402
 from lsys_studio.lang.loader import load  # noqa: E402
 from lsys_studio.playback.conductor import Conductor  # noqa: E402
 
-spec = importlib.util.spec_from_file_location("audio_peer", ROOT / "tests" / "devices" / "audio_peer.py")
+spec = importlib.util.spec_from_file_location("audio_peer", ROOT / "tests" / "support" / "audio_peer.py")
 audio_peer = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(audio_peer)
 
-#: Four players of sharp-attack instruments (the SoundFont's own onsets are about a millisecond), in
+#: Four players of sharp-attack instruments (FluidR3's own onsets: xylophone 0.5 ms, woodblock 2, vibraphone 2.5), in
 #: eighth notes at 150 bpm, each on its own part of the beat grid, so every onset can be told apart.
 PIECE = """set bpm = 150; set steps = 15;
 axiom: EN C E G C5;
@@ -45,10 +45,10 @@ C -> D; D -> E; E -> G; G -> A; A -> C; C5 -> D5; D5 -> C5;
 lsystem two { axiom: SN R EN G3 A3 E3 EN R; G3 -> A3; A3 -> E3; E3 -> G3; }
 lsystem three { axiom: TN R WN C6; C6 -> D6; D6 -> C6; }
 lsystem four { axiom: SN R R R SN C4 EN R G4 R; C4 -> D4; D4 -> C4; G4 -> A4; A4 -> G4; }
-player one, program "Marimba";
-player two: two, program "Xylophone";
+player one, program "Xylophone";
+player two: two, program "Woodblock";
 player three: three, program "Vibraphone";
-player four: four, program "Glockenspiel";
+player four: four, program "Xylophone";
 """
 
 

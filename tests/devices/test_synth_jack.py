@@ -7,7 +7,6 @@ monotonic clock. Timing is judged only on runs in which JACK kept time (no XRun)
 
 from __future__ import annotations
 
-import importlib.util
 import random
 import time
 import wave
@@ -15,20 +14,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support import audio_peer
 
 from lsys_studio.devices.synth import BuiltinSynth
 from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
 from lsys_studio.playback.conductor import Conductor
 
-HERE = Path(__file__).resolve().parent
-spec = importlib.util.spec_from_file_location("audio_peer", HERE / "audio_peer.py")
-audio_peer = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(audio_peer)
-
-#: 208 sixteenth notes at 180 bpm on a marimba (a sharp attack: the SoundFont's own onset is < 1 ms).
-MARIMBA = ('set bpm = 180; set steps = 25;\naxiom: SN C D E G A G E D;\nC -> D; D -> E; E -> G; G -> A; A -> C;\n'
-           'player lead, program "Marimba";\n')
+#: 208 sixteenth notes at 180 bpm on a xylophone (a sharp attack: FluidR3's own onset is 0.5 ms at every pitch).
+XYLOPHONE = ('set bpm = 180; set steps = 25;\naxiom: SN C D E G A G E D;\nC -> D; D -> E; E -> G; G -> A; A -> C;\n'
+           'player lead, program "Xylophone";\n')
 #: One held note on a flute (its fundamental is the strongest partial) and one low on an organ.
 HELD = 'set bpm = 60; set steps = 0;\naxiom: WN A HN R WN C3;\nplayer lead, program "Flute";\n'
 SILENT_RMS = 1e-3  # -60 dBFS: "silent"
@@ -73,7 +68,7 @@ def test_every_note_sounds_at_its_scheduled_time(synth, jack_server, tmp_path, a
     for _attempt in range(3):
         xruns = jack_server.xruns()
         with audio_peer.recorder(synth.ports, tmp_path) as rec:
-            c = Conductor(development(MARIMBA), output=synth)
+            c = Conductor(development(XYLOPHONE), output=synth)
             deadlines = note_deadlines(c)
             c.play()
             assert c.wait(60) and c.drained(10)
@@ -123,7 +118,7 @@ def test_silent_after_stop_also_after_200_random_transport_operations(synth, jac
     rng = random.Random(16)
     checks: list[tuple[int, int]] = []  # (stop ns, next operation ns): silent from stop + 0.3 s until then
     with audio_peer.recorder(synth.ports, tmp_path) as rec:
-        c = Conductor(development(MARIMBA), output=synth)
+        c = Conductor(development(XYLOPHONE), output=synth)
         c.play()
         time.sleep(1.0)
         c.stop()

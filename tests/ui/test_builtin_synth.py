@@ -1,23 +1,17 @@
 """The studio plays through the built-in synthesiser: "Built-in synth" is in the Output list and is the default;
 two bars of the example played from the window are heard on its JACK audio ports, recorded by a separate JACK
-process (tests/devices/audio_peer.py); the players' pan and volume reach it; muting every player leaves it silent; a missing SoundFont is said
-with its fix and the studio goes on working."""
+process (tests/support/audio_peer.py); the players' pan and volume reach it; muting every player leaves it
+silent; a missing SoundFont is said with its fix and the studio goes on working."""
 
 from __future__ import annotations
 
-import importlib.util
 import time
-from pathlib import Path
 
 import numpy as np
+from support import audio_peer
 
 from ui.conductor_panel import SYNTH_LABEL, SYNTH_OUTPUT
 from ui.engine_bridge import ChannelMix
-
-spec = importlib.util.spec_from_file_location(
-    "audio_peer", Path(__file__).resolve().parents[1] / "devices" / "audio_peer.py")
-audio_peer = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(audio_peer)
 
 
 def synth_window(make_window, gui, qtbot, tmp_path):

@@ -1,12 +1,13 @@
-"""A separate JACK process that records audio ports, each cycle stamped on this machine's monotonic clock.
+"""A separate JACK process that records audio ports, each cycle stamped on this machine's monotonic clock
+(JACK's own time of the cycle's first frame).
 
     python audio_peer.py record NAME OUT.npy PORT...   # prints "ready" once connected; records until
                                                        # stdin closes; writes OUT.npy; prints JSON
 
 OUT.npy holds an ``(n, channels)`` float32 array, one row a frame; the JSON gives ``start_ns`` (the
-monotonic time of frame 0), the frame rate and ``stamps``: (frame index, cycle-start ns) of every cycle. The tests and ``benchmarks/synth.py`` load this file by
-path (pytest's importlib mode lets test modules import no siblings) and use :func:`recorder` and
-:func:`onsets`.
+monotonic time of frame 0), the frame rate and ``stamps``: (frame index, cycle-start ns) of every cycle.
+The tests import it as ``from support import audio_peer`` (benchmarks/synth.py loads it by path) and use
+:func:`recorder` and :func:`onsets`.
 """
 
 from __future__ import annotations
@@ -20,19 +21,47 @@ from pathlib import Path
 import numpy as np
 
 
+def _jack_clock(client):
+    """``cycle_start_ns()``: the monotonic ns of the current cycle's first frame, from JACK's own cycle
+    time (its DLL, so a process callback that runs late does not move it); JACK's clock is the monotonic
+    clock less a constant, measured here."""
+    import ctypes
+
+    import jack
+
+    lib = ctypes.CDLL("libjack.so.0")
+    lib.jack_get_time.restype = ctypes.c_uint64
+    lib.jack_frames_to_time.restype = ctypes.c_uint64
+    lib.jack_frames_to_time.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
+    ptr = int(jack._ffi.cast("uintptr_t", client._ptr))
+    best = None
+    for _ in range(50):
+        a = time.monotonic_ns()
+        j = lib.jack_get_time()
+        b = time.monotonic_ns()
+        if best is None or b - a < best[0]:
+            best = (b - a, (a + b) // 2 - j * 1000)
+    offset = best[1]
+
+    def cycle_start_ns() -> int:
+        return lib.jack_frames_to_time(ptr, client.last_frame_time) * 1000 + offset
+
+    return cycle_start_ns
+
+
 def record(name: str, out: str, sources: list[str]) -> None:
     import jack
 
     client = jack.Client(name, no_start_server=True)
     ports = [client.inports.register(f"in_{i}") for i in range(len(sources))]
-    ns_per_frame = 1e9 / client.samplerate
+    cycle_start_ns = _jack_clock(client)
     blocks: list[np.ndarray] = []
     stamps: list[tuple[int, int]] = []
     count = [0]
 
     @client.set_process_callback
     def process(frames: int) -> None:
-        start = time.monotonic_ns() - round(client.frames_since_cycle_start * ns_per_frame)
+        start = cycle_start_ns()
         stamps.append((count[0], start))
         blocks.append(np.stack([p.get_array() for p in ports], axis=1).copy())
         count[0] += frames
