@@ -81,6 +81,7 @@ def run(output, ports: list[str], out_dir: Path, cpu_pids: list[int]) -> dict:
     delays = [d for d in audio_peer.onsets(rec.result, [t * 1_000_000 for t in times]) if d is not None]
     ms = 1000 * np.array(delays)
     return {"notes": len(deadlines), "onsets": len(times), "heard": len(delays),
+            "worst": sorted(np.abs(ms))[-3:],
             "p50": float(np.median(ms)), "p99": float(np.percentile(np.abs(ms), 99)),
             "cpu": cpu / wall, "wall": wall}
 
@@ -132,6 +133,8 @@ def main() -> None:
     for name, r in (("built-in synth (sequencer-timed)", built_in), ("MIDI port -> fluidsynth (reference)", port_path)):
         print(f"{name:<34}{r['notes']:>6}{r['heard']:>6}/{r['onsets']:<5}{r['p50']:>9.2f}ms{r['p99']:>7.2f}ms"
               f"{100 * r['cpu']:>7.1f}%")
+    for name, r in (("built-in", built_in), ("MIDI port", port_path)):
+        print(f"  {name}: worst |onset| {', '.join(f'{w:.2f}' for w in r['worst'])} ms")
     print(f"ratio built-in / MIDI port: onset |p99| {built_in['p99'] / max(port_path['p99'], 1e-9):.2f}, "
           f"CPU {built_in['cpu'] / max(port_path['cpu'], 1e-9):.2f}")
 
