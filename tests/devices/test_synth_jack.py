@@ -82,7 +82,7 @@ def test_every_note_sounds_at_its_scheduled_time(synth, jack_server, tmp_path, a
         assert not missing, f"no onset heard for notes {missing[:10]}"
         if lost == 0:
             break
-    write_wav(artifacts_dir / "synth_marimba.wav", recording)
+    write_wav(artifacts_dir / "synth_xylophone.wav", recording)
     errors = np.abs(np.array(delays))
     p99 = float(np.percentile(errors, 99))
     print(f"onset |error| p50 {1000 * np.median(errors):.2f} ms, p99 {1000 * p99:.2f} ms, "
@@ -100,9 +100,13 @@ def test_a_held_notes_spectral_peak_is_its_pitch(synth, jack_server, tmp_path, a
         time.sleep(0.3)
         c.close()
     recording = rec.result
-    write_wav(artifacts_dir / "synth_held.wav", recording)
+    wav = artifacts_dir / "synth_held.wav"
+    write_wav(wav, recording)
     assert len(deadlines) == 2
-    mono = recording.mono()
+    with wave.open(str(wav), "rb") as w:  # listen to the file written: its samples are what is judged
+        assert w.getframerate() == recording.rate and w.getnchannels() == 2
+        frames = np.frombuffer(w.readframes(w.getnframes()), "<i2").reshape(-1, 2) / 32768.0
+    mono = frames.mean(axis=1)
     for start_ns, note in deadlines:
         a = recording.frame_of_ns(start_ns + 300_000_000)
         chunk = mono[a:a + recording.rate]  # one second of the held note, past its attack
@@ -187,3 +191,31 @@ def test_after_a_locate_the_program_and_controllers_are_chased_and_nothing_keeps
         assert synth.voices() == 0
     finally:
         c.close()
+
+
+def test_play_without_a_port_plays_on_the_builtin_synth(jack_server, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    piece = tmp_path / "scale.lsys"
+    piece.write_text('set bpm = 120;\naxiom: R R C D E F G A B C5;\nplayer lead, program "Xylophone";\n')
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    proc = subprocess.Popen([sys.executable, "-m", "lsys_studio.cli", "play", str(piece)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while True:  # its JACK ports appear, then the recorder listens before the first note (after 1 s)
+            ports = subprocess.run(["jack_lsp", "-s", jack_server.name], capture_output=True, text=True).stdout
+            if "LSys Studio synth:left" in ports or proc.poll() is not None or time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        with audio_peer.recorder(["LSys Studio synth:left", "LSys Studio synth:right"], tmp_path,
+                                 name="lsys-cli-rec") as rec:
+            out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert "into Built-in synth (jack, FluidR3_GM.sf2)" in err and "played 16 notes" in out
+    level = float(np.sqrt(np.mean(rec.result.mono() ** 2)))
+    assert level > 0.003, f"play on the built-in synth was silent (RMS {level:.5f})"
