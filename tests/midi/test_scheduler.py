@@ -165,3 +165,48 @@ def sounding_after(messages):
                 if k[0] == m.channel:
                     counts[k] = 0
     return counts
+
+
+class TimedRecorder(Recorder):
+    """An output that plays messages at their deadlines itself (as the built-in synth does), here recording
+    (handed-over time, deadline, message); ``cancel`` drops what it holds for later."""
+
+    lead_ns = 100
+
+    def send_at(self, deadline_ns, message):
+        with self.lock:
+            self.sent.append((self.clock.now_ns(), deadline_ns, message))
+
+    def cancel(self):
+        with self.lock:
+            now = self.clock.now_ns()
+            self.cancelled = [s for s in self.sent if len(s) == 3 and s[1] > now]
+            self.sent = [s for s in self.sent if not (len(s) == 3 and s[1] > now)]
+
+    def pending(self):
+        now = self.clock.now_ns()
+        return sum(1 for s in self.sent if len(s) == 3 and s[1] > now)
+
+    def messages(self):
+        return [s[-1] for s in self.sent]
+
+
+def test_a_timed_output_gets_each_message_lead_ns_early_with_its_deadline_and_flush_cancels_it():
+    clock = ManualClock(0)
+    out = TimedRecorder(clock)
+    sched = Scheduler(out, clock=clock)
+    sched.schedule_many([(300, on(60)), (500, off(60)), (1000, on(62))])
+    clock.advance(199)
+    assert sched.pump() == 0
+    clock.advance(1)
+    assert sched.pump() == 1 and out.sent == [(200, 300, on(60))]  # handed over 100 ns early, with its time
+    clock.advance(200)
+    assert sched.pump() == 1 and out.sent[-1] == (400, 500, off(60))
+    assert sched.pending() == 1 + 1  # one queued here, one held by the output for later
+    sched.schedule(700, on(64))
+    clock.advance(200)  # 600: on(64) handed over, due at 700
+    assert sched.pump() == 1
+    sched.flush()  # stop: the output drops what it holds, and the sounding note is ended now
+    assert [m for _, _, m in out.cancelled] == [on(64)]
+    assert sched.pending() == 0
+    assert [m.type for m in out.messages()[-2:]] == ["note_off", "control_change"]  # note-off 64, CC 123
