@@ -571,7 +571,7 @@ class EvolutionWindow(QMainWindow):
         if port is None and self.output_port == "synth":  # the studio's built-in synthesiser
             from lsys_studio.devices.synth import BuiltinSynth
 
-            port = BuiltinSynth()
+            port = BuiltinSynth(client_name="LSys Studio audition")  # beside the studio's own synth
         if port is None:
             port = MidiOutput(self.output_port) if self.output_port else MidiOutput(virtual=True)
         mix = AuditionMix([p for p in performances if p is not None])
