@@ -231,6 +231,13 @@ def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
 
 
 @dataclass(frozen=True)
+class _StandIn:
+    """(engine thread -> GUI) the built-in synth opened in place of the MIDI output asked for."""
+
+    name: str
+
+
+@dataclass(frozen=True)
 class _NoSynth:
     """(engine thread -> GUI) the built-in synthesiser cannot play; ``reason`` says how to fix it."""
 
@@ -297,6 +304,7 @@ class EngineBridge(QObject):
         self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
         self._wanted_output: str | None = None
         self.soundfont = ""  # the built-in synth's SoundFont ("" = the first found)
+        self._stand_in = False  # the built-in synth plays because the chosen MIDI output cannot
         self.synth_problem: str | None = None
         self._engine_note.connect(self._on_engine_note)
         self._job_done.connect(self._on_job_done)
@@ -491,7 +499,8 @@ class EngineBridge(QObject):
         was_missing = self.midi_problem is not None
         self.midi_problem = None
         self.portsListed.emit([p for p in outputs if not p.startswith("LSys Studio")], inputs)
-        if was_missing and self.output is None and self._wanted_output is not None:
+        stand_in = self._stand_in and self._wanted_output not in (None, SYNTH_OUTPUT)
+        if was_missing and (self.output is None or stand_in) and self._wanted_output is not None:
             self.set_output(self._wanted_output)  # the MIDI system is back: open what was asked for
 
     def _no_midi(self, reason: str) -> None:
@@ -537,6 +546,11 @@ class EngineBridge(QObject):
             old.close()
         return new.name
 
+    def _open_stand_in(self):
+        """The built-in synth in place of a MIDI output that cannot be opened (not remembered as chosen)."""
+        result = self._open_synth()
+        return _StandIn(result) if isinstance(result, str) else result
+
     def _open_synth(self):
         """The built-in synthesiser with the soundfont of the settings (or the first found); its problem,
         said with the fix, leaves the studio working (silent)."""
@@ -560,6 +574,13 @@ class EngineBridge(QObject):
             old.close()
 
     def _done_output(self, name) -> None:
+        stand_in = isinstance(name, (_StandIn, _NoSynth)) and self._wanted_output != SYNTH_OUTPUT
+        if isinstance(name, _StandIn):
+            name = name.name
+        if isinstance(name, _NoSynth) and stand_in:  # no MIDI and no audio either: said once, quietly
+            self.synth_problem = name.reason
+            self.message.emit("info", f"the built-in synth cannot stand in: {name.reason}", None)
+            return
         if isinstance(name, _NoSynth):
             self.synth_problem = name.reason
             self.message.emit("warning", f"built-in synth: {name.reason}. Until then nothing is heard; editing, "
@@ -567,13 +588,20 @@ class EngineBridge(QObject):
             return
         if isinstance(name, _NoMidi):
             self._no_midi(name.reason)
+            if self.output is None:  # nothing plays: the built-in synth does until the MIDI system is back
+                self._submit("output", self._open_stand_in)
             return
         self.synth_problem = None
+        self._stand_in = stand_in
         self.output_name = name
         self.outputChanged.emit(name)
-        what = (f"built-in synth ({self.output.backend}, {self.output.soundfont.name})"
-                if getattr(self.output, "backend", None) else f"MIDI output: {name}")
-        self.message.emit("info", what if name != "Built-in synth" else f"Output: {what}", None)
+        if getattr(self.output, "backend", None):
+            what = f"Output: built-in synth ({self.output.backend}, {self.output.soundfont.name})"
+            if stand_in:
+                what += " while there is no MIDI output"
+        else:
+            what = f"MIDI output: {name}"
+        self.message.emit("info", what, None)
 
     def set_soundfont(self, path: str) -> None:
         """Use the SoundFont ``path`` ("" = the first found); reopens the built-in synth if it is playing."""

@@ -93,3 +93,15 @@ def test_a_missing_soundfont_is_said_with_its_fix_and_the_studio_works_on(make_w
     window.set_soundfont("/usr/share/sounds/sf2/FluidR3_GM.sf2")  # Tools > Soundfont: now it plays
     qtbot.waitUntil(lambda: window.bridge.output_name == SYNTH_LABEL, timeout=15_000)
     assert window.bridge.output.soundfont.name == "FluidR3_GM.sf2"
+
+
+def test_without_a_midi_system_the_builtin_synth_stands_in(make_window, gui, qtbot, monkeypatch):
+    monkeypatch.setenv("LSYS_MIDI_API", "alsa")  # no ALSA sequencer here: no MIDI system; JACK audio runs
+    window = make_window(gui.grammars / "default.lsys", output="")  # the user chose the virtual MIDI port
+    qtbot.waitUntil(lambda: window.bridge.output_name == SYNTH_LABEL, timeout=15_000)
+    gui.wait_settled(window)
+    assert window.conductor.output_box.currentData() == SYNTH_OUTPUT
+    assert window.settings.output_port == ""  # the choice is kept: that port opens when MIDI is back
+    texts = [r[2] for r in window.messages.rows()]
+    assert any("no MIDI output" in t for t in texts)
+    assert any("built-in synth" in t and "while there is no MIDI output" in t for t in texts)
