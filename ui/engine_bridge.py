@@ -27,6 +27,7 @@ __all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_cl
            "section_spans"]
 
 DEFAULT_INTERVAL_S = 0.04
+SYNTH_OUTPUT = "synth"  # set_output's name for the built-in synthesiser
 OPEN_ENDED_BEATS = 64.0  # how much of a piece that grows for ever is rendered for the piano roll
 DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 times a second
 
@@ -40,15 +41,18 @@ def conductor_class():
 
 @dataclass(frozen=True)
 class ChannelMix:
-    """A player's monitor settings: mute, solo and a volume factor 0..1 applied to controller 7."""
+    """A player's monitor settings: mute, solo, a volume factor 0..1 applied to controller 7 and a pan
+    shift -1..1 added to controller 10 (0: the music's own pan)."""
 
     mute: bool = False
     solo: bool = False
     volume: float = 1.0
+    pan: float = 0.0
 
 
 class Mixer:
-    """A Sender between the Conductor and the port: mutes/solos players and scales their volume.
+    """A Sender between the Conductor and the output: mutes/solos players, scales their volume and shifts
+    their pan (a timed output such as the built-in synth gets its ``send_at``/``cancel``/``pending`` too).
 
     Works on messages by channel, so any Conductor can play through it. Note-offs always pass (a note
     muted while sounding still ends); only note-ons of silenced channels are dropped.
@@ -61,6 +65,8 @@ class Mixer:
         self._silent: frozenset[int] = frozenset()
         self._factor: dict[int, float] = {}
         self._cc7: dict[int, int] = {}  # last volume the music asked for, per channel (0-15)
+        self._pan: dict[int, float] = {}
+        self._cc10: dict[int, int] = {}  # last pan the music asked for, per channel (0-15)
         self._lock = threading.Lock()
 
     def set_players(self, channels: dict[str, int]) -> None:
@@ -74,6 +80,7 @@ class Mixer:
         if channel is not None:
             ch = channel - 1
             self.send(mido.Message("control_change", channel=ch, control=7, value=self._cc7.get(ch, 100)))
+            self.send(mido.Message("control_change", channel=ch, control=10, value=self._cc10.get(ch, 64)))
 
     def _update(self) -> None:
         solo = {p for p, m in self.mix.items() if m.solo}
@@ -84,20 +91,52 @@ class Mixer:
                 silent.add(channel - 1)
         self._silent = frozenset(silent)
         self._factor = {ch - 1: self.mix.get(p, ChannelMix()).volume for p, ch in self.channels.items()}
+        self._pan = {ch - 1: self.mix.get(p, ChannelMix()).pan for p, ch in self.channels.items()}
 
-    def send(self, message) -> object:
-        target = self.target
-        if target is None:
-            return False
+    def _mixed(self, message):
+        """``message`` as the mix wants it (volume scaled), or None when a muted player's note-on."""
         if message.type == "note_on" and message.velocity > 0 and message.channel in self._silent:
-            return False
+            return None
         if message.type == "control_change" and message.control == 7:
             self._cc7[message.channel] = message.value
             factor = self._factor.get(message.channel, 1.0)
             if factor != 1.0:
                 message = message.copy(value=max(0, min(127, round(message.value * factor))))
+        elif message.type == "control_change" and message.control == 10:
+            self._cc10[message.channel] = message.value
+            shift = self._pan.get(message.channel, 0.0)
+            if shift:
+                message = message.copy(value=max(0, min(127, round(message.value + shift * 64))))
+        return message
+
+    def send(self, message) -> object:
+        target = self.target
+        message = None if target is None else self._mixed(message)
+        if message is None:
+            return False
         with self._lock:
             return target.send(message)
+
+    # a target that plays messages at their own times (the built-in synthesiser) is handed them early
+    @property
+    def lead_ns(self) -> int:
+        return int(getattr(self.target, "lead_ns", 0) or 0)
+
+    def send_at(self, deadline_ns, message) -> object:
+        target = self.target
+        message = self._mixed(message)
+        if target is None or message is None:
+            return False
+        return target.send_at(deadline_ns, message) if hasattr(target, "send_at") else target.send(message)
+
+    def cancel(self) -> None:
+        cancel = getattr(self.target, "cancel", None)
+        if cancel is not None:
+            cancel()
+
+    def pending(self) -> int:
+        pending = getattr(self.target, "pending", None)
+        return pending() if pending is not None else 0
 
 
 @dataclass(frozen=True)
@@ -192,6 +231,20 @@ def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
 
 
 @dataclass(frozen=True)
+class _StandIn:
+    """(engine thread -> GUI) the built-in synth opened in place of the MIDI output asked for."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class _NoSynth:
+    """(engine thread -> GUI) the built-in synthesiser cannot play; ``reason`` says how to fix it."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
 class _NoMidi:
     """(engine thread -> GUI) the MIDI system cannot be reached; ``reason`` is the engine's message."""
 
@@ -250,6 +303,9 @@ class EngineBridge(QObject):
         self._closed = False
         self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
         self._wanted_output: str | None = None
+        self.soundfont = ""  # the built-in synth's SoundFont ("" = the first found)
+        self._stand_in = False  # the built-in synth plays because the chosen MIDI output cannot
+        self.synth_problem: str | None = None
         self._engine_note.connect(self._on_engine_note)
         self._job_done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
@@ -443,7 +499,8 @@ class EngineBridge(QObject):
         was_missing = self.midi_problem is not None
         self.midi_problem = None
         self.portsListed.emit([p for p in outputs if not p.startswith("LSys Studio")], inputs)
-        if was_missing and self.output is None and self._wanted_output is not None:
+        stand_in = self._stand_in and self._wanted_output not in (None, SYNTH_OUTPUT)
+        if was_missing and (self.output is None or stand_in) and self._wanted_output is not None:
             self.set_output(self._wanted_output)  # the MIDI system is back: open what was asked for
 
     def _no_midi(self, reason: str) -> None:
@@ -451,6 +508,9 @@ class EngineBridge(QObject):
         if reason == self.midi_problem:
             return
         self.midi_problem = reason
+        if self._wanted_output == SYNTH_OUTPUT:  # the built-in synth plays: no MIDI system is needed
+            self.midiUnavailable.emit(reason)
+            return
         advice = ("" if "LSYS_MIDI_API" in reason else
                   " Start the JACK server (jackd, QjackCtl) or a synthesiser that offers MIDI ports, or use the "
                   "ALSA sequencer (start LSys Studio with LSYS_MIDI_API=alsa).")
@@ -466,6 +526,8 @@ class EngineBridge(QObject):
     def _open_output(self, name: str):
         from lsys_studio.devices.midi_ports import MidiOutput, MidiPortError, list_ports
 
+        if name == SYNTH_OUTPUT:
+            return self._open_synth()
         try:
             new = MidiOutput(name) if name else MidiOutput(virtual=True)
         except MidiPortError as exc:
@@ -484,13 +546,68 @@ class EngineBridge(QObject):
             old.close()
         return new.name
 
+    def _open_stand_in(self):
+        """The built-in synth in place of a MIDI output that cannot be opened (not remembered as chosen)."""
+        result = self._open_synth()
+        return _StandIn(result) if isinstance(result, str) else result
+
+    def _open_synth(self):
+        """The built-in synthesiser with the soundfont of the settings (or the first found); its problem,
+        said with the fix, leaves the studio working (silent)."""
+        from lsys_studio.devices.synth import BuiltinSynth, SynthError
+
+        try:
+            new = BuiltinSynth(self.soundfont or None)
+        except SynthError as exc:
+            return _NoSynth(str(exc))
+        self._switch_output(new)
+        return f"{new.name}"
+
+    def _switch_output(self, new) -> None:
+        old = self.output
+        scheduler = getattr(self.conductor, "scheduler", None)
+        if scheduler is not None:
+            scheduler.flush()  # silence the old output before leaving it
+        self.mixer.target = new
+        self.output = new
+        if old is not None:
+            old.close()
+
     def _done_output(self, name) -> None:
+        stand_in = isinstance(name, (_StandIn, _NoSynth)) and self._wanted_output != SYNTH_OUTPUT
+        if isinstance(name, _StandIn):
+            name = name.name
+        if isinstance(name, _NoSynth) and stand_in:  # no MIDI and no audio either: said once, quietly
+            self.synth_problem = name.reason
+            self.message.emit("info", f"the built-in synth cannot stand in: {name.reason}", None)
+            return
+        if isinstance(name, _NoSynth):
+            self.synth_problem = name.reason
+            self.message.emit("warning", f"built-in synth: {name.reason}. Until then nothing is heard; editing, "
+                              "the piano roll and exports work, and a MIDI output can be chosen.", None)
+            return
         if isinstance(name, _NoMidi):
             self._no_midi(name.reason)
+            if self.output is None:  # nothing plays: the built-in synth does until the MIDI system is back
+                self._submit("output", self._open_stand_in)
             return
+        self.synth_problem = None
+        self._stand_in = stand_in
         self.output_name = name
         self.outputChanged.emit(name)
-        self.message.emit("info", f"MIDI output: {name}", None)
+        if getattr(self.output, "backend", None):
+            what = f"Output: built-in synth ({self.output.backend}, {self.output.soundfont.name})"
+            if stand_in:
+                what += " while there is no MIDI output"
+        else:
+            what = f"MIDI output: {name}"
+        self.message.emit("info", what, None)
+
+    def set_soundfont(self, path: str) -> None:
+        """Use the SoundFont ``path`` ("" = the first found); reopens the built-in synth if it is playing."""
+        self.soundfont = path
+        if self._wanted_output == SYNTH_OUTPUT:
+            self.set_output(SYNTH_OUTPUT)
 
     # ---- export
     def export(self, kind: str, path) -> None:

@@ -9,6 +9,9 @@ per-cell path compiles. The result is the same system of equations, solved by th
 
 from __future__ import annotations
 
+import ctypes
+import sys
+
 import numpy as np
 
 from lsys_studio.develop.cells.compile import Master
@@ -33,6 +36,40 @@ _NUMPY = {
     "smoothstep": lambda lo, hi, x: (lambda u: u * u * (3 - 2 * u))(np.clip((x - lo) / (hi - lo), 0.0, 1.0)),
     "if": lambda c, x, y: np.where(c != 0, x, y),
 }
+
+
+_MALLOC_TUNED = False
+
+
+def _keep_freed_memory() -> None:
+    """Let glibc keep freed memory for reuse (once per process, when a grid first runs as arrays).
+
+    A 128 x 128 state array is 128 KiB, glibc's default threshold for serving an allocation with its own
+    ``mmap``: every temporary of every right-hand side was then mapped, page-faulted in and unmapped again,
+    which took more time than the arithmetic. Raising the mmap and trim thresholds keeps such blocks on the
+    heap; only memory use after large frees changes (it is returned to the system later)."""
+    global _MALLOC_TUNED
+    if _MALLOC_TUNED or not sys.platform.startswith("linux"):
+        return
+    _MALLOC_TUNED = True
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD: 32 MiB
+        libc.mallopt(-1, 128 << 20)  # M_TRIM_THRESHOLD: 128 MiB
+    except (OSError, AttributeError):
+        pass  # not glibc: nothing to tune
+
+
+def _wrap_pad(x: np.ndarray, r: int) -> np.ndarray:
+    """``x`` (h x w) with ``r`` rows and columns wrapped round each side (a torus seen through a window)."""
+    h, w = x.shape
+    out = np.empty((h + 2 * r, w + 2 * r), dtype=x.dtype)
+    out[r:r + h, r:r + w] = x
+    out[:r, r:r + w] = x[h - r:]
+    out[r + h:, r:r + w] = x[:r]
+    out[:, :r] = out[:, w:w + r]
+    out[:, r + w:] = out[:, r:2 * r]
+    return out
 
 
 def _numpy_ok(expr) -> bool:
@@ -69,6 +106,7 @@ class VectorGrid:
 
     def __init__(self, pool, master: Master, outer_names: dict[str, str]):
         self.pool, self.master = pool, master
+        _keep_freed_memory()
         h, w = pool.height, pool.width
         cells = [pool.sites[k] for k in range(w * h)]
         self.cells = cells
@@ -82,11 +120,12 @@ class VectorGrid:
         self.stale = False  # the cells' own state lists lag behind the arrays
         self.calls = 0  # right-hand-side evaluations (for benchmarks)
         self._f = self._generate(outer_names)
+        self._zero = np.zeros((h, w))  # the generated code adds it to make every result a grid; never written
 
     def _generate(self, outer_names: dict[str, str]):
         m, pool = self.master, self.pool
         lines, shifted, masks = [], {}, []
-        ns = {"__builtins__": {}, "_pow": np.power, "_fmod": np.fmod, "np": np}
+        ns = {"__builtins__": {}, "_pow": np.power, "_fmod": np.fmod, "np": np, "_wrap_pad": _wrap_pad}
         for name, fn in _NUMPY.items():
             ns[f"_f_{name}"] = fn
 
@@ -99,6 +138,9 @@ class VectorGrid:
         for name, i in m.slots.items():
             base[name] = slot_code(i)
         out_slots: dict[int, str] = {}
+        padded: dict[str, str] = {}
+        reach = max((max(abs(dx), abs(dy)) for rule in m.defn.rules if rule.context is not None
+                     for dx, dy, _p in rule.context.offsets()), default=0)
         for r, rule in enumerate(m.defn.rules):
             names = dict(base)
             mask = None
@@ -110,7 +152,18 @@ class VectorGrid:
                         if key not in shifted:
                             var = f"n{len(shifted)}"
                             shifted[key] = var
-                            lines.append(f"{var} = np.roll({slot_code(slots[0])}, ({-dy}, {-dx}), (0, 1))")
+                            src = slot_code(slots[0])
+                            if pool.wrap and reach < min(pool.height, pool.width):
+                                # a view into the slot's array padded round by wrapping (made once per call):
+                                # the same values as np.roll, without one copy per neighbour
+                                if src not in padded:
+                                    padded[src] = f"q{len(padded)}"
+                                    lines.append(f"{padded[src]} = _wrap_pad({src}, {reach})")
+                                q = padded[src]
+                                h, w = pool.height, pool.width
+                                lines.append(f"{var} = {q}[{reach + dy}:{reach + dy + h}, {reach + dx}:{reach + dx + w}]")
+                            else:
+                                lines.append(f"{var} = np.roll({src}, ({-dy}, {-dx}), (0, 1))")
                         names[pname] = shifted[key]
                     if not pool.wrap:
                         yy, xx = np.mgrid[0:pool.height, 0:pool.width]
@@ -147,7 +200,7 @@ class VectorGrid:
         h, w = self.pool.height, self.pool.width
         Y = y.reshape(len(self.rated), h, w)
         with np.errstate(all="ignore"):
-            d = self._f(self.S, Y, t, dt, t - self.birth, self.E, np.zeros((h, w)))
+            d = self._f(self.S, Y, t, dt, t - self.birth, self.E, self._zero)
         return d.reshape(-1)
 
     def sync(self) -> None:
