@@ -35,20 +35,22 @@ def register(sub) -> None:
 
 
 def trace_lines(world, steps: int, every: float, *, pools: bool = False, times: bool = False) -> list[str]:
-    """The printed trace: ``steps`` states, ``every`` beats apart, from time 0."""
+    """The printed trace: ``steps`` states, ``every`` beats apart, from time 0; each shows the values
+    of ``rate`` variables at its own time (what the controller stream sends then)."""
     from lsys_studio.develop.cells.trace import compact
     from lsys_studio.develop.cells.trace import pools as pool_lines
 
     out = []
     for k in range(steps):
         t = k * every
-        world.develop(t + 1e-9)
+        world.develop(t + 1e-9)  # every update at t itself is done
         prefix = f"{t:g}\t" if times else ""
-        if pools:
-            out.extend(f"{prefix}{name}: {cells}" for name, cells in pool_lines(world))
-        else:
-            top = world.root.sub.cells()[0] if len(world.root.sub) else None
-            out.append(prefix + (compact(top) if top is not None else ""))
+        with world.observe(t):  # rate-driven values as they are at t, not at the segment's start
+            if pools:
+                out.extend(f"{prefix}{name}: {cells}" for name, cells in pool_lines(world))
+            else:
+                top = world.root.sub.cells()[0] if len(world.root.sub) else None
+                out.append(prefix + (compact(top) if top is not None else ""))
     return out
 
 

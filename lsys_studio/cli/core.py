@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.word import DIGITS, MAX_DIGITS
 from lsys_studio.errors import SourceError, UsageError
 from lsys_studio.lang.loader import PROGRAM_SUFFIXES, load
 
@@ -35,6 +36,8 @@ def register(sub) -> None:
                    help="word size limit in modules (default 10,000,000)")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="timed L-systems: print the word at global time T with each module's age")
+    p.add_argument("--digits", type=int, default=DIGITS, metavar="N",
+                   help=f"significant digits of printed numbers, 1-{MAX_DIGITS} (default {DIGITS})")
     p.set_defaults(func=cmd_derive)
 
     p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)",
@@ -87,6 +90,9 @@ def cmd_derive(args) -> int:
     if model.kind != "lsys":
         raise UsageError(f"{args.file}: derive reads .lsys programs; for a .cell program use "
                          f"'lsys-studio trace {args.file}' (its cells step by step) or 'lsys-studio render'")
+    digits = args.digits
+    if not 1 <= digits <= MAX_DIGITS:
+        raise UsageError(f"--digits must be a whole number from 1 to {MAX_DIGITS}")
     if args.time is not None:
         from lsys_studio.develop.timed import timed_word_text
 
@@ -94,16 +100,16 @@ def cmd_derive(args) -> int:
             raise UsageError("--time must be 0 or more")
         if args.n is not None or args.all:
             raise UsageError("--time gives the word at a time; it does not combine with -n or --all")
-        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules) + "\n")
+        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules, digits) + "\n")
         return 0
     n = steps_of(model, args.n)
     compiled = compile_model(model, args.max_modules)
     out = sys.stdout
     if args.all:
         for word in compiled.derivation(n, args.seed):
-            out.write(str(word) + "\n")
+            out.write(word.text(digits) + "\n")
     else:
-        out.write(str(compiled.derive(n, args.seed)) + "\n")
+        out.write(compiled.derive(n, args.seed).text(digits) + "\n")
     return 0
 
 

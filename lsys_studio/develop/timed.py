@@ -41,7 +41,7 @@ from lsys_studio.develop.timed_word import (
     key_uniform,
     mix_key,
 )
-from lsys_studio.develop.word import Alphabet
+from lsys_studio.develop.word import DIGITS, Alphabet
 from lsys_studio.errors import EvaluationError, GrowthLimitError
 from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
 from lsys_studio.lang.functions import Env
@@ -334,6 +334,8 @@ class TimedSystem:
         return TimedState(self, seed)
 
 
-def timed_word_text(model: LSystem, t: float, seed: int | None = None, size_limit: int | None = None) -> str:
-    """The text ``lsys-studio derive FILE --time T`` prints: the word at time ``t`` with each timed module's age."""
-    return str(TimedSystem(model, size_limit).word_at(t, seed))
+def timed_word_text(model: LSystem, t: float, seed: int | None = None, size_limit: int | None = None,
+                    digits: int = DIGITS) -> str:
+    """The text ``lsys-studio derive FILE --time T`` prints: the word at time ``t`` with each timed module's age
+    (numbers to ``digits`` significant digits)."""
+    return TimedSystem(model, size_limit).word_at(t, seed).text(digits)

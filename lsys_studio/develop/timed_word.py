@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, NamedTuple
 
-from lsys_studio.develop.word import Word, format_number
+from lsys_studio.develop.word import DIGITS, Word, format_number
 from lsys_studio.lang.functions import FunctionError
 
 if TYPE_CHECKING:
@@ -47,9 +47,13 @@ class TimedModule(NamedTuple):
     timed: bool
 
     def __str__(self) -> str:
+        return self.text()
+
+    def text(self, digits: int = DIGITS) -> str:
+        """The module as printed, parameters and age to ``digits`` significant digits."""
         body = self.name if self.params is None else \
-            f"{self.name}({','.join(format_number(p) for p in self.params)})"
-        return f"({body}, {format_number(self.age)})" if self.timed else body
+            f"{self.name}({','.join(format_number(p, digits) for p in self.params)})"
+        return f"({body}, {format_number(self.age, digits)})" if self.timed else body
 
 
 class TimedWord:
@@ -75,7 +79,11 @@ class TimedWord:
         return list(self)
 
     def __str__(self) -> str:
-        return " ".join(str(m) for m in self)
+        return self.text()
+
+    def text(self, digits: int = DIGITS) -> str:
+        """The word as printed, numbers to ``digits`` significant digits (``str()``: 6)."""
+        return " ".join(m.text(digits) for m in self)
 
     def __eq__(self, other) -> bool:
         return str(self) == str(other) if isinstance(other, TimedWord | str) else NotImplemented

@@ -11,14 +11,18 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
-__all__ = ["Alphabet", "Module", "Word", "format_number"]
+__all__ = ["Alphabet", "Module", "Word", "format_number", "DIGITS", "MAX_DIGITS"]
 
 
-def format_number(v: float) -> str:
-    """Canonical parameter text: up to 6 significant digits, integers without a point."""
+DIGITS = 6  # significant digits of printed parameters unless asked for more (``derive --digits``)
+MAX_DIGITS = 17  # enough to print any float exactly
+
+
+def format_number(v: float, digits: int = DIGITS) -> str:
+    """Canonical parameter text: up to ``digits`` significant digits, integers without a point."""
     if v == 0:
         return "0"
-    return format(v, ".6g")
+    return format(v, f".{digits}g")
 
 
 class Module(NamedTuple):
@@ -26,9 +30,13 @@ class Module(NamedTuple):
     params: tuple[float, ...] | None = None
 
     def __str__(self) -> str:
+        return self.text()
+
+    def text(self, digits: int = DIGITS) -> str:
+        """The module as printed, its parameters to ``digits`` significant digits."""
         if self.params is None:
             return self.name
-        return f"{self.name}({','.join(format_number(p) for p in self.params)})"
+        return f"{self.name}({','.join(format_number(p, digits) for p in self.params)})"
 
 
 class Alphabet:
@@ -109,9 +117,13 @@ class Word:
         return hash(str(self))
 
     def __str__(self) -> str:
+        return self.text()
+
+    def text(self, digits: int = DIGITS) -> str:
+        """The canonical text with parameters to ``digits`` significant digits (``str()``: 6)."""
         if self.params is None:
             return self.codes.translate(self.alphabet.text_table())[:-1]
-        return " ".join(str(m) for m in self)
+        return " ".join(m.text(digits) for m in self)
 
     def __repr__(self) -> str:
         text = str(self)

@@ -215,7 +215,8 @@ def test_arpeggios_play_the_chord_tones_of_the_chord_sounding(cells):
             register = int(sum(b[3][1] for b in marks))
             root = key.transpose(60 + 12 * register, DEGREE[chord[0][0].split("::")[-1]])
             n = int(params[0])
-            assert notes[t].pitch == key.transpose(root, 2 * n - 1), (seed, t, short, n)
+            step = 2 * n - 1 if n > 0 else 2 * n - 3  # n = 0 (Figure 11-12's turn): a third below the root
+            assert notes[t].pitch == key.transpose(root, step), (seed, t, short, n)
             assert notes[t].pitch % 12 in set(key.scale)
 
 
