@@ -11,12 +11,14 @@ import pytest
 from support.notes_reference import digest, example_notes, examples
 
 REFERENCE = json.loads((Path(__file__).with_name("fixtures") / "notes_1c00ce3.json").read_text())
-#: Examples whose notes issue 14 changes on purpose, and why.
+#: Examples whose notes changed on purpose since 1c00ce3 (issue 14, and issue 18 for one), and why.
 CHANGED = {
     "turtle_5_1_tree.lsys": "a turtle program: F draws, it no longer drones F4 (585 notes -> none)",
     "turtle_plant_3d.lsys": "a turtle program: F draws, it no longer drones F4 (319 notes -> none)",
     "hilbert_11_2.lsys": "a turtle program: F draws (81 F4s -> none); it is heard through sonify",
     "cell_legged_figure.cell": "a program that draws: F(1) is the turtle's segment, not a held F4",
+    "cell_chord_progression.cell": "changed by issue 18 (thesis): durations kept in [QN, 2 WN] so Figure 11-11's "
+                                   "sample run is reachable",
 }
 
 
