@@ -20,6 +20,7 @@ from PySide6.QtCore import QObject, QTimer, Signal, Slot
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.devices.midi_ports import MidiInput
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.export.atomic import check_paths
 from lsys_studio.music.events import Marker, Performance
 from lsys_studio.timing.tempo import TempoMap
 
@@ -493,13 +494,15 @@ class EngineBridge(QObject):
         self.message.emit("info", f"MIDI output: {name}", None)
 
     # ---- export
-    def export(self, kind: str, path) -> None:
-        """Write the piece as ``mid``, ``musicxml`` or ``wav`` (the performance the piano roll shows)."""
-        self._submit("export", self._export, kind, str(path))
+    def export(self, kind: str, path, inputs=()) -> None:
+        """Write the piece as ``mid``, ``musicxml`` or ``wav`` (the performance the piano roll shows);
+        a path that is one of ``inputs`` (the program's own file) is refused, as on the command line."""
+        self._submit("export", self._export, kind, str(path), tuple(str(p) for p in inputs if p))
 
-    def _export(self, kind: str, path: str) -> str:
+    def _export(self, kind: str, path: str, inputs: tuple[str, ...] = ()) -> str:
         if self.performance is None:
             raise LSysError("nothing to export yet: the program has not developed")
+        check_paths(inputs, [(path, f"{kind} export")])
         if kind == "mid":
             from lsys_studio.export.midifile import write_midi as write
         elif kind == "musicxml":

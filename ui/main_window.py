@@ -417,8 +417,9 @@ class MainWindow(QMainWindow):
             self.export(kind, name)
 
     def export(self, kind: str, path: str | Path) -> None:
-        """Write the current piece (the same performance the piano roll shows) off the GUI thread."""
-        self.bridge.export(kind, path)
+        """Write the current piece (the same performance the piano roll shows) off the GUI thread; never
+        over the program's own file."""
+        self.bridge.export(kind, path, inputs=[self.document.path])
 
     def _fill_recent(self) -> None:
         self.recent_menu.clear()

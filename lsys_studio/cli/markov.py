@@ -12,7 +12,7 @@ from pathlib import Path
 
 from lsys_studio.cli import plural
 from lsys_studio.errors import UsageError
-from lsys_studio.export.atomic import check_output
+from lsys_studio.export.atomic import check_paths
 
 __all__ = ["register", "cmd_learn"]
 
@@ -44,7 +44,7 @@ def cmd_learn(args) -> int:
 
     if args.order < 1:
         raise UsageError("--order must be 1 or more")
-    check_output(args.output, ".lsys program")
+    check_paths([n for n in args.inputs if Path(n).exists()], [(args.output, ".lsys program")])
     for name in args.inputs:  # a corpus name (bach/bwv66.6) is no file; a .mid or MusicXML name must be one
         if Path(name).is_dir():
             raise UsageError(f"{name} is a folder, not a music file")

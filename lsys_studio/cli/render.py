@@ -2,14 +2,18 @@
 
 ``lsys-studio render FILE -o out.mid [--musicxml out.musicxml] [--wav out.wav] [--steps N] [--beats B]
 [--seed S]`` prints what it wrote (players, notes, length in bars and in time); a long render shows its
-progress on stderr. Every output replaces an existing file only once it is completely written.
+progress on stderr. Every output replaces an existing file only once all of them are completely written
+(one failing leaves every earlier file as it was); an output that is the program itself, or two outputs on
+one path, is refused before any work. SIGTERM stops a render cleanly (exit 143, no partial file).
 :func:`render_default` is what ``lsys-studio demo`` renders.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -18,7 +22,7 @@ from pathlib import Path
 from lsys_studio.cli import plural
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.errors import Diagnostic, UsageError
-from lsys_studio.export.atomic import check_output, check_output_folder
+from lsys_studio.export.atomic import check_output_folder, check_paths, output_group
 from lsys_studio.lang.loader import load
 
 __all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
@@ -136,8 +140,8 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     from lsys_studio.interpret.select import development_for
     from lsys_studio.playback.conductor import Conductor
 
-    midi, musicxml, wav = (check_output(midi, "MIDI file"), check_output(musicxml, "MusicXML file"),
-                           check_output(wav, "WAV file"))
+    program = os.fspath(source) if isinstance(source, (str, os.PathLike)) and os.path.exists(source) else None
+    check_paths([program], [(midi, "MIDI file"), (musicxml, "MusicXML file"), (wav, "WAV file")])
     if beats is not None and not (math.isfinite(beats) and beats > 0):
         raise UsageError(f"--beats must be a positive number, not {beats:g}")
     model = load(source) if isinstance(source, (str, os.PathLike)) else source
@@ -153,18 +157,13 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
     summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev))
-    if midi:
-        say(f"render: writing {midi}", True)
-        write_midi(perf, midi)
-        summary.written.append(("MIDI", midi))
-    if musicxml:
-        say(f"render: writing {musicxml}", True)
-        write_musicxml(perf, musicxml)
-        summary.written.append(("MusicXML", musicxml))
-    if wav:
-        say(f"render: writing {wav} (FluidSynth)", True)
-        render_wav(perf, wav)
-        summary.written.append(("WAV", wav))
+    with output_group():  # all the files, or none of them
+        for kind, path, write in (("MIDI", midi, write_midi), ("MusicXML", musicxml, write_musicxml),
+                                  ("WAV", wav, render_wav)):
+            if path:
+                say(f"render: writing {path}" + (" (FluidSynth)" if kind == "WAV" else ""), True)
+                write(perf, path)
+                summary.written.append((kind, os.fspath(path)))
     return summary
 
 
@@ -213,6 +212,29 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_render)
 
 
+class Terminated(SystemExit):
+    """SIGTERM during a render: unwinds like an exception (temporary files removed), exits 143."""
+
+
+@contextlib.contextmanager
+def _terminate_cleanly():
+    """Turn SIGTERM into :class:`Terminated` while rendering (the default action would kill the process
+    mid-write and leave its temporary files); the previous handler comes back afterwards."""
+    def on_term(signum, frame):
+        print("lsys-studio render: terminated by SIGTERM; unfinished files were removed", file=sys.stderr)
+        raise Terminated(128 + signal.SIGTERM)
+
+    try:
+        previous = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not the main thread (a test or an embedding): leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def cmd_render(args) -> int:
     if not (args.output or args.musicxml or args.wav or args.pianoroll):
         raise UsageError("nothing to write: give -o OUT.mid (and/or --musicxml, --wav, --pianoroll)")
@@ -220,20 +242,22 @@ def cmd_render(args) -> int:
         raise UsageError("-n/--steps must be 0 or more")
     if not os.path.exists(args.file):
         raise UsageError(f"no such file: {args.file}")
-    check_output(args.pianoroll, "piano roll")
+    check_paths([args.file], [(args.output, "MIDI file"), (args.musicxml, "MusicXML file"),
+                              (args.wav, "WAV file"), (args.pianoroll, "piano roll")])
     progress = _Progress(after=0.0 if args.progress else 1.0)
-    try:
-        summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
-                              steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,
-                              size_limit=args.max_modules, progress=progress)
-    finally:
-        progress.done()
+    with _terminate_cleanly(), output_group():  # the piano roll too: every file, or none
+        try:
+            summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
+                                  steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,
+                                  size_limit=args.max_modules, progress=progress)
+        finally:
+            progress.done()
+        if args.pianoroll:
+            from ui.pianoroll import render_png  # the GUI's own widget, drawn off screen
+
+            render_png(summary.performance, args.pianoroll)
+            summary.written.append(("piano roll", args.pianoroll))
     for w in summary.warnings:
         print(w.format(), file=sys.stderr)
-    if args.pianoroll:
-        from ui.pianoroll import render_png  # the GUI's own widget, drawn off screen
-
-        render_png(summary.performance, args.pianoroll)
-        summary.written.append(("piano roll", args.pianoroll))
     print(summary.text())
     return 0

@@ -15,7 +15,7 @@ from lsys_studio.cli import plural
 from lsys_studio.cli.core import steps_of
 from lsys_studio.develop.engines import derive
 from lsys_studio.errors import UsageError
-from lsys_studio.export.atomic import check_output
+from lsys_studio.export.atomic import check_paths, output_group
 from lsys_studio.lang.loader import load
 
 __all__ = ["register", "turtle_geometry"]
@@ -78,7 +78,7 @@ def turtle_geometry(args, links: bool = False):
 def cmd_geometry(args) -> int:
     from lsys_studio.export.obj import write_obj
 
-    check_output(args.output, "OBJ file")
+    check_paths([args.file], [(args.output, "OBJ file")])
     _model, geometry, what = turtle_geometry(args)
     counts = write_obj(geometry, args.output)
     lo, hi = geometry.bounds()
@@ -101,17 +101,17 @@ def cmd_sonify(args) -> int:
     if not MIN_BPM <= args.tempo <= MAX_BPM:
         raise UsageError(f"--tempo must be {MIN_BPM:g}-{MAX_BPM:g} beats per minute")
     key, pitch_range = parse_key(args.key), parse_range(args.pitch_range)
-    check_output(args.output, "MIDI file")
-    check_output(args.musicxml, "MusicXML file")
+    check_paths([args.file], [(args.output, "MIDI file"), (args.musicxml, "MusicXML file")])
     _model, geometry, what = turtle_geometry(args, links=True)
     perf = sonify_performance(geometry, title=Path(args.file).stem, bpm=args.tempo, program=args.program,
                               key=key, mapping=args.map, pitch_range=pitch_range,
                               beats_per_step=args.beats_per_step)
-    written = [write_midi(perf, args.output)]
-    if args.musicxml:
-        from lsys_studio.export.musicxml import write_musicxml
+    with output_group():  # both files, or neither
+        written = [write_midi(perf, args.output)]
+        if args.musicxml:
+            from lsys_studio.export.musicxml import write_musicxml
 
-        written.append(write_musicxml(perf, args.musicxml))
+            written.append(write_musicxml(perf, args.musicxml))
     for path in written:
         print(f"wrote {path}")
     print(f"{what}: {plural(len(geometry.path), 'move')} -> {plural(len(perf.notes()), 'note')} ({args.map} map, "

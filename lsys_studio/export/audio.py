@@ -11,7 +11,7 @@ import tempfile
 import wave
 
 from lsys_studio.errors import LSysError
-from lsys_studio.export.atomic import atomic_path
+from lsys_studio.export.atomic import atomic_path, outside_group
 from lsys_studio.export.midifile import DEFAULT_PPQ, write_midi
 from lsys_studio.music.events import Performance
 
@@ -129,6 +129,7 @@ def render_wav(performance: Performance, wav_path: str | os.PathLike, *,
     find_fluidsynth()
     find_soundfont(soundfont)  # fail before any work when the tools are missing
     with tempfile.TemporaryDirectory(prefix="lsys-audio-") as tmpdir:
-        midi = write_midi(performance, os.path.join(tmpdir, "render.mid"), ppq)
+        with outside_group():  # FluidSynth reads this file now, whatever group the WAV belongs to
+            midi = write_midi(performance, os.path.join(tmpdir, "render.mid"), ppq)
         return render_midi_file(midi, wav_path, soundfont=soundfont, sample_rate=sample_rate, gain=gain,
                                 tail_seconds=tail_seconds)

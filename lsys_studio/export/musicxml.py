@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from fractions import Fraction
 
+from lsys_studio.errors import LSysError
 from lsys_studio.export.atomic import atomic_path
 from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, notate
 from lsys_studio.music import gm
@@ -21,8 +22,10 @@ _SHARP_SPELLING = ("C", "C#", "D", "D#", "E", "F", "F#", "G", "G#", "A", "A#", "
 _FLAT_SPELLING = ("C", "D-", "D", "E-", "E", "F", "G-", "G", "A-", "A", "B-", "B")
 
 
-def _pitch_name(midi: int, flats: bool) -> str:
-    return f"{(_FLAT_SPELLING if flats else _SHARP_SPELLING)[midi % 12]}{midi // 12 - 1}"
+def _pitch(pitch_module, midi: int, flats: bool):
+    """The music21 pitch of MIDI note ``midi`` spelt with sharps or flats. The octave is set apart from
+    the name: in a name, ``C-1`` would be read as C-flat in octave 1 (MIDI 0-11 are in octave -1)."""
+    return pitch_module.Pitch((_FLAT_SPELLING if flats else _SHARP_SPELLING)[midi % 12], octave=midi // 12 - 1)
 
 
 def _tempo_number(bpm: float) -> float | int:
@@ -36,6 +39,7 @@ class _Builder:
         from music21 import (
             chord,
             clef,
+            pitch,
             duration,
             expressions,
             key,
@@ -47,7 +51,7 @@ class _Builder:
             tie,
         )
         self.chord, self.clef, self.duration, self.expressions = chord, clef, duration, expressions
-        self.percussion = percussion
+        self.percussion, self.pitch = percussion, pitch
         self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
 
     def element(self, el: Element, flats: bool, drums: bool = False):
@@ -65,9 +69,9 @@ class _Builder:
         if drums:
             obj = self.drum_hits(el.pitches, d)
         elif len(el.pitches) == 1:
-            obj = self.note.Note(_pitch_name(el.pitches[0], flats), duration=d)
+            obj = self.note.Note(_pitch(self.pitch, el.pitches[0], flats), duration=d)
         else:
-            obj = self.chord.Chord([_pitch_name(p, flats) for p in el.pitches], duration=d)
+            obj = self.chord.Chord([_pitch(self.pitch, p, flats) for p in el.pitches], duration=d)
         if el.tie:
             obj.tie = self.tie.Tie(el.tie)
         for b in el.beams:
@@ -182,8 +186,14 @@ def to_music21(performance: Performance, grid: Grid = DEFAULT_GRID):
 
 
 def write_musicxml(performance: Performance, path: str | os.PathLike, grid: Grid = DEFAULT_GRID) -> str:
-    """Write ``performance`` as uncompressed MusicXML at ``path`` (replaced only once fully written)."""
-    score = to_music21(performance, grid)
-    with atomic_path(path) as tmp:
-        score.write("musicxml", fp=tmp, makeNotation=False)
+    """Write ``performance`` as uncompressed MusicXML at ``path`` (replaced only once fully written).
+    A score music21 cannot build or write is an :class:`LSysError` naming the file, not a traceback."""
+    from music21.exceptions21 import Music21Exception
+
+    try:
+        score = to_music21(performance, grid)
+        with atomic_path(path) as tmp:
+            score.write("musicxml", fp=tmp, makeNotation=False)
+    except Music21Exception as exc:
+        raise LSysError(f"cannot write MusicXML {os.fspath(path)}: music21: {exc}") from None
     return os.fspath(path)

@@ -127,7 +127,9 @@ def _parse_file(path: Path):
     import music21
 
     try:
-        return music21.converter.parse(str(path))
+        # forceSource: music21's parse cache is keyed on the modification time, so a file replaced by one
+        # with an older time (cp -p) would be read as its old content; learn from what it holds now
+        return music21.converter.parse(str(path), forceSource=True, storePickle=False)
     except Exception as exc:  # music21 raises many kinds; say which file and why
         raise UsageError(f"cannot read {path} as music: {exc}") from None
 

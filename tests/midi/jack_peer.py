@@ -14,7 +14,9 @@ load it by path (pytest's importlib mode lets test modules import no siblings).
 A plan is a list of segments played back to back: ``{"tc": "01:00:00:00", "rate": "25", "seconds": 2}``
 sends quarter-frames from that timecode (``"mangle": SEED`` adds garbage and drops, duplicates and swaps
 some of them); ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame; ``{"clock": 180, "beats": 8}``
-sends MIDI clock (Start, 24 pulses per beat at that tempo, Stop); ``{"silence": 1.5}`` sends nothing for a while. :class:`Timeline` gives the DAW's timecode at any moment from what it sent.
+sends MIDI clock (Start, 24 pulses per beat at that tempo, Stop); ``{"silence": 1.5}`` sends nothing for a while;
+``{"raw": ["f0 01 02", ...], "gap": 0.01}`` sends each hex string as one JACK event, ``gap`` seconds apart (a
+broken device: a SysEx without its F7, random bytes). :class:`Timeline` gives the DAW's timecode at any moment from what it sent.
 """
 
 from __future__ import annotations
@@ -161,6 +163,12 @@ def daw(name: str, plan: list[dict]) -> None:
         if "silence" in segment:
             t += round(segment["silence"] * 1e9)
             starts.append(None)
+            continue
+        if "raw" in segment:
+            starts.append(t)
+            for k, text in enumerate(segment["raw"]):
+                events.append((t + round(k * segment.get("gap", 0.01) * 1e9), bytes.fromhex(text)))
+            t += round(len(segment["raw"]) * segment.get("gap", 0.01) * 1e9)
             continue
         if "clock" in segment:
             step = 60e9 / (segment["clock"] * 24)
