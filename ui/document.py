@@ -3,12 +3,16 @@
 The text is the truth a file holds; every change to it — typing, a tree edit, a players-panel edit —
 is one command on a QUndoStack holding the old and new text, so undo is the same for all of them. A
 tree edit produces a new immutable model; the language printer turns it into the new text. Unsaved
-work is autosaved (off the GUI thread) into the settings folder's ``recovery/`` and offered back by
-the next start if this process dies before saving.
+work is autosaved (off the GUI thread) into the settings folder's ``recovery/`` at most
+``autosave_seconds`` after the first unsaved change, however steadily the typing goes on, and offered
+back by the next start if this process dies before saving. Each recovery file has a lock file its
+process holds (``flock``) while it runs: the kernel drops the lock when the process dies, so a file whose
+lock is free is left work, whatever process now has the old PID.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import threading
@@ -186,7 +190,10 @@ class Document(QObject):
             self.recovery.clear()
 
     def _schedule_autosave(self, _index: int = 0) -> None:
-        self._autosave.start(int(max(0.1, self.settings.autosave_seconds) * 1000))
+        """Save at most ``autosave_seconds`` after the first unsaved change: later changes do not push the
+        save back (a timer restarted by each keystroke never fires while someone types steadily)."""
+        if not self._autosave.isActive():
+            self._autosave.start(int(max(0.1, self.settings.autosave_seconds) * 1000))
 
     # ---- inside
     def _reset(self, text: str) -> None:
@@ -222,8 +229,13 @@ class RecoveredEdit:
         return Path(self.path).name if self.path else f"untitled.{self.kind}"
 
 
+def _lock_file(file: Path) -> Path:
+    return file.with_suffix(".lock")
+
+
 class Recovery:
-    """One JSON file per running document in ``folder``; written off the GUI thread, atomically."""
+    """One JSON file per running document in ``folder``, written off the GUI thread, atomically, and a
+    ``.lock`` file beside it that this process holds locked (``flock``) for as long as the JSON exists."""
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
@@ -231,6 +243,21 @@ class Recovery:
         self._lock = threading.Lock()
         self._latest: dict | None = None
         self._thread: threading.Thread | None = None
+        self._owner_fd: int | None = None  # the held lock on _lock_file(self.file)
+
+    def _hold(self) -> None:
+        """Take this document's lock before its first recovery file is written (drain thread)."""
+        if self._owner_fd is None:
+            fd = os.open(_lock_file(self.file), os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            self._owner_fd = fd
+
+    def _release(self) -> None:
+        with self._lock:
+            fd, self._owner_fd = self._owner_fd, None
+        if fd is not None:
+            _lock_file(self.file).unlink(missing_ok=True)
+            os.close(fd)
 
     def write(self, path: Path | None, kind: str, text: str) -> None:
         entry = {"path": str(path) if path else None, "kind": kind, "text": text, "saved_at": time.time(),
@@ -254,24 +281,26 @@ class Recovery:
             if entry is None:
                 return
             self.folder.mkdir(parents=True, exist_ok=True)
+            self._hold()
             with atomic_write(self.file, "w", encoding="utf-8") as f:
                 json.dump(entry, f)
 
     def clear(self) -> None:
         self.wait()
         self.file.unlink(missing_ok=True)
+        self._release()
 
     def pending(self) -> list[RecoveredEdit]:
-        """Edits left by processes that are no longer running, newest first."""
+        """Edits left by processes that are no longer running (their lock is free), newest first."""
         out = []
         for file in sorted(self.folder.glob("*.json")) if self.folder.is_dir() else ():
+            if file == self.file or _owner_alive(file):
+                continue
             try:
                 data = json.loads(file.read_text(encoding="utf-8"))
                 edit = RecoveredEdit(file, data.get("path"), data.get("kind", "lsys"), str(data["text"]),
                                      float(data.get("saved_at", 0)), int(data.get("pid", 0)))
             except (OSError, ValueError, KeyError, TypeError):
-                continue
-            if file == self.file or _alive(edit.pid):
                 continue
             out.append(edit)
         return sorted(out, key=lambda e: -e.saved_at)
@@ -279,15 +308,20 @@ class Recovery:
     @staticmethod
     def discard(edit: RecoveredEdit) -> None:
         edit.file.unlink(missing_ok=True)
+        _lock_file(edit.file).unlink(missing_ok=True)
 
 
-def _alive(pid: int) -> bool:
-    if pid <= 0 or pid == os.getpid():
-        return pid == os.getpid()
+def _owner_alive(file: Path) -> bool:
+    """Whether the process that wrote recovery ``file`` still runs: it holds the lock on the file's
+    ``.lock`` while it does (no lock file: written by a process that is gone, or by an older version)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        fd = os.open(_lock_file(file), os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
         return False
-    except PermissionError:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
         return True
-    return True
+    finally:
+        os.close(fd)  # closing drops a lock taken here
+    return False
