@@ -31,6 +31,7 @@ __all__ = [
 ]
 
 CLIENT_NAME = "LSys Studio"
+GUARD_CLIENT = "SysEx guard"  # the JACK client of MidiInput's guard port (see MidiInput)
 Direction = Literal["input", "output"]
 _APIS = {"alsa": rtmidi.API_LINUX_ALSA, "jack": rtmidi.API_UNIX_JACK}
 
@@ -272,11 +273,18 @@ class MidiInput(_Port):
     waits for the GIL) inside JACK's real-time thread. Stamps come from rtmidi's own arrival times,
     taken in that thread, mapped onto the monotonic clock by the smallest offset seen (a late poll can
     only make a message look later): so they are as exact as JACK's cycle, whatever the poll delay.
+
+    On JACK, rtmidi holds back every event that follows a SysEx event without its F7 (a broken device,
+    random bytes) until some event ends in F7: one such event would blind the input for good. So a
+    JACK input has a private guard port (client ``SysEx guard``) connected to it, which sends
+    a lone F7 whenever nothing has arrived for ``GUARD_IDLE_S``: what rtmidi held back then comes out
+    joined onto the broken SysEx, with no times of its own, and is dropped; a lone F7 is never delivered.
     """
 
     direction: Direction = "input"
     POLL_S = 0.001
     CLOCK_SLEW = 20e-6  # how fast (s/s) the offset between rtmidi's and the monotonic clock may grow
+    GUARD_IDLE_S = 0.05  # silence after which the JACK guard ends a SysEx rtmidi may be holding open
 
     def __init__(self, name: str | None = None, *, callback: Callable[[bytes, int], None],
                  virtual: bool = False, client_name: str = CLIENT_NAME, api: int | None = None,
@@ -286,23 +294,77 @@ class MidiInput(_Port):
         self.now_ns = now_ns
         self._offset: int | None = None
         self._rt_ns = 0  # rtmidi's arrival time of the last message (sum of its deltas), ns
-        super().__init__(name, virtual, client_name, api, on_lost, on_restored, watch_interval_s)
+        api = midi_api() if api is None else api
+        self._guard = _client("output", api, GUARD_CLIENT) if api == rtmidi.API_UNIX_JACK else None
+        self._ports_before: set[str] = set()
+        self._snapshot()
+        try:
+            super().__init__(name, virtual, client_name, api, on_lost, on_restored, watch_interval_s)
+        except BaseException:
+            if self._guard is not None:
+                self._guard.delete()
+            raise
         self._reader = threading.Thread(target=self._read, name=f"midi-in {self.name}", daemon=True)
         self._reader.start()
+
+    def _snapshot(self) -> None:
+        """The JACK input ports before ours is made: the one that is new afterwards is ours."""
+        if self._guard is not None:
+            self._ports_before = set(self._guard.get_ports())
+
+    def _open(self) -> None:
+        self._snapshot()
+        super()._open()
 
     def _configure(self) -> None:
         self._rt.ignore_types(sysex=False, timing=False, active_sense=True)
         self._offset = None  # a re-opened port starts its delta times afresh
+        self._connect_guard()
+
+    def _connect_guard(self) -> None:
+        """Connect the guard to the port just opened (found as the one new input port ending in its name)."""
+        guard = self._guard
+        if guard is None:
+            return
+        guard.close_port()
+        ports = guard.get_ports()
+        own = "in" if not self.virtual else self.name
+        new = [p for p in ports if p not in self._ports_before and p.endswith(f":{own}")]
+        if len(new) == 1:
+            guard.open_port(ports.index(new[0]), "out")
+
+    def _kick(self) -> None:
+        """A lone F7 into our own port: ends a SysEx rtmidi holds open (nothing else sees it)."""
+        guard = self._guard
+        if guard is not None and guard.is_port_open():
+            guard.send_message([0xF7])
 
     def _read(self) -> None:
+        quiet_since = time.monotonic()
         while not self._stop.is_set():
             with self._lock:
                 event = None if self._closed or not self.connected else self._rt.get_message()
             if event is None:
+                now = time.monotonic()
+                if now - quiet_since > self.GUARD_IDLE_S:
+                    with self._lock:
+                        if not self._closed:
+                            self._kick()
+                    quiet_since = now
                 self._stop.wait(self.POLL_S)
                 continue
+            quiet_since = time.monotonic()
             data, delta = event
             t = self._stamp(self.now_ns(), delta)
+            if data == [0xF7]:
+                continue  # the guard's own F7
+            if data and data[0] == 0xF0:
+                # rtmidi may have joined several events into this SysEx; its delta is then only the last
+                # one's, so its sum of deltas lost the span before: learn the offset afresh
+                self._offset = None
+                t = self._stamp(self.now_ns(), 0.0)
+                if _held_back(data):
+                    continue  # events joined onto a broken SysEx: their own times are lost
             try:
                 self.callback(bytes(data), t)
             except Exception:  # noqa: BLE001 - a failing handler must not stop the input
@@ -324,3 +386,13 @@ class MidiInput(_Port):
         super().close()
         if self._reader is not threading.current_thread():
             self._reader.join(2)
+        if self._guard is not None:
+            guard, self._guard = self._guard, None
+            guard.close_port()
+            guard.delete()
+
+
+def _held_back(data: list[int]) -> bool:
+    """A SysEx with other messages' status bytes inside: rtmidi's JACK input joined the events after an
+    unterminated SysEx onto it (a SysEx itself holds only data bytes and real-time bytes)."""
+    return bool(data) and data[0] == 0xF0 and any(0x80 <= b < 0xF8 for b in data[1:-1])
