@@ -239,11 +239,19 @@ class MtcTicker:
     """Slaved to MIDI Time Code (sync mode ii): performance time is the chaser's timecode minus ``offset_s``.
 
     Each tick covers from where the last one ended up to ``lookahead_s`` past the chased position; a new
-    chaser epoch (lock, full frame, jump) or a drift of more than ``relocate_s`` gives a relocated tick.
+    chaser epoch (lock, full frame, jump) or a drift of more than ``relocate_s`` gives a relocated tick:
+    ``burst`` of them at once, then one per ``hold_s`` on average. A noisy source (a jittery clock, stray
+    Start bytes) would otherwise make every tick a relocation, and each one re-sends every channel's state;
+    a relocation held back keeps playback going from where it was, and comes with a later tick.
     """
 
     def __init__(self, chaser: _Chaser, offset_s: Number = 0, interval_s: Number = Fraction(1, 25),
-                 lookahead_s: Number = 0.1, relocate_s: Number = 0.1, clock: Clock | None = None) -> None:
+                 lookahead_s: Number = 0.1, relocate_s: Number = 0.1, clock: Clock | None = None,
+                 hold_s: Number = 0.25, burst: int = 3) -> None:
+        self.hold_ns = seconds_to_ns(as_fraction(hold_s))
+        self.burst = burst
+        self._allowance = float(burst)  # relocations that may come at once (a token bucket)
+        self._allowance_ns: int | None = None
         self.chaser = chaser
         self.offset_s = as_fraction(offset_s)
         self.interval_s = as_fraction(interval_s)
@@ -258,6 +266,16 @@ class MtcTicker:
     def stop(self) -> None:
         """Wake a ``next_tick`` blocked in another thread (a command, or new timecode: it looks at once)."""
         self._wake.set()
+
+    def _may_relocate(self, now: int) -> bool:
+        """Take one relocation from the allowance, refilled at one per ``hold_s`` up to ``burst``."""
+        if self._allowance_ns is not None:
+            self._allowance = min(float(self.burst), self._allowance + (now - self._allowance_ns) / self.hold_ns)
+        self._allowance_ns = now
+        if self._allowance < 1.0:
+            return False
+        self._allowance -= 1.0
+        return True
 
     def next_tick(self) -> Tick:
         if self._next_ns is not None:
@@ -274,6 +292,8 @@ class MtcTicker:
         ahead = None if self.position_s is None else float(self.position_s - here)
         relocated = (self.chaser.epoch != self._epoch or ahead is None
                      or not -self.relocate_s <= ahead <= self.relocate_s + float(self.lookahead_s))
+        if relocated and ahead is not None and not self._may_relocate(now):
+            relocated = False  # too many too soon: held back (the epoch is kept, so it comes later)
         if relocated:
             self._epoch = self.chaser.epoch
             self.position_s = here

@@ -14,7 +14,8 @@ load it by path (pytest's importlib mode lets test modules import no siblings).
 A plan is a list of segments played back to back: ``{"tc": "01:00:00:00", "rate": "25", "seconds": 2}``
 sends quarter-frames from that timecode (``"mangle": SEED`` adds garbage and drops, duplicates and swaps
 some of them); ``{"full": "01:00:00:00", "rate": "25"}`` sends a full frame; ``{"clock": 180, "beats": 8}``
-sends MIDI clock (Start, 24 pulses per beat at that tempo, Stop); ``{"silence": 1.5}`` sends nothing for a while;
+sends MIDI clock (Start, 24 pulses per beat at that tempo, Stop; ``"mangle"`` drops, repeats and swaps pulses and adds garbage, ``"flip": P`` flips one bit of a pulse with
+probability P, as a noisy line does, ``"jitter": MS`` moves each pulse up to MS ms either way); ``{"silence": 1.5}`` sends nothing for a while;
 ``{"raw": ["f0 01 02", ...], "gap": 0.01}`` sends each hex string as one JACK event, ``gap`` seconds apart (a
 broken device: a SysEx without its F7, random bytes). :class:`Timeline` gives the DAW's timecode at any moment from what it sent.
 """
@@ -148,9 +149,11 @@ def daw(name: str, plan: list[dict]) -> None:
                 return
             start = peer.cycle_start_ns()
             end = start + frames * peer.ns_per_frame
+            last = 0  # JACK wants a cycle's events in time order
             while queue and queue[0][0] < end:
                 t, data = queue.popleft()
-                port.write_midi_event(max(0, min(frames - 1, round((t - start) / peer.ns_per_frame))), data)
+                last = max(last, min(frames - 1, round((t - start) / peer.ns_per_frame)))
+                port.write_midi_event(last, data)
             if not queue:
                 done.set()
 
@@ -174,8 +177,15 @@ def daw(name: str, plan: list[dict]) -> None:
             step = 60e9 / (segment["clock"] * 24)
             pulses = round(segment["beats"] * 24)
             starts.append(t)
-            events.append((t - 1_000_000, bytes((0xFA,))))
-            events += [(t + round(k * step), bytes((0xF8,))) for k in range(pulses)]
+            events.append((t - round(max(1e6, 2 * segment.get("jitter", 0) * 1e6)), bytes((0xFA,))))
+            jitter = random.Random(segment.get("seed", 1))
+            spread = segment.get("jitter", 0) * 1e6  # ms either side: a noisy clock
+            clock = [(t + round(k * step + jitter.uniform(-spread, spread)), bytes((0xF8,))) for k in range(pulses)]
+            if "flip" in segment:  # a noisy line: each pulse has one bit flipped with this probability
+                rng = random.Random(segment.get("seed", 1))
+                clock = [(ct, bytes((d[0] ^ (1 << rng.randrange(8)),)) if rng.random() < segment["flip"] else d)
+                         for ct, d in clock]
+            events += mangle(clock, segment["mangle"]) if "mangle" in segment else clock
             t += round(pulses * step)
             events.append((t, bytes((0xFC,))))
             continue
