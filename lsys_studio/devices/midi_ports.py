@@ -326,18 +326,24 @@ class MidiInput(_Port):
         guard = self._guard
         if guard is None:
             return
-        guard.close_port()
-        ports = guard.get_ports()
-        own = "in" if not self.virtual else self.name
-        new = [p for p in ports if p not in self._ports_before and p.endswith(f":{own}")]
-        if len(new) == 1:
-            guard.open_port(ports.index(new[0]), "out")
+        try:
+            guard.close_port()
+            ports = guard.get_ports()
+            own = "in" if not self.virtual else self.name
+            new = [p for p in ports if p not in self._ports_before and p.endswith(f":{own}")]
+            if len(new) == 1:
+                guard.open_port(ports.index(new[0]), "out")
+        except rtmidi.RtMidiError:  # best effort: without the guard the input still works
+            pass
 
     def _kick(self) -> None:
         """A lone F7 into our own port: ends a SysEx rtmidi holds open (nothing else sees it)."""
         guard = self._guard
         if guard is not None and guard.is_port_open():
-            guard.send_message([0xF7])
+            try:
+                guard.send_message([0xF7])
+            except (rtmidi.RtMidiError, ValueError):
+                pass
 
     def _read(self) -> None:
         quiet_since = time.monotonic()
