@@ -184,6 +184,8 @@ class ConductorPanel(QWidget):
         self.section_box.setObjectName("transport-sections")
         self.section_box.setToolTip("Go to a section of the piece")
         self.section_box.setEnabled(False)
+        # wide enough for its longest entry: a fixed width cut "exposition (1:1:000)" to "expositic"
+        self.section_box.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToContents)
         transport.addWidget(self.section_box)
         self.time_label = QLabel()
         font = QFontDatabase.systemFont(QFontDatabase.SystemFont.FixedFont)

@@ -20,6 +20,9 @@ def test_cell_players_are_rows_and_sections_can_be_chosen(make_window, qtbot):
     qtbot.waitUntil(lambda: box.count() == 4, timeout=10_000)
     names = [box.itemText(i).split(" (")[0] for i in range(box.count())]
     assert names == ["exposition", "development", "recapitulation", "coda"]
+    # the box shows its longest entry whole (it once cut "exposition (1:1:000)" to "expositic")
+    longest = max(box.fontMetrics().horizontalAdvance(box.itemText(i)) for i in range(box.count()))
+    assert box.sizeHint().width() > longest
     box.activated.emit(names.index("development"))
     qtbot.waitUntil(lambda: abs(window.bridge.position_beats - 48.0) < 1e-9, timeout=5_000)
 
