@@ -20,8 +20,8 @@ from PySide6.QtWidgets import QWidget
 
 __all__ = ["View3D", "geometry_arrays"]
 
-_EMPTY_TEXT = ("No turtle geometry yet: this program's words have no turtle commands\n"
-               "(F f + - & ^ \\ / | and so on). Open a program that draws to see it grow here.")
+_EMPTY_TEXT = ("Nothing to draw: this program has no turtle commands (F f + - & ^ \\ / | and so on,\n"
+               "in its words or, for a cell program, its geom: lists). Open a program that draws to see it grow here.")
 _NOTHING_YET_TEXT = ("Nothing drawn at this time: the word here has no turtle commands yet.\n"
                      "The form appears as the system grows (play, or click later in the time bar).")
 _FRAME_MARGIN = 1.1  # the camera frames the grown form's bounding box with this much room
