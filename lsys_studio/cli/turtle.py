@@ -87,6 +87,10 @@ def cmd_geometry(args) -> int:
           f"{plural(counts.faces, 'face')}, {plural(counts.lines, 'line')}")
     print(f"{what}: {plural(len(geometry.lines), 'line')}, {plural(len(geometry.cylinders), 'cylinder')}, "
           f"{plural(len(geometry.primitives), 'primitive')}; bounds {box}")
+    if not (len(geometry.lines) or len(geometry.cylinders) or len(geometry.primitives)):
+        # an empty OBJ with a zero exit status looked like success: say why it is empty
+        print(f"lsys-studio geometry: warning: {args.file} draws nothing at {what.split(' (')[0]}: its word has no "
+              "turtle commands (F f + - & ^ \\ / | and so on; docs/turtle.md)", file=sys.stderr)
     return 0
 
 

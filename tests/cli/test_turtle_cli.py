@@ -15,6 +15,16 @@ def test_geometry_writes_obj_and_says_what_it_drew(grammars, tmp_path, capsys):
     assert sum(1 for line in out.read_text().splitlines() if line.startswith("v ")) == 1024
 
 
+def test_geometry_of_a_program_that_draws_nothing_says_so(grammars, tmp_path, capsys):
+    out = tmp_path / "melody.obj"
+    assert main(["geometry", str(grammars / "default.lsys"), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "default.lsys draws nothing at derivation 5: its word has no turtle commands" in err
+    assert out.exists()
+    main(["geometry", str(grammars / "turtle_5_1_tree.lsys"), "-n", "1", "-o", str(out)])
+    assert "draws nothing" not in capsys.readouterr().err
+
+
 def test_sonify_writes_the_hilbert_melody_to_midi_and_musicxml(grammars, tmp_path, capsys):
     mid, xml = tmp_path / "hilbert.mid", tmp_path / "hilbert.musicxml"
     assert main(["sonify", str(grammars / "hilbert_11_2.lsys"), "-n", "2", "-o", str(mid), "--musicxml", str(xml)]) == 0
