@@ -20,7 +20,7 @@ from PySide6.QtWidgets import QWidget
 
 __all__ = ["View3D", "geometry_arrays"]
 
-_EMPTY_TEXT = ("Nothing to draw: this program has no turtle commands (F f + - & ^ \\ / | and so on,\n"
+_EMPTY_TEXT = ("Nothing to draw: this program has no turtle commands (F f + - & ^ \\ / | and so on, "
                "in its words or, for a cell program, its geom: lists). Open a program that draws to see it grow here.")
 _NOTHING_YET_TEXT = ("Nothing drawn at this time: the word here has no turtle commands yet.\n"
                      "The form appears as the system grows (play, or click later in the time bar).")
