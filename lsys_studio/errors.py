@@ -19,6 +19,17 @@ __all__ = ["MidiPortError",
     "UsageError",
 ]
 
+_MAX_MESSAGE = 400  # characters of a message shown
+_MAX_SHOWN = 160  # characters of a source line shown round the column
+
+
+def _cut(text: str, limit: int) -> str:
+    """``text`` cut in the middle to at most about ``limit`` characters."""
+    if len(text) <= limit:
+        return text
+    half = limit // 2
+    return f"{text[:half]} ... {text[-half:]}"
+
 
 @dataclass(frozen=True, slots=True)
 class Diagnostic:
@@ -33,12 +44,22 @@ class Diagnostic:
     severity: str = "error"  # "error" | "warning"
 
     def format(self) -> str:
-        """``file:line:col: severity: message``, then the source line and a caret under the column."""
-        head = f"{self.file}:{self.line}:{self.column}: {self.severity}: {self.message}"
+        """``file:line:col: severity: message``, then the source line and a caret under the column; a
+        long message or line is cut (a 2 MB line must not become a 2 MB message)."""
+        message = _cut(self.message, _MAX_MESSAGE)
+        head = f"{self.file}:{self.line}:{self.column}: {self.severity}: {message}"
         if not self.source_line:
             return head
         text = self.source_line.rstrip("\n").expandtabs(1)
-        caret = " " * (self.column - 1) + "^" + "~" * max(0, min(self.length, len(text) - self.column + 1) - 1)
+        column, length = self.column, self.length
+        if len(text) > _MAX_SHOWN:  # a window round the column, marked with '...' where it was cut
+            start = max(0, min(column - 1 - _MAX_SHOWN // 2, len(text) - _MAX_SHOWN))
+            end = start + _MAX_SHOWN
+            shown = ("..." if start else "") + text[start:end] + ("..." if end < len(text) else "")
+            column = column - start + (3 if start else 0)
+            length = min(length, _MAX_SHOWN)
+            text = shown
+        caret = " " * (column - 1) + "^" + "~" * max(0, min(length, len(text) - column + 1) - 1)
         return f"{head}\n    {text}\n    {caret}"
 
     def __str__(self) -> str:

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from lsys_studio.errors import Diagnostic
 from lsys_studio.geometry import turtle_commands as turtle
 from lsys_studio.lang.cell_model import (
+    DEFAULT_MAX_CELLS,
+    DEFAULT_POOL_LIMIT,
     ROOT,
     CellProgram,
     CellRef,
@@ -24,10 +26,23 @@ from lsys_studio.lang.cell_model import (
     Init,
     ModuleDef,
     Param,
+    PoolSpec,
     Rule,
     SystemDef,
 )
-from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, check_expr, suggest
+from lsys_studio.lang.expr import (
+    Binary,
+    Call,
+    Expr,
+    Num,
+    Str,
+    Unary,
+    Var,
+    check_expr,
+    fold_constant,
+    is_constant,
+    suggest,
+)
 from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.source import Source
 from lsys_studio.music import commands as music
@@ -264,6 +279,34 @@ class _Checker:
     def error(self, msg: str, node, length: int = 1):
         return self.src.error(msg, node.line, node.column, length)
 
+    def _pool_limit(self, path: tuple[str, ...]) -> float | None:
+        """The pool-size limit of the system at ``path`` when it is known before running: its own constant
+        limit, else its nearest enclosing system's, else the default; None when it is computed."""
+        for k in range(len(path), 0, -1):
+            d = self.r.defs.get(path[:k])
+            spec = getattr(d, "pool", None)
+            if spec is not None and spec.limit is not None:
+                if not is_constant(spec.limit):
+                    return None
+                return fold_constant(spec.limit, self.src, "a pool limit")
+        return DEFAULT_POOL_LIMIT
+
+    def check_pool_size(self, pool: PoolSpec, path: tuple[str, ...]) -> None:
+        """What running would refuse about a pool whose sizes are constants, refused here as well: a negative
+        limit, and a grid with more sites than its limit or the world may hold (its axiom fills every site)."""
+        limit = self._pool_limit(path)
+        if pool.limit is not None and limit is not None and limit < 0:
+            raise self.error(f"the pool limit of {self._where(path)} must be 0 cells or more, not {limit:g}",
+                             pool.limit)
+        if pool.kind != "grid" or limit is None or not all(is_constant(a) for a in pool.args):
+            return
+        w, h = (int(fold_constant(a, self.src, "a grid size")) for a in pool.args)
+        if w >= 1 and h >= 1 and w * h > min(limit, DEFAULT_MAX_CELLS):
+            which = (f"its limit of {limit:g} cells" if limit <= DEFAULT_MAX_CELLS
+                     else f"the world's {DEFAULT_MAX_CELLS} cells")
+            raise self.error(f"the grid pool of {self._where(path)} would have {w} x {h} = {w * h:,} sites, more "
+                             f"than {which} (set 'pool limit(N);' to change the limit)", pool, 4)
+
     # ---- values
     def value(self, expr: Expr, typ: str, types: dict[str, str], names: Iterable[str], context: str) -> None:
         names = dict.fromkeys([*names, *TRUTH])
@@ -314,6 +357,7 @@ class _Checker:
                 self.value(a, "real", types, names, f" in the pool of {self._where(path)}")
             if pool.limit is not None:
                 self.value(pool.limit, "real", types, names, " in a pool limit")
+            self.check_pool_size(pool, path)
         self.check_geom(system.geom, types, names)
         if path != (ROOT,):
             self.check_cells(system.axiom, path, types, names, None, "axiom")

@@ -16,7 +16,7 @@ from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
 
 __all__ = [
-    "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS",
+    "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS", "MIN_SPACING", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS",
     "Param", "Decl", "Init", "Forward", "PoolSpec", "CellRef", "Pattern", "Context", "Calc", "Rule",
     "GeomCmd", "ModuleDef", "SystemDef", "CellProgram", "structure", "ROOT",
 ]
@@ -35,6 +35,11 @@ SETTINGS = {
     "bpm": 120.0,  # tempo at the start
     "beats": 0.0,  # length of the piece (0: until it stops changing, or as long as asked)
 }
+#: The finest ``timestep``, ``resolution`` and ``control`` (beats): finer settings only multiply the work
+#: (``1e-300`` asked for 10^300 samples); 1/1024 beat is 0.5 ms at 120 bpm, below what MIDI can time.
+MIN_SPACING = 1 / 1024
+DEFAULT_POOL_LIMIT = 100_000  # cells a pool may hold unless its system (or an enclosing one) sets a limit
+DEFAULT_MAX_CELLS = 400_000  # cells the whole world may hold
 BRACKETS = ("[", "]", "(", ")")
 
 

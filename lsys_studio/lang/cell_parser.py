@@ -16,6 +16,7 @@ from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, Unex
 from lsys_studio.errors import Diagnostic, SourceError
 from lsys_studio.lang.cell_check import check_program
 from lsys_studio.lang.cell_model import (
+    MIN_SPACING,
     NEIGHBOURHOODS,
     POOL_KINDS,
     ROOT,
@@ -36,7 +37,15 @@ from lsys_studio.lang.cell_model import (
     Rule,
     SystemDef,
 )
-from lsys_studio.lang.expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
+from lsys_studio.lang.expr import (
+    Expr,
+    args_children,
+    check_expr,
+    check_expr_depth,
+    fold_constant,
+    from_tree,
+    suggest,
+)
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.events import MAX_BPM, MIN_BPM
@@ -511,8 +520,9 @@ class _Builder:
                 e = self.expr(value_tree)
                 check_expr(e, self.src, {}, "")
                 value = fold_constant(e, self.src, f"set {key}")
-                if key in ("timestep", "resolution", "control") and not value > 0:
-                    raise self.src.error(f"'{key}' must be a positive number of beats", e.line, e.column)
+                if key in ("timestep", "resolution", "control") and not value >= MIN_SPACING:
+                    raise self.src.error(f"'{key}' must be at least 1/1024 beat (a positive number of beats "
+                                         f"not finer than MIDI can time), not {value:g}", e.line, e.column)
                 if key == "bpm" and not MIN_BPM <= value <= MAX_BPM:
                     raise self.src.error(f"'bpm' must lie in {MIN_BPM:g}..{MAX_BPM:g}", e.line, e.column)
                 if key == "seed" and not float(value).is_integer():
@@ -542,6 +552,7 @@ def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
         raise SourceError(_lark_diagnostic(src, exc)) from None
     except RecursionError:
         raise src.error("program nested too deeply", 1, 1) from None
+    check_expr_depth(tree, src)
     builder = _Builder(src)
     program = builder.program(tree, name, folder, system)
     warnings = check_program(program, src)

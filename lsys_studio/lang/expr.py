@@ -71,6 +71,25 @@ def _rule(tree: Tree) -> str:
     return name.rsplit("__", 1)[-1]
 
 
+MAX_EXPR_DEPTH = 256  # deepest expression tree accepted (`- - - 1`, `1 + 1 + ...` each add a level)
+_EXPR_NODES = frozenset({"binop", "unop", "call", "atom"})
+
+
+def check_expr_depth(tree: Tree, src: Source) -> None:
+    """Refuse, at its place, an expression nested deeper than :data:`MAX_EXPR_DEPTH` (a chain of 990
+    unary minuses or 993 terms) before anything recursive walks it; the walk itself is iterative."""
+    stack: list[tuple[Tree, int]] = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if _rule(node) in _EXPR_NODES:
+            depth += 1
+            if depth > MAX_EXPR_DEPTH:
+                line, col = getattr(node.meta, "line", 1), getattr(node.meta, "column", 1)
+                raise src.error(f"expression nested too deeply (more than {MAX_EXPR_DEPTH} operators or "
+                                f"calls inside one another; split it with 'set' names or macros)", line, col)
+        stack.extend((ch, depth) for ch in node.children if isinstance(ch, Tree))
+
+
 def from_tree(node: Tree | Token) -> Expr:
     """Convert a parse tree of ``expr.lark`` into an :class:`Expr` (iteration depth is bounded by the
     preprocessor's nesting limit)."""
@@ -269,8 +288,29 @@ _PY_BIN = {"+": "+", "-": "-", "*": "*", "/": "/", "<": "<", ">": ">", "<=": "<=
            "==": "==", "!=": "!="}
 
 
+_COMPARISONS = frozenset({"<", ">", "<=", ">=", "==", "!="})
+_CHAINS = ({"+", "-"}, {"*", "/"}, {"&&", "&"}, {"||", "|"})
+
+
+def _chain(expr: Binary) -> tuple[list[Expr], list[str]]:
+    """The operands and operators of a left-associative run of one precedence group (``a + b - c``),
+    so that generated code writes it flat: a 200-term sum must not become 200 nested parentheses,
+    which Python's compiler refuses."""
+    group = next((g for g in _CHAINS if expr.op in g), None)
+    ops: list[str] = []
+    operands: list[Expr] = []
+    e: Expr = expr
+    while group is not None and isinstance(e, Binary) and e.op in group:
+        ops.append(e.op)
+        operands.append(e.right)
+        e = e.left
+    operands.append(e)
+    return operands[::-1], ops[::-1]
+
+
 def to_python(expr: Expr, names: Mapping[str, str]) -> str:
-    """Python source for ``expr``; ``names`` maps each bound variable to a safe local identifier."""
+    """Python source for ``expr``; ``names`` maps each bound variable to a safe local identifier.
+    Chains of one operator and runs of unary operators are written flat (few parentheses)."""
     if isinstance(expr, Num):
         return repr(expr.value)
     if isinstance(expr, Var):
@@ -280,21 +320,40 @@ def to_python(expr: Expr, names: Mapping[str, str]) -> str:
     if isinstance(expr, Str):
         return repr(expr.value)
     if isinstance(expr, Unary):
-        inner = to_python(expr.operand, names)
-        if expr.op == "!":
-            return f"(not {inner})"
-        return f"({expr.op}{inner})"
+        ops: list[str] = []
+        e: Expr = expr
+        while isinstance(e, Unary):
+            ops.append(e.op)
+            e = e.operand
+        code = to_python(e, names)
+        k = len(ops)
+        while k:  # innermost first; '-'/'+' bind tighter than every operator we emit
+            j = k
+            while j and ops[j - 1] == "!":
+                j -= 1
+            if j < k:  # a run of k - j negations: odd is one 'not', even is a truth test
+                code = f"(not {code})" if (k - j) % 2 else f"({code} != 0)"
+                k = j
+            else:
+                code = f"{ops[k - 1]} {code}"
+                k -= 1
+        return f"({code})"
     if isinstance(expr, Binary):
-        a, b = to_python(expr.left, names), to_python(expr.right, names)
-        if expr.op in ("&&", "&"):
-            return f"(({a}) != 0 and ({b}) != 0)"
-        if expr.op in ("||", "|"):
-            return f"(({a}) != 0 or ({b}) != 0)"
         if expr.op == "^":
-            return f"_pow({a}, {b})"
+            return f"_pow({to_python(expr.left, names)}, {to_python(expr.right, names)})"
         if expr.op == "%":
-            return f"_fmod({a}, {b})"
-        return f"({a} {_PY_BIN[expr.op]} {b})"
+            return f"_fmod({to_python(expr.left, names)}, {to_python(expr.right, names)})"
+        if expr.op in _COMPARISONS:  # never flat: Python would chain a < b < c
+            return f"({to_python(expr.left, names)} {_PY_BIN[expr.op]} {to_python(expr.right, names)})"
+        operands, ops = _chain(expr)
+        codes = [to_python(a, names) for a in operands]
+        if ops[0] in ("&&", "&", "||", "|"):
+            word = " and " if ops[0] in ("&&", "&") else " or "
+            return "(" + word.join(f"{c} != 0" for c in codes) + ")"
+        parts = [codes[0]]
+        for op, c in zip(ops, codes[1:], strict=True):
+            parts.append(f" {_PY_BIN[op]} {c}")
+        return "(" + "".join(parts) + ")"
     if isinstance(expr, Call):
         fn = FUNCTIONS[expr.name]
         args = [to_python(a, names) for a in expr.args]

@@ -25,6 +25,7 @@ from lsys_studio.lang.expr import (
     Expr,
     args_children,
     check_expr,
+    check_expr_depth,
     fold_constant,
     fold_constant_parts,
     from_tree,
@@ -537,4 +538,5 @@ def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) ->
         raise SourceError(lark_error_to_diagnostic(src, exc)) from None
     except RecursionError:
         raise src.error("program nested too deeply", 1, 1) from None
+    check_expr_depth(tree, src)
     return _Builder(src).build(tree)

@@ -15,7 +15,8 @@ from lsys_studio.errors import Diagnostic, SourceError
 
 __all__ = ["Source", "Macro", "preprocess", "MAX_NESTING"]
 
-MAX_NESTING = 128  # deepest ( / [ nesting accepted; deeper input is refused before parsing
+MAX_NESTING = 128  # deepest ( / [ / { nesting accepted; deeper input is refused before parsing
+MAX_MACRO_OUTPUT = 100_000  # characters all macro expansions of a program may write (a "macro bomb" doubles)
 _MAX_EXPANSION_DEPTH = 64
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
@@ -190,8 +191,12 @@ def _substitute(body: str, binding: dict[str, str]) -> str:
 
 
 def _expand(src: Source, text: str, lineno: int, hidden: frozenset[str], depth: int,
-            base_cols: list[int] | None) -> tuple[str, list[int]]:
-    """Expand macros in one line; returns the text and, per output char, its original column (0-based)."""
+            base_cols: list[int] | None, budget: list[int] | None = None,
+            use: tuple[int, str] | None = None) -> tuple[str, list[int]]:
+    """Expand macros in one line; returns the text and, per output char, its original column (0-based).
+    ``budget`` holds the characters macro bodies may still write (shared by the whole program), so
+    that definitions which double at every level stop with an error instead of filling memory."""
+    budget = budget if budget is not None else [MAX_MACRO_OUTPUT]
     if depth > _MAX_EXPANSION_DEPTH:
         raise src.error("macro expansion nested too deeply (a macro that expands into itself?)", lineno, 1,
                         expanded=False)
@@ -251,7 +256,13 @@ def _expand(src: Source, text: str, lineno: int, hidden: frozenset[str], depth: 
                 raise src.error(f"macro '{name}' takes {len(macro.params)} argument(s), got {len(args)}",
                                 lineno, at + 1, len(name), expanded=False)
             body = _substitute(macro.body, dict(zip(macro.params, args, strict=True)))
-        expanded, _ = _expand(src, body, lineno, hidden | {name}, depth + 1, None)
+        budget[0] -= len(body)
+        if budget[0] < 0:
+            where, outer = use or (at, name)
+            raise src.error(f"macro '{outer}' expands to too much text (all macros of a program may write at "
+                            f"most {MAX_MACRO_OUTPUT:,} characters)", lineno, where + 1, len(outer),
+                            expanded=False)
+        expanded, _ = _expand(src, body, lineno, hidden | {name}, depth + 1, None, budget, use or (at, name))
         out.append(expanded)
         cols.extend([at] * len(expanded))
         i = after
@@ -265,11 +276,11 @@ def _check_nesting(src: Source, text: str) -> None:
         if c == "\n":
             line += 1
             col = 0
-        elif c in "([":
+        elif c in "([{":
             depth += 1
             if depth > MAX_NESTING:
-                raise src.error(f"nesting deeper than {MAX_NESTING} levels of '(' or '['", line, col)
-        elif c in ")]":
+                raise src.error(f"nesting deeper than {MAX_NESTING} levels of '(', '[' or '{{'", line, col)
+        elif c in ")]}":
             depth = max(0, depth - 1)
 
 
@@ -281,6 +292,7 @@ def preprocess(text: str, name: str = "<string>", folder: Path | None = None) ->
     colmaps: list[list[int]] = []
     lines = stripped.split("\n")
     lineno = 0
+    budget = [MAX_MACRO_OUTPUT]
     while lineno < len(lines):
         raw = lines[lineno]
         lineno += 1
@@ -297,7 +309,7 @@ def preprocess(text: str, name: str = "<string>", folder: Path | None = None) ->
             colmaps.append([])
             continue
         if src.macros:
-            expanded, cols = _expand(src, raw, lineno, frozenset(), 0, None)
+            expanded, cols = _expand(src, raw, lineno, frozenset(), 0, None, budget)
         else:
             expanded, cols = raw, []
         out_lines.append(expanded)

@@ -23,6 +23,7 @@ __all__ = ["Repair", "find_repair", "repair_diagnostic", "describe_expected", "O
 OPERATORS = ("OROP", "ANDOP", "EQOP", "RELOP", "ADDOP", "MULOP", "POWOP", "UNOP")
 _LINES_BACK = 3  # a ';' may be missing at the end of this many non-blank lines before the error
 _INSERTABLE = {"SEMI": ";", "RPAR": ")"}  # terminals a repair may insert, and their text
+MAX_REPAIR_TEXT = 100_000  # characters: a longer text is not re-parsed (each try parses all of it again)
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,6 +122,8 @@ def _holders(tree: Tree, terminal: str, line: int, column: int) -> tuple[Tree, .
 
 def find_repair(parse: Callable[[str], Tree], text: str, exc: UnexpectedToken) -> Repair | None:
     """The one-token insertion that lets ``parse`` get furthest past where ``exc`` stopped it, if any."""
+    if len(text) > MAX_REPAIR_TEXT:  # the hand-written rules still place the error
+        return None
     lines = text.split("\n")
     stop = _error_offset(exc, lines, len(text))
     if stop is None:

@@ -28,13 +28,11 @@ from lsys_studio.develop.cells.rates import _SEGMENT, Rates
 from lsys_studio.develop.cells.update import Updates
 from lsys_studio.develop.cells.vector import VectorGrid
 from lsys_studio.errors import Diagnostic, EvaluationError, UsageError
-from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.cell_model import DEFAULT_MAX_CELLS, DEFAULT_POOL_LIMIT, MIN_SPACING, CellProgram
 from lsys_studio.lang.functions import Env
 
 __all__ = ["CellWorld", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS", "Interpreter"]
 
-DEFAULT_POOL_LIMIT = 100_000
-DEFAULT_MAX_CELLS = 400_000
 _INSTANT = 1e-9  # updates closer than this count as happening at the same instant
 _MAX_BURST = 1_000  # ... and this many of them in a row stop development with an error
 
@@ -86,9 +84,11 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
                  resolution: float | None = None, history: bool = False):
         self.program = program
         self.timestep = float(timestep if timestep is not None else program.setting("timestep"))
-        if not (math.isfinite(self.timestep) and self.timestep > 0):
-            raise UsageError(f"the time step must be a positive number of beats, not {timestep}")
+        if not (math.isfinite(self.timestep) and self.timestep >= MIN_SPACING):
+            raise UsageError(f"the time step must be at least 1/1024 beat, not {self.timestep:g}")
         self.resolution = float(resolution if resolution is not None else program.setting("resolution"))
+        if not (math.isfinite(self.resolution) and self.resolution >= MIN_SPACING):
+            raise UsageError(f"the resolution must be at least 1/1024 beat, not {self.resolution:g}")
         self.seed = int(seed if seed is not None else program.setting("seed"))
         self.pool_limit, self.max_cells = int(pool_limit), int(max_cells)
         self.rtol, self.atol = rtol, atol
