@@ -20,7 +20,7 @@ from pathlib import Path
 
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.provenance import Provenance
-from lsys_studio.errors import Diagnostic, SourceError, UsageError
+from lsys_studio.errors import Diagnostic, GrowthLimitError, SourceError, UsageError
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.music.events import (
@@ -39,6 +39,11 @@ from lsys_studio.music.events import (
 __all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS"]
 
 DEFAULT_SEED = 1
+#: A piece's budget (one word is bounded by the size limit; these bound the whole piece): events played
+#: and modules read by the players, over all its derivation steps.
+MAX_PIECE_EVENTS = 50_000
+MAX_PIECE_MODULES = 500_000
+_STEP_COST = 10  # a derivation step costs as much as reading this many modules (a one-module word too)
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16
 #: Notes name the production that made them (see :mod:`lsys_studio.develop.provenance`) while words stay
@@ -153,6 +158,7 @@ class LSystemComposition:
         self._head = 0  # buffer[:head] has been handed out
         self._now = 0.0
         self._done = False
+        self._events_made = self._modules_read = 0  # the piece's budget spent so far (see _spend)
         self._initial()
 
     def advance(self, t_beats: float) -> list[Event]:
@@ -244,6 +250,16 @@ class LSystemComposition:
             system.word = compiled.step(system.word, k)
         return system.word
 
+    def _spend(self, k: int, events: int) -> None:
+        """Count a step's events and modules against the piece's budget: the size limit bounds one word,
+        this bounds the piece (``set steps = 1000000000`` of ``C -> C`` would fill memory for ever)."""
+        self._events_made += events
+        self._modules_read += _STEP_COST + sum(len(s.word) for s in self._systems.values())
+        if self._events_made > MAX_PIECE_EVENTS:
+            raise _piece_limit_error(self.model, f"{self._events_made:,} events", k)
+        if self._modules_read > MAX_PIECE_MODULES:
+            raise _piece_limit_error(self.model, f"{self._modules_read:,} modules read", k)
+
     def _play_step(self) -> None:
         k = self._step
         last = self.steps
@@ -281,6 +297,7 @@ class LSystemComposition:
         if self.markers and length > 0:
             events.insert(0, Marker(start, f"step {k}", "section"))
         events.sort(key=_start_of)
+        self._spend(k, len(events))
         self._buffer.extend(events)
         self._step = k + 1
         self._start = stop
@@ -295,6 +312,18 @@ class LSystemComposition:
         if self.limit_beats is not None:
             end = min(end, self.limit_beats)
         self._end = end
+
+
+def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
+    """The per-piece budget is spent: an error at the file's ``set steps`` (or its first line)."""
+    message = (f"the piece is too large: {what} by derivation step {k} (a piece may hold at most "
+               f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
+               f"{_STEP_COST}); play fewer steps, or "
+               f"cut it with 'set beats' / --beats")
+    located = _setting_error(model, "steps", message).first
+    if located.line == 1 and not located.source_line:
+        located = Diagnostic(message, model.name, 1, 1, (model.source_text.splitlines() or [""])[0])
+    return GrowthLimitError(located)
 
 
 def _cut(events: list[Event], stop: float) -> list[Event]:

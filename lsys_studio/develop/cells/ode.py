@@ -41,6 +41,8 @@ _P = np.array([
 ])
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _MAX_STEPS = 2_000  # accepted steps in one tick (the examples need at most 12): more is too stiff
+_MAX_STORED = 1 << 22  # numbers a segment may keep (7 per value per step, 32 MB): a big world gets fewer steps
+_MAX_WORK = 1 << 24  # values computed by the right-hand sides in one segment (rejected tries count too)
 
 
 class OdeError(ArithmeticError):
@@ -112,11 +114,18 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
     h_abs = min(h, span) if h else _initial_step(f, t0, y, fy, rtol, atol, span)
     t = t0
     k = np.empty((7, y.size))
-    for _ in range(_MAX_STEPS):
+    max_steps = max(16, min(_MAX_STEPS, _MAX_STORED // (7 * y.size)))
+    max_tries = max(200, _MAX_WORK // (7 * y.size))  # Runge-Kutta steps tried, accepted or not
+    tries = 0
+    for _ in range(max_steps):
         if t >= t1:
             break
         min_step = 10 * abs(math.nextafter(t, math.inf) - t)
         while True:
+            tries += 1
+            if tries > max_tries:
+                raise OdeError(f"the rate equations are too stiff (or too erratic) to follow: {max_tries:,} "
+                               f"integration steps tried between {t0:g} and {t1:g} beats reached only {t:.6g}")
             if h_abs < min_step:
                 raise OdeError(f"the rate equations need steps smaller than {min_step:.3g} beats at {t:.6g}")
             step = min(h_abs, t1 - t)
@@ -145,7 +154,7 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 break
             h_abs *= max(_MIN_FACTOR, _SAFETY * err ** -0.2) if math.isfinite(err) else _MIN_FACTOR
     else:
-        raise OdeError(f"the rate equations are too stiff (or too erratic) to follow: more than {_MAX_STEPS:,} "
+        raise OdeError(f"the rate equations are too stiff (or too erratic) to follow: more than {max_steps:,} "
                        f"integration steps between {t0:g} and {t1:g} beats")
     seg.y1 = y
     seg.last_h = h_abs
