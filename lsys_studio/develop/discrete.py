@@ -237,8 +237,14 @@ class CompiledLSystem:
         params = None
         if self._axiom_has_args:
             env, settings = self.env, self.model.settings_dict
-            params = [None if t.args is None else tuple(float(evaluate(a, settings, env)) for a in t.args)
-                      for t in axiom]
+            try:
+                params = [None if t.args is None else tuple(float(evaluate(a, settings, env)) for a in t.args)
+                          for t in axiom]
+            except _RUNTIME_ERRORS as exc:  # at the argument that fails (a data file that cannot be read...)
+                where = next((f for t in axiom for a in t.args or () if (f := _failing(a, settings, env, ()))
+                              is not None), axiom[0])
+                what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
+                raise EvaluationError(_diag(self.model, f"{what} (in the axiom)", where.line, where.column)) from None
         elif self.parametric:
             params = [None] * len(axiom)
         return Word(self.alphabet, self._axiom_codes, params)

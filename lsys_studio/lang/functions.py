@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import random as _random
+import stat
 import struct
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +23,10 @@ from pathlib import Path
 from lsys_studio.errors import LSysError
 
 __all__ = ["Function", "FUNCTIONS", "CONSTANTS", "Env", "FunctionError"]
+
+
+MAX_DATA_BYTES = 16 * 1024 * 1024  # the largest file data() reads
+_DATA_CHUNK = 64 * 1024
 
 
 class FunctionError(LSysError):
@@ -52,27 +59,73 @@ class Env:
     rng: _random.Random = field(default_factory=lambda: _random.Random(1))
     folder: Path | None = None
     seed: int = 1
-    _data: dict[str, list[float]] = field(default_factory=dict)
+    _data: dict[str, array] = field(default_factory=dict)
+    _open: dict[str, int] = field(default_factory=dict)  # files read only in part: where to read on
 
     def data(self, filename: str, line: float) -> float:
+        """The number on line ``line`` of ``filename``: only a regular file in the program's folder, at
+        most :data:`MAX_DATA_BYTES` long, read as far as the line asked for (a FIFO would block, a
+        50 MB file cost 1.4 GB for one value)."""
         if self.folder is None:
             raise FunctionError("data(): this program has no folder (it was not loaded from a file)")
         root = self.folder.resolve()
         path = (root / filename).resolve()
         if root != path and root not in path.parents:
             raise FunctionError(f"data(): '{filename}' is outside the program's folder")
+        idx = int(line) if math.isfinite(line) else 0
         key = str(path)
-        if key not in self._data:
-            try:
-                rows = path.read_text().split()
-                self._data[key] = [float(r) for r in rows]
-            except (OSError, ValueError) as exc:
-                raise FunctionError(f"data(): cannot read numbers from '{filename}': {exc}") from None
-        values = self._data[key]
-        idx = int(line)
+        values = self._data.get(key)
+        if values is None or (len(values) < idx and key in self._open):
+            values = self._read_numbers(path, filename, idx)
         if not 1 <= idx <= len(values):
             raise FunctionError(f"data(): '{filename}' has {len(values)} lines, no line {idx}")
         return values[idx - 1]
+
+    def _read_numbers(self, path: Path, filename: str, upto: int) -> array:
+        """Numbers of ``path`` up to the ``upto``-th (at least a chunk), appended to those read before."""
+        key = str(path)
+        values = self._data.setdefault(key, array("d"))
+        try:
+            fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open itself
+            try:
+                info = os.fstat(fd)
+                if not stat.S_ISREG(info.st_mode):
+                    raise FunctionError(f"data(): '{filename}' is not a regular file")
+                if info.st_size > MAX_DATA_BYTES:
+                    raise FunctionError(f"data(): '{filename}' is {info.st_size:,} bytes; a data file may hold "
+                                        f"at most {MAX_DATA_BYTES:,}")
+                offset = self._open.get(key, 0)
+                os.lseek(fd, offset, os.SEEK_SET)
+                tail = b""
+                while len(values) < max(upto, 1):
+                    chunk = os.read(fd, _DATA_CHUNK)
+                    if not chunk:  # the whole file is read
+                        values.extend(_numbers(tail, filename))
+                        self._open.pop(key, None)
+                        return values
+                    offset += len(chunk)
+                    text = tail + chunk
+                    cut = max(text.rfind(b"\n"), text.rfind(b" "), text.rfind(b"\t"))
+                    tail, text = (text[cut + 1:], text[:cut + 1]) if cut >= 0 else (text, b"")
+                    values.extend(_numbers(text, filename))
+                self._open[key] = offset - len(tail)  # resume at the first number not read
+                return values
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            self._data.pop(key, None)
+            raise FunctionError(f"data(): cannot read numbers from '{filename}': {exc.strerror or exc}") from None
+        except FunctionError:
+            self._data.pop(key, None)
+            self._open.pop(key, None)
+            raise
+
+
+def _numbers(text: bytes, filename: str) -> list[float]:
+    try:
+        return [float(r) for r in text.split()]
+    except ValueError as exc:
+        raise FunctionError(f"data(): cannot read numbers from '{filename}': {exc}") from None
 
 
 # ---------------------------------------------------------------- plain maths

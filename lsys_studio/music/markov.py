@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 import os
+import struct
+import zipfile
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -35,6 +37,8 @@ __all__ = ["Melody", "MarkovModel", "ChainReport", "learn", "melodies_from", "fr
 BOUNDARY = ","  # the rest: where a melody ends and the next phrase begins
 _SUFFIX = {v: k[0].lower() for k, v in DURATIONS.items()}  # 4.0 -> "w", 1.0 -> "q", ...
 _MIDI_EXT = (".mid", ".midi")
+MAX_SCORE_BYTES = 32 * 1024 * 1024  # the largest MIDI or MusicXML file read, and what an .mxl may unpack to
+_DRUMS = 9  # MIDI channel 10 (0-based 9): General MIDI percussion, not a melody
 _XML_EXT = (".xml", ".musicxml", ".mxl", ".krn", ".abc")
 
 
@@ -56,7 +60,7 @@ def duration_suffix(beats: float) -> str:
             return s + "d"
         if math.isclose(beats, base * 2 / 3):
             return s + "3"
-    return f"b{round(beats * 48)}"
+    return f"b{max(1, round(beats * 48))}"  # never b0 or less: the token must read back as a length
 
 
 def _token(name: str, beats: float | None) -> str:
@@ -123,9 +127,27 @@ def _from_list(notes, durations: bool) -> Melody:
     return Melody(tuple(tokens), frozenset(s for s in starts if s < len(tokens)), "note list")
 
 
+def _check_size(path: Path) -> None:
+    """Refuse a score file, or an ``.mxl`` archive's contents, larger than :data:`MAX_SCORE_BYTES` (a 1.5 MB
+    zip bomb unpacked to 7.8 GB); zipfile reads no more than each member's declared size."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_SCORE_BYTES:
+            raise UsageError(f"{path} is {size:,} bytes; a score may be at most {MAX_SCORE_BYTES:,}")
+        if zipfile.is_zipfile(path):
+            with zipfile.ZipFile(path) as z:
+                unpacked = sum(i.file_size for i in z.infolist())
+            if unpacked > MAX_SCORE_BYTES:
+                raise UsageError(f"{path} unpacks to {unpacked:,} bytes; a compressed score may hold at most "
+                                 f"{MAX_SCORE_BYTES:,}")
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise UsageError(f"cannot read {path}: {exc}") from None
+
+
 def _parse_file(path: Path):
     import music21
 
+    _check_size(path)
     try:
         return music21.converter.parse(str(path))
     except Exception as exc:  # music21 raises many kinds; say which file and why
@@ -163,9 +185,13 @@ def _from_music21(score, name: str, part, durations: bool) -> list[Melody]:
     chosen = _pick_part(score, name, part)
     tokens: list[str] = []
     starts = {0}
+    unpitched = 0
     for el in chosen.recurse().notesAndRests:
         if el.isRest:
             starts.add(len(tokens))
+            continue
+        if not hasattr(el, "pitches") or not el.pitches:  # <unpitched> percussion has no pitch to learn
+            unpitched += 1
             continue
         pitch = max(el.pitches, key=lambda p: p.ps) if el.isChord else el.pitch
         if el.tie is not None and el.tie.type in ("continue", "stop") and tokens:
@@ -177,20 +203,64 @@ def _from_music21(score, name: str, part, durations: bool) -> list[Melody]:
         if any(isinstance(e, expressions.Fermata) for e in el.expressions):
             starts.add(len(tokens))  # the note after a fermata begins a phrase
     if not tokens:
-        raise UsageError(f"{name}: the chosen part has no notes")
+        drums = f" (only {unpitched} unpitched percussion notes)" if unpitched else ""
+        raise UsageError(f"{name}: the chosen part has no pitched notes{drums}")
     label = f"{name} ({chosen.partName or 'part'})" if getattr(score, "parts", None) else name
     return [Melody(tuple(tokens), frozenset(s for s in starts if s < len(tokens)), label)]
+
+
+def _check_midi_chunks(path: Path) -> int:
+    """Walk a MIDI file's chunks before mido does: a chunk may not claim more bytes than the file holds (a
+    14-byte file claiming 4 GB made mido ask for them), and the division may not be 0. Returns the division."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_SCORE_BYTES:
+            raise UsageError(f"{path} is {size:,} bytes; a MIDI file may be at most {MAX_SCORE_BYTES:,}")
+        data = path.read_bytes()
+    except OSError as exc:
+        raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if data[:4] != b"MThd" or len(data) < 14:
+        raise UsageError(f"cannot read {path} as a MIDI file: it does not start with a MIDI header")
+    at = 0
+    while at + 8 <= len(data):
+        length = struct.unpack(">I", data[at + 4:at + 8])[0]
+        if length > len(data) - at - 8:
+            raise UsageError(f"cannot read {path} as a MIDI file: a chunk at byte {at} claims {length:,} bytes, "
+                             f"more than the file holds")
+        at += 8 + length
+    division = struct.unpack(">H", data[12:14])[0]
+    if division == 0 or (division & 0x8000 and not division & 0xFF):
+        raise UsageError(f"cannot read {path} as a MIDI file: its time division is 0 ticks")
+    return division
+
+
+def _ticks_per_beat(mid, division: int) -> float:
+    """Ticks per beat: the division, or for SMPTE time (top bit set: frames a second x ticks a frame) the
+    ticks in one beat at the file's first tempo (120 bpm when it sets none)."""
+    if not division & 0x8000:
+        return float(division)
+    fps = 256 - (division >> 8)  # the high byte is minus the frame rate, two's complement
+    per_frame = division & 0xFF
+    tempo = next((m.tempo for t in mid.tracks for m in t if m.type == "set_tempo"), 500_000)
+    return max(1e-9, fps * per_frame * tempo / 1e6)
 
 
 def _from_midi(path: Path, part, durations: bool) -> list[Melody]:
     import mido
 
+    division = _check_midi_chunks(path)
     try:
         mid = mido.MidiFile(str(path))
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, ValueError, EOFError, KeyError, IndexError, struct.error) as exc:
         raise UsageError(f"cannot read {path} as a MIDI file: {exc}") from None
-    tracks = [t for t in mid.tracks if any(m.type == "note_on" for m in t)]
+
+    def pitched(m) -> bool:
+        return m.type == "note_on" and m.channel != _DRUMS
+
+    tracks = [t for t in mid.tracks if any(pitched(m) for m in t)]
     if not tracks:
+        if any(m.type == "note_on" for t in mid.tracks for m in t):
+            raise UsageError(f"{path} holds only drum notes (MIDI channel 10): no melody to learn")
         raise UsageError(f"{path} holds no notes")
     if part is None:
         track = tracks[0]
@@ -203,11 +273,13 @@ def _from_midi(path: Path, part, durations: bool) -> list[Melody]:
         if not named:
             raise UsageError(f"{path} has no track '{part}' (tracks: {', '.join(t.name or '?' for t in tracks)})")
         track = named[0]
-    ppq = mid.ticks_per_beat
+    ppq = _ticks_per_beat(mid, division)
     now, onsets, on = 0, {}, {}
     spans = []
     for msg in track:
         now += msg.time
+        if getattr(msg, "channel", None) == _DRUMS:
+            continue
         if msg.type == "note_on" and msg.velocity > 0:
             on[msg.note] = now
         elif msg.type in ("note_off", "note_on") and msg.note in on:
