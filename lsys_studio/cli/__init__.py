@@ -7,7 +7,9 @@ Exit codes: 0 success, 1 a problem in a program (printed as ``file:line:col: err
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import os
 import sys
 
 from lsys_studio.errors import LSysError, SourceError, UsageError
@@ -72,6 +74,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_stdout() -> None:
+    """Point standard output at /dev/null so that the interpreter's last flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -81,7 +93,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # inside the try: a closed pipe or a full disk is reported here, not at exit
+        return code
+    except BrokenPipeError:  # `lsys-studio derive ... | head`: the reader has all it wanted
+        _silence_stdout()
+        return 0
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSPC, errno.EIO, errno.EDQUOT, errno.EFBIG):
+            raise
+        _silence_stdout()
+        print(f"lsys-studio {args.command}: cannot write the output: {exc.strerror}", file=sys.stderr)
+        return 1
     except SourceError as exc:
         for d in exc.diagnostics:
             print(d.format(), file=sys.stderr)

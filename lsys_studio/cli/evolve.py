@@ -108,8 +108,11 @@ def prepare_output(folder: str, force: bool) -> Path:
             raise UsageError(f"{folder} is not empty (an earlier run?): give a new or empty folder, or --force "
                              "to remove the earlier run's g000, gen-NNN/ and lineage.json first")
         for pattern in _RUN_FILES:
-            for path in out.glob(pattern):
-                shutil.rmtree(path) if path.is_dir() else path.unlink()
+            for path in out.glob(pattern):  # a link is removed, never followed (nor what it points to)
+                try:
+                    shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+                except OSError as exc:
+                    raise UsageError(f"cannot remove the earlier run's {path}: {exc.strerror or exc}") from None
     out.mkdir(exist_ok=True)
     return out
 

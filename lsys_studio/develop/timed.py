@@ -301,7 +301,7 @@ class TimedSystem:
 
     def limit_error(self, size: int, t: float) -> GrowthLimitError:
         return GrowthLimitError(_diag(self.model, f"at time {t:g} the word would hold {size:,} modules, more than "
-                                      f"the limit of {self.size_limit:,} (raise it with size_limit=)"))
+                                      f"the limit of {self.size_limit:,} (raise it with --max-modules N)"))
 
     # ---- the derivation function D (8.2) and incremental development (8.5)
     def word_at(self, t: float, seed: int | None = None) -> TimedWord:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 
 from lsys_studio.errors import SourceError, UsageError
@@ -9,6 +10,7 @@ from lsys_studio.errors import SourceError, UsageError
 __all__ = ["load", "read_program", "PROGRAM_SUFFIXES"]
 
 PROGRAM_SUFFIXES = (".lsys", ".cell")  # what a program file is called; check skips anything else
+MAX_PROGRAM_BYTES = 8 * 1024 * 1024  # the largest program file read
 
 
 def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
@@ -17,7 +19,12 @@ def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
                                           and "{" not in path_or_text):
         path = Path(path_or_text)
         try:
-            text = path.read_text(encoding="utf-8")
+            info = path.stat()
+            if not stat.S_ISREG(info.st_mode) and not stat.S_ISDIR(info.st_mode):
+                raise UsageError(f"cannot read {path}: it is not a regular file (a pipe or a device?)")
+            if info.st_size > MAX_PROGRAM_BYTES:
+                raise UsageError(f"{path} is {info.st_size:,} bytes; a program may be at most {MAX_PROGRAM_BYTES:,}")
+            text = path.read_text(encoding="utf-8-sig")  # a byte-order mark some editors write is not text
         except FileNotFoundError:
             raise UsageError(f"no such file: {path}") from None
         except IsADirectoryError:

@@ -285,7 +285,9 @@ def _check_nesting(src: Source, text: str) -> None:
 
 
 def preprocess(text: str, name: str = "<string>", folder: Path | None = None) -> Source:
-    """Strip comments, collect and apply ``#define`` macros, refuse absurd nesting."""
+    """Strip comments, collect and apply ``#define`` macros, refuse absurd nesting. A leading byte-order
+    mark (which some editors write) is not part of the program."""
+    text = text[1:] if text.startswith("\ufeff") else text
     src = Source(text=text, name=name, folder=folder)
     stripped = _strip_comments(src)
     out_lines: list[str] = []
