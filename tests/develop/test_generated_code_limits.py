@@ -27,7 +27,7 @@ def test_a_100_term_condition_derives():
 
 def test_mixed_long_chains_keep_their_meaning():
     terms = " - ".join(["x"] * 120) + " + " + " * ".join(["2"] * 60) + " / " + " / ".join(["2"] * 59)
-    model = parse_lsys(f"axiom: A(3);\nA(x) : !!!!!!!!!!!!!!(x > 0) || " + " || ".join(["x < 0"] * 120)
+    model = parse_lsys("axiom: A(3);\nA(x) : !!!!!!!!!!!!!!(x > 0) || " + " || ".join(["x < 0"] * 120)
                        + f" -> A({terms});\n", "m.lsys")
     assert str(derive(model, 1)) == f"A({3 - 119 * 3 + 2:g})"
 

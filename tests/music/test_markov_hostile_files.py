@@ -8,7 +8,6 @@ import struct
 import zipfile
 
 import mido
-import pytest
 
 from lsys_studio.cli import main
 from lsys_studio.lang.loader import load
