@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from PySide6.QtCore import QEvent, QObject, QRect, QSize, Qt, QTimer, Signal
@@ -269,18 +268,29 @@ class LiveChecker(QObject):
 
     ``checked(generation, model_or_None, diagnostics)``: errors of a failed parse, or the warnings of a
     successful one. Any unexpected failure becomes a diagnostic too — checking never raises.
+    Each check runs in its own thread, so a slow one (a huge text) never holds up the next: a newer request
+    cancels it — its answer is dropped when it comes — and at most ``MAX_RUNNING`` run at once.
     """
 
     checked = Signal(int, object, list)
+    _finished = Signal()
+    MAX_RUNNING = 3
 
     def __init__(self, parent: QObject | None = None, debounce_ms: int = DEBOUNCE_MS) -> None:
         super().__init__(parent)
         self._timer = QTimer(self, singleShot=True, interval=debounce_ms)
         self._timer.timeout.connect(self._submit)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="live-check")
+        self._finished.connect(self._submit, Qt.ConnectionType.QueuedConnection)
         self._job: tuple | None = None
         self._lock = threading.Lock()
-        self.busy = False
+        self._running: set[int] = set()  # generations being checked
+        self._latest: int | None = None  # the one whose answer is wanted
+        self._closed = False
+
+    @property
+    def busy(self) -> bool:
+        with self._lock:
+            return self._latest in self._running
 
     def request(self, generation: int, text: str, kind: str, name: str, folder: Path | None,
                 immediately: bool = False) -> None:
@@ -292,13 +302,25 @@ class LiveChecker(QObject):
             self._timer.start()
 
     def pending(self) -> bool:
-        return self._timer.isActive() or self.busy
+        return self._timer.isActive() or self._job is not None or self.busy
+
+    def cancel(self) -> None:
+        """Forget the waiting request and drop the answers of the checks still running."""
+        self._timer.stop()
+        self._job = None
+        with self._lock:
+            self._latest = None
 
     def _submit(self) -> None:
-        job, self._job = self._job, None
-        if job is not None:
-            self.busy = True
-            self._pool.submit(self._check, *job)
+        if self._job is None or self._closed:
+            return
+        with self._lock:
+            if len(self._running) >= self.MAX_RUNNING:  # retried when one finishes
+                return
+            job, self._job = self._job, None
+            self._running.add(job[0])
+            self._latest = job[0]
+        threading.Thread(target=self._check, args=job, name="live-check", daemon=True).start()
 
     def _check(self, generation: int, text: str, kind: str, name: str, folder: Path | None) -> None:
         model, diagnostics = None, []
@@ -311,12 +333,16 @@ class LiveChecker(QObject):
             diagnostics = [Diagnostic(str(exc), name)]
         except Exception as exc:  # noqa: BLE001 - a bug in a parser must not take the editor down
             diagnostics = [Diagnostic(f"internal error while checking: {type(exc).__name__}: {exc}", name)]
-        self.busy = False
+        with self._lock:
+            self._running.discard(generation)
+            wanted = generation == self._latest and not self._closed
         try:
-            self.checked.emit(generation, model, diagnostics)
+            if wanted:
+                self.checked.emit(generation, model, diagnostics)
+            self._finished.emit()
         except RuntimeError:  # the editor was closed meanwhile
             pass
 
     def shutdown(self) -> None:
-        self._timer.stop()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._closed = True
+        self.cancel()

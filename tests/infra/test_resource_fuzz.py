@@ -77,7 +77,7 @@ PROGRAMS = [
     ("missing-semicolon-1MB", "big.lsys", "axiom: A;\n" + "".join(f"// filler {i:07d} " + "." * 60 + "\n"
                                                                   for i in range(7000)) + "A -> B C\n"
      + "".join(f"// filler {i:07d} " + "." * 60 + "\n" for i in range(7000)) + "B -> C;\n", "check"),
-    *((f"data-{name}", "d.lsys", f'axiom: A(data("{name}", {line}));\n', "derive")
+    *((f"data-{name}-{line:g}", "d.lsys", f'axiom: A(data("{name}", {line}));\n', "derive")
       for name, line in (("fifo", 1), ("sparse.dat", 1), ("big.txt", 1), ("big.txt", 1e300), ("bad.txt", 2),
                          ("folder", 1), ("zero", 1), ("../outside.txt", 1))),
 ]
