@@ -198,3 +198,119 @@ def pytest_runtest_teardown(item: pytest.Item) -> None:
         pytest.fail(f"{item.nodeid} created the QApplication on the {app.platformName()!r} platform; "
                     "GUI tests need the Xvfb screen (use the qapp/qtbot fixtures, or a child process)",
                     pytrace=False)
+
+
+# ------------------------------------------------------------------ real time on a loaded machine
+
+_TIMING_NOT_JUDGED: list[str] = []
+
+
+class SentLog:
+    """A MIDI output that keeps what LSys Studio sent, as (monotonic ns, mido message), and passes it on to the
+    real port: what the program sent can be checked exactly even when JACK lost cycles on the way."""
+
+    def __init__(self, port):
+        self.port = port
+        self.sent: list[tuple[int, object]] = []
+
+    def send(self, message) -> bool:
+        import mido
+
+        data = bytes(message.bytes()) if hasattr(message, "bytes") else bytes(message)
+        self.sent.append((time.monotonic_ns(), mido.Message.from_bytes(data)))
+        return self.port.send(message)
+
+    def __getattr__(self, name):
+        return getattr(self.port, name)
+
+
+_PROBE = """
+import signal, sys, time
+worst, done = 0.0, False
+def stop(*_):
+    global done
+    done = True
+signal.signal(signal.SIGTERM, stop)
+print("ready", flush=True)
+while not done:
+    t = time.monotonic()
+    time.sleep(0.001)
+    worst = max(worst, (time.monotonic() - t) * 1000 - 1)
+print(worst, flush=True)
+"""
+
+
+class _StallProbe:
+    """A process of its own (no lock shared with the code under test) that sleeps 1 ms at a time and keeps its
+    worst oversleep: how late the machine ran a process that asked for the CPU."""
+
+    def __enter__(self):
+        self.worst_ms = 0.0
+        self._proc = subprocess.Popen([sys.executable, "-c", _PROBE], stdout=subprocess.PIPE, text=True,
+                                      preexec_fn=_die_with_parent)
+        self._proc.stdout.readline()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._proc.terminate()
+        out, _ = self._proc.communicate(timeout=30)
+        try:
+            self.worst_ms = float(out.strip() or "inf")
+        except ValueError:
+            self.worst_ms = float("inf")
+
+
+class RealTime:
+    """``realtime.judge(run, content, timing, tries=3)``: ``run()`` until JACK keeps time (no missed cycle).
+    ``content(result, missed)`` (what was sent: content and order, exactly) is judged on EVERY run and fails the
+    test at once; ``timing(result)`` only on a run where JACK missed no cycle. When every run missed cycles the
+    timing is reported as not judged (in the test's output and the session summary), never passed silently."""
+
+    def __init__(self, jack_server: JackServer, nodeid: str):
+        self.jack_server, self.nodeid = jack_server, nodeid
+        self.timing_judged: bool | None = None
+
+    STALL_MS = 5.0  # a 1 ms sleep in this process that overslept more than this: the OS did not keep time
+
+    def judge(self, run, content, timing, tries: int = 3):
+        lost, stall = 0, 0.0
+        for _ in range(tries):
+            before = self.jack_server.xruns()
+            with _StallProbe() as probe:
+                result = run()
+            lost, stall = self.jack_server.xruns() - before, probe.worst_ms
+            problem = content(result, lost)
+            if problem is not None:
+                pytest.fail(f"{problem} ({lost} JACK cycles missed)", pytrace=False)
+            if lost == 0 and stall <= self.STALL_MS:
+                problem = timing(result)
+                if problem is not None:
+                    pytest.fail(f"timing: {problem} (the machine kept time: no JACK cycle missed, this process "
+                                f"never stalled more than {stall:.1f} ms)", pytrace=False)
+                self.timing_judged = True
+                return result
+        self.timing_judged = False
+        note = (f"{self.nodeid}: content checked exactly; real time NOT judged: in all {tries} runs JACK missed "
+                f"cycles or this process was not run on time (last run: {lost} cycles missed, a {stall:.0f} ms "
+                f"stall) - the machine is too busy")
+        _TIMING_NOT_JUDGED.append(note)
+        print(f"\n{note}")
+        return result
+
+
+@pytest.fixture
+def realtime(jack_server: JackServer, request) -> RealTime:
+    return RealTime(jack_server, request.node.nodeid)
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    if _TIMING_NOT_JUDGED:
+        terminalreporter.section("real time not judged (JACK missed cycles)")
+        for line in _TIMING_NOT_JUDGED:
+            terminalreporter.write_line(line)
+
+
+@pytest.fixture
+def sent_log() -> type[SentLog]:
+    """The :class:`SentLog` class: wrap a real output port in it to keep what was sent."""
+    return SentLog

@@ -43,7 +43,8 @@ def paired(messages):
     return out
 
 
-def test_eight_bars_into_a_jack_receiver_are_exactly_the_offline_render(live, jack_peers, jack_retry, jack_server):
+def test_eight_bars_into_a_jack_receiver_are_exactly_the_offline_render(live, jack_peers, realtime, sent_log,
+                                                                       jack_server):
     path = live.GRAMMARS / "trio_players_11_6_2.lsys"  # 11.6.2: three players, 8 bars of 4/4
     reference = live.offline(path)
     assert reference.end_beats == 32 and len(reference.players) == 3
@@ -52,32 +53,45 @@ def test_eight_bars_into_a_jack_receiver_are_exactly_the_offline_render(live, ja
 
     def run():
         with jack_peers.peer("receive", "cond-8bars") as proc:
-            out = MidiOutput("cond-8bars:in")
+            out = sent_log(MidiOutput("cond-8bars:in"))
             c = Conductor(live.development(path), output=out)
             c.play()
             assert c.wait(60) and c.drained(10)
             time.sleep(0.1)
             c.close()
             out.close()
-            return live.received(jack_peers.finish(proc))
+            return live.received(jack_peers.finish(proc)), out.sent
 
-    def check(got, missed):
-        notes = paired(got)
+    def same_notes(pairs) -> str | None:
+        notes = paired(pairs)
         if [(ch, p, v) for _, _, ch, p, v in notes] != [(ch, p, v) for _, _, ch, p, v in want]:
             return "the notes (channel, pitch, velocity, order) differ from the render"
         if any(off is None for _, off, *_ in notes):
             return "a note-on without its note-off"
+        if live.sounding(m for _, m in pairs):
+            return "notes left sounding"
+        return None
+
+    def content(result, missed):
+        got, sent = result
+        problem = same_notes(sent)  # what the Conductor sent, exactly, however busy the machine
+        if problem is not None:
+            return f"sent: {problem}"
+        if not missed and [m.bytes() for _, m in got] != [m.bytes() for _, m in sent]:
+            return "JACK kept time, yet the receiver did not get exactly what was sent"
+        return None
+
+    def timing(result):
+        notes = paired(result[0])
         t0 = notes[0][0]
         onsets = [abs(on - t0 - s * 1e9) for (on, *_), (s, *_) in zip(notes, want, strict=True)]
         lengths = [abs((off - on) - (e - s) * 1e9) for (on, off, *_), (s, e, *_) in zip(notes, want, strict=True)]
         if max(onsets) > period_ns + 1e6 or max(lengths) > 2 * period_ns + 1e6:
-            return f"timing: onset error up to {max(onsets) / 1e6:.2f} ms, length error {max(lengths) / 1e6:.2f} ms"
-        if live.sounding(m for _, m in got):
-            return "notes left sounding"
+            return f"onset error up to {max(onsets) / 1e6:.2f} ms, length error {max(lengths) / 1e6:.2f} ms"
         return None
 
-    got = jack_retry(run, check)
-    assert len(paired(got)) == len(reference.notes())
+    got, sent = realtime.judge(run, content, timing)
+    assert len(paired(sent)) == len(reference.notes())
 
 
 RATES = [("25", "01:00:00:00", "01:00:01:00", "01:02:00:00"), ("29.97df", "01:00:00;00", "01:00:01;00", "01:02:00;02")]
@@ -200,14 +214,14 @@ def test_five_hundred_random_transport_operations_leave_no_note_sounding_at_the_
     jack_retry(run, check)
 
 
-def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, jack_retry, jack_server):
+def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, realtime, sent_log, jack_server):
     reference = live.offline(live.WALK)
     onsets = [(reference.seconds_at(n.start_beats), n.pitch) for n in reference.notes()]
 
     def run():
         with jack_peers.peer("receive", "cond-notes") as notes, jack_peers.peer("receive", "cond-mtc") as mtc, \
                 jack_peers.peer("receive", "cond-clk") as clk:
-            ports = [MidiOutput(f"cond-{name}:in") for name in ("notes", "mtc", "clk")]
+            ports = [sent_log(MidiOutput(f"cond-{name}:in")) for name in ("notes", "mtc", "clk")]
             c = Conductor(live.development(live.WALK), output=ports[0], mtc_out=ports[1], clock_out=ports[2],
                           start_timecode="00:59:59:00", mtc_rate="25")
             c.play()
@@ -219,11 +233,12 @@ def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, jack_retry, jack_s
             c.close()
             for p in ports:
                 p.close()
-            return [live.received(jack_peers.finish(p)) for p in (notes, mtc, clk)] + [stopped]
+            return [live.received(jack_peers.finish(p)) for p in (notes, mtc, clk)] + [stopped] \
+                + [[p.sent for p in ports]]
 
-    def check(result, missed):
-        notes, mtc, clk, stopped = result
-        slack = 0.004 * bool(missed)
+    def streams(notes, mtc, clk, stopped) -> str | None:
+        """The content and order of the three streams: MTC as the independent encoder writes it, the
+        render's notes in order, a clock from start to stop."""
         raw = [(t, bytes(m.bytes())) for t, m in mtc]
         if raw[0][1] != jack_peers.full_frame(jack_peers.pypi_timecode.Timecode("25", "00:59:59:00"), "25"):
             return "MTC did not begin with a full frame of the start"
@@ -237,24 +252,44 @@ def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, jack_retry, jack_s
                     f"{[d.hex() for d in got[max(0, k - 2):k + 3]]} != {[d.hex() for d in expected[max(0, k - 2):k + 3]]}")
         if raw[-1][1][0] != 0xF0:
             return "no full frame at the stop"
-        timeline = jack_peers.Timeline([[t, d.hex()] for t, d in quarters], "00:59:59:00", "25")
-        ons = [(timeline.seconds(t) - 3599, m.note) for t, m in live.note_ons(notes) if timeline.covers(t)]
-        want = [(s, p) for s, p in onsets if ons[0][0] - 0.01 < s < ons[-1][0] + 0.01]
-        if [p for _, p in ons] != [p for _, p in want] or len(ons) < 6:
-            return "the notes a follower hears are not the render's"
-        if max(abs(s - w) for (s, _), (w, _) in zip(ons, want, strict=True)) > jack_server.period_seconds + 0.001 + slack:
-            return "the notes are not where the MTC says"
+        pitches = [m.note for _, m in live.note_ons(notes)]
+        if len(pitches) < 6 or pitches != [p for _, p in onsets[:len(pitches)]]:
+            return "the notes are not the render's, in order"
         kinds = [m.type for _, m in clk]
         pulses = [t for t, m in clk if m.type == "clock"]
         if kinds[0] != "start" or kinds[-1] != "stop" or abs(len(pulses) - 96 * stopped) > 3:  # 240 bpm
             return f"clock: {kinds[:2]}...{kinds[-2:]}, {len(pulses)} pulses"
+        return None
+
+    def content(result, missed):
+        notes, mtc, clk, stopped, sent = result
+        problem = streams(*sent, stopped)  # what the Conductor sent, exactly, however busy the machine
+        if problem is not None:
+            return f"sent: {problem}"
+        if not missed:
+            for name, got, out in zip(("notes", "MTC", "clock"), (notes, mtc, clk), sent, strict=True):
+                if [m.bytes() for _, m in got] != [m.bytes() for _, m in out]:
+                    return f"JACK kept time, yet the {name} receiver did not get exactly what was sent"
+        return None
+
+    def timing(result):
+        notes, mtc, clk, stopped, _sent = result
+        quarters = [(t, bytes(m.bytes())) for t, m in mtc if m.bytes()[0] == 0xF1]
+        timeline = jack_peers.Timeline([[t, d.hex()] for t, d in quarters], "00:59:59:00", "25")
+        ons = [(timeline.seconds(t) - 3599, m.note) for t, m in live.note_ons(notes) if timeline.covers(t)]
+        want = [(s, p) for s, p in onsets if ons[0][0] - 0.01 < s < ons[-1][0] + 0.01]
+        if [p for _, p in ons] != [p for _, p in want]:
+            return "the notes a follower hears are not the render's"
+        if max(abs(s - w) for (s, _), (w, _) in zip(ons, want, strict=True)) > jack_server.period_seconds + 0.001:
+            return "the notes are not where the MTC says"
+        pulses = [t for t, m in clk if m.type == "clock"]
         first_note = live.note_ons(notes)[0][0]
         errors = [abs(p - first_note - k * 1e9 / 96) for k, p in enumerate(pulses)]  # 96 pulses a second
-        if max(errors) > 2 * jack_server.period_seconds * 1e9 + 1e6 + slack * 1e9:
+        if max(errors) > 2 * jack_server.period_seconds * 1e9 + 1e6:
             return f"clock pulses up to {max(errors) / 1e6:.2f} ms off the beat"
         return None
 
-    jack_retry(run, check)
+    realtime.judge(run, content, timing)
 
 
 def test_follows_a_midi_clock_start_to_stop(live, jack_peers, jack_retry):

@@ -42,10 +42,10 @@ def test_virtual_port_is_named_lsys_studio(jack_server):
         assert out.send(mido.Message("clock"))
 
 
-def play_eight_bars(jp):
+def play_eight_bars(jp, sent_log):
     rng = random.Random(7)
     with jp.peer("receive", "lsys-recv") as proc:
-        out = MidiOutput("lsys-recv:in")
+        out = sent_log(MidiOutput("lsys-recv:in"))
         sched = Scheduler(out).start()
         t0 = time.monotonic_ns() + 300_000_000
         plan = []
@@ -60,21 +60,36 @@ def play_eight_bars(jp):
         time.sleep((plan[-1][0] - time.monotonic_ns()) / 1e9 + 0.3)
         sched.close()
         out.close()
-        return plan, jp.finish(proc)
+        return plan, jp.finish(proc), out.sent
 
 
-def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server, jack_peers, attempt_cleanly):
-    (plan, received), missed = attempt_cleanly(lambda: play_eight_bars(jack_peers))
-    expected = sorted(plan, key=lambda p: p[0])  # stable: equal deadlines keep their order
-    got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
-    notes = [(t, m) for t, m in got if m.type in ("note_on", "note_off")]
-    assert [m.bytes() for _, m in notes] == [m.bytes() for _, m in expected], f"{missed} JACK cycles missed"
-    assert all(m.type == "control_change" and m.control == 123 for _, m in got[len(notes):])
-    errors = [t - d for (t, _), (d, _) in zip(notes, expected, strict=True)]
-    period_ns = jack_server.period_seconds * 1e9
-    p99 = percentile(errors, 0.99)
-    assert p99 <= period_ns + 1_000_000, f"p99 {p99} ns ({missed} JACK cycles missed)"
-    assert min(errors) > -500_000
+def test_scheduled_notes_arrive_in_order_on_time_and_all_end(jack_server, jack_peers, realtime, sent_log):
+    def notes_of(pairs):
+        return [(t, m) for t, m in pairs if m.type in ("note_on", "note_off")]
+
+    def content(result, missed):
+        plan, received, sent = result
+        want = [m.bytes() for _, m in sorted(plan, key=lambda p: p[0])]  # stable: equal deadlines keep their order
+        if [m.bytes() for _, m in notes_of(sent)] != want:
+            return "the scheduler did not send the plan's notes in deadline order"
+        if not all(m.type == "control_change" and m.control == 123 for _, m in sent[len(want):]):
+            return "the scheduler's close did not end with all-notes-off"
+        got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
+        if not missed and [m.bytes() for m in (m for _, m in got)] != [m.bytes() for _, m in sent]:
+            return "JACK kept time, yet the receiver did not get exactly what was sent"
+        return None
+
+    def timing(result):
+        plan, received, _sent = result
+        expected = sorted(plan, key=lambda p: p[0])
+        notes = notes_of((t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received)
+        errors = [t - d for (t, _), (d, _) in zip(notes, expected, strict=True)]
+        p99 = percentile(errors, 0.99)
+        if p99 > jack_server.period_seconds * 1e9 + 1_000_000 or min(errors) <= -500_000:
+            return f"p99 {p99} ns late, earliest {min(errors)} ns"
+        return None
+
+    realtime.judge(lambda: play_eight_bars(jack_peers, sent_log), content, timing, tries=4)
 
 
 def play_and_flush_at_random(jp):
@@ -159,34 +174,56 @@ class Expected:
 
 @pytest.mark.parametrize("rate_label,start,jump", [("25", "01:00:00:00", "01:02:00:00"),
                                                     ("29.97df", "01:00:00;00", "01:02:00;02")])
-def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, attempt_cleanly, rate_label, start, jump):
+def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, realtime, rate_label, start, jump):
     rate = FrameRate.parse(rate_label)
     frame_ns = 1e9 / float(rate.fps)
     plan = [{"tc": start, "rate": rate_label, "seconds": 3.0}, {"tc": jump, "rate": rate_label, "seconds": 2.0}]
-    (relocations, samples, report), missed = attempt_cleanly(lambda: jack_peers.chase_daw(f"daw-{rate_label}", plan))
-    # A missed JACK cycle loses its MIDI: a lost quarter-frame costs one more set (2 frames) before a
-    # lock, and late cycles blur the stamps. Only then do the bounds widen, and the message says why.
-    slack, why = (1, f" ({missed} JACK cycles missed)") if missed else (0, "")
-    starts, sent = report["starts_ns"], report["sent"]
-    n1 = round(3.0 * 4 * float(rate.fps))
-    first, second = Expected(sent, start, rate, 0, n1), Expected(sent, jump, rate, n1, len(sent) - n1)
 
-    # lock: on the eighth quarter-frame, within 2 frames + 1 quarter-frame of the first set's start
-    assert relocations[0] - starts[0] <= (2.25 + 2 * slack) * frame_ns, why
-    # tracking the first segment, after a second of settling, to within about a JACK period
-    errs = [abs(s - first.seconds(t)) for t, st, s in samples if starts[0] + 1e9 < t < starts[1] - 1e7]
-    assert errs and max(errs) < 0.002 + 0.004 * slack, f"{max(errs)}{why}"
-    assert slack or all(st is ChaseState.LOCKED for t, st, _ in samples if starts[0] + 1e8 < t < starts[1])
-    # the jump: relocated within 2 frames + 1 quarter-frame, then following the new timecode
-    assert len(relocations) == 2 and relocations[1] - starts[1] <= (2.25 + 2 * slack) * frame_ns, why
-    errs = [abs(s - second.seconds(t)) for t, st, s in samples if starts[1] + 3e8 < t < sent[-1][0]]
-    assert errs and max(errs) < 0.003 + 0.004 * slack, f"{max(errs)}{why}"
-    # timecode stops: free-wheel about 8 frames, then stopped
-    end = sent[-1][0]
-    after = [(t - end, st) for t, st, _ in samples if t > end]
-    assert any(st is ChaseState.FREEWHEELING for dt, st in after if dt < 8 * frame_ns)
-    assert all(st is ChaseState.STOPPED for dt, st in after if dt > 8 * frame_ns + 4 * frame_ns)
-    assert any(st is ChaseState.STOPPED for dt, st in after)
+    def content(result, missed):
+        """What the chaser made of the timecode, whatever JACK's timing: it locked, relocated once at the jump,
+        free-wheeled when the timecode stopped, and stopped."""
+        relocations, samples, report = result
+        end = report["sent"][-1][0]
+        if len(relocations) != 2:
+            return f"{len(relocations)} relocations, not 2 (the start and the jump)"
+        states = [st for t, st, _ in samples]
+        if ChaseState.LOCKED not in states:
+            return "never locked"
+        after = [st for t, st, _ in samples if t > end]
+        if not after or after[-1] is not ChaseState.STOPPED or ChaseState.FREEWHEELING not in after:
+            return f"after the timecode stopped: {sorted(set(after), key=str)}, not free-wheeling then stopped"
+        return None
+
+    def timing(result):
+        relocations, samples, report = result
+        starts, sent = report["starts_ns"], report["sent"]
+        n1 = round(3.0 * 4 * float(rate.fps))
+        first, second = Expected(sent, start, rate, 0, n1), Expected(sent, jump, rate, n1, len(sent) - n1)
+        # lock: on the eighth quarter-frame, within 2 frames + 1 quarter-frame of the first set's start
+        if relocations[0] - starts[0] > 2.25 * frame_ns:
+            return f"locked {(relocations[0] - starts[0]) / 1e6:.1f} ms after the timecode began"
+        # tracking the first segment, after a second of settling, to within about a JACK period
+        errs = [abs(s - first.seconds(t)) for t, st, s in samples if starts[0] + 1e9 < t < starts[1] - 1e7]
+        if not errs or max(errs) >= 0.002:
+            return f"tracking the first segment: error {max(errs, default=0):.4f} s"
+        if not all(st is ChaseState.LOCKED for t, st, _ in samples if starts[0] + 1e8 < t < starts[1]):
+            return "lost the lock during the first segment"
+        # the jump: relocated within 2 frames + 1 quarter-frame, then following the new timecode
+        if relocations[1] - starts[1] > 2.25 * frame_ns:
+            return f"relocated {(relocations[1] - starts[1]) / 1e6:.1f} ms after the jump"
+        errs = [abs(s - second.seconds(t)) for t, st, s in samples if starts[1] + 3e8 < t < sent[-1][0]]
+        if not errs or max(errs) >= 0.003:
+            return f"tracking after the jump: error {max(errs, default=0):.4f} s"
+        # timecode stops: free-wheel about 8 frames, then stopped
+        end = sent[-1][0]
+        after = [(t - end, st) for t, st, _ in samples if t > end]
+        if not any(st is ChaseState.FREEWHEELING for dt, st in after if dt < 8 * frame_ns):
+            return "did not free-wheel right after the timecode stopped"
+        if not all(st is ChaseState.STOPPED for dt, st in after if dt > 8 * frame_ns + 4 * frame_ns):
+            return "still running 12 frames after the timecode stopped"
+        return None
+
+    realtime.judge(lambda: jack_peers.chase_daw(f"daw-{rate_label}", plan), content, timing, tries=4)
 
 
 def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cleanly):
