@@ -177,10 +177,17 @@ def test_the_fuzz_covers_every_family():
     assert len(CASES) >= 50
 
 
+def _tight_limits() -> None:  # pragma: no cover - runs in the child
+    resource.setrlimit(resource.RLIMIT_AS, (AS_LIMIT, AS_LIMIT))
+    resource.setrlimit(resource.RLIMIT_CPU, (1, 2))
+
+
 def test_the_caps_stop_a_runaway_child(tmp_path):
-    """The harness itself can fail: an unbounded child is stopped by the CPU cap and reported."""
-    f = tmp_path / "spin.py"
-    f.write_text("while True:\n    pass\n")
-    started = time.monotonic()
-    p = subprocess.run([sys.executable, str(f)], preexec_fn=_limits, timeout=WALL_SECONDS)
-    assert p.returncode not in (0, 1, 2) and time.monotonic() - started < WALL_SECONDS
+    """The harness itself can fail: a child that spins is killed by the CPU cap (a signal, not exit 0/1/2),
+    one that asks for 3 GB gets a MemoryError traceback; both are what the checks above refuse."""
+    spin = subprocess.run([sys.executable, "-c", "while True:\n    pass\n"], preexec_fn=_tight_limits,
+                          timeout=WALL_SECONDS)
+    assert spin.returncode not in (0, 1, 2)
+    hog = subprocess.run([sys.executable, "-c", "x = bytearray(3 * 1024 ** 3)"], preexec_fn=_limits,
+                         stderr=subprocess.PIPE, timeout=WALL_SECONDS)
+    assert hog.returncode == 1 and b"MemoryError" in hog.stderr
