@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from lsys_studio.errors import GrowthLimitError
-from lsys_studio.interpret.lsystem_music import MAX_PIECE_EVENTS, LSystemComposition
+from lsys_studio.interpret.lsystem_music import LSystemComposition
 from lsys_studio.interpret.select import perform
 from lsys_studio.lang.lsys_parser import parse_lsys
 
@@ -24,4 +24,4 @@ def test_a_billion_steps_stop_at_the_piece_budget_at_set_steps(rule, what):
 def test_a_piece_within_the_budget_plays_whole():
     model = parse_lsys("set steps = 2000;\naxiom: C;\nC -> C;\n", "ok.lsys")
     perf = perform(LSystemComposition(model))
-    assert sum(1 for e in perf.events if type(e).__name__ == "Note") == 2001 < MAX_PIECE_EVENTS
+    assert sum(1 for e in perf.events if type(e).__name__ == "Note") == 2001

@@ -11,10 +11,8 @@ import pytest
 from lsys_studio.cli import main
 from lsys_studio.errors import SourceError
 from lsys_studio.lang.cell_parser import parse_cell
-from lsys_studio.lang.expr import MAX_EXPR_DEPTH
 from lsys_studio.lang.loader import load
 from lsys_studio.lang.lsys_parser import parse_lsys
-from lsys_studio.lang.source import MAX_MACRO_OUTPUT
 
 
 def macro_bomb(k: int) -> str:
@@ -31,7 +29,7 @@ def test_a_macro_bomb_stops_at_the_use_with_a_located_error(k):
     assert time.monotonic() - started < 5
     d = err.value.first
     assert (d.line, d.column, d.length) == (k + 2, 8, len(f"A{k}"))
-    assert f"macro 'A{k}' expands to too much text" in d.message and f"{MAX_MACRO_OUTPUT:,}" in d.message
+    assert f"macro 'A{k}' expands to too much text" in d.message and "100,000 characters" in d.message
 
 
 def test_macros_within_the_budget_still_expand():
@@ -45,7 +43,7 @@ def test_a_long_unary_chain_is_a_located_error_not_a_recursion_error(op):
     with pytest.raises(SourceError) as err:
         parse_lsys(text, "u.lsys")
     d = err.value.first
-    assert d.line == 1 and "expression nested too deeply" in d.message and str(MAX_EXPR_DEPTH) in d.message
+    assert d.line == 1 and "expression nested too deeply (more than 256" in d.message
 
 
 def test_a_power_chain_and_a_993_term_setting_are_located_errors():
