@@ -7,11 +7,10 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
+
+from support.paths import REPO
 
 from lsys_studio.cli import main
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 def _cli(*args, **kw) -> subprocess.CompletedProcess:

@@ -6,13 +6,12 @@ from __future__ import annotations
 import time
 
 import pytest
+from support.paths import REPO
 
 from lsys_studio.cli import main
 from lsys_studio.develop.engines import derive
 from lsys_studio.errors import SourceError
 from lsys_studio.lang.lsys_parser import parse_lsys
-
-REPO = __import__("pathlib").Path(__file__).resolve().parents[2]
 
 
 def test_a_199_term_successor_argument_derives():

@@ -17,8 +17,8 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from support.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 AS_LIMIT = 2 * 1024 ** 3
 CPU_SECONDS = 10
 WALL_SECONDS = 60  # the CPU cap is the bound; this only catches a child that blocks (a FIFO) or sleeps
