@@ -83,9 +83,9 @@ def test_a_megabyte_file_missing_one_semicolon_is_answered_quickly_with_a_short_
     assert ":6002:" in err and "';'" in err
 
 
-def test_a_two_megabyte_line_gives_a_short_message(tmp_path, capsys):
+def test_a_long_line_gives_a_short_message(tmp_path, capsys):
     f = tmp_path / "line.lsys"
-    f.write_text("axiom: A(" + "-" * 2_000_000 + "1);\n")
+    f.write_text("axiom: A(" + "-" * 20_000 + "1);\n")  # main printed the whole line, twice the caret's width
     assert main(["check", str(f)]) == 1
     err = capsys.readouterr().err
     assert "expression nested too deeply" in err and len(err) < 1000
