@@ -41,8 +41,8 @@ __all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS"]
 DEFAULT_SEED = 1
 #: A piece's budget (one word is bounded by the size limit; these bound the whole piece): events played
 #: and modules read by the players, over all its derivation steps.
-MAX_PIECE_EVENTS = 50_000
-MAX_PIECE_MODULES = 500_000
+MAX_PIECE_EVENTS = 150_000
+MAX_PIECE_MODULES = 1_500_000
 _STEP_COST = 10  # a derivation step costs as much as reading this many modules (a one-module word too)
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16

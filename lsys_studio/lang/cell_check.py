@@ -297,7 +297,7 @@ class _Checker:
         limit = self._pool_limit(path)
         if pool.limit is not None and limit is not None and limit < 0:
             raise self.error(f"the pool limit of {self._where(path)} must be 0 cells or more, not {limit:g}",
-                             pool.limit)
+                             pool, 4)
         if pool.kind != "grid" or limit is None or not all(is_constant(a) for a in pool.args):
             return
         w, h = (int(fold_constant(a, self.src, "a grid size")) for a in pool.args)

@@ -120,7 +120,7 @@ def test_check_refuses_a_negative_pool_limit_as_trace_does(tmp_path, capsys):
     f.write_text("pool limit(-1);\nsystem grow { module a { rules: : age > timestep : -> a a; } } a;\n")
     assert main(["check", str(f)]) == 1
     err = capsys.readouterr().err
-    assert "neg.cell:1:12: error: the pool limit of the top level must be 0 cells or more" in err
+    assert "neg.cell:1:1: error: the pool limit of the top level must be 0 cells or more" in err
 
 
 def test_check_refuses_a_grid_larger_than_its_limit_as_trace_does(tmp_path, capsys):

@@ -97,7 +97,7 @@ def test_ten_thousand_nested_parentheses_are_refused_quickly():
     text = "axiom: A(" + "(" * 10000 + "1" + ")" * 10000 + ");"
     with pytest.raises(SourceError) as err:
         parse_lsys(text)
-    assert err.value.message == "nesting deeper than 128 levels of '(' or '['"
+    assert err.value.message == "nesting deeper than 128 levels of '(', '[' or '{'"
     assert err.value.column == 9 + 128
 
 

@@ -40,7 +40,7 @@ def test_a_grid_at_its_limit_still_fills(cells):
 
 def test_a_negative_pool_limit_is_refused_at_the_pool_statement(cells):
     exc = _error(cells, "system s {\n    pool limit(-5);\n    module A() { }\n} A();\n")
-    assert isinstance(exc, EvaluationError) and (exc.line, exc.column) == (2, 5)
+    assert (exc.line, exc.column) == (2, 5)  # refused by the check, before running (issue 20)
     assert "the pool limit of system 's' must be 0 cells or more, not -5" in exc.message
 
 
