@@ -270,6 +270,28 @@ class Conductor(Transport):
         end = self._stop_s()
         return None if end is None else float(self.beats_at(end))
 
+    def sections(self) -> list[tuple[float, str]]:
+        """(beats, name) of the piece's named sections, in order: the main development's "section"
+        markers. Stopped, a piece with an end is developed ahead to its end (and back) to learn them all;
+        playing, or growing for ever, the ones learnt so far."""
+        main = self.main
+        with self._lock:
+            end = main.end_beats
+            if not self._playing and end is not None and main.seeker.now < end:
+                here = main.seeker.now
+                main.seeker.seek(end)
+                main.seeker.seek(here)
+        return sorted(main.sections)
+
+    def locate_section(self, name: str) -> float:
+        """Move the transport to the first section called ``name``; returns its beat."""
+        for beats, text in self.sections():
+            if text == name:
+                self.locate(beats)
+                return beats
+        known = ", ".join(dict.fromkeys(t for _b, t in self.sections())) or "none known yet"
+        raise UsageError(f"no section named '{name}' (sections: {known})")
+
     def timecode(self, seconds: Number | None = None) -> Timecode:
         """SMPTE label of performance ``seconds`` (default: now), at the MTC rate, from the start timecode."""
         t = self._heard_s() if seconds is None else as_fraction(seconds)
