@@ -28,19 +28,26 @@ _NATIVE = {
 }
 
 
+_MAX_DEPTH = 40  # deeper expressions take the scalar path: this code nests up to 4 parentheses a level and
+#                 Python's compiler refuses more than 200 (a 100-term '&&' condition)
+
+
 def vectorizable(expr: Expr) -> bool:
-    """No random draw, no file read: the value depends on the bound names only."""
-    stack = [expr]
+    """No random draw, no file read: the value depends on the bound names only; and shallow enough for
+    the nested code :func:`to_numpy` writes."""
+    stack = [(expr, 1)]
     while stack:
-        e = stack.pop()
+        e, depth = stack.pop()
+        if depth > _MAX_DEPTH:
+            return False
         if isinstance(e, Call):
             if FUNCTIONS[e.name].uses_env or FUNCTIONS[e.name].keyed_module:
                 return False
-            stack.extend(e.args)
+            stack.extend((a, depth + 1) for a in e.args)
         elif isinstance(e, Unary):
-            stack.append(e.operand)
+            stack.append((e.operand, depth + 1))
         elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
+            stack.extend(((e.left, depth + 1), (e.right, depth + 1)))
         elif isinstance(e, Str):
             return False
     return True

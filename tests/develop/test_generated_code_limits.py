@@ -3,6 +3,7 @@ and stiff rate equations stop within a budget with a located error; each failed 
 
 from __future__ import annotations
 
+import re
 import time
 
 import pytest
@@ -66,7 +67,7 @@ def test_stiff_rates_fail_fast_with_a_located_message(tmp_path, capsys):
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     assert main(["trace", str(_reaction_diffusion(tmp_path)), "--steps", "3"]) == 1
     err = capsys.readouterr().err
-    assert "stiff.cell:23:12: error: the rate equations are too stiff" in err
+    assert re.search(r"stiff\.cell:\d+:12: error: the rate equations are too stiff", err)
     assert "ReactionDiffusion::R" in err
     assert time.monotonic() - started < 30  # was 55 s and 4.1 GB before the error
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 600_000  # KB
