@@ -41,6 +41,8 @@ __all__ = ["MainWindow", "GRAMMARS", "FILE_FILTER", "USER_GUIDE"]
 GRAMMARS = Path(__file__).resolve().parents[1] / "grammars"
 USER_GUIDE = Path(__file__).resolve().parents[1] / "docs" / "user-guide.md"
 FILE_FILTER = "LSys Studio programs (*.lsys *.cell);;L-systems (*.lsys);;Cell programs (*.cell);;All files (*)"
+#: The status bar while a program is being developed (a big grid takes a minute on a slow machine).
+DEVELOPING = "Developing the program…"
 STARTER = "// A new composition: the D0L melody of thesis equation (11.2).\nset steps = 5;\naxiom: C;\nC -> E;\nE -> C G C;\nG -> ;\n"
 
 
@@ -161,6 +163,11 @@ class MainWindow(QMainWindow):
             self.pianoroll.set_performance(performance)
         gc.freeze()
 
+    def _busy_changed(self, busy: bool) -> None:
+        """The engine is idle again: the development said in the status bar is over (done or failed)."""
+        if not busy and self.statusBar().currentMessage() == DEVELOPING:
+            self.statusBar().showMessage("Ready")
+
     def _action(self, menu, text: str, slot, shortcut=None, icon=None, tip: str = "") -> QAction:
         action = QAction(text, self)
         if shortcut is not None:
@@ -250,6 +257,7 @@ class MainWindow(QMainWindow):
         doc.pathChanged.connect(lambda _p: self._update_title())
         self.checker.checked.connect(doc.set_parsed)
         bridge.performanceReady.connect(self._performance_ready)
+        bridge.busyChanged.connect(self._busy_changed)
         bridge.playersChanged.connect(self.players.set_players)
         bridge.geometryReady.connect(self._geometry_ready)
         bridge.positionChanged.connect(self._position_changed)
@@ -294,6 +302,7 @@ class MainWindow(QMainWindow):
         if text is None or text != self._developed:
             self._developed = text
             self.bridge.set_model(model)
+            self.statusBar().showMessage(DEVELOPING)  # a big program takes a while: say the window is not idle
 
     def _diagnostics_changed(self, diagnostics: list) -> None:
         self.editor.set_diagnostics(diagnostics)

@@ -45,3 +45,18 @@ def test_muting_a_cell_player_drops_only_its_notes():
     for ch in (0, 1, 2):
         mixer.send(mido.Message("note_on", channel=ch, note=60, velocity=90))
     assert [m.channel for m in sink.got if m.type == "note_on"] == [0, 1]
+
+
+def test_the_status_bar_says_while_the_program_develops(make_window, qtbot):
+    from ui.main_window import DEVELOPING
+
+    window = make_window(SONATA)
+    bar = window.statusBar()
+    seen = []
+    bar.messageChanged.connect(seen.append)
+    old = window.bridge.performance
+    window.editor.setPlainText(window.document.text.replace("set bpm = 100;", "set bpm = 101;"))  # develops anew
+    qtbot.waitUntil(lambda: window.bridge.performance is not old, timeout=60_000)
+    qtbot.waitUntil(lambda: not window.bridge.busy(), timeout=30_000)
+    assert DEVELOPING in seen  # said while the engine worked
+    assert bar.currentMessage() != DEVELOPING  # and no longer once it is done
