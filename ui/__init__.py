@@ -6,4 +6,4 @@ turns its notifications into Qt signals (:mod:`.engine_bridge`). Start it with :
 """
 
 __all__ = ["app", "main_window", "settings", "document", "editor", "pianoroll", "view3d", "conductor_panel",
-           "players_panel", "cell_tree", "tree_adapters", "messages", "engine_bridge"]
+           "players_panel", "cell_tree", "messages", "engine_bridge"]

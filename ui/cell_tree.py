@@ -2,7 +2,7 @@
 with remove, insert, replace, duplicate and drag-and-drop of branches, and a library of systems and
 modules from ``grammars/`` and a user folder to splice in.
 
-The widgets are generic over the model-tree adapters of :mod:`.tree_adapters`; an edit emits
+The widgets are generic over the model-tree adapters of :mod:`lsys_studio.lang.tree_edit`; an edit emits
 ``edited(new_model, label, new_text)`` — the document's text with only the edited node's characters changed —
 and the window makes it one undoable step of the document. A cell's text
 opens in a small editor of its own (Figure 9-25) for replacing it.
@@ -31,9 +31,9 @@ from PySide6.QtWidgets import (
 )
 
 from lsys_studio.errors import LSysError, SourceError
+from lsys_studio.lang.tree_edit import LSystemAdapter, Node, adapter_for, library_entries
 
-from .editor import SourceEditor, parse_program
-from .tree_adapters import LSystemAdapter, Node, adapter_for
+from .editor import SourceEditor
 
 __all__ = ["CellTree", "LibraryPanel", "FragmentDialog", "FRAGMENT_MIME", "library_entries", "splitter_with_library"]
 
@@ -352,28 +352,6 @@ class FragmentDialog(QDialog):
 
 
 # ---------------------------------------------------------------- the library
-
-
-def library_entries(folders: list[Path]) -> list[tuple[str, str, list[tuple[str, str, str]]]]:
-    """(folder label, file name, [(kind, label, text)]) for each program in ``folders``: its top-level
-    systems and modules (.cell) or lsystem blocks and productions (.lsys). Unparsable files are skipped."""
-    out = []
-    for folder in folders:
-        if not folder.is_dir():
-            continue
-        for path in sorted([*folder.glob("*.cell"), *folder.glob("*.lsys")]):
-            kind = "cell" if path.suffix == ".cell" else "lsys"
-            try:
-                model = parse_program(path.read_text(encoding="utf-8"), kind, str(path), path.parent)
-            except (LSysError, OSError, UnicodeDecodeError, RecursionError):
-                continue
-            adapter = adapter_for(model)
-            parts = []
-            for node in adapter.tree(model).children:
-                if node.kind in ("system", "module", "lsystem", "production"):
-                    parts.append((node.kind, node.label, adapter.text_of(model, node.path)))
-            out.append((folder.name, path.name, parts))
-    return out
 
 
 _LIBRARY_CACHE: dict[tuple, list] = {}

@@ -21,21 +21,18 @@ from PySide6.QtCore import QObject, QTimer, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from lsys_studio.export.atomic import atomic_write
+from lsys_studio.lang.loader import kind_of_file
+from lsys_studio.lang.program import Program
 
 from .settings import Settings
 
-__all__ = ["Document", "Recovery", "RecoveredEdit", "kind_of", "model_text", "PRODUCT"]
+__all__ = ["Document", "Recovery", "RecoveredEdit", "model_text", "PRODUCT"]
 
 PRODUCT = "LSys Studio"
 _TYPING = 1  # merge id: consecutive keystrokes are one undo step
 
 
-def kind_of(path: str | Path | None) -> str:
-    """``"cell"`` for ``.cell`` files, else ``"lsys"``."""
-    return "cell" if path is not None and str(path).endswith(".cell") else "lsys"
-
-
-def model_text(model) -> str:
+def model_text(model: Program) -> str:
     """The program text of a model, through its language's printer."""
     return model.to_text()
 
@@ -113,7 +110,7 @@ class Document(QObject):
         """Read ``path`` (raises OSError/UnicodeDecodeError with the file named)."""
         path = Path(path).resolve()
         text = path.read_text(encoding="utf-8")
-        self.path, self.kind = path, kind_of(path)
+        self.path, self.kind = path, kind_of_file(path)
         self.settings.add_recent(path)
         self.settings.last_folder = str(path.parent)
         self._reset(text)
@@ -141,7 +138,7 @@ class Document(QObject):
         with atomic_write(path, "w", encoding="utf-8") as f:
             f.write(self.text)
         if path != self.path:
-            self.path, self.kind = path, kind_of(path)
+            self.path, self.kind = path, kind_of_file(path)
             self.pathChanged.emit(path)
         self.settings.add_recent(path)
         self.undo_stack.setClean()
@@ -161,7 +158,7 @@ class Document(QObject):
 
     def apply_model(self, model, label: str, text: str | None = None) -> None:
         """An edit made on the model, pushed as one undo step: ``text`` is the new program text (a tree edit
-        splices the composer's text, see :mod:`.source_splice`); without it the model is printed (players panel)."""
+        splices the composer's text, see :mod:`lsys_studio.lang.source_splice`); without it the model is printed (players panel)."""
         text = model_text(model) if text is None else text
         if text != self.text:
             self.undo_stack.push(_TextChange(self, self.text, text, label, False, model, self.model))

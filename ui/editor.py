@@ -27,8 +27,9 @@ from PySide6.QtGui import (
 from PySide6.QtWidgets import QPlainTextEdit, QTextEdit, QWidget
 
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.lang.loader import parse_program
 
-__all__ = ["SourceEditor", "Highlighter", "LiveChecker", "parse_program", "KEYWORDS"]
+__all__ = ["SourceEditor", "Highlighter", "LiveChecker", "KEYWORDS"]
 
 #: Statement keywords of the two languages (thesis 5.3/11.6.2 for .lsys, 9.3 for .cell).
 KEYWORDS = {
@@ -38,19 +39,6 @@ KEYWORDS = {
              "age", "time", "timestep", "seed", "set"),
 }
 DEBOUNCE_MS = 300
-
-
-def parse_program(text: str, kind: str, name: str = "<string>", folder: Path | None = None):
-    """Parse program text of ``kind`` ("lsys" or "cell") into its model (raises SourceError)."""
-    if kind == "cell":
-        try:
-            from lsys_studio.lang.cell_parser import parse_cell
-        except ImportError:
-            raise SourceError(Diagnostic("the .cell language is not available in this build", name)) from None
-        return parse_cell(text, name, folder)
-    from lsys_studio.lang.lsys_parser import parse_lsys
-
-    return parse_lsys(text, name, folder)
 
 
 def _rule(pattern: str, color: str, bold: bool = False, italic: bool = False) -> tuple[re.Pattern, QTextCharFormat]:
@@ -304,7 +292,7 @@ class LiveChecker(QObject):
         model, diagnostics = None, []
         try:
             model = parse_program(text, kind, name, folder)
-            diagnostics = list(getattr(model, "warnings", ()))
+            diagnostics = list(model.warnings)
         except SourceError as exc:
             diagnostics = list(exc.diagnostics)
         except (LSysError, RecursionError, MemoryError) as exc:

@@ -9,22 +9,22 @@ GUI thread). Position reports are what the thesis's GUI ticker (GUIAppRTTicker) 
 
 from __future__ import annotations
 
-import threading
 import traceback
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import mido
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
 
-from lsys_studio.develop.engines import compile_model
 from lsys_studio.devices.midi_ports import MidiInput
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.interpret.form_track import FormRecorder, GeometryTrack
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.lang.program import Program
 from lsys_studio.music.events import Marker, Performance
+from lsys_studio.playback.mixer import ChannelMix, Mixer
 from lsys_studio.timing.tempo import TempoMap
 
-__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "geometry_track",
-           "section_spans"]
+__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "section_spans"]
 
 DEFAULT_INTERVAL_S = 0.04
 OPEN_ENDED_BEATS = 64.0  # how much of a piece that grows for ever is rendered for the piano roll
@@ -36,138 +36,6 @@ def conductor_class():
     from lsys_studio.playback.conductor import Conductor
 
     return Conductor
-
-
-@dataclass(frozen=True)
-class ChannelMix:
-    """A player's monitor settings: mute, solo and a volume factor 0..1 applied to controller 7."""
-
-    mute: bool = False
-    solo: bool = False
-    volume: float = 1.0
-
-
-class Mixer:
-    """A Sender between the Conductor and the port: mutes/solos players and scales their volume.
-
-    Works on messages by channel, so any Conductor can play through it. Note-offs always pass (a note
-    muted while sounding still ends); only note-ons of silenced channels are dropped.
-    """
-
-    def __init__(self, target=None) -> None:
-        self.target = target
-        self.channels: dict[str, int] = {}  # player -> channel 1-16
-        self.mix: dict[str, ChannelMix] = {}
-        self._silent: frozenset[int] = frozenset()
-        self._factor: dict[int, float] = {}
-        self._cc7: dict[int, int] = {}  # last volume the music asked for, per channel (0-15)
-        self._lock = threading.Lock()
-
-    def set_players(self, channels: dict[str, int]) -> None:
-        self.channels = dict(channels)
-        self._update()
-
-    def set_mix(self, player: str, mix: ChannelMix) -> None:
-        self.mix[player] = mix
-        self._update()
-        channel = self.channels.get(player)
-        if channel is not None:
-            ch = channel - 1
-            self.send(mido.Message("control_change", channel=ch, control=7, value=self._cc7.get(ch, 100)))
-
-    def _update(self) -> None:
-        solo = {p for p, m in self.mix.items() if m.solo}
-        silent = set()
-        for player, channel in self.channels.items():
-            m = self.mix.get(player, ChannelMix())
-            if m.mute or (solo and player not in solo):
-                silent.add(channel - 1)
-        self._silent = frozenset(silent)
-        self._factor = {ch - 1: self.mix.get(p, ChannelMix()).volume for p, ch in self.channels.items()}
-
-    def send(self, message) -> object:
-        target = self.target
-        if target is None:
-            return False
-        if message.type == "note_on" and message.velocity > 0 and message.channel in self._silent:
-            return False
-        if message.type == "control_change" and message.control == 7:
-            self._cc7[message.channel] = message.value
-            factor = self._factor.get(message.channel, 1.0)
-            if factor != 1.0:
-                message = message.copy(value=max(0, min(127, round(message.value * factor))))
-        with self._lock:
-            return target.send(message)
-
-
-@dataclass(frozen=True)
-class GeometryTrack:
-    """Turtle geometry over time: ``(start_beats, geometry)`` per derivation step, in order."""
-
-    frames: tuple[tuple[float, object], ...] = ()
-
-    def at(self, beats: float):
-        best = None
-        for start, geometry in self.frames:
-            if start <= beats + 1e-9:
-                best = geometry
-            else:
-                break
-        return best if best is not None else (self.frames[0][1] if self.frames else None)
-
-    @property
-    def empty(self) -> bool:
-        return not any(_has_drawing(g) for _s, g in self.frames)
-
-
-def _has_drawing(geometry) -> bool:
-    return geometry is not None and any(len(getattr(geometry, part)) for part in ("lines", "cylinders", "primitives"))
-
-
-#: How many times a cell world's geometry is sampled over the piece for the 3D view.
-CELL_GEOMETRY_FRAMES = 32
-
-
-def cell_geometry_track(model, performance: Performance) -> GeometryTrack:
-    """A cell program's geometry read at evenly spaced times of the piece (from a world of its own)."""
-    from lsys_studio.interpret.cell_geom import cell_geometry
-    from lsys_studio.interpret.select import development_for
-
-    world = development_for(model)
-    end = max(performance.end_beats, 1.0)
-    frames = []
-    for k in range(CELL_GEOMETRY_FRAMES):
-        t = end * k / (CELL_GEOMETRY_FRAMES - 1)
-        frames.append((t, cell_geometry(world, t)))
-    return GeometryTrack(tuple(frames))
-
-
-def geometry_track(model, performance: Performance) -> GeometryTrack:
-    """The turtle geometry over time: for an L-system, each derivation step's word placed at the step's
-    section marker; for a cell program, the cells' geom lists read through the piece. A program that
-    draws nothing gives an empty track."""
-    if getattr(model, "kind", None) == "cell" and hasattr(model, "root"):
-        return cell_geometry_track(model, performance)
-    from lsys_studio.interpret.turtle import Turtle
-
-    if model.kind != "lsys":
-        return GeometryTrack()
-    steps = int(model.settings_dict.get("steps", 1))
-    players = getattr(model, "players", ())
-    system = model.system(players[0].system) if players else model  # the first player's L-system
-    if not system.axiom:
-        return GeometryTrack()
-    seed = system.seed if system.seed is not None else 1
-    words = list(compile_model(system).derivation(steps, seed))
-    starts = [m.start_beats for m in performance.events if isinstance(m, Marker) and m.kind == "section"]
-    turtle = Turtle.for_model(system)
-    frames = []
-    for k, word in enumerate(words):
-        start = starts[k] if k < len(starts) else (starts[-1] if starts else 0.0)
-        frames.append((start, turtle.interpret(word)))
-    if getattr(model, "interpret", "all") == "final" and frames:
-        frames = [(0.0, frames[-1][1])]
-    return GeometryTrack(tuple(frames))
 
 
 def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
@@ -303,24 +171,23 @@ class EngineBridge(QObject):
         self._generation += 1
         self._submit("model", self._build, model, self._generation, dict(options))
 
-    def _build(self, model, generation: int, options: dict):
-        from lsys_studio.interpret.select import development_for, perform
-
+    def _build(self, model: Program, generation: int, options: dict):
         shown = development_for(model, **options)
+        form = FormRecorder(model, shown, **options)  # the 3D view draws the words this development plays
         warnings = []
         beats = None
         if shown.end_beats is None:  # grows for ever: show (and play) a first stretch of it
             beats = options.get("beats") or OPEN_ENDED_BEATS
             warnings.append(Diagnostic(f"this piece grows for ever: the piano roll shows its first {beats:g} beats "
                                        "(set 'beats' in the program for another length)",
-                                       getattr(model, "name", ""), severity="warning"))
+                                       model.name, severity="warning"))
         performance = perform(shown, beats=beats)
         playing = development_for(model, **options)
-        warnings[:0] = list(getattr(shown, "warnings", ()))
+        warnings[:0] = list(shown.warnings)
         try:
-            geometry = geometry_track(model, performance)
+            geometry = form.track(performance)
         except LSysError as exc:
-            warnings.append(Diagnostic(f"3D view: {exc}", getattr(model, "name", ""), severity="warning"))
+            warnings.append(Diagnostic(f"3D view: {exc}", model.name, severity="warning"))
             geometry = GeometryTrack()
         conductor = self._swap_conductor(playing, performance.tempo_map(), generation)
         return generation, performance, playing, conductor, geometry, warnings
@@ -331,7 +198,7 @@ class EngineBridge(QObject):
         was_playing = self.rolling
         position = self.position_beats
         if old is not None:
-            old.close() if hasattr(old, "close") else old.stop()
+            old.close()
         Conductor = conductor_class()
         from lsys_studio.timing.tickers import RealTimeTicker
 
@@ -363,10 +230,9 @@ class EngineBridge(QObject):
 
     # ---- transport
     def _call(self, target, name: str, *args) -> bool:
-        fn = getattr(target, name, None) if target is not None else None
-        if fn is None:
+        if target is None:  # no piece yet
             return False
-        fn(*args)
+        getattr(target, name)(*args)
         return True
 
     def play(self) -> None:
@@ -475,7 +341,7 @@ class EngineBridge(QObject):
                 return _NoMidi(str(exc))
             raise
         old = self.output
-        scheduler = getattr(self.conductor, "scheduler", None)
+        scheduler = self.conductor.scheduler if self.conductor is not None else None
         if scheduler is not None:
             scheduler.flush()  # silence the old port before leaving it
         self.mixer.target = new
@@ -554,6 +420,6 @@ class EngineBridge(QObject):
         self._display.stop()
         self._pool.shutdown(wait=True, cancel_futures=True)
         if self.conductor is not None:
-            self.conductor.close() if hasattr(self.conductor, "close") else self.conductor.stop()
+            self.conductor.close()
         if self.output is not None:
             self.output.close()

@@ -9,6 +9,7 @@ from pathlib import Path
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.errors import SourceError, UsageError
 from lsys_studio.lang.loader import PROGRAM_SUFFIXES, load
+from lsys_studio.lang.program import Program
 
 __all__ = ["register"]
 
@@ -68,18 +69,19 @@ def cmd_check(args) -> int:
             print(f"lsys-studio check: {exc}", file=sys.stderr)
             status = 2
             continue
-        for w in getattr(model, "warnings", ()):
+        for w in model.warnings:
             print(w.format(), file=sys.stderr)
         print(f"{name}: ok")
     return status
 
 
-def steps_of(model, n: int | None) -> int:
+def steps_of(model: Program, n: int | None) -> int:
+    """The steps a command runs: ``n`` when given, else the program's own (:attr:`Program.steps`)."""
     if n is not None:
         if n < 0:
             raise UsageError("-n/--steps must be 0 or more")
         return n
-    return int(dict(getattr(model, "settings", ())).get("steps", 1))
+    return model.steps
 
 
 def cmd_derive(args) -> int:

@@ -16,10 +16,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lsys_studio.cli import plural
+from lsys_studio.develop.discrete import CompiledLSystem
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.export.atomic import check_output, check_output_folder
+from lsys_studio.interpret.lsystem_music import LSystemComposition
 from lsys_studio.lang.loader import load
+from lsys_studio.lang.lsystem_model import LSystem
+from lsys_studio.lang.program import Program
 
 __all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
 
@@ -106,24 +111,24 @@ class _Progress:
             self.stream.flush()
 
 
-def _played(dev) -> str:
-    if not hasattr(dev, "steps_played"):  # developments in continuous time have no derivation steps
+def _played(dev: Development) -> str:
+    if not isinstance(dev, LSystemComposition):  # developments in continuous time have no derivation steps
         return ""
     last = dev.steps_played - 1
-    if getattr(dev, "interpret", "all") == "final":
-        return f"the word of derivation step {getattr(dev, 'steps', last)}"
+    if dev.interpret == "final":
+        return f"the word of derivation step {dev.steps}"
     return f"derivation step{'s 0..' if last > 0 else ' '}{max(last, 0)} in turn"
 
 
-def foresee_growth(model, dev, size_limit: int | None) -> None:
+def foresee_growth(model: Program, dev: Development, size_limit: int | None) -> None:
     """Refuse at once a piece whose word would outgrow the size limit on the way to its last step, where
     the engine foresees sizes (D0L), instead of playing every step up to the failing one first."""
-    if getattr(dev, "limit_beats", None) is not None or not hasattr(model, "system"):
+    if not isinstance(model, LSystem) or not isinstance(dev, LSystemComposition) or dev.limit_beats is not None:
         return  # a piece cut at a beat may end before the step that grows too much
     for name in dict.fromkeys(p.system for p in model.players) or (None,):
         compiled = compile_model(model.system(name), size_limit)
-        if hasattr(compiled, "check_growth"):
-            compiled.check_growth(getattr(dev, "steps", 0))
+        if isinstance(compiled, CompiledLSystem):  # the core rewriter knows its sizes ahead
+            compiled.check_growth(dev.steps)
 
 
 def render_file(source, *, midi: str | None = None, musicxml: str | None = None, wav: str | None = None,
@@ -144,15 +149,14 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     say = progress or (lambda message, force=False: None)
     dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit)
     foresee_growth(model, dev, size_limit)
-    total = getattr(dev, "steps", None)
-
     def on_chunk(now: float, end: float | None) -> None:
         say(f"render: {_number(now)} of {_number(end or now)} beats")
 
-    if hasattr(dev, "on_step"):
+    if isinstance(dev, LSystemComposition):
+        total = dev.steps
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
-    summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev))
+    summary = RenderSummary(perf, warnings=list(dev.warnings), played=_played(dev))
     if midi:
         say(f"render: writing {midi}", True)
         write_midi(perf, midi)

@@ -60,7 +60,7 @@ def turtle_geometry(args, links: bool = False):
     model = load(Path(args.file))
     if model.kind != "lsys":
         raise UsageError(f"{args.file}: the turtle commands read .lsys programs")
-    for w in (*getattr(model, "warnings", ()), *check_program(model)):
+    for w in (*model.warnings, *check_program(model)):
         print(w.format(), file=sys.stderr)
     turtle = Turtle.for_model(model, angle=args.angle, length=args.length)
     if args.time is not None:

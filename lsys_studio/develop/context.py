@@ -192,7 +192,7 @@ class ContextLSystem:
         self.model = model
         self.equivalents = model.equivalents
         self.intervals = bool(model.settings_dict.get(INTERVALS_SETTING, 0))
-        self.concatenated = getattr(model, "interpret", "all") != "final"
+        self.concatenated = model.interpret != "final"
         music = [p for p in model.productions if p.is_music_context]
         ordinary = tuple(p for p in model.productions if not p.is_music_context)
         extra = [t.name for p in music for t in p.successor]

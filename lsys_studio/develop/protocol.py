@@ -33,6 +33,14 @@ class Development(Protocol):
     def end_beats(self) -> float | None:
         """Where the piece ends (None: it grows for ever; the caller chooses a length)."""
 
+    @property
+    def title(self) -> str:
+        """The piece's title (the program's: :attr:`lsys_studio.lang.program.Program.title`)."""
+
+    @property
+    def warnings(self) -> Sequence[Any]:
+        """What the program and its development warned about so far (``Diagnostic`` list)."""
+
     def players(self) -> Sequence[Any]:
         """The players (``PlayerInfo``) whose events this development emits."""
 

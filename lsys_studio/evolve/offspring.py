@@ -27,6 +27,9 @@ import numpy as np
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
 from lsys_studio.evolve.packing import ROLL_DTYPE, PackedPerformance, pack_performance, roll_of
+from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.loader import parse_program
+from lsys_studio.lang.lsystem_model import LSystem
 from lsys_studio.music.events import Performance
 
 __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_child", "render_all", "parse_task"]
@@ -148,22 +151,9 @@ class _Alarm:
             signal.signal(signal.SIGALRM, self.old)
 
 
-def parse_task(task: RenderTask):
+def parse_task(task: RenderTask) -> LSystem | CellProgram:
     """The model of a task's program text (its language chosen by ``task.kind``)."""
-    folder = Path(task.folder) if task.folder else None
-    if task.kind == "cell":
-        from lsys_studio.lang.cell_parser import parse_cell  # type: ignore[attr-defined]
-
-        return parse_cell(task.text, task.name, folder)
-    from lsys_studio.lang.lsys_parser import parse_lsys
-
-    return parse_lsys(task.text, task.name, folder)
-
-
-def _steps(model, options: RenderOptions) -> int:
-    if options.steps is not None:
-        return options.steps
-    return int(dict(getattr(model, "settings", ())).get("steps", 1))
+    return parse_program(task.text, task.kind, task.name, Path(task.folder) if task.folder else None)
 
 
 def develop_child(task: RenderTask, options: RenderOptions, *, alarm: bool = False) -> Phenotype:
@@ -189,7 +179,7 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
 
     try:
         model = parse_task(task)
-        steps = _steps(model, options)
+        steps = options.steps if options.steps is not None else model.steps
         word, performance, warnings = None, None, 0
         compiled = compile_model(model, options.size_limit) if model.kind == "lsys" else None
         if compiled is not None and (options.form or not options.music):
@@ -236,19 +226,20 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
 
 
 def _music(model, steps: int, options: RenderOptions, check):
+    from lsys_studio.interpret.lsystem_music import LSystemComposition
     from lsys_studio.interpret.select import development_for, perform
 
     dev = development_for(model, steps=steps, beats=options.beats, seed=options.seed,
                           size_limit=options.size_limit)
-    if hasattr(dev, "on_step"):
+    if isinstance(dev, LSystemComposition):
         dev.on_step = check  # told before each derivation step is played
     try:
         performance = perform(dev, progress=check, chunk_beats=_CHUNK_BEATS)
     except UsageError:
-        if options.beats is not None or getattr(dev, "end_beats", 0) is not None:
+        if options.beats is not None or dev.end_beats is not None:
             raise
         performance = perform(dev, beats=options.default_beats, progress=check, chunk_beats=_CHUNK_BEATS)
-    return performance, len(getattr(dev, "warnings", ())), dev
+    return performance, len(dev.warnings), dev
 
 
 def _cell_form(world):

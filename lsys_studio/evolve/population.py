@@ -174,7 +174,7 @@ class Population:
             raise UsageError(f"a generation needs at least 1 child, not {children}")
         model = germinal if not isinstance(germinal, (str, Path)) else load(germinal)
         kind = kind_of(model)
-        folder = getattr(model, "folder", None)
+        folder = model.folder
         self._folder = str(folder) if folder is not None else None
         self.children = children
         self.probabilities = probabilities or Probabilities()
@@ -188,7 +188,7 @@ class Population:
         self.individuals: dict[str, Genotype] = {self.germinal.id: self.germinal}
         self.generations: list[Generation] = []
         self._parent: Child | None = None
-        self.source_name = str(getattr(model, "name", "<germinal>"))
+        self.source_name = str(model.name)
 
     # ---- resources
     @property

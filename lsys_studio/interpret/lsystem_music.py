@@ -16,9 +16,9 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.hierarchical import HierarchicalLSystem
 from lsys_studio.develop.provenance import Provenance
 from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.interpret.player import Player
@@ -98,8 +98,8 @@ class LSystemComposition:
                  size_limit: int | None = None, provenance: bool = True):
         settings = model.settings_dict
         self.model = model
-        self.title = _title(model)
-        self.steps = int(steps if steps is not None else settings.get("steps", _block_steps(model)))
+        self.title = model.title
+        self.steps = int(steps if steps is not None else model.steps)
         if self.steps < 0:
             raise UsageError(f"the number of steps must be 0 or more, not {self.steps}")
         if beats is not None and not (math.isfinite(beats) and beats > 0):
@@ -122,6 +122,9 @@ class LSystemComposition:
         self.size_limit = size_limit
         self.provenance = provenance
         self.on_step: Callable[[int], None] | None = None  # told each derivation step as it is played
+        #: told ``(step, start beats, {system name: word})`` as each derivation step starts to play: the very
+        #: words heard (the 3D view draws them; ``None`` names the file's main L-system)
+        self.on_words: Callable[[int, float, dict[str | None, object]], None] | None = None
         specs = model.players or (PlayerSpec(_default_player_name(model)),)
         locate = _locator(model)
         self._voices: list[_Voice] = []
@@ -232,10 +235,9 @@ class LSystemComposition:
         compiled = system.compiled
         if k == 0:  # the derivation's own start: it seeds the system's generator and gives mu_0
             system.word = next(iter(compiled.derivation(0, system.seed)))
-            traced = self.provenance and hasattr(compiled, "step_traced")
-            origins = getattr(compiled, "origins", None)  # a hierarchical mu_0 also holds blocks' axioms
-            system.provenance = Provenance(system.model, len(system.word), origins and origins(system.word)) \
-                if traced else None
+            # a hierarchical mu_0 also holds blocks' axioms: they name their own makers
+            origins = compiled.origins(system.word) if isinstance(compiled, HierarchicalLSystem) else None
+            system.provenance = Provenance(system.model, len(system.word), origins) if self.provenance else None
         elif system.provenance is not None and len(system.word) <= PROVENANCE_MODULES:
             system.word, trace = compiled.step_traced(system.word, k)  # the same word and draws as step()
             system.provenance.advance(trace, k)
@@ -261,6 +263,8 @@ class LSystemComposition:
         if self.on_step is not None:
             self.on_step(k)
         start = self._start
+        if self.on_words is not None:
+            self.on_words(k, start, {name: s.word for name, s in self._systems.items()})
         events: list[Event] = []
         ends = [start]
         sources = {name: s.provenance.sources(k) if s.provenance is not None else None
@@ -332,18 +336,5 @@ def _start_of(e: Event) -> float:
     return e.start_beats
 
 
-def _title(model: LSystem) -> str:
-    if model.name.startswith("<"):
-        return "Untitled"
-    return Path(model.name).stem.replace("_", " ")
-
-
 def _default_player_name(model: LSystem) -> str:
     return "player"
-
-
-def _block_steps(model: LSystem) -> float:
-    values = [m.settings_dict.get("steps") for _n, m in model.systems]
-    values = [v for v in values if v is not None]
-    return max(values) if values else 1
-

@@ -35,7 +35,7 @@ def development_for(model: LSystem | CellProgram, **options) -> Development:
     raise UsageError(f"cannot play a {type(model).__name__}: it is neither an .lsys nor a .cell program")
 
 
-def perform(development, *, beats: float | None = None, title: str = "",
+def perform(development: Development, *, beats: float | None = None, title: str = "",
             progress: Callable[[float, float | None], None] | None = None, chunk_beats: float = 64.0) -> Performance:
     """Advance ``development`` from its start to its end (or ``beats``) and collect the events.
     ``progress(now_beats, end_beats)`` is called after each chunk."""
@@ -52,6 +52,6 @@ def perform(development, *, beats: float | None = None, title: str = "",
             progress(t, end)
         if t >= end:
             break
-    return Performance(tuple(events), title or getattr(development, "title", ""), tuple(development.players()))
+    return Performance(tuple(events), title or development.title, tuple(development.players()))
 
 

@@ -32,7 +32,7 @@ class TimedDevelopment:
         from lsys_studio.interpret.player import Player
 
         self.model = model
-        self.title = "Untitled" if model.name.startswith("<") else model.name.rsplit("/", 1)[-1].rsplit(".", 1)[0]
+        self.title = model.title
         self.system = TimedSystem(model, size_limit)
         self.seed = seed
         settings = model.settings_dict
@@ -114,6 +114,11 @@ class TimedDevelopment:
     @property
     def end_beats(self) -> float | None:
         return self._end
+
+    @property
+    def warnings(self) -> list:
+        """The program's warnings, then the player's (a ``Diagnostic`` list)."""
+        return [*self.model.warnings, *self.player.warnings]
 
     def players(self) -> tuple[PlayerInfo, ...]:
         return (self.player.info,)

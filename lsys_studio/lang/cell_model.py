@@ -14,6 +14,7 @@ from pathlib import Path
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from lsys_studio.lang.program import program_title
 
 __all__ = [
     "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS",
@@ -258,11 +259,20 @@ class CellProgram:
     warnings: tuple[Diagnostic, ...] = ()
     source_text: str = ""
 
-    kind = "cell"
-
+    # ---- the Program protocol (lsys_studio.lang.program)
     @property
     def settings_dict(self) -> dict[str, float]:
         return dict(self.settings)
+
+    @property
+    def title(self) -> str:
+        """The piece's title, from the file name (:func:`~lsys_studio.lang.program.program_title`)."""
+        return program_title(self.name)
+
+    @property
+    def steps(self) -> int:
+        """0: a cell world develops in beats (``set beats``), not in derivation steps."""
+        return 0
 
     def setting(self, name: str) -> float:
         return self.settings_dict.get(name, SETTINGS[name])

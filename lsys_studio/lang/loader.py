@@ -5,8 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from lsys_studio.errors import SourceError, UsageError
+from lsys_studio.lang.cell_model import CellProgram
+from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.lsys_parser import parse_lsys
+from lsys_studio.lang.lsystem_model import LSystem
+from lsys_studio.lang.program import ProgramKind
 
-__all__ = ["load", "read_program", "PROGRAM_SUFFIXES"]
+__all__ = ["load", "read_program", "parse_program", "kind_of_file", "PROGRAM_SUFFIXES"]
 
 PROGRAM_SUFFIXES = (".lsys", ".cell")  # what a program file is called; check skips anything else
 
@@ -32,22 +37,26 @@ def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
     return str(path_or_text), "<string>", None
 
 
-def load(path_or_text: str | Path, *, kind: str | None = None):
-    """Parse a program (``.lsys``; ``.cell`` once that language is present) and return its model."""
-    text, name, folder = read_program(path_or_text)
-    if kind is None:
-        kind = "cell" if name.endswith(".cell") else "lsys"
-    if kind == "lsys":
-        from lsys_studio.lang.lsys_parser import parse_lsys
+def kind_of_file(name: str | Path | None) -> ProgramKind:
+    """The language of a program file by its name: ``"cell"`` for ``.cell``, else ``"lsys"``."""
+    return "cell" if name is not None and str(name).endswith(".cell") else "lsys"
 
+
+def parse_program(text: str, kind: str, name: str = "<string>", folder: Path | None = None) -> LSystem | CellProgram:
+    """The one parse by kind: program ``text`` in language ``kind`` ("lsys" or "cell") as its model
+    (raises SourceError with located diagnostics)."""
+    if kind == "lsys":
         return parse_lsys(text, name, folder)
     if kind == "cell":
-        try:
-            from lsys_studio.lang.cell_parser import parse_cell  # type: ignore[attr-defined]
-        except ImportError:
-            raise UsageError("the .cell language is not available in this build") from None
         return parse_cell(text, name, folder)
-    raise UsageError(f"unknown program kind '{kind}'")
+    raise UsageError(f"unknown program kind '{kind}' (expected lsys or cell)")
+
+
+def load(path_or_text: str | Path, *, kind: str | None = None) -> LSystem | CellProgram:
+    """Parse a program (a ``.lsys`` or ``.cell`` file, or program text) and return its model
+    (a :class:`~lsys_studio.lang.program.Program`)."""
+    text, name, folder = read_program(path_or_text)
+    return parse_program(text, kind or kind_of_file(name), name, folder)
 
 
 __all__ += ["SourceError"]

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Expr, expr_text
+from lsys_studio.lang.program import program_steps, program_title
 
 __all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "DevelopmentFunction",
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
@@ -227,10 +228,20 @@ class LSystem:
                 return value
         raise KeyError(name)
 
-    # ---- derived views
+    # ---- derived views (the Program protocol: lsys_studio.lang.program)
     @property
     def settings_dict(self) -> dict[str, float]:
         return dict(self.settings)
+
+    @property
+    def title(self) -> str:
+        """The piece's title, from the file name (:func:`~lsys_studio.lang.program.program_title`)."""
+        return program_title(self.name)
+
+    @property
+    def steps(self) -> int:
+        """Derivation steps played unless a run asks for others: ``set steps``, else the blocks' largest, else 1."""
+        return program_steps(self.settings, (block.settings for _name, block in self.systems))
 
     @property
     def equivalents(self) -> dict[str, str]:

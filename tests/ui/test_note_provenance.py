@@ -73,7 +73,7 @@ def test_a_note_made_by_a_music_context_production_selects_it(make_window, gui, 
 def test_sources_on_one_line_find_the_right_node():
     """A block written on one line: its axiom and production share the line; the source's kind and block decide."""
     from lsys_studio.lang import parse_lsys
-    from ui.tree_adapters import LSystemAdapter
+    from lsys_studio.lang.tree_edit import LSystemAdapter
 
     model = parse_lsys("lsystem a { axiom: C; C -> E; }\nlsystem b { axiom: C; C -> G; }\naxiom: C a b;\n")
     find = LSystemAdapter().find_source

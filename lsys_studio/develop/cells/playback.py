@@ -55,6 +55,11 @@ class Playback:
         return self._asked
 
     @property
+    def title(self) -> str:
+        """The piece's title: the program's (:attr:`~lsys_studio.lang.program.Program.title`)."""
+        return self.program.title
+
+    @property
     def end_beats(self) -> float | None:
         if self.limit_beats is not None:
             return self.limit_beats

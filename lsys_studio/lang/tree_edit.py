@@ -1,9 +1,9 @@
 """Model-tree adapters: a program model seen as a tree of nodes, and edits that make a new model.
 
-The gene splicer (:mod:`.cell_tree`) is generic over these. ``.cell`` programs are systems holding
+The studio's gene splicer (``ui/cell_tree.py``) is generic over these; they know no GUI. ``.cell`` programs are systems holding
 modules and systems (thesis 9.2); ``.lsys`` programs are the axiom, productions, ``lsystem`` blocks and
 players. An edit (an :class:`Edit`) changes only the edited node's characters of the composer's text
-(:mod:`.source_splice`) and parses the result again, so a tree edit and the same edit typed in the editor
+(:mod:`lsys_studio.lang.source_splice`) and parses the result again, so a tree edit and the same edit typed in the editor
 give the same model, and a fragment that does not fit is refused with its diagnostics (lines counted
 within the fragment). The ``_Printed*`` classes make the new program with the language printer instead:
 the fallback for a node written by a macro, whose ``Edit`` says ``reprinted``.
@@ -16,11 +16,12 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from lsys_studio.errors import Diagnostic, SourceError
-
-from .document import model_text
-from .editor import parse_program
-from .source_splice import (
+from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.lang.cell_model import CellProgram, ModuleDef, SystemDef, cells_text
+from lsys_studio.lang.loader import kind_of_file, parse_program
+from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Pattern, PlayerSpec, Production, word_text
+from lsys_studio.lang.program import Program
+from lsys_studio.lang.source_splice import (
     Edit,
     Splice,
     SpliceError,
@@ -32,7 +33,7 @@ from .source_splice import (
     substitute,
 )
 
-__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "Edit", "adapter_for"]
+__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "Edit", "adapter_for", "library_entries"]
 
 SENTINEL = "lsysStudioSplice"
 
@@ -84,12 +85,9 @@ def _splice(model, text: str, fragment: str, kind: str) -> object:
         raise SpliceError(diags) from None
 
 
-def _reparse(model):
-    from .document import model_text
-
+def _reparse(model: Program):
     try:
-        return parse_program(model_text(model), model.kind if hasattr(model, "root") else "lsys", model.name,
-                             model.folder)
+        return parse_program(model.to_text(), model.kind, model.name, model.folder)
     except SourceError as exc:
         raise SpliceError(list(exc.diagnostics)) from None
 
@@ -111,8 +109,6 @@ class _PrintedLSystem:
                     tooltip="the whole program")
 
     def _children(self, m, base: tuple) -> tuple[Node, ...]:
-        from lsys_studio.lang.lsystem_model import word_text
-
         out = []
         if m.axiom:
             first = m.axiom[0]
@@ -146,8 +142,6 @@ class _PrintedLSystem:
         return model, lambda new: new
 
     def text_of(self, model, path: tuple) -> str:
-        from lsys_studio.lang.lsystem_model import LSystem, word_text
-
         if not path:
             return model.to_text()
         owner, _put = self._owner(model, path)
@@ -177,8 +171,6 @@ class _PrintedLSystem:
 
     def insert(self, model, anchor: tuple, fragment: str, where: str = "after"):
         """Put ``fragment`` (statements) before/after the node at ``anchor``, or into it (a container)."""
-        from lsys_studio.lang.lsystem_model import LSystem, Pattern, PlayerSpec, Production
-
         fkind = _fragment_kind(fragment)
         sentinel_p = Production(Pattern(SENTINEL), ())
         if fkind == "lsystem":
@@ -210,8 +202,6 @@ class _PrintedLSystem:
         return _splice(model, put(owner.with_changes(productions=tuple(productions))).to_text(), fragment, "lsys")
 
     def replace(self, model, path: tuple, fragment: str):
-        from lsys_studio.lang.lsystem_model import ModuleTemplate
-
         owner, put = self._owner(model, path)
         kind, i = path[-1]
         if kind == "axiom":
@@ -302,13 +292,11 @@ class _PrintedCell:
                     tooltip="the root system: its pool holds the top-level system")
 
     def _children(self, system, base: tuple) -> tuple[Node, ...]:
-        from lsys_studio.lang.cell_model import ModuleDef, SystemDef, cells_text
-
         out = []
         for i, item in enumerate(system.items):
             if not isinstance(item, ModuleDef | SystemDef):
                 continue
-            params = ", ".join(getattr(p, "name", str(p)) for p in item.params)
+            params = ", ".join(p.name for p in item.params)
             label = f"{item.kind} {item.name}({params})" if item.params else f"{item.kind} {item.name}"
             if isinstance(item, SystemDef):
                 tip = f"axiom: {cells_text(item.axiom)}" if item.axiom else "system"
@@ -337,8 +325,6 @@ class _PrintedCell:
         return dataclasses.replace(model, root=rebuild(model.root, parent_path))
 
     def text_of(self, model, path: tuple) -> str:
-        from lsys_studio.lang.cell_model import CellProgram, SystemDef
-
         if not path:
             return model.to_text()
         item = self._item(model, path)
@@ -353,8 +339,6 @@ class _PrintedCell:
         return _reparse(new) if check else new
 
     def insert(self, model, anchor: tuple, fragment: str, where: str = "after"):
-        from lsys_studio.lang.cell_model import ModuleDef
-
         if where == "into" or not anchor:
             parent_path = anchor
             index = len(self._item(model, anchor).items)
@@ -368,8 +352,6 @@ class _PrintedCell:
     def replace(self, model, path: tuple, fragment: str):
         parent = self._item(model, path[:-1])
         items = list(parent.items)
-        from lsys_studio.lang.cell_model import ModuleDef
-
         items[path[-1]] = ModuleDef(SENTINEL)
         return _splice(model, self._with_items(model, path[:-1], tuple(items)).to_text(), fragment, "cell")
 
@@ -378,8 +360,6 @@ class _PrintedCell:
         parent = self._item(model, path[:-1])
         taken = [getattr(i, "name", "") for i in parent.items]
         copy = dataclasses.replace(item, name=_unique(item.name, taken))
-        from lsys_studio.lang.cell_model import CellProgram, SystemDef
-
         return self.insert(model, path, CellProgram(SystemDef("root", items=(copy,))).to_text(), "after")
 
     def move(self, model, path: tuple, anchor: tuple, where: str):
@@ -455,7 +435,7 @@ class LSystemAdapter(_PrintedLSystem):
         if model.source_text and all(s is not None for s in splices):
             return apply_edits(model, splices, "lsys", unchecked)
         new = fallback(_PrintedLSystem())
-        return Edit(new, model_text(new), reprinted=True)
+        return Edit(new, new.to_text(), reprinted=True)
 
     def remove(self, model, path: tuple, *, check: bool = True) -> Edit:
         kind, _i = path[-1]
@@ -494,8 +474,6 @@ class CellAdapter(_PrintedCell):
         return self._item(model, path).span if path and model.source_text else ()
 
     def _place(self, model, anchor: tuple, fragment: str, where: str) -> Splice | None:
-        from lsys_studio.lang.cell_model import ModuleDef, SystemDef
-
         text = model.source_text
         if not text:
             return None
@@ -517,7 +495,7 @@ class CellAdapter(_PrintedCell):
         if model.source_text and all(s is not None for s in splices):
             return apply_edits(model, splices, "cell", unchecked)
         new = fallback(_PrintedCell())
-        return Edit(new, model_text(new), reprinted=True)
+        return Edit(new, new.to_text(), reprinted=True)
 
     def remove(self, model, path: tuple, *, check: bool = True) -> Edit:
         if not path:
@@ -556,6 +534,27 @@ class CellAdapter(_PrintedCell):
         return self._edit(model, splices, lambda p: p.move(model, path, anchor, where))
 
 
-def adapter_for(model):
-    """The adapter for a model's language."""
-    return CellAdapter() if getattr(model, "kind", None) == "cell" and hasattr(model, "root") else LSystemAdapter()
+def adapter_for(model: Program) -> LSystemAdapter | CellAdapter:
+    """The adapter for a model's language (its :attr:`~lsys_studio.lang.program.Program.kind`)."""
+    return CellAdapter() if model.kind == "cell" else LSystemAdapter()
+
+
+def library_entries(folders: list[Path]) -> list[tuple[str, str, list[tuple[str, str, str]]]]:
+    """(folder label, file name, [(kind, label, text)]) for each program in ``folders``: its top-level
+    systems and modules (.cell) or lsystem blocks and productions (.lsys). Unparsable files are skipped."""
+    out = []
+    for folder in folders:
+        if not folder.is_dir():
+            continue
+        for path in sorted([*folder.glob("*.cell"), *folder.glob("*.lsys")]):
+            try:
+                model = parse_program(path.read_text(encoding="utf-8"), kind_of_file(path), str(path), path.parent)
+            except (LSysError, OSError, UnicodeDecodeError, RecursionError):
+                continue
+            adapter = adapter_for(model)
+            parts = []
+            for node in adapter.tree(model).children:
+                if node.kind in ("system", "module", "lsystem", "production"):
+                    parts.append((node.kind, node.label, adapter.text_of(model, node.path)))
+            out.append((folder.name, path.name, parts))
+    return out

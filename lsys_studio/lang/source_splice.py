@@ -13,8 +13,7 @@ import textwrap
 from dataclasses import dataclass
 
 from lsys_studio.errors import SourceError
-
-from .editor import parse_program
+from lsys_studio.lang.loader import parse_program
 
 __all__ = ["Edit", "SpliceError", "Splice", "cut", "put", "substitute", "node_source", "apply_edits"]
 
