@@ -10,10 +10,9 @@ opens in a small editor of its own (Figure 9-25) for replacing it.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from PySide6.QtCore import QMimeData, QObject, Qt, Signal
+from PySide6.QtCore import QMimeData, Qt, Signal
 from PySide6.QtGui import QDrag
 from PySide6.QtWidgets import (
     QAbstractItemView,
@@ -34,6 +33,7 @@ from lsys_studio.errors import LSysError, SourceError
 from lsys_studio.lang.tree_edit import LSystemAdapter, Node, adapter_for, library_entries
 
 from .editor import SourceEditor
+from .worker import Worker
 
 __all__ = ["CellTree", "LibraryPanel", "FragmentDialog", "FRAGMENT_MIME", "library_entries", "splitter_with_library"]
 
@@ -355,7 +355,6 @@ class FragmentDialog(QDialog):
 
 
 _LIBRARY_CACHE: dict[tuple, list] = {}
-_POOL: list[ThreadPoolExecutor] = []
 
 
 def _library_key(folders: list[Path]) -> tuple:
@@ -366,16 +365,6 @@ def _library_key(folders: list[Path]) -> tuple:
             out.append((str(folder), tuple((p.name, p.stat().st_mtime_ns) for p in sorted(folder.iterdir())
                                            if p.suffix in (".cell", ".lsys"))))
     return tuple(out)
-
-
-def _library_pool() -> ThreadPoolExecutor:
-    if not _POOL:
-        _POOL.append(ThreadPoolExecutor(1, thread_name_prefix="library"))
-    return _POOL[0]
-
-
-class _Loader(QObject):
-    done = Signal(list)
 
 
 class LibraryPanel(QWidget):
@@ -405,8 +394,8 @@ class LibraryPanel(QWidget):
         row.addWidget(self.status, 1)
         row.addWidget(self.splice_button)
         layout.addLayout(row)
-        self._loader = _Loader(self)
-        self._loader.done.connect(self._fill)
+        self._loader = Worker("library", self, shared=True)  # one library thread for every window
+        self._loader.done.connect(self._loaded)
         self.folders: list[Path] = []
 
     def load(self, folders: list[Path]) -> None:
@@ -419,18 +408,21 @@ class LibraryPanel(QWidget):
             self._fill(cached)
             return
         self.status.setText("loading library…")
-        loader, folders = self._loader, list(self.folders)
+        folders = list(self.folders)
 
-        def work() -> None:
+        def work() -> list:
             entries = _LIBRARY_CACHE.get(key)
             if entries is None:
                 entries = _LIBRARY_CACHE[key] = library_entries(folders)
-            try:
-                loader.done.emit(entries)
-            except RuntimeError:  # the window closed while the library was being read
-                pass
+            return entries
 
-        _library_pool().submit(work)
+        self._loader.submit("library", work)
+
+    def _loaded(self, _name: str, entries) -> None:
+        if isinstance(entries, BaseException):
+            self.status.setText(f"cannot read the library: {entries}")
+            return
+        self._fill(entries)
 
     def _fill(self, entries: list) -> None:
         self.tree.clear()

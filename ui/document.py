@@ -25,6 +25,7 @@ from lsys_studio.lang.loader import kind_of_file
 from lsys_studio.lang.program import Program
 
 from .settings import Settings
+from .worker import Worker
 
 __all__ = ["Document", "Recovery", "RecoveredEdit", "model_text", "PRODUCT"]
 
@@ -226,33 +227,40 @@ class Recovery:
         self.folder = folder
         self.file = folder / f"{os.getpid()}-{uuid.uuid4().hex[:8]}.json"
         self._lock = threading.Lock()
-        self._latest: dict | None = None
-        self._thread: threading.Thread | None = None
+        self._latest: dict | None = None  # the newest edit not yet on disk (older ones are skipped)
+        self._draining = False  # a job writing ``_latest`` is queued or running
+        self._worker = Worker("autosave")
 
     def write(self, path: Path | None, kind: str, text: str) -> None:
         entry = {"path": str(path) if path else None, "kind": kind, "text": text, "saved_at": time.time(),
                  "pid": os.getpid()}
         with self._lock:
             self._latest = entry
-            if self._thread is None or not self._thread.is_alive():
-                self._thread = threading.Thread(target=self._drain, name="autosave", daemon=True)
-                self._thread.start()
+            if self._draining:
+                return
+            self._draining = True
+        self._worker.submit("autosave", self._drain)
 
     def wait(self, timeout: float = 5.0) -> None:
         """Block until pending autosaves are on disk (tests, exit)."""
-        thread = self._thread
-        if thread is not None:
-            thread.join(timeout)
+        self._worker.wait(timeout)
 
     def _drain(self) -> None:
-        while True:
+        """(autosave thread) Write the newest edit until none is left."""
+        try:
+            while True:
+                with self._lock:
+                    entry, self._latest = self._latest, None
+                    if entry is None:
+                        self._draining = False
+                        return
+                self.folder.mkdir(parents=True, exist_ok=True)
+                with atomic_write(self.file, "w", encoding="utf-8") as f:
+                    json.dump(entry, f)
+        except BaseException:
             with self._lock:
-                entry, self._latest = self._latest, None
-            if entry is None:
-                return
-            self.folder.mkdir(parents=True, exist_ok=True)
-            with atomic_write(self.file, "w", encoding="utf-8") as f:
-                json.dump(entry, f)
+                self._draining = False  # the next edit tries again
+            raise
 
     def clear(self) -> None:
         self.wait()

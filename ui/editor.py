@@ -9,8 +9,6 @@ engine's own tables (functions, constants, player commands), so a new built-in i
 from __future__ import annotations
 
 import re
-import threading
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from PySide6.QtCore import QEvent, QObject, QRect, QSize, Qt, QTimer, Signal
@@ -28,6 +26,8 @@ from PySide6.QtWidgets import QPlainTextEdit, QTextEdit, QWidget
 
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
 from lsys_studio.lang.loader import parse_program
+
+from .worker import Worker
 
 __all__ = ["SourceEditor", "Highlighter", "LiveChecker", "KEYWORDS"]
 
@@ -265,10 +265,9 @@ class LiveChecker(QObject):
         super().__init__(parent)
         self._timer = QTimer(self, singleShot=True, interval=debounce_ms)
         self._timer.timeout.connect(self._submit)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="live-check")
+        self._worker = Worker("live-check", self)
+        self._worker.done.connect(self._checked)
         self._job: tuple | None = None
-        self._lock = threading.Lock()
-        self.busy = False
 
     def request(self, generation: int, text: str, kind: str, name: str, folder: Path | None,
                 immediately: bool = False) -> None:
@@ -279,16 +278,25 @@ class LiveChecker(QObject):
         else:
             self._timer.start()
 
+    @property
+    def busy(self) -> bool:
+        """A check is running (or its result is on its way to the GUI thread)."""
+        return self._worker.jobs > 0
+
     def pending(self) -> bool:
         return self._timer.isActive() or self.busy
 
     def _submit(self) -> None:
         job, self._job = self._job, None
         if job is not None:
-            self.busy = True
-            self._pool.submit(self._check, *job)
+            self._worker.submit("check", self._check, *job)
 
-    def _check(self, generation: int, text: str, kind: str, name: str, folder: Path | None) -> None:
+    def _checked(self, _name: str, result: tuple) -> None:
+        self.checked.emit(*result)
+
+    @staticmethod
+    def _check(generation: int, text: str, kind: str, name: str, folder: Path | None) -> tuple:
+        """(worker thread) (generation, model or None, diagnostics): never raises."""
         model, diagnostics = None, []
         try:
             model = parse_program(text, kind, name, folder)
@@ -299,12 +307,8 @@ class LiveChecker(QObject):
             diagnostics = [Diagnostic(str(exc), name)]
         except Exception as exc:  # noqa: BLE001 - a bug in a parser must not take the editor down
             diagnostics = [Diagnostic(f"internal error while checking: {type(exc).__name__}: {exc}", name)]
-        self.busy = False
-        try:
-            self.checked.emit(generation, model, diagnostics)
-        except RuntimeError:  # the editor was closed meanwhile
-            pass
+        return generation, model, diagnostics
 
     def shutdown(self) -> None:
         self._timer.stop()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._worker.shutdown(wait=False)

@@ -9,8 +9,6 @@ GUI thread). Position reports are what the thesis's GUI ticker (GUIAppRTTicker) 
 
 from __future__ import annotations
 
-import traceback
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
@@ -24,7 +22,10 @@ from lsys_studio.music.events import Marker, Performance
 from lsys_studio.playback.mixer import ChannelMix, Mixer
 from lsys_studio.timing.tempo import TempoMap
 
-__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "section_spans"]
+from .worker import Worker
+
+__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "section_spans",
+           "audition_conductor"]
 
 DEFAULT_INTERVAL_S = 0.04
 OPEN_ENDED_BEATS = 64.0  # how much of a piece that grows for ever is rendered for the piano roll
@@ -36,6 +37,27 @@ def conductor_class():
     from lsys_studio.playback.conductor import Conductor
 
     return Conductor
+
+
+def audition_conductor(performances: list, solo: int | None, port=None, port_name: str | None = ""):
+    """(engine thread) The evolution window's audition: a mix of the children's performances (only ``solo``
+    heard, or all silent until the pointer weighs them) playing into ``port`` (opened from ``port_name``
+    when None: "" is LSys Studio's own virtual output). Returns (mix, conductor, port)."""
+    from lsys_studio.devices.midi_ports import MidiOutput
+    from lsys_studio.evolve import AuditionMix
+    from lsys_studio.timing.tickers import RealTimeTicker
+
+    if port is None:
+        port = MidiOutput(port_name) if port_name else MidiOutput(virtual=True)
+    mix = AuditionMix([p for p in performances if p is not None])
+    if solo is not None:
+        mix.solo(solo)
+    else:
+        mix.set_weights([0.0] * len(mix.performances))  # silent until the pointer is over the grid
+    conductor = conductor_class()(mix, ticker=RealTimeTicker(0, 0.04), output=port,
+                                  tempo_map=performances[0].tempo_map())
+    conductor.play()
+    return mix, conductor, port
 
 
 def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
@@ -94,11 +116,10 @@ class EngineBridge(QObject):
     ended = Signal(float)
 
     _engine_note = Signal(int, str, object)
-    _job_done = Signal(str, object)
 
     def __init__(self, parent: QObject | None = None, *, interval_s: float = DEFAULT_INTERVAL_S) -> None:
         super().__init__(parent)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="engine")
+        self.engine = Worker("engine", self)  # develops, lists and opens ports, exports
         self.mixer = Mixer()
         self.output = None  # the open MidiOutput
         self.output_name = ""
@@ -114,12 +135,11 @@ class EngineBridge(QObject):
         self.rolling = False
         self.options: dict = {}
         self._generation = 0
-        self._jobs = 0
         self._closed = False
         self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
         self._wanted_output: str | None = None
         self._engine_note.connect(self._on_engine_note)
-        self._job_done.connect(self._on_job_done)
+        self.engine.done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
         self._display = QTimer(self, interval=DISPLAY_MS)  # the GUI ticker (thesis: GUIAppRTTicker)
         self._display.timeout.connect(self._show_position)
@@ -129,27 +149,12 @@ class EngineBridge(QObject):
     def _submit(self, name: str, fn, *args) -> None:
         if self._closed:
             return
-        self._jobs += 1
+        self.engine.submit(name, fn, *args)
         self.busyChanged.emit(True)
-
-        def run():
-            try:
-                result = fn(*args)
-            except SourceError as exc:
-                result = exc
-            except LSysError as exc:
-                result = exc
-            except Exception as exc:  # noqa: BLE001 - reported in the messages panel, never a crash
-                traceback.print_exc()
-                result = exc
-            self._job_done.emit(name, result)
-
-        self._pool.submit(run)
 
     @Slot(str, object)
     def _on_job_done(self, name: str, result) -> None:
-        self._jobs -= 1
-        if self._jobs == 0:
+        if self.engine.jobs == 0:
             self.busyChanged.emit(False)
         if isinstance(result, BaseException):
             if isinstance(result, SourceError):
@@ -161,7 +166,7 @@ class EngineBridge(QObject):
         getattr(self, f"_done_{name}")(result)
 
     def busy(self) -> bool:
-        return self._jobs > 0
+        return self.engine.jobs > 0
 
     # ---- the piece
     def set_model(self, model, **options) -> None:
@@ -418,7 +423,7 @@ class EngineBridge(QObject):
             return
         self._closed = True
         self._display.stop()
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        self.engine.shutdown(wait=True)
         if self.conductor is not None:
             self.conductor.close()
         if self.output is not None:

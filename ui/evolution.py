@@ -9,8 +9,6 @@ window only posts work and shows results, so it never waits on development.
 
 from __future__ import annotations
 
-import traceback
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +34,6 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lsys_studio.errors import LSysError
 from lsys_studio.evolve import (
     GROUPS,
     OPERATORS,
@@ -48,8 +45,10 @@ from lsys_studio.evolve import (
     proximity_weights,
 )
 
+from .engine_bridge import audition_conductor
 from .pianoroll import player_color
 from .view3d import geometry_arrays
+from .worker import Worker
 
 __all__ = ["EvolutionWindow", "ChildTile", "PopulationGrid", "RatesPanel", "COLUMNS"]
 
@@ -299,32 +298,6 @@ class RatesPanel(QWidget):
         return tuple(text) if text else None
 
 
-class _Engine(QObject):
-    """One engine thread for the window; results come back as a queued signal."""
-
-    done = Signal(str, object)
-
-    def __init__(self, parent: QObject | None = None) -> None:
-        super().__init__(parent)
-        self.pool = ThreadPoolExecutor(1, thread_name_prefix="evolution")
-        self.jobs = 0
-
-    def submit(self, name: str, fn, *args) -> None:
-        self.jobs += 1
-
-        def run():
-            try:
-                result = fn(*args)
-            except LSysError as exc:
-                result = exc
-            except Exception as exc:  # noqa: BLE001 - shown in the window, never a crash
-                traceback.print_exc()
-                result = exc
-            self.done.emit(name, result)
-
-        self.pool.submit(run)
-
-
 class EvolutionWindow(QMainWindow):
     """Breed, audition, select, mate, undo and save. ``tiles``, ``selected`` and the action methods are
     public for scripts and tests; ``generationShown`` tells when a generation is on screen."""
@@ -349,7 +322,7 @@ class EvolutionWindow(QMainWindow):
         self.following = False  # the mix follows the pointer
         self._audition = 0  # which audition request is current
         self._last_pointer: QPointF | None = None
-        self.engine = _Engine(self)
+        self.engine = Worker("evolution", self)
         self.engine.done.connect(self._done)
         self._build(save_folder)
         width, height = COLUMNS * (_TILE_W + 10) + 380, 3 * (_TILE_H + 10) + 260
@@ -486,7 +459,6 @@ class EvolutionWindow(QMainWindow):
 
     @Slot(str, object)
     def _done(self, name: str, result) -> None:
-        self.engine.jobs -= 1
         if isinstance(result, BaseException):
             self.message.emit(f"{name}: {result}")
             self.listing.appendPlainText(f"error: {result}")
@@ -560,25 +532,9 @@ class EvolutionWindow(QMainWindow):
         self._enable()
 
     def _make_conductor(self, old, performances, solo):
-        from lsys_studio.devices.midi_ports import MidiOutput
-        from lsys_studio.timing.tickers import RealTimeTicker
-
-        from .engine_bridge import conductor_class
-
         if old is not None:
             old.close()
-        port = self.port
-        if port is None:
-            port = MidiOutput(self.output_port) if self.output_port else MidiOutput(virtual=True)
-        mix = AuditionMix([p for p in performances if p is not None])
-        if solo is not None:
-            mix.solo(solo)
-        else:
-            mix.set_weights([0.0] * len(mix.performances))  # silent until the pointer is over the grid
-        tempo = performances[0].tempo_map()
-        conductor = conductor_class()(mix, ticker=RealTimeTicker(0, 0.04), output=port, tempo_map=tempo)
-        conductor.play()
-        return mix, conductor, port
+        return audition_conductor(performances, solo, self.port, self.output_port)
 
     def _pointer(self, pos: QPointF) -> None:
         self._last_pointer = pos
@@ -600,7 +556,7 @@ class EvolutionWindow(QMainWindow):
     # ---- closing
     def closeEvent(self, event) -> None:  # noqa: N802 - Qt's name
         self.stop_audition()
-        self.engine.pool.shutdown(wait=True, cancel_futures=True)
+        self.engine.shutdown(wait=True)
         if self.population is not None:
             self.population.close()
         if self.port is not None:

@@ -64,7 +64,13 @@ class FormRecorder:
             players = model.players
             name = players[0].system if players else None
             self.system = model.system(name)  # the first player's L-system
-            development.on_words = lambda k, start, words: self.words.append((k, start, words[name]))
+
+            def heard(k: int, start: float, words: dict) -> None:
+                while self.words and self.words[-1][0] >= k:  # played again from an earlier step (a reset)
+                    self.words.pop()
+                self.words.append((k, start, words[name]))
+
+            development.on_words = heard
 
     def track(self, performance: Performance) -> GeometryTrack:
         """The geometry over time (an empty track for a program that draws nothing)."""

@@ -42,6 +42,7 @@ from fractions import Fraction
 from typing import NamedTuple
 
 from lsys_studio.errors import UsageError
+from lsys_studio.interpret.select import perform
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.midi.sync import ClockMaster, MtcMaster, SyncLinks
 from lsys_studio.music.events import Performance
@@ -55,7 +56,8 @@ from lsys_studio.timing.tickers import Clock, FreeRunTicker, MonotonicClock, Mtc
 __all__ = ["SYNC_SOURCES", "AdaptiveInterval", "Conductor", "Status"]
 
 NOTIFY_EVERY_S = 0.02  # position / load / events notifications at most this often
-RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering offline
+RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering a tree of timed events offline
+RENDER_CHUNK_BEATS = 8.0  # progress is told after each stretch this long when rendering one development
 
 
 class Status(NamedTuple):
@@ -349,11 +351,19 @@ class Conductor(Transport):
 
     # --- offline -------------------------------------------------------------------------------------------
     def render(self, *, progress=None, title: str = "", interval_s: Number = RENDER_INTERVAL_S) -> Performance:
-        """The whole piece (or the range) developed offline through :meth:`perform` with the free-run
-        ticker; ``progress(now_beats, end_beats)`` after each interval."""
+        """The whole piece (or the range) offline; ``progress(now_beats, end_beats)`` as it goes.
+
+        One development from its start: the engine's one offline render,
+        :func:`lsys_studio.interpret.select.perform` (what the studio and evolution render too). A tree of
+        timed events, or a range, runs :meth:`perform` interval by interval with the free-run ticker."""
         with self._lock:
             if self._playing:
                 raise UsageError("stop the transport before rendering")
+            if self.root is self.main and self._range[:2] == (0, None) and self.main.offset_s == 0:
+                performance = perform(self.main.development, title=title, progress=progress,
+                                      chunk_beats=RENDER_CHUNK_BEATS)
+                self._relocate(Fraction(0))  # the development was run to its end outside the seeker
+                return performance
             stop_s = self._stop_s()
             if stop_s is None:
                 raise UsageError("this development grows for ever: say how long to play it (--beats)")

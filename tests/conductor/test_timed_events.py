@@ -40,12 +40,16 @@ def same_music(a, b) -> bool:
 
 
 @pytest.mark.parametrize("name", MUSIC)
-def test_render_through_the_conductor_is_the_development_played_through(live, name):
+def test_the_conductors_intervals_play_what_the_one_offline_render_gives(live, name):
+    # Conductor.render of one development is the engine's one offline render (interpret.select.perform);
+    # a timed-event tree round it is performed interval by interval by the free-run ticker, the path of
+    # live playback: both must give the same events, players and title.
     path = GRAMMARS / name
-    reference = perform(live.development(path))
-    rendered = live.offline(path)
-    assert same_music(rendered.events, reference.events)
-    assert rendered.players == reference.players and rendered.title == reference.title
+    reference = live.offline(path)
+    assert same_music(reference.events, perform(live.development(path)).events)
+    ticked = Conductor(TSynchro([TDevelopment(live.development(path))])).render()
+    assert same_music(ticked.events, reference.events)
+    assert ticked.players == reference.players and ticked.title == reference.title
 
 
 def _messages(development, intervals) -> list:

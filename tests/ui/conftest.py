@@ -123,7 +123,7 @@ class Gui:
                                  and not window.checker.pending(), timeout=timeout)
         except Exception as exc:  # say what the window was waiting for
             raise AssertionError(f"not developed: performance={window.bridge.performance is not None} "
-                                 f"engine jobs={window.bridge._jobs} checking={window.checker.pending()} "
+                                 f"engine jobs={window.bridge.engine.jobs} checking={window.checker.pending()} "
                                  f"messages={window.messages.rows()}") from exc
 
     def wait_settled(self, window, timeout: int = 20_000) -> None:
