@@ -12,6 +12,7 @@ from fractions import Fraction
 
 from lsys_studio.export.atomic import atomic_path
 from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, notate
+from lsys_studio.lang.program import UNTITLED
 from lsys_studio.music import gm
 from lsys_studio.music.events import Marker, Performance
 
@@ -164,8 +165,8 @@ def score_to_music21(score: NotatedScore):
     b = _Builder()
     s = stream.Score()
     md = metadata.Metadata()
-    md.title = score.title or "Untitled"
-    md.movementName = score.title or "Untitled"
+    md.title = score.title or UNTITLED
+    md.movementName = score.title or UNTITLED
     if score.composer:
         md.composer = score.composer
     else:  # any contributor keeps music21 from naming itself the composer

@@ -5,7 +5,10 @@ A worker thread takes intervals from a ticker (:mod:`lsys_studio.timing.tickers`
 three stages (:meth:`Conductor.perform`): *pre* allocates the output buffer, *inner* develops the event
 tree over the interval, *post* turns the buffer into time-stamped messages and hands them to the
 scheduler (and to the MTC / MIDI clock masters, observers and sinks). Offline rendering
-(:meth:`Conductor.render`) runs the same ``perform`` with the free-run ticker: what you hear is what you
+(:meth:`Conductor.render`) of one development is the engine's one offline render
+(:func:`lsys_studio.interpret.select.perform`, what the studio and evolution render too); a tree of timed
+events renders through the same ``perform`` as live playback, with the free-run ticker. Live playback is
+tested against the offline render: what you hear is what you
 export. Under real time the interval adapts (9.6.1.7, :class:`AdaptiveInterval`). The transport commands
 and the worker that runs them are :class:`~lsys_studio.playback.transport.Transport`, which this extends.
 

@@ -213,8 +213,12 @@ def test_whole_note_chords_are_drawn_as_notes_not_lines(make_window, gui, qtbot)
     assert gap_px >= 1.0
 
 
-def test_the_3d_view_explains_an_empty_step_and_frames_the_form_when_it_appears(make_window, gui, qtbot):
-    window = make_window(gui.grammars / "turtle_plant_3d.lsys")
+def test_the_3d_view_explains_an_empty_step_and_frames_the_form_when_it_appears(make_window, gui, qtbot, tmp_path):
+    # the plant with a note in its axiom: step 0 is heard (a beat of C) and draws nothing; the view shows the
+    # step being heard, so at beat 0 it explains the empty step (the plant alone is heard from step 1 on)
+    plant = tmp_path / "plant.lsys"
+    plant.write_text((gui.grammars / "turtle_plant_3d.lsys").read_text().replace("axiom: ", "axiom: C "))
+    window = make_window(plant)
     view = window.view3d
     qtbot.waitUntil(lambda: view.track is not None and not view.track.empty, timeout=10_000)
     window.bridge.locate(0.0)
