@@ -24,7 +24,8 @@ ENGINE_MODULES = (
     "lsys_studio.develop.cells", "lsys_studio.interpret.turtle", "lsys_studio.devices.midi_ports",
     "lsys_studio.midi.scheduler", "lsys_studio.midi.mtc", "lsys_studio.midi.clock", "lsys_studio.timing.tickers",
     "lsys_studio.timing.smpte", "lsys_studio.playback.conductor", "lsys_studio.music.gm",
-    "lsys_studio.export.atomic", "numpy",
+    "lsys_studio.export.atomic", "lsys_studio.lang.tree_edit", "lsys_studio.interpret.form_track",
+    "lsys_studio.playback.mixer", "numpy",
 )
 
 
