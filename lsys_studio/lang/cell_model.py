@@ -11,10 +11,11 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
-from lsys_studio.lang.program import program_title
+from lsys_studio.lang.program import ProgramKind, program_title
 
 __all__ = [
     "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS",
@@ -249,7 +250,7 @@ class CellProgram:
     names the system chosen to become the root's axiom (None: the last one defined). ``top`` is a
     choice made when loading (``--system``), so the printer does not write it."""
 
-    kind = "cell"  # the Program kind (not a field)
+    kind: ClassVar[ProgramKind] = "cell"  # the Program kind (not a field)
 
     root: SystemDef
     top: str | None = None

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Expr, expr_text
-from lsys_studio.lang.program import program_steps, program_title
+from lsys_studio.lang.program import ProgramKind, program_steps, program_title
 
 __all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "DevelopmentFunction",
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
@@ -191,7 +192,7 @@ class PlayerSpec:
 class LSystem:
     """A parsed ``.lsys`` program: data only; :mod:`lsys_studio.develop.engines` chooses what develops it."""
 
-    kind = "lsys"  # the Program kind (not a field)
+    kind: ClassVar[ProgramKind] = "lsys"  # the Program kind (not a field)
 
     axiom: tuple[ModuleTemplate, ...]
     productions: tuple[Production, ...] = ()

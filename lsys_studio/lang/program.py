@@ -25,8 +25,8 @@ class Program(Protocol):
     :class:`~lsys_studio.lang.cell_model.CellProgram`."""
 
     @property
-    def kind(self) -> str:
-        """``"lsys"`` or ``"cell"`` (a :data:`ProgramKind`): which language, parser and engine."""
+    def kind(self) -> ProgramKind:
+        """``"lsys"`` or ``"cell"``: which language, parser and engine."""
         ...
 
     @property
