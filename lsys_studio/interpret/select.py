@@ -36,10 +36,14 @@ def development_for(model: LSystem | CellProgram, **options) -> Development:
 
 
 def perform(development: Development, *, beats: float | None = None, title: str = "",
-            progress: Callable[[float, float | None], None] | None = None, chunk_beats: float = 64.0) -> Performance:
-    """Advance ``development`` from its start to its end (or ``beats``) and collect the events.
-    ``progress(now_beats, end_beats)`` is called after each chunk."""
-    development.reset()
+            progress: Callable[[float, float | None], None] | None = None, chunk_beats: float = 64.0,
+            reset: bool = True) -> Performance:
+    """Advance ``development`` from its start to its end (or ``beats``) and collect the events: the one
+    offline render. ``progress(now_beats, end_beats)`` is called after each chunk. ``reset=False`` when the
+    caller knows the development has not been advanced since its reset (what it already developed to know
+    its length is then not developed again)."""
+    if reset:
+        development.reset()
     end = development.end_beats if beats is None else beats
     if end is None:
         raise UsageError("this development grows for ever: say how long to play it (--beats)")

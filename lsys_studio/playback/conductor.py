@@ -364,8 +364,9 @@ class Conductor(Transport):
                 raise UsageError("stop the transport before rendering")
             if self.root is self.main and self._range[:2] == (0, None) and self.main.offset_s == 0:
                 performance = perform(self.main.development, title=title, progress=progress,
-                                      chunk_beats=RENDER_CHUNK_BEATS)
-                self._relocate(Fraction(0))  # the development was run to its end outside the seeker
+                                      chunk_beats=RENDER_CHUNK_BEATS, reset=self.main.seeker.now != 0)
+                self.main.reset()  # it was run to its end outside the seeker: back to the start
+                self._relocate(Fraction(0))
                 return performance
             stop_s = self._stop_s()
             if stop_s is None:
