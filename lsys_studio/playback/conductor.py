@@ -362,15 +362,18 @@ class Conductor(Transport):
         with self._lock:
             if self._playing:
                 raise UsageError("stop the transport before rendering")
-            if self.root is self.main and self._range[:2] == (0, None) and self.main.offset_s == 0:
-                performance = perform(self.main.development, title=title, progress=progress,
-                                      chunk_beats=RENDER_CHUNK_BEATS, reset=self.main.seeker.now != 0)
-                self.main.reset()  # it was run to its end outside the seeker: back to the start
-                self._relocate(Fraction(0))
-                return performance
             stop_s = self._stop_s()
             if stop_s is None:
                 raise UsageError("this development grows for ever: say how long to play it (--beats)")
+            if self.root is self.main and self._range[:2] == (0, None) and self.main.offset_s == 0:
+                seeker = self.main.seeker
+                performance = perform(self.main.development, title=title, progress=progress,
+                                      chunk_beats=RENDER_CHUNK_BEATS, reset=seeker.now != 0)
+                # the development stays at its end (as after the interval path); the seeker knows it is
+                # there, so a later locate develops again from the start
+                seeker.now = as_fraction(self.main.development.now_beats)
+                self._pos_s = stop_s
+                return performance
             end_beats = float(self.beats_at(stop_s))
             self._relocate(self._start_s())
             self._chase = []
