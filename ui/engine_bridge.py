@@ -28,6 +28,7 @@ __all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_cl
            "audition_conductor"]
 
 DEFAULT_INTERVAL_S = 0.04
+SYNTH_OUTPUT = "synth"  # set_output's name for the built-in synthesiser
 OPEN_ENDED_BEATS = 64.0  # how much of a piece that grows for ever is rendered for the piano roll
 DISPLAY_MS = 33  # the display's ticker: positions reach the GUI at most ~30 times a second
 
@@ -42,11 +43,16 @@ def conductor_class():
 def audition_conductor(performances: list, solo: int | None, port=None, port_name: str | None = ""):
     """(engine thread) The evolution window's audition: a mix of the children's performances (only ``solo``
     heard, or all silent until the pointer weighs them) playing into ``port`` (opened from ``port_name``
-    when None: "" is LSys Studio's own virtual output). Returns (mix, conductor, port)."""
+    when None: "" is LSys Studio's own virtual output, "synth" a built-in synth of its own). Returns (mix,
+    conductor, port)."""
     from lsys_studio.devices.midi_ports import MidiOutput
     from lsys_studio.evolve import AuditionMix
     from lsys_studio.timing.tickers import RealTimeTicker
 
+    if port is None and port_name == SYNTH_OUTPUT:  # the studio's built-in synthesiser
+        from lsys_studio.devices.synth import BuiltinSynth
+
+        port = BuiltinSynth(client_name="LSys Studio audition")  # beside the studio's own synth
     if port is None:
         port = MidiOutput(port_name) if port_name else MidiOutput(virtual=True)
     mix = AuditionMix([p for p in performances if p is not None])
@@ -79,6 +85,20 @@ def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
         if stop > m.start_beats:
             spans.append((m.start_beats, stop, m.text.rsplit("::", 1)[-1]))
     return spans
+
+
+@dataclass(frozen=True)
+class _StandIn:
+    """(engine thread -> GUI) the built-in synth opened in place of the MIDI output asked for."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class _NoSynth:
+    """(engine thread -> GUI) the built-in synthesiser cannot play; ``reason`` says how to fix it."""
+
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -138,6 +158,9 @@ class EngineBridge(QObject):
         self._closed = False
         self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
         self._wanted_output: str | None = None
+        self.soundfont = ""  # the built-in synth's SoundFont ("" = the first found)
+        self._stand_in = False  # the built-in synth plays because the chosen MIDI output cannot
+        self.synth_problem: str | None = None
         self._engine_note.connect(self._on_engine_note)
         self.engine.done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
@@ -314,7 +337,8 @@ class EngineBridge(QObject):
         was_missing = self.midi_problem is not None
         self.midi_problem = None
         self.portsListed.emit([p for p in outputs if not p.startswith("LSys Studio")], inputs)
-        if was_missing and self.output is None and self._wanted_output is not None:
+        stand_in = self._stand_in and self._wanted_output not in (None, SYNTH_OUTPUT)
+        if was_missing and (self.output is None or stand_in) and self._wanted_output is not None:
             self.set_output(self._wanted_output)  # the MIDI system is back: open what was asked for
 
     def _no_midi(self, reason: str) -> None:
@@ -322,6 +346,9 @@ class EngineBridge(QObject):
         if reason == self.midi_problem:
             return
         self.midi_problem = reason
+        if self._wanted_output == SYNTH_OUTPUT:  # the built-in synth plays: no MIDI system is needed
+            self.midiUnavailable.emit(reason)
+            return
         advice = ("" if "LSYS_MIDI_API" in reason else
                   " Start the JACK server (jackd, QjackCtl) or a synthesiser that offers MIDI ports, or use the "
                   "ALSA sequencer (start LSys Studio with LSYS_MIDI_API=alsa).")
@@ -337,6 +364,8 @@ class EngineBridge(QObject):
     def _open_output(self, name: str):
         from lsys_studio.devices.midi_ports import MidiOutput, MidiPortError, list_ports
 
+        if name == SYNTH_OUTPUT:
+            return self._open_synth()
         try:
             new = MidiOutput(name) if name else MidiOutput(virtual=True)
         except MidiPortError as exc:
@@ -345,23 +374,71 @@ class EngineBridge(QObject):
             except MidiPortError:  # not this port: the whole MIDI system is missing
                 return _NoMidi(str(exc))
             raise
+        self._switch_output(new)
+        return new.name
+
+    def _open_stand_in(self):
+        """The built-in synth in place of a MIDI output that cannot be opened (not remembered as chosen)."""
+        result = self._open_synth()
+        return _StandIn(result) if isinstance(result, str) else result
+
+    def _open_synth(self):
+        """The built-in synthesiser with the soundfont of the settings (or the first found); its problem,
+        said with the fix, leaves the studio working (silent)."""
+        from lsys_studio.devices.synth import BuiltinSynth, SynthError
+
+        try:
+            new = BuiltinSynth(self.soundfont or None)
+        except SynthError as exc:
+            return _NoSynth(str(exc))
+        self._switch_output(new)
+        return f"{new.name}"
+
+    def _switch_output(self, new) -> None:
         old = self.output
         scheduler = self.conductor.scheduler if self.conductor is not None else None
         if scheduler is not None:
-            scheduler.flush()  # silence the old port before leaving it
+            scheduler.flush()  # silence the old output before leaving it
         self.mixer.target = new
         self.output = new
         if old is not None:
             old.close()
-        return new.name
 
     def _done_output(self, name) -> None:
+        stand_in = isinstance(name, (_StandIn, _NoSynth)) and self._wanted_output != SYNTH_OUTPUT
+        if isinstance(name, _StandIn):
+            name = name.name
+        if isinstance(name, _NoSynth) and stand_in:  # no MIDI and no audio either: said once, quietly
+            self.synth_problem = name.reason
+            self.message.emit("info", f"the built-in synth cannot stand in: {name.reason}", None)
+            return
+        if isinstance(name, _NoSynth):
+            self.synth_problem = name.reason
+            self.message.emit("warning", f"built-in synth: {name.reason}. Until then nothing is heard; editing, "
+                              "the piano roll and exports work, and a MIDI output can be chosen.", None)
+            return
         if isinstance(name, _NoMidi):
             self._no_midi(name.reason)
+            if self.output is None:  # nothing plays: the built-in synth does until the MIDI system is back
+                self._submit("output", self._open_stand_in)
             return
+        self.synth_problem = None
+        self._stand_in = stand_in
         self.output_name = name
         self.outputChanged.emit(name)
-        self.message.emit("info", f"MIDI output: {name}", None)
+        if getattr(self.output, "backend", None):
+            what = f"Output: built-in synth ({self.output.backend}, {self.output.soundfont.name})"
+            if stand_in:
+                what += " while there is no MIDI output"
+        else:
+            what = f"MIDI output: {name}"
+        self.message.emit("info", what, None)
+
+    def set_soundfont(self, path: str) -> None:
+        """Use the SoundFont ``path`` ("" = the first found); reopens the built-in synth if it is playing."""
+        self.soundfont = path
+        if self._wanted_output == SYNTH_OUTPUT:
+            self.set_output(SYNTH_OUTPUT)
 
     # ---- export
     def export(self, kind: str, path) -> None:

@@ -1,5 +1,6 @@
 """The studio's monitor mix (``playback.mixer``): mute and solo drop only note-ons of silenced players' channels
-(a note muted while sounding still ends), and a player's volume factor scales the controller 7 the music sends."""
+(a note muted while sounding still ends); a player's volume factor scales the controller 7 the music sends and
+its pan shift moves controller 10."""
 
 from __future__ import annotations
 
@@ -43,12 +44,15 @@ def test_mute_and_solo_silence_note_ons_but_let_note_offs_through():
     assert [(m.type, m.channel) for m in sink.got] == [("note_on", 9), ("note_off", 0)]
 
 
-def test_a_volume_factor_scales_the_musics_controller_7_and_is_applied_at_once():
+def test_a_volume_factor_and_a_pan_shift_change_the_musics_controllers_7_and_10_at_once():
     sink = Sink()
     mixer = Mixer(sink)
     mixer.set_players({"lead": 3})
     mixer.send(mido.Message("control_change", channel=2, control=7, value=100))
-    mixer.set_mix("lead", ChannelMix(volume=0.5))  # re-sends the music's last volume, scaled
+    mixer.send(mido.Message("control_change", channel=2, control=10, value=64))
+    mixer.set_mix("lead", ChannelMix(volume=0.5, pan=-0.5))  # re-sends the music's last volume and pan, mixed
     mixer.send(mido.Message("control_change", channel=2, control=7, value=80))
-    assert [m.value for m in sink.got if m.type == "control_change"] == [100, 50, 40]
+    mixer.send(mido.Message("control_change", channel=2, control=10, value=10))
+    assert [m.value for m in sink.got if m.type == "control_change" and m.control == 7] == [100, 50, 40]
+    assert [m.value for m in sink.got if m.type == "control_change" and m.control == 10] == [64, 32, 0]
     assert Mixer().send(_on(1)) is False  # no port yet: nothing is sent
