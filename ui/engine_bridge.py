@@ -209,7 +209,7 @@ class EngineBridge(QObject):
             warnings.append(Diagnostic(f"this piece grows for ever: the piano roll shows its first {beats:g} beats "
                                        "(set 'beats' in the program for another length)",
                                        model.name, severity="warning"))
-        performance = perform(shown, beats=beats)
+        performance = perform(shown, beats=beats, reset=False)  # fresh: what told its length is not developed again
         playing = development_for(model, **options)
         warnings[:0] = list(shown.warnings)
         try:
