@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.word import DIGITS, MAX_DIGITS
 from lsys_studio.errors import SourceError, UsageError
 from lsys_studio.lang.loader import PROGRAM_SUFFIXES, load
 from lsys_studio.lang.program import Program
@@ -36,11 +37,13 @@ def register(sub) -> None:
                    help="word size limit in modules (default 10,000,000)")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="timed L-systems: print the word at global time T with each module's age")
+    p.add_argument("--digits", type=int, default=DIGITS, metavar="N",
+                   help=f"significant digits of printed numbers, 1-{MAX_DIGITS} (default {DIGITS})")
     p.set_defaults(func=cmd_derive)
 
-    p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)",
-                       description=f"Render the bundled default composition ({DEFAULT_COMPOSITION.name}) as "
-                                   "MIDI, MusicXML and (with FluidSynth) WAV, and open it in the GUI if a "
+    p = sub.add_parser("demo", help="render the showcase sonata (and open it in the studio if a display exists)",
+                       description="Render the showcase sonata (grammars/showcase/sonata.cell) as MIDI, "
+                                   "MusicXML and (with FluidSynth) WAV, and open it in the studio if a "
                                    "display exists.")
     p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
                    help="folder for the rendered files, created if needed (default: demo-output)")
@@ -89,6 +92,9 @@ def cmd_derive(args) -> int:
     if model.kind != "lsys":
         raise UsageError(f"{args.file}: derive reads .lsys programs; for a .cell program use "
                          f"'lsys-studio trace {args.file}' (its cells step by step) or 'lsys-studio render'")
+    digits = args.digits
+    if not 1 <= digits <= MAX_DIGITS:
+        raise UsageError(f"--digits must be a whole number from 1 to {MAX_DIGITS}")
     if args.time is not None:
         from lsys_studio.develop.timed import timed_word_text
 
@@ -96,16 +102,16 @@ def cmd_derive(args) -> int:
             raise UsageError("--time must be 0 or more")
         if args.n is not None or args.all:
             raise UsageError("--time gives the word at a time; it does not combine with -n or --all")
-        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules) + "\n")
+        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules, digits) + "\n")
         return 0
     n = steps_of(model, args.n)
     compiled = compile_model(model, args.max_modules)
     out = sys.stdout
     if args.all:
         for word in compiled.derivation(n, args.seed):
-            out.write(str(word) + "\n")
+            out.write(word.text(digits) + "\n")
     else:
-        out.write(str(compiled.derive(n, args.seed)) + "\n")
+        out.write(compiled.derive(n, args.seed).text(digits) + "\n")
     return 0
 
 
@@ -118,11 +124,11 @@ def _shown(path: Path) -> str:
 
 
 def cmd_demo(args) -> int:
-    """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
-    from lsys_studio.cli.render import render_default
+    """Render the showcase sonata (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
+    from lsys_studio.cli.render import DEMO_PIECE, render_default
 
     summary = render_default(args.output)
-    print(f"demo: rendered the bundled default composition {_shown(DEFAULT_COMPOSITION)} into "
+    print(f"demo: rendered the showcase sonata {_shown(DEMO_PIECE)} into "
           f"{Path(args.output).resolve()}{os.sep}")
     print(summary.text())
     if getattr(args, "no_gui", False) or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -133,4 +139,4 @@ def cmd_demo(args) -> int:
     except ImportError as exc:
         print(f"demo: GUI unavailable ({exc})")
         return 0
-    return int(run(str(DEFAULT_COMPOSITION)) or 0)
+    return int(run(str(DEMO_PIECE)) or 0)

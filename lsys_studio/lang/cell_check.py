@@ -31,7 +31,7 @@ from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, chec
 from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.source import Source
 from lsys_studio.music import commands as music
-from lsys_studio.music.theory import parse_note_name
+from lsys_studio.music.theory import flat_spelling, parse_note_name
 
 __all__ = ["BUILTINS", "TRUTH", "COMPONENTS", "STRING_OPS", "Resolver", "Target", "lower", "lower_vector", "command_arity",
            "is_command", "check_program", "scope_vars", "subexpressions"]
@@ -557,7 +557,9 @@ class _Checker:
             limit = command_arity(g.name)
             if limit is False:
                 known = list(music.BY_NAME) + list(turtle.COMMANDS)
-                hint = suggest(g.name, known)
+                flat = flat_spelling(g.name)
+                hint = (f" ('b' is not a flat: the flat is '&', write '{flat}')" if flat
+                        else suggest(g.name, known))
                 raise self.error(f"unknown command '{g.name}' in a geom list{hint}; geom lists hold player and "
                                  f"turtle commands", g, len(g.name))
             n = 0

@@ -85,7 +85,7 @@ def test_grow_stops_at_the_pool_limit_with_one_clear_warning(cells):
     warnings = [w for w in world.warnings if "limit" in w.message]
     assert len(warnings) == 1
     assert warnings[0].format().splitlines()[0].split("/")[-1] == (
-        "cell_grow.cell:12:8: warning: the pool of system 'grow' would grow to 1024 cells, over its limit of "
+        "cell_grow.cell:13:8: warning: the pool of system 'grow' would grow to 1024 cells, over its limit of "
         "1000 cells, at 0.625 beats: its development stops there (set 'pool limit(N);' to change the limit)")
 
 
@@ -136,8 +136,8 @@ def test_triad_crescendo_then_diminished_decrescendo_as_smooth_controller_stream
 def test_sonata_renders_its_sections_in_order_with_markers_and_key_changes(cells):
     perf = cells.music(cells.example("cell_sonata.cell"))
     sections = [(m.start_beats, m.text) for m in cells.of_type(perf, "Marker") if m.kind == "section"]
-    assert sections == [(0.0, "sonata"), (0.0, "sonata::exposition"), (24.0, "sonata::development"),
-                        (36.0, "sonata::recapitulation")]
+    assert sections == [(0.0, "exposition"), (24.0, "development"),
+                        (36.0, "recapitulation")]
     parts = [(m.start_beats, m.text.split("::")[-1]) for m in cells.of_type(perf, "Marker") if m.kind == "marker"]
     assert parts == [(0.0, "groupA"), (8.0, "bridge"), (12.0, "groupB"), (20.0, "codetta"),
                      (36.0, "groupA"), (44.0, "bridge"), (48.0, "groupB"), (56.0, "coda")]
@@ -215,7 +215,8 @@ def test_arpeggios_play_the_chord_tones_of_the_chord_sounding(cells):
             register = int(sum(b[3][1] for b in marks))
             root = key.transpose(60 + 12 * register, DEGREE[chord[0][0].split("::")[-1]])
             n = int(params[0])
-            assert notes[t].pitch == key.transpose(root, 2 * n - 1), (seed, t, short, n)
+            step = 2 * n - 1 if n > 0 else 2 * n - 3  # n = 0 (Figure 11-12's turn): a third below the root
+            assert notes[t].pitch == key.transpose(root, step), (seed, t, short, n)
             assert notes[t].pitch % 12 in set(key.scale)
 
 
