@@ -25,21 +25,19 @@ from PySide6.QtCore import QObject, QTimer, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from lsys_studio.export.atomic import atomic_write
+from lsys_studio.lang.loader import kind_of_file
+from lsys_studio.lang.program import Program
 
 from .settings import Settings
+from .worker import Worker
 
-__all__ = ["Document", "Recovery", "RecoveredEdit", "kind_of", "model_text", "PRODUCT"]
+__all__ = ["Document", "Recovery", "RecoveredEdit", "model_text", "PRODUCT"]
 
 PRODUCT = "LSys Studio"
 _TYPING = 1  # merge id: consecutive keystrokes are one undo step
 
 
-def kind_of(path: str | Path | None) -> str:
-    """``"cell"`` for ``.cell`` files, else ``"lsys"``."""
-    return "cell" if path is not None and str(path).endswith(".cell") else "lsys"
-
-
-def model_text(model) -> str:
+def model_text(model: Program) -> str:
     """The program text of a model, through its language's printer."""
     return model.to_text()
 
@@ -117,7 +115,7 @@ class Document(QObject):
         """Read ``path`` (raises OSError/UnicodeDecodeError with the file named)."""
         path = Path(path).resolve()
         text = path.read_text(encoding="utf-8")
-        self.path, self.kind = path, kind_of(path)
+        self.path, self.kind = path, kind_of_file(path)
         self.settings.add_recent(path)
         self.settings.last_folder = str(path.parent)
         self._reset(text)
@@ -145,7 +143,7 @@ class Document(QObject):
         with atomic_write(path, "w", encoding="utf-8") as f:
             f.write(self.text)
         if path != self.path:
-            self.path, self.kind = path, kind_of(path)
+            self.path, self.kind = path, kind_of_file(path)
             self.pathChanged.emit(path)
         self.settings.add_recent(path)
         self.undo_stack.setClean()
@@ -165,7 +163,7 @@ class Document(QObject):
 
     def apply_model(self, model, label: str, text: str | None = None) -> None:
         """An edit made on the model, pushed as one undo step: ``text`` is the new program text (a tree edit
-        splices the composer's text, see :mod:`.source_splice`); without it the model is printed (players panel)."""
+        splices the composer's text, see :mod:`lsys_studio.lang.source_splice`); without it the model is printed (players panel)."""
         text = model_text(model) if text is None else text
         if text != self.text:
             self.undo_stack.push(_TextChange(self, self.text, text, label, False, model, self.model))
@@ -241,8 +239,9 @@ class Recovery:
         self.folder = folder
         self.file = folder / f"{os.getpid()}-{uuid.uuid4().hex[:8]}.json"
         self._lock = threading.Lock()
-        self._latest: dict | None = None
-        self._thread: threading.Thread | None = None
+        self._latest: dict | None = None  # the newest edit not yet on disk (older ones are skipped)
+        self._draining = False  # a job writing ``_latest`` is queued or running
+        self._worker = Worker("autosave")
         self._owner_fd: int | None = None  # the held lock on _lock_file(self.file)
 
     def _hold(self) -> None:
@@ -264,26 +263,32 @@ class Recovery:
                  "pid": os.getpid()}
         with self._lock:
             self._latest = entry
-            if self._thread is None or not self._thread.is_alive():
-                self._thread = threading.Thread(target=self._drain, name="autosave", daemon=True)
-                self._thread.start()
+            if self._draining:
+                return
+            self._draining = True
+        self._worker.submit("autosave", self._drain)
 
     def wait(self, timeout: float = 5.0) -> None:
         """Block until pending autosaves are on disk (tests, exit)."""
-        thread = self._thread
-        if thread is not None:
-            thread.join(timeout)
+        self._worker.wait(timeout)
 
     def _drain(self) -> None:
-        while True:
+        """(autosave thread) Write the newest edit until none is left."""
+        try:
+            while True:
+                with self._lock:
+                    entry, self._latest = self._latest, None
+                    if entry is None:
+                        self._draining = False
+                        return
+                self.folder.mkdir(parents=True, exist_ok=True)
+                self._hold()
+                with atomic_write(self.file, "w", encoding="utf-8") as f:
+                    json.dump(entry, f)
+        except BaseException:
             with self._lock:
-                entry, self._latest = self._latest, None
-            if entry is None:
-                return
-            self.folder.mkdir(parents=True, exist_ok=True)
-            self._hold()
-            with atomic_write(self.file, "w", encoding="utf-8") as f:
-                json.dump(entry, f)
+                self._draining = False  # the next edit tries again
+            raise
 
     def clear(self) -> None:
         self.wait()

@@ -9,7 +9,6 @@ engine's own tables (functions, constants, player commands), so a new built-in i
 from __future__ import annotations
 
 import re
-import threading
 from pathlib import Path
 
 from PySide6.QtCore import QEvent, QObject, QRect, QSize, Qt, QTimer, Signal
@@ -26,8 +25,11 @@ from PySide6.QtGui import (
 from PySide6.QtWidgets import QPlainTextEdit, QTextEdit, QWidget
 
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.lang.loader import parse_program
 
-__all__ = ["SourceEditor", "Highlighter", "LiveChecker", "parse_program", "KEYWORDS"]
+from .worker import Worker
+
+__all__ = ["SourceEditor", "Highlighter", "LiveChecker", "KEYWORDS"]
 
 #: Statement keywords of the two languages (thesis 5.3/11.6.2 for .lsys, 9.3 for .cell).
 KEYWORDS = {
@@ -37,19 +39,6 @@ KEYWORDS = {
              "age", "time", "timestep", "seed", "set"),
 }
 DEBOUNCE_MS = 300
-
-
-def parse_program(text: str, kind: str, name: str = "<string>", folder: Path | None = None):
-    """Parse program text of ``kind`` ("lsys" or "cell") into its model (raises SourceError)."""
-    if kind == "cell":
-        try:
-            from lsys_studio.lang.cell_parser import parse_cell
-        except ImportError:
-            raise SourceError(Diagnostic("the .cell language is not available in this build", name)) from None
-        return parse_cell(text, name, folder)
-    from lsys_studio.lang.lsys_parser import parse_lsys
-
-    return parse_lsys(text, name, folder)
 
 
 def _rule(pattern: str, color: str, bold: bool = False, italic: bool = False) -> tuple[re.Pattern, QTextCharFormat]:
@@ -264,33 +253,33 @@ class SourceEditor(QPlainTextEdit):
 
 
 class LiveChecker(QObject):
-    """Parses text ``DEBOUNCE_MS`` after the last change, in a worker thread; emits ``checked``.
+    """Parses text ``DEBOUNCE_MS`` after the last change, off the GUI thread; emits ``checked``.
 
     ``checked(generation, model_or_None, diagnostics)``: errors of a failed parse, or the warnings of a
     successful one. Any unexpected failure becomes a diagnostic too — checking never raises.
-    Each check runs in its own thread, so a slow one (a huge text) never holds up the next: a newer request
-    cancels it — its answer is dropped when it comes — and at most ``MAX_RUNNING`` run at once.
+    The checks run on a :class:`~ui.worker.Worker` with ``MAX_RUNNING`` threads, so a slow one (a huge text)
+    never holds up the next: a newer request cancels it — its answer is dropped when it comes — and while
+    ``MAX_RUNNING`` run, only the newest request waits (submitted when one finishes).
     """
 
     checked = Signal(int, object, list)
-    _finished = Signal()
     MAX_RUNNING = 3
 
     def __init__(self, parent: QObject | None = None, debounce_ms: int = DEBOUNCE_MS) -> None:
         super().__init__(parent)
         self._timer = QTimer(self, singleShot=True, interval=debounce_ms)
         self._timer.timeout.connect(self._submit)
-        self._finished.connect(self._submit, Qt.ConnectionType.QueuedConnection)
+        self._worker = Worker("live-check", self, threads=self.MAX_RUNNING)
+        self._worker.done.connect(self._checked)
         self._job: tuple | None = None
-        self._lock = threading.Lock()
-        self._running: set[int] = set()  # generations being checked
+        self._running: set[int] = set()  # generations being checked (GUI thread only)
         self._latest: int | None = None  # the one whose answer is wanted
         self._closed = False
 
     @property
     def busy(self) -> bool:
-        with self._lock:
-            return self._latest in self._running
+        """The check whose answer is wanted is running (or its result is on its way to the GUI thread)."""
+        return self._latest in self._running
 
     def request(self, generation: int, text: str, kind: str, name: str, folder: Path | None,
                 immediately: bool = False) -> None:
@@ -308,41 +297,39 @@ class LiveChecker(QObject):
         """Forget the waiting request and drop the answers of the checks still running."""
         self._timer.stop()
         self._job = None
-        with self._lock:
-            self._latest = None
+        self._latest = None
 
     def _submit(self) -> None:
-        if self._job is None or self._closed:
-            return
-        with self._lock:
-            if len(self._running) >= self.MAX_RUNNING:  # retried when one finishes
-                return
-            job, self._job = self._job, None
-            self._running.add(job[0])
-            self._latest = job[0]
-        threading.Thread(target=self._check, args=job, name="live-check", daemon=True).start()
+        if self._job is None or self._closed or len(self._running) >= self.MAX_RUNNING:
+            return  # (a full house is retried when a check finishes)
+        job, self._job = self._job, None
+        self._running.add(job[0])
+        self._latest = job[0]
+        self._worker.submit("check", self._check, *job)
 
-    def _check(self, generation: int, text: str, kind: str, name: str, folder: Path | None) -> None:
+    def _checked(self, _name: str, result) -> None:
+        generation, model, diagnostics = result
+        self._running.discard(generation)
+        if generation == self._latest and not self._closed:
+            self.checked.emit(generation, model, diagnostics)
+        self._submit()
+
+    @staticmethod
+    def _check(generation: int, text: str, kind: str, name: str, folder: Path | None) -> tuple:
+        """(worker thread) (generation, model or None, diagnostics): never raises."""
         model, diagnostics = None, []
         try:
             model = parse_program(text, kind, name, folder)
-            diagnostics = list(getattr(model, "warnings", ()))
+            diagnostics = list(model.warnings)
         except SourceError as exc:
             diagnostics = list(exc.diagnostics)
         except (LSysError, RecursionError, MemoryError) as exc:
             diagnostics = [Diagnostic(str(exc), name)]
         except Exception as exc:  # noqa: BLE001 - a bug in a parser must not take the editor down
             diagnostics = [Diagnostic(f"internal error while checking: {type(exc).__name__}: {exc}", name)]
-        with self._lock:
-            self._running.discard(generation)
-            wanted = generation == self._latest and not self._closed
-        try:
-            if wanted:
-                self.checked.emit(generation, model, diagnostics)
-            self._finished.emit()
-        except RuntimeError:  # the editor was closed meanwhile
-            pass
+        return generation, model, diagnostics
 
     def shutdown(self) -> None:
         self._closed = True
         self.cancel()
+        self._worker.shutdown(wait=False)
