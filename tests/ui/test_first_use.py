@@ -25,15 +25,18 @@ def _layout(window) -> dict:
     return {"window": window.width(), **{name: dock.geometry() for name, dock in window.docks.items()}}
 
 
-def test_a_note_with_a_very_long_source_changes_no_panel_or_window_size(make_window, gui, qtbot):
-    window = make_window(gui.grammars / "turtle_plant_3d.lsys")
+def test_a_note_with_a_very_long_source_changes_no_panel_or_window_size(make_window, gui, qtbot, tmp_path):
+    # a production as long as a line of a real plant's (turtle programs no longer play their F as notes)
+    long_line = tmp_path / "long_line.lsys"
+    long_line.write_text("set steps = 1;\naxiom: C;\nC -> " + " ".join(["C4 E4 G4 C5 G4 E4"] * 12) + ";\n")
+    window = make_window(long_line)
     qtbot.waitUntil(lambda: window.pianoroll is not None, timeout=5_000)
     qtbot.wait(300)
     before = _layout(window)
     info_height = window.pianoroll.info.height()
     notes = [e for e in window.bridge.performance.events if isinstance(e, Note)]
     note = max(notes, key=lambda n: len(n.source or ""))
-    assert len(note.source) > 200  # the late productions of the plant: a whole line of turtle commands
+    assert len(note.source) > 200  # the whole production is its maker
     clicked = gui.click_note(window.pianoroll, note.start_beats, note.pitch)
     qtbot.wait(300)
     info = window.pianoroll.info
