@@ -17,6 +17,13 @@ __all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
 
 RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
+#: ``set`` names LSys Studio itself reads (players, compositions, music context, the turtle); any other
+#: name is a constant for expressions, and one no expression uses is warned about.
+KNOWN_SETTINGS = ("steps", "bpm", "step_beats", "beats", "markers", "context_intervals", "rate", "length", "angle",
+                  "width", "lod")
+#: What musicians write for them.
+SETTING_SYNONYMS = {"tempo": "bpm", "bpms": "bpm", "speed": "bpm", "iterations": "steps", "generations": "steps",
+                    "depth": "steps", "duration": "beats", "length_beats": "beats"}
 #: How a composition plays its derivation: every word in turn (the concatenation of 11.5.2) or the last.
 INTERPRET_MODES = ("all", "final")
 
@@ -161,7 +168,9 @@ class PlayerSpec:
     """``player NAME [: SYSTEM], channel 2, program "Flute", transpose -12, ...;`` (thesis 11.6.2).
 
     ``system`` None: the file's main L-system. ``program`` is the MIDI byte 0-127 (GM number minus one);
-    ``velocity``, ``volume`` and ``pan`` are normalised 0-1; None means "not set"."""
+    ``velocity``, ``volume`` and ``pan`` are normalised 0-1; None means "not set". In a ``.cell`` program
+    (``player NAME: a b::c, ...;``) ``cells`` names the systems and modules the player plays (none: the
+    default player, which plays every cell no other player is bound to)."""
 
     name: str
     system: str | None = None
@@ -174,9 +183,11 @@ class PlayerSpec:
     line: int = 0
     column: int = 0
     span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
+    cells: tuple[str, ...] = ()
 
     def to_text(self) -> str:
-        parts = [f"player {self.name}" + (f": {self.system}" if self.system else "")]
+        bound = self.system or " ".join(self.cells)
+        parts = [f"player {self.name}" + (f": {bound}" if bound else "")]
         for key in ("channel", "program", "transpose", "velocity", "volume", "pan"):
             value = getattr(self, key)
             if key == "program" and value is not None:
@@ -210,6 +221,7 @@ class LSystem:
     players: tuple[PlayerSpec, ...] = ()
     interpret: str = "all"
     meter: tuple[int, int] | None = None
+    sections: tuple[str, ...] = ()  # 'sections: theme variation coda;' names derivation steps 0, 1, 2 ...
     # ---- timed and hierarchical L-systems (thesis 8.2, 11.5.5)
     development: tuple[DevelopmentFunction, ...] = ()
     formals: tuple[str, ...] = ()  # an 'lsystem B(x, y) { }' block's parameters, bound per instance
@@ -278,6 +290,8 @@ class LSystem:
             out.append(f"meter {self.meter[0]}/{self.meter[1]};")
         if self.interpret != "all":
             out.append(f"interpret {self.interpret};")
+        if self.sections:
+            out.append(f"sections: {' '.join(self.sections)};")
         if self.axiom or not self.systems:
             out.append(f"axiom: {word_text(self.axiom)};")
         out.extend(p.to_text() for p in self.productions)
