@@ -34,19 +34,25 @@ class _Builder:
 
     def __init__(self) -> None:
         from music21 import (
+            articulations,
             chord,
             clef,
             duration,
+            dynamics,
             expressions,
             key,
             meter,
             note,
             percussion,
+            spanner,
             stream,
             tempo,
             tie,
         )
         self.chord, self.clef, self.duration, self.expressions = chord, clef, duration, expressions
+        self.dynamics, self.spanner = dynamics, spanner
+        self.marks = {"staccato": articulations.Staccato, "tenuto": articulations.Tenuto,
+                      "accent": articulations.Accent}
         self.percussion = percussion
         self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
 
@@ -70,6 +76,9 @@ class _Builder:
             obj = self.chord.Chord([_pitch_name(p, flats) for p in el.pitches], duration=d)
         if el.tie:
             obj.tie = self.tie.Tie(el.tie)
+        for a in el.articulations:
+            if a in self.marks:
+                obj.articulations.append(self.marks[a]())
         for b in el.beams:
             kind, _, direction = b.partition("-")
             obj.beams.append(kind, direction or None)
@@ -112,6 +121,23 @@ class _Builder:
         flats = False
         tempos = _by_measure(score.tempos) if conductor else {}
         markers = _by_measure(score.markers) if conductor else {}
+        dyns = _by_measure(part.dynamics)
+        at: dict[tuple[int, Fraction], object] = {}  # the first note written at (measure, offset)
+        slur_start = None
+        spanners = []
+
+        def written(el: Element, i: int):
+            nonlocal slur_start
+            obj = self.element(el, flats, part.is_drums)
+            if el.pitches:
+                at.setdefault((i, el.offset), obj)
+                if "slur-start" in el.articulations:
+                    slur_start = obj
+                if "slur-stop" in el.articulations and slur_start is not None and slur_start is not obj:
+                    spanners.append(self.spanner.Slur(slur_start, obj))
+                    slur_start = None
+            return obj
+
         for i, nm in enumerate(part.measures):
             span = nm.span
             m = self.stream.Measure(number=span.number)
@@ -125,23 +151,38 @@ class _Builder:
             if span.new_time:
                 m.insert(0, self.meter.TimeSignature(f"{span.numerator}/{span.denominator}"))
             for offset, ev in tempos.get(i, ()):
+                if ev.ramp in ("accel", "rit"):  # a gradual change starts: its text, the new tempo at its end
+                    text = self.expressions.TextExpression(f"{ev.ramp}.")
+                    text.placement = "above"
+                    m.insert(offset, text)
+                    continue
                 mark = self.tempo.MetronomeMark(number=_tempo_number(ev.bpm), referent=1.0)
+                mark.placement = "above"
                 m.insert(offset, mark)
+            for offset, ev in dyns.get(i, ()):
+                m.insert(offset, self.dynamics.Dynamic(ev.mark))
             for offset, ev in markers.get(i, ()):
                 m.insert(offset, self.marker(ev))
             if len(nm.voices) == 1 and nm.voices[0][0] == 1:
                 for el in nm.voices[0][1]:
-                    m.coreInsert(el.offset, self.element(el, flats, part.is_drums))
+                    m.coreInsert(el.offset, written(el, i))
             else:
                 for number, els in nm.voices:
                     v = self.stream.Voice(id=str(number))
                     for el in els:
-                        v.coreInsert(el.offset, self.element(el, flats, part.is_drums))
+                        v.coreInsert(el.offset, written(el, i))
                     v.coreElementsChanged()
                     m.coreInsert(0, v)
             m.coreElementsChanged()  # one bookkeeping pass per bar, not one per note
             p.coreInsert(Fraction(span.start, score.grid.unit), m)
         p.coreElementsChanged()
+        for w in part.wedges:
+            first, last = at.get(w.start), at.get(w.end)
+            if first is not None and last is not None and first is not last:
+                kind = self.dynamics.Crescendo if w.kind == "crescendo" else self.dynamics.Diminuendo
+                spanners.append(kind(first, last))
+        for sp in spanners:
+            p.insert(0, sp)
         return p
 
     def marker(self, ev: Marker):

@@ -13,10 +13,26 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
-from lsys_studio.music.events import KeySignature, Marker, Note, Performance, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.music.dynamics import loudness, mark_for
+from lsys_studio.music.events import (
+    ControlChange,
+    KeySignature,
+    Marker,
+    Note,
+    Performance,
+    PlayerInfo,
+    Tempo,
+    TimeSignature,
+)
 
 __all__ = ["Grid", "MeasureSpan", "Element", "NotatedMeasure", "NotatedPart", "NotatedScore",
-           "Placed", "layout_measures", "notate", "notate_part", "DEFAULT_GRID"]
+           "Placed", "Dynamic", "Wedge", "layout_measures", "notate", "notate_part", "dynamics_of",
+           "DEFAULT_GRID", "MIN_RAMP_NOTES"]
+
+#: A crescendo or diminuendo hairpin needs this many notes in a row getting louder (softer), ending
+#: at another mark than it started from.
+MIN_RAMP_NOTES = 3
+_CC_EXPRESSION = 11
 
 # (type name, length in beats) from the longest; dots are added below.
 _TYPES = (("breve", Fraction(8)), ("whole", Fraction(4)), ("half", Fraction(2)), ("quarter", Fraction(1)),
@@ -102,6 +118,7 @@ class Element:
     tie: str | None = None
     hidden: bool = False
     beams: tuple[str, ...] = ()
+    articulations: tuple[str, ...] = ()  # from Note.articulation, on the first piece of a note
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,12 +137,32 @@ class Placed:
 
 
 @dataclass(frozen=True, slots=True)
+class Dynamic:
+    """A dynamic mark (``mark`` from :data:`lsys_studio.music.dynamics.DYNAMIC_MARKS`) at a note."""
+
+    start_beats: float
+    mark: str
+
+
+@dataclass(frozen=True, slots=True)
+class Wedge:
+    """A hairpin, "crescendo" or "diminuendo", from the note at ``start`` to the note at ``end``
+    (each a (measure index, offset beats) pair)."""
+
+    kind: str
+    start: tuple[int, Fraction]
+    end: tuple[int, Fraction]
+
+
+@dataclass(frozen=True, slots=True)
 class NotatedPart:
     info: PlayerInfo
     measures: tuple[NotatedMeasure, ...]
     keys: tuple[Placed, ...]  # key signatures, each at the start of a measure
     lowest: int | None  # lowest and highest pitch (for a clef), None when the part has no notes
     highest: int | None
+    dynamics: tuple[Placed, ...] = ()  # Dynamic marks, at the notes where the loudness changes
+    wedges: tuple[Wedge, ...] = ()
 
     @property
     def is_drums(self) -> bool:
@@ -226,12 +263,16 @@ def _quantiser(lay: _Layout, triplets: set[int]):
     return snap, step
 
 
-def _quantise(notes: Sequence[Note], lay: _Layout, triplets: set[int]) -> dict[tuple[int, int], set[int]]:
-    """Chords keyed by quantised (start, end); a note that would vanish keeps one grid step."""
+def _quantise(notes: Sequence[Note], lay: _Layout, triplets: set[int],
+              marks: dict[int, set[str]] | None = None) -> dict[tuple[int, int], set[int]]:
+    """Chords keyed by quantised (start, end) of the written values; a note that would vanish keeps one
+    grid step. ``marks`` collects each start's articulations."""
     snap, step = _quantiser(lay, triplets)
     chords: dict[tuple[int, int], set[int]] = {}
     for n in notes:
-        s, e = snap(n.start_beats), snap(n.end_beats)
+        s, e = snap(n.start_beats), snap(n.start_beats + n.notated_beats)
+        if n.articulation and marks is not None:
+            marks.setdefault(s, set()).update(n.articulation.split())
         if e <= s:
             e = s + step(s)
         if e > lay.end:  # a vanishing note at the very end: its one step goes before the last barline
@@ -313,7 +354,7 @@ def _pieces(s: int, e: int, lay: _Layout, triplets: set[int], values: dict[bool,
 
 
 def _write_voice(chords: Sequence[list], cover: Sequence[tuple[int, int]], lay: _Layout,
-                 hidden_rests: bool) -> list[tuple[int, Element]]:
+                 hidden_rests: bool, marks: dict[int, set[str]] | None = None) -> list[tuple[int, Element]]:
     """Notes of one voice plus rests filling ``cover`` (unit intervals), as (start units, Element)."""
     unit, grid = lay.unit, lay.grid
     triplets = _voice_triplets(lay, chords)
@@ -343,8 +384,10 @@ def _write_voice(chords: Sequence[list], cover: Sequence[tuple[int, int]], lay: 
             if pitches and last:
                 tie = "start" if k == 0 else ("stop" if k == last else "continue")
             m = lay.measures[lay.measure_index(ps)]
+            arts = tuple(a for a in _MARK_ORDER if a in marks.get(s, ())) if (marks and pitches and k == 0) else ()
             out.append((ps, Element(Fraction(ps - m.start, unit), Fraction(length, unit), pitches, name, dots,
-                                    3 if in_trip else 0, None, tie, hidden_rests and not pitches)))
+                                    3 if in_trip else 0, None, tie, hidden_rests and not pitches, (),
+                                    arts)))
     return _bracket_triplets(out, lay)
 
 
@@ -411,12 +454,17 @@ def _beam(elements: list[Element], span: MeasureSpan) -> list[Element]:
 
 # --- parts and scores -----------------------------------------------------------------------------
 
+_MARK_ORDER = ("staccato", "tenuto", "accent", "slur-start", "slur-stop")
+
+
 def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID
                 ) -> tuple[NotatedMeasure, ...]:
     """One player's notes as measures of voices (voice 1 filled with rests throughout)."""
     lay = _Layout(measures, grid)
-    triplets = _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats, n.end_beats)))
-    voices = _assign_voices(_quantise(notes, lay, triplets), grid.max_voices) or [[]]
+    triplets = _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats,
+                                                                         n.start_beats + n.notated_beats)))
+    marks: dict[int, set[str]] = {}
+    voices = _assign_voices(_quantise(notes, lay, triplets, marks), grid.max_voices) or [[]]
     per_measure: list[dict[int, list[Element]]] = [{} for _ in measures]
     for number, chords in enumerate(voices, start=1):
         if number == 1:
@@ -425,7 +473,7 @@ def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Gr
             touched = sorted({i for s, e, _p in chords
                               for i in range(lay.measure_index(s), lay.measure_index(e - 1) + 1)})
             cover = _merge([(measures[i].start, measures[i].end) for i in touched])
-        for ps, el in _write_voice(chords, cover, lay, hidden_rests=number > 1):
+        for ps, el in _write_voice(chords, cover, lay, hidden_rests=number > 1, marks=marks):
             per_measure[lay.measure_index(ps)].setdefault(number, []).append(el)
     return tuple(NotatedMeasure(span, tuple((v, tuple(_beam(els, span))) for v, els in sorted(d.items())))
                  for span, d in zip(measures, per_measure, strict=True))
@@ -442,6 +490,65 @@ def _merge(intervals: list[tuple[int, int]]) -> list[tuple[int, int]]:
     return out
 
 
+def dynamics_of(events: Sequence, measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID
+                ) -> tuple[tuple[Placed, ...], tuple[Wedge, ...]]:
+    """Dynamic marks and hairpins of one player's events: a mark at the first note and wherever the
+    loudness (velocity x expression, :func:`~lsys_studio.music.dynamics.loudness`) moves to another
+    mark; a run of at least :data:`MIN_RAMP_NOTES` onsets each louder (softer) than the one before,
+    ending at another mark, is a crescendo (diminuendo) hairpin with the mark it reaches at its end.
+    Accented notes do not count (an accent is not a change of dynamic)."""
+    notes = [e for e in events if isinstance(e, Note)]
+    if not notes:
+        return (), ()
+    lay = _Layout(measures, grid)
+    triplets = _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats,
+                                                                         n.start_beats + n.notated_beats)))
+    snap, _step = _quantiser(lay, triplets)
+    expression: dict[int, list[tuple[float, int]]] = {}
+    for e in events:
+        if isinstance(e, ControlChange) and e.controller == _CC_EXPRESSION:
+            expression.setdefault(e.channel, []).append((e.start_beats, e.value))
+    onsets: dict[int, float] = {}
+    for n in notes:
+        if "accent" in n.articulation.split():
+            continue
+        changes = expression.get(n.channel, ())
+        i = bisect.bisect_right(changes, (n.start_beats, 128)) - 1
+        level = loudness(n.velocity, changes[i][1] if i >= 0 else 127)
+        u = snap(n.start_beats)
+        onsets[u] = max(onsets.get(u, 0.0), level)
+    times = sorted(onsets)
+    levels = [onsets[t] for t in times]
+    marks = [mark_for(v) for v in levels]
+
+    def at(u: int) -> tuple[int, Fraction]:
+        i = lay.measure_index(u)
+        return i, Fraction(u - lay.measures[i].start, lay.unit)
+
+    placed: list[Placed] = []
+    wedges: list[Wedge] = []
+    current = None
+    i, n = 0, len(times)
+    while i < n:
+        if marks[i] != current:
+            current = marks[i]
+            placed.append(Placed(*at(times[i]), Dynamic(times[i] / lay.unit, current)))
+        j, direction = i, 0
+        while j + 1 < n:
+            d = (levels[j + 1] > levels[j]) - (levels[j + 1] < levels[j])
+            if d == 0 or (direction and d != direction):
+                break
+            direction, j = d, j + 1
+        if j - i + 1 >= MIN_RAMP_NOTES and marks[j] != marks[i]:
+            wedges.append(Wedge("crescendo" if direction > 0 else "diminuendo", at(times[i]), at(times[j])))
+            current = marks[j]
+            placed.append(Placed(*at(times[j]), Dynamic(times[j] / lay.unit, current)))
+            i = j
+        else:
+            i += 1
+    return tuple(placed), tuple(wedges)
+
+
 def _place(events: Iterable, lay: _Layout, at_barline: bool) -> tuple[Placed, ...]:
     out = []
     for ev in events:
@@ -456,9 +563,15 @@ def _place(events: Iterable, lay: _Layout, at_barline: bool) -> tuple[Placed, ..
     return tuple(out)
 
 
+def _last_per_place(placed: tuple[Placed, ...]) -> tuple[Placed, ...]:
+    """One tempo per place: the last given there is the one in force (as in the tempo map)."""
+    return tuple({(p.measure, p.offset): p for p in placed}.values())
+
+
 def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
     """Run every pass over a performance: one notated part per player, conductor items placed."""
-    measures = layout_measures(performance.of_type(TimeSignature), performance.end_beats, grid)
+    written_end = max((n.start_beats + n.notated_beats for n in performance.notes()), default=0.0)
+    measures = layout_measures(performance.of_type(TimeSignature), max(performance.end_beats, written_end), grid)
     lay = _Layout(measures, grid)
     global_keys = [e for e in performance.of_type(KeySignature) if not e.player]
     parts = []
@@ -470,8 +583,10 @@ def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
         keys = _place(sorted(global_keys + own_keys, key=lambda k: k.start_beats), lay, at_barline=True)
         keys = tuple({p.measure: p for p in keys}.values())  # the last change at a barline wins
         pitches = [n.pitch for n in notes]
+        dynamics, wedges = dynamics_of(events, measures, grid)
         parts.append(NotatedPart(performance.player_info(name), notate_part(notes, measures, grid), keys,
-                                 min(pitches, default=None), max(pitches, default=None)))
+                                 min(pitches, default=None), max(pitches, default=None), dynamics, wedges))
     return NotatedScore(performance.title, performance.composer, grid, measures, tuple(parts),
-                        _place(performance.of_type(Tempo), lay, at_barline=False),
+                        _last_per_place(_place([t for t in performance.of_type(Tempo) if t.ramp != "ramp"], lay,
+                                               at_barline=False)),
                         _place(performance.of_type(Marker), lay, at_barline=False))

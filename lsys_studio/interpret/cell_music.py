@@ -164,6 +164,7 @@ class CellMusic:
         for v in voices:
             v.reset()
             v.now_beats = t
+            v.tempo_bpm = self._tempo  # a bpmTo ramp starts from the tempo in force
         sounding: set[tuple[int, int]] = set()
         started: dict[tuple[int, int], tuple[HeldNote, int]] = {}
         cc: dict[tuple[int, int, int], int] = {}
@@ -206,7 +207,8 @@ class CellMusic:
                     elif isinstance(e, KeySignature):
                         key = (e.sharps, e.mode)
                     elif isinstance(e, Tempo):
-                        tempo = e.bpm
+                        tempo = [x for x in events if isinstance(x, Tempo)]  # a step, or a ramp's steps
+                        break
         out = self._out
         if full:
             for k in [k for k in self._sounding if k not in sounding]:
@@ -228,9 +230,9 @@ class CellMusic:
             if self._program.get((vi, ch)) != v:
                 self._program[(vi, ch)] = v
                 out.append(ProgramChange(t, v, ch, voices[vi].name))
-        if tempo is not None and tempo != self._tempo:
-            self._tempo = tempo
-            out.append(Tempo(t, tempo))
+        if tempo is not None and tempo[-1].bpm != self._tempo:
+            self._tempo = tempo[-1].bpm
+            out.extend(tempo)
         if not full:
             self._last_control = t
 

@@ -137,7 +137,7 @@ class LSystemComposition:
             channel = s.channel if s.channel is not None else next(free, 1)
             player = Player(s.name, channel=channel, program=s.program or 0, transpose=s.transpose,
                             velocity=s.velocity, aliases=model.system(s.system).equivalents, file=model.name,
-                            locate=locate, turtle=self.turtle)
+                            locate=locate, turtle=self.turtle, bpm=self.bpm)
             self._voices.append(_Voice(s, player, s.system))
         self._systems: dict[str | None, _System] = {}
         for v in self._voices:

@@ -28,8 +28,16 @@ from dataclasses import dataclass, field, replace
 
 from lsys_studio.develop.word import Word
 from lsys_studio.errors import Diagnostic
-from lsys_studio.music.commands import BY_NAME, DURATION_COMMANDS, NOTE_ROW, Command
+from lsys_studio.music.commands import (
+    ACCENT_VELOCITY,
+    BY_NAME,
+    DURATION_COMMANDS,
+    NOTE_ROW,
+    STACCATO_GATE,
+    Command,
+)
 from lsys_studio.music.events import (
+    DEFAULT_BPM,
     ControlChange,
     Event,
     KeySignature,
@@ -50,6 +58,7 @@ from lsys_studio.music.theory import (
     NoteName,
     parse_note_name,
 )
+from lsys_studio.timing.tempo import ramp_steps
 
 __all__ = ["Player", "PlayerState", "HeldNote", "DEFAULT_VELOCITY", "DEFAULT_RELEASE_VELOCITY"]
 
@@ -77,6 +86,7 @@ class PlayerState:
     program: int = 0
     bend: int = 0
     controllers: dict[int, int] = field(default_factory=dict)
+    gate: float = 1.0  # fraction of a note's written value that sounds (``gate``)
 
     def copy(self) -> PlayerState:
         return replace(self, controllers=dict(self.controllers))
@@ -92,6 +102,8 @@ class HeldNote:
     release_velocity: int
     channel: int
     source: str | None = None
+    gate: float = 1.0
+    articulation: str = ""
 
 
 def _norm_to_midi(x: float, low: int = 0) -> int:
@@ -104,8 +116,9 @@ class Player:
     def __init__(self, name: str = "player", *, channel: int = 1, program: int = 0, transpose: int = 0,
                  velocity: float | None = None, aliases: dict[str, str] | None = None, file: str = "<string>",
                  locate: Callable[[str], tuple[int, int, str, int] | None] | None = None,
-                 max_warnings: int = _MAX_WARNINGS, turtle: bool = False):
+                 max_warnings: int = _MAX_WARNINGS, turtle: bool = False, bpm: float = DEFAULT_BPM):
         self.name = name
+        self.initial_bpm = bpm
         self.channel = channel
         self.program = program
         self.transpose = int(transpose)
@@ -144,6 +157,9 @@ class Player:
         self._chord_depth = 0
         self._dots = self._trips = self._ties = 0
         self._tied: list | None = None  # pending tied sounds: [start, duration, pitch, vel, rel, chan, source]
+        self._tied_art: tuple = (1.0, 0, "")
+        self._stac = self._ten = self._acc = self._slur = self._slur_length = 0
+        self.tempo_bpm = float(self.initial_bpm)  # the tempo a ``bpmTo`` ramp starts from
         self._out: list[Event] = []
         self._where: Diagnostic | None = None
         self._context: tuple | None = None
@@ -213,7 +229,9 @@ class Player:
         st = self.state
         vel = st.velocity if velocity is None else self._norm_vel(velocity, "note_on velocity")
         p = st.pitch if pitch is None else self._clamp_pitch(int(pitch), "note_on pitch")
-        return HeldNote(float(at_beats), self._out_pitch(p), vel, st.release_velocity, st.channel, self.source)
+        gate, extra, marks = self._articulation() if self._shaping() else (1.0, 0, "")
+        return HeldNote(float(at_beats), self._out_pitch(p), min(127, vel + extra), st.release_velocity,
+                        st.channel, self.source, gate, marks)
 
     def note_off(self, held: HeldNote, at_beats: float, release_velocity: float | None = None) -> list[Event]:
         """End a held note at ``at_beats``: the Note from its start to here (none if it lasted no time)."""
@@ -221,8 +239,11 @@ class Player:
         if not length > 1e-9:
             return []
         rel = held.release_velocity if release_velocity is None else _norm_to_midi(release_velocity)
+        written = None
+        if held.gate < 1.0:
+            written, length = length, length * held.gate
         return [Note(held.start_beats, length, held.pitch, held.velocity, rel, held.channel, self.name,
-                     held.source)]
+                     held.source, written, held.articulation)]
 
     def snapshot(self):
         """An opaque copy of the whole player (state, stack, time, open chord and tie)."""
@@ -365,7 +386,8 @@ class Player:
     def _timed(self, pitch: int | None, index, velocity: int | None = None, release: int | None = None) -> None:
         """A note (``pitch``) or a rest (None): alone it is an item; in a chord it joins the chord."""
         st = self.state
-        if self._chord is None and not (self._ties or self._dots or self._trips):  # the common case
+        if self._chord is None and not (self._ties or self._dots or self._trips or st.gate != 1.0
+                                        or self._stac or self._ten or self._acc or self._slur):  # the common case
             d = st.duration_beats if index is None else DURATION_TABLE[index]
             start = self.now_beats
             if pitch is not None:
@@ -389,17 +411,56 @@ class Player:
             return
         self._item([sound] if sound is not None else [], self.now_beats, d)
 
+    def _shaping(self) -> bool:
+        """Whether a note played now is shaped by a gate or an articulation."""
+        return bool(self.state.gate != 1.0 or self._stac or self._ten or self._acc or self._slur)
+
+    def _articulation(self) -> tuple[float, int, str]:
+        """(gate, extra velocity, marks) of the next note or chord; uses up one of each pending count."""
+        gate, extra, marks = self.state.gate, 0, []
+        if self._slur:
+            if self._slur == self._slur_length:
+                marks.append("slur-start")
+            if self._slur == 1:
+                marks.append("slur-stop")
+            self._slur -= 1
+            gate = 1.0
+        if self._ten:
+            self._ten -= 1
+            marks.append("tenuto")
+            gate = 1.0
+        if self._stac:
+            self._stac -= 1
+            marks.append("staccato")
+            gate = min(gate, STACCATO_GATE) if gate < 1.0 else STACCATO_GATE
+        if self._acc:
+            self._acc -= 1
+            marks.append("accent")
+            extra = ACCENT_VELOCITY
+        return gate, extra, " ".join(marks)
+
+    def _shaped(self, start: float, d: float, p: int, v: int, r: int, ch: int, source, art: tuple) -> Note:
+        gate, extra, marks = art
+        if gate < 1.0:
+            return Note(start, d * gate, p, min(127, v + extra), r, ch, self.name, source, d, marks)
+        return Note(start, d, p, min(127, v + extra), r, ch, self.name, source, None, marks)
+
     def _item(self, sounds: list, start: float, length: float) -> None:
         """Finish one timed item (note, rest or chord): emit it (or tie it) and move time on."""
+        art = self._articulation() if sounds and self._shaping() else None
         if self._ties:
             if self._tied is None:
                 self._tied = [[start, *s] for s in sounds]
+                self._tied_art = art or (1.0, 0, "")
             else:
                 for t in self._tied:
                     t[1] += length
             self._ties -= 1
             if not self._ties:
                 self._emit_tied()
+        elif art is not None:
+            for d, p, v, r, ch, source in sounds:
+                self._out.append(self._shaped(start, d, p, v, r, ch, source, art))
         else:
             for d, p, v, r, ch, source in sounds:
                 self._out.append(Note(start, d, p, v, r, ch, self.name, source))
@@ -410,9 +471,11 @@ class Player:
         self.now_beats = round((start + length) * TIME_GRID) / TIME_GRID  # no drift from repeated thirds
 
     def _emit_tied(self) -> None:
+        art = self._tied_art
         for start, d, p, v, r, ch, source in self._tied or ():
-            self._out.append(Note(start, d, p, v, r, ch, self.name, source))
+            self._out.append(self._shaped(start, d, p, v, r, ch, source, art))
         self._tied = None
+        self._tied_art = (1.0, 0, "")
 
     def _flush(self) -> None:
         while self._chord is not None:
@@ -577,7 +640,32 @@ class Player:
                                       self.name))
 
     def _c_bpm(self, x) -> None:
+        self.tempo_bpm = x
         self._out.append(Tempo(self.now_beats, x))
+
+    def _c_bpm_to(self, x, b) -> None:
+        start, old = self.now_beats, self.tempo_bpm
+        if x != old:
+            kind = "accel" if x > old else "rit"
+            for i, (beat, bpm) in enumerate(ramp_steps(start, b, old, x)):
+                self._out.append(Tempo(beat, min(max(bpm, 3.6), 1000.0), kind if i == 0 else "ramp"))
+        self.tempo_bpm = x
+        self._out.append(Tempo(start + b, x))
+
+    def _c_gate(self, x) -> None:
+        self.state.gate = float(x)
+
+    def _c_stac(self, n) -> None:
+        self._stac = n
+
+    def _c_ten(self, n) -> None:
+        self._ten = n
+
+    def _c_acc(self, n) -> None:
+        self._acc = n
+
+    def _c_slur(self, n) -> None:
+        self._slur = self._slur_length = n
 
     def _c_sysex(self, *data) -> None:
         if not data or data[0] is None:
@@ -629,10 +717,12 @@ _METHOD = {
     "R": "r", "incR": "inc_r", "NR": "nr", "key": "key", "keyR": "key_r", "chan": "chan", "vol": "vol",
     "pan": "pan", "expr": "expr", "cc": "cc", "pc": "pc", "pb": "pb", "at": "at", "bpm": "bpm",
     "sysex": "sysex", "dur": "dur", "durI": "dur_i", "dot": "dot", "trip": "trip", "tie": "tie",
+    "bpmTo": "bpm_to", "gate": "gate", "stac": "stac", "ten": "ten", "acc": "acc", "slur": "slur",
 }
 for _name in DURATION_COMMANDS:
     _METHOD[_name] = f"duration_{_name}"
     setattr(Player, f"_c_duration_{_name}", lambda self, _n=_name: self._c_duration(_n))
 
 _SNAPSHOT_FIELDS = ("state", "stack", "now_beats", "_chord", "_chord_start", "_chord_length", "_chord_timed",
-                    "_chord_depth", "_dots", "_trips", "_ties", "_tied")
+                    "_chord_depth", "_dots", "_trips", "_ties", "_tied", "_tied_art", "_stac", "_ten", "_acc",
+                    "_slur", "_slur_length", "tempo_bpm")

@@ -34,7 +34,8 @@ class _Voice:
         self.spec = spec
         self.system = TimedSystem(model, size_limit)
         self.player = Player(spec.name, channel=channel, program=spec.program or 0, transpose=spec.transpose,
-                             velocity=spec.velocity, aliases=model.equivalents, file=model.name)
+                             velocity=spec.velocity, aliases=model.equivalents, file=model.name,
+                             bpm=float(model.settings_dict.get("bpm", DEFAULT_BPM)))
         names = self.system.alphabet.names
         eq = model.equivalents
         self.sounds = [sound_token(n, eq) for n in names]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from lsys_studio.music.events import DEFAULT_BPM, MAX_BPM, MIN_BPM
 from lsys_studio.music.theory import DURATIONS
 
-__all__ = ["Param", "Command", "COMMANDS", "BY_NAME", "NOTE_ROW", "MULTI_LETTER_NAMES", "DURATION_COMMANDS",
+__all__ = ["Param", "Command", "COMMANDS", "STACCATO_GATE", "ACCENT_VELOCITY", "BY_NAME", "NOTE_ROW", "MULTI_LETTER_NAMES", "DURATION_COMMANDS",
            "reference_markdown"]
 
 
@@ -58,6 +58,10 @@ def _p(name: str, default: float | None, low: float | None = None, high: float |
        integer: bool = False, optional: bool = False) -> Param:
     return Param(name, default, low, high, integer, optional)
 
+
+#: What the articulation commands do to MIDI: staccato's gate and an accent's extra velocity.
+STACCATO_GATE = 0.5
+ACCENT_VELOCITY = 20
 
 _INDEX = _p("i", None, 0, 6, integer=True)
 _COUNT = _p("n", 1, 0, 1024, integer=True)
@@ -133,6 +137,11 @@ COMMANDS: tuple[Command, ...] = (
             "channel.", "controller", "Appendix B"),
     Command("bpm", (_p("x", DEFAULT_BPM, MIN_BPM, MAX_BPM),), "Set the master tempo to `x` beats (quarter notes) per "
             "minute.", "tempo", "Appendix B"),
+    Command("bpmTo", (_p("x", DEFAULT_BPM, MIN_BPM, MAX_BPM), _p("b", 4, 1 / 16, 1024)),
+            "Move the tempo from where it is to `x` bpm over the next `b` beats (accelerando or "
+            "ritardando), evenly in beats; time does not move on. MIDI files hold it as a tempo step every "
+            "1/16 beat, each as long as the smooth curve takes; the score shows \"accel.\" or \"rit.\" "
+            "and the new tempo where it arrives.", "tempo", "new"),
     Command("sysex", (_p("b", None, 0, 127, integer=True),), "Send a system exclusive message with the "
             "given data bytes (without F0 and F7).", "system", "Appendix B", variadic=True),
     # --- durations: Appendix B's constants as modules, and Figure 11-5's table and modifiers (11.7.1)
@@ -157,7 +166,22 @@ COMMANDS: tuple[Command, ...] = (
             "triplets: each lasts two thirds of its duration.", "duration", "11.7.1"),
     Command("tie", (_p("n", 2, 2, 1024, integer=True),), "Tie the next `n` notes (or chords) into one: the "
             "first one's pitches sound for the sum of their durations.", "duration", "11.7.1"),
+    # --- articulation: how much of its written value a note sounds, and its marks in the score
+    Command("gate", (_p("x", 1, 0.05, 1),), "Set the gate: every following note sounds for the fraction "
+            "`x` of its written duration (1 = full length, the default; 0.8 = slightly detached). The "
+            "score keeps the written value.", "articulation", "new"),
+    Command("stac", (_COUNT,), f"Staccato on the next `n` notes (or chords): each sounds for "
+            f"{STACCATO_GATE:g} of its written value and is marked with a dot.", "articulation", "new"),
+    Command("ten", (_COUNT,), "Tenuto on the next `n` notes (or chords): each sounds its full written "
+            "value whatever the gate, marked with a line.", "articulation", "new"),
+    Command("acc", (_COUNT,), f"Accent the next `n` notes (or chords): velocity + {ACCENT_VELOCITY} (at "
+            f"most 127), marked `>`; an accent is not a change of dynamic.", "articulation", "new"),
+    Command("slur", (_p("n", 2, 2, 1024, integer=True),), "Play the next `n` notes (or chords) legato "
+            "under one slur: each sounds its full written value (joined, whatever the gate).",
+            "articulation", "new"),
 )
+
+
 
 #: Commands by the module name that invokes them (the note-name row is matched by pattern, not name).
 BY_NAME: dict[str, Command] = {c.name: c for c in COMMANDS if c.name != "A-G"}
@@ -173,6 +197,7 @@ _GROUP_TITLES = {
     "notation": "Notation (11.6.2)", "pitch": "Pitch and playing", "velocity": "Velocity",
     "register": "Register", "key": "Key", "channel": "Channel and timbre", "controller": "Controllers",
     "tempo": "Tempo", "system": "System exclusive", "duration": "Durations (Appendix B, 11.7.1)",
+    "articulation": "Articulation",
 }
 
 

@@ -19,7 +19,7 @@ from lsys_studio.timing.tempo import TempoMap
 __all__ = [
     "Event", "ChannelEvent",
     "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure", "PolyPressure", "SysEx",
-    "Tempo", "TimeSignature", "KeySignature", "Marker",
+    "Tempo", "TimeSignature", "KeySignature", "Marker", "ARTICULATIONS", "TEMPO_RAMP_KINDS",
     "CONDUCTOR_TYPES", "DEFAULT_BPM", "MIN_BPM", "MAX_BPM", "DRUM_CHANNEL",
     "PlayerInfo", "Performance", "InstantRank", "instant_rank",
 ]
@@ -28,6 +28,7 @@ DEFAULT_BPM = 120
 MIN_BPM, MAX_BPM = 3.6, 1000.0  # the tempi a MIDI file can hold (and the range every tempo setting accepts)
 DRUM_CHANNEL = 10
 MARKER_KINDS = ("section", "marker")
+TEMPO_RAMP_KINDS = ("", "accel", "rit", "ramp")
 
 
 def _check_time(name: str, value: float) -> None:
@@ -65,7 +66,12 @@ class ChannelEvent(Event):
 
 @dataclass(frozen=True, slots=True)
 class Note(ChannelEvent):
-    """A sounding note. ``source`` names the production or cell that made it (provenance)."""
+    """A sounding note. ``source`` names the production or cell that made it (provenance).
+
+    ``written_beats`` is the value the score shows when the note sounds shorter than written (a gate
+    or staccato; None: as long as it sounds); ``articulation`` holds space-separated marks from
+    :data:`ARTICULATIONS` ("staccato accent", "slur-start" ...) for the notation passes.
+    """
 
     start_beats: float
     duration_beats: float
@@ -75,6 +81,8 @@ class Note(ChannelEvent):
     channel: int = 1
     player: str = ""
     source: str | None = None
+    written_beats: float | None = None
+    articulation: str = ""
 
     def __post_init__(self) -> None:
         self._check_channel()
@@ -87,6 +95,15 @@ class Note(ChannelEvent):
     @property
     def end_beats(self) -> float:
         return self.start_beats + self.duration_beats
+
+    @property
+    def notated_beats(self) -> float:
+        """The length the score writes: ``written_beats`` when given, else the sounding length."""
+        return self.duration_beats if self.written_beats is None else self.written_beats
+
+
+#: The marks a Note's ``articulation`` may hold (slur ends mark the first and last note under a slur).
+ARTICULATIONS = ("staccato", "tenuto", "accent", "slur-start", "slur-stop")
 
 
 @dataclass(frozen=True, slots=True)
@@ -181,15 +198,22 @@ class SysEx(Event):
 
 @dataclass(frozen=True, slots=True)
 class Tempo(Event):
-    """Tempo change to ``bpm`` quarter notes per minute (3.6–1000, what a MIDI file can hold)."""
+    """Tempo change to ``bpm`` quarter notes per minute (3.6–1000, what a MIDI file can hold).
+
+    ``ramp`` marks the steps of a gradual change (:func:`lsys_studio.timing.tempo.ramp_steps`): "accel"
+    or "rit" on its first step, "ramp" on the others; the plain Tempo at its end is the new tempo.
+    """
 
     start_beats: float
     bpm: float
+    ramp: str = ""
 
     def __post_init__(self) -> None:
         _check_time("start_beats", self.start_beats)
         if not (math.isfinite(self.bpm) and MIN_BPM <= self.bpm <= MAX_BPM):
             raise ValueError(f"bpm must be in {MIN_BPM:g}..{MAX_BPM:g}, not {self.bpm!r}")
+        if self.ramp not in TEMPO_RAMP_KINDS:
+            raise ValueError(f"tempo ramp must be one of {TEMPO_RAMP_KINDS}, not {self.ramp!r}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,6 +8,7 @@ converting back and forth never accumulates rounding error.
 from __future__ import annotations
 
 import bisect
+import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -30,6 +31,9 @@ __all__ = [
     "format_bbt",
     "ns_to_seconds",
     "parse_bbt",
+    "ramp_seconds",
+    "ramp_steps",
+    "RAMP_STEP_BEATS",
     "seconds_to_ns",
 ]
 
@@ -149,6 +153,41 @@ class TempoMap:
     def __repr__(self) -> str:
         pairs = ", ".join(f"({c.start_beats}, {c.bpm})" for c in self._changes)
         return f"TempoMap([{pairs}])"
+
+
+#: A gradual tempo change is written as steps this long (a sixty-fourth of a whole note): inside a step
+#: the time differs from the smooth curve by well under a millisecond, at every step's end not at all.
+RAMP_STEP_BEATS = Fraction(1, 16)
+_MAX_RAMP_STEPS = 4096
+
+
+def ramp_seconds(length_beats: float, from_bpm: float, to_bpm: float, upto_beats: float | None = None) -> float:
+    """Seconds taken by the first ``upto_beats`` (default all) of a ramp whose tempo moves linearly in
+    beats from ``from_bpm`` to ``to_bpm`` over ``length_beats``: the exact integral of 60 / bpm(b) db."""
+    x = length_beats if upto_beats is None else upto_beats
+    if from_bpm == to_bpm or length_beats <= 0:
+        return 60.0 * x / from_bpm
+    slope = (to_bpm - from_bpm) / length_beats
+    return 60.0 / slope * math.log((from_bpm + slope * x) / from_bpm)
+
+
+def ramp_steps(start_beats: float, length_beats: float, from_bpm: float, to_bpm: float
+               ) -> list[tuple[float, float]]:
+    """(beat, bpm) steps that play a linear-in-beats ramp: each step's tempo is the logarithmic mean of
+    the curve over it, so each step lasts exactly as long as the curve does (the exact integral) and a
+    tempo map of the steps agrees with the curve at every step boundary. The tempo ``to_bpm`` itself,
+    at the end, is the caller's to add."""
+    if length_beats <= 0:
+        return []
+    count = max(1, min(_MAX_RAMP_STEPS, math.ceil(length_beats / RAMP_STEP_BEATS - 1e-9)))
+    h = length_beats / count
+    slope = (to_bpm - from_bpm) / length_beats
+    out = []
+    for i in range(count):
+        a, b = from_bpm + slope * i * h, from_bpm + slope * (i + 1) * h
+        bpm = a if abs(b - a) < 1e-12 * a else (b - a) / math.log(b / a)
+        out.append((start_beats + i * h, bpm))
+    return out
 
 
 def _positive_bpm(bpm: Number) -> Fraction:
