@@ -564,8 +564,9 @@ def _place(events: Iterable, lay: _Layout, at_barline: bool) -> tuple[Placed, ..
 
 
 def _last_per_place(placed: tuple[Placed, ...]) -> tuple[Placed, ...]:
-    """One tempo per place: the last given there is the one in force (as in the tempo map)."""
-    return tuple({(p.measure, p.offset): p for p in placed}.values())
+    """One tempo mark per place (the last given there is the one in force, as in the tempo map), and
+    the start of a gradual change beside it."""
+    return tuple({(p.measure, p.offset, p.event.ramp): p for p in placed}.values())
 
 
 def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
