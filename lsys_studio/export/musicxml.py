@@ -102,15 +102,13 @@ class _Builder:
         return self.percussion.PercussionChord(notes, duration=d)
 
     def clef_for(self, part: NotatedPart):
-        if part.is_drums:
-            return self.clef.PercussionClef()
-        if part.lowest is not None and (part.lowest + part.highest) / 2 < 57:
-            return self.clef.BassClef()
-        return self.clef.TrebleClef()
+        """The music21 clef of the one the notation pass chose (:func:`notation.clef_for`)."""
+        return {"percussion": self.clef.PercussionClef, "bass": self.clef.BassClef, "alto": self.clef.AltoClef,
+                "treble8vb": self.clef.Treble8vbClef}.get(part.clef, self.clef.TrebleClef)()
 
     def part(self, score: NotatedScore, part: NotatedPart, index: int, conductor: bool):
         info = part.info
-        p = self.stream.Part(id=f"P{index + 1}")
+        p = (self.stream.PartStaff if part.staff else self.stream.Part)(id=f"P{index + 1}")
         name = info.name or f"Player {index + 1}"
         p.partName = name
         inst = (gm.drum_instrument(info.channel, name) if part.is_drums
@@ -212,8 +210,17 @@ def score_to_music21(score: NotatedScore):
     else:  # any contributor keeps music21 from naming itself the composer
         md.addContributor(metadata.Contributor(role="software", name="LSys Studio"))
     s.insert(0, md)
+    from music21 import layout
+
+    upper = None
     for i, part in enumerate(score.parts):
-        s.insert(0, b.part(score, part, i, conductor=(i == 0)))
+        p = b.part(score, part, i, conductor=(i == 0))
+        s.insert(0, p)
+        if part.staff == 1:
+            upper = p
+        elif part.staff == 2 and upper is not None:  # one piano part on two staves, braced
+            s.insert(0, layout.StaffGroup([upper, p], name=upper.partName, symbol="brace", barTogether=True))
+            upper = None
     return s
 
 

@@ -26,7 +26,7 @@ from lsys_studio.music.events import (
 )
 
 __all__ = ["Grid", "MeasureSpan", "Element", "NotatedMeasure", "NotatedPart", "NotatedScore",
-           "Placed", "Dynamic", "Wedge", "layout_measures", "notate", "notate_part", "dynamics_of",
+           "Placed", "Dynamic", "Wedge", "clef_for", "GRAND_STAFF_PROGRAMS", "BASS_CLEF_PROGRAMS", "layout_measures", "notate", "notate_part", "dynamics_of",
            "DEFAULT_GRID", "MIN_RAMP_NOTES"]
 
 #: A crescendo or diminuendo hairpin needs this many notes in a row getting louder (softer), ending
@@ -163,6 +163,8 @@ class NotatedPart:
     highest: int | None
     dynamics: tuple[Placed, ...] = ()  # Dynamic marks, at the notes where the loudness changes
     wedges: tuple[Wedge, ...] = ()
+    clef: str = "treble"  # see :func:`clef_for`
+    staff: int = 0  # 0: a part of one staff; 1 and 2: the upper and lower staff of a grand staff
 
     @property
     def is_drums(self) -> bool:
@@ -569,6 +571,35 @@ def _last_per_place(placed: tuple[Placed, ...]) -> tuple[Placed, ...]:
     return tuple({(p.measure, p.offset, p.event.ramp): p for p in placed}.values())
 
 
+#: GM programs (bytes) written on a grand staff when their range is wide: pianos, organs, the harp.
+GRAND_STAFF_PROGRAMS = frozenset((*range(0, 8), *range(16, 24), 46))
+#: GM programs written in the bass clef: the basses, cello, contrabass, trombone, tuba, bassoon.
+BASS_CLEF_PROGRAMS = frozenset((*range(32, 40), 42, 43, 57, 58, 70))
+_GUITARS, _VIOLA = frozenset(range(24, 32)), 41
+GRAND_STAFF_SPLIT = 60  # middle C and above on the upper staff
+
+
+def clef_for(info: PlayerInfo, lowest: int | None, highest: int | None) -> str:
+    """The clef a musician gives this part: "percussion" on channel 10; "grand" for a keyboard (or harp)
+    reaching below G3 and above E4 with more than two octaves between; the bass clef for the bass
+    instruments (unless they play high); the alto clef for a viola in its middle range; the
+    octave-lowered treble clef for guitars; else treble or bass by the middle of the range."""
+    if info.is_drums:
+        return "percussion"
+    if lowest is None or highest is None:
+        return "bass" if info.program in BASS_CLEF_PROGRAMS else "treble"
+    middle = (lowest + highest) / 2
+    if info.program in GRAND_STAFF_PROGRAMS and lowest < 55 and highest > 64 and highest - lowest > 24:
+        return "grand"
+    if info.program in BASS_CLEF_PROGRAMS:
+        return "bass" if middle < 67 else "treble"
+    if info.program == _VIOLA and 50 <= middle < 72:
+        return "alto"
+    if info.program in _GUITARS and middle < 72:
+        return "treble8vb"
+    return "bass" if middle < 57 else "treble"
+
+
 def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
     """Run every pass over a performance: one notated part per player, conductor items placed."""
     written_end = max((n.start_beats + n.notated_beats for n in performance.notes()), default=0.0)
@@ -584,9 +615,20 @@ def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
         keys = _place(sorted(global_keys + own_keys, key=lambda k: k.start_beats), lay, at_barline=True)
         keys = tuple({p.measure: p for p in keys}.values())  # the last change at a barline wins
         pitches = [n.pitch for n in notes]
+        info = performance.player_info(name)
+        low, high = min(pitches, default=None), max(pitches, default=None)
         dynamics, wedges = dynamics_of(events, measures, grid)
-        parts.append(NotatedPart(performance.player_info(name), notate_part(notes, measures, grid), keys,
-                                 min(pitches, default=None), max(pitches, default=None), dynamics, wedges))
+        clef = clef_for(info, low, high)
+        if clef == "grand":
+            upper = [n for n in notes if n.pitch >= GRAND_STAFF_SPLIT]
+            lower = [n for n in notes if n.pitch < GRAND_STAFF_SPLIT]
+            parts.append(NotatedPart(info, notate_part(upper, measures, grid), keys, GRAND_STAFF_SPLIT, high,
+                                     dynamics, wedges, "treble", 1))
+            parts.append(NotatedPart(info, notate_part(lower, measures, grid), keys, low,
+                                     GRAND_STAFF_SPLIT - 1, (), (), "bass", 2))
+            continue
+        parts.append(NotatedPart(info, notate_part(notes, measures, grid), keys, low, high, dynamics, wedges,
+                                 clef))
     return NotatedScore(performance.title, performance.composer, grid, measures, tuple(parts),
                         _last_per_place(_place([t for t in performance.of_type(Tempo) if t.ramp != "ramp"], lay,
                                                at_barline=False)),
