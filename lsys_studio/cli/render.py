@@ -55,10 +55,17 @@ class RenderSummary:
 
     def bars(self) -> float:
         from lsys_studio.music.events import TimeSignature
+        from lsys_studio.timing.tempo import Meter, TimingError
+        from lsys_studio.timing.tempo import TimeSignature as TS
 
-        sig = next(iter(self.performance.of_type(TimeSignature)), None)
-        measure = sig.measure_beats if sig is not None else 4.0
-        return self.performance.end_beats / measure
+        sigs = self.performance.of_type(TimeSignature)
+        try:  # through every change of metre (a pickup bar counts as one)
+            bar, offset, sig = Meter([(e.start_beats, TS(e.numerator, e.denominator)) for e in sigs]).locate(
+                self.performance.end_beats)
+            return bar + float(offset / sig.bar_length)
+        except TimingError:  # a change off a barline: the first signature throughout
+            measure = sigs[0].measure_beats if sigs else 4.0
+            return self.performance.end_beats / measure
 
     def text(self) -> str:
         perf = self.performance

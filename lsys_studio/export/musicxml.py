@@ -124,10 +124,10 @@ class _Builder:
         slur_start = None
         spanners = []
 
-        def written(el: Element, i: int):
+        def written(el: Element, i: int, voice: int = 1):
             nonlocal slur_start
             obj = self.element(el, flats, part.is_drums)
-            if el.pitches:
+            if el.pitches and voice == 1:  # hairpins and slurs hang on voice 1: starts written before stops
                 at.setdefault((i, el.offset), obj)
                 if "slur-start" in el.articulations:
                     slur_start = obj
@@ -139,6 +139,8 @@ class _Builder:
         for i, nm in enumerate(part.measures):
             span = nm.span
             m = self.stream.Measure(number=span.number)
+            if span.pickup:  # music21 writes implicit="yes" and the bar is read as an upbeat
+                m.paddingLeft = Fraction(span.numerator * 4, span.denominator) - Fraction(span.length, score.grid.unit)
             if i == 0:
                 m.insert(0, self.clef_for(part))
             if i in keys or i == 0:
@@ -168,7 +170,7 @@ class _Builder:
                 for number, els in nm.voices:
                     v = self.stream.Voice(id=str(number))
                     for el in els:
-                        v.coreInsert(el.offset, written(el, i))
+                        v.coreInsert(el.offset, written(el, i, number))
                     v.coreElementsChanged()
                     m.coreInsert(0, v)
             m.coreElementsChanged()  # one bookkeeping pass per bar, not one per note

@@ -93,6 +93,7 @@ class MeasureSpan:
     numerator: int
     denominator: int
     new_time: bool
+    pickup: bool = False  # a pickup (upbeat) bar: numbered 0, shorter than its signature says
 
     @property
     def end(self) -> int:
@@ -202,6 +203,13 @@ def layout_measures(time_signatures: Iterable[TimeSignature], end_beats: float,
         length = num * 4 * unit // den
         out.append(MeasureSpan(len(out) + 1, pos, length, num, den, new))
         pos += length
+    if len(out) >= 2 and out[1].new_time and out[1].denominator == out[0].denominator \
+            and out[0].numerator < out[1].numerator:  # a short first bar before the metre: a pickup
+        first, second = out[0], out[1]
+        out[0] = MeasureSpan(0, first.start, first.length, second.numerator, second.denominator, True, True)
+        out[1] = MeasureSpan(1, second.start, second.length, second.numerator, second.denominator, False)
+        out[2:] = [MeasureSpan(m.number - 1, m.start, m.length, m.numerator, m.denominator, m.new_time)
+                   for m in out[2:]]
     return tuple(out)
 
 
@@ -545,7 +553,7 @@ def dynamics_of(events: Sequence, measures: Sequence[MeasureSpan], grid: Grid = 
             wedges.append(Wedge("crescendo" if direction > 0 else "diminuendo", at(times[i]), at(times[j])))
             current = marks[j]
             placed.append(Placed(*at(times[j]), Dynamic(times[j] / lay.unit, current)))
-            i = j
+            i = j + 1  # the next hairpin starts after this one's last note (hairpins never share a note)
         else:
             i += 1
     return tuple(placed), tuple(wedges)

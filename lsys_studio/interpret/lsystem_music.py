@@ -36,6 +36,7 @@ from lsys_studio.music.events import (
     PlayerInfo,
     Tempo,
     TimeSignature,
+    meter_events,
 )
 
 __all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS", "is_turtle_program"]
@@ -123,6 +124,10 @@ class LSystemComposition:
             raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
                                  "beats per minute")
         self.meter = model.meter or (4, 4)
+        try:
+            self.meter_events = meter_events(*self.meter, float(settings.get("pickup", 0.0)))
+        except ValueError as exc:
+            raise _setting_error(model, "pickup", f"set pickup: {exc}") from None
         self.seed = seed
         self.size_limit = size_limit
         self.provenance = provenance
@@ -227,7 +232,7 @@ class LSystemComposition:
 
     # ---- inside
     def _initial(self) -> None:
-        out: list[Event] = [Tempo(0.0, self.bpm), TimeSignature(0.0, *self.meter)]
+        out: list[Event] = [Tempo(0.0, self.bpm), *self.meter_events]
         for v in self._voices:
             s = v.spec
             out.extend(v.player.initial_events(volume=s.volume, pan=s.pan, program=s.program is not None))

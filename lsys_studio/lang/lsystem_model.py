@@ -20,10 +20,11 @@ RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
 #: ``set`` names LSys Studio itself reads (players, compositions, music context, the turtle); any other
 #: name is a constant for expressions, and one no expression uses is warned about.
 KNOWN_SETTINGS = ("steps", "bpm", "step_beats", "beats", "markers", "context_intervals", "rate", "length", "angle",
-                  "width", "lod")
+                  "width", "lod", "pickup")
 #: What musicians write for them.
 SETTING_SYNONYMS = {"tempo": "bpm", "bpms": "bpm", "speed": "bpm", "iterations": "steps", "generations": "steps",
-                    "depth": "steps", "duration": "beats", "length_beats": "beats"}
+                    "depth": "steps", "duration": "beats", "length_beats": "beats", "upbeat": "pickup",
+                    "anacrusis": "pickup"}
 #: How a composition plays its derivation: every word in turn (the concatenation of 11.5.2) or the last.
 INTERPRET_MODES = ("all", "final")
 

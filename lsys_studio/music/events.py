@@ -19,7 +19,7 @@ from lsys_studio.timing.tempo import TempoMap
 __all__ = [
     "Event", "ChannelEvent",
     "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure", "PolyPressure", "SysEx",
-    "Tempo", "TimeSignature", "KeySignature", "Marker", "ARTICULATIONS", "TEMPO_RAMP_KINDS",
+    "Tempo", "TimeSignature", "KeySignature", "Marker", "ARTICULATIONS", "TEMPO_RAMP_KINDS", "meter_events",
     "CONDUCTOR_TYPES", "DEFAULT_BPM", "MIN_BPM", "MAX_BPM", "DRUM_CHANNEL",
     "PlayerInfo", "Performance", "InstantRank", "instant_rank",
 ]
@@ -276,6 +276,19 @@ class Marker(Event):
         _check_time("start_beats", self.start_beats)
         if self.kind not in MARKER_KINDS:
             raise ValueError(f"marker kind must be 'section' or 'marker', not {self.kind!r}")
+
+
+def meter_events(numerator: int, denominator: int, pickup_beats: float = 0.0) -> list[TimeSignature]:
+    """The time signature at beat 0, after a pickup (upbeat) bar of ``pickup_beats`` when given: the
+    pickup is a short bar of its own (as a MIDI file holds it; the score numbers it 0 and shows the
+    main signature). ValueError when the pickup is not a whole number of beats shorter than a bar."""
+    if not pickup_beats:
+        return [TimeSignature(0.0, numerator, denominator)]
+    count = pickup_beats * denominator / 4
+    if count != int(count) or not 0 < count < numerator:
+        raise ValueError(f"a pickup of {pickup_beats:g} beats is not a whole number of 1/{denominator} notes "
+                         f"shorter than a {numerator}/{denominator} bar")
+    return [TimeSignature(0.0, int(count), denominator), TimeSignature(float(pickup_beats), numerator, denominator)]
 
 
 #: Events that describe the whole composition and go to the conductor track.
