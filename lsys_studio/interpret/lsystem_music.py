@@ -35,7 +35,6 @@ from lsys_studio.music.events import (
     Note,
     PlayerInfo,
     Tempo,
-    TimeSignature,
     meter_events,
 )
 

@@ -18,7 +18,13 @@ from lsys_studio.cli.render import render_file
 from lsys_studio.export.audio import render_wav
 from lsys_studio.export.musicxml import write_musicxml
 from lsys_studio.export.notation import clef_for
-from lsys_studio.music.events import ControlChange, Note, Performance, PlayerInfo, ProgramChange, TimeSignature
+from lsys_studio.music.events import (
+    ControlChange,
+    Note,
+    Performance,
+    PlayerInfo,
+    ProgramChange,
+)
 
 SHOWCASE = sorted((REPO / "grammars" / "showcase").glob("*.*[lc][se][yl][sl]"))
 
