@@ -4,6 +4,8 @@ Conductor and a seek agree."""
 
 from __future__ import annotations
 
+import math
+import time
 from fractions import Fraction
 
 import mido
@@ -13,11 +15,13 @@ from music21 import articulations, converter, dynamics, expressions, spanner, te
 from lsys_studio import load
 from lsys_studio.cli.render import render_file
 from lsys_studio.interpret import development_for, perform
+from lsys_studio.midi.mtc import MtcChaser, MtcGenerator
 from lsys_studio.music.commands import ACCENT_VELOCITY, BY_NAME, STACCATO_GATE
 from lsys_studio.music.dynamics import DYNAMIC_MARKS, mark_for, velocity_for
 from lsys_studio.music.events import Note, Tempo
 from lsys_studio.playback.conductor import Conductor
 from lsys_studio.playback.seek import Seeker
+from lsys_studio.timing.smpte import FrameRate, Timecode
 from lsys_studio.timing.tempo import TempoMap, ramp_seconds
 
 # bar 1: pp; bar 2: a crescendo to ff at its last note; bar 3: a slur over four notes; bar 4: staccato;
@@ -206,3 +210,27 @@ def test_a_seek_inside_a_ramp_gives_what_playing_through_gives():
 def test_notes_stay_the_same_without_the_new_commands():
     perf = perform(development_for(load("set steps = 0;\naxiom: C D E (C E G);\n")))
     assert all(isinstance(n, Note) and n.written_beats is None and n.articulation == "" for n in perf.notes())
+
+
+def test_mtc_out_and_a_chaser_follow_the_ramp(live):
+    """A locate inside the ramp sends the full frame of the curve's time; a chaser's time maps back."""
+    mtc = live.Recorder()
+    c = Conductor(development_for(load(RAMP)), mtc_out=mtc, start_timecode="00:00:00:00", mtc_rate="25")
+    target = Fraction(101, 3)
+    c.locate(target)
+    c.sync()
+    time.sleep(0.05)
+    exact = ramp_seconds(80, 120, 60, float(target))
+    assert bytes(mtc.messages()[0].bytes()) == MtcGenerator(FrameRate.FPS_25).full_frame(
+        Timecode.from_seconds(exact, FrameRate.FPS_25))
+    # what a chaser decodes from quarter frames is seconds: the Conductor turns them into the same beat
+    chaser = MtcChaser()
+    generator = MtcGenerator(FrameRate.FPS_25)
+    start = Timecode.from_seconds(exact, FrameRate.FPS_25)
+    for i, (_t, data) in enumerate(generator.quarter_frames(start, 0, count=16)):
+        chaser.feed(data, i * 10_000_000)
+    _state, seconds, _ = chaser.position(15 * 10_000_000)
+    assert seconds == pytest.approx(exact, abs=0.25)  # locked near the frame it started from
+    curve_beats = -160 * (math.exp(-seconds / 80) - 1)  # the inverse of the 120 -> 60 curve over 80 beats
+    assert float(c.beats_at(seconds)) == pytest.approx(curve_beats, abs=1e-4)
+    c.close()
