@@ -52,7 +52,7 @@ class TimedDevelopment:
         from lsys_studio.music.events import DRUM_CHANNEL
 
         self.model = model
-        self.title = "Untitled" if model.name.startswith("<") else model.name.rsplit("/", 1)[-1].rsplit(".", 1)[0]
+        self.title = model.title
         self.seed = seed
         settings = model.settings_dict
         length = beats if beats is not None else settings.get(LENGTH_SETTING)
@@ -141,6 +141,11 @@ class TimedDevelopment:
     @property
     def end_beats(self) -> float | None:
         return self._end
+
+    @property
+    def warnings(self) -> list:
+        """The program's warnings, then each player's (a ``Diagnostic`` list)."""
+        return [*self.model.warnings, *(w for v in self._voices for w in v.player.warnings)]
 
     def players(self) -> tuple[PlayerInfo, ...]:
         return tuple(v.player.info for v in self._voices)

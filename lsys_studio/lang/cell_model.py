@@ -11,12 +11,14 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from lsys_studio.lang.program import ProgramKind, program_title
 
 __all__ = [
-    "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS",
+    "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS", "MIN_SPACING", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS",
     "Param", "Decl", "Init", "Forward", "PoolSpec", "CellRef", "Pattern", "Context", "Calc", "Rule",
     "GeomCmd", "ModuleDef", "SystemDef", "CellProgram", "structure", "ROOT",
 ]
@@ -35,6 +37,11 @@ SETTINGS = {
     "bpm": 120.0,  # tempo at the start
     "beats": 0.0,  # length of the piece (0: until it stops changing, or as long as asked)
 }
+#: The finest ``timestep``, ``resolution`` and ``control`` (beats): finer settings only multiply the work
+#: (``1e-300`` asked for 10^300 samples); 1/1024 beat is 0.5 ms at 120 bpm, below what MIDI can time.
+MIN_SPACING = 1 / 1024
+DEFAULT_POOL_LIMIT = 100_000  # cells a pool may hold unless its system (or an enclosing one) sets a limit
+DEFAULT_MAX_CELLS = 400_000  # cells the whole world may hold
 BRACKETS = ("[", "]", "(", ")")
 
 
@@ -248,7 +255,7 @@ class CellProgram:
     names the system chosen to become the root's axiom (None: the last one defined). ``top`` is a
     choice made when loading (``--system``), so the printer does not write it."""
 
-    kind = "cell"  # the Program kind (not a field)
+    kind: ClassVar[ProgramKind] = "cell"  # the Program kind (not a field)
 
     root: SystemDef
     top: str | None = None
@@ -259,11 +266,20 @@ class CellProgram:
     source_text: str = ""
     players: tuple = ()  # PlayerSpec of each 'player' statement, in order (none: one default player)
 
-    kind = "cell"
-
+    # ---- the Program protocol (lsys_studio.lang.program)
     @property
     def settings_dict(self) -> dict[str, float]:
         return dict(self.settings)
+
+    @property
+    def title(self) -> str:
+        """The piece's title, from the file name (:func:`~lsys_studio.lang.program.program_title`)."""
+        return program_title(self.name)
+
+    @property
+    def steps(self) -> int:
+        """0: a cell world develops in beats (``set beats``), not in derivation steps."""
+        return 0
 
     def setting(self, name: str) -> float:
         return self.settings_dict.get(name, SETTINGS[name])
