@@ -12,7 +12,18 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 from lsys_studio.evolve.probabilities import Probabilities
-from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from lsys_studio.lang.expr import (
+    Binary,
+    Call,
+    Expr,
+    Num,
+    Str,
+    Unary,
+    Var,
+    expr_text,
+    map_children,
+    subexpressions,
+)
 from lsys_studio.lang.functions import CONSTANTS
 
 __all__ = ["Mutator", "ARITHMETIC", "ARITHMETIC_WEIGHTS", "RELATIONAL", "LOGICAL", "MAX_EXPR_NODES", "make_num", "perturb",
@@ -65,30 +76,13 @@ def perturb(value: float, rng: random.Random) -> float:
 
 
 def node_count(e: Expr) -> int:
-    if isinstance(e, Unary):
-        return 1 + node_count(e.operand)
-    if isinstance(e, Binary):
-        return 1 + node_count(e.left) + node_count(e.right)
-    if isinstance(e, Call):
-        return 1 + sum(node_count(a) for a in e.args)
-    return 1
+    """How many nodes ``e`` has (the size limit of D.4)."""
+    return sum(1 for _ in subexpressions(e))
 
 
 def numbers_in(exprs) -> list[float]:
     """Every literal number in some expressions (the scale new constants and thresholds are drawn from)."""
-    out: list[float] = []
-    stack = list(exprs)
-    while stack:
-        e = stack.pop()
-        if isinstance(e, Num):
-            out.append(e.value)
-        elif isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
-        elif isinstance(e, Call):
-            stack.extend(e.args)
-    return out
+    return [e.value for e in subexpressions(*exprs) if isinstance(e, Num)]
 
 
 def random_operand(m: Mutator, names: Sequence[str]) -> Expr:
@@ -121,13 +115,7 @@ def rename_vars(e: Expr, mapping: dict[str, str]) -> Expr:
     """The expression with variables renamed (crossover between parents whose formal names differ)."""
     if isinstance(e, Var):
         return replace(e, name=mapping.get(e.name, e.name))
-    if isinstance(e, Unary):
-        return replace(e, operand=rename_vars(e.operand, mapping))
-    if isinstance(e, Binary):
-        return replace(e, left=rename_vars(e.left, mapping), right=rename_vars(e.right, mapping))
-    if isinstance(e, Call):
-        return replace(e, args=tuple(rename_vars(a, mapping) for a in e.args))
-    return e
+    return map_children(e, lambda a: rename_vars(a, mapping))
 
 
 # ---------------------------------------------------------------- expression trees (D.1-D.5)
@@ -221,17 +209,9 @@ def mutate_expr(m: Mutator, e: Expr, names: Sequence[str], *, boolean: bool = Fa
 def printable(e: Expr) -> Expr:
     """The same expression in a shape the printer writes unambiguously: a power whose base is a unary
     operation (``(-x)^2``, which a parser never builds but a mutation can) becomes ``pow(-x, 2)``."""
-    if isinstance(e, Binary):
-        left, right = printable(e.left), printable(e.right)
-        if e.op == "^" and isinstance(left, Unary):
-            return Call(e.line, e.column, "pow", (left, right))
-        return replace(e, left=left, right=right) if (left, right) != (e.left, e.right) else e
-    if isinstance(e, Unary):
-        inner = printable(e.operand)
-        return e if inner is e.operand else replace(e, operand=inner)
-    if isinstance(e, Call):
-        args = tuple(printable(a) for a in e.args)
-        return e if args == e.args else replace(e, args=args)
+    e = map_children(e, printable)
+    if isinstance(e, Binary) and e.op == "^" and isinstance(e.left, Unary):
+        return Call(e.line, e.column, "pow", (e.left, e.right))
     return e
 
 

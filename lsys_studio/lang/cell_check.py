@@ -27,14 +27,25 @@ from lsys_studio.lang.cell_model import (
     Rule,
     SystemDef,
 )
-from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, check_expr, suggest
+from lsys_studio.lang.expr import (
+    Binary,
+    Call,
+    Expr,
+    Num,
+    Str,
+    Var,
+    check_expr,
+    map_children,
+    subexpressions,
+    suggest,
+)
 from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.source import Source
 from lsys_studio.music import commands as music
 from lsys_studio.music.theory import parse_note_name
 
 __all__ = ["BUILTINS", "TRUTH", "COMPONENTS", "STRING_OPS", "Resolver", "Target", "lower", "lower_vector", "command_arity",
-           "is_command", "check_program", "scope_vars", "subexpressions"]
+           "is_command", "check_program", "scope_vars"]
 
 #: Read-only variables every cell sees.
 BUILTINS = ("age", "time", "timestep")
@@ -186,20 +197,17 @@ def lower(expr: Expr, types: dict[str, str], src: Source | None = None) -> Expr:
                 return Var(e.line, e.column, f"{e.args[0].name}.{e.name}")
             if e.name == "vec":
                 err("vec(x, y, z) makes a vector; it cannot be used as a number", e, 3)
-            return Call(e.line, e.column, e.name, tuple(walk(a) for a in e.args))
-        if isinstance(e, Unary):
-            return Unary(e.line, e.column, e.op, walk(e.operand))
+            return map_children(e, walk)
         if isinstance(e, Binary):
             if e.op in ("==", "!=") and (_stringy(e.left, types) or _stringy(e.right, types)):
                 for side in (e.left, e.right):
                     if not _stringy(side, types):
                         err("a string can only be compared with another string", side)
                 return Call(e.line, e.column, "__streq" if e.op == "==" else "__strne", (e.left, e.right))
-            return Binary(e.line, e.column, e.op, walk(e.left), walk(e.right))
         if isinstance(e, Str):
             err("a string is only allowed as the value of a string variable, as an argument, or compared "
                 "with == or !=", e)
-        return e
+        return map_children(e, walk)
 
     return walk(expr)
 
@@ -211,14 +219,7 @@ def _strings_checked(expr: Expr, names, src: Source) -> Expr:
             if isinstance(a, Var) and a.name not in names:
                 raise src.error(f"unknown name '{a.name}'", a.line, a.column, len(a.name))
         return Num(expr.line, expr.column, 0.0)
-    if isinstance(expr, Call):
-        return Call(expr.line, expr.column, expr.name, tuple(_strings_checked(a, names, src) for a in expr.args))
-    if isinstance(expr, Unary):
-        return Unary(expr.line, expr.column, expr.op, _strings_checked(expr.operand, names, src))
-    if isinstance(expr, Binary):
-        return Binary(expr.line, expr.column, expr.op, _strings_checked(expr.left, names, src),
-                      _strings_checked(expr.right, names, src))
-    return expr
+    return map_children(expr, lambda a: _strings_checked(a, names, src))
 
 
 def _stringy(e: Expr, types: dict[str, str]) -> bool:
@@ -571,20 +572,6 @@ class _Checker:
                     n += 1
             if limit is not None and n > limit:
                 raise self.error(f"'{g.name}' takes at most {limit} argument(s), got {n}", g, len(g.name))
-
-
-def subexpressions(expr: Expr):
-    """Every node of an expression, the expression first (one walk for the checker and the engine)."""
-    stack = [expr]
-    while stack:
-        e = stack.pop()
-        yield e
-        if isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
-        elif isinstance(e, Call):
-            stack.extend(e.args)
 
 
 def _rate_node(expr: Expr) -> Expr:

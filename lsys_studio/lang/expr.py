@@ -7,9 +7,10 @@ variables, constants and the functions of :mod:`functions`), which is what makes
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, replace
 
 from lark import Token, Tree
 
@@ -20,6 +21,7 @@ __all__ = [
     "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",
     "from_tree", "check_expr", "evaluate", "to_python", "runtime_namespace", "is_boolean",
     "fold_constant", "fold_constant_parts", "is_constant", "expr_text", "suggest",
+    "children", "subexpressions", "map_children",
 ]
 
 
@@ -61,6 +63,47 @@ class Binary(Expr):
 class Call(Expr):
     name: str
     args: tuple[Expr, ...]
+
+
+# ---------------------------------------------------------------- the one walk over expression nodes
+
+def children(e: Expr) -> tuple[Expr, ...]:
+    """The direct sub-expressions of ``e`` (operand, left and right, call arguments); none for a leaf."""
+    if isinstance(e, Binary):
+        return (e.left, e.right)
+    if isinstance(e, Unary):
+        return (e.operand,)
+    if isinstance(e, Call):
+        return e.args
+    return ()
+
+
+def subexpressions(*exprs: Expr) -> Iterator[Expr]:
+    """Every node of the expressions, each before its sub-expressions (iterative: no recursion limit).
+
+    The order is fixed (the last expression first, a right operand before a left one), so what a seeded
+    caller draws from the nodes stays the same from run to run."""
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        yield e
+        stack.extend(children(e))
+
+
+def map_children(e: Expr, fn: Callable[[Expr], Expr]) -> Expr:
+    """``e`` with ``fn`` applied to each direct sub-expression (``e`` itself when none changed): the one
+    rebuild step of every expression transformer."""
+    kids = children(e)
+    if not kids:
+        return e
+    new = tuple(fn(k) for k in kids)
+    if all(a is b for a, b in zip(new, kids, strict=True)):
+        return e
+    if isinstance(e, Binary):
+        return replace(e, left=new[0], right=new[1])
+    if isinstance(e, Unary):
+        return replace(e, operand=new[0])
+    return replace(e, args=new)  # a Call
 
 
 _BOOL_OPS = {"||", "|", "&&", "&", "==", "!=", "<", ">", "<=", ">="}
@@ -105,10 +148,8 @@ def args_children(args_tree: Tree | None) -> list[Tree]:
     return [c for c in args_tree.children if not isinstance(c, Token)]
 
 
-def suggest(name: str, options) -> str:
+def suggest(name: str, options: Iterable[str]) -> str:
     """`` (did you mean 'x'?)`` for the option closest to a misspelt ``name``, or ``""``."""
-    import difflib
-
     close = difflib.get_close_matches(name, list(options), n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
@@ -141,12 +182,10 @@ def check_expr(expr: Expr, src: Source, names: Mapping[str, object], context: st
                 if isinstance(a, Str) and not (e.name == "data" and a is e.args[0]):
                     raise src.error("a string is only allowed as the file name of data()", a.line, a.column)
             stack.extend(e.args[1:] if e.name == "data" else e.args)
-        elif isinstance(e, Str):
+            continue
+        if isinstance(e, Str):
             raise src.error("a string is only allowed as the file name of data()", e.line, e.column)
-        elif isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
+        stack.extend(children(e))
 
 
 def is_boolean(expr: Expr) -> bool:
@@ -157,19 +196,11 @@ def is_boolean(expr: Expr) -> bool:
 def is_constant(expr: Expr, known: Mapping[str, float] | None = None) -> bool:
     """No variables (beyond constants and ``known`` names) and no impure (random, data) calls: the value
     can be folded at load time."""
-    stack = [expr]
-    while stack:
-        e = stack.pop()
+    for e in subexpressions(expr):
         if isinstance(e, Var) and e.name not in CONSTANTS and (known is None or e.name not in known):
             return False
-        if isinstance(e, Call):
-            if FUNCTIONS[e.name].uses_env:
-                return False
-            stack.extend(e.args)
-        elif isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
+        if isinstance(e, Call) and FUNCTIONS[e.name].uses_env:
+            return False
     return True
 
 
@@ -182,12 +213,8 @@ def fold_constant_parts(expr: Expr, src: Source) -> None:
             continue
         if is_constant(e):
             fold_constant(e, src)
-        elif isinstance(e, Call):
-            stack.extend(e.args)
-        elif isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
+        else:
+            stack.extend(children(e))
 
 
 def _binary(op: str, a, b):

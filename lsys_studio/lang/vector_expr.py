@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, subexpressions
 from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, power
 
 __all__ = ["vectorizable", "to_numpy", "compile_vector"]
@@ -30,20 +30,9 @@ _NATIVE = {
 
 def vectorizable(expr: Expr) -> bool:
     """No random draw, no file read: the value depends on the bound names only."""
-    stack = [expr]
-    while stack:
-        e = stack.pop()
-        if isinstance(e, Call):
-            if FUNCTIONS[e.name].uses_env or FUNCTIONS[e.name].keyed_module:
-                return False
-            stack.extend(e.args)
-        elif isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
-        elif isinstance(e, Str):
-            return False
-    return True
+    return not any(isinstance(e, Str) or isinstance(e, Call) and (FUNCTIONS[e.name].uses_env
+                                                                  or FUNCTIONS[e.name].keyed_module)
+                   for e in subexpressions(expr))
 
 
 def to_numpy(expr: Expr, names: Mapping[str, str]) -> str:

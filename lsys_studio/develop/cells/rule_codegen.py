@@ -8,9 +8,20 @@ expression through it (user text is never executed: only code generated from the
 
 from __future__ import annotations
 
-from lsys_studio.lang.cell_check import COMPONENTS, STRING_OPS, TRUTH, lower, lower_vector, subexpressions
+from lsys_studio.lang.cell_check import COMPONENTS, STRING_OPS, TRUTH, lower, lower_vector
 from lsys_studio.lang.cell_model import CellProgram
-from lsys_studio.lang.expr import Binary, Call, Expr, Str, Unary, Var, runtime_namespace, to_python
+from lsys_studio.lang.expr import (
+    Binary,
+    Call,
+    Expr,
+    Str,
+    Unary,
+    Var,
+    map_children,
+    runtime_namespace,
+    subexpressions,
+    to_python,
+)
 from lsys_studio.lang.functions import FUNCTIONS, Env
 from lsys_studio.music.theory import parse_note_name
 
@@ -124,13 +135,7 @@ def py(e: Expr, names: Names) -> str:
 def _replace(e: Expr, subst: dict[int, str]) -> Expr:
     if id(e) in subst:
         return Var(e.line, e.column, subst[id(e)])
-    if isinstance(e, Unary):
-        return Unary(e.line, e.column, e.op, _replace(e.operand, subst))
-    if isinstance(e, Binary):
-        return Binary(e.line, e.column, e.op, _replace(e.left, subst), _replace(e.right, subst))
-    if isinstance(e, Call):
-        return Call(e.line, e.column, e.name, tuple(_replace(a, subst) for a in e.args))
-    return e
+    return map_children(e, lambda a: _replace(a, subst))
 
 
 def _strpy(e: Expr, names: Names) -> str:

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from lsys_studio.develop.cells.compile import Master
-from lsys_studio.lang.cell_check import TRUTH, lower, subexpressions
+from lsys_studio.lang.cell_check import TRUTH, lower
 from lsys_studio.lang.cell_model import ModuleDef
-from lsys_studio.lang.expr import Binary, Call, Unary, Var, to_python
+from lsys_studio.lang.expr import Binary, Call, Unary, Var, subexpressions, to_python
 
 __all__ = ["VectorGrid", "vectorisable"]
 
