@@ -4,14 +4,9 @@ children of a generation in parallel worker processes with time and size limits,
 by pointing at it (11.8)."""
 
 from lsys_studio.evolve.audition import AuditionMix, proximity_weights
+from lsys_studio.evolve.mutant import Mutant, MutationError, RoundTripError
 from lsys_studio.evolve.mutate_cell import crossover_cells, mutate_cell
-from lsys_studio.evolve.mutate_lsys import (
-    Mutant,
-    MutationError,
-    RoundTripError,
-    crossover_lsystems,
-    mutate_lsystem,
-)
+from lsys_studio.evolve.mutate_lsys import crossover_lsystems, mutate_lsystem
 from lsys_studio.evolve.offspring import (
     Phenotype,
     RenderOptions,

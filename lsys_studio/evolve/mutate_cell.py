@@ -12,12 +12,11 @@ is a valid program.
 from __future__ import annotations
 
 import random
-from collections import Counter
 from collections.abc import Collection, Sequence
 from dataclasses import replace
 
-from lsys_studio.errors import SourceError
-from lsys_studio.evolve.mutate_lsys import MAX_SUCCESSOR, Mutant, MutationError, RoundTripError
+from lsys_studio.evolve.mutant import Mutant, RoundTripError, first_valid
+from lsys_studio.evolve.mutate_lsys import MAX_SUCCESSOR
 from lsys_studio.evolve.operators import (
     Mutator,
     balance,
@@ -172,40 +171,24 @@ def mutate_cell(program: CellProgram, rng: random.Random, probabilities: Probabi
                 psi: Collection[str] | None = None, *, attempts: int = 50) -> Mutant:
     """A valid child of a cell program (``psi``: the cells successors may gain; default all)."""
     probabilities = probabilities or Probabilities()
-    parent_text = program.to_text()
-    reasons: Counter = Counter()
-    for attempt in range(1, attempts + 1):
+
+    def draw() -> tuple[CellProgram, list[str]]:
         m = Mutator(rng, probabilities)
-        child = _CellMutation(m, program, psi).run()
-        try:
-            parsed, text = validated_cell(child)
-        except RoundTripError:
-            raise
-        except SourceError as exc:
-            reasons[exc.message] += 1
-            continue
-        if text == parent_text:
-            reasons["no change"] += 1
-            continue
-        return Mutant(parsed, text, tuple(m.log), attempt)
-    detail = "; ".join(f"{n}x {r}" for r, n in reasons.most_common(3))
-    raise MutationError(f"no valid mutant of {program.name} in {attempts} attempts ({detail})")
+        return _CellMutation(m, program, psi).run(), m.log
+
+    return first_valid(draw, validated_cell, attempts=attempts, failure=f"no valid mutant of {program.name}",
+                       parent_text=program.to_text())
 
 
 def crossover_cells(a: CellProgram, b: CellProgram, rng: random.Random, *, attempts: int = 20) -> Mutant:
     """A child of two cell programs: each definition both parents have (by scope path) comes whole from one
     of them, chosen at random (systems are crossed recursively); everything else comes from ``a``."""
-    for attempt in range(1, attempts + 1):
+    def draw() -> tuple[CellProgram, list[str]]:
         log: list[str] = []
-        child = replace(a, root=_cross_system(a.root, b.root, rng, log, "root"))
-        try:
-            parsed, text = validated_cell(child)
-        except RoundTripError:
-            raise
-        except SourceError:
-            continue
-        return Mutant(parsed, text, tuple(log), attempt)
-    raise MutationError(f"no valid crossover of {a.name} and {b.name} in {attempts} attempts")
+        return replace(a, root=_cross_system(a.root, b.root, rng, log, "root")), log
+
+    return first_valid(draw, validated_cell, attempts=attempts,
+                       failure=f"no valid crossover of {a.name} and {b.name}")
 
 
 def _cross_system(sa: SystemDef, sb: SystemDef, rng: random.Random, log: list[str], where: str) -> SystemDef:

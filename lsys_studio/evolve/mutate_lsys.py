@@ -15,7 +15,8 @@ from collections import Counter
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 
-from lsys_studio.errors import LSysError, SourceError
+from lsys_studio.errors import LSysError
+from lsys_studio.evolve.mutant import Mutant, RoundTripError, first_valid
 from lsys_studio.evolve.operators import (
     Mutator,
     balance,
@@ -34,7 +35,7 @@ from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.lsys_parser import parse_lsys, split_run
 from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Pattern, Production, word_text
 
-__all__ = ["Mutant", "MutationError", "RoundTripError", "mutate_lsystem", "crossover_lsystems", "validated",
+__all__ = ["mutate_lsystem", "crossover_lsystems", "validated",
            "program_text",
            "split_production", "delete_production", "change_probability", "sigma_interval", "alphabet_of",
            "MAX_SUCCESSOR", "MAX_PRODUCTIONS"]
@@ -46,24 +47,6 @@ _WEIGHT_DIGITS = 6  # weights are printed rounded; the rounding residue goes to 
 _MIN_WEIGHT = 1e-3  # B.4 keeps every probability at least this far from 0
 _BRACKETS = {"[": ("[", True), "]": ("[", False), "(": ("(", True), ")": ("(", False)}
 _CLOSER = {"[": "]", "(": ")"}
-
-
-class MutationError(LSysError):
-    """No valid mutant could be made (every attempt gave a program that does not parse)."""
-
-
-class RoundTripError(LSysError):
-    """A model's printed text does not parse back to a model printing the same text (a printer bug)."""
-
-
-@dataclass(frozen=True)
-class Mutant:
-    """A valid child genotype: the re-parsed model, its canonical text, and what was done to make it."""
-
-    model: object
-    text: str
-    operations: tuple[str, ...]
-    attempts: int = 1
 
 
 # ---------------------------------------------------------------- validation
@@ -459,24 +442,13 @@ def mutate_lsystem(model: LSystem, rng: random.Random, probabilities: Probabilit
     parse (e.g. a constant folded to a division by zero) or equals its parent is discarded and another
     one drawn, up to ``attempts`` times."""
     probabilities = probabilities or Probabilities()
-    parent_text = program_text(model)
-    reasons: Counter = Counter()
-    for attempt in range(1, attempts + 1):
+
+    def draw() -> tuple[LSystem, list[str]]:
         m = Mutator(rng, probabilities)
-        child = _mutate_once(m, model, psi)
-        try:
-            parsed, text = validated(child)
-        except RoundTripError:
-            raise
-        except SourceError as exc:
-            reasons[exc.message] += 1
-            continue
-        if text == parent_text:
-            reasons["no change"] += 1
-            continue
-        return Mutant(parsed, text, tuple(m.log), attempt)
-    detail = "; ".join(f"{n}x {r}" for r, n in reasons.most_common(3))
-    raise MutationError(f"no valid mutant of {model.name} in {attempts} attempts ({detail})")
+        return _mutate_once(m, model, psi), m.log
+
+    return first_valid(draw, validated, attempts=attempts, failure=f"no valid mutant of {model.name}",
+                       parent_text=program_text(model))
 
 
 def _mutate_once(m: Mutator, model: LSystem, psi) -> LSystem:
@@ -498,7 +470,7 @@ def crossover_lsystems(a: LSystem, b: LSystem, rng: random.Random, *, attempts: 
     """A child of two parents: each stochastic group of productions (all alternatives for one predecessor,
     context and condition, so weights still sum to 1) and the axiom come whole from one parent; a group
     both parents have may instead join the two successors at a point outside any bracket."""
-    for attempt in range(1, attempts + 1):
+    def draw() -> tuple[LSystem, list[str]]:
         log: list[str] = []
         child = _cross(a, b, rng, log)
         if a.systems or b.systems:
@@ -506,14 +478,9 @@ def crossover_lsystems(a: LSystem, b: LSystem, rng: random.Random, *, attempts: 
             for key, block in b.systems:
                 blocks[key] = _cross(blocks[key], block, rng, log) if key in blocks else block
             child = replace(child, systems=tuple(blocks.items()))
-        try:
-            parsed, text = validated(child)
-        except RoundTripError:
-            raise
-        except SourceError:
-            continue
-        return Mutant(parsed, text, tuple(log), attempt)
-    raise MutationError(f"no valid crossover of {a.name} and {b.name} in {attempts} attempts")
+        return child, log
+
+    return first_valid(draw, validated, attempts=attempts, failure=f"no valid crossover of {a.name} and {b.name}")
 
 
 def _groups(model: LSystem) -> dict[tuple, list[Production]]:

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lsys_studio.errors import LSysError, UsageError
-from lsys_studio.evolve.mutate_lsys import MutationError, crossover_lsystems, mutate_lsystem, program_text
+from lsys_studio.evolve.mutant import MutationError
+from lsys_studio.evolve.mutate_lsys import crossover_lsystems, mutate_lsystem, program_text
 from lsys_studio.evolve.offspring import Phenotype, RenderOptions, RenderPool, RenderTask, parse_task
 from lsys_studio.evolve.probabilities import Probabilities
 from lsys_studio.export.atomic import atomic_write
