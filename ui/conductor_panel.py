@@ -26,8 +26,10 @@ from PySide6.QtWidgets import (
 )
 
 from lsys_studio.errors import LSysError
+from lsys_studio.music.events import MAX_BPM, MIN_BPM, TimeSignature
+from lsys_studio.music.meter import Meter, format_bbt, parse_bbt
 from lsys_studio.timing.smpte import FrameRate, Timecode, parse_timecode
-from lsys_studio.timing.tempo import Meter, TempoMap, TimeSignature, format_bbt, parse_bbt
+from lsys_studio.timing.tempo import DEFAULT_BPM, TempoMap
 
 from .settings import FRAME_RATES, SYNC_SOURCES, TIME_FORMATS, Settings
 
@@ -210,10 +212,10 @@ class ConductorPanel(QWidget):
         self.interval_box.setValue(self.settings.interval_ms)
         self.interval_box.setToolTip("Update interval (increment) of the Conductor")
         self.tempo_box = QDoubleSpinBox()
-        self.tempo_box.setRange(3.6, 1000)
+        self.tempo_box.setRange(MIN_BPM, MAX_BPM)
         self.tempo_box.setDecimals(1)
         self.tempo_box.setSuffix(" bpm")
-        self.tempo_box.setValue(120)
+        self.tempo_box.setValue(DEFAULT_BPM)
         self.tempo_box.setToolTip("Master tempo (overrides the piece's tempo while set)")
         self.sync_box = QComboBox()
         for source in SYNC_SOURCES:
@@ -298,13 +300,10 @@ class ConductorPanel(QWidget):
 
     # ---- from the engine
     def set_performance(self, performance) -> None:
-        from lsys_studio.music.events import TimeSignature as TimeSignatureEvent
-
         from .engine_bridge import section_spans
 
-        sigs = [e for e in performance.events if isinstance(e, TimeSignatureEvent)]
         try:
-            meter = Meter([(e.start_beats, TimeSignature(e.numerator, e.denominator)) for e in sigs])
+            meter = Meter(performance.of_type(TimeSignature))
         except LSysError:
             meter = Meter()
         self.fmt = TimeFormat(self.fmt.kind, self.fmt.rate.label, performance.tempo_map(), meter)

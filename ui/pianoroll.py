@@ -18,8 +18,8 @@ from PySide6.QtGui import QPainter
 from PySide6.QtWidgets import QGraphicsItem, QLabel, QSizePolicy, QVBoxLayout, QWidget
 
 from lsys_studio.music.events import ControlChange, Note, Performance, PitchBend
+from lsys_studio.music.meter import format_bbt
 from lsys_studio.music.theory import midi_to_name
-from lsys_studio.timing.tempo import format_bbt
 
 from .engine_bridge import section_spans
 from .players_panel import PLAYER_COLORS, player_color

@@ -17,6 +17,7 @@ from lsys_studio.develop.engines import derive
 from lsys_studio.errors import UsageError
 from lsys_studio.export.atomic import check_output
 from lsys_studio.lang.loader import load
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["register", "turtle_geometry"]
 
@@ -47,7 +48,7 @@ def register(sub) -> None:
     p.add_argument("--range", default="C3:C6", dest="pitch_range", help="register range LOW:HIGH (default C3:C6)")
     p.add_argument("--beats-per-step", type=float, default=1.0,
                    help="beats one step length lasts (default 1, a quarter note)")
-    p.add_argument("--tempo", type=float, default=120.0, help="beats per minute (default 120)")
+    p.add_argument("--tempo", type=float, default=float(DEFAULT_BPM), help=f"beats per minute (default {DEFAULT_BPM})")
     p.add_argument("--program", type=int, default=0, help="General MIDI program 0-127 (default 0, piano)")
     p.add_argument("--musicxml", metavar="PATH", default=None, help="also write MusicXML")
     p.set_defaults(func=cmd_sonify)

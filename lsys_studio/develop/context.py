@@ -36,7 +36,7 @@ from lsys_studio.develop.provenance import Trace
 from lsys_studio.develop.word import Module, Word
 from lsys_studio.errors import EvaluationError, GrowthLimitError
 from lsys_studio.lang.expr import evaluate
-from lsys_studio.lang.functions import FunctionError
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Production
 from lsys_studio.music.theory import LETTER_PC, REST, UNKNOWN, parse_note_name, pitch_class_name, sound_token
 
@@ -46,7 +46,6 @@ __all__ = ["ContextLSystem", "ContextWord", "compile_with_context", "sound_token
 INTERVALS_SETTING = "context_intervals"
 _MARK = "\x00|"  # separates each module's successor in the rewritten word (ignored by '<' '>' context)
 _EXTRA = "\x00names"  # carries names only music-context successors produce into the alphabet
-_RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
 
 
 def _pitched(t) -> bool:
@@ -359,7 +358,7 @@ class ContextLSystem:
         if g.first.condition is not None:
             try:
                 ok = evaluate(g.first.condition, bindings, self.env)
-            except _RUNTIME_ERRORS as exc:
+            except RUNTIME_ERRORS as exc:
                 raise self._eval_error(g.first, exc, names[i], params[i], step) from None
             if not ok:
                 return None
@@ -378,7 +377,7 @@ class ContextLSystem:
             return None
         try:
             return tuple(float(evaluate(a, bindings, self.env)) for a in t.args)
-        except _RUNTIME_ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise self._eval_error(prod, exc, t.name, None, step) from None
 
     def _assemble(self, word: Word, params, replaced: dict, step: int, trace: Trace | None = None) -> Word:

@@ -22,16 +22,23 @@ from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
 from lsys_studio.develop.provenance import Trace
 from lsys_studio.develop.word import Alphabet, Word
 from lsys_studio.errors import EvaluationError, GrowthLimitError
-from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
-from lsys_studio.lang.functions import Env, FunctionError
+from lsys_studio.lang.expr import (
+    Call,
+    Expr,
+    children,
+    evaluate,
+    is_boolean,
+    runtime_namespace,
+    subexpressions,
+    to_python,
+)
+from lsys_studio.lang.functions import DEFAULT_SEED, FUNCTIONS, RUNTIME_ERRORS, Env
 from lsys_studio.lang.lsystem_model import LSystem, Production
 
-__all__ = ["CompiledLSystem", "compile_lsystem", "DEFAULT_SEED", "bracket_matches"]
+__all__ = ["CompiledLSystem", "compile_lsystem", "bracket_matches"]
 
-DEFAULT_SEED = 1
 _SMALL_WORD = 200  # below this many modules numpy's fixed costs exceed the interpreter's per-module cost
 _PREDICTED_STEPS = 10_000  # check_growth looks this far ahead at most (a word growing past it grows slowly)
-_RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
 
 
 @dataclass(slots=True)
@@ -83,22 +90,9 @@ def bracket_matches(codes: str, open_code: str, close_code: str) -> list[int]:
     return match
 
 
-def _uses_keyed(expr) -> bool:
-    from lsys_studio.lang.expr import Binary, Call, Unary
-    from lsys_studio.lang.functions import FUNCTIONS
-
-    stack = [expr]
-    while stack:
-        e = stack.pop()
-        if isinstance(e, Call):
-            if FUNCTIONS[e.name].keyed_module:
-                return True
-            stack.extend(e.args)
-        elif isinstance(e, Unary):
-            stack.append(e.operand)
-        elif isinstance(e, Binary):
-            stack.extend((e.left, e.right))
-    return False
+def _uses_keyed(expr: Expr) -> bool:
+    """Whether a function keyed by the module (``rand`` per module...) is called anywhere in ``expr``."""
+    return any(isinstance(e, Call) and FUNCTIONS[e.name].keyed_module for e in subexpressions(expr))
 
 
 class CompiledLSystem:
@@ -331,7 +325,7 @@ class CompiledLSystem:
             out_c, out_p = self._generated(codes, params, left, right, self.size_limit, self.env.rng.random, n)
         except LimitExceeded as exc:
             raise self._limit_error(exc.args[0], step, word.codes.count) from None
-        except _RUNTIME_ERRORS:
+        except RUNTIME_ERRORS:
             self._step_general(word, step)  # raises the error with the production and module named
             raise
         return Word(self.alphabet, "".join(out_c), out_p if self.parametric else None)
@@ -494,7 +488,7 @@ class CompiledLSystem:
                 if u.cond is not None:
                     try:
                         ok = u.cond((float(ord(c)), *p) if u.keyed and p else None, *vals)
-                    except _RUNTIME_ERRORS as exc:
+                    except RUNTIME_ERRORS as exc:
                         raise self._eval_error(u.production, exc, c, p, step, vals) from None
                     if not ok:
                         continue
@@ -540,7 +534,7 @@ class CompiledLSystem:
                 else:
                     try:
                         extend_p(m.succ((float(ord(c)), *p) if chosen.keyed and p else None, *values))
-                    except _RUNTIME_ERRORS as exc:
+                    except RUNTIME_ERRORS as exc:
                         raise self._eval_error(m.production, exc, c, p, step, values) from None
         return Word(self.alphabet, "".join(out_codes), out_params if parametric else None)
 
@@ -633,12 +627,9 @@ def _failing(expr, bindings: dict, env: Env, key: tuple):
     try:
         evaluate(expr, bindings, env, key)
         return None
-    except (*_RUNTIME_ERRORS, KeyError):
+    except (*RUNTIME_ERRORS, KeyError):
         pass
-    children = (getattr(expr, "operand", None), getattr(expr, "left", None), getattr(expr, "right", None),
-                *getattr(expr, "args", ()))
-    return next((f for f in (_failing(c, bindings, env, key) for c in children if c is not None) if f is not None),
-                expr)
+    return next((f for f in (_failing(c, bindings, env, key) for c in children(expr)) if f is not None), expr)
 
 
 def _diag(model: LSystem, message: str, line: int = 0, column: int = 0):

@@ -30,12 +30,13 @@ from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
 from lsys_studio.develop.context import compile_with_context
-from lsys_studio.develop.discrete import _RUNTIME_ERRORS, _diag, compile_lsystem
+from lsys_studio.develop.discrete import _diag, compile_lsystem
 from lsys_studio.develop.provenance import Maker, Trace
 from lsys_studio.develop.word import Alphabet, Word
 from lsys_studio.errors import EvaluationError, GrowthLimitError, SourceError
 from lsys_studio.lang.development_syntax import axiom_cycle
 from lsys_studio.lang.expr import Num, evaluate
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate
 
 __all__ = ["HierarchicalLSystem", "HierarchicalWord", "Instance", "compile_hierarchical", "RATE_SETTING",
@@ -207,7 +208,7 @@ class HierarchicalLSystem:
     def _start(self, level: _Level, name: str | None = None, args: tuple[float, ...] = ()) -> HierarchicalWord:
         try:
             own = level.engine.axiom_word()
-        except _RUNTIME_ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise self._axiom_error(level, name, args, exc) from None
         instances: dict[int, Instance] = {}
         own = self._adopt(level, own, instances, 0)
@@ -221,7 +222,7 @@ class HierarchicalLSystem:
             for a in t.args or ():
                 try:
                     evaluate(a, level.model.settings_dict, level.engine.env)
-                except _RUNTIME_ERRORS:
+                except RUNTIME_ERRORS:
                     line, column = a.line, a.column
                     break
             else:

@@ -29,11 +29,10 @@ from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from lsys_studio.develop.discrete import DEFAULT_SEED, _diag, _uses_keyed
+from lsys_studio.develop.discrete import _diag, _uses_keyed
 from lsys_studio.develop.timed_state import TimedState
 from lsys_studio.develop.timed_word import (
     _MASK,
-    _RUNTIME_ERRORS,
     EPSILON,
     SHOWN,
     TimedModule,
@@ -44,7 +43,7 @@ from lsys_studio.develop.timed_word import (
 from lsys_studio.develop.word import Alphabet
 from lsys_studio.errors import EvaluationError, GrowthLimitError
 from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
-from lsys_studio.lang.functions import Env
+from lsys_studio.lang.functions import DEFAULT_SEED, RUNTIME_ERRORS, Env
 from lsys_studio.lang.lsystem_model import LSystem, Production
 from lsys_studio.lang.vector_expr import compile_vector, vectorizable
 
@@ -255,7 +254,7 @@ class TimedSystem:
                     continue
                 member = self.choose(u, key)
                 plist, ages = member.scalar(mkey, *vals)
-            except _RUNTIME_ERRORS as exc:
+            except RUNTIME_ERRORS as exc:
                 raise self._eval_error(u.production, exc, code, params, t) from None
             by_step = (code, arity) not in self._beta
             children = []

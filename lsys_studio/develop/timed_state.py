@@ -26,8 +26,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lsys_studio.develop.timed_word import _RUNTIME_ERRORS, TimedWord
+from lsys_studio.develop.timed_word import TimedWord
 from lsys_studio.errors import EvaluationError
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 from lsys_studio.lang.vector_expr import compile_vector
 
 if TYPE_CHECKING:
@@ -199,7 +200,7 @@ class TimedState:
             if u.cond_vector is not None:
                 try:
                     ok = np.asarray(u.cond_vector(*params.T)[0]) != 0
-                except _RUNTIME_ERRORS:
+                except RUNTIME_ERRORS:
                     self._raise_scalar(rows)  # the module-by-module path names the production and module
                     raise
                 if ok.shape != rows.shape:
@@ -224,7 +225,7 @@ class TimedState:
                     continue
                 try:
                     outs = m.vector(*mp.T)
-                except _RUNTIME_ERRORS:
+                except RUNTIME_ERRORS:
                     self._raise_scalar(mrows)
                     raise
                 if not all(np.isfinite(o).all() for o in outs if isinstance(o, np.ndarray)):
@@ -443,7 +444,7 @@ class TimedState:
             try:
                 with np.errstate(all="ignore"):
                     scale = np.asarray(fn(*self.P[rows, :arity].T, ages[rows], beta)[0], dtype=float)
-            except _RUNTIME_ERRORS as exc:
+            except RUNTIME_ERRORS as exc:
                 from lsys_studio.develop.discrete import _diag
 
                 raise EvaluationError(_diag(self.system.model, f"{exc} in g_{g.symbol}", g.line, g.column)) from None

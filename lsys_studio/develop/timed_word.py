@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, NamedTuple
 
 from lsys_studio.develop.word import Word, format_number
-from lsys_studio.lang.functions import FunctionError
 
 if TYPE_CHECKING:
     from lsys_studio.develop.timed import TimedSystem
@@ -19,7 +18,6 @@ __all__ = ["TimedWord", "TimedModule", "EPSILON", "SHOWN", "BY_STEP", "mix_key",
 
 EPSILON = 1e-9  # MIN_CHANGE_EPSILON (8.5.2.8): changes this close together happen in parallel
 _MASK = (1 << 64) - 1
-_RUNTIME_ERRORS = (ZeroDivisionError, FunctionError, OverflowError, ValueError, TypeError)
 SHOWN, BY_STEP = 1, 2  # module flags: print with its age; born by an untimed derivation step
 
 

@@ -19,7 +19,6 @@ from collections.abc import Iterable
 from lsys_studio.export.atomic import atomic_write
 from lsys_studio.music import gm
 from lsys_studio.music.events import (
-    DEFAULT_BPM,
     ChannelPressure,
     ControlChange,
     Event,
@@ -36,6 +35,7 @@ from lsys_studio.music.events import (
     Tempo,
     TimeSignature,
 )
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["DEFAULT_PPQ", "to_midifile", "write_midi", "key_name", "resolve_overlaps"]
 

@@ -22,9 +22,9 @@ from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.provenance import Provenance
 from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.interpret.player import Player
+from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.music.events import (
-    DEFAULT_BPM,
     DRUM_CHANNEL,
     MAX_BPM,
     MIN_BPM,
@@ -35,10 +35,9 @@ from lsys_studio.music.events import (
     Tempo,
     TimeSignature,
 )
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
-__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS"]
-
-DEFAULT_SEED = 1
+__all__ = ["LSystemComposition", "MARKER_STEPS"]
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16
 #: Notes name the production that made them (see :mod:`lsys_studio.develop.provenance`) while words stay

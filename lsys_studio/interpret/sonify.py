@@ -28,6 +28,7 @@ import numpy as np
 from lsys_studio.errors import UsageError
 from lsys_studio.music.events import KeySignature, Note, Performance, PlayerInfo, Tempo, TimeSignature
 from lsys_studio.music.theory import MAJOR, MINOR, Key, note_to_midi
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["MAPPINGS", "sonify", "sonify_performance", "scale_pitches", "parse_key", "parse_range",
            "DEFAULT_RANGE"]
@@ -179,7 +180,7 @@ def sonify(geometry, mapping: str = "height", key: Key | None = None, pitch_rang
             for t, p, d in raw]
 
 
-def sonify_performance(geometry, *, title: str = "", bpm: float = 120.0, program: int = 0,
+def sonify_performance(geometry, *, title: str = "", bpm: float = DEFAULT_BPM, program: int = 0,
                        key: Key | None = None, **options) -> Performance:
     """:func:`sonify` as a one-player performance with tempo, 4/4 and the key signature."""
     key = key or Key()

@@ -16,7 +16,8 @@ import math
 
 from lsys_studio.develop.timed import TimedSystem
 from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
-from lsys_studio.music.events import DEFAULT_BPM, Event, Note, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.music.events import Event, Note, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["TimedDevelopment", "LENGTH_SETTING"]
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
+from lsys_studio.lang.functions import DEFAULT_SEED
 
 __all__ = [
     "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS",
@@ -29,7 +30,7 @@ NEIGHBOURHOODS = ("vonneumann", "moore")
 #: ``set NAME = value;`` at the top level: the world settings a program may choose (and their defaults).
 SETTINGS = {
     "timestep": 1 / 16,  # beats per tick
-    "seed": 1.0,  # the random generator's seed
+    "seed": float(DEFAULT_SEED),  # the random generator's seed
     "resolution": 1 / 64,  # spacing of the samples that look for a predicate flipping inside a tick
     "control": 1 / 32,  # spacing of the samples of a continuously changing controller
     "bpm": 120.0,  # tempo at the start

@@ -19,11 +19,20 @@ from pathlib import Path
 
 from lsys_studio.errors import LSysError
 
-__all__ = ["Function", "FUNCTIONS", "CONSTANTS", "Env", "FunctionError"]
+__all__ = ["Function", "FUNCTIONS", "CONSTANTS", "Env", "FunctionError", "RUNTIME_ERRORS", "DEFAULT_SEED"]
+
+#: The seed of a program that sets none (``seed`` statement, ``set seed``, ``--seed``): every engine's default.
+DEFAULT_SEED = 1
 
 
 class FunctionError(LSysError):
     """A built-in function was called with values it cannot handle (reported at the call site)."""
+
+
+#: What evaluating an expression (walked or compiled) may raise on values the program computed: a division
+#: by zero, an overflow, a bad function argument... Every engine turns these into an EvaluationError placed at
+#: the rule that failed; anything else is a bug and is not caught.
+RUNTIME_ERRORS = (ArithmeticError, ValueError, TypeError, IndexError, FunctionError)
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,9 +58,9 @@ class Function:
 class Env:
     """What impure functions may touch: the seeded generator and the program's own folder."""
 
-    rng: _random.Random = field(default_factory=lambda: _random.Random(1))
+    rng: _random.Random = field(default_factory=lambda: _random.Random(DEFAULT_SEED))
     folder: Path | None = None
-    seed: int = 1
+    seed: int = DEFAULT_SEED
     _data: dict[str, list[float]] = field(default_factory=dict)
 
     def data(self, filename: str, line: float) -> float:

@@ -3,7 +3,6 @@
 
 from lsys_studio.music.events import (
     CONDUCTOR_TYPES,
-    DEFAULT_BPM,
     DRUM_CHANNEL,
     ChannelEvent,
     ChannelPressure,
@@ -45,7 +44,7 @@ from lsys_studio.music.theory import (
 )
 
 __all__ = [
-    "CONDUCTOR_TYPES", "DEFAULT_BPM", "DRUM_CHANNEL",
+    "CONDUCTOR_TYPES", "DRUM_CHANNEL",
     "Event", "ChannelEvent", "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure",
     "PolyPressure", "SysEx", "Tempo", "TimeSignature", "KeySignature", "Marker", "PlayerInfo", "Performance",
     "GM_PROGRAMS", "music21_instrument", "program_name", "program_number",

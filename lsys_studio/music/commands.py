@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lsys_studio.music.events import DEFAULT_BPM, MAX_BPM, MIN_BPM
+from lsys_studio.music.events import MAX_BPM, MIN_BPM
 from lsys_studio.music.theory import DURATIONS
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["Param", "Command", "COMMANDS", "BY_NAME", "NOTE_ROW", "MULTI_LETTER_NAMES", "DURATION_COMMANDS",
            "reference_markdown"]

@@ -12,19 +12,19 @@ import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from enum import IntEnum
+from fractions import Fraction
 
 from lsys_studio.music.theory import MAJOR, MODES, Key
-from lsys_studio.timing.tempo import TempoMap
+from lsys_studio.timing.tempo import DEFAULT_BPM, TempoMap
 
 __all__ = [
     "Event", "ChannelEvent",
     "Note", "ControlChange", "ProgramChange", "PitchBend", "ChannelPressure", "PolyPressure", "SysEx",
     "Tempo", "TimeSignature", "KeySignature", "Marker",
-    "CONDUCTOR_TYPES", "DEFAULT_BPM", "MIN_BPM", "MAX_BPM", "DRUM_CHANNEL",
+    "CONDUCTOR_TYPES", "MIN_BPM", "MAX_BPM", "DRUM_CHANNEL",
     "PlayerInfo", "Performance", "InstantRank", "instant_rank",
 ]
 
-DEFAULT_BPM = 120
 MIN_BPM, MAX_BPM = 3.6, 1000.0  # the tempi a MIDI file can hold (and the range every tempo setting accepts)
 DRUM_CHANNEL = 10
 MARKER_KINDS = ("section", "marker")
@@ -210,6 +210,16 @@ class TimeSignature(Event):
     def measure_beats(self) -> float:
         """Length of one measure in beats (quarter notes)."""
         return self.numerator * 4.0 / self.denominator
+
+    @property
+    def beat_length(self) -> Fraction:
+        """Exact length of one signature beat in quarter notes (1/2 in 6/8): a bars:beats:ticks *beat*."""
+        return Fraction(4, self.denominator)
+
+    @property
+    def bar_length(self) -> Fraction:
+        """Exact length of one bar in quarter notes (3 in 6/8)."""
+        return self.numerator * self.beat_length
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,4 +1,5 @@
-"""Musical time: a tempo map from beats to seconds and back, and bars:beats:ticks display.
+"""Musical time: a tempo map from beats to seconds and back (bars:beats:ticks, which needs the piece's time
+signatures, is :mod:`lsys_studio.music.meter`).
 
 Beats are musical time (quarter note = 1) held as exact ``Fraction``; seconds come only from a
 :class:`TempoMap` (exact ``Fraction`` too, or integer nanoseconds for the real-time scheduler), so
@@ -8,7 +9,6 @@ converting back and forth never accumulates rounding error.
 from __future__ import annotations
 
 import bisect
-import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from decimal import Decimal
@@ -21,15 +21,11 @@ __all__ = [
     "DEFAULT_BPM",
     "NS_PER_SECOND",
     "TICKS_PER_BEAT",
-    "Meter",
     "TimingError",
     "TempoChange",
     "TempoMap",
-    "TimeSignature",
     "as_fraction",
-    "format_bbt",
     "ns_to_seconds",
-    "parse_bbt",
     "seconds_to_ns",
 ]
 
@@ -156,110 +152,3 @@ def _positive_bpm(bpm: Number) -> Fraction:
     if value <= 0:
         raise TimingError(f"tempo must be positive, got {bpm!r} bpm")
     return value
-
-
-@dataclass(frozen=True, slots=True)
-class TimeSignature:
-    """``numerator``/``denominator`` metre; a bars:beats:ticks *beat* is one ``1/denominator`` note."""
-
-    numerator: int = 4
-    denominator: int = 4
-
-    def __post_init__(self) -> None:
-        if self.numerator < 1 or self.denominator < 1 or self.denominator & (self.denominator - 1):
-            raise TimingError(f"bad time signature {self.numerator}/{self.denominator}")
-
-    @property
-    def beat_length(self) -> Fraction:
-        """Length of one signature beat in quarter notes (1/2 in 6/8)."""
-        return Fraction(4, self.denominator)
-
-    @property
-    def bar_length(self) -> Fraction:
-        """Length of one bar in quarter notes (3 in 6/8)."""
-        return self.numerator * self.beat_length
-
-    def __str__(self) -> str:
-        return f"{self.numerator}/{self.denominator}"
-
-
-class Meter:
-    """Time signatures over time: ``(start_beats, TimeSignature)`` changes, each on a bar line."""
-
-    __slots__ = ("_bars", "_starts", "_sigs")
-
-    def __init__(self, changes: Iterable[tuple[Number, TimeSignature]] | TimeSignature = ()) -> None:
-        if isinstance(changes, TimeSignature):
-            changes = [(0, changes)]
-        by_beat = {Fraction(0): TimeSignature()}
-        for beat, sig in changes:
-            by_beat[as_fraction(beat)] = sig
-        starts = sorted(by_beat)
-        if starts[0] < 0:
-            raise TimingError("time signature change at a negative beat")
-        bars = [0]
-        for i in range(1, len(starts)):
-            count = (starts[i] - starts[i - 1]) / by_beat[starts[i - 1]].bar_length
-            if count.denominator != 1:
-                raise TimingError(f"time signature change at beat {starts[i]} is not on a bar line")
-            bars.append(bars[-1] + int(count))
-        self._starts = starts
-        self._sigs = [by_beat[b] for b in starts]
-        self._bars = bars  # 0-based bar index at each change
-
-    def signature_at(self, beats: Number) -> TimeSignature:
-        """Time signature in force at ``beats``."""
-        return self._sigs[TempoMap._segment(self._starts, as_fraction(beats))]
-
-    def locate(self, beats: Number) -> tuple[int, Fraction, TimeSignature]:
-        """0-based bar index, offset into that bar (quarter notes) and signature at ``beats`` >= 0."""
-        b = as_fraction(beats)
-        if b < 0:
-            raise TimingError(f"bars:beats:ticks has no negative positions ({b} beats)")
-        i = TempoMap._segment(self._starts, b)
-        sig = self._sigs[i]
-        whole, offset = divmod(b - self._starts[i], sig.bar_length)
-        return self._bars[i] + int(whole), offset, sig
-
-    def bar_start(self, bar_index: int) -> tuple[Fraction, TimeSignature]:
-        """Beat at which 0-based ``bar_index`` starts, and its signature."""
-        if bar_index < 0:
-            raise TimingError("bars are counted from 1")
-        i = bisect.bisect_right(self._bars, bar_index) - 1
-        sig = self._sigs[i]
-        return self._starts[i] + (bar_index - self._bars[i]) * sig.bar_length, sig
-
-
-def _as_meter(meter: Meter | TimeSignature | None) -> Meter:
-    if meter is None:
-        return Meter()
-    return meter if isinstance(meter, Meter) else Meter(meter)
-
-
-def format_bbt(beats: Number, meter: Meter | TimeSignature | None = None) -> str:
-    """``bar:beat:tick`` (1-based bar and beat, 480 ticks per signature beat), rounded to the tick."""
-    m = _as_meter(meter)
-    bar, offset, sig = m.locate(beats)
-    ticks = round(offset / sig.beat_length * TICKS_PER_BEAT)
-    if ticks >= sig.numerator * TICKS_PER_BEAT:  # rounding reached the next bar line
-        bar, ticks = bar + 1, 0
-    beat, tick = divmod(ticks, TICKS_PER_BEAT)
-    return f"{bar + 1}:{beat + 1}:{tick:03d}"
-
-
-_BBT = re.compile(r"\s*(\d+)(?:[:.](\d+)(?:[:.](\d+))?)?\s*")
-
-
-def parse_bbt(text: str, meter: Meter | TimeSignature | None = None) -> Fraction:
-    """Beats of ``bar[:beat[:tick]]`` (``.`` also separates); inverse of :func:`format_bbt`."""
-    match = _BBT.fullmatch(text)
-    if not match:
-        raise TimingError(f"not a bars:beats:ticks position: {text!r} (expected e.g. 3:2:240)")
-    bar_s, beat_s, tick_s = match.groups()
-    bar_n, beat_n, tick_n = int(bar_s), int(beat_s or 1), int(tick_s or 0)
-    if bar_n < 1 or beat_n < 1:
-        raise TimingError(f"bars and beats count from 1: {text!r}")
-    start, sig = _as_meter(meter).bar_start(bar_n - 1)
-    if beat_n > sig.numerator or tick_n >= TICKS_PER_BEAT:
-        raise TimingError(f"{text!r} is outside a {sig} bar of {TICKS_PER_BEAT} ticks per beat")
-    return start + (beat_n - 1 + Fraction(tick_n, TICKS_PER_BEAT)) * sig.beat_length

@@ -9,8 +9,8 @@ import math
 
 from lsys_studio.develop.cells.cell import Cell
 from lsys_studio.develop.cells.compile import ETA, evaluation_error
-from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
 from lsys_studio.develop.cells.ode import locate
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 
 __all__ = ["ClockEvents"]
 
@@ -55,7 +55,7 @@ class ClockEvents:
                             root = birth - g0 / slope
                             if t0 < root < when:
                                 when = root
-                except _ERRORS as exc:
+                except RUNTIME_ERRORS as exc:
                     raise evaluation_error(self.program, f"a rule of '{c.master.display}'", r.line, r.column, exc,
                                            t0) from None
             if when < best:
@@ -86,7 +86,7 @@ class ClockEvents:
                         return when
                 return math.inf
             found = locate(truth, t0, t0 + _HORIZON, self.resolution, base=base)
-        except _ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise evaluation_error(self.program, f"a rule of '{c.master.display}'", r.line, r.column, exc,
                                    t0) from None
         return found if found is not None else t0 + _HORIZON

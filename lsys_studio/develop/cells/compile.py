@@ -30,17 +30,15 @@ from lsys_studio.errors import Diagnostic, EvaluationError
 from lsys_studio.lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
 from lsys_studio.lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
 from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate
-from lsys_studio.lang.functions import Env, FunctionError
+from lsys_studio.lang.functions import Env
 
 __all__ = ["Master", "CommandMaster", "CompiledRule", "Succ", "Comparison", "CompiledProgram", "compile_program",
-           "ETA", "evaluation_error", "RUNTIME_ERRORS"]
+           "ETA", "evaluation_error"]
 
 #: Predicates that change continuously are read just after the instant (their right limit), so that
 #: ``age > 1`` holds at age 1: the instant its value changes is where the rule acts.
 ETA = 1e-9
 _REL = ("<", ">", "<=", ">=")
-#: What generated code may raise while developing (turned into EvaluationErrors at the rule's place).
-RUNTIME_ERRORS = (ArithmeticError, ValueError, FunctionError, TypeError, IndexError)
 
 
 def evaluation_error(program: CellProgram, what: str, line: int, column: int, exc: BaseException,

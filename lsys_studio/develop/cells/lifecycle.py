@@ -6,11 +6,11 @@ from __future__ import annotations
 import math
 
 from lsys_studio.develop.cells.cell import Cell, Status
-from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
 from lsys_studio.develop.cells.compile import Master, evaluation_error
 from lsys_studio.develop.cells.pools import GridPool, PoolError, make_pool
 from lsys_studio.develop.cells.vector import VectorGrid, vectorisable
 from lsys_studio.errors import Diagnostic, EvaluationError, GrowthLimitError
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 
 __all__ = ["Lifecycle"]
 
@@ -61,7 +61,7 @@ class Lifecycle:
         c.K = (m.key, *(float(v) for v in flat if not isinstance(v, str)))
         try:
             m.init(s, 0.0, t, self.timestep, c.E, (), None, c.K)
-        except _ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise evaluation_error(self.program, f"the birth of '{m.display}'", m.defn.line, m.defn.column, exc,
                                    t) from None
         if m.is_system:
@@ -76,7 +76,7 @@ class Lifecycle:
             else:
                 limit = parent.sub.limit if parent is not None and parent.sub is not None else self.pool_limit
             args = tuple(f(c.s, 0.0, t, dt, c.E, (), None, c.K) for f in m.pool_fns)
-        except _ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise evaluation_error(self.program, f"the pool of '{m.display}'", m.defn.line, m.defn.column, exc,
                                    t) from None
         if limit < 0:
@@ -150,7 +150,7 @@ class Lifecycle:
             return None
         try:
             return succ.args(s, age, t, self.timestep, owner.E, C, None, owner.K)
-        except _ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise evaluation_error(self.program, f"{what} '{owner.master.display}'", succ.line, succ.column,
                                    exc, t) from None
 

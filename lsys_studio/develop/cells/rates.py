@@ -11,8 +11,8 @@ import numpy as np
 
 from lsys_studio.develop.cells.cell import Cell
 from lsys_studio.develop.cells.compile import ETA, evaluation_error
-from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
 from lsys_studio.develop.cells.ode import OdeError, Segment, integrate, locate
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 
 __all__ = ["Rates"]
 
@@ -123,7 +123,7 @@ class Rates:
             try:
                 seg = integrate(self._rhs(groups, layout, vectors), t0, y0, t1, rtol=self.rtol, atol=self.atol,
                                 h=self._h)
-            except (OdeError, *_ERRORS) as exc:
+            except (OdeError, *RUNTIME_ERRORS) as exc:
                 m = groups[0][0].master if groups else (vectors[0].master if vectors else None)
                 line, col = (m.defn.line, m.defn.column) if m is not None else (1, 1)
                 what = f"the rate equations of '{m.display}'" if m is not None else "the rate equations"

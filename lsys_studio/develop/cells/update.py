@@ -6,9 +6,9 @@ from __future__ import annotations
 
 from lsys_studio.develop.cells.cell import Cell, Status
 from lsys_studio.develop.cells.compile import ETA, evaluation_error
-from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
 from lsys_studio.develop.cells.pools import ME, GridPool, Pool, PoolError
 from lsys_studio.errors import Diagnostic, EvaluationError
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 
 __all__ = ["Updates"]
 
@@ -56,7 +56,7 @@ class Updates:
                 ok = r.pred(s, age + ETA, t + ETA, self.timestep, c.E, C, None, c.K)
             else:
                 ok = r.pred(s, age, t, self.timestep, c.E, C, None, c.K)
-        except _ERRORS as exc:
+        except RUNTIME_ERRORS as exc:
             raise evaluation_error(self.program, f"a rule of '{c.master.display}'", r.line, r.column, exc,
                                    t) from None
         return bool(ok), C
@@ -92,7 +92,7 @@ class Updates:
                             own[slots[0]], own[slots[1]], own[slots[2]] = v
                         else:
                             own[slots[0]] = v
-                except _ERRORS as exc:
+                except RUNTIME_ERRORS as exc:
                     raise evaluation_error(self.program, f"a state calculation of '{m.display}'", r.line,
                                            r.column, exc, t) from None
             rates.extend((e, C) for e in r.rates)

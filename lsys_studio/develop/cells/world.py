@@ -19,7 +19,6 @@ from collections.abc import Iterator
 
 from lsys_studio.develop.cells.cell import Cell
 from lsys_studio.develop.cells.clock import ClockEvents
-from lsys_studio.develop.cells.compile import RUNTIME_ERRORS as _ERRORS
 from lsys_studio.develop.cells.compile import CompiledProgram, compile_program, evaluation_error
 from lsys_studio.develop.cells.lifecycle import Lifecycle
 from lsys_studio.develop.cells.playback import Playback
@@ -29,7 +28,7 @@ from lsys_studio.develop.cells.update import Updates
 from lsys_studio.develop.cells.vector import VectorGrid
 from lsys_studio.errors import Diagnostic, EvaluationError, UsageError
 from lsys_studio.lang.cell_model import CellProgram
-from lsys_studio.lang.functions import Env
+from lsys_studio.lang.functions import RUNTIME_ERRORS, Env
 
 __all__ = ["CellWorld", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS", "Interpreter"]
 
@@ -285,7 +284,7 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
                     continue
                 try:
                     cmds.append((name, fn(c.s, age, t, dt, c.E, (), None, c.K), line, col))
-                except _ERRORS as exc:
+                except RUNTIME_ERRORS as exc:
                     raise evaluation_error(self.program, f"the geom list of '{m.display}'", line, col, exc,
                                            t) from None
             yield c, depth, cmds
