@@ -10,6 +10,7 @@ import argparse
 import importlib
 import sys
 
+from lsys_studio import __version__
 from lsys_studio.errors import LSysError, SourceError, UsageError
 
 __all__ = ["main", "COMMAND_MODULES", "plural"]
@@ -55,8 +56,6 @@ def _deepest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argpa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from lsys_studio import __version__
-
     parser = argparse.ArgumentParser(
         prog="lsys-studio",
         description="Grow music and form from L-systems and developmental cell programs.")

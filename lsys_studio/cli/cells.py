@@ -10,15 +10,17 @@ import math
 import sys
 from pathlib import Path
 
+from lsys_studio.develop.cells import CellWorld
+from lsys_studio.develop.cells.trace import compact
+from lsys_studio.develop.cells.trace import pools as pool_lines
 from lsys_studio.errors import UsageError
+from lsys_studio.lang.cell_parser import parse_cell
 from lsys_studio.lang.loader import read_program
 
 __all__ = ["register", "cmd_trace", "trace_lines"]
 
 
 def register(sub) -> None:
-    from lsys_studio.interpret import cell_music  # noqa: F401  (registers the cell world for 'render')
-
     p = sub.add_parser("trace", help="print a .cell program's pools step by step (thesis 9.3.3)")
     p.add_argument("file", metavar="FILE", help="the .cell program")
     p.add_argument("-n", "--steps", type=int, default=5, help="how many steps to print (default 5)")
@@ -36,9 +38,6 @@ def register(sub) -> None:
 
 def trace_lines(world, steps: int, every: float, *, pools: bool = False, times: bool = False) -> list[str]:
     """The printed trace: ``steps`` states, ``every`` beats apart, from time 0."""
-    from lsys_studio.develop.cells.trace import compact
-    from lsys_studio.develop.cells.trace import pools as pool_lines
-
     out = []
     for k in range(steps):
         t = k * every
@@ -53,9 +52,6 @@ def trace_lines(world, steps: int, every: float, *, pools: bool = False, times: 
 
 
 def cmd_trace(args) -> int:
-    from lsys_studio.develop.cells import CellWorld
-    from lsys_studio.lang.cell_parser import parse_cell
-
     if args.steps < 0:
         raise UsageError("-n/--steps must be 0 or more")
     for name, value in (("--every", args.every), ("--timestep", args.timestep)):

@@ -6,7 +6,9 @@ import os
 import sys
 from pathlib import Path
 
+from lsys_studio.cli.render import render_default
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.timed import timed_word_text
 from lsys_studio.errors import SourceError, UsageError
 from lsys_studio.lang.loader import PROGRAM_SUFFIXES, load
 
@@ -88,8 +90,6 @@ def cmd_derive(args) -> int:
         raise UsageError(f"{args.file}: derive reads .lsys programs; for a .cell program use "
                          f"'lsys-studio trace {args.file}' (its cells step by step) or 'lsys-studio render'")
     if args.time is not None:
-        from lsys_studio.develop.timed import timed_word_text
-
         if args.time < 0:
             raise UsageError("--time must be 0 or more")
         if args.n is not None or args.all:
@@ -117,8 +117,6 @@ def _shown(path: Path) -> str:
 
 def cmd_demo(args) -> int:
     """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
-    from lsys_studio.cli.render import render_default
-
     summary = render_default(args.output)
     print(f"demo: rendered the bundled default composition {_shown(DEFAULT_COMPOSITION)} into "
           f"{Path(args.output).resolve()}{os.sep}")
@@ -126,8 +124,8 @@ def cmd_demo(args) -> int:
     if getattr(args, "no_gui", False) or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         print("demo: no display, so the GUI was not opened (run 'lsys-studio gui FILE' on a desktop)")
         return 0
-    try:
-        from ui.app import run  # the GUI is optional for the engine
+    try:  # lazy: the GUI (PySide6, a display) is optional; the other commands run headless
+        from ui.app import run
     except ImportError as exc:
         print(f"demo: GUI unavailable ({exc})")
         return 0

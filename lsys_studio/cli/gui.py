@@ -13,6 +13,6 @@ def register(sub) -> None:
 
 
 def cmd_gui(args) -> int:
-    from ui.app import run
+    from ui.app import run  # lazy: PySide6 is heavy and needs a display; the other commands run headless
 
     return run(args.file, settings_path=args.settings)

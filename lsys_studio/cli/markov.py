@@ -12,7 +12,9 @@ from pathlib import Path
 
 from lsys_studio.cli import plural
 from lsys_studio.errors import UsageError
-from lsys_studio.export.atomic import check_output
+from lsys_studio.export.atomic import atomic_write, check_output
+from lsys_studio.lang.loader import load
+from lsys_studio.music.markov import _MIDI_EXT, _XML_EXT, learn
 
 __all__ = ["register", "cmd_learn"]
 
@@ -38,10 +40,6 @@ def register(sub) -> None:
 
 
 def cmd_learn(args) -> int:
-    from lsys_studio.export.atomic import atomic_write
-    from lsys_studio.lang.loader import load
-    from lsys_studio.music.markov import _MIDI_EXT, _XML_EXT, learn  # the file kinds markov reads
-
     if args.order < 1:
         raise UsageError("--order must be 1 or more")
     check_output(args.output, ".lsys program")

@@ -24,8 +24,23 @@ from fractions import Fraction
 
 from lsys_studio.cli import plural
 from lsys_studio.cli.render import foresee_growth
+from lsys_studio.devices.midi_ports import (
+    MidiInput,
+    MidiOutput,
+    MidiPortError,
+    list_ports,
+    midi_api_name,
+    resolve_port,
+)
 from lsys_studio.errors import UsageError
+from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
+from lsys_studio.lang.lsystem_model import INTERPRET_MODES
+from lsys_studio.music.events import Note
+from lsys_studio.playback.conductor import SYNC_SOURCES, Conductor
+from lsys_studio.playback.tevents import TDevelopment, TSynchro, as_offset
+from lsys_studio.timing.smpte import FrameRate
+from lsys_studio.timing.tempo import TimingError
 
 __all__ = ["register", "parse_duration", "split_offset"]
 
@@ -34,9 +49,6 @@ _OFFSET = re.compile(r"^(?P<file>.+)@(?P<offset>\d{1,2}[:;]\d{1,2}[:;]\d{1,2}[:;
 
 def parse_duration(text: str) -> Fraction:
     """Seconds of ``--duration``: ``90``, ``1:30`` (minutes:seconds) or an SMPTE ``00:01:30:00``."""
-    from lsys_studio.playback.tevents import as_offset
-    from lsys_studio.timing.tempo import TimingError
-
     value = text.strip()
     try:
         if value.count(":") + value.count(";") >= 3:
@@ -63,14 +75,10 @@ def split_offset(argument: str) -> tuple[str, str | None]:
 
 
 def _ports(direction: str) -> list[str]:
-    from lsys_studio.devices.midi_ports import list_ports
-
     return list_ports(direction)  # type: ignore[arg-type]
 
 
 def _resolve(name: str, direction: str, option: str) -> str:
-    from lsys_studio.devices.midi_ports import MidiPortError, resolve_port
-
     try:
         return resolve_port(name, _ports(direction), direction)  # type: ignore[arg-type]
     except MidiPortError as exc:
@@ -78,8 +86,6 @@ def _resolve(name: str, direction: str, option: str) -> str:
 
 
 def cmd_ports(args) -> int:
-    from lsys_studio.devices.midi_ports import midi_api_name
-
     api = midi_api_name()
     for direction, what in (("output", "outputs (play --port, --mtc-out, --clock-out)"),
                             ("input", "inputs (play --sync-in)")):
@@ -91,9 +97,6 @@ def cmd_ports(args) -> int:
 
 def _developments(args):
     """The TEvent to play: one development, or several together each at its own offset."""
-    from lsys_studio.interpret.select import development_for
-    from lsys_studio.playback.tevents import TDevelopment, TSynchro
-
     parts = []
     for argument in args.files:
         path, offset = split_offset(argument)
@@ -116,8 +119,6 @@ class _Reporter:
         self.ended = threading.Event()
 
     def notify(self, kind: str, payload) -> None:
-        from lsys_studio.music.events import Note
-
         if kind == "events":
             self.notes += sum(isinstance(e, Note) for e in payload)
         elif kind == "state":
@@ -130,11 +131,6 @@ class _Reporter:
 
 
 def cmd_play(args) -> int:
-    from lsys_studio.devices.midi_ports import MidiInput, MidiOutput, MidiPortError, midi_api_name
-    from lsys_studio.playback.conductor import Conductor
-    from lsys_studio.playback.tevents import as_offset
-    from lsys_studio.timing.smpte import FrameRate
-
     if args.steps is not None and args.steps < 0:
         raise UsageError("-n/--steps must be 0 or more")
     duration = parse_duration(args.duration) if args.duration else None
@@ -216,9 +212,6 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
 
 
 def register(sub) -> None:
-    from lsys_studio.lang.lsystem_model import INTERPRET_MODES
-    from lsys_studio.playback.conductor import SYNC_SOURCES
-
     p = sub.add_parser("ports", help="list the MIDI ports to play into and to sync from",
                        description="List MIDI outputs and inputs, named as play's options accept them.")
     p.set_defaults(func=cmd_ports)

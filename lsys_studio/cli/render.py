@@ -19,7 +19,15 @@ from lsys_studio.cli import plural
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.export.atomic import check_output, check_output_folder
+from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont, render_wav
+from lsys_studio.export.midifile import write_midi
+from lsys_studio.export.musicxml import write_musicxml
+from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
+from lsys_studio.lang.lsystem_model import INTERPRET_MODES
+from lsys_studio.music import gm
+from lsys_studio.music.events import TimeSignature
+from lsys_studio.playback.conductor import Conductor
 
 __all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
 
@@ -41,8 +49,6 @@ class RenderSummary:
         return len(self.performance.notes())
 
     def bars(self) -> float:
-        from lsys_studio.music.events import TimeSignature
-
         sig = next(iter(self.performance.of_type(TimeSignature)), None)
         measure = sig.measure_beats if sig is not None else 4.0
         return self.performance.end_beats / measure
@@ -52,7 +58,6 @@ class RenderSummary:
         counts: dict[str, int] = {}
         for n in perf.notes():
             counts[n.player] = counts.get(n.player, 0) + 1
-        from lsys_studio.music import gm
 
         lines = [f"wrote {path} ({kind})" for kind, path in self.written]
         lines += [f"skipped {what}" for what in self.skipped]
@@ -130,12 +135,6 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
                 steps: int | None = None, beats: float | None = None, seed: int | None = None,
                 interpret: str | None = None, size_limit: int | None = None, progress=None) -> RenderSummary:
     """Load ``source`` (a path, program text or a model), develop it, write the requested files."""
-    from lsys_studio.export.audio import render_wav
-    from lsys_studio.export.midifile import write_midi
-    from lsys_studio.export.musicxml import write_musicxml
-    from lsys_studio.interpret.select import development_for
-    from lsys_studio.playback.conductor import Conductor
-
     midi, musicxml, wav = (check_output(midi, "MIDI file"), check_output(musicxml, "MusicXML file"),
                            check_output(wav, "WAV file"))
     if beats is not None and not (math.isfinite(beats) and beats > 0):
@@ -171,8 +170,6 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
 def render_default(out_dir: str | os.PathLike) -> RenderSummary:
     """Render the bundled default composition into ``out_dir`` (created if needed) as ``default.mid``,
     ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
-    from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
-
     out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
     wav: str | None = str(out / "default.wav")
@@ -190,8 +187,6 @@ def render_default(out_dir: str | os.PathLike) -> RenderSummary:
 
 
 def register(sub) -> None:
-    from lsys_studio.lang.lsystem_model import INTERPRET_MODES
-
     p = sub.add_parser("render", help="develop a program and write MIDI (and MusicXML, WAV) files",
                        description="Develop FILE and write what its players play. Prints the files written, "
                                    "the players, the number of notes and the length in bars and in time.")
@@ -231,7 +226,7 @@ def cmd_render(args) -> int:
     for w in summary.warnings:
         print(w.format(), file=sys.stderr)
     if args.pianoroll:
-        from ui.pianoroll import render_png  # the GUI's own widget, drawn off screen
+        from ui.pianoroll import render_png  # lazy (PySide6): the GUI's own widget, drawn off screen
 
         render_png(summary.performance, args.pianoroll)
         summary.written.append(("piano roll", args.pianoroll))

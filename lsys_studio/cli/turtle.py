@@ -16,7 +16,14 @@ from lsys_studio.cli.core import steps_of
 from lsys_studio.develop.engines import derive
 from lsys_studio.errors import UsageError
 from lsys_studio.export.atomic import check_output
+from lsys_studio.export.midifile import write_midi
+from lsys_studio.export.musicxml import write_musicxml
+from lsys_studio.export.obj import write_obj
+from lsys_studio.interpret.sonify import parse_key, parse_range, sonify_performance
+from lsys_studio.interpret.turtle import Turtle, check_program
+from lsys_studio.interpret.turtle_time import TurtleAnimation
 from lsys_studio.lang.loader import load
+from lsys_studio.music.events import MAX_BPM, MIN_BPM
 from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["register", "turtle_geometry"]
@@ -56,8 +63,6 @@ def register(sub) -> None:
 
 def turtle_geometry(args, links: bool = False):
     """(model, geometry, what was interpreted) for the command-line arguments."""
-    from lsys_studio.interpret.turtle import Turtle, check_program
-
     model = load(Path(args.file))
     if model.kind != "lsys":
         raise UsageError(f"{args.file}: the turtle commands read .lsys programs")
@@ -65,8 +70,6 @@ def turtle_geometry(args, links: bool = False):
         print(w.format(), file=sys.stderr)
     turtle = Turtle.for_model(model, angle=args.angle, length=args.length)
     if args.time is not None:
-        from lsys_studio.interpret.turtle_time import TurtleAnimation
-
         if args.time < 0:
             raise UsageError("--time must be 0 or more")
         anim = TurtleAnimation(model, turtle, seed=args.seed)
@@ -77,8 +80,6 @@ def turtle_geometry(args, links: bool = False):
 
 
 def cmd_geometry(args) -> int:
-    from lsys_studio.export.obj import write_obj
-
     check_output(args.output, "OBJ file")
     _model, geometry, what = turtle_geometry(args)
     counts = write_obj(geometry, args.output)
@@ -92,12 +93,8 @@ def cmd_geometry(args) -> int:
 
 
 def cmd_sonify(args) -> int:
-    from lsys_studio.export.midifile import write_midi
-    from lsys_studio.interpret.sonify import parse_key, parse_range, sonify_performance
-
     if not 0 <= args.program <= 127:
         raise UsageError("--program must be 0-127")
-    from lsys_studio.music.events import MAX_BPM, MIN_BPM
 
     if not MIN_BPM <= args.tempo <= MAX_BPM:
         raise UsageError(f"--tempo must be {MIN_BPM:g}-{MAX_BPM:g} beats per minute")
@@ -110,8 +107,6 @@ def cmd_sonify(args) -> int:
                               beats_per_step=args.beats_per_step)
     written = [write_midi(perf, args.output)]
     if args.musicxml:
-        from lsys_studio.export.musicxml import write_musicxml
-
         written.append(write_musicxml(perf, args.musicxml))
     for path in written:
         print(f"wrote {path}")

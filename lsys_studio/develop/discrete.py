@@ -20,8 +20,8 @@ import numpy as np
 from lsys_studio.develop import vectorized as vec
 from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
 from lsys_studio.develop.provenance import Trace
-from lsys_studio.develop.word import Alphabet, Word
-from lsys_studio.errors import EvaluationError, GrowthLimitError
+from lsys_studio.develop.word import Alphabet, Module, Word
+from lsys_studio.errors import Diagnostic, EvaluationError, GrowthLimitError
 from lsys_studio.lang.expr import (
     Call,
     Expr,
@@ -609,8 +609,6 @@ class CompiledLSystem:
                     values: tuple = ()) -> EvaluationError:
         """An arithmetic failure, with its caret on the innermost failing sub-expression (``x/0``) when
         walking the production's expressions with the module's ``values`` finds it, else on the production."""
-        from lsys_studio.develop.word import Module
-
         what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
         module = Module(self.alphabet.name(code), p)
         bindings = {**self.model.settings_dict, **dict(zip(prod.formal_names(), values, strict=False))}
@@ -633,8 +631,6 @@ def _failing(expr, bindings: dict, env: Env, key: tuple):
 
 
 def _diag(model: LSystem, message: str, line: int = 0, column: int = 0):
-    from lsys_studio.errors import Diagnostic
-
     lines = model.source_text.splitlines()
     source_line = lines[line - 1] if 1 <= line <= len(lines) else ""
     return Diagnostic(message, model.name, max(1, line), max(1, column), source_line)

@@ -29,6 +29,7 @@ from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from lsys_studio.develop.context import INTERVALS_SETTING, match_events, sound_token, transpose_name
 from lsys_studio.develop.discrete import _diag, _uses_keyed
 from lsys_studio.develop.timed_state import TimedState
 from lsys_studio.develop.timed_word import (
@@ -40,9 +41,9 @@ from lsys_studio.develop.timed_word import (
     key_uniform,
     mix_key,
 )
-from lsys_studio.develop.word import Alphabet
+from lsys_studio.develop.word import Alphabet, Module
 from lsys_studio.errors import EvaluationError, GrowthLimitError
-from lsys_studio.lang.expr import evaluate, is_boolean, runtime_namespace, to_python
+from lsys_studio.lang.expr import Num, evaluate, is_boolean, runtime_namespace, to_python
 from lsys_studio.lang.functions import DEFAULT_SEED, RUNTIME_ERRORS, Env
 from lsys_studio.lang.lsystem_model import LSystem, Production
 from lsys_studio.lang.vector_expr import compile_vector, vectorizable
@@ -91,8 +92,6 @@ class TimedSystem:
         for p in model.productions:
             names += [p.strict.name, *(t.name for t in p.successor)]
         if model.settings_dict.get("context_intervals") and model.has_music_context:
-            from lsys_studio.develop.context import transpose_name
-
             names += [transpose_name(t.name, k) for p in model.productions if p.before for t in p.successor
                       for k in range(1, 12)]
         self.alphabet = Alphabet(names)
@@ -119,8 +118,6 @@ class TimedSystem:
         return ns[tag]
 
     def _compile(self) -> None:
-        from lsys_studio.develop.context import sound_token
-
         groups: dict[tuple, list[Production]] = {}
         for p in self.model.productions:
             if p.chord:
@@ -183,8 +180,6 @@ class TimedSystem:
         exprs = [a for t in p.successor for a in (t.args or ())] + [t.age for t in p.successor if t.age is not None]
         vector = None
         if all(vectorizable(e) for e in exprs):
-            from lsys_studio.lang.expr import Num
-
             flat = [a for t in p.successor for a in (t.args or ())]
             flat += [t.age if t.age is not None else Num(0, 0, 0.0) for t in p.successor]
             vector = compile_vector(flat, formals, self.settings, "_vsucc")
@@ -272,8 +267,6 @@ class TimedSystem:
 
     def _context_shift(self, u: _Unit, code: int, before: Sequence[tuple] | None) -> int | None:
         """The transposition under which what sounded before matches (0 without the interval option), or None."""
-        from lsys_studio.develop.context import INTERVALS_SETTING, match_events, sound_token
-
         if before is None or len(before) < len(u.before):
             return None
         pattern, actual = list(u.before), list(before[len(before) - len(u.before):])
@@ -286,14 +279,10 @@ class TimedSystem:
         return match_events(pattern, actual, bool(self.settings.get(INTERVALS_SETTING, 0)))
 
     def _transposed(self, codes: tuple[int, ...], shift: int) -> tuple[int, ...]:
-        from lsys_studio.develop.context import transpose_name
-
         names = self.alphabet.names
         return tuple(self.code[transpose_name(names[c], shift)] for c in codes)
 
     def _eval_error(self, prod: Production, exc: Exception, code: int, params, t: float) -> EvaluationError:
-        from lsys_studio.develop.word import Module
-
         what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
         return EvaluationError(_diag(self.model, f"{what} (rewriting {Module(self.alphabet.names[code], params)} "
                                      f"at time {t:g})", prod.line, prod.column))

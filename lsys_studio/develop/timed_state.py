@@ -20,12 +20,15 @@ until no module left can die at that instant (:meth:`TimedState._carry`).
 from __future__ import annotations
 
 import math
+import random
 from bisect import bisect_left
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from lsys_studio.develop.context import sound_token
+from lsys_studio.develop.discrete import _diag
 from lsys_studio.develop.timed_word import TimedWord
 from lsys_studio.errors import EvaluationError
 from lsys_studio.lang.functions import RUNTIME_ERRORS
@@ -81,8 +84,6 @@ class TimedState:
 
     # ---- state
     def reset(self) -> None:
-        import random
-
         s = self.system
         s.env.rng = random.Random(s.seed_of(self.seed))
         mods = s.axiom_modules(self.seed)
@@ -391,8 +392,6 @@ class TimedState:
         s = self.system
         names = s.alphabet.names
         if s.has_context:
-            from lsys_studio.develop.context import sound_token
-
             toks = [sound_token(names[int(c)], s.equivalents) for c in self.code[positions]]
             toks = [t for t in toks if t is not None]
             notes = [t for t in toks if t[0] != "rest"]
@@ -445,8 +444,6 @@ class TimedState:
                 with np.errstate(all="ignore"):
                     scale = np.asarray(fn(*self.P[rows, :arity].T, ages[rows], beta)[0], dtype=float)
             except RUNTIME_ERRORS as exc:
-                from lsys_studio.develop.discrete import _diag
-
                 raise EvaluationError(_diag(self.system.model, f"{exc} in g_{g.symbol}", g.line, g.column)) from None
             out[rows, :arity] *= np.broadcast_to(scale, (n,))[:, None]
         return out

@@ -10,8 +10,10 @@ nanosecond stamp, which is what the MTC chaser and the clock follower want.
 from __future__ import annotations
 
 import os
+import tempfile
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterable
 from typing import Literal
 
@@ -80,8 +82,6 @@ class _held_stderr:  # noqa: N801 - used as a context manager, like contextlib's
     (less the lines :meth:`drop` names): C libraries print there directly."""
 
     def __enter__(self) -> _held_stderr:
-        import tempfile
-
         self._drop: tuple[str, ...] = ()
         self._file = tempfile.TemporaryFile()
         try:
@@ -306,7 +306,6 @@ class MidiInput(_Port):
             try:
                 self.callback(bytes(data), t)
             except Exception:  # noqa: BLE001 - a failing handler must not stop the input
-                import traceback
 
                 traceback.print_exc()
 

@@ -34,6 +34,7 @@ from lsys_studio.lang.expr import Expr, Var, evaluate, expr_text, is_constant
 from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.lsys_parser import parse_lsys, split_run
 from lsys_studio.lang.lsystem_model import LSystem, ModuleTemplate, Pattern, Production, word_text
+from lsys_studio.music.commands import BY_NAME
 
 __all__ = ["mutate_lsystem", "crossover_lsystems", "validated",
            "program_text",
@@ -397,8 +398,6 @@ def _in_command_range(name: str, args: tuple[Expr, ...]) -> tuple[Expr, ...]:
     """A music command's constant arguments kept inside the range its table row gives (a mutated volume
     stays in 0..1, a controller number in 0..127, a count whole): the player would clamp them anyway, and
     the child's text then says what it plays."""
-    from lsys_studio.music.commands import BY_NAME
-
     command = BY_NAME.get(name)
     if command is None or not command.params:
         return args

@@ -27,6 +27,11 @@ import numpy as np
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
 from lsys_studio.evolve.packing import ROLL_DTYPE, PackedPerformance, pack_performance, roll_of
+from lsys_studio.interpret.cell_geom import cell_geometry
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.interpret.turtle import Turtle, TurtleError
+from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.lsys_parser import parse_lsys
 from lsys_studio.music.events import Performance
 
 __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_child", "render_all", "parse_task"]
@@ -152,10 +157,7 @@ def parse_task(task: RenderTask):
     """The model of a task's program text (its language chosen by ``task.kind``)."""
     folder = Path(task.folder) if task.folder else None
     if task.kind == "cell":
-        from lsys_studio.lang.cell_parser import parse_cell  # type: ignore[attr-defined]
-
         return parse_cell(task.text, task.name, folder)
-    from lsys_studio.lang.lsys_parser import parse_lsys
 
     return parse_lsys(task.text, task.name, folder)
 
@@ -236,8 +238,6 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
 
 
 def _music(model, steps: int, options: RenderOptions, check):
-    from lsys_studio.interpret.select import development_for, perform
-
     dev = development_for(model, steps=steps, beats=options.beats, seed=options.seed,
                           size_limit=options.size_limit)
     if hasattr(dev, "on_step"):
@@ -253,9 +253,6 @@ def _music(model, steps: int, options: RenderOptions, check):
 
 def _cell_form(world):
     """What a cell world's turtle commands draw at the end of the music, or the reason it draws nothing."""
-    from lsys_studio.interpret.cell_geom import cell_geometry
-    from lsys_studio.interpret.turtle import TurtleError
-
     try:
         return cell_geometry(world), ""
     except TurtleError as exc:
@@ -264,8 +261,6 @@ def _cell_form(world):
 
 def _form(model, word):
     """Turtle geometry of the last word (:class:`~lsys_studio.geometry.Geometry`), or the reason it has none."""
-    from lsys_studio.interpret.turtle import Turtle, TurtleError
-
     try:
         return Turtle.for_model(model).interpret(word), ""
     except TurtleError as exc:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from lsys_studio.errors import LSysError, UsageError
 from lsys_studio.evolve.mutant import MutationError
+from lsys_studio.evolve.mutate_cell import crossover_cells, mutate_cell
 from lsys_studio.evolve.mutate_lsys import crossover_lsystems, mutate_lsystem, program_text
 from lsys_studio.evolve.offspring import Phenotype, RenderOptions, RenderPool, RenderTask, parse_task
 from lsys_studio.evolve.probabilities import Probabilities
@@ -47,8 +48,6 @@ def mutate(model, rng: random.Random, probabilities: Probabilities | None = None
            psi: Collection[str] | None = None):
     """A valid mutant of any genotype (``.lsys`` or ``.cell``): a :class:`~.mutate_lsys.Mutant`."""
     if kind_of(model) == "cell":
-        from lsys_studio.evolve.mutate_cell import mutate_cell
-
         return mutate_cell(model, rng, probabilities, psi)
     return mutate_lsystem(model, rng, probabilities, psi)
 
@@ -65,8 +64,6 @@ def crossover(a, b, rng: random.Random):
     if kind_of(a) != kind_of(b):
         raise UsageError("only genotypes of the same language can be mated")
     if kind_of(a) == "cell":
-        from lsys_studio.evolve.mutate_cell import crossover_cells
-
         return crossover_cells(a, b, rng)
     return crossover_lsystems(a, b, rng)
 

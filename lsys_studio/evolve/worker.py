@@ -13,6 +13,8 @@ __all__ = ["serve", "main"]
 
 def serve(inbox: Connection, outbox: Connection) -> None:
     """Receive (index, task, options), send back (index, phenotype), until EOF or ``None``."""
+    # lazy on purpose: main() sets the parent-death signal before this import (the whole engine, numpy, lark),
+    # so a parent that dies while its workers start up takes them with it
     from lsys_studio.evolve.offspring import _READY, Phenotype, RenderOptions, RenderTask, develop_child
 
     develop_child(RenderTask("axiom: C;\n"), RenderOptions())  # warm up: imports, parser tables

@@ -10,6 +10,9 @@ import subprocess
 import tempfile
 import wave
 
+import mido
+import numpy as np
+
 from lsys_studio.errors import LSysError
 from lsys_studio.export.atomic import atomic_path
 from lsys_studio.export.midifile import DEFAULT_PPQ, write_midi
@@ -74,8 +77,6 @@ def render_midi_file(midi_path: str | os.PathLike, wav_path: str | os.PathLike, 
     FluidSynth renders until its last voice has died away, which takes from about 2 s (organ) to 5 s
     (pads) after the last note-off. With ``tail_seconds`` the file is cut that long after the end of the
     MIDI file (with a short fade), so its length is predictable; ``None`` keeps FluidSynth's whole tail."""
-    import mido
-
     program = find_fluidsynth()
     sf2 = find_soundfont(soundfont)
     with tempfile.TemporaryDirectory(prefix="lsys-audio-") as tmpdir:
@@ -101,8 +102,6 @@ def render_midi_file(midi_path: str | os.PathLike, wav_path: str | os.PathLike, 
 
 def _copy_wav(src: str, dst: str, keep_seconds: float | None, fade_seconds: float = 0.05) -> None:
     """Copy a 16-bit WAV, cutting it after ``keep_seconds`` with a linear fade-out before the cut."""
-    import numpy as np
-
     with wave.open(src, "rb") as r, wave.open(dst, "wb") as w:
         w.setparams(r.getparams())
         rate, channels, total = r.getframerate(), r.getnchannels(), r.getnframes()

@@ -16,6 +16,8 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable
 
+import mido
+
 from lsys_studio.export.atomic import atomic_write
 from lsys_studio.music import gm
 from lsys_studio.music.events import (
@@ -169,8 +171,6 @@ def _conductor_rows(performance: Performance, ppq: int) -> _Rows:
 
 def to_midifile(performance: Performance, ppq: int = DEFAULT_PPQ):
     """A ``mido.MidiFile`` (type 1) of ``performance``; all tracks end at the composition's end."""
-    import mido
-
     by_player = performance.by_player()
     players = [(name, performance.player_info(name)) for name in performance.player_names()]
     player_rows = [_player_rows(info, by_player.get(name, ()), ppq) for name, info in players]

@@ -33,6 +33,7 @@ class _Builder:
     """Turns notated elements into music21 objects (imports music21 once, caches nothing mutable)."""
 
     def __init__(self) -> None:
+        # lazy: music21 takes about a second to import; only MusicXML and notation need it
         from music21 import (
             chord,
             clef,
@@ -159,7 +160,7 @@ def _by_measure(placed) -> dict[int, list]:
 
 def score_to_music21(score: NotatedScore):
     """A music21 ``Score`` of an already notated score (measures, voices, ties and tuplets as given)."""
-    from music21 import metadata, stream
+    from music21 import metadata, stream  # lazy: music21 takes about a second to import; only this needs it
 
     b = _Builder()
     s = stream.Score()

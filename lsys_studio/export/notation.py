@@ -10,7 +10,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
 from lsys_studio.music.events import KeySignature, Marker, Note, Performance, PlayerInfo, Tempo, TimeSignature
@@ -350,8 +350,6 @@ def _write_voice(chords: Sequence[list], cover: Sequence[tuple[int, int]], lay: 
 
 def _bracket_triplets(items: list[tuple[int, Element]], lay: _Layout) -> list[tuple[int, Element]]:
     """Mark the first and last element of each one-beat triplet group."""
-    from dataclasses import replace
-
     groups: dict[int, list[int]] = {}
     for i, (ps, el) in enumerate(items):
         if el.tuplet:
@@ -368,8 +366,6 @@ _BEAM_LEVELS = {"eighth": 1, "16th": 2, "32nd": 3, "64th": 4}
 def _beam(elements: list[Element], span: MeasureSpan) -> list[Element]:
     """Beam runs of notes of an eighth or shorter inside one beat (a dotted quarter in compound time,
     a triplet group on its own); rests and longer notes break a run."""
-    from dataclasses import replace
-
     compound = span.denominator == 8 and span.numerator % 3 == 0
     window = Fraction(3, 2) if compound else Fraction(1)
     runs: list[list[int]] = []

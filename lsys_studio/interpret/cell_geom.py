@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from lsys_studio.develop.word import Alphabet, Word
 from lsys_studio.geometry.turtle_commands import COMMANDS
+from lsys_studio.interpret.turtle import Turtle, TurtleSettings
 
 __all__ = ["turtle_commands", "cell_word", "cell_geometry"]
 
@@ -38,8 +39,6 @@ def cell_word(world, t: float | None = None) -> tuple[Word, list[int]]:
 
 def cell_geometry(world, t: float | None = None, turtle=None):
     """The geometry the cells draw at ``t`` (a Turtle for the program's settings unless one is given)."""
-    from lsys_studio.interpret.turtle import Turtle, TurtleSettings
-
     word, ids = cell_word(world, t)
     if turtle is None:
         turtle = Turtle(TurtleSettings.from_program(world.program.settings_dict))

@@ -24,6 +24,7 @@ from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
+from lsys_studio.lang.source import preprocess
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     MAX_BPM,
@@ -310,8 +311,6 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
 
 def _setting_error(model: LSystem, key: str, message: str) -> SourceError:
     """A SourceError at the file's own ``set KEY`` statement in force (the last outside any ``lsystem`` block)."""
-    from lsys_studio.lang.source import preprocess
-
     src = preprocess(model.source_text, model.name, model.folder)  # comments gone, columns mapped back
     statement = re.compile(rf"[{{}}]|\bset\s+{re.escape(key)}\b[^;]*;?")
     depth, found = 0, None

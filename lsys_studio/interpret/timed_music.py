@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import math
 
+from lsys_studio.develop.context import sound_token
 from lsys_studio.develop.timed import TimedSystem
+from lsys_studio.interpret.player import Player
+from lsys_studio.lang.expr import evaluate
 from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
 from lsys_studio.music.events import Event, Note, PlayerInfo, Tempo, TimeSignature
 from lsys_studio.timing.tempo import DEFAULT_BPM
@@ -29,9 +32,6 @@ class TimedDevelopment:
 
     def __init__(self, model: LSystem, *, beats: float | None = None, seed: int | None = None,
                  size_limit: int | None = None, **_options):
-        from lsys_studio.develop.context import sound_token
-        from lsys_studio.interpret.player import Player
-
         self.model = model
         self.title = "Untitled" if model.name.startswith("<") else model.name.rsplit("/", 1)[-1].rsplit(".", 1)[0]
         self.system = TimedSystem(model, size_limit)
@@ -98,8 +98,6 @@ class TimedDevelopment:
         return [e for e in p.note_off(held, end) if isinstance(e, Note)]
 
     def _developed(self, g, code: int, params: tuple, age: float) -> tuple:
-        from lsys_studio.lang.expr import evaluate
-
         arity = len(g.params)
         bindings = dict(self.system.settings)
         bindings.update(zip(g.params, params, strict=False))

@@ -13,7 +13,7 @@ from pathlib import Path
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
-from lsys_studio.errors import Diagnostic, SourceError
+from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.lang.cell_check import check_program
 from lsys_studio.lang.cell_model import (
     NEIGHBOURHOODS,
@@ -36,7 +36,7 @@ from lsys_studio.lang.cell_model import (
     Rule,
     SystemDef,
 )
-from lsys_studio.lang.expr import Expr, args_children, check_expr, fold_constant, from_tree, suggest
+from lsys_studio.lang.expr import Expr, Var, args_children, check_expr, fold_constant, from_tree, suggest
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.events import MAX_BPM, MIN_BPM
@@ -199,7 +199,6 @@ class _Builder:
             _rewrite_rate_of(tree)
             if tree.data == "rate_of":
                 name = tree.children[1]
-                from lsys_studio.lang.expr import Var
 
                 return Var(tree.meta.line, tree.meta.column, f"rate {name}")
         return from_tree(tree)
@@ -523,8 +522,6 @@ class _Builder:
         built, _geom = self.items(items, ROOT)
         root = SystemDef(ROOT, (), tuple(built), (), (), 0, 0, False)
         if system is not None and root.find(system) is None:
-            from lsys_studio.errors import UsageError
-
             names = ", ".join(s.name for s in root.systems) or "none"
             raise UsageError(f"{name}: no top-level system '{system}' (systems: {names})")
         return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text)

@@ -16,6 +16,7 @@ from lark import Token, Tree
 from lsys_studio.errors import LSysError
 from lsys_studio.lang.expr import Str, check_expr, evaluate, from_tree
 from lsys_studio.lang.lsystem_model import PlayerSpec
+from lsys_studio.music.gm import GM_PROGRAMS, program_number
 
 __all__ = ["build_composition", "PLAYER_OPTIONS", "BLOCK_ONLY_TOP_LEVEL"]
 
@@ -51,8 +52,6 @@ def _value(b, e, settings: dict[str, float], option: str):
 
 
 def _player(b, st: Tree, settings: dict[str, float]) -> PlayerSpec:
-    from lsys_studio.music.gm import GM_PROGRAMS, program_number
-
     children = st.children
     name_tok, system_tok = children[0], children[1]
     fields: dict[str, object] = {}

@@ -16,6 +16,7 @@ from typing import NamedTuple
 from lark import Token, Tree
 
 from lsys_studio.lang.expr import (
+    CONSTANTS,
     Expr,
     Var,
     args_children,
@@ -168,8 +169,6 @@ def check_timed_successor(b, successor: list[ModuleTemplate], names) -> None:
             continue
         a = m.age
         if isinstance(a, Var) and a.name not in names:
-            from lsys_studio.lang.expr import CONSTANTS
-
             if a.name not in CONSTANTS:
                 raise b.src.error(f"'({m.name}, {a.name})' reads as a timed module with birth age '{a.name}', "
                                   f"an unknown name; chord notes are separated by spaces: '({m.name} {a.name})'",

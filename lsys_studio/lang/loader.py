@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from lsys_studio.errors import SourceError, UsageError
+from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.lsys_parser import parse_lsys
 
 __all__ = ["load", "read_program", "PROGRAM_SUFFIXES"]
 
@@ -33,19 +35,13 @@ def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
 
 
 def load(path_or_text: str | Path, *, kind: str | None = None):
-    """Parse a program (``.lsys``; ``.cell`` once that language is present) and return its model."""
+    """Parse a program (``.lsys`` or ``.cell``) and return its model."""
     text, name, folder = read_program(path_or_text)
     if kind is None:
         kind = "cell" if name.endswith(".cell") else "lsys"
     if kind == "lsys":
-        from lsys_studio.lang.lsys_parser import parse_lsys
-
         return parse_lsys(text, name, folder)
     if kind == "cell":
-        try:
-            from lsys_studio.lang.cell_parser import parse_cell  # type: ignore[attr-defined]
-        except ImportError:
-            raise UsageError("the .cell language is not available in this build") from None
         return parse_cell(text, name, folder)
     raise UsageError(f"unknown program kind '{kind}'")
 

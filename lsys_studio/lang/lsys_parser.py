@@ -18,11 +18,13 @@ from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from lsys_studio.errors import Diagnostic, SourceError
+from lsys_studio.geometry.turtle_commands import command_names
 from lsys_studio.lang import development_syntax as dev
 from lsys_studio.lang.composition_syntax import build_composition
 from lsys_studio.lang.development_syntax import TimedPattern
 from lsys_studio.lang.expr import (
     Expr,
+    Var,
     args_children,
     check_expr,
     fold_constant,
@@ -33,6 +35,7 @@ from lsys_studio.lang.expr import (
 from lsys_studio.lang.lsystem_model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
+from lsys_studio.music.commands import MULTI_LETTER_NAMES
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
@@ -53,9 +56,6 @@ _TERMINAL_TEXT = {
 def _player_command_names() -> frozenset[str]:
     """The interpreters' multi-letter commands (player: absN, velN, QN, ...; turtle: SX, sphere, ...):
     each is one module without a declaration."""
-    from lsys_studio.geometry.turtle_commands import command_names
-    from lsys_studio.music.commands import MULTI_LETTER_NAMES
-
     return MULTI_LETTER_NAMES | frozenset(command_names(multi_character_only=True))
 
 
@@ -289,8 +289,6 @@ class _Builder:
             return ModuleTemplate(name, args, line, col)
         params: list[str] = []
         for a in args or ():
-            from lsys_studio.lang.expr import Var
-
             if not isinstance(a, Var):
                 raise self.src.error("formal parameters in a predecessor must be names, like A(x, y)",
                                      a.line, a.column)

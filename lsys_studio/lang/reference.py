@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS
+from lsys_studio.music.commands import reference_markdown
 
 __all__ = ["functions_markdown", "constants_markdown", "music_commands_markdown", "update_document", "BLOCKS"]
 
@@ -39,8 +40,6 @@ def constants_markdown() -> str:
 
 def music_commands_markdown() -> str:
     """The player's command table (docs/music.md), from :data:`lsys_studio.music.commands.COMMANDS`."""
-    from lsys_studio.music.commands import reference_markdown
-
     return reference_markdown()
 
 

@@ -125,7 +125,7 @@ def program_number(name: str) -> int:
 def music21_instrument(program: int, channel: int = 1, name: str | None = None):
     """A fresh music21 instrument for GM ``program`` on MIDI ``channel`` (1–16), named ``name`` or the GM
     name. Notation is kept at concert pitch: the instrument's transposition is removed."""
-    from music21 import instrument
+    from music21 import instrument  # lazy: music21 takes about a second to import; only this needs it
 
     program_name(program)  # validates the range
     gm_name, cls_name = GM_PROGRAMS[program]
@@ -140,7 +140,7 @@ def music21_instrument(program: int, channel: int = 1, name: str | None = None):
 
 def drum_instrument(channel: int = 10, name: str | None = None):
     """A music21 percussion instrument for a General MIDI drum part (channel 10)."""
-    from music21 import instrument
+    from music21 import instrument  # lazy: music21 takes about a second to import; only this needs it
 
     inst = instrument.Percussion()
     inst.midiChannel = channel - 1

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
+import mido
+
 from lsys_studio.errors import UsageError
 from lsys_studio.music.theory import DURATIONS, midi_to_name, parse_note_name
 
@@ -124,7 +126,7 @@ def _from_list(notes, durations: bool) -> Melody:
 
 
 def _parse_file(path: Path):
-    import music21
+    import music21  # lazy: music21 takes about a second to import; only this needs it
 
     try:
         return music21.converter.parse(str(path))
@@ -133,7 +135,7 @@ def _parse_file(path: Path):
 
 
 def _parse_corpus(name: str):
-    from music21 import corpus
+    from music21 import corpus  # lazy: music21 takes about a second to import; only this needs it
 
     try:
         return corpus.parse(name)
@@ -158,7 +160,7 @@ def _pick_part(score, name: str, part):
 
 
 def _from_music21(score, name: str, part, durations: bool) -> list[Melody]:
-    from music21 import expressions
+    from music21 import expressions  # lazy: music21 takes about a second to import; only this needs it
 
     chosen = _pick_part(score, name, part)
     tokens: list[str] = []
@@ -183,8 +185,6 @@ def _from_music21(score, name: str, part, durations: bool) -> list[Melody]:
 
 
 def _from_midi(path: Path, part, durations: bool) -> list[Melody]:
-    import mido
-
     try:
         mid = mido.MidiFile(str(path))
     except (OSError, ValueError, EOFError) as exc:

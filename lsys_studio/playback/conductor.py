@@ -38,6 +38,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
+import traceback
 from fractions import Fraction
 from typing import NamedTuple
 
@@ -110,7 +111,6 @@ class _Observer:
         try:
             self.call(kind, payload)
         except Exception:  # noqa: BLE001 - an observer must not stop the music
-            import traceback
 
             traceback.print_exc()
 

@@ -21,10 +21,10 @@ import bisect
 import heapq
 import itertools
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
-from lsys_studio.music.events import Event, Note, Tempo
+from lsys_studio.music.events import Event, Note, Performance, Tempo, TimeSignature
 from lsys_studio.playback.seek import SNAPSHOT_BEATS, Seeker
 from lsys_studio.timing.smpte import FrameRate, Timecode, parse_timecode
 from lsys_studio.timing.tempo import DEFAULT_BPM, Number, TempoMap, TimingError, as_fraction
@@ -396,10 +396,6 @@ def performance_of(root: TEvent, items: Iterable[Timed], title: str = ""):
     (its tempo and metre; the others' are dropped), and a player name used twice gets its
     development's name in front (``name/player``).
     """
-    from dataclasses import replace
-
-    from lsys_studio.music.events import Performance, TimeSignature
-
     leaves = list(root.leaves())
     main = leaves[0]
     title = title or getattr(main.development, "title", "")

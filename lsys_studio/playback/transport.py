@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import traceback
 from fractions import Fraction
 
 from lsys_studio.errors import MidiPortError, UsageError
@@ -126,7 +127,6 @@ class Transport:
             try:
                 self._tick()
             except Exception as exc:  # noqa: BLE001 - report, stop, keep the thread alive
-                import traceback
 
                 traceback.print_exc()
                 self._notify("error", f"playback stopped: {type(exc).__name__}: {exc}")

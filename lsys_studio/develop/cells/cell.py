@@ -8,6 +8,7 @@ inside it read as their enclosing scope.
 
 from __future__ import annotations
 
+from copy import deepcopy
 from enum import IntEnum
 
 __all__ = ["Status", "Cell", "StatusError"]
@@ -101,7 +102,6 @@ class Cell:
     def __deepcopy__(self, memo):
         new = Cell.__new__(Cell)
         memo[id(self)] = new
-        from copy import deepcopy
 
         for k in Cell.__slots__:
             v = getattr(self, k)

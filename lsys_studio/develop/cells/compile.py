@@ -27,10 +27,12 @@ from lsys_studio.develop.cells.rule_codegen import (
     walk,
 )
 from lsys_studio.errors import Diagnostic, EvaluationError
+from lsys_studio.geometry import turtle_commands as turtle
 from lsys_studio.lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
 from lsys_studio.lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
 from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate
 from lsys_studio.lang.functions import Env
+from lsys_studio.music import commands as music
 
 __all__ = ["Master", "CommandMaster", "CompiledRule", "Succ", "Comparison", "CompiledProgram", "compile_program",
            "ETA", "evaluation_error"]
@@ -330,9 +332,6 @@ class _Compiler:
         self._classify_geom(m)
 
     def _classify_geom(self, m: Master) -> None:
-        from lsys_studio.geometry import turtle_commands as turtle
-        from lsys_studio.music import commands as music
-
         for g in m.defn.geom:
             if g.name in music.BY_NAME and g.name not in "[]()" or note_of(g.name) is not None:
                 m.music_geom = True

@@ -9,6 +9,8 @@ per-cell path compiles. The result is the same system of equations, solved by th
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from lsys_studio.develop.cells.compile import Master
@@ -161,8 +163,6 @@ class VectorGrid:
         self.stale = False
 
     def __deepcopy__(self, memo):
-        import copy
-
         new = VectorGrid.__new__(VectorGrid)
         memo[id(self)] = new
         for k, v in self.__dict__.items():
