@@ -21,9 +21,10 @@ test: system-deps $(STAMP_TEST) lint
 	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; fi; \
 	exit $$rc
 
-## lint: ruff over the code
+## lint: ruff over the code, mypy over the engine (permissive, strict on the public faces: pyproject.toml)
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/mypy
 
 ## bench: run every benchmarks/*.py
 bench: $(STAMP_RUN)
@@ -33,7 +34,7 @@ bench: $(STAMP_RUN)
 
 ## clean: caches, build output and artifacts/ (keeps the venv; `make distclean` removes it too)
 clean:
-	rm -rf artifacts build dist .pytest_cache .ruff_cache .hypothesis *.egg-info
+	rm -rf artifacts build dist .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
 
 distclean: clean

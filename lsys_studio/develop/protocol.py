@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
+from lsys_studio.music.events import Event, PlayerInfo
+
 __all__ = ["Development", "Observer"]
 
 
@@ -22,7 +24,7 @@ class Development(Protocol):
     def reset(self) -> None:
         """Back to time 0 (the axiom), with the generator reseeded."""
 
-    def advance(self, t_beats: float) -> Sequence[Any]:
+    def advance(self, t_beats: float) -> Sequence[Event]:
         """Develop up to ``t_beats`` and return the events whose start lies in [previous t, t_beats)."""
 
     @property
@@ -33,7 +35,7 @@ class Development(Protocol):
     def end_beats(self) -> float | None:
         """Where the piece ends (None: it grows for ever; the caller chooses a length)."""
 
-    def players(self) -> Sequence[Any]:
+    def players(self) -> Sequence[PlayerInfo]:
         """The players (``PlayerInfo``) whose events this development emits."""
 
     def snapshot(self) -> Any:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable
+from typing import Any
 
 import mido
 
@@ -93,10 +94,10 @@ class _Rows:
     def __init__(self) -> None:
         self.rows: list[tuple] = []
 
-    def add(self, tick: int, order: int, type_: str, **fields) -> None:
+    def add(self, tick: int, order: int, type_: str, **fields: Any) -> None:
         self.rows.append((tick, order, len(self.rows), type_, fields))
 
-    def track(self, mido, name: str, end_tick: int, extra_meta=()):
+    def track(self, name: str, end_tick: int, extra_meta: Iterable[mido.MetaMessage] = ()) -> mido.MidiTrack:
         track = mido.MidiTrack()
         track.append(mido.MetaMessage("track_name", name=_text(name), time=0))
         track.extend(extra_meta)
@@ -169,7 +170,7 @@ def _conductor_rows(performance: Performance, ppq: int) -> _Rows:
     return rows
 
 
-def to_midifile(performance: Performance, ppq: int = DEFAULT_PPQ):
+def to_midifile(performance: Performance, ppq: int = DEFAULT_PPQ) -> mido.MidiFile:
     """A ``mido.MidiFile`` (type 1) of ``performance``; all tracks end at the composition's end."""
     by_player = performance.by_player()
     players = [(name, performance.player_info(name)) for name in performance.player_names()]
@@ -178,11 +179,11 @@ def to_midifile(performance: Performance, ppq: int = DEFAULT_PPQ):
     end_tick = max([round(performance.end_beats * ppq), conductor.last_tick]
                    + [rows.last_tick for rows in player_rows])
     mid = mido.MidiFile(type=1, ticks_per_beat=ppq)
-    mid.tracks.append(conductor.track(mido, performance.title, end_tick))
+    mid.tracks.append(conductor.track(performance.title, end_tick))
     for (name, info), rows in zip(players, player_rows, strict=True):
         label = "Drums" if info.is_drums else gm.program_name(info.program)
         inst = mido.MetaMessage("instrument_name", name=_text(label), time=0)
-        mid.tracks.append(rows.track(mido, name, end_tick, (inst,)))
+        mid.tracks.append(rows.track(name, end_tick, (inst,)))
     return mid
 
 

@@ -8,12 +8,18 @@ part), key and time signatures, tempo marks and markers on the first part, the t
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from fractions import Fraction
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 from lsys_studio.export.atomic import atomic_path
-from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, notate
+from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, Placed, notate
 from lsys_studio.music import gm
-from lsys_studio.music.events import Marker, Performance
+from lsys_studio.music.events import KeySignature, Marker, Performance, Tempo
+
+if TYPE_CHECKING:  # music21 is imported lazily (about a second); its types are only named here
+    from music21 import expressions, note, stream
+    from music21.clef import Clef
 
 __all__ = ["write_musicxml", "to_music21", "score_to_music21"]
 
@@ -51,18 +57,19 @@ class _Builder:
         self.percussion = percussion
         self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
 
-    def element(self, el: Element, flats: bool, drums: bool = False):
+    def element(self, el: Element, flats: bool, drums: bool = False) -> note.GeneralNote:
         d = self.duration.Duration(type=el.type, dots=el.dots)
         if el.tuplet:
             t = self.duration.Tuplet(3, 2, "eighth")
             if el.bracket:
-                t.type = el.bracket
+                t.type = cast(Literal["start", "stop", "startStop"], el.bracket)
             d.appendTuplet(t)
         if not el.pitches:
-            obj = self.note.Rest(duration=d)
+            rest = self.note.Rest(duration=d)
             if el.hidden:
-                obj.style.hideObjectOnPrint = True
-            return obj
+                rest.style.hideObjectOnPrint = True
+            return rest
+        obj: note.NotRest
         if drums:
             obj = self.drum_hits(el.pitches, d)
         elif len(el.pitches) == 1:
@@ -76,9 +83,9 @@ class _Builder:
             obj.beams.append(kind, direction or None)
         return obj
 
-    def drum_hits(self, keys: tuple[int, ...], d):
+    def drum_hits(self, keys: tuple[int, ...], d: Any) -> note.NotRest:
         """Unpitched notes at their drum-set staff positions (one per position, a chord for several)."""
-        hits = {}
+        hits: dict[str, str] = {}
         for k in keys:
             position, head = gm.drum_display(k)
             hits.setdefault(position, head)
@@ -93,14 +100,14 @@ class _Builder:
             return notes[0]
         return self.percussion.PercussionChord(notes, duration=d)
 
-    def clef_for(self, part: NotatedPart):
+    def clef_for(self, part: NotatedPart) -> Clef:
         if part.is_drums:
             return self.clef.PercussionClef()
-        if part.lowest is not None and (part.lowest + part.highest) / 2 < 57:
+        if part.lowest is not None and part.highest is not None and (part.lowest + part.highest) / 2 < 57:
             return self.clef.BassClef()
         return self.clef.TrebleClef()
 
-    def part(self, score: NotatedScore, part: NotatedPart, index: int, conductor: bool):
+    def part(self, score: NotatedScore, part: NotatedPart, index: int, conductor: bool) -> stream.Part:
         info = part.info
         p = self.stream.Part(id=f"P{index + 1}")
         name = info.name or f"Player {index + 1}"
@@ -109,7 +116,7 @@ class _Builder:
                 else gm.music21_instrument(info.program, info.channel, name))
         inst.partId, inst.instrumentId = p.id, f"{p.id}-I1"  # stable ids: the same score, the same file
         p.insert(0, inst)
-        keys = {k.measure: k.event for k in part.keys}
+        keys = {k.measure: k.event for k in part.keys if isinstance(k.event, KeySignature)}
         flats = False
         tempos = _by_measure(score.tempos) if conductor else {}
         markers = _by_measure(score.markers) if conductor else {}
@@ -125,11 +132,13 @@ class _Builder:
                 m.insert(0, self.key.KeySignature(sharps).asKey(mode))
             if span.new_time:
                 m.insert(0, self.meter.TimeSignature(f"{span.numerator}/{span.denominator}"))
-            for offset, ev in tempos.get(i, ()):
-                mark = self.tempo.MetronomeMark(number=_tempo_number(ev.bpm), referent=1.0)
+            for offset, tempo_event in tempos.get(i, ()):
+                assert isinstance(tempo_event, Tempo)
+                mark = self.tempo.MetronomeMark(number=_tempo_number(tempo_event.bpm), referent=1.0)
                 m.insert(offset, mark)
-            for offset, ev in markers.get(i, ()):
-                m.insert(offset, self.marker(ev))
+            for offset, marker_event in markers.get(i, ()):
+                assert isinstance(marker_event, Marker)
+                m.insert(offset, self.marker(marker_event))
             if len(nm.voices) == 1 and nm.voices[0][0] == 1:
                 for el in nm.voices[0][1]:
                     m.coreInsert(el.offset, self.element(el, flats, part.is_drums))
@@ -145,20 +154,20 @@ class _Builder:
         p.coreElementsChanged()
         return p
 
-    def marker(self, ev: Marker):
+    def marker(self, ev: Marker) -> expressions.Expression:
         if ev.kind == "section":
             return self.expressions.RehearsalMark(ev.text)
         return self.expressions.TextExpression(ev.text)
 
 
-def _by_measure(placed) -> dict[int, list]:
-    out: dict[int, list] = {}
+def _by_measure(placed: Iterable[Placed]) -> dict[int, list[tuple[Fraction, Tempo | Marker | KeySignature]]]:
+    out: dict[int, list[tuple[Fraction, Tempo | Marker | KeySignature]]] = {}
     for p in placed:
         out.setdefault(p.measure, []).append((p.offset, p.event))
     return out
 
 
-def score_to_music21(score: NotatedScore):
+def score_to_music21(score: NotatedScore) -> stream.Score:
     """A music21 ``Score`` of an already notated score (measures, voices, ties and tuplets as given)."""
     from music21 import metadata, stream  # lazy: music21 takes about a second to import; only this needs it
 
@@ -177,7 +186,7 @@ def score_to_music21(score: NotatedScore):
     return s
 
 
-def to_music21(performance: Performance, grid: Grid = DEFAULT_GRID):
+def to_music21(performance: Performance, grid: Grid = DEFAULT_GRID) -> stream.Score:
     """The notation passes plus :func:`score_to_music21`."""
     return score_to_music21(notate(performance, grid))
 

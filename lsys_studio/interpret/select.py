@@ -8,6 +8,7 @@ model as a composition of players deriving in step (11.6.2).
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import UsageError
@@ -23,7 +24,7 @@ __all__ = ["development_for", "perform"]
 _EPS = 1e-9
 
 
-def development_for(model: LSystem | CellProgram, **options) -> Development:
+def development_for(model: LSystem | CellProgram, **options: Any) -> Development:
     """The Development that plays ``model``; ``options`` are ``steps``, ``beats``, ``seed``, ``interpret``
     and ``size_limit`` (each kind takes the ones that mean something to it)."""
     if isinstance(model, CellProgram):
@@ -35,7 +36,7 @@ def development_for(model: LSystem | CellProgram, **options) -> Development:
     raise UsageError(f"cannot play a {type(model).__name__}: it is neither an .lsys nor a .cell program")
 
 
-def perform(development, *, beats: float | None = None, title: str = "",
+def perform(development: Development, *, beats: float | None = None, title: str = "",
             progress: Callable[[float, float | None], None] | None = None, chunk_beats: float = 64.0) -> Performance:
     """Advance ``development`` from its start to its end (or ``beats``) and collect the events.
     ``progress(now_beats, end_beats)`` is called after each chunk."""

@@ -103,7 +103,8 @@ def map_children(e: Expr, fn: Callable[[Expr], Expr]) -> Expr:
         return replace(e, left=new[0], right=new[1])
     if isinstance(e, Unary):
         return replace(e, operand=new[0])
-    return replace(e, args=new)  # a Call
+    assert isinstance(e, Call)  # the only other node with children
+    return replace(e, args=new)
 
 
 _BOOL_OPS = {"||", "|", "&&", "&", "==", "!=", "<", ">", "<=", ">="}
@@ -123,7 +124,7 @@ def from_tree(node: Tree | Token) -> Expr:
     ch = node.children
     line, col = node.meta.line, node.meta.column
     if kind == "number":
-        return Num(line, col, float(ch[0]))
+        return Num(line, col, float(str(ch[0])))
     if kind == "string":
         return Str(line, col, str(ch[0])[1:-1])
     if kind == "var":
@@ -217,7 +218,7 @@ def fold_constant_parts(expr: Expr, src: Source) -> None:
             stack.extend(children(e))
 
 
-def _binary(op: str, a, b):
+def _binary(op: str, a: float, b: float) -> float:
     if op == "+":
         return a + b
     if op == "-":
@@ -271,10 +272,12 @@ def evaluate(expr: Expr, bindings: Mapping[str, float], env: Env | None = None, 
         fn = FUNCTIONS[expr.name]
         args = [evaluate(a, bindings, env, module_key) for a in expr.args]
         if fn.keyed_module:
-            return fn.impl(env or Env(), module_key, *args)
-        if fn.uses_env:
-            return fn.impl(env or Env(), *args)
-        return fn.impl(*args)
+            result: float = fn.impl(env or Env(), module_key, *args)
+        elif fn.uses_env:
+            result = fn.impl(env or Env(), *args)
+        else:
+            result = fn.impl(*args)
+        return result
     raise TypeError(expr)
 
 

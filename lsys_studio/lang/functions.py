@@ -110,7 +110,7 @@ def _acos(x):
     return math.acos(x)
 
 
-def power(x, y):
+def power(x: float, y: float) -> float:
     """``x ^ y`` in floating point; overflow is an error instead of a hang or an infinity."""
     try:
         r = math.pow(x, y)

@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from lsys_studio.errors import SourceError, UsageError
+from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.cell_parser import parse_cell
 from lsys_studio.lang.lsys_parser import parse_lsys
+from lsys_studio.lang.lsystem_model import LSystem
 
 __all__ = ["load", "read_program", "PROGRAM_SUFFIXES"]
 
@@ -34,7 +36,7 @@ def read_program(path_or_text: str | Path) -> tuple[str, str, Path | None]:
     return str(path_or_text), "<string>", None
 
 
-def load(path_or_text: str | Path, *, kind: str | None = None):
+def load(path_or_text: str | Path, *, kind: str | None = None) -> LSystem | CellProgram:
     """Parse a program (``.lsys`` or ``.cell``) and return its model."""
     text, name, folder = read_program(path_or_text)
     if kind is None:
