@@ -13,7 +13,7 @@ from lsys_studio.lang import functions
 from lsys_studio.music import events
 from lsys_studio.timing import tempo
 
-ENGINE = Path(__file__).resolve().parents[2] / "lsys_studio"
+ENGINE = Path(__file__).resolve().parents[1] / "lsys_studio"
 # a function-level import is allowed only for these (each says why in a comment at the import)
 LAZY_ALLOWED = ("music21", "ui")
 LAZY_SITES = {("evolve/worker.py", "lsys_studio.evolve.offspring")}  # after the parent-death signal is set
