@@ -25,8 +25,10 @@ def _modules() -> list[tuple[str, ast.Module]]:
 
 
 def test_function_level_imports_only_for_heavy_optional_externals():
+    modules = _modules()
+    assert len(modules) > 50  # the scan sees the engine
     found = []
-    for rel, tree in _modules():
+    for rel, tree in modules:
         for fn in ast.walk(tree):
             if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
                 continue
