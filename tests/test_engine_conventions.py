@@ -16,7 +16,10 @@ from lsys_studio.timing import tempo
 ENGINE = Path(__file__).resolve().parents[1] / "lsys_studio"
 # a function-level import is allowed only for these (each says why in a comment at the import)
 LAZY_ALLOWED = ("music21", "ui")
-LAZY_SITES = {("evolve/worker.py", "lsys_studio.evolve.offspring")}  # after the parent-death signal is set
+LAZY_SITES = {
+    ("evolve/worker.py", "lsys_studio.evolve.offspring"),  # after the parent-death signal is set
+    ("cli/play.py", "lsys_studio.devices.synth"),  # loads libfluidsynth, needed only without --port
+}
 
 
 def _modules() -> list[tuple[str, ast.Module]]:
