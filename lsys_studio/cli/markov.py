@@ -12,7 +12,7 @@ from pathlib import Path
 
 from lsys_studio.cli import plural
 from lsys_studio.errors import UsageError
-from lsys_studio.export.atomic import atomic_write, check_output
+from lsys_studio.export.atomic import atomic_write, check_paths
 from lsys_studio.lang.loader import load
 from lsys_studio.music.markov import _MIDI_EXT, _XML_EXT, learn
 
@@ -42,7 +42,7 @@ def register(sub) -> None:
 def cmd_learn(args) -> int:
     if args.order < 1:
         raise UsageError("--order must be 1 or more")
-    check_output(args.output, ".lsys program")
+    check_paths([n for n in args.inputs if Path(n).exists()], [(args.output, ".lsys program")])
     for name in args.inputs:  # a corpus name (bach/bwv66.6) is no file; a .mid or MusicXML name must be one
         if Path(name).is_dir():
             raise UsageError(f"{name} is a folder, not a music file")
