@@ -20,18 +20,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lsys_studio.cli import plural
+from lsys_studio.develop.discrete import CompiledLSystem
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.export.atomic import check_output_folder, check_paths, output_group
 from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont, render_wav
 from lsys_studio.export.midifile import resolve_overlaps, write_midi
 from lsys_studio.export.musicxml import write_musicxml
 from lsys_studio.interpret.cell_music import draws
-from lsys_studio.interpret.lsystem_music import is_turtle_program
+from lsys_studio.interpret.lsystem_music import LSystemComposition, is_turtle_program
 from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.loader import load
-from lsys_studio.lang.lsystem_model import INTERPRET_MODES
+from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem
+from lsys_studio.lang.program import Program
 from lsys_studio.music import gm
 from lsys_studio.music.events import Marker, TimeSignature
 from lsys_studio.playback.conductor import Conductor
@@ -139,24 +142,24 @@ class _Progress:
             self.stream.flush()
 
 
-def _played(dev) -> str:
-    if not hasattr(dev, "steps_played"):  # developments in continuous time have no derivation steps
+def _played(dev: Development) -> str:
+    if not isinstance(dev, LSystemComposition):  # developments in continuous time have no derivation steps
         return ""
     last = dev.steps_played - 1
-    if getattr(dev, "interpret", "all") == "final":
-        return f"the word of derivation step {getattr(dev, 'steps', last)}"
+    if dev.interpret == "final":
+        return f"the word of derivation step {dev.steps}"
     return f"derivation step{'s 0..' if last > 0 else ' '}{max(last, 0)} in turn"
 
 
-def foresee_growth(model, dev, size_limit: int | None) -> None:
+def foresee_growth(model: Program, dev: Development, size_limit: int | None) -> None:
     """Refuse at once a piece whose word would outgrow the size limit on the way to its last step, where
     the engine foresees sizes (D0L), instead of playing every step up to the failing one first."""
-    if getattr(dev, "limit_beats", None) is not None or not hasattr(model, "system"):
+    if not isinstance(model, LSystem) or not isinstance(dev, LSystemComposition) or dev.limit_beats is not None:
         return  # a piece cut at a beat may end before the step that grows too much
     for name in dict.fromkeys(p.system for p in model.players) or (None,):
         compiled = compile_model(model.system(name), size_limit)
-        if hasattr(compiled, "check_growth"):
-            compiled.check_growth(getattr(dev, "steps", 0))
+        if isinstance(compiled, CompiledLSystem):  # the core rewriter knows its sizes ahead
+            compiled.check_growth(dev.steps)
 
 
 def render_file(source, *, midi: str | None = None, musicxml: str | None = None, wav: str | None = None,
@@ -171,15 +174,14 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     say = progress or (lambda message, force=False: None)
     dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit)
     foresee_growth(model, dev, size_limit)
-    total = getattr(dev, "steps", None)
-
     def on_chunk(now: float, end: float | None) -> None:
         say(f"render: {_number(now)} of {_number(end or now)} beats")
 
-    if hasattr(dev, "on_step"):
+    if isinstance(dev, LSystemComposition):
+        total = dev.steps
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
-    summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev),
+    summary = RenderSummary(perf, warnings=list(dev.warnings), played=_played(dev),
                             silence=_silence(model, dev))
     with output_group():  # all the files, or none of them
         for kind, path, write in (("MIDI", midi, write_midi), ("MusicXML", musicxml, write_musicxml),
@@ -191,14 +193,14 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     return summary
 
 
-def _silence(model, dev) -> str:
+def _silence(model: Program, dev: Development) -> str:
     """Why a program would make no sound (said only when it plays no notes)."""
     if isinstance(model, CellProgram):
         if draws(model):
             return ("this program draws: its geom lists are turtle commands (F and f move the turtle, they are "
                     "not notes); see it in the studio's 3D view")
         return "its cells play no note (N, '.' or a note name like C4 in a geom list)"
-    if getattr(dev, "turtle", False) or (hasattr(model, "players") and is_turtle_program(model)):
+    if (isinstance(dev, LSystemComposition) and dev.turtle) or (isinstance(model, LSystem) and is_turtle_program(model)):
         return ("a turtle program (it sets the turtle's angle or length): F and f draw, they are not notes; see "
                 "it with 'lsys-studio geometry', hear its shape with 'lsys-studio sonify'")
     return "nothing in this program plays a note"

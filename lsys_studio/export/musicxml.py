@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Literal, cast
 from lsys_studio.errors import LSysError
 from lsys_studio.export.atomic import atomic_path
 from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, Placed, notate
+from lsys_studio.lang.program import UNTITLED
 from lsys_studio.music import gm
 from lsys_studio.music.events import KeySignature, Marker, Performance, Tempo
 
@@ -180,8 +181,8 @@ def score_to_music21(score: NotatedScore) -> stream.Score:
     b = _Builder()
     s = stream.Score()
     md = metadata.Metadata()
-    md.title = score.title or "Untitled"
-    md.movementName = score.title or "Untitled"
+    md.title = score.title or UNTITLED
+    md.movementName = score.title or UNTITLED
     if score.composer:
         md.composer = score.composer
     else:  # any contributor keeps music21 from naming itself the composer

@@ -18,11 +18,11 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.hierarchical import HierarchicalLSystem
 from lsys_studio.develop.provenance import Provenance
-from lsys_studio.errors import Diagnostic, SourceError, UsageError
+from lsys_studio.errors import Diagnostic, GrowthLimitError, SourceError, UsageError
 from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
@@ -42,6 +42,12 @@ from lsys_studio.music.events import (
 from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["LSystemComposition", "MARKER_STEPS", "is_turtle_program"]
+
+#: A piece's budget (one word is bounded by the size limit; these bound the whole piece): events played
+#: and modules read by the players, over all its derivation steps.
+MAX_PIECE_EVENTS = 150_000
+MAX_PIECE_MODULES = 1_500_000
+_STEP_COST = 10  # a derivation step costs as much as reading this many modules (a one-module word too)
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16
 #: Notes name the production that made them (see :mod:`lsys_studio.develop.provenance`) while words stay
@@ -101,8 +107,8 @@ class LSystemComposition:
                  size_limit: int | None = None, provenance: bool = True):
         settings = model.settings_dict
         self.model = model
-        self.title = _title(model)
-        self.steps = int(steps if steps is not None else settings.get("steps", _block_steps(model)))
+        self.title = model.title
+        self.steps = int(steps if steps is not None else model.steps)
         if self.steps < 0:
             raise UsageError(f"the number of steps must be 0 or more, not {self.steps}")
         if beats is not None and not (math.isfinite(beats) and beats > 0):
@@ -128,6 +134,9 @@ class LSystemComposition:
         self.size_limit = size_limit
         self.provenance = provenance
         self.on_step: Callable[[int], None] | None = None  # told each derivation step as it is played
+        #: told ``(step, start beats, {system name: word})`` as each derivation step starts to play: the very
+        #: words heard (the 3D view draws them; ``None`` names the file's main L-system)
+        self.on_words: Callable[[int, float, dict[str | None, object]], None] | None = None
         self.turtle = is_turtle_program(model)
         specs = model.players or (PlayerSpec(_default_player_name(model)),)
         locate = _locator(model)
@@ -160,6 +169,7 @@ class LSystemComposition:
         self._head = 0  # buffer[:head] has been handed out
         self._now = 0.0
         self._done = False
+        self._events_made = self._modules_read = 0  # the piece's budget spent so far (see _spend)
         self._initial()
 
     def advance(self, t_beats: float) -> list[Event]:
@@ -239,10 +249,9 @@ class LSystemComposition:
         compiled = system.compiled
         if k == 0:  # the derivation's own start: it seeds the system's generator and gives mu_0
             system.word = next(iter(compiled.derivation(0, system.seed)))
-            traced = self.provenance and hasattr(compiled, "step_traced")
-            origins = getattr(compiled, "origins", None)  # a hierarchical mu_0 also holds blocks' axioms
-            system.provenance = Provenance(system.model, len(system.word), origins and origins(system.word)) \
-                if traced else None
+            # a hierarchical mu_0 also holds blocks' axioms: they name their own makers
+            origins = compiled.origins(system.word) if isinstance(compiled, HierarchicalLSystem) else None
+            system.provenance = Provenance(system.model, len(system.word), origins) if self.provenance else None
         elif system.provenance is not None and len(system.word) <= PROVENANCE_MODULES:
             system.word, trace = compiled.step_traced(system.word, k)  # the same word and draws as step()
             system.provenance.advance(trace, k)
@@ -250,6 +259,16 @@ class LSystemComposition:
             system.provenance = None
             system.word = compiled.step(system.word, k)
         return system.word
+
+    def _spend(self, k: int, events: int) -> None:
+        """Count a step's events and modules against the piece's budget: the size limit bounds one word,
+        this bounds the piece (``set steps = 1000000000`` of ``C -> C`` would fill memory for ever)."""
+        self._events_made += events
+        self._modules_read += _STEP_COST + sum(len(s.word) for s in self._systems.values())
+        if self._events_made > MAX_PIECE_EVENTS:
+            raise _piece_limit_error(self.model, f"{self._events_made:,} events", k)
+        if self._modules_read > MAX_PIECE_MODULES:
+            raise _piece_limit_error(self.model, f"{self._modules_read:,} modules read", k)
 
     def _play_step(self) -> None:
         k = self._step
@@ -268,6 +287,8 @@ class LSystemComposition:
         if self.on_step is not None:
             self.on_step(k)
         start = self._start
+        if self.on_words is not None:
+            self.on_words(k, start, {name: s.word for name, s in self._systems.items()})
         events: list[Event] = []
         ends = [start]
         sources = {name: s.provenance.sources(k) if s.provenance is not None else None
@@ -288,6 +309,7 @@ class LSystemComposition:
         if (self.markers or k < len(self.sections)) and length > 0:
             events.insert(0, Marker(start, self.sections[k] if k < len(self.sections) else f"step {k}", "section"))
         events.sort(key=_start_of)
+        self._spend(k, len(events))
         self._buffer.extend(events)
         self._step = k + 1
         self._start = stop
@@ -302,6 +324,18 @@ class LSystemComposition:
         if self.limit_beats is not None:
             end = min(end, self.limit_beats)
         self._end = end
+
+
+def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
+    """The per-piece budget is spent: an error at the file's ``set steps`` (or its first line)."""
+    message = (f"the piece is too large: {what} by derivation step {k} (a piece may hold at most "
+               f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
+               f"{_STEP_COST}); play fewer steps, or "
+               f"cut it with 'set beats' / --beats")
+    located = _setting_error(model, "steps", message).first
+    if located.line == 1 and not located.source_line:
+        located = Diagnostic(message, model.name, 1, 1, (model.source_text.splitlines() or [""])[0])
+    return GrowthLimitError(located)
 
 
 def _cut(events: list[Event], stop: float) -> list[Event]:
@@ -337,12 +371,6 @@ def _start_of(e: Event) -> float:
     return e.start_beats
 
 
-def _title(model: LSystem) -> str:
-    if model.name.startswith("<"):
-        return "Untitled"
-    return Path(model.name).stem.replace("_", " ")
-
-
 def is_turtle_program(model: LSystem) -> bool:
     """A turtle program: no ``player`` statements and a turtle setting (``set angle``, ``length``, ``width``,
     ``lod``). Its ``F`` and ``f`` are the turtle's moves, not notes: it is seen in the 3D view and heard
@@ -352,10 +380,3 @@ def is_turtle_program(model: LSystem) -> bool:
 
 def _default_player_name(model: LSystem) -> str:
     return "player"
-
-
-def _block_steps(model: LSystem) -> float:
-    values = [m.settings_dict.get("steps") for _n, m in model.systems]
-    values = [v for v in values if v is not None]
-    return max(values) if values else 1
-

@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, subexpressions
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, children
 from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, power
 
 __all__ = ["vectorizable", "to_numpy", "compile_vector"]
@@ -28,11 +28,22 @@ _NATIVE = {
 }
 
 
+_MAX_DEPTH = 40  # deeper expressions take the scalar path: this code nests up to 4 parentheses a level and
+#                 Python's compiler refuses more than 200 (a 100-term '&&' condition)
+
+
 def vectorizable(expr: Expr) -> bool:
-    """No random draw, no file read: the value depends on the bound names only."""
-    return not any(isinstance(e, Str) or isinstance(e, Call) and (FUNCTIONS[e.name].uses_env
-                                                                  or FUNCTIONS[e.name].keyed_module)
-                   for e in subexpressions(expr))
+    """No random draw, no file read: the value depends on the bound names only; and shallow enough for
+    the nested code :func:`to_numpy` writes."""
+    stack = [(expr, 1)]
+    while stack:
+        e, depth = stack.pop()
+        if depth > _MAX_DEPTH or isinstance(e, Str):
+            return False
+        if isinstance(e, Call) and (FUNCTIONS[e.name].uses_env or FUNCTIONS[e.name].keyed_module):
+            return False
+        stack.extend((k, depth + 1) for k in children(e))
+    return True
 
 
 def to_numpy(expr: Expr, names: Mapping[str, str]) -> str:

@@ -3,7 +3,7 @@
 from fractions import Fraction
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lsys_studio.music.events import Note, Performance, TimeSignature
@@ -56,6 +56,7 @@ def test_bad_time_signature_is_rejected():
         TimeSignature(0, 3, 5)
 
 
+@settings(deadline=None)  # judged on content only: the shared machine's load varies
 @given(st.fractions(min_value=0, max_value=400).map(lambda f: Fraction(round(f * 480), 480)))
 def test_bbt_round_trip_on_tick_grid(beats):
     meter = Meter([TimeSignature(8, 3, 4), TimeSignature(14, 6, 8)])
