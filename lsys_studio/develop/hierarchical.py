@@ -210,13 +210,18 @@ class HierarchicalLSystem:
             own = level.engine.axiom_word()
         except RUNTIME_ERRORS as exc:
             raise self._axiom_error(level, name, args, exc) from None
+        except EvaluationError as exc:  # the engine's located axiom error: a bound block's names its instance
+            if name is None:
+                raise
+            raise self._axiom_error(level, name, args, exc) from None
         instances: dict[int, Instance] = {}
         own = self._adopt(level, own, instances, 0)
         return self._flatten(own, instances, 0)
 
     def _axiom_error(self, level: _Level, name: str | None, args: tuple[float, ...], exc: Exception):
         """A located error for an axiom argument of a bound block that cannot be evaluated."""
-        what = "division by zero" if isinstance(exc, ZeroDivisionError) else str(exc)
+        what = ("division by zero" if isinstance(exc, ZeroDivisionError)
+                else exc.message.removesuffix(" (in the axiom)") if isinstance(exc, EvaluationError) else str(exc))
         line, column = self._where(name) if name else (0, 0)
         for t in level.model.axiom:
             for a in t.args or ():
