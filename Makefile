@@ -28,10 +28,11 @@ quick: $(STAMP_TEST)
 	$(BIN)/ruff check $(LINT_PATHS)
 	$(BIN)/python -m pytest -q $(QUICK_IGNORE) $(PYTEST_ARGS)
 
-## lint: ruff over the code, then the architecture contracts (layers, no GUI in the engine, no cycles: pyproject.toml)
+## lint: ruff, the architecture contracts (layers, no GUI in the engine, no cycles), mypy (strict on the public faces)
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check $(LINT_PATHS)
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 ## bench: run every benchmarks/*.py
 bench: $(STAMP_RUN)
@@ -41,7 +42,7 @@ bench: $(STAMP_RUN)
 
 ## clean: caches, build output and artifacts/ (keeps the venv; `make distclean` removes it too)
 clean:
-	rm -rf artifacts build dist .pytest_cache .ruff_cache .hypothesis *.egg-info
+	rm -rf artifacts build dist .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
 
 distclean: clean

@@ -12,6 +12,7 @@ import importlib
 import os
 import sys
 
+from lsys_studio import __version__
 from lsys_studio.errors import LSysError, SourceError, UsageError
 
 __all__ = ["main", "COMMAND_MODULES", "plural"]
@@ -57,8 +58,6 @@ def _deepest(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argpa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from lsys_studio import __version__
-
     parser = argparse.ArgumentParser(
         prog="lsys-studio",
         description="Grow music and form from L-systems and developmental cell programs.")

@@ -25,10 +25,21 @@ from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.export.atomic import check_output_folder, check_paths, output_group
-from lsys_studio.interpret.lsystem_music import LSystemComposition
+from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont, render_wav
+from lsys_studio.export.midifile import resolve_overlaps, write_midi
+from lsys_studio.export.musicxml import write_musicxml
+from lsys_studio.interpret.cell_music import draws
+from lsys_studio.interpret.lsystem_music import LSystemComposition, is_turtle_program
+from lsys_studio.interpret.select import development_for
+from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.loader import load
-from lsys_studio.lang.lsystem_model import LSystem
+from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem
 from lsys_studio.lang.program import Program
+from lsys_studio.music import gm
+from lsys_studio.music.events import Marker, TimeSignature
+from lsys_studio.music.meter import Meter
+from lsys_studio.playback.conductor import Conductor
+from lsys_studio.timing.tempo import TimingError
 
 __all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION", "DEMO_PIECE"]
 
@@ -55,8 +66,6 @@ class RenderSummary:
 
     def counts(self) -> dict[str, int]:
         """Notes per player as a MIDI file holds them (:func:`~lsys_studio.export.midifile.resolve_overlaps`)."""
-        from lsys_studio.export.midifile import resolve_overlaps
-
         by_player: dict[str, list] = {}
         for n in self.performance.notes():
             by_player.setdefault(n.player, []).append(n)
@@ -64,22 +73,15 @@ class RenderSummary:
 
     def sections(self) -> list[tuple[str, str]]:
         """(bar number from 1, name) of each named section: "section" markers other than ``step k``."""
-        from lsys_studio.music.events import Marker, TimeSignature
-
         sig = next(iter(self.performance.of_type(TimeSignature)), None)
         measure = sig.measure_beats if sig is not None else 4.0
         return [(_number(m.start_beats / measure + 1), m.text) for m in self.performance.of_type(Marker)
                 if m.kind == "section" and not (m.text.startswith("step ") and m.text[5:].isdigit())]
 
     def bars(self) -> float:
-        from lsys_studio.music.events import TimeSignature
-        from lsys_studio.timing.tempo import Meter, TimingError
-        from lsys_studio.timing.tempo import TimeSignature as TS
-
         sigs = self.performance.of_type(TimeSignature)
         try:  # through every change of metre (a pickup bar counts as one)
-            bar, offset, sig = Meter([(e.start_beats, TS(e.numerator, e.denominator)) for e in sigs]).locate(
-                self.performance.end_beats)
+            bar, offset, sig = Meter(sigs).locate(self.performance.end_beats)
             return bar + float(offset / sig.bar_length)
         except TimingError:  # a change off a barline: the first signature throughout
             measure = sigs[0].measure_beats if sigs else 4.0
@@ -88,7 +90,6 @@ class RenderSummary:
     def text(self) -> str:
         perf = self.performance
         counts = self.counts()
-        from lsys_studio.music import gm
 
         lines = [f"wrote {path} ({kind})" for kind, path in self.written]
         lines += [f"skipped {what}" for what in self.skipped]
@@ -171,12 +172,6 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
                 steps: int | None = None, beats: float | None = None, seed: int | None = None,
                 interpret: str | None = None, size_limit: int | None = None, progress=None) -> RenderSummary:
     """Load ``source`` (a path, program text or a model), develop it, write the requested files."""
-    from lsys_studio.export.audio import render_wav
-    from lsys_studio.export.midifile import write_midi
-    from lsys_studio.export.musicxml import write_musicxml
-    from lsys_studio.interpret.select import development_for
-    from lsys_studio.playback.conductor import Conductor
-
     program = os.fspath(source) if isinstance(source, (str, os.PathLike)) and os.path.exists(source) else None
     check_paths([program], [(midi, "MIDI file"), (musicxml, "MusicXML file"), (wav, "WAV file")])
     if beats is not None and not (math.isfinite(beats) and beats > 0):
@@ -206,10 +201,6 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
 
 def _silence(model: Program, dev: Development) -> str:
     """Why a program would make no sound (said only when it plays no notes)."""
-    from lsys_studio.interpret.cell_music import draws
-    from lsys_studio.interpret.lsystem_music import is_turtle_program
-    from lsys_studio.lang.cell_model import CellProgram
-
     if isinstance(model, CellProgram):
         if draws(model):
             return ("this program draws: its geom lists are turtle commands (F and f move the turtle, they are "
@@ -224,8 +215,6 @@ def _silence(model: Program, dev: Development) -> str:
 def render_default(out_dir: str | os.PathLike, piece: str | os.PathLike = DEMO_PIECE) -> RenderSummary:
     """Render ``piece`` (the showcase sonata) into ``out_dir`` (created if needed) as ``NAME.mid``,
     ``NAME.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``NAME.wav``."""
-    from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
-
     out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
     stem = Path(piece).stem
@@ -243,8 +232,6 @@ def render_default(out_dir: str | os.PathLike, piece: str | os.PathLike = DEMO_P
 
 
 def register(sub) -> None:
-    from lsys_studio.lang.lsystem_model import INTERPRET_MODES
-
     p = sub.add_parser("render", help="develop a program and write MIDI (and MusicXML, WAV) files",
                        description="Develop FILE and write what its players play. Prints the files written, "
                                    "the players, the number of notes and the length in bars and in time.")

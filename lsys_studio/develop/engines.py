@@ -31,7 +31,11 @@ class RewritingSystem(Protocol):
     def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]: ...
 
 
-def compile_model(model: LSystem, size_limit: int | None = None) -> CompiledLSystem | ContextLSystem | HierarchicalLSystem:
+#: A compiled discrete engine: what :func:`compile_model` returns.
+Engine = CompiledLSystem | ContextLSystem | HierarchicalLSystem
+
+
+def compile_model(model: LSystem, size_limit: int | None = None) -> Engine:
     """The discrete rewriting engine that develops ``model`` (see the module docstring for the order)."""
     if model.is_hierarchical:
         return compile_hierarchical(model, size_limit)
@@ -45,12 +49,12 @@ def timed_system(model: LSystem, size_limit: int | None = None) -> TimedSystem:
     return TimedSystem(model, size_limit)
 
 
-_COMPILED: OrderedDict[tuple[int, int | None], tuple[LSystem, object]] = OrderedDict()
+_COMPILED: OrderedDict[tuple[int, int | None], tuple[LSystem, Engine]] = OrderedDict()
 _LOCK = threading.RLock()
 _KEEP = 4  # compiled engines kept for derive() (models are frozen data: the same object, the same engine)
 
 
-def _compiled(model: LSystem, size_limit: int | None):
+def _compiled(model: LSystem, size_limit: int | None) -> Engine:
     """The engine compiled for this very model object and limit, kept for the last few models."""
     key = (id(model), size_limit)
     hit = _COMPILED.get(key)

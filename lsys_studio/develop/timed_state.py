@@ -20,14 +20,18 @@ until no module left can die at that instant (:meth:`TimedState._carry`).
 from __future__ import annotations
 
 import math
+import random
 from bisect import bisect_left
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lsys_studio.develop.timed_word import _RUNTIME_ERRORS, TimedWord
+from lsys_studio.develop.context import sound_token
+from lsys_studio.develop.discrete import _diag
+from lsys_studio.develop.timed_word import TimedWord
 from lsys_studio.errors import EvaluationError
+from lsys_studio.lang.functions import RUNTIME_ERRORS
 from lsys_studio.lang.vector_expr import compile_vector
 
 if TYPE_CHECKING:
@@ -80,8 +84,6 @@ class TimedState:
 
     # ---- state
     def reset(self) -> None:
-        import random
-
         s = self.system
         s.env.rng = random.Random(s.seed_of(self.seed))
         mods = s.axiom_modules(self.seed)
@@ -199,7 +201,7 @@ class TimedState:
             if u.cond_vector is not None:
                 try:
                     ok = np.asarray(u.cond_vector(*params.T)[0]) != 0
-                except _RUNTIME_ERRORS:
+                except RUNTIME_ERRORS:
                     self._raise_scalar(rows)  # the module-by-module path names the production and module
                     raise
                 if ok.shape != rows.shape:
@@ -224,7 +226,7 @@ class TimedState:
                     continue
                 try:
                     outs = m.vector(*mp.T)
-                except _RUNTIME_ERRORS:
+                except RUNTIME_ERRORS:
                     self._raise_scalar(mrows)
                     raise
                 if not all(np.isfinite(o).all() for o in outs if isinstance(o, np.ndarray)):
@@ -390,8 +392,6 @@ class TimedState:
         s = self.system
         names = s.alphabet.names
         if s.has_context:
-            from lsys_studio.develop.context import sound_token
-
             toks = [sound_token(names[int(c)], s.equivalents) for c in self.code[positions]]
             toks = [t for t in toks if t is not None]
             notes = [t for t in toks if t[0] != "rest"]
@@ -443,9 +443,7 @@ class TimedState:
             try:
                 with np.errstate(all="ignore"):
                     scale = np.asarray(fn(*self.P[rows, :arity].T, ages[rows], beta)[0], dtype=float)
-            except _RUNTIME_ERRORS as exc:
-                from lsys_studio.develop.discrete import _diag
-
+            except RUNTIME_ERRORS as exc:
                 raise EvaluationError(_diag(self.system.model, f"{exc} in g_{g.symbol}", g.line, g.column)) from None
             out[rows, :arity] *= np.broadcast_to(scale, (n,))[:, None]
         return out

@@ -17,12 +17,16 @@ Choices: ``audio=`` or ``$LSYS_AUDIO`` (``auto`` | ``jack`` | ``pulseaudio`` | `
 from __future__ import annotations
 
 import bisect
+import ctypes
+import ctypes.util
 import os
 import threading
 import time
 from collections.abc import Callable, Iterable
 from ctypes import c_int, c_short, c_uint, c_void_p
 from pathlib import Path
+
+import numpy as np
 
 from lsys_studio.devices.midi_ports import _held_stderr
 from lsys_studio.errors import SynthError
@@ -99,9 +103,6 @@ def find_soundfont(explicit: str | os.PathLike | None = None) -> Path:
 def jack_running() -> bool:
     """Whether a JACK server answers (asked without starting one)."""
     try:
-        import ctypes
-        import ctypes.util
-
         lib = ctypes.CDLL(ctypes.util.find_library("jack") or "libjack.so.0")
     except OSError:
         return False
@@ -367,8 +368,6 @@ class BuiltinSynth:
 
     def render(self, frames: int):
         """Pull ``frames`` stereo frames (an ``(n, 2)`` float array, -1..1) when no audio system is open."""
-        import numpy as np
-
         if self._driver is not None:
             raise SynthError("render() is for a synthesiser opened with audio='none'")
         samples = self._synth.get_samples(frames)  # interleaved int16

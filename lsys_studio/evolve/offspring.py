@@ -27,6 +27,10 @@ import numpy as np
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.errors import EvaluationError, GrowthLimitError, LSysError, SourceError, UsageError
 from lsys_studio.evolve.packing import ROLL_DTYPE, PackedPerformance, pack_performance, roll_of
+from lsys_studio.interpret.cell_geom import cell_geometry
+from lsys_studio.interpret.lsystem_music import LSystemComposition
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.interpret.turtle import Turtle, TurtleError
 from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.loader import parse_program
 from lsys_studio.lang.lsystem_model import LSystem
@@ -226,9 +230,6 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
 
 
 def _music(model, steps: int, options: RenderOptions, check):
-    from lsys_studio.interpret.lsystem_music import LSystemComposition
-    from lsys_studio.interpret.select import development_for, perform
-
     dev = development_for(model, steps=steps, beats=options.beats, seed=options.seed,
                           size_limit=options.size_limit)
     if isinstance(dev, LSystemComposition):
@@ -244,9 +245,6 @@ def _music(model, steps: int, options: RenderOptions, check):
 
 def _cell_form(world):
     """What a cell world's turtle commands draw at the end of the music, or the reason it draws nothing."""
-    from lsys_studio.interpret.cell_geom import cell_geometry
-    from lsys_studio.interpret.turtle import TurtleError
-
     try:
         return cell_geometry(world), ""
     except TurtleError as exc:
@@ -255,8 +253,6 @@ def _cell_form(world):
 
 def _form(model, word):
     """Turtle geometry of the last word (:class:`~lsys_studio.geometry.Geometry`), or the reason it has none."""
-    from lsys_studio.interpret.turtle import Turtle, TurtleError
-
     try:
         return Turtle.for_model(model).interpret(word), ""
     except TurtleError as exc:

@@ -23,10 +23,12 @@ from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.hierarchical import HierarchicalLSystem
 from lsys_studio.develop.provenance import Provenance
 from lsys_studio.errors import Diagnostic, GrowthLimitError, SourceError, UsageError
+from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
 from lsys_studio.interpret.player import Player
+from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
+from lsys_studio.lang.source import preprocess
 from lsys_studio.music.events import (
-    DEFAULT_BPM,
     DRUM_CHANNEL,
     MAX_BPM,
     MIN_BPM,
@@ -37,10 +39,10 @@ from lsys_studio.music.events import (
     Tempo,
     meter_events,
 )
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
-__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS", "is_turtle_program"]
+__all__ = ["LSystemComposition", "MARKER_STEPS", "is_turtle_program"]
 
-DEFAULT_SEED = 1
 #: A piece's budget (one word is bounded by the size limit; these bound the whole piece): events played
 #: and modules read by the players, over all its derivation steps.
 MAX_PIECE_EVENTS = 150_000
@@ -354,8 +356,6 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
 
 def _setting_error(model: LSystem, key: str, message: str) -> SourceError:
     """A SourceError at the file's own ``set KEY`` statement in force (the last outside any ``lsystem`` block)."""
-    from lsys_studio.lang.source import preprocess
-
     src = preprocess(model.source_text, model.name, model.folder)  # comments gone, columns mapped back
     statement = re.compile(rf"[{{}}]|\bset\s+{re.escape(key)}\b[^;]*;?")
     depth, found = 0, None
@@ -379,8 +379,6 @@ def is_turtle_program(model: LSystem) -> bool:
     """A turtle program: no ``player`` statements and a turtle setting (``set angle``, ``length``, ``width``,
     ``lod``). Its ``F`` and ``f`` are the turtle's moves, not notes: it is seen in the 3D view and heard
     through its shape (``lsys-studio sonify``), not droned by the player."""
-    from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
-
     return not model.players and any(k in TURTLE_SETTINGS for k, _v in model.settings)
 
 

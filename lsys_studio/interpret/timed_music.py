@@ -15,9 +15,14 @@ from __future__ import annotations
 
 import math
 
+from lsys_studio.develop.context import sound_token
 from lsys_studio.develop.timed import TimedSystem
+from lsys_studio.errors import UsageError
+from lsys_studio.interpret.player import Player
+from lsys_studio.lang.expr import evaluate
 from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
-from lsys_studio.music.events import DEFAULT_BPM, Event, Note, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.music.events import DRUM_CHANNEL, Event, Note, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["TimedDevelopment", "LENGTH_SETTING"]
 
@@ -28,9 +33,6 @@ class _Voice:
     """One player and the timed system it plays (its own development state)."""
 
     def __init__(self, model: LSystem, spec: PlayerSpec, channel: int, size_limit: int | None):
-        from lsys_studio.develop.context import sound_token
-        from lsys_studio.interpret.player import Player
-
         self.spec = spec
         self.system = TimedSystem(model, size_limit)
         self.player = Player(spec.name, channel=channel, program=spec.program or 0, transpose=spec.transpose,
@@ -48,9 +50,6 @@ class TimedDevelopment:
 
     def __init__(self, model: LSystem, *, beats: float | None = None, seed: int | None = None,
                  size_limit: int | None = None, **_options):
-        from lsys_studio.errors import UsageError
-        from lsys_studio.music.events import DRUM_CHANNEL
-
         self.model = model
         self.title = model.title
         self.seed = seed
@@ -124,8 +123,6 @@ class TimedDevelopment:
         return [e for e in p.note_off(held, end) if isinstance(e, Note)]
 
     def _developed(self, system, g, code: int, params: tuple, age: float) -> tuple:
-        from lsys_studio.lang.expr import evaluate
-
         arity = len(g.params)
         bindings = dict(system.settings)
         bindings.update(zip(g.params, params, strict=False))

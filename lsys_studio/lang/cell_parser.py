@@ -13,7 +13,7 @@ from pathlib import Path
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
-from lsys_studio.errors import Diagnostic, SourceError
+from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.lang.cell_check import check_program
 from lsys_studio.lang.cell_model import (
     MIN_SPACING,
@@ -40,6 +40,7 @@ from lsys_studio.lang.cell_model import (
 from lsys_studio.lang.composition_syntax import option_pairs, player_options
 from lsys_studio.lang.expr import (
     Expr,
+    Var,
     args_children,
     check_expr,
     check_expr_depth,
@@ -210,7 +211,6 @@ class _Builder:
             _rewrite_rate_of(tree)
             if tree.data == "rate_of":
                 name = tree.children[1]
-                from lsys_studio.lang.expr import Var
 
                 return Var(tree.meta.line, tree.meta.column, f"rate {name}")
         return from_tree(tree)
@@ -548,8 +548,6 @@ class _Builder:
         built, _geom = self.items(items, ROOT)
         root = SystemDef(ROOT, (), tuple(built), (), (), 0, 0, False)
         if system is not None and root.find(system) is None:
-            from lsys_studio.errors import UsageError
-
             names = ", ".join(s.name for s in root.systems) or "none"
             raise UsageError(f"{name}: no top-level system '{system}' (systems: {names})")
         players = _check_players([self.player(t, settings) for t in player_trees], root, self.src)

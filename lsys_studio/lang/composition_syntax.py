@@ -16,6 +16,7 @@ from lark import Token, Tree
 from lsys_studio.errors import LSysError
 from lsys_studio.lang.expr import Str, check_expr, evaluate, from_tree
 from lsys_studio.lang.lsystem_model import PlayerSpec
+from lsys_studio.music.gm import GM_PROGRAMS, program_number
 
 __all__ = ["build_composition", "player_options", "option_pairs", "PLAYER_OPTIONS", "BLOCK_ONLY_TOP_LEVEL"]
 
@@ -53,8 +54,6 @@ def _value(src, e, settings: dict[str, float], option: str):
 def player_options(src, pairs, settings: dict[str, float]) -> dict[str, object]:
     """The PlayerSpec fields of ``pairs`` ((option token, expression tree), ...) checked against
     PLAYER_OPTIONS: the one reading of player options, for ``.lsys`` and ``.cell`` players alike."""
-    from lsys_studio.music.gm import GM_PROGRAMS, program_number
-
     fields: dict[str, object] = {}
     for opt_tok, expr_tree in pairs:
         option = str(opt_tok)

@@ -19,11 +19,13 @@ from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from lsys_studio.errors import Diagnostic, SourceError
+from lsys_studio.geometry.turtle_commands import COMMANDS, SETTINGS, command_names
 from lsys_studio.lang import development_syntax as dev
 from lsys_studio.lang.composition_syntax import build_composition
 from lsys_studio.lang.development_syntax import TimedPattern
 from lsys_studio.lang.expr import (
     Expr,
+    Var,
     args_children,
     check_expr,
     check_expr_depth,
@@ -44,7 +46,8 @@ from lsys_studio.lang.lsystem_model import (
 )
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
-from lsys_studio.music.theory import flat_spelling
+from lsys_studio.music.commands import BY_NAME, MULTI_LETTER_NAMES
+from lsys_studio.music.theory import flat_spelling, parse_note_name
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
@@ -65,9 +68,6 @@ _TERMINAL_TEXT = {
 def _player_command_names() -> frozenset[str]:
     """The interpreters' multi-letter commands (player: absN, velN, QN, ...; turtle: SX, sphere, ...):
     each is one module without a declaration."""
-    from lsys_studio.geometry.turtle_commands import command_names
-    from lsys_studio.music.commands import MULTI_LETTER_NAMES
-
     return MULTI_LETTER_NAMES | frozenset(command_names(multi_character_only=True))
 
 
@@ -318,8 +318,6 @@ class _Builder:
             return ModuleTemplate(name, args, line, col)
         params: list[str] = []
         for a in args or ():
-            from lsys_studio.lang.expr import Var
-
             if not isinstance(a, Var):
                 raise self.src.error("formal parameters in a predecessor must be names, like A(x, y)",
                                      a.line, a.column)
@@ -569,9 +567,6 @@ def _give_spans(b: _Builder, stmts, composition: dict) -> None:
 def _sounds_as_music(axiom, settings) -> bool:
     """An axiom the player would sound (a note name or '.'/N) in a program that is no turtle program (no turtle
     setting, no turtle-only command): the one a second playing of would be heard."""
-    from lsys_studio.geometry.turtle_commands import COMMANDS, SETTINGS
-    from lsys_studio.music.commands import BY_NAME
-
     if any(k in SETTINGS for k in settings) or any(m.name in COMMANDS and m.name not in BY_NAME and m.name != "F"
                                                    for m in axiom):
         return False
@@ -580,8 +575,6 @@ def _sounds_as_music(axiom, settings) -> bool:
 
 
 def _is_note(name: str) -> bool:
-    from lsys_studio.music.theory import parse_note_name
-
     try:
         return parse_note_name(name).upper
     except ValueError:

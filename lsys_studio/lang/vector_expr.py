@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var
+from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, children
 from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, power
 
 __all__ = ["vectorizable", "to_numpy", "compile_vector"]
@@ -38,18 +38,11 @@ def vectorizable(expr: Expr) -> bool:
     stack = [(expr, 1)]
     while stack:
         e, depth = stack.pop()
-        if depth > _MAX_DEPTH:
+        if depth > _MAX_DEPTH or isinstance(e, Str):
             return False
-        if isinstance(e, Call):
-            if FUNCTIONS[e.name].uses_env or FUNCTIONS[e.name].keyed_module:
-                return False
-            stack.extend((a, depth + 1) for a in e.args)
-        elif isinstance(e, Unary):
-            stack.append((e.operand, depth + 1))
-        elif isinstance(e, Binary):
-            stack.extend(((e.left, depth + 1), (e.right, depth + 1)))
-        elif isinstance(e, Str):
+        if isinstance(e, Call) and (FUNCTIONS[e.name].uses_env or FUNCTIONS[e.name].keyed_module):
             return False
+        stack.extend((k, depth + 1) for k in children(e))
     return True
 
 

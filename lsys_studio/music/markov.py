@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
+import mido
+
 from lsys_studio.errors import UsageError
 from lsys_studio.music.theory import DURATIONS, midi_to_name, parse_note_name
 
@@ -145,7 +147,7 @@ def _check_size(path: Path) -> None:
 
 
 def _parse_file(path: Path):
-    import music21
+    import music21  # lazy: music21 takes about a second to import; only this needs it
 
     _check_size(path)
     try:
@@ -157,7 +159,7 @@ def _parse_file(path: Path):
 
 
 def _parse_corpus(name: str):
-    from music21 import corpus
+    from music21 import corpus  # lazy: music21 takes about a second to import; only this needs it
 
     try:
         return corpus.parse(name)
@@ -182,7 +184,7 @@ def _pick_part(score, name: str, part):
 
 
 def _from_music21(score, name: str, part, durations: bool) -> list[Melody]:
-    from music21 import expressions
+    from music21 import expressions  # lazy: music21 takes about a second to import; only this needs it
 
     chosen = _pick_part(score, name, part)
     tokens: list[str] = []
@@ -248,8 +250,6 @@ def _ticks_per_beat(mid, division: int) -> float:
 
 
 def _from_midi(path: Path, part, durations: bool) -> list[Melody]:
-    import mido
-
     division = _check_midi_chunks(path)
     try:
         mid = mido.MidiFile(str(path))

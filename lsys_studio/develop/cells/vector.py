@@ -9,15 +9,16 @@ per-cell path compiles. The result is the same system of equations, solved by th
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import sys
 
 import numpy as np
 
 from lsys_studio.develop.cells.compile import Master
-from lsys_studio.lang.cell_check import TRUTH, lower, subexpressions
+from lsys_studio.lang.cell_check import TRUTH, lower
 from lsys_studio.lang.cell_model import ModuleDef
-from lsys_studio.lang.expr import Binary, Call, Unary, Var, to_python
+from lsys_studio.lang.expr import Binary, Call, Unary, Var, subexpressions, to_python
 
 __all__ = ["VectorGrid", "vectorisable"]
 
@@ -214,8 +215,6 @@ class VectorGrid:
         self.stale = False
 
     def __deepcopy__(self, memo):
-        import copy
-
         new = VectorGrid.__new__(VectorGrid)
         memo[id(self)] = new
         for k, v in self.__dict__.items():
