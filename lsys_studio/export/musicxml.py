@@ -14,7 +14,16 @@ from typing import TYPE_CHECKING, Any, Literal, cast
 
 from lsys_studio.errors import LSysError
 from lsys_studio.export.atomic import atomic_path
-from lsys_studio.export.notation import DEFAULT_GRID, Element, Grid, NotatedPart, NotatedScore, Placed, notate
+from lsys_studio.export.notation import (
+    DEFAULT_GRID,
+    Dynamic,
+    Element,
+    Grid,
+    NotatedPart,
+    NotatedScore,
+    Placed,
+    notate,
+)
 from lsys_studio.lang.program import UNTITLED
 from lsys_studio.music import gm
 from lsys_studio.music.events import KeySignature, Marker, Performance, Tempo
@@ -139,7 +148,7 @@ class _Builder:
         slur_start = None
         spanners = []
 
-        def written(el: Element, i: int, voice: int = 1):
+        def written(el: Element, i: int, voice: int = 1) -> note.GeneralNote:
             nonlocal slur_start
             obj = self.element(el, flats, part.is_drums)
             if el.pitches and voice == 1:  # hairpins and slurs hang on voice 1: starts written before stops
@@ -169,13 +178,14 @@ class _Builder:
                 assert isinstance(ev, Tempo)
                 if ev.ramp in ("accel", "rit"):  # a gradual change starts: its text, the new tempo at its end
                     text = self.expressions.TextExpression(f"{ev.ramp}.")
-                    text.placement = "above"
+                    text.placement = "above"  # type: ignore[assignment]  # music21 types it as None
                     m.insert(offset, text)
                     continue
                 mark = self.tempo.MetronomeMark(number=_tempo_number(ev.bpm), referent=1.0)
-                mark.placement = "above"
+                mark.placement = "above"  # type: ignore[assignment]  # music21 types it as None
                 m.insert(offset, mark)
             for offset, ev in dyns.get(i, ()):
+                assert isinstance(ev, Dynamic)
                 m.insert(offset, self.dynamics.Dynamic(ev.mark))
             for offset, ev in markers.get(i, ()):
                 assert isinstance(ev, Marker)
