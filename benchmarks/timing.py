@@ -10,7 +10,8 @@ beside the reference of rendering the whole piece offline in the same run.
     python benchmarks/timing.py --relocation-only [--seeks 50]
 
 Targets (issue 6): p99 arrival error <= one period + 1 ms; drift < 1 ms per minute; relocation to any
-point of a ten-minute piece < 250 ms.
+point of a ten-minute piece < 250 ms. The frame-accurate JACK output (issue 19), measured in the same run
+beside rtmidi's path: |arrival error| p99 <= 0.1 ms and max <= 0.2 ms, drift < 0.1 ms/min, none lost.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 
 import mido
 
+from lsys_studio.devices.jack_output import JackMidiOutput
 from lsys_studio.devices.midi_ports import MidiOutput
 from lsys_studio.midi.scheduler import Scheduler
 
@@ -70,12 +72,14 @@ def jack_server(rate: int, period: int):
         log.close()
 
 
-def measure_notes(duration_s: float, interval_s: float = 0.05) -> tuple[list[float], list[float], bool, int]:
-    """Arrival error (ms) and scheduled time (s from the start) of each note-on/off that arrived, whether
-    the scheduler thread ran real-time, and how many messages never arrived (lost in missed JACK cycles).
+def measure_notes(duration_s: float, interval_s: float = 0.05, output=MidiOutput,
+                  name: str = "bench-recv") -> tuple[list[float], list[float], bool, int]:
+    """Arrival error (ms, arrival - deadline) and scheduled time (s from the start) of each note-on/off that
+    arrived through ``output`` (rtmidi's MidiOutput, or the frame-accurate JackMidiOutput), whether the
+    scheduler thread ran real-time, and how many messages never arrived (lost in missed JACK cycles).
     """
-    with peers.peer("receive", "bench-recv") as proc:
-        out = MidiOutput("bench-recv:in")
+    with peers.peer("receive", name) as proc:
+        out = output(f"{name}:in")
         sched = Scheduler(out).start()
         t0 = time.monotonic_ns() + 500_000_000
         count = int(duration_s / interval_s)
@@ -187,6 +191,7 @@ def main() -> None:
     parser.add_argument("--relocations", type=int, default=6, help="MTC jumps per frame rate")
     parser.add_argument("--seeks", type=int, default=50, help="random relocations per ten-minute piece")
     parser.add_argument("--relocation-only", action="store_true", help="only the relocation rows (no JACK)")
+    parser.add_argument("--notes-only", action="store_true", help="only the note rows (no MTC, no relocation)")
     args = parser.parse_args()
     if args.relocation_only:
         print_rows(measure_relocation(args.seeks))
@@ -194,9 +199,10 @@ def main() -> None:
     period_ms = args.period / args.rate * 1000
     with jack_server(args.rate, args.period) as log:
         errors, times, realtime, lost = measure_notes(args.duration)
-        jumps = [f"01:{2 * k + 2:02d}:00" for k in range(args.relocations)]
-        lock25 = measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
-        lock2997 = measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
+        f_errors, f_times, _, f_lost = measure_notes(args.duration, output=JackMidiOutput, name="bench-frames")
+        jumps = [f"01:{2 * k + 2:02d}:00" for k in range(0 if args.notes_only else args.relocations)]
+        lock25 = [] if args.notes_only else measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
+        lock2997 = [] if args.notes_only else measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
         text = log.read_text(errors="replace")  # clients that did not finish, the driver a period or more late
         missed = text.count("was not finished") + sum(
             int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
@@ -213,6 +219,21 @@ def main() -> None:
         ("late by more than period + 1 ms", f"{sum(e > period_ms + 1 for e in errors)}", "notes", ""),
         ("drift", f"{drift:+.4f} ms/min", "median of last tenth - first tenth",
          "ok" if abs(drift) < 1 else "MISSED (< 1 ms/min)"),
+    ]
+    f_abs = [abs(e) for e in f_errors]
+    f_p50, f_p99 = statistics.quantiles(f_abs, n=100)[49], statistics.quantiles(f_abs, n=100)[98]
+    f_drift = drift_ms_per_minute(f_errors, f_times)
+    rows += [
+        ("frame-accurate JACK output", f"{len(f_errors)}", f"notes over {args.duration:g} s; {f_lost} lost",
+         "ok" if f_lost == 0 else "MISSED (none lost)"),
+        ("  |arrival error| p50", f"{f_p50:.3f} ms", f"{f_p50 / p50:.3f} x rtmidi's p50" if p50 else "", ""),
+        ("  |arrival error| p99", f"{f_p99:.3f} ms", f"{f_p99 / p99:.3f} x rtmidi's p99" if p99 else "",
+         "ok" if f_p99 <= 0.1 else "MISSED (<= 0.1 ms)"),
+        ("  |arrival error| max", f"{max(f_abs):.3f} ms", f"{max(f_abs) / max(errors):.3f} x rtmidi's max",
+         "ok" if max(f_abs) <= 0.2 else "MISSED (<= 0.2 ms)"),
+        ("  arrival error min", f"{min(f_errors):.3f} ms", "signed: the two clients' estimates of a cycle's start differ by some µs", ""),
+        ("  drift", f"{f_drift:+.4f} ms/min", "median of last tenth - first tenth",
+         "ok" if abs(f_drift) < 0.1 else "MISSED (< 0.1 ms/min)"),
         ("scheduler thread", "SCHED_FIFO" if realtime else "normal", "real-time scheduling", ""),
         ("JACK cycles missed by clients", f"{missed}", "xruns: the machine was starved of CPU", ""),
     ]
@@ -221,7 +242,8 @@ def main() -> None:
             rows.append((f"MTC lock latency {label}", f"{statistics.median(locks):.2f} frames",
                          f"min {min(locks):.2f}, max {max(locks):.2f} over {len(locks)} locks",
                          "ok" if max(locks) <= 2.25 else "MISSED (<= 2.25 frames)"))
-    rows += measure_relocation(args.seeks)
+    if not args.notes_only:
+        rows += measure_relocation(args.seeks)
     print_rows(rows)
 
 

@@ -131,7 +131,8 @@ class _Reporter:
 
 
 def cmd_play(args) -> int:
-    from lsys_studio.devices.midi_ports import MidiInput, MidiOutput, MidiPortError, midi_api_name
+    from lsys_studio.devices.jack_output import open_midi_output  # frame-accurate on JACK, rtmidi on ALSA
+    from lsys_studio.devices.midi_ports import MidiInput, MidiPortError, midi_api_name
     from lsys_studio.playback.conductor import Conductor
     from lsys_studio.playback.tevents import as_offset
     from lsys_studio.timing.smpte import FrameRate
@@ -157,17 +158,17 @@ def cmd_play(args) -> int:
     try:
         try:
             if port or args.virtual:
-                out, api = (MidiOutput(port) if port else MidiOutput(virtual=True)), midi_api_name()
+                out, api = (open_midi_output(port) if port else open_midi_output(virtual=True)), midi_api_name()
             else:
                 out = _synth(args)
                 api = f"{out.backend}, {out.soundfont.name}"
             outputs.append(out)
             mtc = clock = None
             if mtc_port:
-                mtc = out if mtc_port == port else MidiOutput(mtc_port)
+                mtc = out if mtc_port == port else open_midi_output(mtc_port)
                 outputs.append(mtc)
             if clock_port:
-                clock = out if clock_port == port else (mtc if clock_port == mtc_port else MidiOutput(clock_port))
+                clock = out if clock_port == port else (mtc if clock_port == mtc_port else open_midi_output(clock_port))
                 outputs.append(clock)
         except MidiPortError as exc:
             raise UsageError(str(exc)) from None
