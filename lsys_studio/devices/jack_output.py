@@ -10,8 +10,9 @@ clock is taken afresh each cycle, so nothing drifts). The callback takes no lock
 
 Nothing is lost or reordered: the ring is first in, first out, a full ring makes the writer wait (bounded),
 and a message whose deadline has passed is written at once, after the ones before it. :meth:`cancel`
-(stop, pause, locate) makes everything already in the ring stale: stale note-offs still go out at once
-(so no note started from the ring can hang), everything else stale is dropped.
+(stop, pause, locate) makes everything already in the ring stale: stale note-offs, and what was due
+before the cancel, still go out at once (so no note started from the ring can hang, and nothing due
+before a stop is lost); everything else stale is dropped.
 
 :func:`open_midi_output` is where players choose an output: this one on JACK (``$LSYS_JACK_OUTPUT=rtmidi``
 keeps rtmidi's), a :class:`MidiOutput` on ALSA.
@@ -99,6 +100,7 @@ class JackMidiOutput:
         self._written = 0  # records put in the ring (writer side)
         self._consumed = 0  # records taken out of it (process callback)
         self._epoch = 0  # raised by cancel(): records of an older epoch are stale
+        self._cancelled_at = [0] * 256  # per epoch (mod 256): when it was cancelled (monotonic ns)
         self._write_lock = threading.Lock()  # writers only; the process callback never takes a lock
         self._closed = False
         self.connected = False
@@ -163,13 +165,14 @@ class JackMidiOutput:
                 data = ring.read(_HEADER.size + length)[_HEADER.size:]
                 record = (deadline, rec_epoch, flags, data)
             deadline, rec_epoch, flags, data = record
-            if rec_epoch != epoch and not flags & _OFF:
-                record = None  # stale (cancelled): dropped
+            stale = rec_epoch != epoch
+            if stale and not flags & _OFF and deadline > self._cancelled_at[rec_epoch]:
+                record = None  # cancelled before its time: dropped
                 self._consumed += 1
                 continue
-            if rec_epoch == epoch and deadline >= end:
+            if not stale and deadline >= end:
                 break  # not due in this cycle
-            if rec_epoch == epoch and deadline > start:
+            if not stale and deadline > start:
                 last = max(last, min(frames - 1, round((deadline - start) / nspf)))
             try:
                 port.write_midi_event(last, data)
@@ -209,8 +212,10 @@ class JackMidiOutput:
         return max(0, self._written - self._consumed)
 
     def cancel(self) -> None:
-        """Make everything in the ring stale: stale note-offs go out at once, the rest is dropped."""
+        """Make everything in the ring stale: what was due by now and every note-off go out at once (as a
+        port that sends at the deadline would have sent them), the rest is dropped."""
         with self._write_lock:
+            self._cancelled_at[self._epoch & 0xFF] = time.monotonic_ns()
             self._epoch += 1
 
     # --- the port --------------------------------------------------------------------------------------
