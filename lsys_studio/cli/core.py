@@ -10,6 +10,7 @@ from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.word import DIGITS, MAX_DIGITS
 from lsys_studio.errors import SourceError, UsageError
 from lsys_studio.lang.loader import PROGRAM_SUFFIXES, load
+from lsys_studio.lang.program import Program
 
 __all__ = ["register"]
 
@@ -40,9 +41,9 @@ def register(sub) -> None:
                    help=f"significant digits of printed numbers, 1-{MAX_DIGITS} (default {DIGITS})")
     p.set_defaults(func=cmd_derive)
 
-    p = sub.add_parser("demo", help="render the bundled default composition (and open the GUI if a display exists)",
-                       description=f"Render the bundled default composition ({DEFAULT_COMPOSITION.name}) as "
-                                   "MIDI, MusicXML and (with FluidSynth) WAV, and open it in the GUI if a "
+    p = sub.add_parser("demo", help="render the showcase sonata (and open it in the studio if a display exists)",
+                       description="Render the showcase sonata (grammars/showcase/sonata.cell) as MIDI, "
+                                   "MusicXML and (with FluidSynth) WAV, and open it in the studio if a "
                                    "display exists.")
     p.add_argument("-o", "--output", default="demo-output", metavar="DIR",
                    help="folder for the rendered files, created if needed (default: demo-output)")
@@ -71,18 +72,19 @@ def cmd_check(args) -> int:
             print(f"lsys-studio check: {exc}", file=sys.stderr)
             status = 2
             continue
-        for w in getattr(model, "warnings", ()):
+        for w in model.warnings:
             print(w.format(), file=sys.stderr)
         print(f"{name}: ok")
     return status
 
 
-def steps_of(model, n: int | None) -> int:
+def steps_of(model: Program, n: int | None) -> int:
+    """The steps a command runs: ``n`` when given, else the program's own (:attr:`Program.steps`)."""
     if n is not None:
         if n < 0:
             raise UsageError("-n/--steps must be 0 or more")
         return n
-    return int(dict(getattr(model, "settings", ())).get("steps", 1))
+    return model.steps
 
 
 def cmd_derive(args) -> int:
@@ -122,11 +124,11 @@ def _shown(path: Path) -> str:
 
 
 def cmd_demo(args) -> int:
-    """Render the bundled default composition (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
-    from lsys_studio.cli.render import render_default
+    """Render the showcase sonata (MIDI, MusicXML, WAV) and open it in the GUI if it can."""
+    from lsys_studio.cli.render import DEMO_PIECE, render_default
 
     summary = render_default(args.output)
-    print(f"demo: rendered the bundled default composition {_shown(DEFAULT_COMPOSITION)} into "
+    print(f"demo: rendered the showcase sonata {_shown(DEMO_PIECE)} into "
           f"{Path(args.output).resolve()}{os.sep}")
     print(summary.text())
     if getattr(args, "no_gui", False) or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -137,4 +139,4 @@ def cmd_demo(args) -> int:
     except ImportError as exc:
         print(f"demo: GUI unavailable ({exc})")
         return 0
-    return int(run(str(DEFAULT_COMPOSITION)) or 0)
+    return int(run(str(DEMO_PIECE)) or 0)

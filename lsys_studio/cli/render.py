@@ -20,14 +20,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lsys_studio.cli import plural
+from lsys_studio.develop.discrete import CompiledLSystem
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import Diagnostic, UsageError
 from lsys_studio.export.atomic import check_output_folder, check_paths, output_group
+from lsys_studio.interpret.lsystem_music import LSystemComposition
 from lsys_studio.lang.loader import load
+from lsys_studio.lang.lsystem_model import LSystem
+from lsys_studio.lang.program import Program
 
-__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
+__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION", "DEMO_PIECE"]
 
 DEFAULT_COMPOSITION = Path(__file__).resolve().parents[2] / "grammars" / "default.lsys"
+#: What ``make demo`` (``lsys-studio demo``) plays: the showcase sonata.
+DEMO_PIECE = Path(__file__).resolve().parents[2] / "grammars" / "showcase" / "sonata.cell"
 
 
 @dataclass
@@ -39,10 +46,30 @@ class RenderSummary:
     warnings: list[Diagnostic] = field(default_factory=list)
     played: str = ""  # which derivation words were played, e.g. "derivation steps 0..5 in turn"
     skipped: list[str] = field(default_factory=list)
+    silence: str = ""  # why a program that plays no notes is silent
 
     @property
     def notes(self) -> int:
-        return len(self.performance.notes())
+        """The notes a MIDI file of the piece holds (a unison a player plays twice at once is one note)."""
+        return sum(self.counts().values())
+
+    def counts(self) -> dict[str, int]:
+        """Notes per player as a MIDI file holds them (:func:`~lsys_studio.export.midifile.resolve_overlaps`)."""
+        from lsys_studio.export.midifile import resolve_overlaps
+
+        by_player: dict[str, list] = {}
+        for n in self.performance.notes():
+            by_player.setdefault(n.player, []).append(n)
+        return {name: len(resolve_overlaps(notes)) for name, notes in by_player.items()}
+
+    def sections(self) -> list[tuple[str, str]]:
+        """(bar number from 1, name) of each named section: "section" markers other than ``step k``."""
+        from lsys_studio.music.events import Marker, TimeSignature
+
+        sig = next(iter(self.performance.of_type(TimeSignature)), None)
+        measure = sig.measure_beats if sig is not None else 4.0
+        return [(_number(m.start_beats / measure + 1), m.text) for m in self.performance.of_type(Marker)
+                if m.kind == "section" and not (m.text.startswith("step ") and m.text[5:].isdigit())]
 
     def bars(self) -> float:
         from lsys_studio.music.events import TimeSignature
@@ -53,9 +80,7 @@ class RenderSummary:
 
     def text(self) -> str:
         perf = self.performance
-        counts: dict[str, int] = {}
-        for n in perf.notes():
-            counts[n.player] = counts.get(n.player, 0) + 1
+        counts = self.counts()
         from lsys_studio.music import gm
 
         lines = [f"wrote {path} ({kind})" for kind, path in self.written]
@@ -70,6 +95,11 @@ class RenderSummary:
         bars, beats = _number(self.bars()), _number(perf.end_beats)
         lines.append(plural(self.notes, "note") + (f" from {self.played}" if self.played else "")
                      + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({beats} beat{'s' * (beats != '1')})")
+        sections = self.sections()
+        if sections:
+            lines.append("sections: " + ", ".join(f"{name} (bar {bar})" for bar, name in sections))
+        if not self.notes:
+            lines.append(f"no sound: {self.silence or 'nothing in this program plays a note'}")
         return "\n".join(lines)
 
 
@@ -110,24 +140,24 @@ class _Progress:
             self.stream.flush()
 
 
-def _played(dev) -> str:
-    if not hasattr(dev, "steps_played"):  # developments in continuous time have no derivation steps
+def _played(dev: Development) -> str:
+    if not isinstance(dev, LSystemComposition):  # developments in continuous time have no derivation steps
         return ""
     last = dev.steps_played - 1
-    if getattr(dev, "interpret", "all") == "final":
-        return f"the word of derivation step {getattr(dev, 'steps', last)}"
+    if dev.interpret == "final":
+        return f"the word of derivation step {dev.steps}"
     return f"derivation step{'s 0..' if last > 0 else ' '}{max(last, 0)} in turn"
 
 
-def foresee_growth(model, dev, size_limit: int | None) -> None:
+def foresee_growth(model: Program, dev: Development, size_limit: int | None) -> None:
     """Refuse at once a piece whose word would outgrow the size limit on the way to its last step, where
     the engine foresees sizes (D0L), instead of playing every step up to the failing one first."""
-    if getattr(dev, "limit_beats", None) is not None or not hasattr(model, "system"):
+    if not isinstance(model, LSystem) or not isinstance(dev, LSystemComposition) or dev.limit_beats is not None:
         return  # a piece cut at a beat may end before the step that grows too much
     for name in dict.fromkeys(p.system for p in model.players) or (None,):
         compiled = compile_model(model.system(name), size_limit)
-        if hasattr(compiled, "check_growth"):
-            compiled.check_growth(getattr(dev, "steps", 0))
+        if isinstance(compiled, CompiledLSystem):  # the core rewriter knows its sizes ahead
+            compiled.check_growth(dev.steps)
 
 
 def render_file(source, *, midi: str | None = None, musicxml: str | None = None, wav: str | None = None,
@@ -148,15 +178,15 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     say = progress or (lambda message, force=False: None)
     dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit)
     foresee_growth(model, dev, size_limit)
-    total = getattr(dev, "steps", None)
-
     def on_chunk(now: float, end: float | None) -> None:
         say(f"render: {_number(now)} of {_number(end or now)} beats")
 
-    if hasattr(dev, "on_step"):
+    if isinstance(dev, LSystemComposition):
+        total = dev.steps
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
-    summary = RenderSummary(perf, warnings=list(getattr(dev, "warnings", ())), played=_played(dev))
+    summary = RenderSummary(perf, warnings=list(dev.warnings), played=_played(dev),
+                            silence=_silence(model, dev))
     with output_group():  # all the files, or none of them
         for kind, path, write in (("MIDI", midi, write_midi), ("MusicXML", musicxml, write_musicxml),
                                   ("WAV", wav, render_wav)):
@@ -167,24 +197,41 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     return summary
 
 
-def render_default(out_dir: str | os.PathLike) -> RenderSummary:
-    """Render the bundled default composition into ``out_dir`` (created if needed) as ``default.mid``,
-    ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
+def _silence(model: Program, dev: Development) -> str:
+    """Why a program would make no sound (said only when it plays no notes)."""
+    from lsys_studio.interpret.cell_music import draws
+    from lsys_studio.interpret.lsystem_music import is_turtle_program
+    from lsys_studio.lang.cell_model import CellProgram
+
+    if isinstance(model, CellProgram):
+        if draws(model):
+            return ("this program draws: its geom lists are turtle commands (F and f move the turtle, they are "
+                    "not notes); see it in the studio's 3D view")
+        return "its cells play no note (N, '.' or a note name like C4 in a geom list)"
+    if (isinstance(dev, LSystemComposition) and dev.turtle) or (isinstance(model, LSystem) and is_turtle_program(model)):
+        return ("a turtle program (it sets the turtle's angle or length): F and f draw, they are not notes; see "
+                "it with 'lsys-studio geometry', hear its shape with 'lsys-studio sonify'")
+    return "nothing in this program plays a note"
+
+
+def render_default(out_dir: str | os.PathLike, piece: str | os.PathLike = DEMO_PIECE) -> RenderSummary:
+    """Render ``piece`` (the showcase sonata) into ``out_dir`` (created if needed) as ``NAME.mid``,
+    ``NAME.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``NAME.wav``."""
     from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
 
     out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
-    wav: str | None = str(out / "default.wav")
+    stem = Path(piece).stem
+    wav: str | None = str(out / f"{stem}.wav")
     reason = None
     try:
         find_fluidsynth()
         find_soundfont()
     except MissingSynthesizerError as exc:
         wav, reason = None, str(exc)
-    summary = render_file(DEFAULT_COMPOSITION, midi=str(out / "default.mid"),
-                          musicxml=str(out / "default.musicxml"), wav=wav)
+    summary = render_file(piece, midi=str(out / f"{stem}.mid"), musicxml=str(out / f"{stem}.musicxml"), wav=wav)
     if reason:
-        summary.skipped.append(f"default.wav: {reason}")
+        summary.skipped.append(f"{stem}.wav: {reason}")
     return summary
 
 
