@@ -163,22 +163,12 @@ def _has_drawing(geometry) -> bool:
     return geometry is not None and any(len(getattr(geometry, part)) for part in ("lines", "cylinders", "primitives"))
 
 
-#: How many times a cell world's geometry is sampled over the piece for the 3D view.
-CELL_GEOMETRY_FRAMES = 32
+def cell_geometry_track(model, performance: Performance):
+    """A cell program's form read through the piece (from a world of its own): pools drawn as cells,
+    geom turtle commands as geometry (interpret.cell_scene)."""
+    from lsys_studio.interpret.cell_scene import cell_scene_track
 
-
-def cell_geometry_track(model, performance: Performance) -> GeometryTrack:
-    """A cell program's geometry read at evenly spaced times of the piece (from a world of its own)."""
-    from lsys_studio.interpret.cell_geom import cell_geometry
-    from lsys_studio.interpret.select import development_for
-
-    world = development_for(model)
-    end = max(performance.end_beats, 1.0)
-    frames = []
-    for k in range(CELL_GEOMETRY_FRAMES):
-        t = end * k / (CELL_GEOMETRY_FRAMES - 1)
-        frames.append((t, cell_geometry(world, t)))
-    return GeometryTrack(tuple(frames))
+    return cell_scene_track(model, performance.end_beats, open_beats=OPEN_ENDED_BEATS)
 
 
 def geometry_track(model, performance: Performance) -> GeometryTrack:

@@ -15,22 +15,23 @@ from lsys_studio.geometry.turtle_commands import COMMANDS
 __all__ = ["turtle_commands", "cell_word", "cell_geometry"]
 
 
-def turtle_commands(world, t: float | None = None) -> list[tuple[object, str, tuple | None]]:
+def turtle_commands(world, t: float | None = None, arrays: bool = True) -> list[tuple[object, str, tuple | None]]:
     """(cell, command, arguments) of every turtle command at time ``t`` (the world develops up to it;
-    default: the time of its last update)."""
+    default: the time of its last update). ``arrays=False`` leaves out grid pools run as arrays."""
     t = world.now if t is None else t
     out = []
     with world.observe(t):
-        for cell, _depth, cmds in world.walk(t):
+        for cell, _depth, cmds in world.walk(t, arrays=arrays):
             for name, args, _line, _col in cmds:
                 if name in COMMANDS:
                     out.append((cell, name, tuple(float(a) for a in args) if args is not None else None))
     return out
 
 
-def cell_word(world, t: float | None = None) -> tuple[Word, list[int]]:
-    """The turtle commands at ``t`` as one word, and the uid of the cell each module came from."""
-    cmds = turtle_commands(world, t)
+def cell_word(world, t: float | None = None, cmds: list | None = None) -> tuple[Word, list[int]]:
+    """The turtle commands at ``t`` (or ``cmds``, read already) as one word, and the uid of the cell
+    each module came from."""
+    cmds = turtle_commands(world, t) if cmds is None else cmds
     alphabet = Alphabet([name for _c, name, _a in cmds] or ["["])
     word = Word.from_modules(alphabet, [(name, args) for _c, name, args in cmds])
     return word, [c.uid for c, _n, _a in cmds]

@@ -80,7 +80,7 @@ def make_window(qtbot, tmp_path, jack_server):
     made = []
 
     def make(path: Path | None = None, receiver: Receiver | None = None, settings_dir: Path | None = None,
-             output: str | None = None, **kwargs):
+             output: str | None = None, develop_timeout: int = 20_000, **kwargs):
         settings = Settings((settings_dir or tmp_path / "config") / "settings.ini")
         settings.output_port = receiver.client if receiver is not None else (output or "")
         window = MainWindow(settings, path, offer_recovery=False, **kwargs)
@@ -89,7 +89,7 @@ def make_window(qtbot, tmp_path, jack_server):
         window.show()
         qtbot.waitExposed(window)
         made.append(window)
-        Gui(qtbot).wait_developed(window)
+        Gui(qtbot).wait_developed(window, develop_timeout)
         if receiver is not None:
             qtbot.waitUntil(lambda: receiver.client in window.bridge.output_name, timeout=10_000)
         return window

@@ -119,7 +119,9 @@ class VectorGrid:
         self.size = len(self.rated) * h * w
         self.stale = False  # the cells' own state lists lag behind the arrays
         self.calls = 0  # right-hand-side evaluations (for benchmarks)
+        self._outer_names = dict(outer_names)
         self._f = self._generate(outer_names)
+        self._geom_fns: dict[str, object] = {}
         self._zero = np.zeros((h, w))  # the generated code adds it to make every result a grid; never written
 
     def _generate(self, outer_names: dict[str, str]):
@@ -188,6 +190,40 @@ class VectorGrid:
         exec(compile(src, "<cell vector>", "exec"), ns)  # generated from the validated AST only
         return ns["_vf"]
 
+    def geom_arrays(self, name: str, t: float, dt: float) -> tuple[np.ndarray, ...] | None:
+        """The arguments of the last ``name`` command of the cells' geom list (``hsv``, ``rgb``, ...) as
+        ``height x width`` arrays at time ``t`` with timestep ``dt`` (the arrays as they are now), evaluated in one numpy call
+        from the same validated expressions; None when the geom has no such command or it has no array
+        form (the caller then reads the cells one by one)."""
+        fn = self._geom_fns.get(name, False)
+        if fn is False:
+            fn = self._geom_fns[name] = self._generate_geom(name)
+        if fn is None:
+            return None
+        with np.errstate(all="ignore"):
+            out = fn(self.S, t, dt, t - self.birth, self.E, self._zero)
+        return tuple(np.asarray(a, dtype=float) for a in out)
+
+    def _generate_geom(self, name: str):
+        m = self.master
+        cmds = [g for g in m.defn.geom if g.name == name and g.args]
+        if not cmds or not all(_numpy_ok(lower(a, m.types)) for a in cmds[-1].args):
+            return None
+        if any(m.types.get(getattr(a, "name", ""), "") == "vector" for a in cmds[-1].args):
+            return None
+        ns = {"__builtins__": {}, "_pow": np.power, "_fmod": np.fmod, "np": np}
+        for fname, fn in _NUMPY.items():
+            ns[f"_f_{fname}"] = fn
+        names = {k: repr(v) for k, v in TRUTH.items()}
+        names.update({"age": "age", "time": "t", "timestep": "dt"})
+        names.update(self._outer_names)
+        for var, i in m.slots.items():
+            names[var] = f"S[{i}]"
+        body = ", ".join(f"{to_python(lower(a, m.types), names)} + Z" for a in cmds[-1].args)
+        src = f"def _gf(S, t, dt, age, E, Z):\n    return ({body},)\n"
+        exec(compile(src, "<cell geom vector>", "exec"), ns)  # generated from the validated AST only
+        return ns["_gf"]
+
     def y(self) -> np.ndarray:
         return self.S[self.rated].reshape(-1).copy()
 
@@ -219,5 +255,5 @@ class VectorGrid:
         new = VectorGrid.__new__(VectorGrid)
         memo[id(self)] = new
         for k, v in self.__dict__.items():
-            setattr(new, k, v if k in ("master", "_f", "_where", "rated") else copy.deepcopy(v, memo))
+            setattr(new, k, v if k in ("master", "_f", "_where", "rated", "_geom_fns") else copy.deepcopy(v, memo))
         return new

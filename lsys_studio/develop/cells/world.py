@@ -261,10 +261,11 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
         """Every living cell, depth first in pool order (the root first)."""
         return [c for c in self._walk_cells() if c.alive]
 
-    def walk(self, t: float, music: bool = False) -> Iterator[tuple[Cell, int, list]]:
+    def walk(self, t: float, music: bool = False, arrays: bool = True) -> Iterator[tuple[Cell, int, list]]:
         """The interpretation at ``t``: (cell, depth, [(name, args or None, line, column), ...]) in pool
         order, a system's own geom before its pool's cells; ``depth`` 0 is the root. ``music``: only
-        cells whose geom says something to the player (and every command cell)."""
+        cells whose geom says something to the player (and every command cell). ``arrays=False``: the
+        cells of grid pools that run as arrays are left out (a view reads those as arrays)."""
         dt = self.timestep
         stack = [(self.root, 0)]
         while stack:
@@ -289,7 +290,7 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
                     raise evaluation_error(self.program, f"the geom list of '{m.display}'", line, col, exc,
                                            t) from None
             yield c, depth, cmds
-            if c.sub is not None:
+            if c.sub is not None and (arrays or not (isinstance(c.sub, GridPool) and c.sub.vector is not None)):
                 stack.extend((child, depth + 1) for child in reversed(list(c.sub)))
 
     def systems(self) -> list[Cell]:

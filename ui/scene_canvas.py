@@ -1,0 +1,183 @@
+"""The 3D view's drawing, without a window: a vispy SceneCanvas rendered off screen (EGL) into RGB arrays.
+
+One :class:`SceneRenderer` draws either a turtle Geometry (lines, cylinder axes, primitives as points) or a
+cell :class:`~lsys_studio.interpret.cell_scene.CellScene` (its turtle geometry, every grid pool as a
+textured square of one texel per cell, nearest-filtered so each cell is a flat square of its colour,
+spatial cells as points). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
+them to files. The orbit camera is vispy's TurntableCamera.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["SceneRenderer", "geometry_arrays", "frame_bounds", "offscreen_canvas", "release_egl"]
+
+BACKGROUND = "#101418"
+FRAME_MARGIN = 1.1  # the camera frames the grown form's bounding box with this much room
+
+
+def geometry_arrays(geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(segment vertices (2n, 3), their colours (2n, 4), primitive centres (m, 3), colours (m, 4)) of a
+    turtle Geometry: lines and cylinder axes as segments, primitives as points."""
+    verts, colors = [np.zeros((0, 3))], [np.zeros((0, 4))]
+    if geometry is None:
+        return verts[0], colors[0], np.zeros((0, 3)), np.zeros((0, 4))
+    for part in (geometry.lines, geometry.cylinders):
+        if len(part):
+            v = np.empty((2 * len(part), 3))
+            v[0::2], v[1::2] = part.start, part.end
+            verts.append(v)
+            colors.append(np.repeat(np.asarray(part.color, float).reshape(-1, 4), 2, axis=0))
+    prims = geometry.primitives
+    centres = np.asarray(prims.matrix, float)[:, :3, 3] if len(prims) else np.zeros((0, 3))
+    prim_colors = np.asarray(prims.color, float).reshape(-1, 4) if len(prims) else np.zeros((0, 4))
+    return np.concatenate(verts), np.concatenate(colors), centres, prim_colors
+
+
+def _is_scene(frame) -> bool:
+    return hasattr(frame, "grids")
+
+
+def frame_bounds(frame) -> tuple[np.ndarray, np.ndarray] | None:
+    """The bounding box (lo, hi) of what a frame (Geometry or CellScene) draws, or None."""
+    geometry = frame.geometry if _is_scene(frame) else frame
+    verts, _c, centres, _pc = geometry_arrays(geometry)
+    pts = [verts, centres]
+    if _is_scene(frame):
+        for g in frame.grids:
+            h, w = g.rgb.shape[:2]
+            x, y, z = g.corner
+            pts.append(np.array([[x, y, z], [x + w * g.cell, y - h * g.cell, z]]))
+        if frame.points is not None:
+            pts.append(frame.points.positions)
+    pts = np.concatenate(pts)
+    if not len(pts):
+        return None
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def offscreen_canvas(size: tuple[int, int], qt_fallback: bool = True):
+    """A vispy SceneCanvas that renders without a window: EGL without a display server (Mesa's
+    surfaceless platform) where it works, else (``qt_fallback``) a Qt OpenGL widget never shown."""
+    os.environ.setdefault("EGL_PLATFORM", "surfaceless")  # read when libEGL is first loaded
+    from vispy import scene
+
+    try:
+        return scene.SceneCanvas(app="egl", keys=None, show=False, bgcolor=BACKGROUND, size=size)
+    except Exception:  # noqa: BLE001 - no usable EGL: fall back to Qt's OpenGL
+        if not qt_fallback:
+            raise
+        import vispy
+        from PySide6.QtCore import Qt
+
+        vispy.use(app="pyside6")
+        canvas = scene.SceneCanvas(keys=None, show=False, bgcolor=BACKGROUND, size=size)
+        canvas.native.setAttribute(Qt.WidgetAttribute.WA_DontShowOnScreen, True)
+        canvas.show()
+        return canvas
+
+
+def release_egl(canvas) -> None:
+    """Leave no EGL context current on this thread after a render: Mesa then refuses Qt's own (GLX)
+    contexts on that thread, and any QOpenGLWidget of the process would stop drawing. vispy makes its
+    context current again at the start of every render."""
+    if getattr(canvas.app.backend_name, "lower", lambda: "")() != "egl":
+        return
+    from vispy.app.backends import _egl
+    from vispy.ext import egl
+
+    egl.eglMakeCurrent(_egl._EGL_DISPLAY, egl.EGL_NO_SURFACE, egl.EGL_NO_SURFACE, egl.EGL_NO_CONTEXT)
+
+
+class SceneRenderer:
+    """A canvas, its turntable camera and the visuals of one frame; ``load(frame)`` then ``render()``."""
+
+    def __init__(self, size: tuple[int, int], qt_fallback: bool = True) -> None:
+        from vispy import scene
+
+        self.canvas = offscreen_canvas(size, qt_fallback)
+        self.view = self.canvas.central_widget.add_view()
+        self.view.camera = scene.cameras.TurntableCamera(fov=40, elevation=15, azimuth=20, up="+y")
+        self.lines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
+                                        parent=self.view.scene)
+        self.markers = scene.visuals.Markers(parent=self.view.scene)
+        self.cells = scene.visuals.Markers(parent=self.view.scene)
+        self.axes = scene.visuals.XYZAxis(parent=self.view.scene)
+        self.images: list = []  # one Image visual per grid pool, reused from frame to frame
+        self._places: list = []  # each image's (scale, translate)
+        self.lines.visible = self.markers.visible = self.cells.visible = False
+
+    def load(self, frame) -> None:
+        """Put ``frame`` (a turtle Geometry or a CellScene; None draws nothing) in the scene."""
+        from vispy import scene
+        from vispy.visuals.transforms import STTransform
+
+        geometry = frame.geometry if _is_scene(frame) else frame
+        verts, colors, centres, prim_colors = geometry_arrays(geometry)
+        self.lines.visible = bool(len(verts))
+        if len(verts):
+            self.lines.set_data(pos=verts, color=colors, connect="segments", width=2)
+        self.markers.visible = bool(len(centres))
+        if len(centres):
+            self.markers.set_data(centres, face_color=prim_colors, size=8, edge_width=0)
+        grids = frame.grids if _is_scene(frame) else ()
+        points = frame.points if _is_scene(frame) else None
+        while len(self.images) < len(grids):
+            self.images.append(scene.visuals.Image(np.zeros((1, 1, 3), np.uint8), interpolation="nearest",
+                                                   clim=(0, 255), parent=self.view.scene))
+            self._places.append(None)
+        for k, image in enumerate(self.images):
+            image.visible = k < len(grids)
+            if k < len(grids):
+                g = grids[k]
+                image.set_data(g.rgb)
+                place = ((g.cell, -g.cell, 1.0), tuple(g.corner))
+                if self._places[k] != place:  # a new transform re-links the shaders: only when it moves
+                    image.transform = STTransform(scale=place[0], translate=place[1])
+                    self._places[k] = place
+        self.cells.visible = points is not None and len(points.positions) > 0
+        if self.cells.visible:
+            self.cells.set_data(points.positions, face_color=points.colours, size=10, edge_width=0)
+        self.axes.visible = not grids  # the axes would cross a grid's squares
+
+    def fit(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> None:
+        """Frame the box ``bounds`` with the camera."""
+        if bounds is None:
+            return
+        lo, hi = bounds
+        self.view.camera.center = tuple((lo + hi) / 2)
+        self.view.camera.scale_factor = float(max(np.max(hi - lo), 1e-3) * FRAME_MARGIN)
+
+    def face_on(self) -> None:
+        """Look straight at the x-y plane (a grid seen as the thesis's figures show it)."""
+        self.view.camera.azimuth, self.view.camera.elevation = 90.0, 0.0  # (+y up: azimuth 90 faces -z)
+
+    def resize(self, size: tuple[int, int]) -> None:
+        if tuple(self.canvas.size) != tuple(size):
+            self.canvas.size = size
+            # vispy's EGL canvas emits no resize event: without this the scene keeps its first size,
+            # drawn small in one corner of a larger image
+            self.canvas.central_widget.size = self.canvas.size
+
+    def render(self) -> np.ndarray:
+        """The frame as an (h, w, 4) uint8 array (RGB and an opaque alpha: no copy to drop it)."""
+        rgba = self.canvas.render(alpha=True)
+        release_egl(self.canvas)
+        return rgba
+
+    def orbit(self, azimuth_deg: float, elevation_deg: float) -> None:
+        cam = self.view.camera
+        cam.azimuth = cam.azimuth + azimuth_deg
+        cam.elevation = max(-90.0, min(90.0, cam.elevation + elevation_deg))
+
+    def zoom(self, factor: float) -> None:
+        self.view.camera.scale_factor = self.view.camera.scale_factor * factor
+
+    def close(self) -> None:
+        native = self.canvas.native
+        self.canvas.close()
+        if hasattr(native, "deleteLater"):
+            native.deleteLater()
