@@ -64,9 +64,12 @@ def test_the_grid_is_drawn_and_changes_as_it_plays(rd_window, qtbot, artifacts_d
     qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
     qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=20_000)
     assert view.current.time > 0  # the view followed the Conductor
-    early, late = shown(window, qtbot, 2.0), shown(window, qtbot, end)
-    assert np.abs(early - late).mean() > 5, "the image did not change between two positions"
+    early = shown(window, qtbot, 2.0)
+    assert view.grab_image().save(str(artifacts_dir / "ui-panel-view3d-reaction-diffusion-early.png"))
+    late = shown(window, qtbot, end)
     assert view.grab_image().save(str(artifacts_dir / "ui-panel-view3d-reaction-diffusion.png"))
+    changed = (np.abs(early - late).sum(axis=2) > 20).mean()
+    assert changed > 0.02, f"the image did not change between two positions ({changed:.1%} of its pixels)"
     # the image is the grid's own colours: the engine's per-cell reading of a world of its own at that time
     scene = view.current
     world = development_for(load(PROGRAM))
@@ -75,7 +78,8 @@ def test_the_grid_is_drawn_and_changes_as_it_plays(rd_window, qtbot, artifacts_d
     assert np.abs(scene.grids[0].rgb.astype(int) - truth).max() <= 1
     seen = grid_in_image(late)
     assert np.abs(seen - truth).mean() < 12, "the view's image is not the grid's colours"
-    assert seen.std() > 5  # a pattern, not one colour
+    spread = seen.std(axis=(0, 1)).mean()  # colour spread over the cells, per channel
+    assert spread > 5 > grid_in_image(early).std(axis=(0, 1)).mean(), spread  # a pattern from a uniform start
 
 
 def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, run_queue_wait):
@@ -110,7 +114,7 @@ def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtb
         gaps, frames = run()
         longest = max(g for g, _ in gaps)
         ours = [g for g, waited in gaps if g - waited >= 0.050]
-        print(f"\n128 x 128 grid: {frames} frames drawn, median frame {np.median(view.frame_ms):.1f} ms, "
+        print(f"\n128 x 128 grid: {frames} frames drawn, median frame {np.median(view.frame_ms):.1f} ms (longest {max(view.frame_ms):.1f}), "
               f"longest GUI gap {1000 * longest:.1f} ms, {sum(w for _, w in gaps):.3f} s waiting for a CPU")
         assert frames >= 16, "the grid did not animate"
         assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (not by the machine's load)"
