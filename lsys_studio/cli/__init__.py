@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "lsys_studio.cli.evolve",
     "lsys_studio.cli.turtle",
     "lsys_studio.cli.markov",
+    "lsys_studio.cli.frames",
 ]
 
 
