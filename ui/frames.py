@@ -90,7 +90,9 @@ def write_frames(model, spec: FrameSpec, source: str | None = None,
         length = dev.end_beats
         end_beats = float(length) if length is not None else OPEN_ENDED_BEATS
         tempo = perform(development_for(model), beats=min(end_beats, 1.0)).tempo_map()
-        frame_at = (lambda beats: cell_scene(dev, beats))
+        def frame_at(beats: float):
+            return cell_scene(dev, beats)
+
         track = None
     else:
         performance = perform(dev, beats=None if dev.end_beats is not None else OPEN_ENDED_BEATS)
