@@ -3,12 +3,16 @@
 The text is the truth a file holds; every change to it — typing, a tree edit, a players-panel edit —
 is one command on a QUndoStack holding the old and new text, so undo is the same for all of them. A
 tree edit produces a new immutable model; the language printer turns it into the new text. Unsaved
-work is autosaved (off the GUI thread) into the settings folder's ``recovery/`` and offered back by
-the next start if this process dies before saving.
+work is autosaved (off the GUI thread) into the settings folder's ``recovery/`` at most
+``autosave_seconds`` after the first unsaved change, however steadily the typing goes on, and offered
+back by the next start if this process dies before saving. Each recovery file has a lock file its
+process holds (``flock``) while it runs: the kernel drops the lock when the process dies, so a file whose
+lock is free is left work, whatever process now has the old PID.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import threading
@@ -21,21 +25,19 @@ from PySide6.QtCore import QObject, QTimer, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from lsys_studio.export.atomic import atomic_write
+from lsys_studio.lang.loader import kind_of_file
+from lsys_studio.lang.program import Program
 
 from .settings import Settings
+from .worker import Worker
 
-__all__ = ["Document", "Recovery", "RecoveredEdit", "kind_of", "model_text", "PRODUCT"]
+__all__ = ["Document", "Recovery", "RecoveredEdit", "model_text", "PRODUCT"]
 
 PRODUCT = "LSys Studio"
 _TYPING = 1  # merge id: consecutive keystrokes are one undo step
 
 
-def kind_of(path: str | Path | None) -> str:
-    """``"cell"`` for ``.cell`` files, else ``"lsys"``."""
-    return "cell" if path is not None and str(path).endswith(".cell") else "lsys"
-
-
-def model_text(model) -> str:
+def model_text(model: Program) -> str:
     """The program text of a model, through its language's printer."""
     return model.to_text()
 
@@ -113,7 +115,7 @@ class Document(QObject):
         """Read ``path`` (raises OSError/UnicodeDecodeError with the file named)."""
         path = Path(path).resolve()
         text = path.read_text(encoding="utf-8")
-        self.path, self.kind = path, kind_of(path)
+        self.path, self.kind = path, kind_of_file(path)
         self.settings.add_recent(path)
         self.settings.last_folder = str(path.parent)
         self._reset(text)
@@ -141,7 +143,7 @@ class Document(QObject):
         with atomic_write(path, "w", encoding="utf-8") as f:
             f.write(self.text)
         if path != self.path:
-            self.path, self.kind = path, kind_of(path)
+            self.path, self.kind = path, kind_of_file(path)
             self.pathChanged.emit(path)
         self.settings.add_recent(path)
         self.undo_stack.setClean()
@@ -161,7 +163,7 @@ class Document(QObject):
 
     def apply_model(self, model, label: str, text: str | None = None) -> None:
         """An edit made on the model, pushed as one undo step: ``text`` is the new program text (a tree edit
-        splices the composer's text, see :mod:`.source_splice`); without it the model is printed (players panel)."""
+        splices the composer's text, see :mod:`lsys_studio.lang.source_splice`); without it the model is printed (players panel)."""
         text = model_text(model) if text is None else text
         if text != self.text:
             self.undo_stack.push(_TextChange(self, self.text, text, label, False, model, self.model))
@@ -186,7 +188,10 @@ class Document(QObject):
             self.recovery.clear()
 
     def _schedule_autosave(self, _index: int = 0) -> None:
-        self._autosave.start(int(max(0.1, self.settings.autosave_seconds) * 1000))
+        """Save at most ``autosave_seconds`` after the first unsaved change: later changes do not push the
+        save back (a timer restarted by each keystroke never fires while someone types steadily)."""
+        if not self._autosave.isActive():
+            self._autosave.start(int(max(0.1, self.settings.autosave_seconds) * 1000))
 
     # ---- inside
     def _reset(self, text: str) -> None:
@@ -222,56 +227,85 @@ class RecoveredEdit:
         return Path(self.path).name if self.path else f"untitled.{self.kind}"
 
 
+def _lock_file(file: Path) -> Path:
+    return file.with_suffix(".lock")
+
+
 class Recovery:
-    """One JSON file per running document in ``folder``; written off the GUI thread, atomically."""
+    """One JSON file per running document in ``folder``, written off the GUI thread, atomically, and a
+    ``.lock`` file beside it that this process holds locked (``flock``) for as long as the JSON exists."""
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
         self.file = folder / f"{os.getpid()}-{uuid.uuid4().hex[:8]}.json"
         self._lock = threading.Lock()
-        self._latest: dict | None = None
-        self._thread: threading.Thread | None = None
+        self._latest: dict | None = None  # the newest edit not yet on disk (older ones are skipped)
+        self._draining = False  # a job writing ``_latest`` is queued or running
+        self._worker = Worker("autosave")
+        self._owner_fd: int | None = None  # the held lock on _lock_file(self.file)
+
+    def _hold(self) -> None:
+        """Take this document's lock before its first recovery file is written (drain thread)."""
+        if self._owner_fd is None:
+            fd = os.open(_lock_file(self.file), os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            self._owner_fd = fd
+
+    def _release(self) -> None:
+        with self._lock:
+            fd, self._owner_fd = self._owner_fd, None
+        if fd is not None:
+            _lock_file(self.file).unlink(missing_ok=True)
+            os.close(fd)
 
     def write(self, path: Path | None, kind: str, text: str) -> None:
         entry = {"path": str(path) if path else None, "kind": kind, "text": text, "saved_at": time.time(),
                  "pid": os.getpid()}
         with self._lock:
             self._latest = entry
-            if self._thread is None or not self._thread.is_alive():
-                self._thread = threading.Thread(target=self._drain, name="autosave", daemon=True)
-                self._thread.start()
+            if self._draining:
+                return
+            self._draining = True
+        self._worker.submit("autosave", self._drain)
 
     def wait(self, timeout: float = 5.0) -> None:
         """Block until pending autosaves are on disk (tests, exit)."""
-        thread = self._thread
-        if thread is not None:
-            thread.join(timeout)
+        self._worker.wait(timeout)
 
     def _drain(self) -> None:
-        while True:
+        """(autosave thread) Write the newest edit until none is left."""
+        try:
+            while True:
+                with self._lock:
+                    entry, self._latest = self._latest, None
+                    if entry is None:
+                        self._draining = False
+                        return
+                self.folder.mkdir(parents=True, exist_ok=True)
+                self._hold()
+                with atomic_write(self.file, "w", encoding="utf-8") as f:
+                    json.dump(entry, f)
+        except BaseException:
             with self._lock:
-                entry, self._latest = self._latest, None
-            if entry is None:
-                return
-            self.folder.mkdir(parents=True, exist_ok=True)
-            with atomic_write(self.file, "w", encoding="utf-8") as f:
-                json.dump(entry, f)
+                self._draining = False  # the next edit tries again
+            raise
 
     def clear(self) -> None:
         self.wait()
         self.file.unlink(missing_ok=True)
+        self._release()
 
     def pending(self) -> list[RecoveredEdit]:
-        """Edits left by processes that are no longer running, newest first."""
+        """Edits left by processes that are no longer running (their lock is free), newest first."""
         out = []
         for file in sorted(self.folder.glob("*.json")) if self.folder.is_dir() else ():
+            if file == self.file or _owner_alive(file):
+                continue
             try:
                 data = json.loads(file.read_text(encoding="utf-8"))
                 edit = RecoveredEdit(file, data.get("path"), data.get("kind", "lsys"), str(data["text"]),
                                      float(data.get("saved_at", 0)), int(data.get("pid", 0)))
             except (OSError, ValueError, KeyError, TypeError):
-                continue
-            if file == self.file or _alive(edit.pid):
                 continue
             out.append(edit)
         return sorted(out, key=lambda e: -e.saved_at)
@@ -279,15 +313,20 @@ class Recovery:
     @staticmethod
     def discard(edit: RecoveredEdit) -> None:
         edit.file.unlink(missing_ok=True)
+        _lock_file(edit.file).unlink(missing_ok=True)
 
 
-def _alive(pid: int) -> bool:
-    if pid <= 0 or pid == os.getpid():
-        return pid == os.getpid()
+def _owner_alive(file: Path) -> bool:
+    """Whether the process that wrote recovery ``file`` still runs: it holds the lock on the file's
+    ``.lock`` while it does (no lock file: written by a process that is gone, or by an older version)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        fd = os.open(_lock_file(file), os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
         return False
-    except PermissionError:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
         return True
-    return True
+    finally:
+        os.close(fd)  # closing drops a lock taken here
+    return False

@@ -9,22 +9,24 @@ GUI thread). Position reports are what the thesis's GUI ticker (GUIAppRTTicker) 
 
 from __future__ import annotations
 
-import threading
-import traceback
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import mido
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
 
-from lsys_studio.develop.engines import compile_model
 from lsys_studio.devices.midi_ports import MidiInput
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
+from lsys_studio.export.atomic import check_paths
+from lsys_studio.interpret.form_track import FormRecorder, GeometryTrack
+from lsys_studio.interpret.select import development_for, perform
+from lsys_studio.lang.program import Program
 from lsys_studio.music.events import Marker, Performance
+from lsys_studio.playback.mixer import ChannelMix, Mixer
 from lsys_studio.timing.tempo import TempoMap
 
-__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "geometry_track",
-           "section_spans"]
+from .worker import Worker
+
+__all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "section_spans",
+           "audition_conductor"]
 
 DEFAULT_INTERVAL_S = 0.04
 SYNTH_OUTPUT = "synth"  # set_output's name for the built-in synthesiser
@@ -39,164 +41,30 @@ def conductor_class():
     return Conductor
 
 
-@dataclass(frozen=True)
-class ChannelMix:
-    """A player's monitor settings: mute, solo, a volume factor 0..1 applied to controller 7 and a pan
-    shift -1..1 added to controller 10 (0: the music's own pan)."""
+def audition_conductor(performances: list, solo: int | None, port=None, port_name: str | None = ""):
+    """(engine thread) The evolution window's audition: a mix of the children's performances (only ``solo``
+    heard, or all silent until the pointer weighs them) playing into ``port`` (opened from ``port_name``
+    when None: "" is LSys Studio's own virtual output, "synth" a built-in synth of its own). Returns (mix,
+    conductor, port)."""
+    from lsys_studio.devices.midi_ports import MidiOutput
+    from lsys_studio.evolve import AuditionMix
+    from lsys_studio.timing.tickers import RealTimeTicker
 
-    mute: bool = False
-    solo: bool = False
-    volume: float = 1.0
-    pan: float = 0.0
+    if port is None and port_name == SYNTH_OUTPUT:  # the studio's built-in synthesiser
+        from lsys_studio.devices.synth import BuiltinSynth
 
-
-class Mixer:
-    """A Sender between the Conductor and the output: mutes/solos players, scales their volume and shifts
-    their pan (a timed output such as the built-in synth gets its ``send_at``/``cancel``/``pending`` too).
-
-    Works on messages by channel, so any Conductor can play through it. Note-offs always pass (a note
-    muted while sounding still ends); only note-ons of silenced channels are dropped.
-    """
-
-    def __init__(self, target=None) -> None:
-        self.target = target
-        self.channels: dict[str, int] = {}  # player -> channel 1-16
-        self.mix: dict[str, ChannelMix] = {}
-        self._silent: frozenset[int] = frozenset()
-        self._factor: dict[int, float] = {}
-        self._cc7: dict[int, int] = {}  # last volume the music asked for, per channel (0-15)
-        self._pan: dict[int, float] = {}
-        self._cc10: dict[int, int] = {}  # last pan the music asked for, per channel (0-15)
-        self._lock = threading.Lock()
-
-    def set_players(self, channels: dict[str, int]) -> None:
-        self.channels = dict(channels)
-        self._update()
-
-    def set_mix(self, player: str, mix: ChannelMix) -> None:
-        self.mix[player] = mix
-        self._update()
-        channel = self.channels.get(player)
-        if channel is not None:
-            ch = channel - 1
-            self.send(mido.Message("control_change", channel=ch, control=7, value=self._cc7.get(ch, 100)))
-            self.send(mido.Message("control_change", channel=ch, control=10, value=self._cc10.get(ch, 64)))
-
-    def _update(self) -> None:
-        solo = {p for p, m in self.mix.items() if m.solo}
-        silent = set()
-        for player, channel in self.channels.items():
-            m = self.mix.get(player, ChannelMix())
-            if m.mute or (solo and player not in solo):
-                silent.add(channel - 1)
-        self._silent = frozenset(silent)
-        self._factor = {ch - 1: self.mix.get(p, ChannelMix()).volume for p, ch in self.channels.items()}
-        self._pan = {ch - 1: self.mix.get(p, ChannelMix()).pan for p, ch in self.channels.items()}
-
-    def _mixed(self, message):
-        """``message`` as the mix wants it (volume scaled), or None when a muted player's note-on."""
-        if message.type == "note_on" and message.velocity > 0 and message.channel in self._silent:
-            return None
-        if message.type == "control_change" and message.control == 7:
-            self._cc7[message.channel] = message.value
-            factor = self._factor.get(message.channel, 1.0)
-            if factor != 1.0:
-                message = message.copy(value=max(0, min(127, round(message.value * factor))))
-        elif message.type == "control_change" and message.control == 10:
-            self._cc10[message.channel] = message.value
-            shift = self._pan.get(message.channel, 0.0)
-            if shift:
-                message = message.copy(value=max(0, min(127, round(message.value + shift * 64))))
-        return message
-
-    def send(self, message) -> object:
-        target = self.target
-        message = None if target is None else self._mixed(message)
-        if message is None:
-            return False
-        with self._lock:
-            return target.send(message)
-
-    # a target that plays messages at their own times (the built-in synthesiser) is handed them early
-    @property
-    def lead_ns(self) -> int:
-        return int(getattr(self.target, "lead_ns", 0) or 0)
-
-    def send_at(self, deadline_ns, message) -> object:
-        target = self.target
-        message = self._mixed(message)
-        if target is None or message is None:
-            return False
-        return target.send_at(deadline_ns, message) if hasattr(target, "send_at") else target.send(message)
-
-    def cancel(self) -> None:
-        cancel = getattr(self.target, "cancel", None)
-        if cancel is not None:
-            cancel()
-
-    def pending(self) -> int:
-        pending = getattr(self.target, "pending", None)
-        return pending() if pending is not None else 0
-
-
-@dataclass(frozen=True)
-class GeometryTrack:
-    """Turtle geometry over time: ``(start_beats, geometry)`` per derivation step, in order."""
-
-    frames: tuple[tuple[float, object], ...] = ()
-
-    def at(self, beats: float):
-        best = None
-        for start, geometry in self.frames:
-            if start <= beats + 1e-9:
-                best = geometry
-            else:
-                break
-        return best if best is not None else (self.frames[0][1] if self.frames else None)
-
-    @property
-    def empty(self) -> bool:
-        return not any(_has_drawing(g) for _s, g in self.frames)
-
-
-def _has_drawing(geometry) -> bool:
-    return geometry is not None and any(len(getattr(geometry, part)) for part in ("lines", "cylinders", "primitives"))
-
-
-def cell_geometry_track(model, performance: Performance):
-    """A cell program's form read through the piece (from a world of its own): pools drawn as cells,
-    geom turtle commands as geometry (interpret.cell_scene)."""
-    from lsys_studio.interpret.cell_scene import cell_scene_track
-
-    return cell_scene_track(model, performance.end_beats, open_beats=OPEN_ENDED_BEATS)
-
-
-def geometry_track(model, performance: Performance) -> GeometryTrack:
-    """The turtle geometry over time: for an L-system, each derivation step's word placed at the step's
-    section marker; for a cell program, the cells' geom lists read through the piece. A program that
-    draws nothing gives an empty track."""
-    if getattr(model, "kind", None) == "cell" and hasattr(model, "root"):
-        return cell_geometry_track(model, performance)
-    from lsys_studio.interpret.turtle import Turtle
-
-    if model.kind != "lsys":
-        return GeometryTrack()
-    steps = int(model.settings_dict.get("steps", 1))
-    players = getattr(model, "players", ())
-    system = model.system(players[0].system) if players else model  # the first player's L-system
-    if not system.axiom:
-        return GeometryTrack()
-    seed = system.seed if system.seed is not None else 1
-    words = list(compile_model(system).derivation(steps, seed))
-    starts = [m.start_beats for m in performance.events if isinstance(m, Marker) and m.kind == "section"]
-    turtle = Turtle.for_model(system)
-    frames = []
-    for k, word in enumerate(words):
-        start = starts[k] if k < len(starts) else (starts[-1] if starts else 0.0)
-        frames.append((start, turtle.interpret(word)))
-    if getattr(model, "interpret", "all") == "final" and frames:
-        frames = [(0.0, frames[-1][1])]
-    return GeometryTrack(tuple(frames))
+        port = BuiltinSynth(client_name="LSys Studio audition")  # beside the studio's own synth
+    if port is None:
+        port = MidiOutput(port_name) if port_name else MidiOutput(virtual=True)
+    mix = AuditionMix([p for p in performances if p is not None])
+    if solo is not None:
+        mix.solo(solo)
+    else:
+        mix.set_weights([0.0] * len(mix.performances))  # silent until the pointer is over the grid
+    conductor = conductor_class()(mix, ticker=RealTimeTicker(0, 0.04), output=port,
+                                  tempo_map=performances[0].tempo_map())
+    conductor.play()
+    return mix, conductor, port
 
 
 def section_spans(performance: Performance) -> list[tuple[float, float, str]]:
@@ -269,11 +137,10 @@ class EngineBridge(QObject):
     ended = Signal(float)
 
     _engine_note = Signal(int, str, object)
-    _job_done = Signal(str, object)
 
     def __init__(self, parent: QObject | None = None, *, interval_s: float = DEFAULT_INTERVAL_S) -> None:
         super().__init__(parent)
-        self._pool = ThreadPoolExecutor(1, thread_name_prefix="engine")
+        self.engine = Worker("engine", self)  # develops, lists and opens ports, exports
         self.mixer = Mixer()
         self.output = None  # the open MidiOutput
         self.output_name = ""
@@ -289,7 +156,6 @@ class EngineBridge(QObject):
         self.rolling = False
         self.options: dict = {}
         self._generation = 0
-        self._jobs = 0
         self._closed = False
         self.midi_problem: str | None = None  # why there is no MIDI system, while there is none
         self._wanted_output: str | None = None
@@ -297,7 +163,7 @@ class EngineBridge(QObject):
         self._stand_in = False  # the built-in synth plays because the chosen MIDI output cannot
         self.synth_problem: str | None = None
         self._engine_note.connect(self._on_engine_note)
-        self._job_done.connect(self._on_job_done)
+        self.engine.done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
         self._display = QTimer(self, interval=DISPLAY_MS)  # the GUI ticker (thesis: GUIAppRTTicker)
         self._display.timeout.connect(self._show_position)
@@ -307,27 +173,12 @@ class EngineBridge(QObject):
     def _submit(self, name: str, fn, *args) -> None:
         if self._closed:
             return
-        self._jobs += 1
+        self.engine.submit(name, fn, *args)
         self.busyChanged.emit(True)
-
-        def run():
-            try:
-                result = fn(*args)
-            except SourceError as exc:
-                result = exc
-            except LSysError as exc:
-                result = exc
-            except Exception as exc:  # noqa: BLE001 - reported in the messages panel, never a crash
-                traceback.print_exc()
-                result = exc
-            self._job_done.emit(name, result)
-
-        self._pool.submit(run)
 
     @Slot(str, object)
     def _on_job_done(self, name: str, result) -> None:
-        self._jobs -= 1
-        if self._jobs == 0:
+        if self.engine.jobs == 0:
             self.busyChanged.emit(False)
         if isinstance(result, BaseException):
             if isinstance(result, SourceError):
@@ -339,7 +190,7 @@ class EngineBridge(QObject):
         getattr(self, f"_done_{name}")(result)
 
     def busy(self) -> bool:
-        return self._jobs > 0
+        return self.engine.jobs > 0
 
     # ---- the piece
     def set_model(self, model, **options) -> None:
@@ -349,24 +200,23 @@ class EngineBridge(QObject):
         self._generation += 1
         self._submit("model", self._build, model, self._generation, dict(options))
 
-    def _build(self, model, generation: int, options: dict):
-        from lsys_studio.interpret.select import development_for, perform
-
+    def _build(self, model: Program, generation: int, options: dict):
         shown = development_for(model, **options)
+        form = FormRecorder(model, shown, **options)  # the 3D view draws the words this development plays
         warnings = []
         beats = None
         if shown.end_beats is None:  # grows for ever: show (and play) a first stretch of it
             beats = options.get("beats") or OPEN_ENDED_BEATS
             warnings.append(Diagnostic(f"this piece grows for ever: the piano roll shows its first {beats:g} beats "
                                        "(set 'beats' in the program for another length)",
-                                       getattr(model, "name", ""), severity="warning"))
-        performance = perform(shown, beats=beats)
+                                       model.name, severity="warning"))
+        performance = perform(shown, beats=beats, reset=False)  # fresh: what told its length is not developed again
         playing = development_for(model, **options)
-        warnings[:0] = list(getattr(shown, "warnings", ()))
+        warnings[:0] = list(shown.warnings)
         try:
-            geometry = geometry_track(model, performance)
+            geometry = form.track(performance)
         except LSysError as exc:
-            warnings.append(Diagnostic(f"3D view: {exc}", getattr(model, "name", ""), severity="warning"))
+            warnings.append(Diagnostic(f"3D view: {exc}", model.name, severity="warning"))
             geometry = GeometryTrack()
         conductor = self._swap_conductor(playing, performance.tempo_map(), generation)
         return generation, performance, playing, conductor, geometry, warnings
@@ -377,7 +227,7 @@ class EngineBridge(QObject):
         was_playing = self.rolling
         position = self.position_beats
         if old is not None:
-            old.close() if hasattr(old, "close") else old.stop()
+            old.close()
         Conductor = conductor_class()
         from lsys_studio.timing.tickers import RealTimeTicker
 
@@ -409,10 +259,9 @@ class EngineBridge(QObject):
 
     # ---- transport
     def _call(self, target, name: str, *args) -> bool:
-        fn = getattr(target, name, None) if target is not None else None
-        if fn is None:
+        if target is None:  # no piece yet
             return False
-        fn(*args)
+        getattr(target, name)(*args)
         return True
 
     def play(self) -> None:
@@ -526,14 +375,7 @@ class EngineBridge(QObject):
             except MidiPortError:  # not this port: the whole MIDI system is missing
                 return _NoMidi(str(exc))
             raise
-        old = self.output
-        scheduler = getattr(self.conductor, "scheduler", None)
-        if scheduler is not None:
-            scheduler.flush()  # silence the old port before leaving it
-        self.mixer.target = new
-        self.output = new
-        if old is not None:
-            old.close()
+        self._switch_output(new)
         return new.name
 
     def _open_stand_in(self):
@@ -555,7 +397,7 @@ class EngineBridge(QObject):
 
     def _switch_output(self, new) -> None:
         old = self.output
-        scheduler = getattr(self.conductor, "scheduler", None)
+        scheduler = self.conductor.scheduler if self.conductor is not None else None
         if scheduler is not None:
             scheduler.flush()  # silence the old output before leaving it
         self.mixer.target = new
@@ -600,13 +442,15 @@ class EngineBridge(QObject):
             self.set_output(SYNTH_OUTPUT)
 
     # ---- export
-    def export(self, kind: str, path) -> None:
-        """Write the piece as ``mid``, ``musicxml`` or ``wav`` (the performance the piano roll shows)."""
-        self._submit("export", self._export, kind, str(path))
+    def export(self, kind: str, path, inputs=()) -> None:
+        """Write the piece as ``mid``, ``musicxml`` or ``wav`` (the performance the piano roll shows);
+        a path that is one of ``inputs`` (the program's own file) is refused, as on the command line."""
+        self._submit("export", self._export, kind, str(path), tuple(str(p) for p in inputs if p))
 
-    def _export(self, kind: str, path: str) -> str:
+    def _export(self, kind: str, path: str, inputs: tuple[str, ...] = ()) -> str:
         if self.performance is None:
             raise LSysError("nothing to export yet: the program has not developed")
+        check_paths(inputs, [(path, f"{kind} export")])
         if kind == "mid":
             from lsys_studio.export.midifile import write_midi as write
         elif kind == "musicxml":
@@ -659,8 +503,8 @@ class EngineBridge(QObject):
             return
         self._closed = True
         self._display.stop()
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        self.engine.shutdown(wait=True)
         if self.conductor is not None:
-            self.conductor.close() if hasattr(self.conductor, "close") else self.conductor.stop()
+            self.conductor.close()
         if self.output is not None:
             self.output.close()

@@ -76,9 +76,10 @@ def _times(spec: FrameSpec, tempo, end_beats: float) -> list[float]:
 def write_frames(model, spec: FrameSpec, source: str | None = None,
                  progress: Callable[[int, int], None] | None = None) -> list[str]:
     """Write the frames (and the video) of ``model``; the PNG paths written, in order."""
+    from lsys_studio.interpret.form_track import FormRecorder
     from lsys_studio.interpret.select import development_for, perform
 
-    from .engine_bridge import OPEN_ENDED_BEATS, geometry_track
+    from .engine_bridge import OPEN_ENDED_BEATS
     from .scene_canvas import SceneRenderer, frame_bounds
 
     _check(spec, source)
@@ -95,9 +96,10 @@ def write_frames(model, spec: FrameSpec, source: str | None = None,
 
         track = None
     else:
+        form = FormRecorder(model, dev)  # the words this development plays, as the studio draws them
         performance = perform(dev, beats=None if dev.end_beats is not None else OPEN_ENDED_BEATS)
         tempo, end_beats = performance.tempo_map(), performance.end_beats
-        track = geometry_track(model, performance)
+        track = form.track(performance)
         frame_at = track.at
     times = _times(spec, tempo, end_beats)
     folder = Path(spec.folder)

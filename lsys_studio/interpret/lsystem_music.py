@@ -4,7 +4,9 @@ master tempo, played through the :class:`~lsys_studio.develop.protocol.Developme
 Interpretation modes: ``all`` (default) plays every derivation word mu_0 ... mu_N in turn, the
 concatenation of 11.5.2; ``final`` plays only mu_N. Derivation step k starts for every player at once,
 when the longest part of step k-1 has ended (or every ``step_beats`` beats when the file sets a step
-length; a part longer than its step is cut there). Step boundaries get "section" markers.
+length; a part longer than its step is cut there). Step boundaries get "section" markers, named by a
+``sections: theme variation coda;`` statement (of the main L-system, or of an ``lsystem`` block a player
+plays), else "step k".
 
 A file without ``player`` statements is a one-player composition of its main L-system.
 :func:`lsys_studio.interpret.select.development_for` chooses this Development for untimed models.
@@ -16,11 +18,11 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 from lsys_studio.develop.engines import compile_model
+from lsys_studio.develop.hierarchical import HierarchicalLSystem
 from lsys_studio.develop.provenance import Provenance
-from lsys_studio.errors import Diagnostic, SourceError, UsageError
+from lsys_studio.errors import Diagnostic, GrowthLimitError, SourceError, UsageError
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.music.events import (
@@ -36,9 +38,14 @@ from lsys_studio.music.events import (
     TimeSignature,
 )
 
-__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS"]
+__all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS", "is_turtle_program"]
 
 DEFAULT_SEED = 1
+#: A piece's budget (one word is bounded by the size limit; these bound the whole piece): events played
+#: and modules read by the players, over all its derivation steps.
+MAX_PIECE_EVENTS = 150_000
+MAX_PIECE_MODULES = 1_500_000
+_STEP_COST = 10  # a derivation step costs as much as reading this many modules (a one-module word too)
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16
 #: Notes name the production that made them (see :mod:`lsys_studio.develop.provenance`) while words stay
@@ -98,8 +105,8 @@ class LSystemComposition:
                  size_limit: int | None = None, provenance: bool = True):
         settings = model.settings_dict
         self.model = model
-        self.title = _title(model)
-        self.steps = int(steps if steps is not None else settings.get("steps", _block_steps(model)))
+        self.title = model.title
+        self.steps = int(steps if steps is not None else model.steps)
         if self.steps < 0:
             raise UsageError(f"the number of steps must be 0 or more, not {self.steps}")
         if beats is not None and not (math.isfinite(beats) and beats > 0):
@@ -113,6 +120,9 @@ class LSystemComposition:
         if markers is None:
             markers = bool(settings["markers"]) if "markers" in settings else self.steps <= MARKER_STEPS
         self.markers = markers
+        #: names of derivation steps 0, 1 ... ('sections:' of the main L-system, else of the first player's)
+        self.sections = model.sections or next(
+            (model.system(p.system).sections for p in model.players if model.system(p.system).sections), ())
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
         if not MIN_BPM <= self.bpm <= MAX_BPM:  # what a MIDI file can hold (music.events.Tempo)
             raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
@@ -122,6 +132,10 @@ class LSystemComposition:
         self.size_limit = size_limit
         self.provenance = provenance
         self.on_step: Callable[[int], None] | None = None  # told each derivation step as it is played
+        #: told ``(step, start beats, {system name: word})`` as each derivation step starts to play: the very
+        #: words heard (the 3D view draws them; ``None`` names the file's main L-system)
+        self.on_words: Callable[[int, float, dict[str | None, object]], None] | None = None
+        self.turtle = is_turtle_program(model)
         specs = model.players or (PlayerSpec(_default_player_name(model)),)
         locate = _locator(model)
         self._voices: list[_Voice] = []
@@ -131,7 +145,7 @@ class LSystemComposition:
             channel = s.channel if s.channel is not None else next(free, 1)
             player = Player(s.name, channel=channel, program=s.program or 0, transpose=s.transpose,
                             velocity=s.velocity, aliases=model.system(s.system).equivalents, file=model.name,
-                            locate=locate)
+                            locate=locate, turtle=self.turtle)
             self._voices.append(_Voice(s, player, s.system))
         self._systems: dict[str | None, _System] = {}
         for v in self._voices:
@@ -153,6 +167,7 @@ class LSystemComposition:
         self._head = 0  # buffer[:head] has been handed out
         self._now = 0.0
         self._done = False
+        self._events_made = self._modules_read = 0  # the piece's budget spent so far (see _spend)
         self._initial()
 
     def advance(self, t_beats: float) -> list[Event]:
@@ -232,10 +247,9 @@ class LSystemComposition:
         compiled = system.compiled
         if k == 0:  # the derivation's own start: it seeds the system's generator and gives mu_0
             system.word = next(iter(compiled.derivation(0, system.seed)))
-            traced = self.provenance and hasattr(compiled, "step_traced")
-            origins = getattr(compiled, "origins", None)  # a hierarchical mu_0 also holds blocks' axioms
-            system.provenance = Provenance(system.model, len(system.word), origins and origins(system.word)) \
-                if traced else None
+            # a hierarchical mu_0 also holds blocks' axioms: they name their own makers
+            origins = compiled.origins(system.word) if isinstance(compiled, HierarchicalLSystem) else None
+            system.provenance = Provenance(system.model, len(system.word), origins) if self.provenance else None
         elif system.provenance is not None and len(system.word) <= PROVENANCE_MODULES:
             system.word, trace = compiled.step_traced(system.word, k)  # the same word and draws as step()
             system.provenance.advance(trace, k)
@@ -243,6 +257,16 @@ class LSystemComposition:
             system.provenance = None
             system.word = compiled.step(system.word, k)
         return system.word
+
+    def _spend(self, k: int, events: int) -> None:
+        """Count a step's events and modules against the piece's budget: the size limit bounds one word,
+        this bounds the piece (``set steps = 1000000000`` of ``C -> C`` would fill memory for ever)."""
+        self._events_made += events
+        self._modules_read += _STEP_COST + sum(len(s.word) for s in self._systems.values())
+        if self._events_made > MAX_PIECE_EVENTS:
+            raise _piece_limit_error(self.model, f"{self._events_made:,} events", k)
+        if self._modules_read > MAX_PIECE_MODULES:
+            raise _piece_limit_error(self.model, f"{self._modules_read:,} modules read", k)
 
     def _play_step(self) -> None:
         k = self._step
@@ -261,6 +285,8 @@ class LSystemComposition:
         if self.on_step is not None:
             self.on_step(k)
         start = self._start
+        if self.on_words is not None:
+            self.on_words(k, start, {name: s.word for name, s in self._systems.items()})
         events: list[Event] = []
         ends = [start]
         sources = {name: s.provenance.sources(k) if s.provenance is not None else None
@@ -278,9 +304,10 @@ class LSystemComposition:
                 v.player.now_beats = stop
         if self.limit_beats is not None:
             events = _cut(events, self.limit_beats)
-        if self.markers and length > 0:
-            events.insert(0, Marker(start, f"step {k}", "section"))
+        if (self.markers or k < len(self.sections)) and length > 0:
+            events.insert(0, Marker(start, self.sections[k] if k < len(self.sections) else f"step {k}", "section"))
         events.sort(key=_start_of)
+        self._spend(k, len(events))
         self._buffer.extend(events)
         self._step = k + 1
         self._start = stop
@@ -295,6 +322,18 @@ class LSystemComposition:
         if self.limit_beats is not None:
             end = min(end, self.limit_beats)
         self._end = end
+
+
+def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
+    """The per-piece budget is spent: an error at the file's ``set steps`` (or its first line)."""
+    message = (f"the piece is too large: {what} by derivation step {k} (a piece may hold at most "
+               f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
+               f"{_STEP_COST}); play fewer steps, or "
+               f"cut it with 'set beats' / --beats")
+    located = _setting_error(model, "steps", message).first
+    if located.line == 1 and not located.source_line:
+        located = Diagnostic(message, model.name, 1, 1, (model.source_text.splitlines() or [""])[0])
+    return GrowthLimitError(located)
 
 
 def _cut(events: list[Event], stop: float) -> list[Event]:
@@ -332,18 +371,14 @@ def _start_of(e: Event) -> float:
     return e.start_beats
 
 
-def _title(model: LSystem) -> str:
-    if model.name.startswith("<"):
-        return "Untitled"
-    return Path(model.name).stem.replace("_", " ")
+def is_turtle_program(model: LSystem) -> bool:
+    """A turtle program: no ``player`` statements and a turtle setting (``set angle``, ``length``, ``width``,
+    ``lod``). Its ``F`` and ``f`` are the turtle's moves, not notes: it is seen in the 3D view and heard
+    through its shape (``lsys-studio sonify``), not droned by the player."""
+    from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
+
+    return not model.players and any(k in TURTLE_SETTINGS for k, _v in model.settings)
 
 
 def _default_player_name(model: LSystem) -> str:
     return "player"
-
-
-def _block_steps(model: LSystem) -> float:
-    values = [m.settings_dict.get("steps") for _n, m in model.systems]
-    values = [v for v in values if v is not None]
-    return max(values) if values else 1
-

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -25,14 +26,25 @@ from lsys_studio.lang.expr import (
     Expr,
     args_children,
     check_expr,
+    check_expr_depth,
     fold_constant,
     fold_constant_parts,
     from_tree,
     is_constant,
+    suggest,
 )
-from lsys_studio.lang.lsystem_model import RESOLVE_STRATEGIES, LSystem, ModuleTemplate, Pattern, Production
+from lsys_studio.lang.lsystem_model import (
+    KNOWN_SETTINGS,
+    RESOLVE_STRATEGIES,
+    SETTING_SYNONYMS,
+    LSystem,
+    ModuleTemplate,
+    Pattern,
+    Production,
+)
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
+from lsys_studio.music.theory import flat_spelling
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
@@ -198,9 +210,26 @@ class _Builder:
             return node.line, node.column
         return node.meta.line, node.meta.column
 
+    def _warn_unread_setting(self, name_tok: Token) -> None:
+        """``set tempo = 90;``: a name LSys Studio does not read and no expression uses does nothing."""
+        name = str(name_tok)
+        if name in KNOWN_SETTINGS or len(re.findall(rf"\b{re.escape(name)}\b", self.src.expanded)) > 1:
+            return
+        hint = f" (did you mean '{SETTING_SYNONYMS[name]}'?)" if name in SETTING_SYNONYMS else \
+            suggest(name, KNOWN_SETTINGS)
+        self.warnings.append(self.src.diag(
+            f"'set {name}' does nothing: LSys Studio reads no setting '{name}' and no expression uses it"
+            f"{hint or ' (settings: ' + ', '.join(KNOWN_SETTINGS) + ')'}", name_tok.line, name_tok.column,
+            len(name), "warning"))
+
     def _run_modules(self, tok: Token, with_params: bool) -> list[tuple[str, int]]:
         text = str(tok)
         declared = frozenset(self.declared) | _player_command_names()
+        flat = flat_spelling(text) if text not in declared else None
+        if flat:
+            self.warnings.append(self.src.diag(
+                f"'{text}' is not a flat: 'b' is the note B, so it reads as {text[0]} b{text[2:]}; the flat is '&': "
+                f"write '{flat}'", tok.line, tok.column, len(text), "warning"))
         try:
             parts = split_run(text, declared)
         except ValueError as exc:
@@ -334,6 +363,7 @@ class _Builder:
         ignore: list[str] = []
         resolve = "first"
         seed = self.base_seed
+        sections: tuple[str, ...] = ()
         settings: dict[str, float] = dict(self.base_settings)
         for st in stmts:
             kind = st.data
@@ -370,6 +400,11 @@ class _Builder:
                 e = from_tree(st.children[1])
                 check_expr(e, self.src, settings, "")
                 settings[str(name_tok)] = fold_constant(e, self.src, f"set {name_tok}", settings)
+                self._warn_unread_setting(name_tok)
+            elif kind == "sections_stmt":
+                if sections:
+                    raise self.src.error("a second 'sections' statement", st.meta.line, st.meta.column, 8)
+                sections = tuple(str(t) for t in st.children if isinstance(t, Token) and t.type == "RUN")
             elif kind == "production":
                 productions.append(self.production(st, settings))
             elif kind == "devfn_stmt":
@@ -391,6 +426,14 @@ class _Builder:
                                  len(lines[-1]) + 1, expanded=False)
         self._check_weights(productions)
         self._warn_never_applying(axiom or [], productions)
+        if (self.block is None and axiom and not productions and "steps" not in settings and not development
+                and not composition["systems"] and not any(m.age is not None for m in axiom)
+                and _sounds_as_music(axiom, settings)):
+            line, col = axiom_pos
+            self.warnings.append(self.src.diag(
+                "the axiom will be played twice: without 'set steps', derivation steps 0 and 1 are both played "
+                "and no production changes the word; add 'set steps = 0;' to play it once", line, col, 5,
+                "warning"))
         dev.check_terminal_ages(self, productions)
         dev.check_music_context(self, productions, equiv)
         model = LSystem(axiom=tuple(axiom or ()), productions=tuple(productions),
@@ -398,7 +441,7 @@ class _Builder:
                         equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                         settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
                         warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),
-                        axiom_span=axiom_span, **composition)
+                        axiom_span=axiom_span, sections=sections, **composition)
         dev.check_development_functions(self, model)
         return dev.link_subsystems(self, model) if self.block is None else model
 
@@ -523,6 +566,28 @@ def _give_spans(b: _Builder, stmts, composition: dict) -> None:
     composition["players"] = tuple(replace(p, span=spans.get(("p", p.name), ())) for p in composition["players"])
 
 
+def _sounds_as_music(axiom, settings) -> bool:
+    """An axiom the player would sound (a note name or '.'/N) in a program that is no turtle program (no turtle
+    setting, no turtle-only command): the one a second playing of would be heard."""
+    from lsys_studio.geometry.turtle_commands import COMMANDS, SETTINGS
+    from lsys_studio.music.commands import BY_NAME
+
+    if any(k in SETTINGS for k in settings) or any(m.name in COMMANDS and m.name not in BY_NAME and m.name != "F"
+                                                   for m in axiom):
+        return False
+    return any(m.name in (".", "N") or (m.name[:1].isupper() and flat_spelling(m.name) is None
+                                        and _is_note(m.name)) for m in axiom)
+
+
+def _is_note(name: str) -> bool:
+    from lsys_studio.music.theory import parse_note_name
+
+    try:
+        return parse_note_name(name).upper
+    except ValueError:
+        return False
+
+
 def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | None) -> dict:
     """The composition statements (lsystem blocks, players, interpret, meter): see lang/composition_syntax.py."""
     return build_composition(b, stmts, settings, seed)
@@ -537,4 +602,5 @@ def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) ->
         raise SourceError(lark_error_to_diagnostic(src, exc)) from None
     except RecursionError:
         raise src.error("program nested too deeply", 1, 1) from None
+    check_expr_depth(tree, src)
     return _Builder(src).build(tree)

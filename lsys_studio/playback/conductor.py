@@ -5,7 +5,10 @@ A worker thread takes intervals from a ticker (:mod:`lsys_studio.timing.tickers`
 three stages (:meth:`Conductor.perform`): *pre* allocates the output buffer, *inner* develops the event
 tree over the interval, *post* turns the buffer into time-stamped messages and hands them to the
 scheduler (and to the MTC / MIDI clock masters, observers and sinks). Offline rendering
-(:meth:`Conductor.render`) runs the same ``perform`` with the free-run ticker: what you hear is what you
+(:meth:`Conductor.render`) of one development is the engine's one offline render
+(:func:`lsys_studio.interpret.select.perform`, what the studio and evolution render too); a tree of timed
+events renders through the same ``perform`` as live playback, with the free-run ticker. Live playback is
+tested against the offline render: what you hear is what you
 export. Under real time the interval adapts (9.6.1.7, :class:`AdaptiveInterval`). The transport commands
 and the worker that runs them are :class:`~lsys_studio.playback.transport.Transport`, which this extends.
 
@@ -42,6 +45,7 @@ from fractions import Fraction
 from typing import NamedTuple
 
 from lsys_studio.errors import UsageError
+from lsys_studio.interpret.select import perform
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.midi.sync import ClockMaster, MtcMaster, SyncLinks
 from lsys_studio.music.events import Performance
@@ -55,7 +59,8 @@ from lsys_studio.timing.tickers import Clock, FreeRunTicker, MonotonicClock, Mtc
 __all__ = ["SYNC_SOURCES", "AdaptiveInterval", "Conductor", "Status"]
 
 NOTIFY_EVERY_S = 0.02  # position / load / events notifications at most this often
-RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering offline
+RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering a tree of timed events offline
+RENDER_CHUNK_BEATS = 8.0  # progress is told after each stretch this long when rendering one development
 
 
 class Status(NamedTuple):
@@ -270,6 +275,28 @@ class Conductor(Transport):
         end = self._stop_s()
         return None if end is None else float(self.beats_at(end))
 
+    def sections(self) -> list[tuple[float, str]]:
+        """(beats, name) of the piece's named sections, in order: the main development's "section"
+        markers. Stopped, a piece with an end is developed ahead to its end (and back) to learn them all;
+        playing, or growing for ever, the ones learnt so far."""
+        main = self.main
+        with self._lock:
+            end = main.end_beats
+            if not self._playing and end is not None and main.seeker.now < end:
+                here = main.seeker.now
+                main.seeker.seek(end)
+                main.seeker.seek(here)
+        return sorted(main.sections)
+
+    def locate_section(self, name: str) -> float:
+        """Move the transport to the first section called ``name``; returns its beat."""
+        for beats, text in self.sections():
+            if text == name:
+                self.locate(beats)
+                return beats
+        known = ", ".join(dict.fromkeys(t for _b, t in self.sections())) or "none known yet"
+        raise UsageError(f"no section named '{name}' (sections: {known})")
+
     def timecode(self, seconds: Number | None = None) -> Timecode:
         """SMPTE label of performance ``seconds`` (default: now), at the MTC rate, from the start timecode."""
         t = self._heard_s() if seconds is None else as_fraction(seconds)
@@ -349,14 +376,26 @@ class Conductor(Transport):
 
     # --- offline -------------------------------------------------------------------------------------------
     def render(self, *, progress=None, title: str = "", interval_s: Number = RENDER_INTERVAL_S) -> Performance:
-        """The whole piece (or the range) developed offline through :meth:`perform` with the free-run
-        ticker; ``progress(now_beats, end_beats)`` after each interval."""
+        """The whole piece (or the range) offline; ``progress(now_beats, end_beats)`` as it goes.
+
+        One development from its start: the engine's one offline render,
+        :func:`lsys_studio.interpret.select.perform` (what the studio and evolution render too). A tree of
+        timed events, or a range, runs :meth:`perform` interval by interval with the free-run ticker."""
         with self._lock:
             if self._playing:
                 raise UsageError("stop the transport before rendering")
             stop_s = self._stop_s()
             if stop_s is None:
                 raise UsageError("this development grows for ever: say how long to play it (--beats)")
+            if self.root is self.main and self._range[:2] == (0, None) and self.main.offset_s == 0:
+                seeker = self.main.seeker
+                performance = perform(self.main.development, title=title, progress=progress,
+                                      chunk_beats=RENDER_CHUNK_BEATS, reset=seeker.now != 0)
+                # the development stays at its end (as after the interval path); the seeker knows it is
+                # there, so a later locate develops again from the start
+                seeker.now = as_fraction(self.main.development.now_beats)
+                self._pos_s = stop_s
+                return performance
             end_beats = float(self.beats_at(stop_s))
             self._relocate(self._start_s())
             self._chase = []
