@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from lsys_studio.geometry.arrays import Geometry
 from lsys_studio.interpret.cell_scene import SceneTrack, cell_scene_track
 from lsys_studio.interpret.lsystem_music import LSystemComposition
-from lsys_studio.interpret.select import development_for
 from lsys_studio.interpret.turtle import Turtle
 from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.lsystem_model import LSystem
