@@ -191,6 +191,7 @@ class MainWindow(QMainWindow):
         m.addSeparator()
         for kind, label in (("mid", "MIDI file"), ("musicxml", "MusicXML"), ("wav", "WAV audio")):
             a[f"export_{kind}"] = self._action(m, f"Export {label}…", lambda _c=False, k=kind: self.export_dialog(k))
+        a["export_frames"] = self._action(m, "Export 3D view &frames…", self.export_frames_dialog)
         m.addSeparator()
         a["quit"] = self._action(m, "&Quit", self.close, K.Quit)
 
@@ -431,6 +432,22 @@ class MainWindow(QMainWindow):
         name, _ = QFileDialog.getSaveFileName(self, f"Export {kind}", f"{stem}.{kind}", f"*.{kind}")
         if name:
             self.export(kind, name)
+
+    def export_frames_dialog(self) -> None:
+        folder = QFileDialog.getExistingDirectory(self, "Export 3D view frames into a folder")
+        if folder:
+            self.export_frames(folder)
+
+    def export_frames(self, folder: str, fps: float = 24.0, size: tuple[int, int] = (640, 480)):
+        """The 3D view over the piece as PNG frames and an .mp4 in ``folder`` (lsys-studio frames, in a
+        child process); the result is reported in the messages."""
+        from .frames_export import FramesExport
+
+        job = FramesExport(self, self.document.text, self.document.kind, folder, fps, size)
+        job.finished.connect(lambda ok, message: self.messages.add("info" if ok else "error", message))
+        job.start()
+        self._frames_job = job
+        return job
 
     def export(self, kind: str, path: str | Path) -> None:
         """Write the current piece (the same performance the piano roll shows) off the GUI thread; never

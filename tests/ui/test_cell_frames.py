@@ -101,3 +101,18 @@ def test_the_image_of_a_developed_reaction_diffusion_grid_is_not_uniform():
     assert cells.std(axis=(0, 1)).mean() > 20, "the grid's colours hardly vary"
     luminance = cells @ [0.299, 0.587, 0.114]
     assert 6.0 <= dominant_wavelength(luminance) <= 11.0  # Turing spots about 8 cells apart
+
+
+def test_the_studio_exports_the_3d_view_as_frames_and_a_video(make_window, qtbot, tmp_path):
+    window = make_window(REPO / "grammars" / "turtle_plant_3d.lsys")
+    out = tmp_path / "plant"
+    out.mkdir()
+    job = window.export_frames(str(out), fps=1, size=(160, 120))
+    with qtbot.waitSignal(job.finished, timeout=240_000) as done:
+        pass
+    ok, message = done.args
+    assert ok, message
+    frames_written = sizes(out)
+    assert frames_written and set(frames_written) == {(160, 120)}
+    assert (out / "plant.mp4").stat().st_size > 500
+    assert any(message in row for row in map(str, window.messages.rows()))
