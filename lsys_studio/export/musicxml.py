@@ -38,20 +38,26 @@ class _Builder:
 
     def __init__(self) -> None:
         from music21 import (
+            articulations,
             chord,
             clef,
             duration,
+            dynamics,
             expressions,
             key,
             meter,
             note,
             percussion,
             pitch,
+            spanner,
             stream,
             tempo,
             tie,
         )
         self.chord, self.clef, self.duration, self.expressions = chord, clef, duration, expressions
+        self.dynamics, self.spanner = dynamics, spanner
+        self.marks = {"staccato": articulations.Staccato, "tenuto": articulations.Tenuto,
+                      "accent": articulations.Accent}
         self.percussion, self.pitch = percussion, pitch
         self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
 
@@ -75,6 +81,9 @@ class _Builder:
             obj = self.chord.Chord([_pitch(self.pitch, p, flats) for p in el.pitches], duration=d)
         if el.tie:
             obj.tie = self.tie.Tie(el.tie)
+        for a in el.articulations:
+            if a in self.marks:
+                obj.articulations.append(self.marks[a]())
         for b in el.beams:
             kind, _, direction = b.partition("-")
             obj.beams.append(kind, direction or None)
@@ -98,15 +107,13 @@ class _Builder:
         return self.percussion.PercussionChord(notes, duration=d)
 
     def clef_for(self, part: NotatedPart):
-        if part.is_drums:
-            return self.clef.PercussionClef()
-        if part.lowest is not None and (part.lowest + part.highest) / 2 < 57:
-            return self.clef.BassClef()
-        return self.clef.TrebleClef()
+        """The music21 clef of the one the notation pass chose (:func:`notation.clef_for`)."""
+        return {"percussion": self.clef.PercussionClef, "bass": self.clef.BassClef, "alto": self.clef.AltoClef,
+                "treble8vb": self.clef.Treble8vbClef}.get(part.clef, self.clef.TrebleClef)()
 
     def part(self, score: NotatedScore, part: NotatedPart, index: int, conductor: bool):
         info = part.info
-        p = self.stream.Part(id=f"P{index + 1}")
+        p = (self.stream.PartStaff if part.staff else self.stream.Part)(id=f"P{index + 1}")
         name = info.name or f"Player {index + 1}"
         p.partName = name
         inst = (gm.drum_instrument(info.channel, name) if part.is_drums
@@ -117,9 +124,28 @@ class _Builder:
         flats = False
         tempos = _by_measure(score.tempos) if conductor else {}
         markers = _by_measure(score.markers) if conductor else {}
+        dyns = _by_measure(part.dynamics)
+        at: dict[tuple[int, Fraction], object] = {}  # the first note written at (measure, offset)
+        slur_start = None
+        spanners = []
+
+        def written(el: Element, i: int, voice: int = 1):
+            nonlocal slur_start
+            obj = self.element(el, flats, part.is_drums)
+            if el.pitches and voice == 1:  # hairpins and slurs hang on voice 1: starts written before stops
+                at.setdefault((i, el.offset), obj)
+                if "slur-start" in el.articulations:
+                    slur_start = obj
+                if "slur-stop" in el.articulations and slur_start is not None and slur_start is not obj:
+                    spanners.append(self.spanner.Slur(slur_start, obj))
+                    slur_start = None
+            return obj
+
         for i, nm in enumerate(part.measures):
             span = nm.span
             m = self.stream.Measure(number=span.number)
+            if span.pickup:  # music21 writes implicit="yes" and the bar is read as an upbeat
+                m.paddingLeft = Fraction(span.numerator * 4, span.denominator) - Fraction(span.length, score.grid.unit)
             if i == 0:
                 m.insert(0, self.clef_for(part))
             if i in keys or i == 0:
@@ -130,23 +156,38 @@ class _Builder:
             if span.new_time:
                 m.insert(0, self.meter.TimeSignature(f"{span.numerator}/{span.denominator}"))
             for offset, ev in tempos.get(i, ()):
+                if ev.ramp in ("accel", "rit"):  # a gradual change starts: its text, the new tempo at its end
+                    text = self.expressions.TextExpression(f"{ev.ramp}.")
+                    text.placement = "above"
+                    m.insert(offset, text)
+                    continue
                 mark = self.tempo.MetronomeMark(number=_tempo_number(ev.bpm), referent=1.0)
+                mark.placement = "above"
                 m.insert(offset, mark)
+            for offset, ev in dyns.get(i, ()):
+                m.insert(offset, self.dynamics.Dynamic(ev.mark))
             for offset, ev in markers.get(i, ()):
                 m.insert(offset, self.marker(ev))
             if len(nm.voices) == 1 and nm.voices[0][0] == 1:
                 for el in nm.voices[0][1]:
-                    m.coreInsert(el.offset, self.element(el, flats, part.is_drums))
+                    m.coreInsert(el.offset, written(el, i))
             else:
                 for number, els in nm.voices:
                     v = self.stream.Voice(id=str(number))
                     for el in els:
-                        v.coreInsert(el.offset, self.element(el, flats, part.is_drums))
+                        v.coreInsert(el.offset, written(el, i, number))
                     v.coreElementsChanged()
                     m.coreInsert(0, v)
             m.coreElementsChanged()  # one bookkeeping pass per bar, not one per note
             p.coreInsert(Fraction(span.start, score.grid.unit), m)
         p.coreElementsChanged()
+        for w in part.wedges:
+            first, last = at.get(w.start), at.get(w.end)
+            if first is not None and last is not None and first is not last:
+                kind = self.dynamics.Crescendo if w.kind == "crescendo" else self.dynamics.Diminuendo
+                spanners.append(kind(first, last))
+        for sp in spanners:
+            p.insert(0, sp)
         return p
 
     def marker(self, ev: Marker):
@@ -176,8 +217,17 @@ def score_to_music21(score: NotatedScore):
     else:  # any contributor keeps music21 from naming itself the composer
         md.addContributor(metadata.Contributor(role="software", name="LSys Studio"))
     s.insert(0, md)
+    from music21 import layout
+
+    upper = None
     for i, part in enumerate(score.parts):
-        s.insert(0, b.part(score, part, i, conductor=(i == 0)))
+        p = b.part(score, part, i, conductor=(i == 0))
+        s.insert(0, p)
+        if part.staff == 1:
+            upper = p
+        elif part.staff == 2 and upper is not None:  # one piano part on two staves, braced
+            s.insert(0, layout.StaffGroup([upper, p], name=upper.partName, symbol="brace", barTogether=True))
+            upper = None
     return s
 
 
