@@ -10,18 +10,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lsys_studio.geometry.arrays import Geometry
-from lsys_studio.interpret.cell_geom import cell_geometry
+from lsys_studio.interpret.cell_scene import SceneTrack, cell_scene_track
 from lsys_studio.interpret.lsystem_music import LSystemComposition
-from lsys_studio.interpret.select import development_for
 from lsys_studio.interpret.turtle import Turtle
 from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.lsystem_model import LSystem
 from lsys_studio.music.events import Performance
 
-__all__ = ["GeometryTrack", "FormRecorder", "CELL_GEOMETRY_FRAMES", "cell_geometry_track"]
+__all__ = ["GeometryTrack", "FormRecorder", "cell_geometry_track"]
 
-#: How many times a cell world's geometry is sampled over the piece for the 3D view.
-CELL_GEOMETRY_FRAMES = 32
 
 
 @dataclass(frozen=True)
@@ -82,13 +79,11 @@ class FormRecorder:
         return GeometryTrack(tuple((start, turtle.interpret(word)) for _k, start, word in self.words))
 
 
-def cell_geometry_track(model: CellProgram, performance: Performance, **options: object) -> GeometryTrack:
-    """A cell program's geometry read at evenly spaced times of the piece, from a world developed with the
-    same ``options`` (seed, beats ...) as the one that plays."""
-    world = development_for(model, **options)
-    end = max(performance.end_beats, 1.0)
-    frames = []
-    for k in range(CELL_GEOMETRY_FRAMES):
-        t = end * k / (CELL_GEOMETRY_FRAMES - 1)
-        frames.append((t, cell_geometry(world, t)))
-    return GeometryTrack(tuple(frames))
+def cell_geometry_track(model: CellProgram, performance: Performance, open_beats: float = 64.0,
+                        **options: object) -> SceneTrack:
+    """A cell program's form read through the piece, from a world developed with the same ``options``
+    (seed, beats ...) as the one that plays: pools drawn as cells, geom turtle commands as geometry
+    (interpret.cell_scene); a silent piece that grows for ever is read over its first ``open_beats``
+    (the studio's first stretch)."""
+    return cell_scene_track(model, performance.end_beats, open_beats=float(options.get("beats") or open_beats),
+                            **options)
