@@ -20,6 +20,7 @@ from PySide6.QtWidgets import (
     QDialogButtonBox,
     QHBoxLayout,
     QLabel,
+    QMessageBox,
     QSplitter,
     QStyle,
     QToolButton,
@@ -44,6 +45,22 @@ _ICONS = {"system": QStyle.StandardPixmap.SP_DirIcon, "program": QStyle.Standard
           "lsystem": QStyle.StandardPixmap.SP_DirIcon, "module": QStyle.StandardPixmap.SP_FileIcon,
           "production": QStyle.StandardPixmap.SP_FileIcon, "axiom": QStyle.StandardPixmap.SP_FileDialogStart,
           "player": QStyle.StandardPixmap.SP_MediaVolume}
+
+
+def ask_reprint(parent: QWidget, label: str, yes) -> QMessageBox:
+    """Ask before an edit re-prints the whole program (the edited part was written by a macro, so it
+    cannot be spliced in place): ``yes()`` runs only on the composer's Yes. The box is window-modal and
+    does not block (tests answer it through its buttons)."""
+    box = QMessageBox(QMessageBox.Icon.Question, label,
+                      f"{label}: the edited part is written by a macro (or is not where the text says), so it "
+                      "cannot be changed in place. Re-print the whole program? Its comments and blank lines "
+                      "would be lost and its macros expanded (Undo brings them back).",
+                      QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No, parent)
+    box.setDefaultButton(QMessageBox.StandardButton.No)
+    box.setWindowModality(Qt.WindowModality.WindowModal)
+    box.buttonClicked.connect(lambda b: yes() if box.standardButton(b) == QMessageBox.StandardButton.Yes else None)
+    box.open()
+    return box
 
 
 class _Tree(QTreeWidget):
@@ -226,10 +243,14 @@ class CellTree(QWidget):
         return True
 
     def _emit(self, edit, label: str) -> None:
-        if edit.reprinted:
-            self.reprinted.emit(f"{label}: the program was re-printed (the edited part is not where the text "
-                                f"says, e.g. inside a macro): comments in it were lost and macros expanded")
-        self.edited.emit(edit.model, label, edit.text)
+        if not edit.reprinted:
+            self.edited.emit(edit.model, label, edit.text)
+            return
+
+        def yes() -> None:
+            self.reprinted.emit(f"{label}: the program was re-printed: comments were lost and macros expanded")
+            self.edited.emit(edit.model, label, edit.text)
+        self.reprint_box = ask_reprint(self, label, yes)
 
     def remove_selected(self) -> bool:
         node = self.selected_node()
@@ -281,7 +302,7 @@ class CellTree(QWidget):
         node = self.selected_node()
         if self.model is None or (mode == "replace" and (node is None or not node.path)):
             return None
-        text = self.adapter.text_of(self.model, node.path) if mode == "replace" else ""
+        text = self.adapter.source_of(self.model, node.path) if mode == "replace" else ""
         title = f"Replace {node.kind} {node.name}" if mode == "replace" else "Insert after the selection"
 
         def apply(fragment: str):

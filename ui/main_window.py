@@ -25,8 +25,9 @@ from PySide6.QtWidgets import (
 )
 
 from lsys_studio.errors import SourceError
+from lsys_studio.lang.tree_edit import LSystemAdapter
 
-from .cell_tree import CellTree, LibraryPanel, splitter_with_library
+from .cell_tree import CellTree, LibraryPanel, ask_reprint, splitter_with_library
 from .conductor_panel import ConductorPanel
 from .document import PRODUCT, Document, RecoveredEdit, model_text
 from .editor import LiveChecker, SourceEditor
@@ -361,23 +362,43 @@ class MainWindow(QMainWindow):
                 self.messages.add(d.severity, d.message, d)
 
     def _voicing_changed(self, player: str, channel: int, program: int) -> None:
-        from dataclasses import replace
-
-        from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
+        """A Players-panel change: only the values in that player's statement change (lang's splice);
+        a statement a macro wrote is re-printed only if the composer says so."""
+        from lsys_studio.lang.lsystem_model import LSystem
 
         model = self.document.model
         if not isinstance(model, LSystem):
             self.messages.add("info", "Channel and program of a cell program's players are set in its geom lists")
             return
-        specs = list(model.players) or [PlayerSpec(player)]
-        index = next((i for i, s in enumerate(specs) if s.name == player), None)
-        if index is None:
+        spec = next((s for s in model.players if s.name == player), None)
+        shown = next((p for p in self.players.players if p.name == player), None)  # as played now
+        if (spec is None and model.players) or shown is None:
             return
-        spec = specs[index]
-        if spec.channel == channel and (spec.program or 0) == program:
+        values = {}
+        if shown.channel != channel:
+            values["channel"] = channel
+        if shown.program != program:
+            values["program"] = program
+        if not values:
             return
-        specs[index] = replace(spec, channel=channel, program=program)
-        self.document.apply_model(model.with_changes(players=tuple(specs)), f"Voice {player}")
+        try:
+            edit = LSystemAdapter().voice(model, player, values)
+        except SourceError as exc:
+            self._tree_failed(f"Voice {player}: the result is not a valid program", exc)
+            return
+        label = f"Voice {player}"
+        if not edit.reprinted:
+            self.document.apply_model(edit.model, label, edit.text)
+            return
+
+        def yes() -> None:
+            self.messages.add("warning", f"{label}: the program was re-printed: comments were lost and "
+                                         "macros expanded")
+            self.document.apply_model(edit.model, label, edit.text)
+        self.reprint_box = ask_reprint(self, label, yes)
+        self.reprint_box.buttonClicked.connect(
+            lambda b: None if self.reprint_box.standardButton(b) == QMessageBox.StandardButton.Yes
+            else self.players.set_players(self.players.players))
 
     # ---- files
     def new_document(self, kind: str) -> None:

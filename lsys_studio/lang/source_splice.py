@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from lsys_studio.errors import SourceError
 from lsys_studio.lang.loader import parse_program
 
-__all__ = ["Edit", "SpliceError", "Splice", "cut", "put", "substitute", "node_source", "apply_edits"]
+__all__ = ["Edit", "SpliceError", "Splice", "cut", "put", "substitute", "node_source", "apply_edits",
+           "option_splices", "option_text"]
 
 _COMMENTS = re.compile(r"//.*|/\*.*?\*/")
 
@@ -143,6 +144,52 @@ def before_close(text: str, span: tuple, fragment: str) -> Splice:
     return Splice(start, start, _lines(fragment, _indent(text, a) + "    ") + "\n", True)
 
 
+def _position(text: str, at: int) -> tuple[int, int]:
+    line = text.count("\n", 0, at) + 1
+    return line, at - (text.rfind("\n", 0, at) + 1) + 1
+
+
+def _moved_spans(model, old: str, new: str, splices: list[Splice]):
+    """``model`` (made by the printer's edit, whose nodes still carry spans in ``old``) with ``new`` as its
+    text and every span moved to where the splices put its characters, so later tree edits of a program
+    left with errors still splice the composer's text."""
+    order = sorted(splices, key=lambda s: (s.start, s.end))
+
+    def moved(at: int) -> int:
+        shift = 0
+        for s in order:
+            if at >= s.end:
+                shift += len(s.text) - (s.end - s.start)
+            elif at > s.start:
+                return s.start + shift
+        return at + shift
+
+    def span(sp: tuple) -> tuple:
+        if not sp:
+            return sp
+        a, b = _bounds(old, sp)
+        return (*_position(new, moved(a)), *_position(new, moved(b)))
+
+    def walk(obj):
+        if isinstance(obj, tuple):
+            items = tuple(walk(o) for o in obj)
+            return items if any(x is not y for x, y in zip(items, obj, strict=True)) else obj
+        if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
+            return obj
+        changes = {}
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if f.name in ("span", "axiom_span") and isinstance(value, tuple):
+                changes[f.name] = span(value)
+            elif isinstance(value, tuple) and value:
+                w = walk(value)
+                if w is not value:
+                    changes[f.name] = w
+        return dataclasses.replace(obj, **changes) if changes else obj
+
+    return dataclasses.replace(walk(model), source_text=new)
+
+
 def apply_edits(model, splices: list[Splice], kind: str, unchecked=None) -> Edit:
     """Apply the splices to the model's text and parse the result; errors inside the fragment are counted
     from its first line (file "fragment"), as the composer wrote it. With ``unchecked`` (a function giving
@@ -157,7 +204,7 @@ def apply_edits(model, splices: list[Splice], kind: str, unchecked=None) -> Edit
         return Edit(parse_program(new, kind, model.name, model.folder), new)
     except SourceError as exc:
         if unchecked is not None:
-            return Edit(dataclasses.replace(unchecked(), source_text=""), new)
+            return Edit(_moved_spans(unchecked(), text, new, splices), new)
         if frag is None:
             raise SpliceError(list(exc.diagnostics)) from None
         at = frag.start + sum(len(s.text) - (s.end - s.start) for s in splices if s is not frag and s.end <= frag.start)
@@ -173,3 +220,79 @@ def apply_edits(model, splices: list[Splice], kind: str, unchecked=None) -> Edit
                                         file="fragment")
             diags.append(d)
         raise SpliceError(diags) from None
+
+
+def _statement_parts(text: str, a: int, b: int) -> list[tuple[int, int]] | None:
+    """Offsets of the comma-separated parts of the statement ``text[a:b]`` (its ``;`` excluded), skipping
+    strings, comments and brackets; None when the statement is not closed by a ``;`` of its own."""
+    parts, start, depth, i = [], a, 0, a
+    while i < b:
+        c = text[i]
+        if c == '"':
+            j = text.find('"', i + 1, b)
+            if j < 0:
+                return None
+            i = j + 1
+            continue
+        if text.startswith("//", i):
+            j = text.find("\n", i, b)
+            i = b if j < 0 else j
+            continue
+        if text.startswith("/*", i):
+            j = text.find("*/", i + 2, b)
+            if j < 0:
+                return None
+            i = j + 2
+            continue
+        if c in "([{":
+            depth += 1
+        elif c in ")]}":
+            depth -= 1
+        elif depth == 0 and c in ",;":
+            parts.append((start, i))
+            start = i + 1
+            if c == ";":
+                return parts
+        i += 1
+    return None
+
+
+def option_splices(text: str, span: tuple, head: str, values: dict[str, str]) -> list[Splice] | None:
+    """Splices setting options of the statement at ``span`` (``head NAME..., option value, ...;``): an
+    option already written has only its value's characters replaced; a new one is appended before the
+    ``;``. ``values`` maps option names to the text to write. None when the statement's text is not
+    written out where its span says (a macro wrote it), so it cannot be edited in place."""
+    a, _b = _bounds(text, span)
+    parts = _statement_parts(text, a, len(text))
+    if not parts or not re.match(rf"\s*{re.escape(head)}\b", text[parts[0][0]:parts[0][1]]):
+        return None
+    found: dict[str, tuple[int, int]] = {}
+    for s, e in parts[1:]:
+        code = _COMMENTS.sub(lambda m: " " * len(m.group(0)), text[s:e])
+        m = re.match(r"\s*([A-Za-z_]\w*)\s+(\S.*?)\s*$", code, re.S)
+        if m is None:
+            return None
+        found[m.group(1)] = (s + m.start(2), s + m.end(2))
+    splices, added = [], []
+    for option, value in values.items():
+        if option in found:
+            vs, ve = found[option]
+            if text[vs:ve] != value:
+                splices.append(Splice(vs, ve, value))
+        else:
+            added.append(f", {option} {value}")
+    if added:
+        end = parts[-1][1]
+        splices.append(Splice(end, end, "".join(added)))
+    return splices
+
+
+def option_text(text: str, span: tuple, head: str, option: str) -> str | None:
+    """The characters of ``option``'s value in the statement at ``span`` as written; None when absent."""
+    a, _b = _bounds(text, span)
+    parts = _statement_parts(text, a, len(text)) or []
+    for s, e in parts[1:]:
+        m = re.match(rf"\s*{re.escape(option)}\s+(\S.*?)\s*$", _COMMENTS.sub("", text[s:e]), re.S)
+        if m:
+            return m.group(1)
+    return None

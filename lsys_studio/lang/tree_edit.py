@@ -29,9 +29,12 @@ from lsys_studio.lang.source_splice import (
     before_close,
     cut,
     node_source,
+    option_splices,
+    option_text,
     put,
     substitute,
 )
+from lsys_studio.music.gm import GM_PROGRAMS
 
 __all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "Edit", "adapter_for", "library_entries"]
 
@@ -457,6 +460,46 @@ class LSystemAdapter(_PrintedLSystem):
         return self._edit(model, path, [substitute(model.source_text, span, fragment) if span else None],
                           lambda p: p.replace(model, path, fragment))
 
+    def source_of(self, model, path: tuple) -> str:
+        """The node's text as the composer wrote it (macro names, comments and spellings kept); the printed
+        text when the node is not written where its span says."""
+        return self._source(model, path) if path else (model.source_text or model.to_text())
+
+    def voice(self, model, player: str, values: dict) -> Edit:
+        """Set player options (``channel`` 1-16, ``program`` 0-127, or any other option of the players
+        statement with a number) by splicing only their values into the ``player`` statement; a program is
+        written as its quoted General MIDI name unless the composer wrote a plain number there. A player without
+        a statement gets one at the end of the text; a statement a macro wrote cannot be spliced (reprinted)."""
+        index = next((i for i, s in enumerate(model.players) if s.name == player), None)
+        spec = model.players[index] if index is not None else PlayerSpec(player)
+        text = model.source_text
+        written = {}
+        for key, value in values.items():
+            if key == "program":
+                old = option_text(text, spec.span, "player", "program") if spec.span and text else None
+                written[key] = (str(value + 1) if old and re.fullmatch(r"\d+", old)
+                                else f'"{GM_PROGRAMS[value][0]}"')
+            else:
+                written[key] = f"{value:g}" if isinstance(value, float) else str(value)
+        if index is None:
+            splices = [put(text, None, f"player {player}" + "".join(f", {k} {v}" for k, v in written.items())
+                           + ";", "after")] if text else [None]
+        else:
+            found = option_splices(text, spec.span, "player", written) if spec.span and text else None
+            if found == []:
+                return Edit(model, text)
+            splices = found if found is not None else [None]
+        specs = list(model.players)
+        new_spec = dataclasses.replace(spec, **values)
+        if index is None:
+            specs.append(new_spec)
+        else:
+            specs[index] = new_spec
+        if text and all(s is not None for s in splices):
+            return apply_edits(model, splices, "lsys")
+        new = model.with_changes(players=tuple(specs))
+        return Edit(new, new.to_text(), reprinted=True)
+
     def move(self, model, path: tuple, anchor: tuple, where: str) -> Edit:
         if anchor[:len(path)] == path:
             raise SpliceError(Diagnostic("a node cannot be moved into itself", model.name))
@@ -513,6 +556,12 @@ class CellAdapter(_PrintedCell):
         span = self._span(model, path)
         return self._edit(model, [substitute(model.source_text, span, fragment) if span else None],
                           lambda p: p.replace(model, path, fragment))
+
+    def source_of(self, model, path: tuple) -> str:
+        """The item's text as the composer wrote it (macro names, comments and spellings kept); the printed
+        text when it is not written where its span says."""
+        span = self._span(model, path)
+        return node_source(model.source_text, span) if span else self.text_of(model, path)
 
     def duplicate(self, model, path: tuple) -> Edit:
         item = self._item(model, path)

@@ -1,8 +1,10 @@
 """Tree edits change only the edited node's text: every comment, blank line and ``#define`` of the composer's
 program stays as written, undo gives the exact original text back, and an edit that has to print the whole
-program again (the node lies inside a macro) says so in the messages panel."""
+program again (the node lies inside a macro) asks first, and says so in the messages panel."""
 
 from __future__ import annotations
+
+from PySide6.QtWidgets import QMessageBox
 
 LSYS = """\
 // A melody with comments the composer wrote.
@@ -154,18 +156,24 @@ def test_cell_tree_edits_keep_comments_and_macros(make_window, gui, tmp_path):
                                 "      geom:\n        [ N ];\n    }\n"))
 
 
-def test_an_edit_inside_a_macro_reprints_the_program_and_says_so(make_window, gui, tmp_path):
+def test_an_edit_inside_a_macro_asks_before_reprinting_the_program(make_window, gui, tmp_path):
     text = ("// two rules in one macro\n#define RULES E -> C G C; G ->;\naxiom: C;\nC -> E;   // kept?\n"
             "RULES\n")
     window = _open(make_window, gui, tmp_path, "macro.lsys", text)
     tree, doc = window.tree, window.document
     assert tree.select_path(_node(tree, "E -> C G C;").path)
     assert tree.remove_selected()
+    assert tree.reprint_box.isVisible() and "Re-print the whole program?" in tree.reprint_box.text()
+    tree.reprint_box.button(QMessageBox.StandardButton.No).click()  # asked first: No leaves the text alone
+    gui.wait_settled(window)
+    assert doc.text == text and not doc.undo_stack.canUndo()
+    assert tree.remove_selected()
+    tree.reprint_box.button(QMessageBox.StandardButton.Yes).click()
     gui.wait_settled(window)
     assert "#define" not in doc.text and "//" not in doc.text  # the printer's text: the macro and comments gone
     assert [n.label for n in tree.root_node.children if n.kind == "production"] == ["C -> E;", "G ->;"]
     rows = [r for r in window.messages.rows() if "re-printed" in r[2]]
-    assert rows and rows[0][0] == "warning" and "comments in it were lost" in rows[0][2]
+    assert rows and rows[0][0] == "warning" and "comments were lost" in rows[0][2]
     doc.undo_stack.undo()
     gui.wait_settled(window)
     assert doc.text == text
