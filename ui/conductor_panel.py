@@ -395,6 +395,12 @@ class ConductorPanel(QWidget):
         self.end_edit.setText(self.fmt.format(end) if end is not None else "")
         self.end_edit.setPlaceholderText(f"end: {self.fmt.format(self.length_beats)}")
 
+    def clear_range(self) -> None:
+        """A new piece: no range on the time bar or in the fields (the bridge forgot it too)."""
+        self.time_bar.start_beats, self.time_bar.end_beats = 0.0, None
+        self.time_bar.update()
+        self._refresh_fields()
+
     def _range_edited(self) -> None:
         try:
             start = self.fmt.parse(self.start_edit.text()) if self.start_edit.text().strip() else 0.0

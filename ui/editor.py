@@ -134,6 +134,7 @@ class SourceEditor(QPlainTextEdit):
         self.setTabStopDistance(4 * self.fontMetrics().horizontalAdvance(" "))
         self.highlighter = Highlighter(self.document(), kind)
         self.diagnostics: list[Diagnostic] = []
+        self.painted_marks: dict[int, str] = {}  # line -> colour of its number as last painted (marked only)
         self._gutter = _Gutter(self)
         self.blockCountChanged.connect(self._update_margin)
         self.updateRequest.connect(self._scroll_gutter)
@@ -187,6 +188,7 @@ class SourceEditor(QPlainTextEdit):
             sel.cursor = cursor
             marks.append(sel)
         self.setExtraSelections(marks)
+        self._gutter.update()  # the line numbers' marks follow the check (a fixed error's red goes at once)
 
     def marked_spans(self) -> list[tuple[int, int, int, str]]:
         """(line, column, length, text) of each underlined span, 1-based, as the user sees them."""
@@ -239,13 +241,20 @@ class SourceEditor(QPlainTextEdit):
     def paint_gutter(self, event) -> None:
         painter = QPainter(self._gutter)
         painter.fillRect(event.rect(), QColor("#f0f0f0"))
-        error_lines = {d.line for d in self.diagnostics}
+        error_lines = {d.line for d in self.diagnostics if d.severity == "error"}
+        warning_lines = {d.line for d in self.diagnostics} - error_lines
         block = self.firstVisibleBlock()
         top = round(self.blockBoundingGeometry(block).translated(self.contentOffset()).top())
         height = self.fontMetrics().height()
         while block.isValid() and top <= event.rect().bottom():
             number = block.blockNumber() + 1
-            painter.setPen(QColor("#d32f2f") if number in error_lines else QColor("#8a8a8a"))
+            color = "#d32f2f" if number in error_lines else "#b26a00" if number in warning_lines else "#8a8a8a"
+            painter.setPen(QColor(color))
+            if top + height >= event.rect().top():  # painted now: remember what the composer sees
+                if color != "#8a8a8a":
+                    self.painted_marks[number] = color
+                else:
+                    self.painted_marks.pop(number, None)
             painter.drawText(0, top, self._gutter.width() - 5, height, Qt.AlignmentFlag.AlignRight, str(number))
             top += round(self.blockBoundingRect(block).height())
             block = block.next()

@@ -300,6 +300,20 @@ class EngineBridge(QObject):
         self.sync_source, self.sync_port = source, port or None
         self._call(self.conductor, "set_sync", source, port or None)
 
+    def new_piece(self) -> None:
+        """Another program is opened (or a new one made): the transport stops at the start and the old
+        piece's range is forgotten; what the old piece's Conductor still reports is ignored."""
+        self.rolling = False
+        self._generation += 1
+        self._call(self.conductor, "stop")
+        self.range_beats = (0.0, None)
+        self._call(self.conductor, "set_range", 0.0, None)
+        self._call(self.conductor, "locate", 0.0)
+        self.position_beats = self.position_seconds = 0.0
+        self.state = "stopped"
+        self.stateChanged.emit("stopped")
+        self._show_position()
+
     def set_range(self, start_beats: float, end_beats: float | None) -> None:
         self.range_beats = (float(start_beats), end_beats)
         self._call(self.conductor, "set_range", float(start_beats), end_beats)

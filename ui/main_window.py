@@ -406,7 +406,19 @@ class MainWindow(QMainWindow):
             return
         self.document.close()
         self.document.new(kind, STARTER if kind == "lsys" else "")
+        self._new_piece()
         self._update_title()
+
+    def _new_piece(self) -> None:
+        """Another program in the window: the transport at the start, no range, no note info, no marks of
+        the old text (the live check marks the new one)."""
+        self._developed = None
+        self.bridge.new_piece()
+        self.conductor.clear_range()
+        if self.pianoroll is not None:
+            self.pianoroll.select(None)
+        self.editor.set_diagnostics([])
+        self.messages.set_diagnostics([])
 
     def open_file(self, path: str | Path) -> bool:
         try:
@@ -414,6 +426,7 @@ class MainWindow(QMainWindow):
         except (OSError, UnicodeDecodeError) as exc:
             self.messages.add("error", f"cannot open {path}: {exc}")
             return False
+        self._new_piece()
         self._fill_recent()
         self._update_title()
         return True
