@@ -2,14 +2,18 @@
 
 ``lsys-studio render FILE -o out.mid [--musicxml out.musicxml] [--wav out.wav] [--steps N] [--beats B]
 [--seed S]`` prints what it wrote (players, notes, length in bars and in time); a long render shows its
-progress on stderr. Every output replaces an existing file only once it is completely written.
+progress on stderr. Every output replaces an existing file only once all of them are completely written
+(one failing leaves every earlier file as it was); an output that is the program itself, or two outputs on
+one path, is refused before any work. SIGTERM stops a render cleanly (exit 143, no partial file).
 :func:`render_default` is what ``lsys-studio demo`` renders.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,15 +24,17 @@ from lsys_studio.develop.discrete import CompiledLSystem
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.protocol import Development
 from lsys_studio.errors import Diagnostic, UsageError
-from lsys_studio.export.atomic import check_output, check_output_folder
+from lsys_studio.export.atomic import check_output_folder, check_paths, output_group
 from lsys_studio.interpret.lsystem_music import LSystemComposition
 from lsys_studio.lang.loader import load
 from lsys_studio.lang.lsystem_model import LSystem
 from lsys_studio.lang.program import Program
 
-__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION"]
+__all__ = ["register", "render_file", "render_default", "RenderSummary", "DEFAULT_COMPOSITION", "DEMO_PIECE"]
 
 DEFAULT_COMPOSITION = Path(__file__).resolve().parents[2] / "grammars" / "default.lsys"
+#: What ``make demo`` (``lsys-studio demo``) plays: the showcase sonata.
+DEMO_PIECE = Path(__file__).resolve().parents[2] / "grammars" / "showcase" / "sonata.cell"
 
 
 @dataclass
@@ -40,10 +46,30 @@ class RenderSummary:
     warnings: list[Diagnostic] = field(default_factory=list)
     played: str = ""  # which derivation words were played, e.g. "derivation steps 0..5 in turn"
     skipped: list[str] = field(default_factory=list)
+    silence: str = ""  # why a program that plays no notes is silent
 
     @property
     def notes(self) -> int:
-        return len(self.performance.notes())
+        """The notes a MIDI file of the piece holds (a unison a player plays twice at once is one note)."""
+        return sum(self.counts().values())
+
+    def counts(self) -> dict[str, int]:
+        """Notes per player as a MIDI file holds them (:func:`~lsys_studio.export.midifile.resolve_overlaps`)."""
+        from lsys_studio.export.midifile import resolve_overlaps
+
+        by_player: dict[str, list] = {}
+        for n in self.performance.notes():
+            by_player.setdefault(n.player, []).append(n)
+        return {name: len(resolve_overlaps(notes)) for name, notes in by_player.items()}
+
+    def sections(self) -> list[tuple[str, str]]:
+        """(bar number from 1, name) of each named section: "section" markers other than ``step k``."""
+        from lsys_studio.music.events import Marker, TimeSignature
+
+        sig = next(iter(self.performance.of_type(TimeSignature)), None)
+        measure = sig.measure_beats if sig is not None else 4.0
+        return [(_number(m.start_beats / measure + 1), m.text) for m in self.performance.of_type(Marker)
+                if m.kind == "section" and not (m.text.startswith("step ") and m.text[5:].isdigit())]
 
     def bars(self) -> float:
         from lsys_studio.music.events import TimeSignature
@@ -54,9 +80,7 @@ class RenderSummary:
 
     def text(self) -> str:
         perf = self.performance
-        counts: dict[str, int] = {}
-        for n in perf.notes():
-            counts[n.player] = counts.get(n.player, 0) + 1
+        counts = self.counts()
         from lsys_studio.music import gm
 
         lines = [f"wrote {path} ({kind})" for kind, path in self.written]
@@ -71,6 +95,11 @@ class RenderSummary:
         bars, beats = _number(self.bars()), _number(perf.end_beats)
         lines.append(plural(self.notes, "note") + (f" from {self.played}" if self.played else "")
                      + f"; {bars} bar{'s' * (bars != '1')}, {_clock(seconds)} ({beats} beat{'s' * (beats != '1')})")
+        sections = self.sections()
+        if sections:
+            lines.append("sections: " + ", ".join(f"{name} (bar {bar})" for bar, name in sections))
+        if not self.notes:
+            lines.append(f"no sound: {self.silence or 'nothing in this program plays a note'}")
         return "\n".join(lines)
 
 
@@ -141,8 +170,8 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
     from lsys_studio.interpret.select import development_for
     from lsys_studio.playback.conductor import Conductor
 
-    midi, musicxml, wav = (check_output(midi, "MIDI file"), check_output(musicxml, "MusicXML file"),
-                           check_output(wav, "WAV file"))
+    program = os.fspath(source) if isinstance(source, (str, os.PathLike)) and os.path.exists(source) else None
+    check_paths([program], [(midi, "MIDI file"), (musicxml, "MusicXML file"), (wav, "WAV file")])
     if beats is not None and not (math.isfinite(beats) and beats > 0):
         raise UsageError(f"--beats must be a positive number, not {beats:g}")
     model = load(source) if isinstance(source, (str, os.PathLike)) else source
@@ -156,40 +185,53 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
         total = dev.steps
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
-    summary = RenderSummary(perf, warnings=list(dev.warnings), played=_played(dev))
-    if midi:
-        say(f"render: writing {midi}", True)
-        write_midi(perf, midi)
-        summary.written.append(("MIDI", midi))
-    if musicxml:
-        say(f"render: writing {musicxml}", True)
-        write_musicxml(perf, musicxml)
-        summary.written.append(("MusicXML", musicxml))
-    if wav:
-        say(f"render: writing {wav} (FluidSynth)", True)
-        render_wav(perf, wav)
-        summary.written.append(("WAV", wav))
+    summary = RenderSummary(perf, warnings=list(dev.warnings), played=_played(dev),
+                            silence=_silence(model, dev))
+    with output_group():  # all the files, or none of them
+        for kind, path, write in (("MIDI", midi, write_midi), ("MusicXML", musicxml, write_musicxml),
+                                  ("WAV", wav, render_wav)):
+            if path:
+                say(f"render: writing {path}" + (" (FluidSynth)" if kind == "WAV" else ""), True)
+                write(perf, path)
+                summary.written.append((kind, os.fspath(path)))
     return summary
 
 
-def render_default(out_dir: str | os.PathLike) -> RenderSummary:
-    """Render the bundled default composition into ``out_dir`` (created if needed) as ``default.mid``,
-    ``default.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``default.wav``."""
+def _silence(model: Program, dev: Development) -> str:
+    """Why a program would make no sound (said only when it plays no notes)."""
+    from lsys_studio.interpret.cell_music import draws
+    from lsys_studio.interpret.lsystem_music import is_turtle_program
+    from lsys_studio.lang.cell_model import CellProgram
+
+    if isinstance(model, CellProgram):
+        if draws(model):
+            return ("this program draws: its geom lists are turtle commands (F and f move the turtle, they are "
+                    "not notes); see it in the studio's 3D view")
+        return "its cells play no note (N, '.' or a note name like C4 in a geom list)"
+    if (isinstance(dev, LSystemComposition) and dev.turtle) or (isinstance(model, LSystem) and is_turtle_program(model)):
+        return ("a turtle program (it sets the turtle's angle or length): F and f draw, they are not notes; see "
+                "it with 'lsys-studio geometry', hear its shape with 'lsys-studio sonify'")
+    return "nothing in this program plays a note"
+
+
+def render_default(out_dir: str | os.PathLike, piece: str | os.PathLike = DEMO_PIECE) -> RenderSummary:
+    """Render ``piece`` (the showcase sonata) into ``out_dir`` (created if needed) as ``NAME.mid``,
+    ``NAME.musicxml`` and, when FluidSynth and a GM soundfont are installed, ``NAME.wav``."""
     from lsys_studio.export.audio import MissingSynthesizerError, find_fluidsynth, find_soundfont
 
     out = Path(check_output_folder(out_dir, "the demo's files into"))
     out.mkdir(parents=True, exist_ok=True)
-    wav: str | None = str(out / "default.wav")
+    stem = Path(piece).stem
+    wav: str | None = str(out / f"{stem}.wav")
     reason = None
     try:
         find_fluidsynth()
         find_soundfont()
     except MissingSynthesizerError as exc:
         wav, reason = None, str(exc)
-    summary = render_file(DEFAULT_COMPOSITION, midi=str(out / "default.mid"),
-                          musicxml=str(out / "default.musicxml"), wav=wav)
+    summary = render_file(piece, midi=str(out / f"{stem}.mid"), musicxml=str(out / f"{stem}.musicxml"), wav=wav)
     if reason:
-        summary.skipped.append(f"default.wav: {reason}")
+        summary.skipped.append(f"{stem}.wav: {reason}")
     return summary
 
 
@@ -217,6 +259,29 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_render)
 
 
+class Terminated(SystemExit):
+    """SIGTERM during a render: unwinds like an exception (temporary files removed), exits 143."""
+
+
+@contextlib.contextmanager
+def _terminate_cleanly():
+    """Turn SIGTERM into :class:`Terminated` while rendering (the default action would kill the process
+    mid-write and leave its temporary files); the previous handler comes back afterwards."""
+    def on_term(signum, frame):
+        print("lsys-studio render: terminated by SIGTERM; unfinished files were removed", file=sys.stderr)
+        raise Terminated(128 + signal.SIGTERM)
+
+    try:
+        previous = signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not the main thread (a test or an embedding): leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def cmd_render(args) -> int:
     if not (args.output or args.musicxml or args.wav or args.pianoroll):
         raise UsageError("nothing to write: give -o OUT.mid (and/or --musicxml, --wav, --pianoroll)")
@@ -224,20 +289,22 @@ def cmd_render(args) -> int:
         raise UsageError("-n/--steps must be 0 or more")
     if not os.path.exists(args.file):
         raise UsageError(f"no such file: {args.file}")
-    check_output(args.pianoroll, "piano roll")
+    check_paths([args.file], [(args.output, "MIDI file"), (args.musicxml, "MusicXML file"),
+                              (args.wav, "WAV file"), (args.pianoroll, "piano roll")])
     progress = _Progress(after=0.0 if args.progress else 1.0)
-    try:
-        summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
-                              steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,
-                              size_limit=args.max_modules, progress=progress)
-    finally:
-        progress.done()
+    with _terminate_cleanly(), output_group():  # the piano roll too: every file, or none
+        try:
+            summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
+                                  steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,
+                                  size_limit=args.max_modules, progress=progress)
+        finally:
+            progress.done()
+        if args.pianoroll:
+            from ui.pianoroll import render_png  # the GUI's own widget, drawn off screen
+
+            render_png(summary.performance, args.pianoroll)
+            summary.written.append(("piano roll", args.pianoroll))
     for w in summary.warnings:
         print(w.format(), file=sys.stderr)
-    if args.pianoroll:
-        from ui.pianoroll import render_png  # the GUI's own widget, drawn off screen
-
-        render_png(summary.performance, args.pianoroll)
-        summary.written.append(("piano roll", args.pianoroll))
     print(summary.text())
     return 0
