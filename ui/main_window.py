@@ -149,6 +149,7 @@ class MainWindow(QMainWindow):
             return
         self.pianoroll = PianoRoll()
         self.pianoroll.follow = self.actions_["follow"].isChecked()
+        self.pianoroll.time_format = lambda beats: self.conductor.fmt.format(beats)  # the note info's time
         self.pianoroll.noteClicked.connect(self._note_clicked)
         self._central_layout.replaceWidget(self._placeholder, self.pianoroll)
         self._placeholder.deleteLater()
@@ -218,6 +219,8 @@ class MainWindow(QMainWindow):
         a["stop"] = self._action(m, "Stop", self.bridge.stop, "Ctrl+.", S.SP_MediaStop)
         a["rewind"] = self._action(m, "Rewind", self.bridge.rewind, Qt.Key.Key_Home, S.SP_MediaSkipBackward)
         a["step"] = self._action(m, "Step one beat", self.bridge.step, "Ctrl+Right", S.SP_MediaSeekForward)
+        a["fit"] = self._action(m, "Zoom to fit", self._zoom_to_fit, "Ctrl+0",
+                                tip="Show the whole piece in the piano roll (wheel: time; Shift+wheel: pitch)")
         a["follow"] = self._action(m, "Follow the playhead", self._toggle_follow)
         a["follow"].setCheckable(True)
         a["follow"].setChecked(True)
@@ -329,6 +332,10 @@ class MainWindow(QMainWindow):
     def set_soundfont(self, path: str) -> None:
         self.settings.soundfont = path
         self.bridge.set_soundfont(path)
+
+    def _zoom_to_fit(self) -> None:
+        if self.pianoroll is not None:
+            self.pianoroll.zoom_to_fit()
 
     def _toggle_follow(self, checked: bool) -> None:
         if self.pianoroll is not None:

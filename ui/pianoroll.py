@@ -71,6 +71,20 @@ class ElidedLabel(QLabel):
 pg.setConfigOptions(antialias=False, background="w", foreground="#333333")
 
 
+class _RollViewBox(pg.ViewBox):
+    """The wheel zooms time only; with Shift, pitch only; with Ctrl, both (notes are never squashed under
+    the labels by a plain wheel turn)."""
+
+    def wheelEvent(self, ev, axis=None):  # noqa: N802 - Qt's name
+        mods = ev.modifiers()
+        if axis is None:
+            if mods & Qt.KeyboardModifier.ShiftModifier:
+                axis = 1
+            elif not mods & Qt.KeyboardModifier.ControlModifier:
+                axis = 0
+        super().wheelEvent(ev, axis)
+
+
 class PianoRoll(QWidget):
     """Notes (beats against pitch) above controller lanes; ``set_performance``, ``set_position``."""
 
@@ -91,7 +105,10 @@ class PianoRoll(QWidget):
         self.info = ElidedLabel("Click a note to see what made it.")
         layout.addWidget(self.info)
 
-        self.notes_plot = self.view.addPlot(row=0, col=0)
+        self.time_format = format_bbt  # beats -> text, as the Conductor's time display shows time
+        self._pitch_range = (60, 72)
+        self._highlight = None
+        self.notes_plot = self.view.addPlot(row=0, col=0, viewBox=_RollViewBox())
         self.notes_plot.setLabel("left", "pitch")
         self.notes_plot.hideAxis("bottom")  # one time axis, under the last lane: less to redraw when scrolling
         self.notes_plot.setMouseEnabled(x=True, y=True)
@@ -143,6 +160,7 @@ class PianoRoll(QWidget):
         self._items = []
         self._notes = []
         self._bars = []
+        self.select(None)
         end = max(performance.end_beats, 1.0)
         names = performance.player_names()
         by_player = performance.by_player()
@@ -167,6 +185,7 @@ class PianoRoll(QWidget):
         self.notes_plot.setTitle(self.legend_html(), size="9pt")
         if high < low:
             low, high = 60, 72
+        self._pitch_range = (low, high)
         self.notes_plot.setYRange(low - 3, high + 3, padding=0)
         for label, (start, _text) in zip(self._section_labels, self.sections, strict=True):
             label.setPos(start, high + 3)
@@ -259,6 +278,16 @@ class PianoRoll(QWidget):
                 start = max(-0.02 * width, self.position_beats - 0.1 * width)
                 self.notes_plot.setXRange(start, start + width, padding=0)
 
+    def zoom_to_fit(self) -> None:
+        """Show the whole piece: every beat and every pitch played."""
+        low, high = self._pitch_range
+        self.notes_plot.setXRange(0, max(self.performance.end_beats, 1.0), padding=0.01)
+        self.notes_plot.setYRange(low - 2, high + 2, padding=0)
+
+    def visible_pitches(self) -> tuple[float, float]:
+        _, (y0, y1) = self.notes_plot.getViewBox().viewRange()
+        return y0, y1
+
     def visible_beats(self) -> tuple[float, float]:
         (x0, x1), _ = self.notes_plot.getViewBox().viewRange()
         return x0, x1
@@ -277,10 +306,19 @@ class PianoRoll(QWidget):
 
     def select(self, note: Note | None) -> None:
         self.selected = note
+        if self._highlight is not None:
+            self.notes_plot.removeItem(self._highlight)
+            self._highlight = None
         if note is None:
             self.info.setText("Click a note to see what made it.")
             return
-        where = format_bbt(note.start_beats)
+        self._highlight = pg.BarGraphItem(x0=[note.start_beats], width=[note.duration_beats],
+                                          y0=[note.pitch - self.note_height / 2 - 0.15],
+                                          height=[self.note_height + 0.3], brush=None,
+                                          pen=pg.mkPen("#000000", width=3))
+        self._highlight.setZValue(30)
+        self.notes_plot.addItem(self._highlight)
+        where = self.time_format(note.start_beats)
         made = note.source or "unknown"
         # the player's name only where it tells something: several players, or one named by the program
         named = len(self.performance.player_names()) > 1 or note.player not in ("", "player")
