@@ -143,9 +143,13 @@ class PianoRoll(QWidget):
         self._spans: list[tuple[float, float, str]] = []
         self.sections: list[tuple[float, str]] = []
         self.notes_plot.scene().sigMouseClicked.connect(self._clicked)
+        self.notes_plot.scene().sigMouseMoved.connect(self._hovered)
+        self.shown_lanes: list[str] = []
+        self.hover_text = ""
         self.notes_plot.getViewBox().sigXRangeChanged.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigYRangeChanged.connect(lambda *_a: self._fit_note_heights())
+        self.notes_plot.getViewBox().sigYRangeChanged.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_note_heights())
         self._bars: list[tuple[pg.BarGraphItem, np.ndarray]] = []
         self.note_height = _NOTE_HEIGHT
@@ -187,17 +191,31 @@ class PianoRoll(QWidget):
             low, high = 60, 72
         self._pitch_range = (low, high)
         self.notes_plot.setYRange(low - 3, high + 3, padding=0)
-        for label, (start, _text) in zip(self._section_labels, self.sections, strict=True):
-            label.setPos(start, high + 3)
-        for title, plot in self.lanes.items():
-            if not any(i.getViewBox() is plot.getViewBox() for i in self._items):
-                note = pg.TextItem(f"no {title} changes", color="#9e9e9e", anchor=(0, 0.5))
-                low_v, high_v = next(r for t, _c, r in LANES if t == title)
-                note.setPos(0, (low_v + high_v) / 2)
-                self._add(plot, note)
+        self._show_lanes()
         self.notes_plot.setXRange(0, min(end, 64.0), padding=0.02)
         self.set_position(self.position_beats)
         self._fit_section_labels()
+
+    def _show_lanes(self) -> None:
+        """Only the controller lanes with something in them take room; the time axis goes under the lowest
+        one shown (under the notes when none is)."""
+        layout = self.view.ci.layout
+        shown = [title for title, plot in self.lanes.items()
+                 if any(i.getViewBox() is plot.getViewBox() for i in self._items)]
+        for row, (title, plot) in enumerate(self.lanes.items(), start=1):
+            on = title in shown
+            plot.setVisible(on)
+            layout.setRowStretchFactor(row, 1 if on else 0)
+            layout.setRowMaximumHeight(row, 16_777_215 if on else 0)
+            layout.setRowMinimumHeight(row, 0)
+            plot.showAxis("bottom") if shown and title == shown[-1] else plot.hideAxis("bottom")
+        if shown:
+            self.notes_plot.hideAxis("bottom")
+            self.lanes[shown[-1]].setLabel("bottom", "beats")
+        else:
+            self.notes_plot.showAxis("bottom")
+            self.notes_plot.setLabel("bottom", "beats")
+        self.shown_lanes = shown
 
     def _fit_note_heights(self) -> None:
         """Keep note bars at least MIN_NOTE_PX tall on screen, whatever the pitch range shown."""
@@ -233,20 +251,29 @@ class PianoRoll(QWidget):
             band.setZValue(-10)
             band.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
             self._add(self.notes_plot, band)
-            label = pg.TextItem(text, color="#555555", anchor=(0, 0))
-            label.setZValue(-5)
+            label = pg.TextItem(text, color="#37474f", anchor=(0, 0), fill=pg.mkBrush(255, 255, 255, 190))
+            label.setZValue(40)
             self._add(self.notes_plot, label)
             self._section_labels.append(label)
             self.sections.append((start, text))
 
     def _fit_section_labels(self) -> None:
-        """Show a section's label only where the band is wide enough on screen for it."""
+        """Each section's label at the top of the view, over the notes on a pale ground, from where its band
+        comes into view; shortened (``dev…``) where the band is narrow, hidden only where not even that fits."""
         vb = self.notes_plot.getViewBox()
-        (x0, x1), _ = vb.viewRange()
+        (x0, x1), (_y0, y1) = vb.viewRange()
         width_px = max(vb.width(), 1.0)
         per_beat = width_px / max(x1 - x0, 1e-9)
         for label, (start, end, text) in zip(self._section_labels, self._spans, strict=True):
-            label.setVisible((end - start) * per_beat >= 7.5 * len(text) + 6)
+            room = (min(end, x1) - max(start, x0)) * per_beat - 6
+            chars = int(room // 7.5)
+            shown = text if chars >= len(text) else (text[:max(chars - 1, 0)] + "…" if chars >= 4 else "")
+            label.setVisible(bool(shown))
+            if shown:
+                if label.textItem.toPlainText() != shown:
+                    label.setText(shown)
+                label.setPos(max(start, x0), y1)
+        self.section_texts = [lb.textItem.toPlainText() if lb.isVisible() else "" for lb in self._section_labels]
 
     def _draw_controllers(self, index: int, events, end: float) -> None:
         color = player_color(index)
@@ -326,6 +353,15 @@ class PianoRoll(QWidget):
         self.info.setText(f"{midi_to_name(note.pitch)} (MIDI {note.pitch}) · {who}ch {note.channel} · "
                           f"at {where} · {_beats(note.duration_beats)} · velocity {note.velocity} · made by: {made}")
         self.noteClicked.emit(note)
+
+    def _hovered(self, scene_pos) -> None:
+        """Over the notes, the pitch under the pointer is named (the axis labels every octave)."""
+        vb = self.notes_plot.getViewBox()
+        if not vb.sceneBoundingRect().contains(scene_pos):
+            return
+        pitch = round(vb.mapSceneToView(scene_pos).y())
+        self.hover_text = midi_to_name(pitch) if 0 <= pitch <= 127 else ""
+        self.view.setToolTip(self.hover_text)
 
     def _clicked(self, event) -> None:
         vb = self.notes_plot.getViewBox()

@@ -40,11 +40,13 @@ def test_wheel_zooms_time_or_pitch_and_fit_shows_all(make_window, gui, qtbot, tm
     notes = window.bridge.performance.notes()
     assert pitches[0] < min(n.pitch for n in notes) and pitches[1] > max(n.pitch for n in notes)
     roll.grab().save(os.path.join(shots, "roll_fit.png"))
+    assert all(roll.section_texts) and len(roll.section_texts) == 3  # every band labelled, shortened if narrow
 
     _wheel(roll, Qt.KeyboardModifier.NoModifier, 4)  # plain wheel: time only
     assert _width(roll.visible_beats()) < 0.8 * _width(beats)
     assert roll.visible_pitches() == qtbot_approx(pitches)
     roll.grab().save(os.path.join(shots, "roll_time_zoom.png"))
+    assert "development" in roll.section_texts  # labelled from where its band comes into view
     b2 = roll.visible_beats()
     _wheel(roll, Qt.KeyboardModifier.ShiftModifier, 3)  # Shift: pitch only
     assert _width(roll.visible_pitches()) < 0.8 * _width(pitches)
@@ -77,3 +79,23 @@ def test_the_clicked_note_is_outlined_and_its_time_follows_the_format(make_windo
     assert smpte.count(":") == 3 and f"at {smpte}" in roll.info.text()
     roll.select(None)
     assert roll._highlight is None
+
+
+def test_empty_controller_lanes_take_no_room_and_pitches_are_named_on_hover(make_window, gui, qtbot):
+    window = make_window(gui.example_piece())  # the sonata: no controller changes at all
+    roll = window.pianoroll
+    window.resize(1400, 900)
+    qtbot.wait(200)
+    assert roll.shown_lanes == []
+    assert all(not lane.isVisible() for lane in roll.lanes.values())
+    assert roll.notes_plot.getViewBox().height() > 0.7 * roll.view.height()  # the notes have the room (was 45 %)
+    assert roll.notes_plot.getAxis("bottom").isVisible()
+    vb = roll.notes_plot.getViewBox()
+    pos = roll.view.mapFromScene(vb.mapViewToScene(QPointF(sum(roll.visible_beats()) / 2, 69)))
+    qtbot.mouseMove(roll.view.viewport(), pos)
+    qtbot.waitUntil(lambda: roll.hover_text == "A4", timeout=2_000)
+    path = gui.grammars / "trio_players_11_6_2.lsys"  # volume, pan and filter changes: those lanes shown
+    assert window.open_file(path)
+    gui.wait_developed(window)
+    assert "volume" in roll.shown_lanes and "filter" in roll.shown_lanes and "pitch bend" not in roll.shown_lanes
+    assert roll.lanes[roll.shown_lanes[-1]].getAxis("bottom").isVisible()
