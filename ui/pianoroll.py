@@ -1,7 +1,8 @@
 """The piano roll: each player's notes in its own colour, section bands, a following playhead, and
 controller lanes (volume, filter, pitch bend) plotted against time as the thesis's Figure 11-8 does.
 
-Drawn with pyqtgraph (zoom with the wheel, pan by dragging; the lanes share the time axis). Clicking a
+Drawn with pyqtgraph (the wheel zooms time, Shift+wheel pitch, Ctrl+wheel both; pan by dragging; the lanes
+share the time axis and take no room when empty). Clicking a
 note shows what made it (its ``source``: the production or cell) and emits ``noteClicked``.
 :func:`render_png` draws the same widget off screen for ``lsys-studio render --pianoroll out.png``.
 """
