@@ -262,21 +262,33 @@ class SourceEditor(QPlainTextEdit):
 
 
 class LiveChecker(QObject):
-    """Parses text ``DEBOUNCE_MS`` after the last change, in a worker thread; emits ``checked``.
+    """Parses text ``DEBOUNCE_MS`` after the last change, off the GUI thread; emits ``checked``.
 
     ``checked(generation, model_or_None, diagnostics)``: errors of a failed parse, or the warnings of a
     successful one. Any unexpected failure becomes a diagnostic too — checking never raises.
+    The checks run on a :class:`~ui.worker.Worker` with ``MAX_RUNNING`` threads, so a slow one (a huge text)
+    never holds up the next: a newer request cancels it — its answer is dropped when it comes — and while
+    ``MAX_RUNNING`` run, only the newest request waits (submitted when one finishes).
     """
 
     checked = Signal(int, object, list)
+    MAX_RUNNING = 3
 
     def __init__(self, parent: QObject | None = None, debounce_ms: int = DEBOUNCE_MS) -> None:
         super().__init__(parent)
         self._timer = QTimer(self, singleShot=True, interval=debounce_ms)
         self._timer.timeout.connect(self._submit)
-        self._worker = Worker("live-check", self)
+        self._worker = Worker("live-check", self, threads=self.MAX_RUNNING)
         self._worker.done.connect(self._checked)
         self._job: tuple | None = None
+        self._running: set[int] = set()  # generations being checked (GUI thread only)
+        self._latest: int | None = None  # the one whose answer is wanted
+        self._closed = False
+
+    @property
+    def busy(self) -> bool:
+        """The check whose answer is wanted is running (or its result is on its way to the GUI thread)."""
+        return self._latest in self._running
 
     def request(self, generation: int, text: str, kind: str, name: str, folder: Path | None,
                 immediately: bool = False) -> None:
@@ -287,21 +299,29 @@ class LiveChecker(QObject):
         else:
             self._timer.start()
 
-    @property
-    def busy(self) -> bool:
-        """A check is running (or its result is on its way to the GUI thread)."""
-        return self._worker.jobs > 0
-
     def pending(self) -> bool:
-        return self._timer.isActive() or self.busy
+        return self._timer.isActive() or self._job is not None or self.busy
+
+    def cancel(self) -> None:
+        """Forget the waiting request and drop the answers of the checks still running."""
+        self._timer.stop()
+        self._job = None
+        self._latest = None
 
     def _submit(self) -> None:
+        if self._job is None or self._closed or len(self._running) >= self.MAX_RUNNING:
+            return  # (a full house is retried when a check finishes)
         job, self._job = self._job, None
-        if job is not None:
-            self._worker.submit("check", self._check, *job)
+        self._running.add(job[0])
+        self._latest = job[0]
+        self._worker.submit("check", self._check, *job)
 
-    def _checked(self, _name: str, result: tuple) -> None:
-        self.checked.emit(*result)
+    def _checked(self, _name: str, result) -> None:
+        generation, model, diagnostics = result
+        self._running.discard(generation)
+        if generation == self._latest and not self._closed:
+            self.checked.emit(generation, model, diagnostics)
+        self._submit()
 
     @staticmethod
     def _check(generation: int, text: str, kind: str, name: str, folder: Path | None) -> tuple:
@@ -319,5 +339,6 @@ class LiveChecker(QObject):
         return generation, model, diagnostics
 
     def shutdown(self) -> None:
-        self._timer.stop()
+        self._closed = True
+        self.cancel()
         self._worker.shutdown(wait=False)

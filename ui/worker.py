@@ -1,7 +1,7 @@
 """The studio's one helper for work off the GUI thread: a worker thread whose results come back as a signal.
 
 ``Worker.submit(name, fn, *args)`` runs ``fn(*args)`` in the worker's thread (jobs run one at a time, in
-order) and emits ``done(name, result)`` queued onto the GUI thread; a job that raises hands back its
+order; ``threads=N`` lets N run at once, for checks that must not wait behind a slow one) and emits ``done(name, result)`` queued onto the GUI thread; a job that raises hands back its
 exception as the result (an unexpected one is printed first), so the GUI reports it and never crashes. A
 worker made with ``shared=`` uses one thread per name for the whole process (the library of programs).
 """
@@ -29,7 +29,8 @@ class Worker(QObject):
 
     done = Signal(str, object)
 
-    def __init__(self, name: str, parent: QObject | None = None, *, shared: bool = False) -> None:
+    def __init__(self, name: str, parent: QObject | None = None, *, shared: bool = False,
+                 threads: int = 1) -> None:
         super().__init__(parent)
         if shared:
             with _SHARED_LOCK:
@@ -37,7 +38,7 @@ class Worker(QObject):
                 if pool is None:
                     pool = _SHARED[name] = ThreadPoolExecutor(1, thread_name_prefix=name)
         else:
-            pool = ThreadPoolExecutor(1, thread_name_prefix=name)
+            pool = ThreadPoolExecutor(threads, thread_name_prefix=name)
         self._pool, self._shared = pool, shared
         self.jobs = 0  # submitted and not yet reported (counted down before other slots of ``done`` run)
         self._last: Future | None = None
