@@ -28,8 +28,9 @@ from .players_panel import PLAYER_COLORS, player_color
 __all__ = ["PianoRoll", "ElidedLabel", "render_png", "player_color", "section_spans", "LANES", "PLAYER_COLORS",
            "MIN_NOTE_PX"]
 
-#: Controller lanes: title, controllers plotted (CC numbers, or "bend"), value range.
+#: Lanes under the notes: title, what is plotted (CC numbers, "bend", or "velocity": a stem per note), range.
 LANES = (
+    ("velocity", ("velocity",), (0, 127)),
     ("volume", (7, 11), (0, 127)),
     ("filter", (74, 71), (0, 127)),
     ("pitch bend", ("bend",), (-8192, 8191)),
@@ -280,6 +281,14 @@ class PianoRoll(QWidget):
         color = player_color(index)
         for title, ccs, _range in LANES:
             for k, cc in enumerate(ccs):
+                if cc == "velocity":
+                    notes = [e for e in events if isinstance(e, Note)]
+                    if notes:
+                        stems = pg.BarGraphItem(x=np.array([n.start_beats for n in notes], dtype=float),
+                                                height=np.array([n.velocity for n in notes], dtype=float),
+                                                width=0.12, brush=color, pen=pg.mkPen(color.darker(150)))
+                        self._add(self.lanes[title], stems)
+                    continue
                 if cc == "bend":
                     points = [(e.start_beats, e.value) for e in events if isinstance(e, PitchBend)]
                 else:

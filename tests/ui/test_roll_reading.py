@@ -86,10 +86,13 @@ def test_empty_controller_lanes_take_no_room_and_pitches_are_named_on_hover(make
     roll = window.pianoroll
     window.resize(1400, 900)
     qtbot.wait(200)
-    assert roll.shown_lanes == []
-    assert all(not lane.isVisible() for lane in roll.lanes.values())
-    assert roll.notes_plot.getViewBox().height() > 0.7 * roll.view.height()  # the notes have the room (was 45 %)
-    assert roll.notes_plot.getAxis("bottom").isVisible()
+    assert roll.shown_lanes == ["velocity"]  # a stem per note; no controller changes at all
+    assert [t for t, lane in roll.lanes.items() if lane.isVisible()] == ["velocity"]
+    stems = next(i for i in roll._items if i.getViewBox() is roll.lanes["velocity"].getViewBox())
+    notes = window.bridge.performance.notes()
+    assert list(stems.opts["height"]) == [n.velocity for n in notes]
+    assert roll.notes_plot.getViewBox().height() > 0.55 * roll.view.height()  # the notes have the room (was 45 %)
+    assert roll.lanes["velocity"].getAxis("bottom").isVisible()
     vb = roll.notes_plot.getViewBox()
     pos = roll.view.mapFromScene(vb.mapViewToScene(QPointF(sum(roll.visible_beats()) / 2, 69)))
     qtbot.mouseMove(roll.view.viewport(), pos)
