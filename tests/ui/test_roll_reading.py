@@ -102,3 +102,20 @@ def test_empty_controller_lanes_take_no_room_and_pitches_are_named_on_hover(make
     gui.wait_developed(window)
     assert "volume" in roll.shown_lanes and "filter" in roll.shown_lanes and "pitch bend" not in roll.shown_lanes
     assert roll.lanes[roll.shown_lanes[-1]].getAxis("bottom").isVisible()
+
+
+def test_follow_the_playhead_keeps_it_in_view_and_off_leaves_the_view(make_window, gui, qtbot):
+    window = make_window(gui.example_piece())
+    roll, bridge = window.pianoroll, window.bridge
+    roll.notes_plot.setXRange(0, 16, padding=0)
+    window.actions_["follow"].trigger()  # Transport > Follow the playhead: off
+    assert not roll.follow
+    bridge.locate(40.0)
+    qtbot.waitUntil(lambda: roll.position_beats == 40.0, timeout=3_000)
+    assert roll.visible_beats()[1] <= 16.5  # not following: the view stays where the composer put it
+    window.actions_["follow"].trigger()  # on again
+    assert roll.follow
+    bridge.locate(50.0)
+    qtbot.waitUntil(lambda: roll.position_beats == 50.0, timeout=3_000)
+    x0, x1 = roll.visible_beats()
+    assert x0 <= 50.0 <= x1 and abs((x1 - x0) - 16) < 0.01  # the same zoom, moved to the playhead
