@@ -35,7 +35,7 @@ from lsys_studio.music.events import (
     Note,
     PlayerInfo,
     Tempo,
-    TimeSignature,
+    meter_events,
 )
 
 __all__ = ["LSystemComposition", "DEFAULT_SEED", "MARKER_STEPS", "is_turtle_program"]
@@ -128,6 +128,10 @@ class LSystemComposition:
             raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
                                  "beats per minute")
         self.meter = model.meter or (4, 4)
+        try:
+            self.meter_events = meter_events(*self.meter, float(settings.get("pickup", 0.0)))
+        except ValueError as exc:
+            raise _setting_error(model, "pickup", f"set pickup: {exc}") from None
         self.seed = seed
         self.size_limit = size_limit
         self.provenance = provenance
@@ -145,7 +149,7 @@ class LSystemComposition:
             channel = s.channel if s.channel is not None else next(free, 1)
             player = Player(s.name, channel=channel, program=s.program or 0, transpose=s.transpose,
                             velocity=s.velocity, aliases=model.system(s.system).equivalents, file=model.name,
-                            locate=locate, turtle=self.turtle)
+                            locate=locate, turtle=self.turtle, bpm=self.bpm)
             self._voices.append(_Voice(s, player, s.system))
         self._systems: dict[str | None, _System] = {}
         for v in self._voices:
@@ -236,7 +240,7 @@ class LSystemComposition:
 
     # ---- inside
     def _initial(self) -> None:
-        out: list[Event] = [Tempo(0.0, self.bpm), TimeSignature(0.0, *self.meter)]
+        out: list[Event] = [Tempo(0.0, self.bpm), *self.meter_events]
         for v in self._voices:
             s = v.spec
             out.extend(v.player.initial_events(volume=s.volume, pan=s.pan, program=s.program is not None))
