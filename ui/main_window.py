@@ -25,8 +25,9 @@ from PySide6.QtWidgets import (
 )
 
 from lsys_studio.errors import SourceError
+from lsys_studio.lang.tree_edit import LSystemAdapter
 
-from .cell_tree import CellTree, LibraryPanel, splitter_with_library
+from .cell_tree import CellTree, LibraryPanel, ask_reprint, splitter_with_library
 from .conductor_panel import ConductorPanel
 from .document import PRODUCT, Document, RecoveredEdit, model_text
 from .editor import LiveChecker, SourceEditor
@@ -150,6 +151,7 @@ class MainWindow(QMainWindow):
             return
         self.pianoroll = PianoRoll()
         self.pianoroll.follow = self.actions_["follow"].isChecked()
+        self.pianoroll.time_format = lambda beats: self.conductor.fmt.format(beats)  # the note info's time
         self.pianoroll.noteClicked.connect(self._note_clicked)
         self._central_layout.replaceWidget(self._placeholder, self.pianoroll)
         self._placeholder.deleteLater()
@@ -225,6 +227,8 @@ class MainWindow(QMainWindow):
         a["stop"] = self._action(m, "Stop", self.bridge.stop, "Ctrl+.", S.SP_MediaStop)
         a["rewind"] = self._action(m, "Rewind", self.bridge.rewind, Qt.Key.Key_Home, S.SP_MediaSkipBackward)
         a["step"] = self._action(m, "Step one beat", self.bridge.step, "Ctrl+Right", S.SP_MediaSeekForward)
+        a["fit"] = self._action(m, "Zoom to fit", self._zoom_to_fit, "Ctrl+0",
+                                tip="Show the whole piece in the piano roll (wheel: time; Shift+wheel: pitch)")
         a["follow"] = self._action(m, "Follow the playhead", self._toggle_follow)
         a["follow"].setCheckable(True)
         a["follow"].setChecked(True)
@@ -339,6 +343,10 @@ class MainWindow(QMainWindow):
         self.settings.soundfont = path
         self.bridge.set_soundfont(path)
 
+    def _zoom_to_fit(self) -> None:
+        if self.pianoroll is not None:
+            self.pianoroll.zoom_to_fit()
+
     def _toggle_follow(self, checked: bool) -> None:
         if self.pianoroll is not None:
             self.pianoroll.follow = checked
@@ -371,23 +379,43 @@ class MainWindow(QMainWindow):
                 self.messages.add(d.severity, d.message, d)
 
     def _voicing_changed(self, player: str, channel: int, program: int) -> None:
-        from dataclasses import replace
-
-        from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
+        """A Players-panel change: only the values in that player's statement change (lang's splice);
+        a statement a macro wrote is re-printed only if the composer says so."""
+        from lsys_studio.lang.lsystem_model import LSystem
 
         model = self.document.model
         if not isinstance(model, LSystem):
             self.messages.add("info", "Channel and program of a cell program's players are set in its geom lists")
             return
-        specs = list(model.players) or [PlayerSpec(player)]
-        index = next((i for i, s in enumerate(specs) if s.name == player), None)
-        if index is None:
+        spec = next((s for s in model.players if s.name == player), None)
+        shown = next((p for p in self.players.players if p.name == player), None)  # as played now
+        if (spec is None and model.players) or shown is None:
             return
-        spec = specs[index]
-        if spec.channel == channel and (spec.program or 0) == program:
+        values = {}
+        if shown.channel != channel:
+            values["channel"] = channel
+        if shown.program != program:
+            values["program"] = program
+        if not values:
             return
-        specs[index] = replace(spec, channel=channel, program=program)
-        self.document.apply_model(model.with_changes(players=tuple(specs)), f"Voice {player}")
+        try:
+            edit = LSystemAdapter().voice(model, player, values)
+        except SourceError as exc:
+            self._tree_failed(f"Voice {player}: the result is not a valid program", exc)
+            return
+        label = f"Voice {player}"
+        if not edit.reprinted:
+            self.document.apply_model(edit.model, label, edit.text)
+            return
+
+        def yes() -> None:
+            self.messages.add("warning", f"{label}: the program was re-printed: comments were lost and "
+                                         "macros expanded")
+            self.document.apply_model(edit.model, label, edit.text)
+        self.reprint_box = ask_reprint(self, label, yes)
+        self.reprint_box.buttonClicked.connect(
+            lambda b: None if self.reprint_box.standardButton(b) == QMessageBox.StandardButton.Yes
+            else self.players.set_players(self.players.players))
 
     # ---- files
     def new_document(self, kind: str) -> None:
@@ -395,7 +423,19 @@ class MainWindow(QMainWindow):
             return
         self.document.close()
         self.document.new(kind, STARTER if kind == "lsys" else "")
+        self._new_piece()
         self._update_title()
+
+    def _new_piece(self) -> None:
+        """Another program in the window: the transport at the start, no range, no note info, no marks of
+        the old text (the live check marks the new one)."""
+        self._developed = None
+        self.bridge.new_piece()
+        self.conductor.clear_range()
+        if self.pianoroll is not None:
+            self.pianoroll.select(None)
+        self.editor.set_diagnostics([])
+        self.messages.set_diagnostics([])
 
     def open_file(self, path: str | Path) -> bool:
         try:
@@ -403,6 +443,7 @@ class MainWindow(QMainWindow):
         except (OSError, UnicodeDecodeError) as exc:
             self.messages.add("error", f"cannot open {path}: {exc}")
             return False
+        self._new_piece()
         self._fill_recent()
         self._update_title()
         return True

@@ -1,7 +1,8 @@
 """The piano roll: each player's notes in its own colour, section bands, a following playhead, and
 controller lanes (volume, filter, pitch bend) plotted against time as the thesis's Figure 11-8 does.
 
-Drawn with pyqtgraph (zoom with the wheel, pan by dragging; the lanes share the time axis). Clicking a
+Drawn with pyqtgraph (the wheel zooms time, Shift+wheel pitch, Ctrl+wheel both; pan by dragging; the lanes
+share the time axis and take no room when empty). Clicking a
 note shows what made it (its ``source``: the production or cell) and emits ``noteClicked``.
 :func:`render_png` draws the same widget off screen for ``lsys-studio render --pianoroll out.png``.
 """
@@ -27,8 +28,9 @@ from .players_panel import PLAYER_COLORS, player_color
 __all__ = ["PianoRoll", "ElidedLabel", "render_png", "player_color", "section_spans", "LANES", "PLAYER_COLORS",
            "MIN_NOTE_PX"]
 
-#: Controller lanes: title, controllers plotted (CC numbers, or "bend"), value range.
+#: Lanes under the notes: title, what is plotted (CC numbers, "bend", or "velocity": a stem per note), range.
 LANES = (
+    ("velocity", ("velocity",), (0, 127)),
     ("volume", (7, 11), (0, 127)),
     ("filter", (74, 71), (0, 127)),
     ("pitch bend", ("bend",), (-8192, 8191)),
@@ -71,6 +73,20 @@ class ElidedLabel(QLabel):
 pg.setConfigOptions(antialias=False, background="w", foreground="#333333")
 
 
+class _RollViewBox(pg.ViewBox):
+    """The wheel zooms time only; with Shift, pitch only; with Ctrl, both (notes are never squashed under
+    the labels by a plain wheel turn)."""
+
+    def wheelEvent(self, ev, axis=None):  # noqa: N802 - Qt's name
+        mods = ev.modifiers()
+        if axis is None:
+            if mods & Qt.KeyboardModifier.ShiftModifier:
+                axis = 1
+            elif not mods & Qt.KeyboardModifier.ControlModifier:
+                axis = 0
+        super().wheelEvent(ev, axis)
+
+
 class PianoRoll(QWidget):
     """Notes (beats against pitch) above controller lanes; ``set_performance``, ``set_position``."""
 
@@ -91,7 +107,10 @@ class PianoRoll(QWidget):
         self.info = ElidedLabel("Click a note to see what made it.")
         layout.addWidget(self.info)
 
-        self.notes_plot = self.view.addPlot(row=0, col=0)
+        self.time_format = format_bbt  # beats -> text, as the Conductor's time display shows time
+        self._pitch_range = (60, 72)
+        self._highlight = None
+        self.notes_plot = self.view.addPlot(row=0, col=0, viewBox=_RollViewBox())
         self.notes_plot.setLabel("left", "pitch")
         self.notes_plot.hideAxis("bottom")  # one time axis, under the last lane: less to redraw when scrolling
         self.notes_plot.setMouseEnabled(x=True, y=True)
@@ -126,9 +145,13 @@ class PianoRoll(QWidget):
         self._spans: list[tuple[float, float, str]] = []
         self.sections: list[tuple[float, str]] = []
         self.notes_plot.scene().sigMouseClicked.connect(self._clicked)
+        self.notes_plot.scene().sigMouseMoved.connect(self._hovered)
+        self.shown_lanes: list[str] = []
+        self.hover_text = ""
         self.notes_plot.getViewBox().sigXRangeChanged.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigYRangeChanged.connect(lambda *_a: self._fit_note_heights())
+        self.notes_plot.getViewBox().sigYRangeChanged.connect(lambda *_a: self._fit_section_labels())
         self.notes_plot.getViewBox().sigResized.connect(lambda *_a: self._fit_note_heights())
         self._bars: list[tuple[pg.BarGraphItem, np.ndarray]] = []
         self.note_height = _NOTE_HEIGHT
@@ -143,6 +166,7 @@ class PianoRoll(QWidget):
         self._items = []
         self._notes = []
         self._bars = []
+        self.select(None)
         end = max(performance.end_beats, 1.0)
         names = performance.player_names()
         by_player = performance.by_player()
@@ -167,18 +191,33 @@ class PianoRoll(QWidget):
         self.notes_plot.setTitle(self.legend_html(), size="9pt")
         if high < low:
             low, high = 60, 72
+        self._pitch_range = (low, high)
         self.notes_plot.setYRange(low - 3, high + 3, padding=0)
-        for label, (start, _text) in zip(self._section_labels, self.sections, strict=True):
-            label.setPos(start, high + 3)
-        for title, plot in self.lanes.items():
-            if not any(i.getViewBox() is plot.getViewBox() for i in self._items):
-                note = pg.TextItem(f"no {title} changes", color="#9e9e9e", anchor=(0, 0.5))
-                low_v, high_v = next(r for t, _c, r in LANES if t == title)
-                note.setPos(0, (low_v + high_v) / 2)
-                self._add(plot, note)
+        self._show_lanes()
         self.notes_plot.setXRange(0, min(end, 64.0), padding=0.02)
         self.set_position(self.position_beats)
         self._fit_section_labels()
+
+    def _show_lanes(self) -> None:
+        """Only the controller lanes with something in them take room; the time axis goes under the lowest
+        one shown (under the notes when none is)."""
+        layout = self.view.ci.layout
+        shown = [title for title, plot in self.lanes.items()
+                 if any(i.getViewBox() is plot.getViewBox() for i in self._items)]
+        for row, (title, plot) in enumerate(self.lanes.items(), start=1):
+            on = title in shown
+            plot.setVisible(on)
+            layout.setRowStretchFactor(row, 1 if on else 0)
+            layout.setRowMaximumHeight(row, 16_777_215 if on else 0)
+            layout.setRowMinimumHeight(row, 0)
+            plot.showAxis("bottom") if shown and title == shown[-1] else plot.hideAxis("bottom")
+        if shown:
+            self.notes_plot.hideAxis("bottom")
+            self.lanes[shown[-1]].setLabel("bottom", "beats")
+        else:
+            self.notes_plot.showAxis("bottom")
+            self.notes_plot.setLabel("bottom", "beats")
+        self.shown_lanes = shown
 
     def _fit_note_heights(self) -> None:
         """Keep note bars at least MIN_NOTE_PX tall on screen, whatever the pitch range shown."""
@@ -214,25 +253,42 @@ class PianoRoll(QWidget):
             band.setZValue(-10)
             band.setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
             self._add(self.notes_plot, band)
-            label = pg.TextItem(text, color="#555555", anchor=(0, 0))
-            label.setZValue(-5)
+            label = pg.TextItem(text, color="#37474f", anchor=(0, 0), fill=pg.mkBrush(255, 255, 255, 190))
+            label.setZValue(40)
             self._add(self.notes_plot, label)
             self._section_labels.append(label)
             self.sections.append((start, text))
 
     def _fit_section_labels(self) -> None:
-        """Show a section's label only where the band is wide enough on screen for it."""
+        """Each section's label at the top of the view, over the notes on a pale ground, from where its band
+        comes into view; shortened (``dev…``) where the band is narrow, hidden only where not even that fits."""
         vb = self.notes_plot.getViewBox()
-        (x0, x1), _ = vb.viewRange()
+        (x0, x1), (_y0, y1) = vb.viewRange()
         width_px = max(vb.width(), 1.0)
         per_beat = width_px / max(x1 - x0, 1e-9)
         for label, (start, end, text) in zip(self._section_labels, self._spans, strict=True):
-            label.setVisible((end - start) * per_beat >= 7.5 * len(text) + 6)
+            room = (min(end, x1) - max(start, x0)) * per_beat - 6
+            chars = int(room // 7.5)
+            shown = text if chars >= len(text) else (text[:max(chars - 1, 0)] + "…" if chars >= 4 else "")
+            label.setVisible(bool(shown))
+            if shown:
+                if label.textItem.toPlainText() != shown:
+                    label.setText(shown)
+                label.setPos(max(start, x0), y1)
+        self.section_texts = [lb.textItem.toPlainText() if lb.isVisible() else "" for lb in self._section_labels]
 
     def _draw_controllers(self, index: int, events, end: float) -> None:
         color = player_color(index)
         for title, ccs, _range in LANES:
             for k, cc in enumerate(ccs):
+                if cc == "velocity":
+                    notes = [e for e in events if isinstance(e, Note)]
+                    if notes:
+                        stems = pg.BarGraphItem(x=np.array([n.start_beats for n in notes], dtype=float),
+                                                height=np.array([n.velocity for n in notes], dtype=float),
+                                                width=0.12, brush=color, pen=pg.mkPen(color.darker(150)))
+                        self._add(self.lanes[title], stems)
+                    continue
                 if cc == "bend":
                     points = [(e.start_beats, e.value) for e in events if isinstance(e, PitchBend)]
                 else:
@@ -259,6 +315,16 @@ class PianoRoll(QWidget):
                 start = max(-0.02 * width, self.position_beats - 0.1 * width)
                 self.notes_plot.setXRange(start, start + width, padding=0)
 
+    def zoom_to_fit(self) -> None:
+        """Show the whole piece: every beat and every pitch played."""
+        low, high = self._pitch_range
+        self.notes_plot.setXRange(0, max(self.performance.end_beats, 1.0), padding=0.01)
+        self.notes_plot.setYRange(low - 2, high + 2, padding=0)
+
+    def visible_pitches(self) -> tuple[float, float]:
+        _, (y0, y1) = self.notes_plot.getViewBox().viewRange()
+        return y0, y1
+
     def visible_beats(self) -> tuple[float, float]:
         (x0, x1), _ = self.notes_plot.getViewBox().viewRange()
         return x0, x1
@@ -277,10 +343,19 @@ class PianoRoll(QWidget):
 
     def select(self, note: Note | None) -> None:
         self.selected = note
+        if self._highlight is not None:
+            self.notes_plot.removeItem(self._highlight)
+            self._highlight = None
         if note is None:
             self.info.setText("Click a note to see what made it.")
             return
-        where = format_bbt(note.start_beats)
+        self._highlight = pg.BarGraphItem(x0=[note.start_beats], width=[note.duration_beats],
+                                          y0=[note.pitch - self.note_height / 2 - 0.15],
+                                          height=[self.note_height + 0.3], brush=None,
+                                          pen=pg.mkPen("#000000", width=3))
+        self._highlight.setZValue(30)
+        self.notes_plot.addItem(self._highlight)
+        where = self.time_format(note.start_beats)
         made = note.source or "unknown"
         # the player's name only where it tells something: several players, or one named by the program
         named = len(self.performance.player_names()) > 1 or note.player not in ("", "player")
@@ -288,6 +363,15 @@ class PianoRoll(QWidget):
         self.info.setText(f"{midi_to_name(note.pitch)} (MIDI {note.pitch}) · {who}ch {note.channel} · "
                           f"at {where} · {_beats(note.duration_beats)} · velocity {note.velocity} · made by: {made}")
         self.noteClicked.emit(note)
+
+    def _hovered(self, scene_pos) -> None:
+        """Over the notes, the pitch under the pointer is named (the axis labels every octave)."""
+        vb = self.notes_plot.getViewBox()
+        if not vb.sceneBoundingRect().contains(scene_pos):
+            return
+        pitch = round(vb.mapSceneToView(scene_pos).y())
+        self.hover_text = midi_to_name(pitch) if 0 <= pitch <= 127 else ""
+        self.view.setToolTip(self.hover_text)
 
     def _clicked(self, event) -> None:
         vb = self.notes_plot.getViewBox()
