@@ -18,7 +18,8 @@ def test_every_midi_note_round_trips(tmp_path, sharps):
     path = tmp_path / "all.musicxml"
     write_musicxml(perf, path)
     score = converter.parse(str(path), format="musicxml", forceSource=True)
-    got = [(float(n.getOffsetInHierarchy(score)), n.pitch.midi) for n in score.recurse().notes]
+    # a piano part this wide is a grand staff: read both staves, in time order
+    got = sorted((float(n.getOffsetInHierarchy(score)), n.pitch.midi) for n in score.recurse().notes)
     assert got == [(float(i), i) for i in range(128)]
 
 

@@ -24,10 +24,16 @@ CHANGED = {
 
 @pytest.mark.parametrize("example", [p for p in examples() if p.name in REFERENCE], ids=lambda p: p.name)
 def test_example_renders_the_notes_of_the_previous_release(example):
-    if example.name in CHANGED:
-        pytest.skip(f"changed on purpose: {CHANGED[example.name]}")
     ref = REFERENCE[example.name]
     notes = example_notes(example)
+    if example.name in CHANGED:  # changed on purpose: the change itself is what is checked
+        assert (len(notes), digest(notes)) != (ref["count"], ref["sha256"]), f"listed as changed but unchanged: " \
+            f"{CHANGED[example.name]}"
+        if "draws" in CHANGED[example.name]:
+            assert notes == [] or len(notes) < ref["count"] / 10, "a program that draws must not drone F4"
+        else:
+            assert notes, "still a piece that sounds"
+        return
     assert [list(n) for n in notes[:40]] == ref["first"]
     assert (len(notes), digest(notes)) == (ref["count"], ref["sha256"])
 
