@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 
 from lsys_studio.errors import UsageError
+from lsys_studio.lang.loader import load
 
 __all__ = ["register"]
 
@@ -35,7 +36,6 @@ def register(sub) -> None:
 
 
 def cmd_frames(args) -> int:
-    from lsys_studio.lang.loader import load
     from ui.frames import FrameSpec, write_frames  # the studio's drawing (vispy), loaded only here
 
     spec = FrameSpec(args.output, args.fps, args.start, args.end, _size(args.size), args.video,

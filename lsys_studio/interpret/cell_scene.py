@@ -21,6 +21,8 @@ import numpy as np
 from lsys_studio.develop.cells.pools import GridPool, ListPool, SpatialPool
 from lsys_studio.geometry.arrays import Geometry
 from lsys_studio.interpret.cell_geom import cell_word, turtle_commands
+from lsys_studio.interpret.select import development_for
+from lsys_studio.interpret.turtle import Turtle, TurtleSettings
 from lsys_studio.interpret.turtle_math import hsv_to_rgb
 
 __all__ = ["GridLayer", "PointLayer", "CellScene", "SceneTrack", "cell_scene", "cell_scene_track",
@@ -152,8 +154,6 @@ def _grid_rgb(world, pool: GridPool, t: float, per_cell: dict) -> np.ndarray:
 def cell_scene(world, t: float, turtle=None) -> CellScene:
     """The scene at ``t`` (the world develops up to it): pools laid out as nested squares, grids
     coloured, spatial cells as points, turtle commands drawn by ``turtle`` (the program's by default)."""
-    from lsys_studio.interpret.turtle import Turtle, TurtleSettings
-
     cmds = turtle_commands(world, t, arrays=False)  # grids run as arrays are read below, as arrays
     per_cell_cmds: dict[int, list] = {}
     for cell, name, args in cmds:
@@ -229,8 +229,6 @@ def cell_scene_track(model, end_beats: float, frames: int | None = None, open_be
     """Scenes of a cell program sampled evenly over ``[0, end_beats]`` (``open_beats`` at least when the
     world grows for ever: its music may be silent while its grid develops) (at most one per timestep and
     :data:`MAX_SCENE_FRAMES`; :data:`PLAIN_SCENE_FRAMES` when no system has a grid or spatial pool), from a world developed with ``options`` (seed, beats ...)."""
-    from lsys_studio.interpret.select import development_for
-
     world = development_for(model, **options)
     length = world.end_beats  # the program's own length (a silent piece's performance ends at 0)
     end = max(float(end_beats), 1.0, open_beats if length is None else float(length))

@@ -2,7 +2,7 @@
 
 Nothing is mocked: the dummy-driver server (``jack_server``), the receiver of ``jack_peer.py`` (stamps
 from frame offsets), and LSys Studio's scheduler and :class:`JackMidiOutput`. Content and order are
-checked exactly; timing is judged only when no JACK client missed a cycle (``attempt_cleanly``).
+checked exactly; timing is judged only when no JACK client missed a cycle (``realtime.judge``).
 """
 
 from __future__ import annotations
@@ -50,33 +50,54 @@ def eight_bars():
     return plan
 
 
-def test_each_message_arrives_at_its_frame_in_order(jack_server, jack_peers, attempt_cleanly):
-    (plan, received), missed = attempt_cleanly(lambda: play(jack_peers, "lsys-frames", eight_bars))
-    expected = sorted(plan, key=lambda p: p[0])  # stable: equal deadlines keep their order
-    got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
-    notes = [(t, m) for t, m in got if m.type in ("note_on", "note_off")]
-    assert [m.bytes() for _, m in notes] == [m.bytes() for _, m in expected], f"{missed} JACK cycles missed"
-    assert all(m.type == "control_change" and m.control == 123 for _, m in got[len(notes):])
-    if missed:
-        pytest.skip(f"content and order exact; timing not judged: {missed} JACK cycles missed (CPU-starved)")
-    errors = [abs(t - d) for (t, _), (d, _) in zip(notes, expected, strict=True)]
+def test_each_message_arrives_at_its_frame_in_order(jack_server, jack_peers, realtime):
     frame_ns = 1e9 / jack_server.sample_rate
-    assert percentile(errors, 0.99) <= 100_000, f"p99 {percentile(errors, 0.99)} ns"
-    assert max(errors) <= 200_000 and percentile(errors, 0.5) <= 2 * frame_ns, errors
+
+    def content(result, missed):
+        plan, received = result
+        expected = sorted(plan, key=lambda p: p[0])  # stable: equal deadlines keep their order
+        got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
+        notes = [m.bytes() for _, m in got if m.type in ("note_on", "note_off")]
+        if missed == 0 and notes != [m.bytes() for _, m in expected]:
+            return "the notes received differ from those sent, or their order"
+        if missed and not set(map(tuple, notes)) <= {tuple(m.bytes()) for _, m in expected}:
+            return "a message arrived that was never sent"
+        rest = got[len(notes):]
+        if missed == 0 and not all(m.type == "control_change" and m.control == 123 for _, m in rest):
+            return "something other than all-notes-off after the notes"
+        return None
+
+    def timing(result):
+        plan, received = result
+        expected = sorted(plan, key=lambda p: p[0])
+        got = [(t, mido.Message.from_bytes(bytes.fromhex(h))) for t, h in received]
+        notes = [(t, m) for t, m in got if m.type in ("note_on", "note_off")]
+        errors = [abs(t - d) for (t, _), (d, _) in zip(notes, expected, strict=True)]
+        if percentile(errors, 0.99) > 100_000 or max(errors) > 200_000 or percentile(errors, 0.5) > 2 * frame_ns:
+            return f"p50 {percentile(errors, 0.5)} ns, p99 {percentile(errors, 0.99)} ns, max {max(errors)} ns"
+        return None
+
+    realtime.judge(lambda: play(jack_peers, "lsys-frames", eight_bars), content, timing)
 
 
-def test_many_messages_in_one_period_keep_their_order(jack_server, jack_peers, attempt_cleanly):
+def test_many_messages_in_one_period_keep_their_order(jack_server, jack_peers, realtime):
     def burst():  # 300 messages inside one period, then one more: a full JACK buffer spills into the next cycle
         t0 = time.monotonic_ns() + 200_000_000
         plan = [(t0 + k * 1000, mido.Message("control_change", channel=k % 16, control=k % 120, value=k % 128))
                 for k in range(300)]
         return plan + [(t0 + 500_000, mido.Message("note_on", note=60, velocity=1))]
 
-    (plan, received), missed = attempt_cleanly(lambda: play(jack_peers, "lsys-burst", burst))
-    if missed:  # all 301 fall in one or two cycles: a missed cycle loses them whatever the sender did
-        pytest.skip(f"not judged: {missed} JACK cycles missed (CPU-starved)")
-    sent = [bytes(m.bytes()).hex() for _, m in plan]
-    assert [h for _, h in received][:len(sent)] == sent
+    def content(result, missed):
+        plan, received = result
+        sent = [bytes(m.bytes()).hex() for _, m in plan]
+        got = [h for _, h in received][:len(sent)]
+        if missed == 0 and got != sent:  # all 301 fall in one or two cycles: a missed cycle loses them
+            return "the burst arrived changed or out of order"
+        if missed and got != [h for h in sent if h in set(got)]:
+            return "what arrived of the burst is out of order"
+        return None
+
+    realtime.judge(lambda: play(jack_peers, "lsys-burst", burst), content, lambda result: None)
 
 
 def test_no_note_hangs_after_random_flushes(jack_peers, attempt_cleanly):

@@ -31,7 +31,8 @@ GRAMMARS = REPO / "grammars"
 # Every example with music that ends within a few minutes (the others grow too long to test in full).
 MUSIC = sorted(p.name for p in GRAMMARS.iterdir() if p.suffix in (".lsys", ".cell") and p.name not in {
     "cell_chord_progression.cell", "cell_oscillator.cell", "cell_reaction_diffusion.cell", "cell_grow.cell",
-    "cell_sub_lsystem.cell", "turtle_5_1_tree.lsys", "turtle_plant_3d.lsys", "cell_legged_figure.cell"})
+    "cell_sub_lsystem.cell", "turtle_5_1_tree.lsys", "turtle_plant_3d.lsys", "cell_legged_figure.cell",
+    "hilbert_11_2.lsys"})  # (turtle programs play no notes: their F draws; hilbert is heard through sonify)
 
 
 def same_music(a, b) -> bool:
