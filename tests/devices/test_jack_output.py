@@ -93,7 +93,8 @@ def test_many_messages_in_one_period_keep_their_order(jack_server, jack_peers, r
         got = [h for _, h in received][:len(sent)]
         if missed == 0 and got != sent:  # all 301 fall in one or two cycles: a missed cycle loses them
             return "the burst arrived changed or out of order"
-        if missed and got != [h for h in sent if h in set(got)]:
+        arrived = [h for _, h in received if h in set(sent)]  # a missed cycle loses messages, never reorders
+        if missed and arrived != [h for h in sent if h in set(arrived)]:
             return "what arrived of the burst is out of order"
         return None
 
