@@ -67,13 +67,26 @@ def _assert_same(model, steps: int, seed: int = 1) -> CompiledLSystem:
     return c
 
 
-@pytest.mark.parametrize("path", sorted(GRAMMARS.glob("*.lsys")), ids=lambda p: p.name)
+def _parametric_grammars() -> list[Path]:
+    """The bundled .lsys programs the core parametric rewriter develops (the others never reach the columns)."""
+    found = []
+    for path in sorted(GRAMMARS.glob("*.lsys")):
+        c = compile_model(load(path))
+        if isinstance(c, CompiledLSystem) and c.parametric:
+            found.append(path)
+    return found
+
+
+PARAMETRIC_GRAMMARS = _parametric_grammars()
+
+
+def test_the_bundled_grammars_include_parametric_ones():
+    assert len(PARAMETRIC_GRAMMARS) >= 5
+
+
+@pytest.mark.parametrize("path", PARAMETRIC_GRAMMARS, ids=lambda p: p.name)
 def test_every_grammar_develops_the_same_in_columns(path):
-    model = load(path)
-    c = compile_model(model)
-    if not isinstance(c, CompiledLSystem) or not c.parametric:
-        pytest.skip("not a parametric system of the core rewriter")
-    _assert_same(model, 12)
+    _assert_same(load(path), 12)
 
 
 def test_the_issue_workload_uses_columns_and_agrees():

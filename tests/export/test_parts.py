@@ -6,7 +6,6 @@ expression and articulation."""
 from __future__ import annotations
 
 import re
-import shutil
 import wave
 
 import numpy as np
@@ -159,7 +158,6 @@ def test_the_sonata_converts_to_a_pdf_with_pages(tmp_path, musescore):
 
 # --- audio -------------------------------------------------------------------------------------------------
 
-needs_fluidsynth = pytest.mark.skipif(shutil.which("fluidsynth") is None, reason="FluidSynth is not installed")
 
 
 def wav(tmp_path, perf, name):
@@ -179,7 +177,6 @@ def melody(*extra, program=0, **note):
     return Performance(notes + tuple(extra), players=(PlayerInfo("m", 1, program),))
 
 
-@needs_fluidsynth
 def test_the_wav_honours_pan_volume_and_expression(tmp_path):
     left = wav(tmp_path, melody(ControlChange(0, 10, 0, 1, "m")), "left")
     right = wav(tmp_path, melody(ControlChange(0, 10, 127, 1, "m")), "right")
@@ -193,7 +190,6 @@ def test_the_wav_honours_pan_volume_and_expression(tmp_path):
     assert energy(quiet) < energy(full) / 10 and energy(soft) < energy(full) / 10
 
 
-@needs_fluidsynth
 def test_the_wav_honours_program_changes(tmp_path):
     piano = wav(tmp_path, melody(), "piano")
     organ = wav(tmp_path, melody(ProgramChange(0, 19, 1, "m")), "organ")  # Church Organ
@@ -204,7 +200,6 @@ def test_the_wav_honours_program_changes(tmp_path):
     assert late(organ) / early(organ) > 1.5 * late(piano) / early(piano)
 
 
-@needs_fluidsynth
 def test_the_wav_honours_staccato(tmp_path):
     legato = wav(tmp_path, melody(program=19), "legato")
     stacc = wav(tmp_path, melody(program=19, written_beats=1.0, articulation="staccato").with_events(

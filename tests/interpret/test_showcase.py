@@ -5,7 +5,6 @@ range across the parts, rests between the melody's phrases, and players sounding
 from __future__ import annotations
 
 import re
-import shutil
 import wave
 from pathlib import Path
 
@@ -114,7 +113,6 @@ def test_showcase_sonata_engraves_in_musescore_with_its_sections_as_rehearsal_ma
     musescore(xml)
 
 
-@pytest.mark.skipif(shutil.which("fluidsynth") is None, reason="FluidSynth is not installed")
 def test_showcase_sonata_wav_is_not_silent(tmp_path):
     wav = tmp_path / "sonata.wav"
     render_file(SHOWCASE / "sonata.cell", wav=str(wav))
