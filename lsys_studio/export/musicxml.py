@@ -1,13 +1,16 @@
 """MusicXML export: the notation passes' score built as music21 measures and written without
 ``makeNotation`` (the passes already did it, and music21's own pass is slow and rejects odd durations).
 
-One part per player with the music21 instrument of its GM program (drums on channel 10 get a percussion
-part), key and time signatures, tempo marks and markers on the first part, the title in the metadata.
+One part per player with the music21 instrument of its GM program, key and time signatures, tempo marks
+and markers on the first part, the title in the metadata. Drums on channel 10 are an unpitched percussion
+part with one instrument per GM drum it plays (:func:`_drum_kit`: music21 writes one instrument a part, so
+the kit is written into the exported tree), as MuseScore's own drum-set export holds it.
 """
 
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any, Literal, cast
@@ -78,6 +81,9 @@ class _Builder:
                       "accent": articulations.Accent}
         self.percussion, self.pitch = percussion, pitch
         self.key, self.meter, self.note, self.stream, self.tempo, self.tie = key, meter, note, stream, tempo, tie
+        #: part id -> the GM drum key of each unpitched note, in the order the notes are written
+        self.drum_keys: dict[str, list[int]] = {}
+        self._keys: list[int] = []  # the drum keys of the part being built
 
     def element(self, el: Element, flats: bool, drums: bool = False) -> note.GeneralNote:
         d = self.duration.Duration(type=el.type, dots=el.dots)
@@ -109,17 +115,19 @@ class _Builder:
         return obj
 
     def drum_hits(self, keys: tuple[int, ...], d: Any) -> note.NotRest:
-        """Unpitched notes at their drum-set staff positions (one per position, a chord for several)."""
-        hits: dict[str, str] = {}
+        """Unpitched notes at their drum-set staff positions (a chord for several, in the order the notation
+        pass gave: :func:`notation.order_drum_chords`); drums drawn alike at one position are one note (the
+        first key's). Each note's key is kept in :attr:`drum_keys`."""
+        hits: dict[tuple[str, str], int] = {}
         for k in keys:
-            position, head = gm.drum_display(k)
-            hits.setdefault(position, head)
+            hits.setdefault(gm.drum_display(k), k)
         notes = []
-        for position, head in hits.items():
+        for (position, head), k in hits.items():
             u = self.note.Unpitched(displayName=position)
             if head != "normal":
                 u.notehead = head
             notes.append(u)
+            self._keys.append(k)
         if len(notes) == 1:
             notes[0].duration = d
             return notes[0]
@@ -139,6 +147,7 @@ class _Builder:
                 else gm.music21_instrument(info.program, info.channel, name))
         inst.partId, inst.instrumentId = p.id, f"{p.id}-I1"  # stable ids: the same score, the same file
         p.insert(0, inst)
+        self._keys = self.drum_keys.setdefault(p.id, []) if part.is_drums else []
         keys = {k.measure: k.event for k in part.keys if isinstance(k.event, KeySignature)}
         flats = False
         tempos = _by_measure(score.tempos) if conductor else {}
@@ -225,11 +234,11 @@ def _by_measure(placed: Iterable[Placed]) -> dict[int, list[tuple[Fraction, Temp
     return out
 
 
-def score_to_music21(score: NotatedScore) -> stream.Score:
+def score_to_music21(score: NotatedScore, builder: _Builder | None = None) -> stream.Score:
     """A music21 ``Score`` of an already notated score (measures, voices, ties and tuplets as given)."""
     from music21 import metadata, stream  # lazy: music21 takes about a second to import; only this needs it
 
-    b = _Builder()
+    b = builder or _Builder()
     s = stream.Score()
     md = metadata.Metadata()
     md.title = score.title or UNTITLED
@@ -253,6 +262,57 @@ def score_to_music21(score: NotatedScore) -> stream.Score:
     return s
 
 
+def _drum_kit(root: ET.Element, part_id: str, keys: list[int]) -> None:
+    """Give the exported percussion part ``part_id`` one instrument per GM drum key it plays: a
+    ``<score-instrument>`` named after the drum, a ``<midi-instrument>`` on channel 10 with its
+    ``<midi-unpitched>`` key (1-based), and an ``<instrument id>`` on each note (``keys``: one per unpitched
+    note, in document order). MuseScore builds its drum set from these (one drum per key, each id once)."""
+    score_part = root.find(f"part-list/score-part[@id='{part_id}']")
+    part = root.find(f"part[@id='{part_id}']")
+    if score_part is None or part is None:
+        raise AssertionError(f"MusicXML export: percussion part {part_id} not in the exported tree")
+    if not keys:  # a silent drum part keeps music21's one percussion instrument
+        return
+    channel = "10"
+    for old in score_part.findall("midi-instrument"):
+        channel = old.findtext("midi-channel") or channel
+    for tag in ("score-instrument", "midi-device", "midi-instrument"):
+        for old in score_part.findall(tag):
+            score_part.remove(old)
+    kit = sorted(set(keys))
+
+    def ident(key: int) -> str:
+        return f"{part_id}-I{key + 1}"
+
+    for key in kit:
+        si = ET.SubElement(score_part, "score-instrument", id=ident(key))
+        ET.SubElement(si, "instrument-name").text = gm.drum_name(key)
+    for key in kit:
+        mi = ET.SubElement(score_part, "midi-instrument", id=ident(key))
+        ET.SubElement(mi, "midi-channel").text = channel
+        ET.SubElement(mi, "midi-program").text = "1"
+        ET.SubElement(mi, "midi-unpitched").text = str(key + 1)
+    notes = [n for n in part.iter("note") if n.find("unpitched") is not None]
+    if len(notes) != len(keys):
+        raise AssertionError(f"MusicXML export: {len(notes)} unpitched notes written, {len(keys)} drums notated")
+    for n, key in zip(notes, keys, strict=True):
+        u = n.find("unpitched")
+        assert u is not None
+        written = f"{u.findtext('display-step')}{u.findtext('display-octave')}"
+        if written != gm.drum_display(key)[0]:
+            raise AssertionError(f"MusicXML export: drum {key} written at {written}, not {gm.drum_display(key)[0]}")
+        _set_instrument(n, ident(key))
+
+
+def _set_instrument(note_el: ET.Element, ident: str) -> None:
+    """The note's one ``<instrument id>``, where MusicXML puts it (after the duration and ties)."""
+    for old in note_el.findall("instrument"):
+        note_el.remove(old)
+    children = list(note_el)
+    at = max(i for i, c in enumerate(children) if c.tag in ("pitch", "unpitched", "rest", "duration", "tie")) + 1
+    note_el.insert(at, ET.Element("instrument", id=ident))
+
+
 def to_music21(performance: Performance, grid: Grid = DEFAULT_GRID) -> stream.Score:
     """The notation passes plus :func:`score_to_music21`."""
     return score_to_music21(notate(performance, grid))
@@ -262,11 +322,19 @@ def write_musicxml(performance: Performance, path: str | os.PathLike, grid: Grid
     """Write ``performance`` as uncompressed MusicXML at ``path`` (replaced only once fully written).
     A score music21 cannot build or write is an :class:`LSysError` naming the file, not a traceback."""
     from music21.exceptions21 import Music21Exception
+    from music21.musicxml.m21ToXml import ScoreExporter
 
     try:
-        score = to_music21(performance, grid)
-        with atomic_path(path) as tmp:
-            score.write("musicxml", fp=tmp, makeNotation=False)
+        notated = notate(performance, grid)
+        builder = _Builder()
+        score = score_to_music21(notated, builder)
+        exporter = ScoreExporter(score, makeNotation=False)
+        root = exporter.parse()
+        for part_id, keys in builder.drum_keys.items():
+            _drum_kit(root, part_id, keys)
+        data = exporter.asBytes()
+        with atomic_path(path) as tmp, open(tmp, "wb") as out:
+            out.write(data)
     except Music21Exception as exc:
         raise LSysError(f"cannot write MusicXML {os.fspath(path)}: music21: {exc}") from None
     return os.fspath(path)

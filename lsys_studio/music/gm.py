@@ -100,6 +100,12 @@ def drum_display(key: int) -> tuple[str, str]:
     return position, head
 
 
+def drum_name(key: int) -> str:
+    """GM name of percussion key ``key`` on channel 10 ("Bass Drum 1" for 36); outside 35–81 "Drum N"."""
+    entry = GM_DRUMS.get(key)
+    return entry[0] if entry else f"Drum {key}"
+
+
 def _key(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "", name.lower())
 

@@ -6,8 +6,11 @@ pytest runs with --import-mode=importlib, so helpers are fixtures (test modules 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
+import xml.etree.ElementTree as ET
+from fractions import Fraction
 from pathlib import Path
 
 import pytest
@@ -94,14 +97,59 @@ def midi_notes():
     return _midi_notes
 
 
-def _musescore(path, tmp_dir: Path) -> str:
-    """Open a MusicXML file in MuseScore 3 (convert to PDF, headless); fail on any error or warning."""
+def instrument_clashes(part: ET.Element) -> list[tuple[int, str]]:
+    """Where MuseScore 3's first import pass files a second instrument at a moment that already has one
+    (it logs "instr 'ID', tick N/D (TICKS): element already exists" and keeps the first), as (ticks at 480 a
+    quarter, instrument id). That pass keeps one instrument per moment for instrument changes: each note
+    files its ``<instrument id>`` (a rest an empty one) unless that is the one in force, and times a chord's
+    later notes at the end of its first. Two drums struck together always meet there (MuseScore's own
+    drum-set files do too); its second pass still gives every note its drum."""
+    divisions, start = 1, Fraction(0)
+    filed: dict[Fraction, str] = {}
+    clashes = []
+    for measure in part.findall("measure"):
+        now = end = Fraction(0)
+        for el in measure:
+            if el.tag == "attributes" and el.findtext("divisions"):
+                divisions = int(el.findtext("divisions") or 1)
+            elif el.tag in ("backup", "forward"):
+                d = Fraction(int(el.findtext("duration") or 0), divisions)
+                now = now - d if el.tag == "backup" else now + d
+            elif el.tag == "note":
+                t = start + now
+                inst = el.find("instrument")
+                ident = inst.get("id", "") if inst is not None else ""
+                times = [k for k in filed if k <= t]
+                if ident != (filed[max(times)] if times else ""):
+                    if t in filed:
+                        clashes.append((int(t * 480), ident))
+                    else:
+                        filed[t] = ident
+                if el.find("chord") is None and el.find("grace") is None:
+                    now += Fraction(int(el.findtext("duration") or 0), divisions)
+            end = max(end, now)
+        start += end
+    return clashes
+
+
+_CLASH = re.compile(r"instr '([^']*)', tick \S+ \((\d+)\): element already exists")
+
+
+def _predicted_clashes(path) -> set[tuple[int, str]]:
+    root = ET.parse(path).getroot()
+    return {c for part in root.findall("part") for c in instrument_clashes(part)}
+
+
+def _musescore(path, tmp_dir: Path, out_suffix: str = ".pdf") -> str:
+    """Open a MusicXML file in MuseScore 3 (convert to PDF, headless); fail on any error or warning.
+    The one line let through is MuseScore 3's instrument-change note on drums struck together, and only
+    exactly where :func:`instrument_clashes` replays it (its own drum-set files print it too)."""
     program = shutil.which("mscore3")
     if program is None:
         pytest.fail("`mscore3` not found: run `make test` (as root it installs system packages)", pytrace=False)
     runtime = tmp_dir / "xdg-runtime"
     runtime.mkdir(mode=0o700, exist_ok=True)
-    pdf = tmp_dir / (Path(path).stem + ".pdf")
+    pdf = tmp_dir / (Path(path).stem + out_suffix)
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "XDG_RUNTIME_DIR": str(runtime)}
     done = subprocess.run([program, "-o", str(pdf), str(path)], capture_output=True, text=True, timeout=180,
                           env=env, stdin=subprocess.DEVNULL)
@@ -109,15 +157,21 @@ def _musescore(path, tmp_dir: Path) -> str:
     assert done.returncode == 0, output
     assert pdf.is_file() and pdf.stat().st_size > 1000, output
     expected = (f"convert <{path}>...", f"to <{pdf}>", "... success!")
-    other = [line for line in output.splitlines() if line.strip() and line.strip() not in expected]
+    lines = [line.strip() for line in output.splitlines() if line.strip() and line.strip() not in expected]
+    clashes = {(int(m[2]), m[1]) for m in map(_CLASH.fullmatch, lines) if m}
+    other = [line for line in lines if not _CLASH.fullmatch(line)]
+    if out_suffix != ".pdf":  # MuseScore's exporter prints a line per drum note ("chord 0x... pitch N")
+        other = [line for line in other if not re.fullmatch(r"chord 0x[0-9a-f]+ note 0x[0-9a-f]+ pitch \d+", line)]
     assert not other, f"MuseScore printed more than its success lines for {path}:\n{output}"
+    assert clashes == _predicted_clashes(path), f"MuseScore's drum-instrument notes are not the replayed ones:\n{output}"
     return output
 
 
 @pytest.fixture
 def musescore(tmp_path):
-    """musescore(path): open a MusicXML file in MuseScore 3; fails on any error or warning line."""
-    return lambda path: _musescore(path, tmp_path)
+    """musescore(path, out_suffix=".pdf"): open a MusicXML file in MuseScore 3 and convert it (to PDF, or
+    to MusicXML with ".musicxml"); fails on any error or warning line."""
+    return lambda path, out_suffix=".pdf": _musescore(path, tmp_path, out_suffix)
 
 
 @pytest.fixture
