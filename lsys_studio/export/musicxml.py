@@ -172,8 +172,9 @@ class _Builder:
         for i, nm in enumerate(part.measures):
             span = nm.span
             m = self.stream.Measure(number=span.number)
-            if span.pickup:  # music21 writes implicit="yes" and the bar is read as an upbeat
+            if span.pickup:  # an upbeat: music21 and notation programs read the padding and implicit="yes"
                 m.paddingLeft = Fraction(span.numerator * 4, span.denominator) - Fraction(span.length, score.grid.unit)
+                m.showNumber = self.stream.enums.ShowNumber.NEVER  # written as implicit="yes": not counted
             if i == 0:
                 m.insert(0, self.clef_for(part))
             if i in keys or i == 0:

@@ -40,7 +40,7 @@ from lsys_studio.music.events import (
     PlayerInfo,
     ProgramChange,
     Tempo,
-    TimeSignature,
+    meter_events,
 )
 from lsys_studio.music.theory import parse_note_name
 
@@ -122,7 +122,7 @@ class CellMusic:
         for v in self._voices:
             v.reset()
         bpm = self.model.setting("bpm")
-        self._out: list = [Tempo(0.0, bpm), TimeSignature(0.0, 4, 4)]
+        self._out: list = [Tempo(0.0, bpm), *meter_events(4, 4, self.model.setting("pickup"))]
         for v, s in zip(self._voices, self._specs, strict=True):
             self._out.extend(v.initial_events(volume=s.volume, pan=s.pan, program=s.program is not None))
         self._sounding: dict[tuple[int, int], tuple[HeldNote, int]] = {}

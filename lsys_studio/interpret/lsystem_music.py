@@ -127,13 +127,13 @@ class LSystemComposition:
             (model.system(p.system).sections for p in model.players if model.system(p.system).sections), ())
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
         if not MIN_BPM <= self.bpm <= MAX_BPM:  # what a MIDI file can hold (music.events.Tempo)
-            raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
+            raise setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
                                  "beats per minute")
         self.meter = model.meter or (4, 4)
         try:
             self.meter_events = meter_events(*self.meter, float(settings.get("pickup", 0.0)))
         except ValueError as exc:
-            raise _setting_error(model, "pickup", f"set pickup: {exc}") from None
+            raise setting_error(model, "pickup", f"set pickup: {exc}") from None
         self.seed = seed
         self.size_limit = size_limit
         self.provenance = provenance
@@ -336,7 +336,7 @@ def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
                f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
                f"{_STEP_COST}); play fewer steps, or "
                f"cut it with 'set beats' / --beats")
-    located = _setting_error(model, "steps", message).first
+    located = setting_error(model, "steps", message).first
     if located.line == 1 and not located.source_line:
         located = Diagnostic(message, model.name, 1, 1, (model.source_text.splitlines() or [""])[0])
     return GrowthLimitError(located)
@@ -354,7 +354,7 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
     return out
 
 
-def _setting_error(model: LSystem, key: str, message: str) -> SourceError:
+def setting_error(model: LSystem, key: str, message: str) -> SourceError:
     """A SourceError at the file's own ``set KEY`` statement in force (the last outside any ``lsystem`` block)."""
     src = preprocess(model.source_text, model.name, model.folder)  # comments gone, columns mapped back
     statement = re.compile(rf"[{{}}]|\bset\s+{re.escape(key)}\b[^;]*;?")

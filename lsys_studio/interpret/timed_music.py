@@ -18,10 +18,11 @@ import math
 from lsys_studio.develop.context import sound_token
 from lsys_studio.develop.timed import TimedSystem
 from lsys_studio.errors import UsageError
+from lsys_studio.interpret.lsystem_music import setting_error
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.expr import evaluate
 from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
-from lsys_studio.music.events import DRUM_CHANNEL, Event, Note, PlayerInfo, Tempo, TimeSignature
+from lsys_studio.music.events import DRUM_CHANNEL, Event, Note, PlayerInfo, Tempo, meter_events
 from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["TimedDevelopment", "LENGTH_SETTING"]
@@ -58,6 +59,10 @@ class TimedDevelopment:
         self._end = float(length) if length is not None else None
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
         self.meter = model.meter or (4, 4)
+        try:  # a pickup bar as in an untimed composition (lsystem_music)
+            self.meter_events = meter_events(*self.meter, float(settings.get("pickup", 0.0)))
+        except ValueError as exc:
+            raise setting_error(model, "pickup", f"set pickup: {exc}") from None
         specs = model.players or (PlayerSpec("player"),)
         used = {s.channel for s in specs if s.channel is not None}
         free = (c for c in range(1, 17) if c != DRUM_CHANNEL and c not in used)
@@ -76,7 +81,7 @@ class TimedDevelopment:
     # ---- the Development protocol
     def reset(self) -> None:
         self._now = 0.0
-        self._pending: list[Event] = [Tempo(0.0, self.bpm), TimeSignature(0.0, *self.meter)]
+        self._pending: list[Event] = [Tempo(0.0, self.bpm), *self.meter_events]
         for v in self._voices:
             v.state = v.system.state(self.seed)
             v.player.reset()

@@ -37,6 +37,7 @@ SETTINGS = {
     "control": 1 / 32,  # spacing of the samples of a continuously changing controller
     "bpm": 120.0,  # tempo at the start
     "beats": 0.0,  # length of the piece (0: until it stops changing, or as long as asked)
+    "pickup": 0.0,  # beats of a pickup (upbeat) bar before the first 4/4 bar (0: none)
 }
 #: The finest ``timestep``, ``resolution`` and ``control`` (beats): finer settings only multiply the work
 #: (``1e-300`` asked for 10^300 samples); 1/1024 beat is 0.5 ms at 120 bpm, below what MIDI can time.

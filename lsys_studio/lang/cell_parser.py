@@ -51,7 +51,7 @@ from lsys_studio.lang.expr import (
 from lsys_studio.lang.lsystem_model import SETTING_SYNONYMS, PlayerSpec
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
-from lsys_studio.music.events import MAX_BPM, MIN_BPM
+from lsys_studio.music.events import MAX_BPM, MIN_BPM, meter_events
 
 __all__ = ["parse_cell"]
 
@@ -540,6 +540,11 @@ class _Builder:
                                          f"not finer than MIDI can time), not {value:g}", e.line, e.column)
                 if key == "bpm" and not MIN_BPM <= value <= MAX_BPM:
                     raise self.src.error(f"'bpm' must lie in {MIN_BPM:g}..{MAX_BPM:g}", e.line, e.column)
+                if key == "pickup":
+                    try:
+                        meter_events(4, 4, float(value))
+                    except ValueError as exc:
+                        raise self.src.error(f"set pickup: {exc}", e.line, e.column) from None
                 if key == "seed" and not float(value).is_integer():
                     raise self.src.error("the seed must be a whole number", e.line, e.column)
                 settings[key] = float(value)

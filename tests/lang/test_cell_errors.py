@@ -96,7 +96,7 @@ CASES = [
     ("unbalanced branch", "system s { module A() { rules: : TRUE : -> [ A; } } A();", 1, 44, 1,
      "unbalanced '[': it is never closed"),
     ("unknown setting", "set tempo = 3; system s { } ;", 1, 5, 5,
-     "unknown setting 'tempo' (did you mean 'bpm'?) (settings: timestep, seed, resolution, control, bpm, beats)"),
+     "unknown setting 'tempo' (did you mean 'bpm'?) (settings: timestep, seed, resolution, control, bpm, beats, pickup)"),
     ("forward declaration never defined", "system s { module B; } ;", 1, 19, 1,
      "module 'B' is declared here but never defined in system 's'"),
     ("calculation after the action", "system s { module A() { real x; rules: : TRUE : -> A, x = 1; } } A();", 1, 55, 1,
