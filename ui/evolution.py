@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from PySide6.QtCore import QEvent, QLineF, QObject, QPointF, QRectF, Qt, Signal, Slot
-from PySide6.QtGui import QAction, QColor, QPainter, QPen
+from PySide6.QtGui import QAction, QColor, QFontMetrics, QPainter, QPen
 from PySide6.QtWidgets import (
     QDockWidget,
     QDoubleSpinBox,
@@ -47,6 +47,7 @@ from lsys_studio.evolve import (
 
 from .engine_bridge import audition_conductor
 from .pianoroll import player_color
+from .settings import evolved_folder
 from .view3d import geometry_arrays
 from .worker import Worker
 
@@ -148,8 +149,9 @@ class ChildTile(QFrame):
         layout.setSpacing(2)
         head = QHBoxLayout()
         ph = child.phenotype
-        role = "parent" if index == 0 else f"{ph.notes} notes"
+        role = "parent" if index == 0 else child.summary()
         self.title = QLabel(f"<b>{child.id}</b> · {role}")
+        self.title.setToolTip(child.summary())
         head.addWidget(self.title, 1)
         self.play = QToolButton()
         self.play.setText("▶")
@@ -157,13 +159,23 @@ class ChildTile(QFrame):
         self.play.clicked.connect(lambda: self.playRequested.emit(self.index))
         head.addWidget(self.play)
         layout.addLayout(head)
+        changes = child.genotype.changes or child.genotype.operations
+        first = changes[0] if changes else ("the program you started from" if index == 0 else "")
+        self.change = QLabel()  # the first musical change, whole in the tooltip
+        small = self.change.font()
+        small.setPointSizeF(max(6.0, small.pointSizeF() * 0.85))
+        self.change.setFont(small)
+        self.change.setText(QFontMetrics(small).elidedText(first, Qt.TextElideMode.ElideRight, _TILE_W - 12))
+        self.change.setStyleSheet("color: #445;")
+        layout.addWidget(self.change)
         self.roll = RollThumb()
         self.roll.set_roll(ph.piano_roll())
         layout.addWidget(self.roll, 1)
         self.form = FormThumb()
         self.form.set_geometry(ph.form)
         layout.addWidget(self.form, 1)
-        self.setToolTip("\n".join(child.genotype.operations) or "the germinal genotype")
+        changes = child.genotype.changes or child.genotype.operations
+        self.setToolTip(child.summary() + ("\n" + "\n".join(changes) if changes else "\nthe program you started from"))
         self._style()
 
     def set_selected(self, on: bool) -> None:
@@ -378,7 +390,7 @@ class EvolutionWindow(QMainWindow):
             bar.addAction(action)
             self.actions_[key] = action
         self.actions_["audition"].setCheckable(True)
-        self.save_folder = QLineEdit(str(save_folder or Path.home() / "LSys Studio" / "evolved"))
+        self.save_folder = QLineEdit(str(save_folder or evolved_folder()))
         self.save_folder.setMinimumWidth(240)
         bar.addWidget(QLabel(" save to "))
         bar.addWidget(self.save_folder)

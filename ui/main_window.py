@@ -34,7 +34,7 @@ from .editor import LiveChecker, SourceEditor
 from .engine_bridge import EngineBridge
 from .messages import MessagesPanel
 from .players_panel import PlayersPanel
-from .settings import Settings
+from .settings import Settings, evolved_folder
 from .view3d import View3D
 
 __all__ = ["MainWindow", "GRAMMARS", "FILE_FILTER", "USER_GUIDE"]
@@ -584,9 +584,9 @@ class MainWindow(QMainWindow):
             return None
         if self.evolution is not None:
             self.evolution.close()
-        path = self.document.path  # children are saved beside the program (else the window's default folder)
+        path = self.document.path  # children go to Documents/LSys Studio/evolved/<program> (ui.settings)
         self.evolution = EvolutionWindow(model, output_port=self.settings.output_port,
-                                         save_folder=path.parent / f"{path.stem}-evolved" if path else "")
+                                         save_folder=evolved_folder(path))
         self.evolution.setWindowTitle(f"{self.document.display_name} — evolution")
         self.evolution.show()
         return self.evolution

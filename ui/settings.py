@@ -10,14 +10,28 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from PySide6.QtCore import QByteArray, QSettings
+from PySide6.QtCore import QByteArray, QSettings, QStandardPaths
 
-__all__ = ["Settings", "TIME_FORMATS", "SYNC_SOURCES", "FRAME_RATES", "MAX_RECENT"]
+__all__ = ["Settings", "TIME_FORMATS", "SYNC_SOURCES", "FRAME_RATES", "MAX_RECENT", "documents_folder",
+           "evolved_folder"]
 
 TIME_FORMATS = ("smpte", "bbt", "seconds")
 SYNC_SOURCES = ("internal", "mtc", "clock", "free")
 FRAME_RATES = ("24", "25", "29.97df", "29.97", "30")
 MAX_RECENT = 10
+
+
+def documents_folder() -> Path:
+    """The user's documents folder (XDG_DOCUMENTS_DIR on Linux, through Qt), else ~/Documents."""
+    found = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.DocumentsLocation)
+    return Path(found) if found else Path.home() / "Documents"
+
+
+def evolved_folder(program: str | Path | None = None) -> Path:
+    """Where evolved children are saved by default: ``Documents/LSys Studio/evolved/<program>``, never
+    inside the installation or beside the examples in grammars/."""
+    base = documents_folder() / "LSys Studio" / "evolved"
+    return base / Path(program).stem if program else base
 
 
 class _Setting:

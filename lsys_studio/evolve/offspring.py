@@ -96,6 +96,8 @@ class Phenotype:
     form: object | None = None  # lsys_studio.geometry.Geometry of the last word
     notes: int = 0
     warnings: int = 0
+    beats: float = 0.0  # how long the music lasts (the end of its last event)
+    cells: int | None = None  # a cell program: living cells when the music ends (None: not a cell program)
     extra: dict = field(default_factory=dict)
     _unpacked: list = field(default_factory=list, compare=False, repr=False)
 
@@ -226,6 +228,8 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
                      word=text if len(text) <= _WORD_TEXT_LIMIT else text[:_WORD_TEXT_LIMIT] + " ...",
                      music=performance, form=form,
                      notes=len(performance.notes()) if performance is not None else 0, warnings=warnings,
+                     beats=float(performance.end_beats) if performance is not None else 0.0,
+                     cells=len(dev.cells()) if compiled is None and hasattr(dev, "cells") else None,
                      extra={k: v for k, v in (("form_error", form_error), ("note", note)) if v})
 
 

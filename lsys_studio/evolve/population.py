@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lsys_studio.errors import LSysError, UsageError
+from lsys_studio.evolve.describe import describe_change
 from lsys_studio.evolve.mutant import MutationError
 from lsys_studio.evolve.mutate_cell import crossover_cells, mutate_cell
 from lsys_studio.evolve.mutate_lsys import crossover_lsystems, mutate_lsystem, program_text
@@ -79,6 +80,7 @@ class Genotype:
     parents: tuple[str, ...] = ()
     operations: tuple[str, ...] = ()
     folder: str | None = None  # the germinal program's folder (data() files are read from there)
+    changes: tuple[str, ...] = ()  # what the operations did, in musical words (evolve.describe)
 
     @property
     def file_name(self) -> str:
@@ -94,7 +96,7 @@ class Genotype:
         if self.parents:
             lines.append(f"parent {self.parents[0]}" + (f", mated with {self.parents[1]}" if len(self.parents) > 1
                                                          else "") + (f"; seed {seed}" if seed is not None else ""))
-        lines.extend(f"  {op}" for op in self.operations)
+        lines.extend(f"  {change}" for change in self.changes or self.operations)
         return "".join(f"// {line.replace(chr(10), ' ')}\n" for line in lines)
 
     def task(self) -> RenderTask:
@@ -120,6 +122,16 @@ class Child:
     def reason(self) -> str:
         return self.phenotype.reason
 
+    def summary(self) -> str:
+        """What it grew into, truly for either language: "12 notes, 16 beats, 40 modules" or "... 3 cells"."""
+        p = self.phenotype
+        parts = [f"{p.notes} note{'s' if p.notes != 1 else ''}", f"{round(p.beats, 2):g} beats"]
+        if p.cells is not None:
+            parts.append(f"{p.cells} cell{'s' if p.cells != 1 else ''} at the end")
+        elif p.word_length:
+            parts.append(f"{p.word_length} modules")
+        return ", ".join(parts)
+
 
 @dataclass(frozen=True)
 class Generation:
@@ -141,12 +153,20 @@ class Generation:
         for c in sorted((*self.children, *self.dropped), key=lambda c: c.id):
             p = c.phenotype
             if c.ok:
-                what = f"ok       {p.notes:6d} notes {p.word_length:8d} modules {p.seconds:6.2f} s"
+                what = f"ok       {c.summary()} ({p.seconds:.2f} s)"
             else:
                 what = f"dropped  {p.reason}"
-            ops = "; ".join(c.genotype.operations)
-            rows.append(f"  {c.id}  {what}" + (f"  | {ops}" if ops and c.ok else ""))
+            changes = "; ".join(c.genotype.changes or c.genotype.operations)
+            rows.append(f"  {c.id}  {what}" + (f"  | {changes}" if changes and c.ok else ""))
         return "\n".join(rows) + "\n"
+
+
+def _silenced(child: Child, parent: Child) -> Child:
+    """A child of a parent that plays, grown silent, is dropped: there is nothing to hear or choose."""
+    if child.ok and child.phenotype.notes == 0 and parent.phenotype.notes > 0:
+        return Child(child.genotype, Phenotype(False, f"silent: no notes (its parent plays {parent.phenotype.notes})",
+                                               child.phenotype.seconds))
+    return child
 
 
 @dataclass
@@ -277,8 +297,9 @@ class Population:
                 g = Genotype(gid, parent.genotype.text, parent.genotype.kind, number, parents, (), self._folder)
                 failed.append(Child(g, Phenotype(False, f"error: {exc}")))
                 continue
-            born.append(Genotype(gid, mutant.text, parent.genotype.kind, number, parents, ops, self._folder))
-        rendered = self._render(born)
+            born.append(Genotype(gid, mutant.text, parent.genotype.kind, number, parents, ops, self._folder,
+                                 describe_change(pa, mutant.model)))
+        rendered = [_silenced(c, parent) for c in self._render(born)]
         for c in (*rendered, *failed):
             self.individuals[c.id] = c.genotype
         gen = Generation(number, parent, tuple(c for c in rendered if c.ok),
@@ -335,7 +356,7 @@ class Population:
             for g in self.lineage(gid):
                 entry = individuals.setdefault(g.id, {})
                 entry.update({"generation": g.generation, "parents": list(g.parents),
-                              "operations": list(g.operations)})
+                              "operations": list(g.operations), "changes": list(g.changes)})
         for gid, name in (files or {}).items():
             individuals[gid]["file"] = name
         for gid, why in (reasons or {}).items():
