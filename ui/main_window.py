@@ -25,7 +25,7 @@ from PySide6.QtWidgets import (
 )
 
 from lsys_studio.errors import SourceError
-from lsys_studio.lang.tree_edit import LSystemAdapter
+from lsys_studio.lang.tree_edit import LSystemAdapter, adapter_for
 
 from .cell_tree import CellTree, LibraryPanel, ask_reprint, splitter_with_library
 from .conductor_panel import ConductorPanel
@@ -263,7 +263,7 @@ class MainWindow(QMainWindow):
         self.checker.checked.connect(doc.set_parsed)
         bridge.performanceReady.connect(self._performance_ready)
         bridge.busyChanged.connect(self._busy_changed)
-        bridge.playersChanged.connect(self.players.set_players)
+        bridge.playersChanged.connect(self._players_changed)
         bridge.geometryReady.connect(self._geometry_ready)
         bridge.positionChanged.connect(self._position_changed)
         bridge.message.connect(lambda sev, text, d: self.messages.add(sev, text, d))
@@ -274,6 +274,7 @@ class MainWindow(QMainWindow):
         self.tree.reprinted.connect(lambda text: self.messages.add("warning", text))
         self.library.spliceRequested.connect(lambda text: self.tree.insert_text(text))
         self.players.voicingChanged.connect(self._voicing_changed)
+        self.players.flagsChanged.connect(self._flags_changed)
         self.players.mixChanged.connect(bridge.set_mix)
         self.messages.locate.connect(self._locate_in_editor)
 
@@ -377,6 +378,35 @@ class MainWindow(QMainWindow):
         if isinstance(error, SourceError):
             for d in error.diagnostics:
                 self.messages.add(d.severity, d.message, d)
+
+    def _players_changed(self, players: list) -> None:
+        """The developed piece's players, with the mute and solo its program stores (``player ..., mute 1``)."""
+        self.players.set_players(players)
+        model = self.document.model
+        self.players.set_flags({s.name: (s.mute, s.solo) for s in getattr(model, "players", ())})
+
+    def _flags_changed(self, player: str, mute: bool, solo: bool) -> None:
+        """Mute or solo toggled in the Players panel: only that option of the player's statement is spliced
+        into the text (an undoable edit), so the program reopens as it was left and renders as it is heard."""
+        model = self.document.model
+        if model is None:
+            return
+        spec = next((s for s in model.players if s.name == player), None)
+        values = {k: v for k, v, old in (("mute", mute, spec.mute if spec else False),
+                                         ("solo", solo, spec.solo if spec else False)) if v != old}
+        if not values:
+            return
+        label = f"{'Solo' if 'solo' in values else 'Mute'} {player}"
+        try:
+            edit = adapter_for(model).voice(model, player, values)
+        except SourceError as exc:
+            self._tree_failed(f"{label}: the result is not a valid program", exc)
+            return
+        if not edit.reprinted:
+            self.document.apply_model(edit.model, label, edit.text)
+            return
+        self.messages.add("info", f"{label}: the player's statement is written by a macro, so the setting is "
+                                  "heard but not saved (write the option in the statement to keep it)")
 
     def _voicing_changed(self, player: str, channel: int, program: int) -> None:
         """A Players-panel change: only the values in that player's statement change (lang's splice);

@@ -1,8 +1,10 @@
 """The players panel: each player's channel and General-MIDI program (by name), mute, solo and volume.
 
 Channel and program belong to the composition (they are exported), so changing them emits
-``voicingChanged`` and the window turns it into an undoable edit of the program. Mute, solo and volume
-are monitoring, as on a DAW's mixer: they go straight to the engine's mixer and are not saved.
+``voicingChanged`` and the window turns it into an undoable edit of the program. Mute and solo go straight
+to the engine's mixer and are also saved with the program (``flagsChanged``: the window splices
+``mute 1``/``solo 1`` into that player's statement, so the file reopens as it was left and the render
+matches what is heard). Volume and pan are monitoring, as on a DAW's mixer, and are not saved.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ class PlayersPanel(QTableWidget):
 
     voicingChanged = Signal(str, int, int)  # player, channel 1-16, program 0-127
     mixChanged = Signal(str, object)  # player, ChannelMix
+    flagsChanged = Signal(str, bool, bool)  # player, mute, solo: toggled by the composer (saved in the program)
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(0, len(COLUMNS), parent)
@@ -106,7 +109,26 @@ class PlayersPanel(QTableWidget):
 
     def _mixed(self, row: int) -> None:
         name = self.players[row].name
+        before = self.mix.get(name, ChannelMix())
         mix = ChannelMix(self.cellWidget(row, 3).isChecked(), self.cellWidget(row, 4).isChecked(),
                          self.cellWidget(row, 5).value() / 100, self.cellWidget(row, 6).value() / 100)
         self.mix[name] = mix
         self.mixChanged.emit(name, mix)
+        if (mix.mute, mix.solo) != (before.mute, before.solo):
+            self.flagsChanged.emit(name, mix.mute, mix.solo)
+
+    def set_flags(self, flags: dict[str, tuple[bool, bool]]) -> None:
+        """Show the program's stored mute and solo ({player: (mute, solo)}; players not named: neither) and
+        send them to the mixer, without treating them as the composer's toggles."""
+        for row, p in enumerate(self.players):
+            mute, solo = flags.get(p.name, (False, False))
+            for col, on in ((3, mute), (4, solo)):
+                box = self.cellWidget(row, col)
+                if box is not None and box.isChecked() != on:
+                    box.blockSignals(True)
+                    box.setChecked(on)
+                    box.blockSignals(False)
+            old = self.mix.get(p.name, ChannelMix())
+            if (old.mute, old.solo) != (mute, solo):
+                self.mix[p.name] = ChannelMix(mute, solo, old.volume, old.pan)
+                self.mixChanged.emit(p.name, self.mix[p.name])

@@ -33,7 +33,7 @@ from lsys_studio.interpret.lsystem_music import LSystemComposition, is_turtle_pr
 from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.cell_model import CellProgram
 from lsys_studio.lang.loader import load
-from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem
+from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, silenced_players
 from lsys_studio.lang.program import Program
 from lsys_studio.music import gm
 from lsys_studio.music.events import Marker, TimeSignature
@@ -187,6 +187,8 @@ def render_file(source, *, midi: str | None = None, musicxml: str | None = None,
         total = dev.steps
         dev.on_step = lambda k: say(f"render: derivation step {k} of {total}")
     perf = Conductor(dev, snapshots=False).render(progress=on_chunk)  # the playback path, free-running
+    # muted (or not soloed) players are left out of every file: the render is what the composer hears
+    perf = perf.without_players(silenced_players(getattr(model, "players", ())))
     summary = RenderSummary(perf, warnings=list(dev.warnings), played=_played(dev),
                             silence=_silence(model, dev))
     with output_group():  # all the files, or none of them

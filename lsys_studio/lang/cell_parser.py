@@ -515,7 +515,8 @@ class _Builder:
         cells = tuple(str(t) for t in binds.children if isinstance(t, Token) and t.type != "COLON") \
             if binds is not None else ()
         fields = player_options(self.src, option_pairs(rest), settings)
-        return PlayerSpec(str(name_tok), None, line=name_tok.line, column=name_tok.column, cells=cells, **fields)
+        return PlayerSpec(str(name_tok), None, line=name_tok.line, column=name_tok.column, cells=cells,
+                          span=self._span(tree), **fields)
 
     def program(self, tree: Tree, name: str, folder: Path | None, system: str | None) -> CellProgram:
         settings: dict[str, float] = {}

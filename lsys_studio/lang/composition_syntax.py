@@ -20,7 +20,8 @@ from lsys_studio.music.gm import GM_PROGRAMS, program_number
 
 __all__ = ["build_composition", "player_options", "option_pairs", "PLAYER_OPTIONS", "BLOCK_ONLY_TOP_LEVEL"]
 
-#: Player options: (kind, low, high) with kind "int", "float" or "program" (a GM name or number 1-128).
+#: Player options: (kind, low, high) with kind "int", "float", "program" (a GM name or number 1-128) or "flag"
+#: (0 or 1: off or on).
 PLAYER_OPTIONS: dict[str, tuple[str, float, float]] = {
     "channel": ("int", 1, 16),
     "program": ("program", 1, 128),
@@ -28,6 +29,8 @@ PLAYER_OPTIONS: dict[str, tuple[str, float, float]] = {
     "velocity": ("float", 0, 1),
     "volume": ("float", 0, 1),
     "pan": ("float", 0, 1),
+    "mute": ("flag", 0, 1),  # 1: the player is silent (as the Players panel's Mute): kept when the file reloads
+    "solo": ("flag", 0, 1),  # 1: only soloed players sound (as the Players panel's Solo)
 }
 #: Statements that only make sense at the top level of a file.
 BLOCK_ONLY_TOP_LEVEL = ("lsystem_stmt", "player_stmt", "interpret_stmt", "meter_stmt")
@@ -76,12 +79,15 @@ def player_options(src, pairs, settings: dict[str, float]) -> dict[str, object]:
             continue
         if isinstance(value, str):
             raise src.error(f"player option '{option}' takes a number, not a string", e.line, e.column)
+        if kind == "flag" and value not in (0, 1):
+            raise src.error(f"player option '{option}' is 1 (on) or 0 (off), not {value:g}", e.line, e.column)
         if kind in ("int", "program") and not float(value).is_integer():
             raise src.error(f"player option '{option}' must be a whole number, not {value:g}", e.line, e.column)
         if not low <= value <= high:
             raise src.error(f"player option '{option}' must be in {low:g}..{high:g}, not {value:g}",
                             e.line, e.column)
-        fields[option] = int(value) - 1 if kind == "program" else (int(value) if kind == "int" else value)
+        fields[option] = int(value) - 1 if kind == "program" else (
+            int(value) if kind == "int" else (bool(value) if kind == "flag" else value))
     return fields
 
 

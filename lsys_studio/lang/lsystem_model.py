@@ -7,6 +7,7 @@ a program that parses to the same model.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import ClassVar
@@ -15,7 +16,7 @@ from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Expr, expr_text
 from lsys_studio.lang.program import ProgramKind, program_steps, program_title
 
-__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "DevelopmentFunction",
+__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "silenced_players", "DevelopmentFunction",
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
 
 RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
@@ -187,6 +188,8 @@ class PlayerSpec:
     column: int = 0
     span: tuple = field(default=(), compare=False, repr=False)  # (line, col, end line, end col) in the original
     cells: tuple[str, ...] = ()
+    mute: bool = False  # ``mute 1``: silent in playback and in the render (see :func:`silenced_players`)
+    solo: bool = False  # ``solo 1``: while any player is soloed, only soloed players sound
 
     def to_text(self) -> str:
         bound = self.system or " ".join(self.cells)
@@ -197,7 +200,18 @@ class PlayerSpec:
                 value += 1
             if value is not None and not (key == "transpose" and value == 0):
                 parts.append(f"{key} {value!r}")
+        parts += [f"{key} 1" for key in ("mute", "solo") if getattr(self, key)]
         return ", ".join(parts) + ";"
+
+
+def silenced_players(players: Iterable[PlayerSpec]) -> frozenset[str]:
+    """The players a listener does not hear: while any is soloed, every player not soloed; else the muted
+    ones (a soloed player that is also muted stays silent, as on a mixer). Playback and the render ask
+    this one rule."""
+    players = tuple(players)
+    if any(p.solo for p in players):
+        return frozenset(p.name for p in players if not p.solo or p.mute)
+    return frozenset(p.name for p in players if p.mute)
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,8 @@ from lsys_studio.lang.source_splice import (
 )
 from lsys_studio.music.gm import GM_PROGRAMS
 
-__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "Edit", "adapter_for", "library_entries"]
+__all__ = ["Node", "SpliceError", "LSystemAdapter", "CellAdapter", "Edit", "adapter_for", "library_entries",
+           "voice_edit"]
 
 SENTINEL = "lsysStudioSplice"
 
@@ -466,39 +467,8 @@ class LSystemAdapter(_PrintedLSystem):
         return self._source(model, path) if path else (model.source_text or model.to_text())
 
     def voice(self, model, player: str, values: dict) -> Edit:
-        """Set player options (``channel`` 1-16, ``program`` 0-127, or any other option of the players
-        statement with a number) by splicing only their values into the ``player`` statement; a program is
-        written as its quoted General MIDI name unless the composer wrote a plain number there. A player without
-        a statement gets one at the end of the text; a statement a macro wrote cannot be spliced (reprinted)."""
-        index = next((i for i, s in enumerate(model.players) if s.name == player), None)
-        spec = model.players[index] if index is not None else PlayerSpec(player)
-        text = model.source_text
-        written = {}
-        for key, value in values.items():
-            if key == "program":
-                old = option_text(text, spec.span, "player", "program") if spec.span and text else None
-                written[key] = (str(value + 1) if old and re.fullmatch(r"\d+", old)
-                                else f'"{GM_PROGRAMS[value][0]}"')
-            else:
-                written[key] = f"{value:g}" if isinstance(value, float) else str(value)
-        if index is None:
-            splices = [put(text, None, f"player {player}" + "".join(f", {k} {v}" for k, v in written.items())
-                           + ";", "after")] if text else [None]
-        else:
-            found = option_splices(text, spec.span, "player", written) if spec.span and text else None
-            if found == []:
-                return Edit(model, text)
-            splices = found if found is not None else [None]
-        specs = list(model.players)
-        new_spec = dataclasses.replace(spec, **values)
-        if index is None:
-            specs.append(new_spec)
-        else:
-            specs[index] = new_spec
-        if text and all(s is not None for s in splices):
-            return apply_edits(model, splices, "lsys")
-        new = model.with_changes(players=tuple(specs))
-        return Edit(new, new.to_text(), reprinted=True)
+        """Set player options by splicing only their values into the ``player`` statement (:func:`voice_edit`)."""
+        return voice_edit(model, player, values, "lsys")
 
     def move(self, model, path: tuple, anchor: tuple, where: str) -> Edit:
         if anchor[:len(path)] == path:
@@ -512,6 +482,10 @@ class LSystemAdapter(_PrintedLSystem):
 
 class CellAdapter(_PrintedCell):
     """``.cell`` tree edits as splices of the program's own text (see :mod:`.source_splice`)."""
+
+    def voice(self, model, player: str, values: dict) -> Edit:
+        """Set player options by splicing only their values into the ``player`` statement (:func:`voice_edit`)."""
+        return voice_edit(model, player, values, "cell")
 
     def _span(self, model, path: tuple) -> tuple:
         return self._item(model, path).span if path and model.source_text else ()
@@ -607,3 +581,43 @@ def library_entries(folders: list[Path]) -> list[tuple[str, str, list[tuple[str,
                     parts.append((node.kind, node.label, adapter.text_of(model, node.path)))
             out.append((folder.name, path.name, parts))
     return out
+
+
+def voice_edit(model, player: str, values: dict, kind: str) -> Edit:
+    """Set player options (``channel`` 1-16, ``program`` 0-127, ``mute``/``solo`` True or False, or any other
+    option of the players statement with a number) of an ``.lsys`` or ``.cell`` (``kind``) program by
+    splicing only their values into the ``player`` statement; a program is written as its quoted General MIDI
+    name unless the composer wrote a plain number there, a flag as 1 or 0. A player without a statement gets
+    one at the end of the text; a statement a macro wrote cannot be spliced (reprinted)."""
+    index = next((i for i, s in enumerate(model.players) if s.name == player), None)
+    spec = model.players[index] if index is not None else PlayerSpec(player)
+    text = model.source_text
+    written = {}
+    for key, value in values.items():
+        if key == "program":
+            old = option_text(text, spec.span, "player", "program") if spec.span and text else None
+            written[key] = (str(value + 1) if old and re.fullmatch(r"\d+", old)
+                            else f'"{GM_PROGRAMS[value][0]}"')
+        elif isinstance(value, bool):
+            written[key] = "1" if value else "0"
+        else:
+            written[key] = f"{value:g}" if isinstance(value, float) else str(value)
+    if index is None:
+        splices = [put(text, None, f"player {player}" + "".join(f", {k} {v}" for k, v in written.items())
+                       + ";", "after")] if text else [None]
+    else:
+        found = option_splices(text, spec.span, "player", written) if spec.span and text else None
+        if found == []:
+            return Edit(model, text)
+        splices = found if found is not None else [None]
+    specs = list(model.players)
+    new_spec = dataclasses.replace(spec, **values)
+    if index is None:
+        specs.append(new_spec)
+    else:
+        specs[index] = new_spec
+    if text and all(s is not None for s in splices):
+        return apply_edits(model, splices, kind)
+    new = model.with_changes(players=tuple(specs)) if hasattr(model, "with_changes") else \
+        dataclasses.replace(model, players=tuple(specs))
+    return Edit(new, new.to_text(), reprinted=True)

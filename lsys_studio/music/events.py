@@ -425,6 +425,16 @@ class Performance:
     def with_events(self, events: Iterable[Event]) -> Performance:
         return Performance(tuple(events), self.title, self.players, self.composer)
 
+    def without_players(self, names: Iterable[str]) -> Performance:
+        """The performance with the named players left out (their notes, controllers and parts): what is
+        heard when they are muted. The conductor's events stay."""
+        names = frozenset(names)
+        if not names:
+            return self
+        own = (ChannelEvent, SysEx, KeySignature)
+        return Performance(tuple(e for e in self.events if not (isinstance(e, own) and e.player in names)),
+                           self.title, tuple(p for p in self.players if p.name not in names), self.composer)
+
 
 def _start(e: Event) -> float:
     return e.start_beats
