@@ -15,18 +15,22 @@ STAMP_TEST := $(VENV)/.installed-test
 demo: $(STAMP_RUN)
 	$(BIN)/lsys-studio demo
 
-## test: system packages (as root), venv with test extras, ruff, then the whole pytest suite
+## test: system packages (as root), venv with test extras, lint, then the whole pytest suite in two parts:
+## every test but the real-time ones on all cores (pytest-xdist), then the real-time ones alone (marker `realtime`)
+JOBS ?= $(shell n=$$(nproc 2>/dev/null || echo 2); [ $$n -gt 4 ] && n=4; echo $$n)
 test: system-deps $(STAMP_TEST) lint
-	@$(BIN)/python -m pytest $(PYTEST_ARGS); rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; fi; \
-	exit $$rc
+	@$(BIN)/python -m pytest -n $(JOBS) --dist loadfile -m "not realtime" $(PYTEST_ARGS); rc1=$$?; \
+	echo "make test: the real-time tests, alone"; \
+	$(BIN)/python -m pytest -m realtime $(PYTEST_ARGS); rc2=$$?; \
+	if [ $$rc1 -eq 5 ] && [ $$rc2 -eq 5 ]; then echo "make test: FAILED: pytest collected no tests (exit 5)" >&2; exit 5; fi; \
+	for rc in $$rc1 $$rc2; do if [ $$rc -ne 0 ] && [ $$rc -ne 5 ]; then echo "make test: FAILED (exit $$rc1, then $$rc2)" >&2; exit $$rc; fi; done
 
 ## quick: the fast loop for developers: every test but the GUI, the real-time JACK and the external-tool ones (a few minutes)
 QUICK_IGNORE := --ignore=tests/ui --ignore=tests/infra --ignore=tests/playback/test_conductor_jack.py \
 	--ignore=tests/midi/test_jack_live.py --ignore=tests/cli/test_play_cli.py
 quick: $(STAMP_TEST)
 	$(BIN)/ruff check $(LINT_PATHS)
-	$(BIN)/python -m pytest -q $(QUICK_IGNORE) $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q -n $(JOBS) -m "not realtime" $(QUICK_IGNORE) $(PYTEST_ARGS)
 
 ## lint: ruff, the architecture contracts (layers, no GUI in the engine, no cycles), mypy (strict on the public faces)
 lint: $(STAMP_TEST)

@@ -202,3 +202,4 @@ def pytest_runtest_teardown(item: pytest.Item) -> None:
         pytest.fail(f"{item.nodeid} created the QApplication on the {app.platformName()!r} platform; "
                     "GUI tests need the Xvfb screen (use the qapp/qtbot fixtures, or a child process)",
                     pytrace=False)
+

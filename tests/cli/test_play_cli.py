@@ -15,6 +15,9 @@ import pytest
 from lsys_studio.cli import main
 from lsys_studio.cli.play import parse_duration, split_offset
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 
 def lsys_studio(*args: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "lsys_studio.cli", *args], stdout=subprocess.PIPE,

@@ -17,6 +17,9 @@ from lsys_studio.devices.jack_output import JackMidiOutput, open_midi_output
 from lsys_studio.devices.midi_ports import MidiOutput, MidiPortError
 from lsys_studio.midi.scheduler import Scheduler
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 
 def percentile(values, q):
     ordered = sorted(values)

@@ -21,6 +21,9 @@ from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
 from lsys_studio.playback.conductor import Conductor
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 #: 208 sixteenth notes at 180 bpm on a xylophone (a sharp attack: FluidR3's own onset is 0.5 ms at every pitch).
 XYLOPHONE = ('set bpm = 180; set steps = 25;\naxiom: SN C D E G A G E D;\nC -> D; D -> E; E -> G; G -> A; A -> C;\n'
            'player lead, program "Xylophone";\n')

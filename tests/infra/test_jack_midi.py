@@ -8,7 +8,11 @@ import time
 
 import jack
 import mido
+import pytest
 import rtmidi
+
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
 
 NOTE_ON = [0x90, 60, 100]  # channel 1, middle C, velocity 100
 

@@ -20,6 +20,9 @@ from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 from lsys_studio.timing.tempo import TempoMap
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 
 def percentile(values, q):
     ordered = sorted(values)
@@ -181,7 +184,8 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, realtime, rate_label,
 
     def content(result, missed):
         """What the chaser made of the timecode, whatever JACK's timing: it locked, relocated once at the jump,
-        free-wheeled when the timecode stopped, and stopped."""
+        and stopped after the timecode stopped. (Seeing the short free-wheel in between needs samples taken on
+        time, so it is judged with the timing.)"""
         relocations, samples, report = result
         end = report["sent"][-1][0]
         if len(relocations) != 2:
@@ -190,8 +194,8 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, realtime, rate_label,
         if ChaseState.LOCKED not in states:
             return "never locked"
         after = [st for t, st, _ in samples if t > end]
-        if not after or after[-1] is not ChaseState.STOPPED or ChaseState.FREEWHEELING not in after:
-            return f"after the timecode stopped: {sorted(set(after), key=str)}, not free-wheeling then stopped"
+        if not after or after[-1] is not ChaseState.STOPPED:
+            return f"after the timecode stopped: {sorted(set(after), key=str)}, never stopped"
         return None
 
     def timing(result):

@@ -14,6 +14,9 @@ import pytest
 
 from lsys_studio.midi.mtc import ChaseState
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 FRAME_NS = 40_000_000  # 25 fps
 GUARD_NS = 50_000_000 + 20_000_000  # MidiInput.GUARD_IDLE_S plus its polling and a JACK cycle or two
 # events held back until the guard ends the broken SysEx are lost: then up to a set to wait for piece 0,

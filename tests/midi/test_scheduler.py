@@ -5,6 +5,7 @@ import threading
 import time
 
 import mido
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -102,20 +103,38 @@ def test_close_silences_and_later_scheduling_is_ignored():
     assert types == ["note_on", "note_off", "control_change"]
 
 
-def test_thread_sends_at_absolute_deadlines_without_drift():
-    out = Recorder()
-    errors = []
-    sched = Scheduler(out, on_sent=lambda d, s, m: errors.append(s - d)).start()
-    t0 = time.monotonic_ns() + 20_000_000
-    sched.schedule_many([(t0 + k * 5_000_000, on(60 + k % 10, vel=1 + k % 100)) for k in range(100)])
-    sched.schedule(t0 - 5_000_000, off(1))  # earlier than the head: wakes the thread
-    time.sleep(0.6)
-    sched.close()
-    assert len(errors) == 101
-    errors.sort()
-    assert errors[0] >= 0 and errors[98] < 2_000_000  # sub-ms typical on an idle machine
-    sent_times = [t for t, m in out.sent if m.type == "note_on"]
-    assert abs((sent_times[-1] - sent_times[0]) - 99 * 5_000_000) < 2_000_000
+@pytest.mark.realtime
+def test_thread_sends_at_absolute_deadlines_without_drift(wallclock):
+    def run():
+        out = Recorder()
+        errors = []
+        sched = Scheduler(out, on_sent=lambda d, s, m: errors.append(s - d)).start()
+        t0 = time.monotonic_ns() + 20_000_000
+        sched.schedule_many([(t0 + k * 5_000_000, on(60 + k % 10, vel=1 + k % 100)) for k in range(100)])
+        sched.schedule(t0 - 5_000_000, off(1))  # earlier than the head: wakes the thread
+        time.sleep(0.6)
+        sched.close()
+        return out, sorted(errors)
+
+    def content(result, _missed):
+        out, errors = result
+        sent = [(m.type, m.note) for _, m in out.sent if m.type in ("note_on", "note_off")]
+        want = [("note_off", 1)] + [("note_on", 60 + k % 10) for k in range(100)]
+        if len(errors) != 101 or sent[:101] != want:
+            return f"sent {len(errors)} messages in the order {sent[:4]}..., not the 101 scheduled in order"
+        if errors[0] < 0:
+            return f"a message left {-errors[0]} ns before its deadline"
+        return None
+
+    def timing(result):
+        out, errors = result
+        if errors[98] >= 2_000_000:  # sub-ms typical on an idle machine
+            return f"the 99th of 101 messages left {errors[98] / 1e6:.2f} ms after its deadline (limit 2 ms)"
+        sent_times = [t for t, m in out.sent if m.type == "note_on"]
+        drift = abs((sent_times[-1] - sent_times[0]) - 99 * 5_000_000)
+        return None if drift < 2_000_000 else f"100 notes 5 ms apart spanned {drift / 1e6:.2f} ms too much or little"
+
+    wallclock.judge(run, content, timing)
 
 
 def test_an_earlier_message_scheduled_while_waiting_goes_first():

@@ -18,6 +18,9 @@ from lsys_studio.export.midifile import resolve_overlaps
 from lsys_studio.playback.conductor import Conductor
 from lsys_studio.timing.smpte import FrameRate, parse_timecode
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 PPQ = 3840  # the player's time grid: resolve_overlaps at this resolution keeps every note where it is
 
 

@@ -117,15 +117,18 @@ class RealTime:
         self.jack_server, self.nodeid = jack_server, nodeid
         self.timing_judged: bool | None = None
 
+    def _xruns(self) -> int:
+        return 0 if self.jack_server is None else self.jack_server.xruns()
+
     STALL_MS = 5.0  # a 1 ms sleep in this process that overslept more than this: the OS did not keep time
 
     def judge(self, run, content, timing, tries: int = 3):
         lost, stall = 0, 0.0
         for _ in range(tries):
-            before = self.jack_server.xruns()
+            before = self._xruns()
             with _StallProbe() as probe:
                 result = run()
-            lost, stall = self.jack_server.xruns() - before, probe.worst_ms
+            lost, stall = self._xruns() - before, probe.worst_ms
             problem = content(result, lost)
             if problem is not None:
                 pytest.fail(f"{problem} ({lost} JACK cycles missed)", pytrace=False)
@@ -150,9 +153,16 @@ def realtime(jack_server, request) -> RealTime:
     return RealTime(jack_server, request.node.nodeid)
 
 
+@pytest.fixture
+def wallclock(request) -> RealTime:
+    """:class:`RealTime` for code that keeps time without JACK: timing is judged only on a run in which a
+    separate probe process was never kept off the CPU for more than ``STALL_MS``."""
+    return RealTime(None, request.node.nodeid)
+
+
 def pytest_terminal_summary(terminalreporter) -> None:
     if _TIMING_NOT_JUDGED:
-        terminalreporter.section("real time not judged (JACK missed cycles)")
+        terminalreporter.section("real time not judged (JACK missed cycles or the machine stalled)")
         for line in _TIMING_NOT_JUDGED:
             terminalreporter.write_line(line)
 

@@ -16,6 +16,9 @@ from lsys_studio.timing.tickers import (
     Tick,
 )
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 
 def test_free_run_hands_out_contiguous_intervals_without_deadlines():
     ticker = FreeRunTicker(start_s=2, interval_s=Fraction(1, 10))

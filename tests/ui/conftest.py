@@ -110,8 +110,8 @@ class Gui:
     data = DATA
     grammars = GRAMMARS
 
-    def __init__(self, qtbot) -> None:
-        self.qtbot = qtbot
+    def __init__(self, qtbot, jack_server=None) -> None:
+        self.qtbot, self.jack_server = qtbot, jack_server
 
     @staticmethod
     def example_piece() -> Path:
@@ -131,8 +131,19 @@ class Gui:
         """Until the latest text is checked and the engine has developed it."""
         self.qtbot.waitUntil(lambda: not window.checker.pending() and not window.bridge.busy(), timeout=timeout)
 
-    def play_and_collect(self, window, receiver: Receiver, end_beats: float, timeout_s: float = 30) -> list:
-        """Play from the start to ``end_beats`` into ``receiver``; the note-ons received."""
+    def play_and_collect(self, window, receiver: Receiver, end_beats: float, timeout_s: float = 30,
+                         tries: int = 3) -> list:
+        """Play from the start to ``end_beats`` into ``receiver``; the note-ons received. A play during which
+        JACK missed cycles can lose MIDI at the receiver whatever the studio did, so it is played again (up to
+        ``tries`` times); the last play's notes are returned when JACK never kept time."""
+        for _ in range(tries):
+            before = self.jack_server.xruns() if self.jack_server is not None else 0
+            got = self._play_once(window, receiver, end_beats, timeout_s)
+            if self.jack_server is None or self.jack_server.xruns() == before:
+                return got
+        return got
+
+    def _play_once(self, window, receiver: Receiver, end_beats: float, timeout_s: float) -> list:
         receiver.clear()
         window.bridge.set_range(0.0, end_beats)
         window.bridge.locate(0.0)
@@ -168,8 +179,8 @@ class Gui:
 
 
 @pytest.fixture
-def gui(qtbot) -> Gui:
-    return Gui(qtbot)
+def gui(qtbot, jack_server) -> Gui:
+    return Gui(qtbot, jack_server)
 
 
 

@@ -8,10 +8,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 from support import audio_peer
 
 from ui.conductor_panel import SYNTH_LABEL, SYNTH_OUTPUT
 from ui.engine_bridge import ChannelMix
+
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
 
 
 def synth_window(make_window, gui, qtbot, tmp_path):

@@ -18,6 +18,9 @@ from lsys_studio.interpret.cell_grid import grid_colours
 from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 PROGRAM = Path(__file__).resolve().parents[2] / "grammars" / "cell_reaction_diffusion.cell"
 BACKGROUND = np.array([0x10, 0x14, 0x18])
 

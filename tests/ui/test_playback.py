@@ -13,6 +13,9 @@ from PySide6.QtCore import QPoint, Qt, QTimer
 
 from lsys_studio.music.events import TimeSignature
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 _daws = itertools.count()
 
 
