@@ -377,12 +377,13 @@ class EngineBridge(QObject):
         self._submit("output", self._open_output, name)
 
     def _open_output(self, name: str):
-        from lsys_studio.devices.midi_ports import MidiOutput, MidiPortError, list_ports
+        from lsys_studio.devices.jack_output import open_midi_output
+        from lsys_studio.devices.midi_ports import MidiPortError, list_ports
 
         if name == SYNTH_OUTPUT:
             return self._open_synth()
         try:
-            new = MidiOutput(name) if name else MidiOutput(virtual=True)
+            new = open_midi_output(name) if name else open_midi_output(virtual=True)  # frame-accurate on JACK
         except MidiPortError as exc:
             try:
                 list_ports("output")

@@ -20,10 +20,14 @@ keeps rtmidi's), a :class:`MidiOutput` on ALSA.
 
 from __future__ import annotations
 
+import json
 import os
 import struct
+import subprocess
+import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 
 import rtmidi
@@ -78,8 +82,10 @@ def _is_off(data: bytes) -> bool:
     return status == 0x80 or (status == 0x90 and len(data) > 2 and data[2] == 0)
 
 
-class JackMidiOutput:
-    """A JACK MIDI output port that writes each message at its deadline's frame (module docstring).
+class RingWriter:
+    """The JACK client of :class:`JackMidiOutput`'s process: a MIDI output port that writes each message at its
+    deadline's frame (module docstring). In-process it needs the GIL in every JACK cycle, so it runs alone in a
+    process of its own (``python -m lsys_studio.devices.jack_output``).
 
     Named: our port ``LSys Studio:out`` is connected to ``name`` (resolved as :func:`resolve_port` does),
     watched and re-connected when it returns (``on_lost``/``on_restored``, as a MidiOutput). Virtual: the
@@ -152,7 +158,6 @@ class JackMidiOutput:
         nspf = self._ns_per_frame
         start = time.monotonic_ns() - round(self._client.frames_since_cycle_start * nspf)
         end = start + frames * nspf
-        epoch = self._epoch & 0xFF
         last = 0  # JACK wants a cycle's events in time order
         while True:
             if record is None:
@@ -165,7 +170,8 @@ class JackMidiOutput:
                 data = ring.read(_HEADER.size + length)[_HEADER.size:]
                 record = (deadline, rec_epoch, flags, data)
             deadline, rec_epoch, flags, data = record
-            stale = rec_epoch != epoch
+            epoch = self._epoch & 0xFF  # afresh: a cancel in another thread during this cycle is seen now, and a
+            stale = rec_epoch != epoch  # record written after it is current (not mistaken for an old epoch)
             if stale and not flags & _OFF and deadline > self._cancelled_at[rec_epoch]:
                 record = None  # cancelled before its time: dropped
                 self._consumed += 1
@@ -211,11 +217,11 @@ class JackMidiOutput:
         """Messages in the ring, not yet written to JACK."""
         return max(0, self._written - self._consumed)
 
-    def cancel(self) -> None:
-        """Make everything in the ring stale: what was due by now and every note-off go out at once (as a
-        port that sends at the deadline would have sent them), the rest is dropped."""
+    def cancel(self, at_ns: int | None = None) -> None:
+        """Make everything in the ring stale: what was due by ``at_ns`` (default now) and every note-off go out
+        at once (as a port that sends at the deadline would have sent them), the rest is dropped."""
         with self._write_lock:
-            self._cancelled_at[self._epoch & 0xFF] = time.monotonic_ns()
+            self._cancelled_at[self._epoch & 0xFF] = time.monotonic_ns() if at_ns is None else at_ns
             self._epoch += 1
 
     # --- the port --------------------------------------------------------------------------------------
@@ -281,6 +287,151 @@ class JackMidiOutput:
     def closed(self) -> bool:
         return self._closed
 
+
+
+# --- the process of its own ------------------------------------------------------------------------------
+# JACK-Client runs the process callback in Python: each JACK cycle it must take the GIL. In the studio the GUI,
+# the engine, the Conductor and the scheduler keep the GIL busy (it changes hands every 5 ms), so the callback
+# missed whole cycles (1.33 ms at 64 frames) and JACK lost what it wrote in them: the notes "lost at the range
+# end" were lost in cycles missed while the studio redrew and re-rendered. The ring writer therefore runs in a
+# process whose only other thread waits on a pipe, and JackMidiOutput is that process's face.
+
+_CMD = struct.Struct("<cq")  # b"R" + deadline ns (0: now) then a u16 length and the bytes, or b"C" + cancel time
+_LEN = struct.Struct("<H")
+START_S = 20.0  # how long opening the port (starting the writer process) may take
+
+
+class JackMidiOutput:
+    """A frame-accurate JACK MIDI output (module docstring), written by a process of its own (:class:`RingWriter`).
+
+    Named: our port ``LSys Studio:out`` is connected to ``name`` (resolved as :func:`resolve_port` does), watched
+    and re-connected when it returns (``on_lost``/``on_restored``, as a MidiOutput). Virtual: the port
+    ``LSys Studio:LSys Studio`` for others to connect to. A :class:`~lsys_studio.midi.scheduler.TimedSender`.
+    """
+
+    def __init__(self, name: str | None = None, *, virtual: bool = False, client_name: str = CLIENT_NAME,
+                 on_lost: Callable[[str], None] | None = None, on_restored: Callable[[str], None] | None = None,
+                 watch_interval_s: float = 0.5, lead_ns: int = LEAD_NS) -> None:
+        if (name is None) == (not virtual):
+            raise MidiPortError("give a port name, or virtual=True for a virtual port")
+        if jack is None:
+            raise MidiPortError(f"frame-accurate JACK output needs libjack: {_IMPORT_PROBLEM}")
+        self.lead_ns, self.virtual = lead_ns, virtual
+        self.on_lost, self.on_restored = on_lost, on_restored
+        self.dropped = 0  # messages the writer gave up because its ring stayed full (JACK stopped processing)
+        self._written = 0  # records sent to the writer
+        self._consumed = 0  # records the writer has written to JACK (as it last said)
+        self._lock = threading.Lock()
+        self._closed = False
+        self.connected = False
+        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
+        args = json.dumps({"name": name, "virtual": virtual, "client_name": client_name,
+                           "watch_interval_s": watch_interval_s})
+        self._proc = subprocess.Popen([sys.executable, "-m", "lsys_studio.devices.jack_output", args],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, bufsize=0)
+        assert self._proc.stdin is not None and self._proc.stdout is not None
+        self._pipe = self._proc.stdin
+        self._ready = threading.Event()
+        self._problem: str | None = None
+        self.name = ""
+        self._reader = threading.Thread(target=self._read, args=(self._proc.stdout,), daemon=True,
+                                        name="jack-output reader")
+        self._reader.start()
+        if not self._ready.wait(START_S) or self._problem is not None:
+            problem = self._problem or f"the JACK output process did not start within {START_S:g} s"
+            self._shut(wait_s=2)
+            raise MidiPortError(problem)
+
+    # --- what the writer process says ------------------------------------------------------------------
+    def _read(self, stream) -> None:
+        for raw in stream:
+            word, _, rest = raw.decode("utf-8", "replace").rstrip("\n").partition(" ")
+            if word == "ready":
+                self.name, self.connected = rest, True
+                self._ready.set()
+            elif word == "error":
+                self._problem = rest.replace("\\n", "\n")
+                self._ready.set()
+            elif word == "consumed":
+                self._consumed = int(rest)
+            elif word == "dropped":
+                self.dropped = int(rest)
+            elif word in ("lost", "restored"):
+                self.connected = word == "restored"
+                callback = self.on_restored if self.connected else self.on_lost
+                if callback is not None:
+                    try:
+                        callback(self.name)
+                    except Exception:  # noqa: BLE001 - a failing observer must not stop the output
+                        traceback.print_exc()
+        self.connected = False
+        self._ready.set()  # the process ended (before it was ready: _problem or the timeout says why)
+
+    # --- the sending side (scheduler thread) -----------------------------------------------------------
+    def send_at(self, deadline_ns: int | None, message: object) -> bool:
+        """Hand ``message`` to the writer, to be written at monotonic ``deadline_ns`` (None: at once)."""
+        data = bytes(message.bytes() if hasattr(message, "bytes") else message)  # type: ignore[union-attr]
+        if not data or len(data) > 0xFFFF:
+            return False
+        with self._lock:
+            if self._closed or not self.connected:
+                return False  # a lost target: dropped, as a MidiOutput drops it (the scheduler is told)
+            try:
+                self._pipe.write(_CMD.pack(b"R", max(0, int(deadline_ns or 0))) + _LEN.pack(len(data)) + data)
+            except (BrokenPipeError, ValueError, OSError):
+                self.connected = False
+                return False
+            self._written += 1
+        return True
+
+    def send(self, message: object) -> bool:
+        """Send ``message`` now: written at the start of the next cycle, after what the writer holds."""
+        return self.send_at(None, message)
+
+    def pending(self) -> int:
+        """Messages handed over and not yet written to JACK."""
+        return 0 if self._proc.poll() is not None else max(0, self._written - self._consumed - self.dropped)
+
+    def cancel(self) -> None:
+        """What the writer holds becomes stale: what was due by now and every note-off go out at once, the
+        rest is dropped (as :meth:`RingWriter.cancel`, stamped with the time of this call)."""
+        with self._lock:
+            if not self._closed:
+                try:
+                    self._pipe.write(_CMD.pack(b"C", time.monotonic_ns()))
+                except (BrokenPipeError, ValueError, OSError):
+                    self.connected = False
+
+    def check(self) -> bool:
+        """Whether the target port is connected (the writer process watches it)."""
+        return self.connected
+
+    def close(self) -> None:
+        """Let the writer empty its ring (bounded), then leave JACK (idempotent; waits)."""
+        if self._closed:
+            return
+        self._shut(wait_s=DRAIN_S + 3)
+
+    def _shut(self, wait_s: float) -> None:
+        with self._lock:
+            self._closed = True
+            try:
+                self._pipe.close()  # end of input: the writer drains, closes its client and exits
+            except OSError:
+                pass
+        try:
+            self._proc.wait(wait_s)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait(5)
+        self._reader.join(2)
+        self.connected = False
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def __enter__(self) -> JackMidiOutput:
         return self
 
@@ -290,3 +441,65 @@ class JackMidiOutput:
     def __repr__(self) -> str:
         kind = "virtual" if self.virtual else ("connected" if self.connected else "lost")
         return f"<JackMidiOutput {self.name!r} {kind} (JACK, frame-accurate)>"
+
+
+def _writer_main(argv: list[str]) -> int:
+    """The writer process: a RingWriter fed from stdin; says ready/error, what it consumed, lost/restored."""
+    sys.setswitchinterval(0.0002)  # the GIL changes hands at once when the JACK callback asks for it
+    out = sys.stdout.buffer
+    say_lock = threading.Lock()
+
+    def say(line: str) -> None:
+        with say_lock:
+            try:
+                out.write((line + "\n").encode())
+                out.flush()
+            except (BrokenPipeError, OSError):
+                pass
+
+    options = json.loads(argv[0])
+    try:
+        writer = RingWriter(options["name"], virtual=options["virtual"], client_name=options["client_name"],
+                            watch_interval_s=options["watch_interval_s"],
+                            on_lost=lambda _n: say("lost"), on_restored=lambda _n: say("restored"))
+    except MidiPortError as exc:
+        say("error " + str(exc).replace("\n", "\\n"))
+        return 1
+    say(f"ready {writer.name}")
+    done = threading.Event()
+
+    def report() -> None:
+        told = (-1, -1)
+        while not done.wait(0.005):
+            now = (writer._consumed, writer.dropped)
+            if now != told:
+                if now[1] != told[1]:
+                    say(f"dropped {now[1]}")
+                say(f"consumed {now[0]}")
+                told = now
+
+    reporter = threading.Thread(target=report, daemon=True)
+    reporter.start()
+    stdin = sys.stdin.buffer
+    try:
+        while True:
+            head = stdin.read(_CMD.size)
+            if len(head) < _CMD.size:
+                break  # the owner closed us (or died)
+            kind, value = _CMD.unpack(head)
+            if kind == b"C":
+                writer.cancel(value)
+                continue
+            size = stdin.read(_LEN.size)
+            data = stdin.read(_LEN.unpack(size)[0]) if len(size) == _LEN.size else b""
+            writer.send_at(value or None, data)
+    finally:
+        writer.close()
+        done.set()
+        reporter.join(1)
+        say(f"consumed {writer._consumed}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_writer_main(sys.argv[1:]))
