@@ -22,6 +22,7 @@ from fractions import Fraction
 
 from lsys_studio.errors import MidiPortError
 from lsys_studio.midi.clock import PPQ, START_LEAD_NS, ClockFollower, ClockGenerator
+from lsys_studio.midi.link import LinkChase, LinkMaster
 from lsys_studio.midi.messages import CLOCK, CONTINUE, START
 from lsys_studio.midi.mtc import ChaseState, MtcChaser, MtcGenerator
 from lsys_studio.timing.smpte import FrameRate, Timecode
@@ -174,9 +175,12 @@ class SyncLinks:
 
     VIRTUAL_INPUT = "LSys Studio sync in"
 
-    def __init__(self, mtc: MtcMaster | None = None, clock: ClockMaster | None = None, midi_input=None) -> None:
+    def __init__(self, mtc: MtcMaster | None = None, clock: ClockMaster | None = None, midi_input=None,
+                 link=None) -> None:
         self.mtc, self.clock = mtc, clock
         self.midi_input = midi_input  # opens a port: MidiInput(port | virtual=True, client_name=, callback=)
+        self.link = link  # the Link binding's session object (devices.link_session.open_link), or None
+        self.link_master = None if link is None else LinkMaster(link)  # leads the session on the internal clock
         self.chaser = None
         self.input = None
 
@@ -196,13 +200,17 @@ class SyncLinks:
         if self.clock is not None:
             self.clock.post(end_beats, deadline)
 
-    def start(self, piece_s: Number, beats: Number, at_ns: int) -> None:
+    def start(self, piece_s: Number, beats: Number, at_ns: int, bpm: Number | None = None) -> None:
+        if self.link_master is not None and bpm is not None:
+            self.link_master.start(beats, bpm, at_ns)
         if self.mtc is not None:
             self.mtc.start(piece_s, at_ns)
         if self.clock is not None:
             self.clock.start(beats, at_ns)
 
     def stop(self, piece_s: Number, now_ns: int = 0) -> None:
+        if self.link_master is not None:
+            self.link_master.stop(now_ns or None)
         if self.mtc is not None:
             self.mtc.stop(piece_s, now_ns)
         if self.clock is not None:
@@ -216,8 +224,15 @@ class SyncLinks:
 
     def open_input(self, source: str, port: str | None, tempo: Callable[[], TempoMap],
                    on_epoch: Callable[[], None]) -> None:
-        """Chase ``source`` ("mtc" or "clock") from ``port``; raises MidiPortError if it cannot be opened
-        (or when these links were made without a way to open MIDI inputs)."""
+        """Chase ``source`` ("mtc" or "clock") from ``port``, or the Link session ("link"); raises MidiPortError
+        if it cannot be opened (or when these links were made without a way to open MIDI inputs, or Link)."""
+        if source == "link":
+            if self.link is None:
+                raise MidiPortError("no Link session to follow: this Conductor was made without link= "
+                                    "(pass lsys_studio.devices.link_session.open_link())")
+            self.close_input()
+            self.chaser = LinkChase(self.link, tempo)
+            return
         if self.midi_input is None:
             raise MidiPortError("no MIDI input to chase from: this Conductor was made without midi_input "
                                 "(pass lsys_studio.devices.midi_ports.MidiInput)")

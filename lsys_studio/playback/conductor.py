@@ -18,7 +18,7 @@ API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
                   lookahead_s=0.1, start_timecode=None, mtc_out=None, mtc_rate=FrameRate.FPS_25,
                   clock_out=None, clock=None)
     c.play(); c.pause(); c.stop(); c.rewind(); c.step(); c.locate(beats)      # never block: posted
-    c.set_sync("internal" | "mtc" | "clock" | "free", port=None)               # also while running
+    c.set_sync("internal" | "mtc" | "clock" | "link" | "free", port=None)      # also while running
     c.set_range(start_beats, end_beats_or_None); c.set_interval(s); c.set_tempo(bpm_or_None)
     c.status -> Status(state, position_beats, position_seconds, load)
     c.perform(start_s, duration_s, real_s=None, at_ns=None) -> Buffer          # one interval, 3 stages
@@ -128,7 +128,7 @@ class Conductor(Transport):
                  min_interval_s: Number = Fraction(1, 200), max_interval_s: Number = Fraction(1, 2),
                  start_timecode: Timecode | str | Number | None = None, mtc_out=None,
                  mtc_rate: FrameRate | str = FrameRate.FPS_25, clock_out=None, clock: Clock | None = None,
-                 snapshots: bool = True, index_when_idle: bool = True, midi_input=None) -> None:
+                 snapshots: bool = True, index_when_idle: bool = True, midi_input=None, link=None) -> None:
         self.root: TEvent = development if isinstance(development, TEvent) else TDevelopment(
             development, tempo_map=tempo_map, snapshots=snapshots)
         leaves = list(self.root.leaves())
@@ -146,7 +146,7 @@ class Conductor(Transport):
         self.scheduler = self._scheduler(output)
         self.links = SyncLinks(
             None if mtc_out is None else MtcMaster(self._scheduler(mtc_out), self.mtc_rate, self.start_timecode_s),
-            None if clock_out is None else ClockMaster(self._scheduler(clock_out)), midi_input)
+            None if clock_out is None else ClockMaster(self._scheduler(clock_out)), midi_input, link)
         self.voicing = LiveVoicing()
         self.sinks: list = []  # callables given every Buffer after the post stage (recorders, tests)
         self.index_when_idle = index_when_idle
@@ -370,6 +370,9 @@ class Conductor(Transport):
         until = buffer.deadline_ns(buffer.end_s)
         if send and until is not None and self.links.masters:
             self.links.post(until, self.beats_at(buffer.end_s), lambda b: buffer.deadline_ns(self.seconds_at(b)))
+        master = self.links.link_master
+        if send and master is not None and master.rolling and buffer.at_ns is not None:
+            master.post(self.main.tempo.bpm_at(self.beats_at(buffer.start_s)), buffer.at_ns)
         for sink in list(self.sinks):
             sink(buffer)
         self._events_out.extend(buffer.events())

@@ -23,8 +23,8 @@ from lsys_studio.timing.tickers import FreeRunTicker, MtcTicker, RealTimeTicker
 
 __all__ = ["CHASING", "STEP_BEATS", "SYNC_SOURCES", "Transport"]
 
-SYNC_SOURCES = ("internal", "mtc", "clock", "free")
-CHASING = ("mtc", "clock")
+SYNC_SOURCES = ("internal", "mtc", "clock", "link", "free")
+CHASING = ("mtc", "clock", "link")  # followed through the MTC-slaved ticker
 STEP_BEATS = 1  # what ``step()`` plays
 _STEP_LEAD_NS = 5_000_000
 
@@ -285,14 +285,15 @@ class Transport:
             ticker.interval_s = self.adaptive.current
             ticker.start(self._pos_s)
             self._set_state("playing")
-            self.links.start(self._pos_s, self.beats_at(self._pos_s), ticker.deadline_ns(self._pos_s))
+            beats = self.beats_at(self._pos_s)
+            self.links.start(self._pos_s, beats, ticker.deadline_ns(self._pos_s), self.main.tempo.bpm_at(beats))
         elif source == "free":
             if not isinstance(ticker, FreeRunTicker):
                 ticker = FreeRunTicker(self._pos_s, self.adaptive.current)
             ticker.locate(self._pos_s)
             self._set_state("playing")
         else:
-            if source == "clock":  # a clock's beats become seconds through the piece's tempo: learn it
+            if source in ("clock", "link"):  # a clock's (or Link's) beats become seconds through the piece's tempo: learn it
                 self.main.learn_to(self.beats_at(self._pos_s) + Fraction(1, 1000))  # (a relocation follows)
             if not isinstance(ticker, MtcTicker):
                 if self.links.chaser is None:
