@@ -35,7 +35,8 @@ from .settings import FRAME_RATES, SYNC_SOURCES, TIME_FORMATS, Settings
 
 __all__ = ["SYNTH_LABEL", "SYNTH_OUTPUT", "ConductorPanel", "TimeBar", "TimeFormat", "STATE_COLORS", "SYNC_LABELS", "FORMAT_LABELS", "NO_OUTPUT"]
 
-SYNC_LABELS = {"internal": "Internal clock", "mtc": "MIDI Time Code", "clock": "MIDI clock", "free": "Free run"}
+SYNC_LABELS = {"internal": "Internal clock", "mtc": "MIDI Time Code", "clock": "MIDI clock", "link": "Ableton Link",
+               "free": "Free run"}
 FORMAT_LABELS = {"smpte": "SMPTE", "bbt": "Bars:beats:ticks", "seconds": "Seconds"}
 STATE_COLORS = {"stopped": "#607d8b", "playing": "#2e7d32", "locked": "#1565c0", "freewheeling": "#ef6c00"}
 NO_OUTPUT = "no MIDI output"

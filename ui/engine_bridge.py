@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
 
-from lsys_studio.devices.midi_ports import MidiInput
+from lsys_studio.devices.link_session import open_link
+from lsys_studio.devices.midi_ports import MidiInput, MidiPortError
 from lsys_studio.errors import Diagnostic, LSysError, SourceError
 from lsys_studio.export.atomic import check_paths
 from lsys_studio.interpret.form_track import FormRecorder, GeometryTrack
@@ -150,6 +151,7 @@ class EngineBridge(QObject):
         self.geometry = GeometryTrack()
         self.state, self.position_beats, self.position_seconds, self.load = "stopped", 0.0, 0.0, 0.0
         self.sync_source, self.sync_port = "internal", None
+        self.link = None  # the Ableton Link session (opened with the first Conductor)
         self.interval_s = interval_s
         self.range_beats: tuple[float, float | None] = (0.0, None)
         self.tempo_bpm: float | None = None
@@ -233,7 +235,7 @@ class EngineBridge(QObject):
 
         tempo = TempoMap([(0, self.tempo_bpm)]) if self.tempo_bpm else tempo
         conductor = Conductor(development, ticker=RealTimeTicker(0, self.interval_s), output=self.mixer,
-                              tempo_map=tempo, midi_input=MidiInput)
+                              tempo_map=tempo, midi_input=MidiInput, link=self._link_session())
         conductor.add_observer(_Observer(self, generation))
         self._call(conductor, "set_interval", self.interval_s)
         self._call(conductor, "set_range", *self.range_beats)
@@ -244,6 +246,16 @@ class EngineBridge(QObject):
             conductor.play()
         self.conductor = conductor
         return conductor
+
+    def _link_session(self):
+        """(engine thread) The Ableton Link session the Conductor follows with Sync "Ableton Link" (opened once,
+        on the network only while that sync is chosen); None without the binding."""
+        if self.link is None:
+            try:
+                self.link = open_link(enabled=self.sync_source == "link")
+            except MidiPortError:
+                return None
+        return self.link
 
     def _done_model(self, result) -> None:
         generation, performance, development, _conductor, geometry, warnings = result
@@ -299,6 +311,8 @@ class EngineBridge(QObject):
 
     def set_sync(self, source: str, port: str | None = None) -> None:
         self.sync_source, self.sync_port = source, port or None
+        if self.link is not None:  # on the network only while followed
+            self.link.enabled = source == "link"
         self._call(self.conductor, "set_sync", source, port or None)
 
     def new_piece(self) -> None:

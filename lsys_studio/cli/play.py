@@ -2,7 +2,7 @@
 
 ``lsys-studio ports`` prints the outputs and inputs as ``play`` accepts them (for JACK ``client:port``).
 
-``lsys-studio play FILE [FILE@OFFSET ...] [--port NAME] [--sync internal|mtc|clock|free] [--sync-in PORT]
+``lsys-studio play FILE [FILE@OFFSET ...] [--port NAME] [--sync internal|mtc|clock|link|free] [--link] [--sync-in PORT]
 [--mtc-out PORT --fps 25] [--clock-out PORT] [--start SMPTE] [--duration D]`` with render's development
 options (``--steps``, ``--beats``, ``--seed``, ``--interpret``, ``--max-modules``). Several files play
 together, each from its own offset (``piece.lsys@00:00:04:00``, SMPTE, thesis 9.6.2). ``--start`` is the
@@ -26,6 +26,7 @@ from fractions import Fraction
 from lsys_studio.cli import plural
 from lsys_studio.cli.render import foresee_growth
 from lsys_studio.devices.jack_output import open_midi_output  # frame-accurate on JACK, rtmidi on ALSA
+from lsys_studio.devices.link_session import open_link
 from lsys_studio.devices.midi_ports import (
     MidiInput,
     MidiPortError,
@@ -142,6 +143,8 @@ def cmd_play(args) -> int:
         raise UsageError("--sync-in needs --sync mtc or --sync clock")
     if args.mtc_out and args.sync != "internal":
         raise UsageError(f"--mtc-out runs on the internal clock: it cannot be used with --sync {args.sync}")
+    if args.link and args.sync != "internal":
+        raise UsageError(f"--link leads the Link session on the internal clock: it cannot be used with --sync {args.sync}")
     if args.clock_out and args.sync in ("clock", "free"):
         raise UsageError(f"--clock-out cannot be used with --sync {args.sync}")
     sync_in = _resolve(args.sync_in, "input", "--sync-in") if args.sync_in else None
@@ -167,12 +170,28 @@ def cmd_play(args) -> int:
                 outputs.append(clock)
         except MidiPortError as exc:
             raise UsageError(str(exc)) from None
+        try:  # Link: followed with --sync link, led (its tempo, start and stop) with --link
+            session = open_link() if args.sync == "link" or args.link else None
+        except MidiPortError as exc:
+            raise UsageError(str(exc)) from None
+        if session is not None:
+            outputs.append(_LinkLeave(session))
         conductor = Conductor(root, output=out, start_timecode=start, mtc_rate=rate, mtc_out=mtc,
-                              clock_out=clock, midi_input=MidiInput)
+                              clock_out=clock, midi_input=MidiInput, link=session)
         return _play(conductor, args, duration, sync_in, out, api)
     finally:
         for o in dict.fromkeys(outputs):
             o.close()
+
+
+class _LinkLeave:
+    """Leaves the Link session when play ends (closed with the outputs)."""
+
+    def __init__(self, session) -> None:
+        self.session = session
+
+    def close(self) -> None:
+        self.session.enabled = False
 
 
 def _synth(args):
@@ -199,13 +218,16 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
     try:
         if duration is not None:
             conductor.set_range(0, duration, seconds=True)
-        chasing = args.sync in ("mtc", "clock")
+        chasing = args.sync in ("mtc", "clock", "link")
         if chasing:
             conductor.prepare()  # index now, so a DAW's locate is answered at once
         conductor.set_sync(args.sync, sync_in)
         conductor.play()
         where = f"into {out.name} ({api})"
-        if chasing:
+        if args.sync == "link":
+            print(f"play: waiting for the Ableton Link session to play; playing {where} from its next bar",
+                  file=sys.stderr, flush=True)
+        elif chasing:
             source = sync_in or f"{api} input '{conductor.links.VIRTUAL_INPUT}'"
             print(f"play: waiting for {args.sync.upper()} from {source}; playing {where}; the piece begins at "
                   f"{conductor.timecode(0).format(subframes=False)}", file=sys.stderr, flush=True)
@@ -247,7 +269,10 @@ def register(sub) -> None:
                    help="where the built-in synthesiser plays: JACK when a server runs, else PulseAudio/PipeWire, "
                         "else ALSA (auto, the default; $LSYS_AUDIO)")
     p.add_argument("--sync", choices=SYNC_SOURCES, default="internal",
-                   help="internal clock (default), chase MTC, follow MIDI clock, or free run (as fast as possible)")
+                   help="internal clock (default), chase MTC, follow MIDI clock, follow the Ableton Link session "
+                        "(tempo, beat phase, start/stop; from its next bar), or free run (as fast as possible)")
+    p.add_argument("--link", action="store_true", help="lead the Ableton Link session on the internal clock: "
+                   "its tempo, start and stop follow the piece")
     p.add_argument("--sync-in", metavar="PORT", help="MIDI input to chase (default: a virtual input "
                    "'LSys Studio sync in')")
     p.add_argument("--mtc-out", metavar="PORT", help="send MIDI Time Code to PORT (a DAW can follow)")

@@ -19,12 +19,12 @@ except ImportError as _err:  # the binding is not installed
 __all__ = ["open_link"]
 
 
-def open_link(bpm: float = float(DEFAULT_BPM), *, start_stop: bool = True):
-    """An enabled Link session object (``link.Link``) at ``bpm`` with start/stop sync (a MidiPortError if the
-    binding is missing)."""
+def open_link(bpm: float = float(DEFAULT_BPM), *, start_stop: bool = True, enabled: bool = True):
+    """A Link session object (``link.Link``) at ``bpm`` with start/stop sync, on the network when ``enabled``
+    (``session.enabled`` switches it later); a MidiPortError if the binding is missing."""
     if _link is None:
         raise MidiPortError(f"Ableton Link needs the LinkPython-extern package: {_IMPORT_PROBLEM}")
     session = _link.Link(float(bpm))
     session.startStopSyncEnabled = start_stop
-    session.enabled = True
+    session.enabled = enabled
     return session
