@@ -198,8 +198,16 @@ def main() -> None:
         return
     period_ms = args.period / args.rate * 1000
     with jack_server(args.rate, args.period) as log:
+        def missed_so_far() -> int:  # clients that did not finish, the driver a period or more late
+            text = log.read_text(errors="replace")
+            return text.count("was not finished") + sum(
+                int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
+
+        before = missed_so_far()
         errors, times, realtime, lost = measure_notes(args.duration)
+        r_missed, before = missed_so_far() - before, missed_so_far()
         f_errors, f_times, _, f_lost = measure_notes(args.duration, output=JackMidiOutput, name="bench-frames")
+        f_missed = missed_so_far() - before
         jumps = [f"01:{2 * k + 2:02d}:00" for k in range(0 if args.notes_only else args.relocations)]
         lock25 = [] if args.notes_only else measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
         lock2997 = [] if args.notes_only else measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
@@ -235,7 +243,8 @@ def main() -> None:
         ("  drift", f"{f_drift:+.4f} ms/min", "median of last tenth - first tenth",
          "ok" if abs(f_drift) < 0.1 else "MISSED (< 0.1 ms/min)"),
         ("scheduler thread", "SCHED_FIFO" if realtime else "normal", "real-time scheduling", ""),
-        ("JACK cycles missed by clients", f"{missed}", "xruns: the machine was starved of CPU", ""),
+        ("JACK cycles missed by clients", f"{missed}", f"xruns in the whole run: {r_missed} while rtmidi's path "
+         f"was measured, {f_missed} while the frame-accurate one was; a run with any is too loaded to judge", ""),
     ]
     for label, locks in (("25", lock25), ("29.97df", lock2997)):
         if locks:
