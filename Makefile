@@ -23,7 +23,8 @@ test: system-deps $(STAMP_TEST) lint
 
 ## quick: the fast loop for developers: every test but the GUI, the real-time JACK and the external-tool ones (a few minutes)
 QUICK_IGNORE := --ignore=tests/ui --ignore=tests/infra --ignore=tests/playback/test_conductor_jack.py \
-	--ignore=tests/midi/test_jack_live.py --ignore=tests/cli/test_play_cli.py
+	--ignore=tests/midi/test_jack_live.py --ignore=tests/cli/test_play_cli.py \
+	--ignore=tests/playback/test_conductor_frames.py --ignore=tests/playback/test_conductor_link.py
 quick: $(STAMP_TEST)
 	$(BIN)/ruff check $(LINT_PATHS)
 	$(BIN)/python -m pytest -q $(QUICK_IGNORE) $(PYTEST_ARGS)

@@ -105,3 +105,36 @@ def test_follows_a_link_peer_tempo_change_in_phase(live, jack_peers, realtime):
         return None
 
     realtime.judge(run, content, timing)
+
+
+@pytest.mark.realtime
+def test_leads_a_link_peer_tempo_start_and_stop(live):
+    """On the internal clock with a Link session, the Conductor leads: a peer in another process hears the piece's
+    tempo, its tempo change (bpm(...) in the piece) and its start and stop."""
+    piece = "set steps = 1;\naxiom: C D E F bpm(150) G A B C;\n"  # four beats at 120, four at 150
+    session = open_link(100)
+    peer = subprocess.Popen([sys.executable, str(PEER), json.dumps({"listen_s": 15.0})], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert peer.stdout.readline().strip() == "ready"
+        deadline = time.monotonic() + 15
+        while session.numPeers() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert session.numPeers() >= 1, "the two Link peers never met"
+        peer.stdin.write("go\n")
+        peer.stdin.flush()
+        time.sleep(0.5)
+        c = Conductor(live.development(piece), link=session)
+        c.play()
+        assert c.wait(20)
+        report = json.loads(peer.stdout.readline())
+        c.close()
+    finally:
+        peer.kill()
+        peer.wait(5)
+        session.enabled = False
+    heard = report["listen"]
+    playing = [bpm for _t, bpm, on in heard if on]
+    assert playing, "the peer never heard the session play"
+    assert abs(playing[0] - 120) < 0.01 and abs(playing[-1] - 150) < 0.01  # the piece's tempo, then its change
+    assert heard[0][2] is False and heard[-1][2] is False  # started by LSys Studio, and stopped at its end

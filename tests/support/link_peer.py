@@ -7,6 +7,9 @@ PLAN: {"bpm": 120, "play_s": 2.0, "then_bpm": 150, "after_s": 3.0}: start playin
 ``play_s`` change the tempo to ``then_bpm``, keep it ``after_s`` more, stop. The timeline is sampled every 5 ms
 from the peer's own session state (beat at each moment, on this machine's monotonic clock): the reference the
 test judges LSys Studio's notes against.
+
+PLAN {"listen_s": 4.0}: only listen (LSys Studio leads): on "go", sample the session's tempo and start/stop every
+5 ms for at most that long (until it has played and stopped); prints JSON {"peers": N, "listen": [[monotonic ns, bpm, playing], ...]}.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ def offset_ns(link) -> int:
 
 
 def main(plan: dict) -> None:
-    link = Link(float(plan["bpm"]))
+    link = Link(float(plan.get("bpm", 120)))
     link.startStopSyncEnabled = True
     link.enabled = True
     print("ready", flush=True)
@@ -35,6 +38,18 @@ def main(plan: dict) -> None:
     while link.numPeers() < 1 and time.monotonic() < deadline:
         time.sleep(0.01)
     if sys.stdin.readline().strip() != "go":
+        return
+    if "listen_s" in plan:
+        heard = []
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < plan["listen_s"]:
+            state = link.captureAppSessionState()
+            heard.append([time.monotonic_ns(), state.tempo(), state.isPlaying()])
+            if len(heard) > 20 and not heard[-1][2] and any(on for _t, _b, on in heard):
+                break  # it played and stopped
+            time.sleep(0.005)
+        print(json.dumps({"peers": link.numPeers(), "listen": heard}), flush=True)
+        link.enabled = False
         return
     state = link.captureAppSessionState()
     now_us = link.clock().micros()
