@@ -12,10 +12,11 @@ from typing import Any
 
 from PySide6.QtCore import QByteArray, QSettings
 
+from lsys_studio.playback.transport import SYNC_SOURCES  # the engine's list: one place
+
 __all__ = ["Settings", "TIME_FORMATS", "SYNC_SOURCES", "FRAME_RATES", "MAX_RECENT"]
 
 TIME_FORMATS = ("smpte", "bbt", "seconds")
-SYNC_SOURCES = ("internal", "mtc", "clock", "free")
 FRAME_RATES = ("24", "25", "29.97df", "29.97", "30")
 MAX_RECENT = 10
 

@@ -62,9 +62,12 @@ def test_the_studio_follows_a_link_peer(make_window, receiver, gui, qtbot, realt
         ons = [m for _t, m in got if m.type == "note_on" and m.velocity]
         if len(ons) < 4:
             return f"only {len(ons)} notes while the Link session played"
+        errors = phase(result)
+        print(f"\nstudio on Link ({missed} JACK cycles missed): {len(errors)} notes, phase worst "
+              f"{max(map(abs, errors), default=0):.3f} ms")
         return None
 
-    def timing(result):
+    def phase(result):
         report, got = result
         timeline = report["timeline"]
         change = next(t for t, _b, bpm in timeline if bpm != PLAN["bpm"])
@@ -75,6 +78,10 @@ def test_the_studio_follows_a_link_peer(make_window, receiver, gui, qtbot, realt
                 beat, bpm = link_beat(timeline, t)
                 if not change_beat <= beat <= change_beat + 1:  # one beat allowed to follow the change
                     errors.append((beat - round(beat)) * 60_000 / bpm)
+        return errors
+
+    def timing(result):
+        errors = phase(result)
         worst = max(map(abs, errors))
         print(f"\nstudio on Link: {len(errors)} notes, phase worst {worst:.3f} ms")
         return None if worst <= 2.0 else f"beat phase off by up to {worst:.2f} ms"
