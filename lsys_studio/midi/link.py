@@ -5,9 +5,10 @@ Both take the binding's ``Link`` object (LinkPython-extern's ``link.Link``, open
 Link's clock is its own (CLOCK_MONOTONIC_RAW on Linux, in microseconds): :func:`link_offset_ns` measures how far
 the monotonic clock the scheduler uses is from it at each look, so times are exact to a microsecond.
 
-Piece beats are Link beats counted from an origin: the first bar line (a multiple of ``quantum``) at or after
-the moment of locking, or the Link beat where the session started playing, so the piece's bars fall on the
-session's bars. The chaser gives the MTC-slaved ticker (state, piece seconds, speed) through the piece's tempo map,
+Piece beats are Link beats counted from an origin: the session's bar line (a multiple of ``quantum``) where it
+started playing, or, when that has passed by the time it is seen (or is nearer than ``PREROLL_S``), the next bar
+line (Link's quantized launch): the piece's bars fall on the session's bars and its first beat is never cut.
+Until the origin the chaser reports negative piece seconds (a count-in), so the first notes are scheduled in time. The chaser gives the MTC-slaved ticker (state, piece seconds, speed) through the piece's tempo map,
 as :class:`~lsys_studio.midi.sync.ClockChase` does for MIDI clock: the session's tempo becomes the speed.
 """
 
@@ -24,15 +25,22 @@ from lsys_studio.timing.tempo import Number, TempoMap, as_fraction
 __all__ = ["QUANTUM", "LinkChase", "LinkMaster", "link_offset_ns"]
 
 QUANTUM = 4.0  # beats per bar shared with the session: phase is kept within it
+PREROLL_S = 0.25  # a bar line closer than this when the session is first seen playing is too near: the next one
 
 
-def link_offset_ns(link) -> int:
-    """monotonic ns minus Link's clock in ns, now (the mean of a monotonic reading on either side of Link's)."""
+def link_offset_ns(link, tries: int = 3) -> int:
+    """monotonic ns minus Link's clock in ns, now: the mean of a monotonic reading on either side of Link's, from
+    the narrowest of ``tries`` such pairs (a thread preempted between two readings would blur one)."""
     clock = link.clock()
-    before = time.monotonic_ns()
-    micros = clock.micros()
-    after = time.monotonic_ns()
-    return (before + after) // 2 - micros * 1000
+    best: tuple[int, int] | None = None
+    for _ in range(tries):
+        before = time.monotonic_ns()
+        micros = clock.micros()
+        after = time.monotonic_ns()
+        if best is None or after - before < best[0]:
+            best = (after - before, (before + after) // 2 - micros * 1000)
+    assert best is not None
+    return best[1]
 
 
 class LinkChase:
@@ -63,21 +71,24 @@ class LinkChase:
                 self._origin = None
                 self.epoch += 1
             return False, 0.0, bpm
-        if self._origin is None:
-            if self.start_stop:  # the bar line where the session started, or the next one after now
-                began = state.beatAtTime(state.timeForIsPlaying(), self.quantum)
-                self._origin = self.quantum * math.ceil(began / self.quantum - 1e-3)
-            else:
-                self._origin = self.quantum * math.ceil(state.beatAtTime(int(micros), self.quantum) / self.quantum)
+        now_beat = state.beatAtTime(int(micros), self.quantum) + (micros - int(micros)) * bpm / 60e6
+        if self._origin is None:  # the session's bar where it started, unless that has passed: the next one
+            began = state.beatAtTime(state.timeForIsPlaying(), self.quantum) if self.start_stop else now_beat
+            origin = self.quantum * math.ceil(began / self.quantum - 1e-3)
+            if origin < now_beat + PREROLL_S * bpm / 60:
+                origin = self.quantum * math.ceil((now_beat + PREROLL_S * bpm / 60) / self.quantum)
+            self._origin = origin
             self.epoch += 1
-        beat = state.beatAtTime(int(micros), self.quantum) + (micros - int(micros)) * bpm / 60e6
-        return beat >= self._origin, beat - self._origin, bpm
+        return True, now_beat - self._origin, bpm
 
     def position(self, t_ns: int | None = None) -> tuple[ChaseState, float, float]:
         playing, beats, bpm = self.beats(t_ns)
         if not playing:
             return ChaseState.STOPPED, 0.0, 0.0
         tempo = self._tempo()
+        if beats < 0:  # the count-in before the piece's first beat, at its first tempo
+            first = float(tempo.bpm_at(Fraction(0)))
+            return ChaseState.LOCKED, beats * 60 / first, bpm / first
         b = as_fraction(beats)
         return ChaseState.LOCKED, float(tempo.seconds_at(b)), bpm / float(tempo.bpm_at(b))
 
@@ -121,7 +132,3 @@ class LinkMaster:
             self.rolling = False
             self._commit(lambda s, us: s.setIsPlaying(False, us), now_ns or time.monotonic_ns())
 
-
-def piece_bpm(tempo: TempoMap, beats: Fraction) -> float:
-    """The piece's tempo at ``beats`` (what a master tells the session)."""
-    return float(tempo.bpm_at(beats))
