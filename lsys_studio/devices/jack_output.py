@@ -34,6 +34,7 @@ import rtmidi
 
 from lsys_studio.devices.midi_ports import (
     _LIBJACK_NOISE,
+    _WHAT_TO_DO,
     CLIENT_NAME,
     MidiOutput,
     _held_stderr,
@@ -115,8 +116,7 @@ class RingWriter:
                 self._client = jack.Client(client_name, no_start_server=True)
             except jack.JackError as err:
                 held.drop(_LIBJACK_NOISE)
-                raise MidiPortError("cannot reach the JACK MIDI system: no JACK server is running: start one "
-                                    "(QjackCtl, or `jackd -d alsa`), or use ALSA with LSYS_MIDI_API=alsa "
+                raise MidiPortError(f"cannot reach the JACK MIDI system: {_WHAT_TO_DO[rtmidi.API_UNIX_JACK]} "
                                     "(rendering to files works without it)") from err
         try:
             self._ns_per_frame = 1e9 / self._client.samplerate

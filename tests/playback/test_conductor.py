@@ -271,7 +271,7 @@ def test_a_failing_observer_does_not_stop_the_music(live, capsys):
 
 def test_bad_sync_requests_are_refused_with_reasons(live):
     c = Conductor(live.development(FAST), mtc_out=live.Recorder(), clock_out=live.Recorder())
-    with pytest.raises(UsageError, match="sync source must be one of internal, mtc, clock, free"):
+    with pytest.raises(UsageError, match="sync source must be one of internal, mtc, clock, link, free"):
         c.set_sync("smpte")
     with pytest.raises(UsageError, match="MTC out runs on the internal clock: cannot send it with sync 'mtc'"):
         c.set_sync("mtc")

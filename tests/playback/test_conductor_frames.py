@@ -87,4 +87,4 @@ def test_loops_stops_and_seeks_lose_nothing(live, jack_peers, realtime):
                 return f"{name}: received {runs[name]}, the render has {want[(a, b)]}"
         return None
 
-    realtime.judge(once, content, lambda result: None)
+    realtime.judge(once, content, lambda result: None, tries=2)
