@@ -98,10 +98,18 @@ def measure_notes(duration_s: float, interval_s: float = 0.05, output=MidiOutput
         out.close()
         received = peers.finish(proc)
     deadline = {bytes(m.bytes()).hex(): d for d, m in plan}
-    pairs = sorted((deadline[h], t) for t, h in received if h in deadline)
+    first: dict[str, int] = {}  # each message's first arrival: a JACK cycle missed can deliver one twice
+    for t, h in received:
+        if h in deadline:
+            first.setdefault(h, t)
+    pairs = sorted((deadline[h], t) for h, t in first.items())
     errors = [(t - d) / 1e6 for d, t in pairs]
     times = [(d - t0) / 1e9 for d, _ in pairs]
+    MEASURE_DUPLICATES[name] = sum(h in deadline for _t, h in received) - len(first)
     return errors, times, realtime, len(plan) - len(pairs)
+
+
+MEASURE_DUPLICATES: dict[str, int] = {}  # receiver name -> messages that arrived more than once
 
 
 def drift_ms_per_minute(errors: list[float], times: list[float]) -> float:
@@ -232,7 +240,9 @@ def main() -> None:
     f_p50, f_p99 = statistics.quantiles(f_abs, n=100)[49], statistics.quantiles(f_abs, n=100)[98]
     f_drift = drift_ms_per_minute(f_errors, f_times)
     rows += [
-        ("frame-accurate JACK output", f"{len(f_errors)}", f"notes over {args.duration:g} s; {f_lost} lost",
+        ("frame-accurate JACK output", f"{len(f_errors)}", f"notes over {args.duration:g} s; {f_lost} lost, "
+         f"{MEASURE_DUPLICATES.get('bench-frames', 0)} arrived twice (rtmidi's: "
+         f"{MEASURE_DUPLICATES.get('bench-recv', 0)})",
          "ok" if f_lost == 0 else "MISSED (none lost)"),
         ("  |arrival error| p50", f"{f_p50:.3f} ms", f"{f_p50 / p50:.3f} x rtmidi's p50" if p50 else "", ""),
         ("  |arrival error| p99", f"{f_p99:.3f} ms", f"{f_p99 / p99:.3f} x rtmidi's p99" if p99 else "",

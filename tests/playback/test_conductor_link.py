@@ -2,7 +2,8 @@
 changes tempo; LSys Studio (a Conductor with --sync link, through the frame-accurate JACK output) follows within
 one beat and keeps beat phase within 2 ms, measured at a JACK receiver process against the peer's own timeline.
 
-Link discovers peers by UDP multicast; here the two processes meet through this machine's own interface.
+Link discovers peers by UDP multicast (group 224.76.78.75, port 20808) on every IPv4 interface it finds; two
+processes on one machine meet over loopback alone (checked in a network namespace with only ``lo`` up).
 """
 
 from __future__ import annotations
