@@ -22,12 +22,13 @@ from lsys_studio.interpret.select import development_for, perform
 from lsys_studio.lang.program import Program
 from lsys_studio.music.events import Marker, Performance
 from lsys_studio.playback.mixer import ChannelMix, Mixer
+from lsys_studio.playback.transport import SYNC_SOURCES
 from lsys_studio.timing.tempo import TempoMap
 
 from .worker import Worker
 
 __all__ = ["EngineBridge", "Mixer", "ChannelMix", "GeometryTrack", "conductor_class", "section_spans",
-           "audition_conductor"]
+           "audition_conductor", "SYNC_SOURCES"]
 
 DEFAULT_INTERVAL_S = 0.04
 SYNTH_OUTPUT = "synth"  # set_output's name for the built-in synthesiser

@@ -12,7 +12,7 @@ from typing import Any
 
 from PySide6.QtCore import QByteArray, QSettings
 
-from lsys_studio.playback.transport import SYNC_SOURCES  # the engine's list: one place
+from .engine_bridge import SYNC_SOURCES  # the engine's list of sync sources: one place
 
 __all__ = ["Settings", "TIME_FORMATS", "SYNC_SOURCES", "FRAME_RATES", "MAX_RECENT"]
 
