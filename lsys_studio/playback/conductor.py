@@ -16,7 +16,7 @@ API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
 
     c = Conductor(development_or_tevent, *, ticker=None, output=None, tempo_map=None, interval_s=0.04,
                   lookahead_s=0.1, start_timecode=None, mtc_out=None, mtc_rate=FrameRate.FPS_25,
-                  clock_out=None, clock=None)
+                  clock_out=None, clock=None, midi_input=None, link=None)   # link: a Link session
     c.play(); c.pause(); c.stop(); c.rewind(); c.step(); c.locate(beats)      # never block: posted
     c.set_sync("internal" | "mtc" | "clock" | "link" | "free", port=None)      # also while running
     c.set_range(start_beats, end_beats_or_None); c.set_interval(s); c.set_tempo(bpm_or_None)
