@@ -22,6 +22,9 @@ from lsys_studio.playback.conductor import AdaptiveInterval, Conductor, Status
 from lsys_studio.playback.tevents import END, START, Timed
 from lsys_studio.timing.smpte import FrameRate, Timecode
 
+#: real-time: run alone, after the parallel part of `make test`.
+pytestmark = pytest.mark.realtime
+
 FAST = "set bpm = 960; set steps = 20;\naxiom: C D E;\nC -> D : 1/2; C -> E : 1/2;\nD -> E; E -> F; F -> G; G -> C;\n"
 
 
