@@ -39,6 +39,7 @@ from lsys_studio.music.events import Performance
 __all__ = ["RenderOptions", "Phenotype", "RenderTask", "RenderPool", "develop_child", "render_all", "parse_task"]
 
 _GRACE_SECONDS = 1.0  # after the time limit, how long a worker may take to stop by itself before it is killed
+_WALL_FACTOR = 10  # the limit is CPU time; a worker is killed after this many times it in wall time (+ grace)
 _WORD_TEXT_LIMIT = 2000  # characters of the final word kept for listings
 _CHUNK_BEATS = 1.0  # the time limit is checked after every beat of music (and every derivation step)
 _ROOT = str(Path(__file__).resolve().parents[2])  # where the worker imports lsys_studio from
@@ -53,10 +54,10 @@ class RenderOptions:
     steps: int | None = None  # derivation steps (None: the program's own 'set steps')
     beats: float | None = None  # cut the music here (None: the program's own length)
     seed: int | None = None  # development seed (None: the program's own)
-    time_limit: float = 5.0  # seconds of development per child
+    time_limit: float = 5.0  # CPU seconds of development per child (CPU, not wall: a busy machine drops no more)
     size_limit: int = 200_000  # modules in any word
     default_beats: float = 64.0  # how much to play of a development that would grow for ever
-    alarm: bool = True  # in a worker, stop a child even inside one long step (SIGALRM); else between steps
+    alarm: bool = True  # in a worker, stop a child even inside one long step (SIGPROF); else between steps
     music: bool = True  # render the Performance
     form: bool = True  # render turtle geometry (when the turtle interpreter is present)
 
@@ -139,7 +140,8 @@ def _ring(_signum, _frame):
 
 
 class _Alarm:
-    """SIGALRM at the time limit, so a child stops even inside one long step (main thread of a worker only)."""
+    """SIGPROF when the process has used the time limit's CPU time, so a child stops even inside one long step
+    (main thread of a worker only)."""
 
     def __init__(self, seconds: float, on: bool):
         self.seconds = seconds
@@ -147,14 +149,14 @@ class _Alarm:
 
     def __enter__(self):
         if self.on:
-            self.old = signal.signal(signal.SIGALRM, _ring)
-            signal.setitimer(signal.ITIMER_REAL, self.seconds)
+            self.old = signal.signal(signal.SIGPROF, _ring)
+            signal.setitimer(signal.ITIMER_PROF, self.seconds)
         return self
 
     def __exit__(self, *exc):
         if self.on:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, self.old)
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.signal(signal.SIGPROF, self.old)
 
 
 def parse_task(task: RenderTask) -> LSystem | CellProgram:
@@ -173,15 +175,15 @@ def develop_child(task: RenderTask, options: RenderOptions, *, alarm: bool = Fal
 
 
 def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
-    start = time.perf_counter()
+    start = time.process_time()
     deadline = start + options.time_limit
 
     def check(*_):
-        if time.perf_counter() > deadline:
+        if time.process_time() > deadline:
             raise _TimeUp
 
     def dropped(reason: str) -> Phenotype:
-        return Phenotype(False, reason, time.perf_counter() - start)
+        return Phenotype(False, reason, time.process_time() - start)
 
     try:
         model = parse_task(task)
@@ -223,7 +225,7 @@ def _develop(task: RenderTask, options: RenderOptions) -> Phenotype:
     except LSysError as exc:
         return dropped(f"error: {type(exc).__name__}: {exc}")
     text = str(word) if word is not None else ""
-    return Phenotype(True, "", time.perf_counter() - start, steps=steps,
+    return Phenotype(True, "", time.process_time() - start, steps=steps,
                      word_length=len(word) if word is not None else 0,
                      word=text if len(text) <= _WORD_TEXT_LIMIT else text[:_WORD_TEXT_LIMIT] + " ...",
                      music=performance, form=form,
@@ -280,7 +282,8 @@ class RenderPool:
     """Worker processes that develop children with a time limit each (``workers``: default all cores).
 
     ``workers=0`` develops in the calling process (no hard kill; the cooperative time check still stops a
-    child between steps). A worker still busy ``grace_seconds`` after the time limit is killed. Use as a
+    child between steps). A worker still busy ``_WALL_FACTOR`` times the (CPU) time limit plus ``grace_seconds``
+    of wall time after it began is killed. Use as a
     context manager, or call :meth:`close`."""
 
     def __init__(self, workers: int | None = None, *, grace_seconds: float = _GRACE_SECONDS):
@@ -327,7 +330,7 @@ class RenderPool:
         results: list[Phenotype | None] = [None] * len(tasks)
         queue = list(range(len(tasks)))
         queue.reverse()
-        hard = options.time_limit + self.grace_seconds
+        hard = options.time_limit * _WALL_FACTOR + self.grace_seconds
         while len(self._pool) < min(self.workers, len(tasks)):
             self._pool.append(self._spawn())
         while queue or any(w.job is not None for w in self._pool):

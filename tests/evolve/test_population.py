@@ -121,8 +121,8 @@ HUGE = RenderTask("set steps = 1;\naxiom: " + "A(0) " * 1000 + ";\nA(x) -> " + "
 
 def test_a_runaway_child_is_stopped_at_the_time_limit(pool):
     [r] = pool.map([SLOW], RenderOptions(time_limit=0.3, music=False))
-    assert not r.ok and r.reason.startswith("time limit: ")
-    assert r.seconds < 0.3 + 1.0
+    assert not r.ok and r.reason == "time limit: still developing after 0.3 s"  # it stopped itself
+    assert r.seconds < 0.3 + 0.5  # CPU seconds: the limit is CPU time, so a busy machine stops it no sooner
 
 
 def test_in_a_worker_the_time_limit_stops_a_child_even_inside_one_long_step(pool):
@@ -140,7 +140,7 @@ def test_a_worker_that_does_not_stop_is_killed_and_replaced():
         out = p.map([HUGE, ok], RenderOptions(time_limit=0.2, size_limit=10_000_000, music=False, form=False,
                                                 alarm=False))
         assert p.killed == 1 and out[0].reason == "time limit: stopped after 0.2 s (the worker was killed)"
-        assert out[0].seconds < 0.2 + 0.1 + 1.0
+        assert out[0].seconds < 0.2 * 10 + 0.1 + 1.0  # wall seconds: killed at ten times the CPU limit
         assert out[1].ok  # the next child ran in a fresh worker
 
 
