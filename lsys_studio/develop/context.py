@@ -207,6 +207,8 @@ class ContextLSystem:
         self.size_limit = limit
         self.alphabet = self.inner.alphabet
         self.env = self.inner.env
+        #: 'live NAME = notes(...)': the notes played on the input are the "played before" context
+        self.hears = next((b for b in model.live if b.source == "notes"), None)
         self._mark = self.alphabet.code(_MARK)
         keyed: dict[tuple, list[Production]] = {}
         for p in music:
@@ -263,7 +265,11 @@ class ContextLSystem:
         n = len(names)
         params = word.params if word.params is not None else [None] * n
         events, owner, starts = word_events(names, self.equivalents)
-        history = list(getattr(word, "before", ())) if self.concatenated else []
+        if self.hears is not None:  # call and response: what the musician played before this step's beat
+            live = self.env.live
+            history = live.played_events(self.memory, self.hears.channel) if live is not None else []
+        else:
+            history = list(getattr(word, "before", ())) if self.concatenated else []
         replaced: dict[int, tuple[int, list]] = {}
         i = 0
         while i < n:

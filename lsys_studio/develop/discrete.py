@@ -30,6 +30,7 @@ from lsys_studio.lang.expr import (
     children,
     evaluate,
     is_boolean,
+    live_code,
     runtime_namespace,
     subexpressions,
     to_python,
@@ -117,7 +118,7 @@ class CompiledLSystem:
             names += [base, *aliases]
         names += list(model.ignore)
         self.alphabet = Alphabet(names)
-        self.env = Env(folder=model.folder)
+        self.env = Env(folder=model.folder, live_defaults=model.live_defaults)
         self.small_word = _SMALL_WORD
         self._ns = runtime_namespace(self.env)
         self._ignore = frozenset(self.alphabet.code(s) for s in model.ignore)
@@ -147,10 +148,10 @@ class CompiledLSystem:
                 for us in self.units.values():
                     us.sort(key=lambda u: -u.context_length)
             self._generated, self.generated_source = generate_step(
-                self.units, self.model.settings_dict, self._ns, self.has_context)
+                self.units, self.model.settings_dict, self._ns, self.has_context, live_code(self.env.live_defaults))
         self.columnar_word = _COLUMNAR_WORD
         self._columnar = None
-        if self._generated is not None and self.parametric:
+        if self._generated is not None and self.parametric and not self.env.live_defaults:  # numpy: no live reads
             self._columnar = build_columnar(self.units, len(self.alphabet), self.model.settings_dict, self._lb,
                                             self._rb, self._ignore, self._width(), self._arities())
 
@@ -193,6 +194,7 @@ class CompiledLSystem:
     def _compile_fn(self, prod: Production, body: str, tag: str):
         formals = {name: f"v{i}" for i, name in enumerate(prod.formal_names())}
         names = {k: repr(float(v)) for k, v in self.model.settings}  # `set` constants, inlined
+        names.update(live_code(self.env.live_defaults))  # live names read where the development is
         names.update(formals)
         args = ", ".join(["_mkey", *formals.values()])
         src = f"def {tag}({args}):\n    return {body(names)}\n"

@@ -180,6 +180,7 @@ class HierarchicalLSystem:
                 self._levels[key] = level
         level.engine.env.rng = self.env.rng
         level.engine.env.seed = self.env.seed
+        level.engine.env.live = self.env.live  # bound live names read the top system's inputs
         return level
 
     def _adopt(self, level: _Level, own: Word, instances: dict[int, Instance], at: int) -> Word:

@@ -132,9 +132,11 @@ def _unit_block(u, settings: dict[str, str], indent: str, lines: list[str]) -> N
 
 
 def generate_step(units_by_code: dict, settings: dict[str, float], namespace: dict,
-                  has_context: bool):
-    """Source and function ``step(codes, params, left, right, limit, rnd) -> (codes list, params list)``."""
+                  has_context: bool, live: dict[str, str] | None = None):
+    """Source and function ``step(codes, params, left, right, limit, rnd) -> (codes list, params list)``;
+    ``live`` maps bound live names to the code that reads them (:func:`lsys_studio.lang.expr.live_code`)."""
     setting_src = {k: repr(float(v)) for k, v in settings.items()}
+    setting_src.update(live or {})
     lines = ["def _step(codes, params, left, right, limit, rnd, n):",
              "    out_c = []", "    out_p = []", "    ac = out_c.append", "    ap = out_p.append",
              "    ep = out_p.extend", "    size = n"]

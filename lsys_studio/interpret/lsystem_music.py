@@ -28,6 +28,7 @@ from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.lang.source import preprocess
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     MAX_BPM,
@@ -99,12 +100,14 @@ class LSystemComposition:
     ``steps`` (default: the file's ``set steps``, else 1), ``beats`` (cut the piece there), ``seed``
     (overrides every L-system's seed), ``interpret`` ("all" or "final"; default: the file's), ``markers``
     (a section marker at each step; default: the file's ``set markers``, else on up to MARKER_STEPS steps),
-    ``provenance`` (each note's ``source`` names the production that made its module; else "step k").
+    ``provenance`` (each note's ``source`` names the production that made its module; else "step k"),
+    ``live`` (the :class:`~lsys_studio.music.live.LiveInputs` the file's ``live`` names read: each step k
+    reads them at the beat where it starts; None: their defaults).
     """
 
     def __init__(self, model: LSystem, *, steps: int | None = None, beats: float | None = None,
                  seed: int | None = None, interpret: str | None = None, markers: bool | None = None,
-                 size_limit: int | None = None, provenance: bool = True):
+                 size_limit: int | None = None, provenance: bool = True, live: LiveInputs | None = None):
         settings = model.settings_dict
         self.model = model
         self.title = model.title
@@ -159,6 +162,9 @@ class LSystemComposition:
                 sub = model.system(v.system)
                 own = seed if seed is not None else (sub.seed if sub.seed is not None else DEFAULT_SEED)
                 self._systems[v.system] = _System(sub, compile_model(sub, size_limit), own)
+        self.live = live if live is not None and live.bindings else None
+        for s in self._systems.values():
+            s.compiled.env.live = self.live
         self.reset()
 
     # ---- the Development protocol
@@ -195,7 +201,11 @@ class LSystemComposition:
         return self._now
 
     @property
-    def end_beats(self) -> float:
+    def end_beats(self) -> float | None:
+        if not self._done and self.live is not None and not self.live.fixed:
+            # live inputs still arriving: the steps ahead are not known yet (developing them now would
+            # read the inputs before they arrive); the piece ends where 'set beats' says, or when stopped
+            return self.limit_beats
         while not self._done:
             self._play_step()
         return self._end
@@ -280,6 +290,8 @@ class LSystemComposition:
         if k > last or (self.limit_beats is not None and self._start >= self.limit_beats):
             self._finish()
             return
+        if self.live is not None:
+            self.live.at(self._start)  # the step's inputs: what arrived before the beat it starts
         if self.interpret == "final":
             for s in self._systems.values():
                 for i in range(k, last + 1):

@@ -135,6 +135,7 @@ def build_composition(b, stmts, settings: dict[str, float], seed: int | None) ->
             sub.base_settings = dict(settings)
             sub.base_seed = seed
             sub.block = name_tok
+            sub.live = b.live
             systems[str(name_tok)] = sub.build(Tree("start", [c for c in st.children[1:] if isinstance(c, Tree)]))
         elif kind == "player_stmt":
             players.append(_player(b, st, settings))

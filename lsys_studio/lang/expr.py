@@ -18,6 +18,7 @@ from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, Env, FunctionError,
 from lsys_studio.lang.source import Source
 
 __all__ = [
+    "live_code",
     "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",
     "from_tree", "check_expr", "evaluate", "to_python", "runtime_namespace", "is_boolean",
     "fold_constant", "fold_constant_parts", "is_constant", "expr_text", "suggest",
@@ -272,6 +273,8 @@ def evaluate(expr: Expr, bindings: Mapping[str, float], env: Env | None = None, 
     if isinstance(expr, Var):
         if expr.name in bindings:
             return bindings[expr.name]
+        if env is not None and expr.name in env.live_defaults:
+            return env.live_value(expr.name, env.live_defaults[expr.name])
         return CONSTANTS[expr.name]
     if isinstance(expr, Str):
         return expr.value  # type: ignore[return-value]
@@ -393,6 +396,11 @@ def to_python(expr: Expr, names: Mapping[str, str]) -> str:
             args = ["_env", *args]
         return f"_f_{expr.name}({', '.join(args)})"
     raise TypeError(expr)
+
+
+def live_code(defaults: Mapping[str, float]) -> dict[str, str]:
+    """Generated code reading each bound live name where the development is (``Env.live_value``)."""
+    return {name: f"_env.live_value({name!r}, {float(d)!r})" for name, d in defaults.items()}
 
 
 def runtime_namespace(env: Env) -> dict[str, Callable | object]:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lsys_studio.errors import LSysError
+from lsys_studio.music.live import LiveInputs
 
 __all__ = ["Function", "FUNCTIONS", "CONSTANTS", "Env", "FunctionError", "RUNTIME_ERRORS", "DEFAULT_SEED"]
 
@@ -70,6 +71,15 @@ class Env:
     seed: int = DEFAULT_SEED
     _data: dict[str, array] = field(default_factory=dict)
     _open: dict[str, int] = field(default_factory=dict)  # files read only in part: where to read on
+    #: the live inputs the program's bound names read (:class:`lsys_studio.music.live.LiveInputs`); None:
+    #: each bound name is its default (offline, nothing connected)
+    live: LiveInputs | None = None
+    live_defaults: dict[str, float] = field(default_factory=dict)  # the program's bound names and defaults
+
+    def live_value(self, name: str, default: float) -> float:
+        """A bound name's value where the development is (its default without live inputs)."""
+        live = self.live
+        return default if live is None else live.value(name, default)
 
     def data(self, filename: str, line: float) -> float:
         """The number on line ``line`` of ``filename``: only a regular file in the program's folder, at

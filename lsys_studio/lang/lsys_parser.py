@@ -44,9 +44,11 @@ from lsys_studio.lang.lsystem_model import (
     Pattern,
     Production,
 )
+from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.commands import BY_NAME, MULTI_LETTER_NAMES
+from lsys_studio.music.live import LiveBinding
 from lsys_studio.music.theory import flat_spelling, parse_note_name
 
 __all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
@@ -188,6 +190,7 @@ class _Builder:
         self.base_seed: int | None = None
         self.block: Token | None = None
         self.formals: tuple[str, ...] = ()  # an 'lsystem B(x) { }' block's parameters (development_syntax)
+        self.live: tuple[LiveBinding, ...] = ()  # the file's 'live' names (lang/live_syntax), seen in blocks too
 
     def block_builder(self, name_tok: Token, settings: dict[str, float], seed: int | None) -> _Builder:
         """A builder for the body of ``lsystem NAME { ... }``: it sees the file's modules, settings and seed."""
@@ -197,6 +200,7 @@ class _Builder:
         sub.base_settings = dict(settings)
         sub.base_seed = seed
         sub.block = name_tok
+        sub.live = self.live
         return sub
 
     # ---- words
@@ -341,6 +345,28 @@ class _Builder:
                                      m.line, m.column)
 
     # ---- statements
+    def _live(self, stmts) -> None:
+        """The file's ``live`` statements (top level only; any order: they bind names for the whole file)."""
+        found = [st for st in stmts if st.data == "live_stmt"]
+        if not found:
+            return
+        if self.block is not None:
+            st = found[0]
+            raise self.src.error(f"'live' statements belong at the top level of the file, not inside lsystem "
+                                 f"'{self.block}'", st.meta.line, st.meta.column, 4)
+        settings = {}
+        for st in stmts:  # the constants the arguments may name
+            if st.data == "set_stmt":
+                e = from_tree(st.children[1])
+                check_expr(e, self.src, settings, "")
+                settings[str(st.children[0])] = fold_constant(e, self.src, f"set {st.children[0]}", settings)
+        bindings = [live_binding(st, self.src, settings) for st in found]
+        check_live_names(bindings, self.src, settings, "a 'set' name")
+        self.live = tuple(bindings)
+
+    def _live_names(self) -> tuple[str, ...]:
+        return tuple(b.name for b in self.live if b.source != "notes")
+
     def build(self, tree: Tree) -> LSystem:
         stmts = tree.children
         explicit: list[str] = []  # names from 'module' statements: the model keeps only these
@@ -351,6 +377,7 @@ class _Builder:
             elif st.data == "equiv_stmt":
                 self.declared.extend(str(t) for t in st.children if t.type == "RUN" and len(str(t)) > 1)
         self.declared.extend(n for n in dev.block_names(stmts) if len(n) > 1)
+        self._live(stmts)
         development = []
         blocks: list[tuple[str, LSystem]] = []
         axiom: list[ModuleTemplate] | None = None
@@ -374,7 +401,8 @@ class _Builder:
                 axiom_span = self.span(st)
                 for m in axiom:
                     for a in m.args or ():
-                        check_expr(a, self.src, dict.fromkeys([*settings, *self.formals]), " in an axiom")
+                        check_expr(a, self.src, dict.fromkeys([*settings, *self.formals, *self._live_names()]),
+                                   " in an axiom")
                         fold_constant_parts(a, self.src)
                 dev.check_timed_successor(self, axiom, dict.fromkeys([*settings, *self.formals]))
             elif kind == "seed_stmt":
@@ -439,7 +467,7 @@ class _Builder:
                         equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                         settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
                         warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),
-                        axiom_span=axiom_span, sections=sections, **composition)
+                        axiom_span=axiom_span, sections=sections, live=self.live, **composition)
         dev.check_development_functions(self, model)
         return dev.link_subsystems(self, model) if self.block is None else model
 
@@ -472,7 +500,7 @@ class _Builder:
                     raise self.src.error(f"formal parameter '{name}' appears twice in this predecessor",
                                          p.line, p.column)
                 seen[name] = p
-        names = dict.fromkeys([*settings, *self.formals, *seen])
+        names = dict.fromkeys([*settings, *self.formals, *seen, *self._live_names()])
         condition = None
         if cond_tree is not None:
             condition = from_tree(cond_tree)

@@ -14,6 +14,7 @@ from typing import ClassVar
 from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Expr, expr_text
 from lsys_studio.lang.program import ProgramKind, program_steps, program_title
+from lsys_studio.music.live import LiveBinding
 
 __all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "DevelopmentFunction",
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
@@ -232,6 +233,13 @@ class LSystem:
     # ---- where tree edits splice: an 'lsystem' block's span and the axiom statement's (see Production.span)
     span: tuple = field(default=(), compare=False, repr=False)
     axiom_span: tuple = field(default=(), compare=False, repr=False)
+    # ---- names bound to live MIDI inputs ('live' statements, thesis 11.8; lsys_studio.music.live)
+    live: tuple[LiveBinding, ...] = ()
+
+    @property
+    def live_defaults(self) -> dict[str, float]:
+        """The names bound to live values (not the played notes) and their defaults."""
+        return {b.name: b.default for b in self.live if b.source != "notes"}
 
     def system(self, name: str | None) -> LSystem:
         """The L-system a player names (None: this file's main one)."""
@@ -299,6 +307,7 @@ class LSystem:
             out.append(f"resolve {self.resolve};")
         for key, value in self.settings:
             out.append(f"set {key} = {value!r};")
+        out.extend(b.text() for b in self.live)
         if self.meter is not None:
             out.append(f"meter {self.meter[0]}/{self.meter[1]};")
         if self.interpret != "all":
