@@ -98,7 +98,8 @@ class TimedSystem:
         self.code = {n: i for i, n in enumerate(self.alphabet.names)}
         self.env = Env(folder=model.folder)
         self._ns = runtime_namespace(self.env)
-        self.settings = model.settings_dict
+        # a timed system reads each 'live' name as its default (live values reach compositions and cells)
+        self.settings = {**model.live_defaults, **model.settings_dict}
         self.equivalents = model.equivalents
         self._beta: dict[tuple[int, int], float] = {}
         self.units: dict[tuple[int, int], list[_Unit]] = {}

@@ -261,6 +261,7 @@ def _parameters(params: tuple[Param, ...]) -> str:
 
 class _Checker:
     def __init__(self, program: CellProgram, src: Source):
+        self.builtins = [*BUILTINS, *program.live_defaults]  # age, time, timestep and the live names
         self.program = program
         self.src = src
         self.r = Resolver(program)
@@ -341,7 +342,7 @@ class _Checker:
         types = {k: v[0] for k, v in outer.items()}
         self.check_state(system, types, path)
         types.update(dict(_var_items(system)))
-        names = self.names_of(types) + list(BUILTINS)
+        names = self.names_of(types) + self.builtins
         pool = system.pool
         if pool is not None:
             for a in pool.args:
@@ -396,7 +397,7 @@ class _Checker:
         for item in d.body:
             if isinstance(item, Decl):
                 if item.init is not None:
-                    self.value(item.init, item.type, visible, self.names_of(visible) + list(BUILTINS),
+                    self.value(item.init, item.type, visible, self.names_of(visible) + self.builtins,
                                f" when '{item.name}' is born")
                 self._new_var(item, local)
                 local[item.name] = item.type
@@ -414,10 +415,10 @@ class _Checker:
                                      "all strings", item)
                 typ = next(iter(kinds))
                 self.value(item.expr, "real" if typ == "number" else typ, visible,
-                           self.names_of(visible) + list(BUILTINS), " at birth")
+                           self.names_of(visible) + self.builtins, " at birth")
 
     def _new_var(self, node: Param | Decl, local: dict[str, str]) -> None:
-        if node.name in BUILTINS or node.name in TRUTH or node.name in CONSTANTS:
+        if node.name in self.builtins or node.name in TRUTH or node.name in CONSTANTS:
             raise self.error(f"'{node.name}' is a built-in name and cannot be declared", node, len(node.name))
         if node.name in local:
             raise self.error(f"'{node.name}' is declared twice", node, len(node.name))
@@ -437,7 +438,7 @@ class _Checker:
                                      f"use one order of derivative", c, len(c.target))
         for rule in m.rules:
             self.check_rule(rule, m, path, types, own, pool, orders)
-        self.check_geom(m.geom, types, self.names_of(types) + list(BUILTINS))
+        self.check_geom(m.geom, types, self.names_of(types) + self.builtins)
 
     def check_rule(self, rule: Rule, m: ModuleDef, path, types, own, pool, orders) -> None:
         bound: dict[str, str] = {}
@@ -445,7 +446,7 @@ class _Checker:
         if rule.context is not None:
             self.check_context(rule.context, system_path, pool, bound, own)
         rtypes = {**types, **bound}
-        names = self.names_of(rtypes) + list(BUILTINS)
+        names = self.names_of(rtypes) + self.builtins
         if _mentions_rate(rule.predicate):
             raise self.error("'rate y' (the rate of change of y) can only be used on the right of a rate "
                              "equation", _rate_node(rule.predicate), 4)

@@ -17,6 +17,7 @@ from lsys_studio.errors import Diagnostic
 from lsys_studio.lang.expr import Binary, Call, Expr, Num, Str, Unary, Var, expr_text
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.program import ProgramKind, program_title
+from lsys_studio.music.live import LiveBinding
 
 __all__ = [
     "TYPES", "POOL_KINDS", "NEIGHBOURHOODS", "SETTINGS", "MIN_SPACING", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS",
@@ -266,6 +267,12 @@ class CellProgram:
     warnings: tuple[Diagnostic, ...] = ()
     source_text: str = ""
     players: tuple = ()  # PlayerSpec of each 'player' statement, in order (none: one default player)
+    live: tuple[LiveBinding, ...] = ()  # names bound to live MIDI inputs ('live' statements, thesis 11.8)
+
+    @property
+    def live_defaults(self) -> dict[str, float]:
+        """The names bound to live values and their defaults (every expression may read them)."""
+        return {b.name: b.default for b in self.live if b.source != "notes"}
 
     # ---- the Program protocol (lsys_studio.lang.program)
     @property
@@ -322,6 +329,7 @@ class CellProgram:
         for key, value in self.settings:
             out.append(f"set {key} = {_num(value)};")
         out.extend(p.to_text() for p in self.players)
+        out.extend(b.text() for b in self.live)
         for item in self.root.items:
             out.extend(_item_text(item, 0))
         if self.root.geom:

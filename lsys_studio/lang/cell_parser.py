@@ -14,7 +14,8 @@ from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
 from lsys_studio.errors import Diagnostic, SourceError, UsageError
-from lsys_studio.lang.cell_check import check_program
+from lsys_studio.lang.cell_check import BUILTINS, TRUTH, check_program
+from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.cell_model import (
     MIN_SPACING,
     NEIGHBOURHOODS,
@@ -521,9 +522,12 @@ class _Builder:
         settings: dict[str, float] = {}
         items = []
         player_trees = []
+        live_trees = []
         for it in tree.children:
             if isinstance(it, Tree) and it.data == "player_stmt":
                 player_trees.append(it)
+            elif isinstance(it, Tree) and it.data == "live_stmt":
+                live_trees.append(it)
             elif isinstance(it, Tree) and it.data == "set_stmt":
                 name_tok, value_tree, _semi = it.children
                 key = str(name_tok)
@@ -551,7 +555,11 @@ class _Builder:
             names = ", ".join(s.name for s in root.systems) or "none"
             raise UsageError(f"{name}: no top-level system '{system}' (systems: {names})")
         players = _check_players([self.player(t, settings) for t in player_trees], root, self.src)
-        return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text, players)
+        live = [live_binding(t, self.src, {}) for t in live_trees]
+        check_live_names(live, self.src, dict.fromkeys([*TRUTH, *BUILTINS, *(d.name for d in root.definitions)]),
+                         "a built-in or a definition")
+        return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text, players,
+                           tuple(live))
 
 
 def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
@@ -571,7 +579,7 @@ def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
     program = builder.program(tree, name, folder, system)
     warnings = check_program(program, src)
     return CellProgram(program.root, program.top, program.settings, name, folder,
-                       tuple(builder.warnings) + tuple(warnings), text, program.players)
+                       tuple(builder.warnings) + tuple(warnings), text, program.players, program.live)
 
 
 def _check_players(players: list[PlayerSpec], root: SystemDef, src: Source) -> tuple[PlayerSpec, ...]:

@@ -30,7 +30,7 @@ from lsys_studio.errors import Diagnostic, EvaluationError
 from lsys_studio.geometry import turtle_commands as turtle
 from lsys_studio.lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
 from lsys_studio.lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
-from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate
+from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate, live_code
 from lsys_studio.lang.functions import Env
 from lsys_studio.music import commands as music
 
@@ -187,6 +187,7 @@ class _Compiler:
         self.program = program
         self.r = Resolver(program)
         self.gen = Gen(program, env)
+        self.env = env
         self.masters: dict[tuple[str, ...], Master] = {}
         self.commands: dict[str, CommandMaster] = {}
 
@@ -246,6 +247,7 @@ class _Compiler:
     # ---- names
     def names_for(self, m: Master, *, own: bool = True) -> Names:
         names = Names()
+        names.code.update(live_code(self.env.live_defaults))  # bound live names, read where the world is
         system_path = m.path[:-1] if isinstance(m.defn, ModuleDef) else m.path
         outer = scope_vars(self.r, system_path if own else system_path[:-1])
         for name, (typ, owner) in outer.items():
@@ -375,6 +377,7 @@ class _Compiler:
             ctx, dims = self.context(rule, system_path, names)
         pred_l = lower(rule.predicate, names.types)
         used, impure, eq = deps(pred_l, frozenset(names.continuous | names.rate_vars))
+        impure = impure or bool(used & set(self.env.live_defaults))  # a live input changes between updates
         continuous = bool(used & names.continuous) or bool(used & names.rate_vars)
         ode = bool(used & names.rate_vars)
         pred_code = py(pred_l, names)
@@ -408,8 +411,8 @@ class _Compiler:
             slots = self._slots_of(m, c.target)
             code = value_code(c.expr, typ if typ in ("vector", "string") else "real",
                                rate_names if c.order else names)
-            _u, imp, _e = deps(c.expr)
-            calc_impure = calc_impure or imp
+            used_c, imp, _e = deps(c.expr)
+            calc_impure = calc_impure or imp or bool(used_c & set(self.env.live_defaults))
             uses_d = "D[" in "".join(code)
             if typ == "vector":
                 fn = self.gen.expr_fn("(" + ", ".join(code) + ")", "calc")

@@ -63,6 +63,8 @@ class Playback:
     def end_beats(self) -> float | None:
         if self.limit_beats is not None:
             return self.limit_beats
+        if self.live is not None and not self.live.fixed:
+            return None  # live inputs still arriving: where the piece stops changing is not known yet
         if self._probe is False:
             self._probe = self._probe_end()
         return self._probe

@@ -29,6 +29,7 @@ from lsys_studio.develop.cells.vector import VectorGrid
 from lsys_studio.errors import Diagnostic, EvaluationError, UsageError
 from lsys_studio.lang.cell_model import DEFAULT_MAX_CELLS, DEFAULT_POOL_LIMIT, MIN_SPACING, CellProgram
 from lsys_studio.lang.functions import RUNTIME_ERRORS, Env
+from lsys_studio.music.live import LiveInputs
 
 __all__ = ["CellWorld", "DEFAULT_POOL_LIMIT", "DEFAULT_MAX_CELLS", "Interpreter"]
 
@@ -80,7 +81,7 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
     def __init__(self, program: CellProgram, *, seed: int | None = None, timestep: float | None = None,
                  pool_limit: int = DEFAULT_POOL_LIMIT, max_cells: int = DEFAULT_MAX_CELLS, rtol: float = 1e-9,
                  atol: float = 1e-12, vectorise: bool = True, interpreters=(), beats: float | None = None,
-                 resolution: float | None = None, history: bool = False):
+                 resolution: float | None = None, history: bool = False, live: LiveInputs | None = None):
         self.program = program
         self.timestep = float(timestep if timestep is not None else program.setting("timestep"))
         if not (math.isfinite(self.timestep) and self.timestep >= MIN_SPACING):
@@ -97,7 +98,11 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
         if limit is not None and not (math.isfinite(limit) and limit > 0):
             raise UsageError(f"the length must be a positive number of beats, not {limit}")
         self.limit_beats = limit
-        self.env = Env(rng=random.Random(self.seed), folder=program.folder, seed=self.seed)
+        self.env = Env(rng=random.Random(self.seed), folder=program.folder, seed=self.seed,
+                       live_defaults=program.live_defaults)
+        #: the live inputs the program's 'live' names read (at each update's time); None: their defaults
+        self.live = live if live is not None and live.bindings else None
+        self.env.live = self.live
         self.compiled: CompiledProgram = compile_program(program, self.env)
         self.interpreters = list(interpreters)
         self.observers: list = []
@@ -179,8 +184,11 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
     def develop(self, t_beats: float) -> None:
         """Develop up to (not including) ``t_beats``: every update before it is done."""
         dt = self.timestep
+        live = self.live
         while True:
             t0 = self.now
+            if live is not None:
+                live.at(t0)  # what develops from t0 reads the inputs that arrived before it
             next_tick = (self._tick + 1) * dt if (self._ticking or self._due) else math.inf
             t1 = min(next_tick, self._next_clock())
             ode = self._ode_system()
@@ -227,6 +235,8 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
             for c in event_cells:
                 due[c.uid] = c
             if due:
+                if live is not None:
+                    live.at(t1)
                 self._last = [due[k] for k in sorted(due)]
                 self._update(self._last, t1)
                 self._frame(t1)
