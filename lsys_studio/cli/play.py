@@ -38,6 +38,7 @@ from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES
 from lsys_studio.music.events import Note
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.playback.conductor import SYNC_SOURCES, Conductor
 from lsys_studio.playback.tevents import TDevelopment, TSynchro, as_offset
 from lsys_studio.timing.smpte import FrameRate
@@ -99,13 +100,17 @@ def cmd_ports(args) -> int:
 def _developments(args):
     """The TEvent to play: one development, or several together each at its own offset."""
     parts = []
+    args.live = None
     for argument in args.files:
         path, offset = split_offset(argument)
         if not os.path.exists(path):
             raise UsageError(f"no such file: {path}")
         model = load(path)
+        live = None
+        if model.live and args.live is None:  # the first program binding live names listens to the input
+            live = args.live = LiveInputs(model.live)
         dev = development_for(model, steps=args.steps, beats=args.beats, seed=args.seed,
-                              interpret=args.interpret, size_limit=args.max_modules)
+                              interpret=args.interpret, size_limit=args.max_modules, live=live)
         foresee_growth(model, dev, args.max_modules)
         parts.append(TDevelopment(dev, offset, name=os.path.splitext(os.path.basename(path))[0]))
     return parts[0] if len(parts) == 1 and parts[0].offset_s == 0 else TSynchro(parts)
@@ -168,7 +173,7 @@ def cmd_play(args) -> int:
         except MidiPortError as exc:
             raise UsageError(str(exc)) from None
         conductor = Conductor(root, output=out, start_timecode=start, mtc_rate=rate, mtc_out=mtc,
-                              clock_out=clock, midi_input=MidiInput)
+                              clock_out=clock, midi_input=MidiInput, live=args.live)
         return _play(conductor, args, duration, sync_in, out, api)
     finally:
         for o in dict.fromkeys(outputs):
@@ -203,6 +208,15 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
         if chasing:
             conductor.prepare()  # index now, so a DAW's locate is answered at once
         conductor.set_sync(args.sync, sync_in)
+        if conductor.live is not None:
+            try:
+                name = conductor.open_live(_resolve(args.live_in, "input", "--live-in") if args.live_in else None)
+            except MidiPortError as exc:
+                raise UsageError(str(exc)) from None
+            print(f"play: live names {', '.join(conductor.live.bindings)} listen to {name}", file=sys.stderr,
+                  flush=True)
+        elif args.live_in or args.take:
+            raise UsageError("--live-in and --take need a program that binds live names ('live x = cc(1);')")
         conductor.play()
         where = f"into {out.name} ({api})"
         if chasing:
@@ -222,6 +236,10 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
         print("play: stopped; all notes off", file=sys.stderr, flush=True)
         raise
     finally:
+        if args.take and conductor.live is not None:
+            end = conductor.save_take(args.take)
+            print(f"play: the take (to beat {end:g}) is in {args.take}; 'lsys-studio render --take' plays it again",
+                  file=sys.stderr, flush=True)
         conductor.close()
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous)
@@ -250,6 +268,10 @@ def register(sub) -> None:
                    help="internal clock (default), chase MTC, follow MIDI clock, or free run (as fast as possible)")
     p.add_argument("--sync-in", metavar="PORT", help="MIDI input to chase (default: a virtual input "
                    "'LSys Studio sync in')")
+    p.add_argument("--live-in", metavar="PORT", help="MIDI input the program's live names listen to (default: "
+                   "a virtual input 'LSys Studio live')")
+    p.add_argument("--take", metavar="TAKE.json", help="record what arrives on the live input to TAKE.json "
+                   "(render --take plays it again)")
     p.add_argument("--mtc-out", metavar="PORT", help="send MIDI Time Code to PORT (a DAW can follow)")
     p.add_argument("--fps", default="25", help="MTC frame rate: 24, 25, 29.97df, 29.97 or 30 (default 25)")
     p.add_argument("--clock-out", metavar="PORT", help="send MIDI clock (24 per quarter note) to PORT")

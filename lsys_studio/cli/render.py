@@ -37,6 +37,7 @@ from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem
 from lsys_studio.lang.program import Program
 from lsys_studio.music import gm
 from lsys_studio.music.events import Marker, TimeSignature
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.music.meter import Meter
 from lsys_studio.playback.conductor import Conductor
 from lsys_studio.timing.tempo import TimingError
@@ -170,15 +171,25 @@ def foresee_growth(model: Program, dev: Development, size_limit: int | None) -> 
 
 def render_file(source, *, midi: str | None = None, musicxml: str | None = None, wav: str | None = None,
                 steps: int | None = None, beats: float | None = None, seed: int | None = None,
-                interpret: str | None = None, size_limit: int | None = None, progress=None) -> RenderSummary:
-    """Load ``source`` (a path, program text or a model), develop it, write the requested files."""
+                interpret: str | None = None, size_limit: int | None = None, progress=None,
+                take: str | os.PathLike | None = None) -> RenderSummary:
+    """Load ``source`` (a path, program text or a model), develop it, write the requested files. ``take``: a
+    take file of a live performance (``play --take``): the program's live names read what arrived in it, and
+    the piece stops where the take ended (unless ``beats`` says otherwise), so the render is what was heard."""
     program = os.fspath(source) if isinstance(source, (str, os.PathLike)) and os.path.exists(source) else None
-    check_paths([program], [(midi, "MIDI file"), (musicxml, "MusicXML file"), (wav, "WAV file")])
+    check_paths([program, take and os.fspath(take)], [(midi, "MIDI file"), (musicxml, "MusicXML file"),
+                                                      (wav, "WAV file")])
     if beats is not None and not (math.isfinite(beats) and beats > 0):
         raise UsageError(f"--beats must be a positive number, not {beats:g}")
     model = load(source) if isinstance(source, (str, os.PathLike)) else source
     say = progress or (lambda message, force=False: None)
-    dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit)
+    live = None
+    if take is not None:
+        live, take_end = LiveInputs.from_take_file(take, getattr(model, "live", ()))
+        if beats is None:
+            beats = take_end
+    dev = development_for(model, steps=steps, beats=beats, seed=seed, interpret=interpret, size_limit=size_limit,
+                          live=live)
     foresee_growth(model, dev, size_limit)
     def on_chunk(now: float, end: float | None) -> None:
         say(f"render: {_number(now)} of {_number(end or now)} beats")
@@ -247,6 +258,8 @@ def register(sub) -> None:
                    "only the last (final); default: the file's 'interpret', else all")
     p.add_argument("--max-modules", type=int, metavar="N",
                    help="word size limit in modules (default 10,000,000)")
+    p.add_argument("--take", metavar="TAKE.json", help="a take of a live performance (play --take): the live "
+                   "names read what arrived in it, so the render is what was heard")
     p.add_argument("--pianoroll", metavar="OUT.png", help="also draw the piano roll (the GUI's widget, headless)")
     p.add_argument("--progress", action="store_true", help="show progress from the start (by default it "
                    "appears once a render has taken more than a second)")
@@ -290,7 +303,7 @@ def cmd_render(args) -> int:
         try:
             summary = render_file(args.file, midi=args.output, musicxml=args.musicxml, wav=args.wav,
                                   steps=args.steps, beats=args.beats, seed=args.seed, interpret=args.interpret,
-                                  size_limit=args.max_modules, progress=progress)
+                                  size_limit=args.max_modules, progress=progress, take=args.take)
         finally:
             progress.done()
         if args.pianoroll:

@@ -25,6 +25,7 @@ API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
     c.render(progress=None) -> Performance                                     # offline, free run
     c.add_observer(obs)      # obs.notify(kind, payload) (or obs(kind, payload)) from the worker thread
     c.wait(timeout) -> bool  # until the transport rests (the piece ended, or stopped)
+    c.open_live(port=None); c.live_set(name, value); c.live_feed(data); c.save_take(path)   # live inputs
     c.close()                # silence every note, close sync ports
 
 States: ``stopped`` (also while waiting for sync), ``playing`` (internal clock or free run), ``locked``
@@ -34,6 +35,13 @@ States: ``stopped`` (also while waiting for sync), ``playing`` (internal clock o
 ``warning`` and ``error`` (text), ``end`` (beats where the piece or range ended).
 Positions are performance seconds: 0 is where the piece begins, which is timecode ``start_timecode``.
 Stop, pause, locate, a relocation, switching sync and ``close`` silence every sounding note.
+
+Live inputs (thesis 11.8): ``live=`` is the :class:`~lsys_studio.music.live.LiveInputs` the development reads
+(built with the same object). What arrives on the live port (:meth:`Conductor.open_live`, through
+``midi_input``), or from the studio's sliders (:meth:`Conductor.live_set`), is queued and taken in at the start
+of the next interval the worker performs, stamped with that interval's first beat: so it changes what develops
+from the next step on, and the timeline is the take (:meth:`Conductor.save_take`), replayed exactly by a
+development built with the take (``lsys-studio render --take``).
 """
 
 from __future__ import annotations
@@ -50,6 +58,7 @@ from lsys_studio.interpret.select import perform
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.midi.sync import ClockMaster, MtcMaster, SyncLinks
 from lsys_studio.music.events import Performance
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.playback.buffer import Buffer, LiveVoicing
 from lsys_studio.playback.tevents import TDevelopment, TEvent, Timed, as_offset, performance_of
 from lsys_studio.playback.transport import CHASING, SYNC_SOURCES, Transport
@@ -61,7 +70,8 @@ __all__ = ["SYNC_SOURCES", "AdaptiveInterval", "Conductor", "Status"]
 
 NOTIFY_EVERY_S = 0.02  # position / load / events notifications at most this often
 RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering a tree of timed events offline
-RENDER_CHUNK_BEATS = 8.0  # progress is told after each stretch this long when rendering one development
+RENDER_CHUNK_BEATS = 8.0
+LIVE_INPUT_CLIENT = "LSys Studio live"  # the virtual port the live names listen to, without a named port  # progress is told after each stretch this long when rendering one development
 
 
 class Status(NamedTuple):
@@ -128,7 +138,8 @@ class Conductor(Transport):
                  min_interval_s: Number = Fraction(1, 200), max_interval_s: Number = Fraction(1, 2),
                  start_timecode: Timecode | str | Number | None = None, mtc_out=None,
                  mtc_rate: FrameRate | str = FrameRate.FPS_25, clock_out=None, clock: Clock | None = None,
-                 snapshots: bool = True, index_when_idle: bool = True, midi_input=None) -> None:
+                 snapshots: bool = True, index_when_idle: bool = True, midi_input=None,
+                 live: LiveInputs | None = None) -> None:
         self.root: TEvent = development if isinstance(development, TEvent) else TDevelopment(
             development, tempo_map=tempo_map, snapshots=snapshots)
         leaves = list(self.root.leaves())
@@ -149,6 +160,12 @@ class Conductor(Transport):
             None if clock_out is None else ClockMaster(self._scheduler(clock_out)), midi_input)
         self.voicing = LiveVoicing()
         self.sinks: list = []  # callables given every Buffer after the post stage (recorders, tests)
+        #: the live inputs the development reads; the queue of what arrived since the last interval
+        self.live = live if live is not None and live.bindings else None
+        self._live_queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._live_port = None
+        if self.live is not None and not self.live.fixed:
+            index_when_idle = False  # developing ahead when idle would read inputs before they arrive
         self.index_when_idle = index_when_idle
         self._lock = threading.RLock()  # held while performing; the worker owns the development
         self._commands: queue.SimpleQueue = queue.SimpleQueue()
@@ -282,7 +299,8 @@ class Conductor(Transport):
         main = self.main
         with self._lock:
             end = main.end_beats
-            if not self._playing and end is not None and main.seeker.now < end:
+            ahead = self.live is None or self.live.fixed  # never develop ahead of arriving inputs
+            if ahead and not self._playing and end is not None and main.seeker.now < end:
                 here = main.seeker.now
                 main.seeker.seek(end)
                 main.seeker.seek(here)
@@ -319,6 +337,7 @@ class Conductor(Transport):
         if self.scheduler is not None:
             self.scheduler.close()
         self.links.close(self._pos_s)
+        self.close_live()
         self._rests.set()
 
     def drained(self, timeout: float | None = None) -> bool:
@@ -352,6 +371,8 @@ class Conductor(Transport):
             return buffer
 
     def _pre(self, start: Fraction, duration: Fraction, real_s: Number | None, at_ns: int | None) -> Buffer:
+        if self.live is not None:
+            self._take_live(start)
         real = None if real_s is None else as_fraction(real_s)
         buffer = Buffer(start, start + duration, real, at_ns if real is not None else None)
         buffer.items.extend(self._chase)  # a relocation's controller state goes out first
@@ -373,6 +394,80 @@ class Conductor(Transport):
         for sink in list(self.sinks):
             sink(buffer)
         self._events_out.extend(buffer.events())
+
+    # --- live inputs (thesis 11.8) ----------------------------------------------------------------------
+    def open_live(self, port: str | None = None) -> str:
+        """Open the MIDI input the program's ``live`` names listen to (a virtual port without ``port``);
+        its name. Needs ``live=`` and ``midi_input=``."""
+        if self.live is None:
+            raise UsageError("this program binds no live names ('live NAME = cc(1);')")
+        factory = self.links.midi_input
+        if factory is None:
+            raise UsageError("no MIDI input: this Conductor was made without midi_input")
+        self.close_live()
+
+        def arrived(data: bytes, _t_ns: int) -> None:
+            self._live_queue.put(("midi", bytes(data)))
+
+        if port:
+            self._live_port = factory(port, callback=arrived)
+        else:
+            self._live_port = factory(virtual=True, client_name=LIVE_INPUT_CLIENT, callback=arrived)
+        return str(getattr(self._live_port, "name", port or LIVE_INPUT_CLIENT))
+
+    def close_live(self) -> None:
+        if self._live_port is not None:
+            self._live_port.close()
+            self._live_port = None
+
+    def live_feed(self, data: bytes) -> None:
+        """A MIDI message for the live names, as if it had arrived on the live port (any thread)."""
+        self._live_queue.put(("midi", bytes(data)))
+
+    def live_set(self, name: str, value: float) -> None:
+        """Move a bound name (the studio's sliders; any thread): taken in at the next interval."""
+        if self.live is None or name not in self.live.names:
+            raise UsageError(f"no live name '{name}'")
+        self._live_queue.put(("set", name, float(value)))
+
+    def _take_live(self, start_s: Fraction) -> None:
+        """Take in what arrived since the last interval, stamped with this interval's first beat."""
+        live = self.live
+        if live.fixed:
+            return
+        beat = None
+        while True:
+            try:
+                item = self._live_queue.get_nowait()
+            except queue.Empty:
+                break
+            if beat is None:
+                beat = float(self.beats_at(start_s))
+            try:
+                if item[0] == "midi":
+                    live.feed(item[1], beat)
+                else:
+                    live.set(item[1], item[2], beat)
+            except UsageError as exc:
+                self._notify("warning", str(exc))
+
+    def save_take(self, path) -> float:
+        """Write the take (everything that arrived, with its beats, up to where the performance got); the
+        beat it ends at."""
+        if self.live is None:
+            raise UsageError("this program binds no live names: there is no take to save")
+        with self._lock:
+            end = float(self.beats_at(self._pos_s))
+            self.live.save_take(path, end)
+        return end
+
+    def _relocate(self, seconds: Fraction) -> None:
+        if self.live is not None and not self.live.fixed:  # the performance goes on from there
+            beat = float(self.beats_at(seconds))
+            self.live.relocated(beat)
+            for leaf in self.root.leaves():
+                leaf.seeker.forget_after(beat)
+        super()._relocate(seconds)
 
     # --- offline -------------------------------------------------------------------------------------------
     def render(self, *, progress=None, title: str = "", interval_s: Number = RENDER_INTERVAL_S) -> Performance:

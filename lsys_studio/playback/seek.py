@@ -130,6 +130,12 @@ class Seeker:
                 self._keep()
         return out
 
+    def forget_after(self, t_beats: Number) -> None:
+        """Drop the snapshots after ``t_beats`` (live inputs there have changed: they no longer hold)."""
+        t = as_fraction(t_beats)
+        i = bisect.bisect_right(self._marks, t)
+        del self._marks[i:], self._snaps[i:]
+
     def seek(self, t_beats: Number) -> ChannelState:
         """Re-develop to ``t_beats`` (from the nearest snapshot before it); the state there."""
         t = max(as_fraction(t_beats), Fraction(0))
