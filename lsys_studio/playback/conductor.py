@@ -46,11 +46,13 @@ development built with the take (``lsys-studio render --take``).
 
 from __future__ import annotations
 
+import json
 import queue
 import threading
 import time
 import traceback
 from fractions import Fraction
+from pathlib import Path
 from typing import NamedTuple
 
 from lsys_studio.errors import UsageError
@@ -164,6 +166,8 @@ class Conductor(Transport):
         self.live = live if live is not None and live.bindings else None
         self._live_queue: queue.SimpleQueue = queue.SimpleQueue()
         self._live_port = None
+        self._live_reach: float | None = None  # the beat the current run has performed to (None: nothing yet)
+        self._last_take: dict | None = None  # the take of the run before the last relocation
         if self.live is not None and not self.live.fixed:
             index_when_idle = False  # developing ahead when idle would read inputs before they arrive
         self.index_when_idle = index_when_idle
@@ -373,6 +377,7 @@ class Conductor(Transport):
     def _pre(self, start: Fraction, duration: Fraction, real_s: Number | None, at_ns: int | None) -> Buffer:
         if self.live is not None:
             self._take_live(start)
+            self._live_reach = float(self.beats_at(start + duration))
         real = None if real_s is None else as_fraction(real_s)
         buffer = Buffer(start, start + duration, real, at_ns if real is not None else None)
         buffer.items.extend(self._chase)  # a relocation's controller state goes out first
@@ -452,18 +457,24 @@ class Conductor(Transport):
                 self._notify("warning", str(exc))
 
     def save_take(self, path) -> float:
-        """Write the take (everything that arrived, with its beats, up to where the performance got); the
-        beat it ends at."""
+        """Write the take (everything that arrived, with its beats, up to where the performance got: after a
+        stop, the run that was stopped); the beat it ends at."""
         if self.live is None:
             raise UsageError("this program binds no live names: there is no take to save")
         with self._lock:
-            end = float(self.beats_at(self._pos_s))
-            self.live.save_take(path, end)
-        return end
+            if self._live_reach is not None or self._last_take is None:
+                data = self.live.take(self._live_reach or 0.0)
+            else:  # stopped (back at the start): the take of the run that was played
+                data = self._last_take
+        Path(path).write_text(json.dumps(data) + "\n", encoding="utf-8")
+        return float(data["end_beats"] or 0.0)
 
     def _relocate(self, seconds: Fraction) -> None:
         if self.live is not None and not self.live.fixed:  # the performance goes on from there
             beat = float(self.beats_at(seconds))
+            if self._live_reach is not None:
+                self._last_take = self.live.take(self._live_reach)
+                self._live_reach = None
             self.live.relocated(beat)
             for leaf in self.root.leaves():
                 leaf.seeker.forget_after(beat)
