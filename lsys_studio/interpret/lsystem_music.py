@@ -28,7 +28,6 @@ from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
 from lsys_studio.lang.source import preprocess
-from lsys_studio.music.live import LiveInputs
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     MAX_BPM,
@@ -40,6 +39,7 @@ from lsys_studio.music.events import (
     Tempo,
     meter_events,
 )
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["LSystemComposition", "MARKER_STEPS", "is_turtle_program"]

@@ -15,7 +15,6 @@ from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, Unex
 
 from lsys_studio.errors import Diagnostic, SourceError, UsageError
 from lsys_studio.lang.cell_check import BUILTINS, TRUTH, check_program
-from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.cell_model import (
     MIN_SPACING,
     NEIGHBOURHOODS,
@@ -49,6 +48,7 @@ from lsys_studio.lang.expr import (
     from_tree,
     suggest,
 )
+from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.lsystem_model import SETTING_SYNONYMS, PlayerSpec
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic

@@ -35,6 +35,7 @@ from lsys_studio.lang.expr import (
     is_constant,
     suggest,
 )
+from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.lsystem_model import (
     KNOWN_SETTINGS,
     RESOLVE_STRATEGIES,
@@ -44,7 +45,6 @@ from lsys_studio.lang.lsystem_model import (
     Pattern,
     Production,
 )
-from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.commands import BY_NAME, MULTI_LETTER_NAMES

@@ -6,9 +6,9 @@ again); the reaction time only on a run where JACK kept time (``realtime.judge``
 
 from __future__ import annotations
 
+import json
 import time
 
-import mido
 import pytest
 
 from lsys_studio.cli.render import render_file
@@ -46,7 +46,7 @@ def _perform(jack_peers, sent_log, name: str, program: str, plan: list[dict], tm
     sent, the sender's report, what the receiver got, and the take rendered again (notes as (beat, pitch))."""
     m = parse_program(program, "lsys")
     live = LiveInputs(m.live)
-    with jack_peers.peer("receive", f"{name}-rx") as rx, jack_peers.peer("daw", f"{name}-tx", _json(plan)) as tx:
+    with jack_peers.peer("receive", f"{name}-rx") as rx, jack_peers.peer("daw", f"{name}-tx", json.dumps(plan)) as tx:
         out = sent_log(MidiOutput(f"{name}-rx:in"))
         c = Conductor(development_for(m, live=live), output=out, midi_input=MidiInput, live=live)
         c.open_live(f"{name}-tx:mtc")
@@ -54,7 +54,7 @@ def _perform(jack_peers, sent_log, name: str, program: str, plan: list[dict], tm
         time.sleep(0.3)
         tx.stdin.write("go\n")
         tx.stdin.flush()
-        report = jack_peers.json.loads(tx.stdout.readline())  # once the last event is sent
+        report = json.loads(tx.stdout.readline())  # once the last event is sent
         time.sleep(plan[-1].get("silence", 0.2))  # the plan's closing silence: the answer is heard
         c.stop()
         assert c.drained(10)
@@ -63,18 +63,12 @@ def _perform(jack_peers, sent_log, name: str, program: str, plan: list[dict], tm
         end = c.save_take(take)
         c.close()
         out.close()
-        got = jack_peers.json.loads(rx.communicate(timeout=30)[0])
+        got = json.loads(rx.communicate(timeout=30)[0])
     path = tmp_path / f"{name}.lsys"
     path.write_text(program)
     again = render_file(path, take=take)
     rendered = [(n.pitch, n.velocity) for n in again.performance.notes() if n.start_beats < end]
     return out.sent, report, got, rendered
-
-
-def _json(plan):
-    import json
-
-    return json.dumps(plan)
 
 
 def _ons(pairs):
