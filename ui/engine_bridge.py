@@ -20,6 +20,7 @@ from lsys_studio.interpret.form_track import FormRecorder, GeometryTrack
 from lsys_studio.interpret.select import development_for, perform
 from lsys_studio.lang.program import Program
 from lsys_studio.music.events import Marker, Performance
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.playback.mixer import ChannelMix, Mixer
 from lsys_studio.timing.tempo import TempoMap
 
@@ -135,6 +136,8 @@ class EngineBridge(QObject):
     message = Signal(str, str, object)  # severity, text, Diagnostic or None
     busyChanged = Signal(bool)
     ended = Signal(float)
+    liveBindings = Signal(list)  # LiveBinding list of the program's live names (the studio's strip of controls)
+    liveMoved = Signal(dict)  # {name: value} of live names a controller just moved
 
     _engine_note = Signal(int, str, object)
 
@@ -146,6 +149,7 @@ class EngineBridge(QObject):
         self.output_name = ""
         self.conductor = None
         self.development = None
+        self.model: Program | None = None
         self.performance: Performance | None = None
         self.geometry = GeometryTrack()
         self.state, self.position_beats, self.position_seconds, self.load = "stopped", 0.0, 0.0, 0.0
@@ -165,6 +169,8 @@ class EngineBridge(QObject):
         self._engine_note.connect(self._on_engine_note)
         self.engine.done.connect(self._on_job_done)
         self._shown_position: tuple[float, float] | None = None
+        self.live_values: dict[str, float] = {}  # what the strip's sliders (or controllers) set, kept across edits
+        self.live_port: str | None = None  # the live input to open (None: a virtual input)
         self._display = QTimer(self, interval=DISPLAY_MS)  # the GUI ticker (thesis: GUIAppRTTicker)
         self._display.timeout.connect(self._show_position)
         self._display.start()
@@ -201,6 +207,7 @@ class EngineBridge(QObject):
         self._submit("model", self._build, model, self._generation, dict(options))
 
     def _build(self, model: Program, generation: int, options: dict):
+        self.model = model
         shown = development_for(model, **options)
         form = FormRecorder(model, shown, **options)  # the 3D view draws the words this development plays
         warnings = []
@@ -211,17 +218,32 @@ class EngineBridge(QObject):
                                        "(set 'beats' in the program for another length)",
                                        model.name, severity="warning"))
         performance = perform(shown, beats=beats, reset=False)  # fresh: what told its length is not developed again
-        playing = development_for(model, **options)
+        live = LiveInputs(model.live) if getattr(model, "live", ()) else None  # the piano roll plays the defaults
+        playing = development_for(model, live=live, **options)
         warnings[:0] = list(shown.warnings)
         try:
             geometry = form.track(performance)
         except LSysError as exc:
             warnings.append(Diagnostic(f"3D view: {exc}", model.name, severity="warning"))
             geometry = GeometryTrack()
-        conductor = self._swap_conductor(playing, performance.tempo_map(), generation)
+        conductor = self._swap_conductor(playing, performance.tempo_map(), generation, live)
+        if live is not None:
+            warnings.extend(self._open_live(conductor, model))
         return generation, performance, playing, conductor, geometry, warnings
 
-    def _swap_conductor(self, development, tempo: TempoMap, generation: int):
+    def _open_live(self, conductor, model: Program) -> list[Diagnostic]:
+        """(engine thread) The live input the program's names listen to; the strip's values carried over."""
+        for name, value in self.live_values.items():
+            if name in conductor.live.names:
+                conductor.live_set(name, value)
+        try:
+            conductor.open_live(self.live_port)
+        except LSysError as exc:
+            return [Diagnostic(f"live input: {exc}; the strip's sliders still move the live names", model.name,
+                               severity="warning")]
+        return []
+
+    def _swap_conductor(self, development, tempo: TempoMap, generation: int, live: LiveInputs | None = None):
         """(engine thread) Replace the Conductor, keeping position, transport state, sync and range."""
         old = self.conductor
         was_playing = self.rolling
@@ -233,7 +255,7 @@ class EngineBridge(QObject):
 
         tempo = TempoMap([(0, self.tempo_bpm)]) if self.tempo_bpm else tempo
         conductor = Conductor(development, ticker=RealTimeTicker(0, self.interval_s), output=self.mixer,
-                              tempo_map=tempo, midi_input=MidiInput)
+                              tempo_map=tempo, midi_input=MidiInput, live=live)
         conductor.add_observer(_Observer(self, generation))
         self._call(conductor, "set_interval", self.interval_s)
         self._call(conductor, "set_range", *self.range_beats)
@@ -255,7 +277,30 @@ class EngineBridge(QObject):
             self.message.emit(w.severity, w.message, w)
         self.performanceReady.emit(performance)
         self.playersChanged.emit(list(performance.players))
+        live = getattr(development, "live", None)
+        self.liveBindings.emit(list(live.bindings.values()) if live is not None else [])
         self.geometryReady.emit(geometry)
+
+    # ---- live inputs (thesis 11.8)
+    def set_live(self, name: str, value: float) -> None:
+        """Move a live name (the strip's slider): the playing development reads it from its next step."""
+        self.live_values[name] = float(value)
+        conductor = self.conductor
+        if conductor is not None and conductor.live is not None and name in conductor.live.names:
+            conductor.live_set(name, value)  # a queue: never waits
+
+    def save_take(self, path) -> None:
+        """Write the take of the performance (what arrived on the live names, with its beats)."""
+        self._submit("take", self._save_take, str(path))
+
+    def _save_take(self, path: str) -> str:
+        if self.conductor is None or self.conductor.live is None:
+            raise LSysError("this program binds no live names: there is no take to save")
+        self.conductor.save_take(path)
+        return path
+
+    def _done_take(self, path: str) -> None:
+        self.message.emit("info", f"wrote the take {path}", None)
 
     # ---- transport
     def _call(self, target, name: str, *args) -> bool:
@@ -473,8 +518,22 @@ class EngineBridge(QObject):
             from lsys_studio.export.audio import render_wav as write
         else:
             raise LSysError(f"unknown export format {kind!r}")
-        write(self.performance, path)
+        write(self._heard_performance(), path)
         return path
+
+    def _heard_performance(self) -> Performance:
+        """(engine thread) What was heard: with live names, the piece rendered again with the take of the
+        performance (the piano roll shows the defaults); otherwise the performance shown."""
+        conductor, model = self.conductor, self.model
+        if conductor is None or conductor.live is None or model is None:
+            return self.performance
+        data = conductor.take()
+        if not data["end_beats"]:
+            return self.performance
+        heard = LiveInputs(conductor.live.bindings.values(), fixed=True)
+        heard.load_take(data)
+        options = {**self.options, "beats": data["end_beats"]}
+        return perform(development_for(model, live=heard, **options))
 
     def _done_export(self, path: str) -> None:
         self.message.emit("info", f"wrote {path}", None)
@@ -501,6 +560,9 @@ class EngineBridge(QObject):
             self.rolling = False
             self._show_position()
             self.ended.emit(beats)
+        elif kind == "live":
+            self.live_values.update(payload)
+            self.liveMoved.emit(dict(payload))
         elif kind in ("warning", "error"):
             self.message.emit(kind, str(payload), payload if isinstance(payload, Diagnostic) else None)
 

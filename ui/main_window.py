@@ -33,6 +33,7 @@ from .document import PRODUCT, Document, RecoveredEdit, model_text
 from .editor import LiveChecker, SourceEditor
 from .engine_bridge import EngineBridge
 from .messages import MessagesPanel
+from .live_strip import LiveStrip
 from .players_panel import PlayersPanel
 from .settings import Settings
 from .view3d import View3D
@@ -112,6 +113,8 @@ class MainWindow(QMainWindow):
         QTimer.singleShot(30, self._build_pianoroll)  # after the window's first paint
         self.conductor = ConductorPanel(self.bridge, self.settings)
         self._dock("Conductor", self.conductor, Qt.DockWidgetArea.TopDockWidgetArea, "conductor")
+        self.live_strip = LiveStrip()  # the program's live names, when it binds any (hidden otherwise)
+        self._dock("Live controls", self.live_strip, Qt.DockWidgetArea.TopDockWidgetArea, "live")
         self.tree = CellTree()
         self.library = LibraryPanel()
         self._dock("Gene splicer", splitter_with_library(self.tree, self.library),
@@ -201,6 +204,7 @@ class MainWindow(QMainWindow):
         for kind, label in (("mid", "MIDI file"), ("musicxml", "MusicXML"), ("wav", "WAV audio")):
             a[f"export_{kind}"] = self._action(m, f"Export {label}…", lambda _c=False, k=kind: self.export_dialog(k))
         a["export_frames"] = self._action(m, "Export 3D view &frames…", self.export_frames_dialog)
+        a["save_take"] = self._action(m, "Save the live &take…", self.save_take_dialog)
         m.addSeparator()
         a["quit"] = self._action(m, "&Quit", self.close, K.Quit)
 
@@ -264,6 +268,9 @@ class MainWindow(QMainWindow):
         bridge.performanceReady.connect(self._performance_ready)
         bridge.busyChanged.connect(self._busy_changed)
         bridge.playersChanged.connect(self.players.set_players)
+        bridge.liveBindings.connect(self._live_bindings)
+        bridge.liveMoved.connect(self.live_strip.show_values)
+        self.live_strip.moved.connect(bridge.set_live)
         bridge.geometryReady.connect(self._geometry_ready)
         bridge.positionChanged.connect(self._position_changed)
         bridge.message.connect(lambda sev, text, d: self.messages.add(sev, text, d))
@@ -498,6 +505,16 @@ class MainWindow(QMainWindow):
         job.start()
         self._frames_job = job
         return job
+
+    def _live_bindings(self, bindings: list) -> None:
+        self.live_strip.set_bindings(bindings, self.bridge.live_values)
+        self.docks["live"].setVisible(bool(bindings))
+
+    def save_take_dialog(self) -> None:
+        stem = Path(self.document.display_name).stem
+        name, _ = QFileDialog.getSaveFileName(self, "Save the live take", f"{stem}.take.json", "*.json")
+        if name:
+            self.bridge.save_take(name)
 
     def export(self, kind: str, path: str | Path) -> None:
         """Write the current piece (the same performance the piano roll shows) off the GUI thread; never

@@ -224,28 +224,31 @@ class LiveInputs:
                     self._append(b.name, stamp, b.scaled(velocity))
             return stamp
 
-    def feed(self, data: bytes, beat: float) -> bool:
-        """A MIDI message that arrived, taking effect at ``beat``; True when a binding took it."""
+    def feed(self, data: bytes, beat: float) -> list[tuple[str, float]]:
+        """A MIDI message that arrived, taking effect at ``beat``: the (name, value) pairs it set (a played
+        note sets its velocity bindings; the note itself joins the played notes of ``notes()``)."""
         decoded = decode_midi(bytes(data))
         if decoded is None:
-            return False
+            return []
         kind, channel, a, b = decoded
         if kind == "on":
             if not any(x.source in ("notes", "velocity") and x.channel in (None, channel)
                        for x in self.bindings.values()):
-                return False
+                return []
             self.note(a, b, channel, beat)
-            return True
-        took = False
+            return [(x.name, x.scaled(b)) for x in self.bindings.values()
+                    if x.source == "velocity" and x.channel in (None, channel)]
+        changed = []
         for binding in self.bindings.values():
             if binding.channel not in (None, channel) or binding.source != kind:
                 continue
             if kind == "cc" and binding.number != a:
                 continue
             raw, full = (a, 16383.0) if kind == "bend" else ((b, 127.0) if kind == "cc" else (a, 127.0))
-            self.set(binding.name, binding.scaled(raw, full), beat)
-            took = True
-        return took
+            value = binding.scaled(raw, full)
+            self.set(binding.name, value, beat)
+            changed.append((binding.name, value))
+        return changed
 
     def relocated(self, beat: float) -> None:
         """The transport moved to ``beat``. Live: what was stamped at or after it is forgotten."""

@@ -32,7 +32,8 @@ States: ``stopped`` (also while waiting for sync), ``playing`` (internal clock o
 (to MTC or MIDI clock), ``freewheeling`` (timecode paused; coasting). Observer kinds: ``state`` (str),
 ``position`` ((beats, seconds)), ``events`` (list of events played), ``load`` (computation / interval),
 ``interval`` (seconds), ``relocated`` ((beats, seconds) after a locate or a jump of the sync source),
-``warning`` and ``error`` (text), ``end`` (beats where the piece or range ended).
+``warning`` and ``error`` (text), ``end`` (beats where the piece or range ended), ``live`` ({name: value}
+of the live names just moved).
 Positions are performance seconds: 0 is where the piece begins, which is timecode ``start_timecode``.
 Stop, pause, locate, a relocation, switching sync and ``close`` silence every sounding note.
 
@@ -441,6 +442,7 @@ class Conductor(Transport):
         if live.fixed:
             return
         beat = None
+        changed: dict[str, float] = {}
         while True:
             try:
                 item = self._live_queue.get_nowait()
@@ -450,22 +452,28 @@ class Conductor(Transport):
                 beat = float(self.beats_at(start_s))
             try:
                 if item[0] == "midi":
-                    live.feed(item[1], beat)
+                    changed.update(live.feed(item[1], beat))
                 else:
                     live.set(item[1], item[2], beat)
+                    changed[item[1]] = item[2]
             except UsageError as exc:
                 self._notify("warning", str(exc))
+        if changed:
+            self._notify("live", changed)  # the studio's sliders follow the controllers
+
+    def take(self) -> dict:
+        """The take's data (what :meth:`save_take` writes)."""
+        with self._lock:
+            if self._live_reach is not None or self._last_take is None:
+                return self.live.take(self._live_reach or 0.0)
+            return self._last_take
 
     def save_take(self, path) -> float:
         """Write the take (everything that arrived, with its beats, up to where the performance got: after a
         stop, the run that was stopped); the beat it ends at."""
         if self.live is None:
             raise UsageError("this program binds no live names: there is no take to save")
-        with self._lock:
-            if self._live_reach is not None or self._last_take is None:
-                data = self.live.take(self._live_reach or 0.0)
-            else:  # stopped (back at the start): the take of the run that was played
-                data = self._last_take
+        data = self.take()  # after a stop (back at the start): the take of the run that was played
         Path(path).write_text(json.dumps(data) + "\n", encoding="utf-8")
         return float(data["end_beats"] or 0.0)
 
