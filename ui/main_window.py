@@ -32,8 +32,8 @@ from .conductor_panel import ConductorPanel
 from .document import PRODUCT, Document, RecoveredEdit, model_text
 from .editor import LiveChecker, SourceEditor
 from .engine_bridge import EngineBridge
-from .messages import MessagesPanel
 from .live_strip import LiveStrip
+from .messages import MessagesPanel
 from .players_panel import PlayersPanel
 from .settings import Settings
 from .view3d import View3D
