@@ -117,6 +117,12 @@ class LiveInputs:
         self._high = 0.0
         self._count = 0
 
+    def __deepcopy__(self, memo) -> LiveInputs:
+        return self  # one timeline shared by every copy of a development's state (snapshots hold no inputs)
+
+    def __copy__(self) -> LiveInputs:
+        return self
+
     # --- what the program bound ------------------------------------------------------------------------
     @property
     def names(self) -> tuple[str, ...]:

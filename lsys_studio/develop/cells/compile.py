@@ -119,6 +119,7 @@ class Master:
     sounding: bool = False
     turtle_geom: bool = False
     music_geom: bool = False
+    reads_live: bool = False  # a rule or the geom reads a live name (never run as numpy arrays)
     key: float = 0.0
     position: tuple[int, int, int] | None = None
     order2: dict[int, int] = field(default_factory=dict)  # slot of x -> slot holding dx/dt
@@ -332,6 +333,10 @@ class _Compiler:
                             if r.kind != "false")
         m.geom = self.geom(d.geom, names)
         self._classify_geom(m)
+        live = set(self.env.live_defaults)
+        exprs = [*(a for g in d.geom for a in g.args or ()), *(r.predicate for r in d.rules),
+                 *(c.expr for r in d.rules for c in r.calcs)]
+        m.reads_live = bool(live) and any(isinstance(x, Var) and x.name in live for x in walk(*exprs))
 
     def _classify_geom(self, m: Master) -> None:
         for g in m.defn.geom:

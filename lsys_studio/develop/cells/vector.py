@@ -88,7 +88,7 @@ def vectorisable(master: Master) -> bool:
     d = master.defn
     if not isinstance(d, ModuleDef) or master.order2 or any(t not in ("real", "integer") for t in master.types.values()):
         return False
-    if not d.rules:
+    if not d.rules or master.reads_live:  # a live value is read where the world is, cell by cell
         return False
     for rule, cr in zip(d.rules, master.rules, strict=True):
         if cr.kind != "true" or rule.successor is not None or cr.assigns or cr.impure:
