@@ -19,6 +19,12 @@ the whole composition. With ``interpret final`` only the current word counts. Un
 (:mod:`lsys_studio.develop.timed`) nothing is concatenated: the events before a module are the onsets
 (notes born at the same instant form one chord) that happened before the module was born.
 
+**Call and response.** A program that binds ``live NAME = notes();`` (thesis 11.8,
+:mod:`lsys_studio.music.live`) takes the notes a musician plays on the live input as what was played before
+each step: the events before a module are the word's own to its left, preceded by the notes played before the
+beat the step starts at (onsets within 1/8 beat are one chord), not the earlier words'. So productions
+answer what is played. Offline nothing has been played.
+
 **Intervals.** ``set context_intervals = 1;`` matches by intervals instead: the pattern may be transposed
 by any number of semitones (pitch classes; registers ignored), and the successor's notes are transposed by
 the same amount, so a transposed theme still matches and answers in its own key.

@@ -113,6 +113,7 @@ class LiveInputs:
         self._beats: dict[str, list[float]] = {n: [] for n in self.bindings}
         self._values: dict[str, list[float]] = {n: [] for n in self.bindings}
         self._notes: list[tuple[float, int, int, int]] = []  # (beat, pitch, velocity, channel) of note-ons
+        self._midi: list[tuple[float, str]] = []  # every message that arrived (beat, hex), bound or not
         self._cursor = 0.0
         self._high = 0.0
         self._count = 0
@@ -233,6 +234,11 @@ class LiveInputs:
     def feed(self, data: bytes, beat: float) -> list[tuple[str, float]]:
         """A MIDI message that arrived, taking effect at ``beat``: the (name, value) pairs it set (a played
         note sets its velocity bindings; the note itself joins the played notes of ``notes()``)."""
+        with self._lock:
+            self._count += 1
+            if self._count > MAX_TAKE_EVENTS:
+                raise UsageError(f"too many live events (more than {MAX_TAKE_EVENTS:,}): the take is full")
+            self._midi.append((self._stamp(beat), bytes(data).hex()))
         decoded = decode_midi(bytes(data))
         if decoded is None:
             return []
@@ -266,6 +272,7 @@ class LiveInputs:
                 i = bisect_left(self._beats[name], b)
                 del self._beats[name][i:], self._values[name][i:]
             del self._notes[bisect_left(self._notes, (b, -1, -1, -1)):]
+            del self._midi[bisect_left(self._midi, (b, "")):]
             self._high = min(self._high, b)
             self._cursor = min(self._cursor, b)
 
@@ -275,14 +282,16 @@ class LiveInputs:
 
     # --- takes -----------------------------------------------------------------------------------------
     def take(self, end_beats: float | None = None) -> dict:
-        """Everything that arrived, with its beat: the data of a take file (JSON)."""
+        """Everything that arrived, with its beat: the data of a take file (JSON). ``values`` and ``notes``
+        are what the engine reads (a replay reads only them); ``midi`` is every message as it arrived."""
         with self._lock:
             values = [[beat, name, value] for name in self._beats
                       for beat, value in zip(self._beats[name], self._values[name], strict=True)]
             notes = [list(n) for n in self._notes]
+            midi = [list(m) for m in self._midi]
         values.sort(key=lambda e: (e[0], list(self.bindings).index(e[1])))
         return {"version": TAKE_VERSION, "bindings": [asdict(b) for b in self.bindings.values()],
-                "values": values, "notes": notes, "end_beats": end_beats}
+                "values": values, "notes": notes, "midi": midi, "end_beats": end_beats}
 
     def save_take(self, path: str | Path, end_beats: float | None = None) -> None:
         Path(path).write_text(json.dumps(self.take(end_beats)) + "\n", encoding="utf-8")
