@@ -71,6 +71,15 @@ def _perform(jack_peers, sent_log, name: str, program: str, plan: list[dict], tm
     return out.sent, report, got, rendered
 
 
+def _reactions(sent, report) -> list[float]:
+    """Seconds from each controller move (as the sender sent it) to the first note it changed."""
+    out = []
+    for move, pitch in ((report["starts_ns"][1], 79), (report["starts_ns"][3], 60)):
+        first = next((t for t, m in _ons(sent) if t > move and m.note == pitch), None)
+        out.append(round((first - move) / 1e9, 3) if first is not None else None)
+    return out
+
+
 def _ons(pairs):
     return [(t, m) for t, m in pairs if m.type == "note_on" and m.velocity]
 
@@ -83,9 +92,11 @@ def test_controller_moves_steer_what_plays_within_one_step_and_the_take_renders_
         return _perform(jack_peers, sent_log, "gesture", GESTURE, plan, tmp_path)
 
     def content(result, missed):
-        sent, _report, _got, rendered = result
+        sent, report, _got, rendered = result
         pitches = [m.note for _t, m in _ons(sent)]
         runs = [p for k, p in enumerate(pitches) if k == 0 or pitches[k - 1] != p]
+        print(f"reaction (move sent -> first changed note sent): {_reactions(sent, report)} s, "
+              f"{missed} JACK cycles missed")
         if runs != [60, 79, 60]:
             return f"the moves were not heard as C4..., G5..., C4...: {pitches}"
         if [(m.note, m.velocity) for _t, m in _ons(sent)] != rendered:
@@ -94,13 +105,10 @@ def test_controller_moves_steer_what_plays_within_one_step_and_the_take_renders_
 
     def timing(result):
         sent, report, _got, _rendered = result
-        ons = _ons(sent)
-        step_s = 0.25
-        bound = LOOKAHEAD_S + INTERVAL_S + step_s + 0.02
-        for move, pitch in ((report["starts_ns"][1], 79), (report["starts_ns"][3], 60)):
-            first = next(t for t, m in ons if t > move and m.note == pitch)
-            if (first - move) / 1e9 > bound:
-                return f"the move to {pitch} was heard {(first - move) / 1e9:.3f} s later (> {bound:.3f} s)"
+        bound = LOOKAHEAD_S + INTERVAL_S + 0.25 + 0.02  # computed ahead, one interval, one step (0.25 s)
+        for late in _reactions(sent, report):
+            if late is None or late > bound:
+                return f"a move was heard {late} s later (more than one step: {bound:.3f} s)"
         return None
 
     realtime.judge(run, content, timing)
