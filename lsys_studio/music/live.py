@@ -117,6 +117,8 @@ class LiveInputs:
         self._cursor = 0.0
         self._high = 0.0
         self._count = 0
+        # values at the cursor: what arrives is stamped at or after it, so they hold until the cursor moves
+        self._cache: dict[str, float] = {}
 
     def __deepcopy__(self, memo) -> LiveInputs:
         return self  # one timeline shared by every copy of a development's state (snapshots hold no inputs)
@@ -142,12 +144,17 @@ class LiveInputs:
     def at(self, beat: float) -> None:
         """The development is now developing ``beat``: later reads see what arrived before it."""
         with self._lock:
+            if float(beat) != self._cursor:
+                self._cache = {}
             self._cursor = float(beat)
             if self._cursor > self._high:
                 self._high = self._cursor
 
     def value(self, name: str, default: float | None = None) -> float:
         """The value of ``name`` at the cursor: the last one stamped strictly before it, else the default."""
+        cached = self._cache.get(name)
+        if cached is not None:
+            return cached
         beats = self._beats.get(name)
         if beats is None:
             if default is None:
@@ -155,7 +162,9 @@ class LiveInputs:
             return default
         with self._lock:
             i = bisect_left(beats, self._cursor)
-            return self._values[name][i - 1] if i else self.bindings[name].default
+            value = self._values[name][i - 1] if i else self.bindings[name].default
+            self._cache[name] = value
+            return value
 
     def played_events(self, memory: int, channel: int | None = None) -> list[tuple]:
         """The last ``memory`` events played before the cursor, oldest first, as music-context events
@@ -275,6 +284,7 @@ class LiveInputs:
             del self._midi[bisect_left(self._midi, (b, "")):]
             self._high = min(self._high, b)
             self._cursor = min(self._cursor, b)
+            self._cache = {}
 
     @property
     def high_water(self) -> float:
@@ -325,6 +335,7 @@ class LiveInputs:
                 self._values[name].append(value)
             self._notes = played
             self._count = len(rows) + len(played)
+            self._cache = {}
 
     @classmethod
     def from_take_file(cls, path: str | Path, bindings: Sequence[LiveBinding]) -> tuple[LiveInputs, float | None]:
