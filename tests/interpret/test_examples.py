@@ -44,6 +44,7 @@ SILENT_EXAMPLES = {  # examples that make no notes, and why
     "cell_sub_lsystem.cell": "the word of its sub-L-system, traced",
     "cell_legged_figure.cell": "figures drawn by the turtle (F is the turtle's, not a note)",
     "hilbert_11_2.lsys": "a turtle program, heard through sonify",
+    "live_call_response.lsys": "it answers the notes played on its live input; offline nothing is played",
     "turtle_5_1_tree.lsys": "a turtle program: F draws",
     "turtle_plant_3d.lsys": "a turtle program: F draws",
 }
