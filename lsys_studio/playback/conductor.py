@@ -477,6 +477,12 @@ class Conductor(Transport):
         Path(path).write_text(json.dumps(data) + "\n", encoding="utf-8")
         return float(data["end_beats"] or 0.0)
 
+    def _halt(self, heard: Fraction | None = None) -> None:
+        if self.live is not None and self._live_reach is not None:  # the take ends where the music was heard
+            at = self._heard_s() if heard is None else heard
+            self._live_reach = min(self._live_reach, float(self.beats_at(at)))
+        super()._halt(heard)
+
     def _relocate(self, seconds: Fraction) -> None:
         if self.live is not None and not self.live.fixed:  # the performance goes on from there
             beat = float(self.beats_at(seconds))

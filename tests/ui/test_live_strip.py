@@ -3,6 +3,8 @@ following a controller when one moves; in the window, a slider moved while playi
 
 from __future__ import annotations
 
+from collections import Counter
+
 import pytest
 from PySide6.QtCore import Qt
 
@@ -47,6 +49,7 @@ def test_a_slider_moved_while_playing_changes_what_is_heard(make_window, receive
     qtbot.waitUntil(lambda: set(window.live_strip.sliders) == {"high", "loud"}, timeout=5000)
     assert not window.docks["live"].isHidden()
     receiver.clear()
+    before = gui.jack_server.xruns()
     window.bridge.play()
     qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5000)
     qtbot.wait(1200)
@@ -55,9 +58,13 @@ def test_a_slider_moved_while_playing_changes_what_is_heard(make_window, receive
     window.bridge.stop()
     qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5000)
     qtbot.wait(300)
-    pitches = [m.note for m in receiver.note_ons()]
-    assert 60 in pitches and 79 in pitches, pitches
-    assert pitches.index(79) > pitches.index(60) and 60 not in pitches[pitches.index(79):]
-    # the export reproduces what was heard: the take renders C4 until the move, G5 after it
-    heard = window.bridge._heard_performance()
-    assert [n.pitch for n in heard.notes()] == pitches[:len(heard.notes())]
+    missed = gui.jack_server.xruns() - before
+    # the export is what was heard: the take renders C4 until the move, G5 from the next step on
+    heard = [n.pitch for n in window.bridge._heard_performance().notes()]
+    switch = heard.index(79)
+    assert switch > 0 and set(heard[:switch]) == {60} and set(heard[switch:]) == {79}, heard
+    got = [m.note for m in receiver.note_ons()]
+    if missed:  # JACK lost cycles: the receiver may have lost notes, never got others
+        assert not Counter(got) - Counter(heard), (got, heard)
+    else:
+        assert got[:len(heard)] == heard, (got, heard)
