@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 
 import mido
+from support.paths import REPO
 
 from lsys_studio.cli import main
-from support.paths import REPO
 
 EXAMPLE = REPO / "grammars" / "live_gesture.lsys"
 
