@@ -10,6 +10,7 @@ exceptions never escape.
 from __future__ import annotations
 
 import functools
+import gc
 import math
 import re
 from dataclasses import replace
@@ -24,6 +25,7 @@ from lsys_studio.lang import development_syntax as dev
 from lsys_studio.lang.composition_syntax import build_composition
 from lsys_studio.lang.development_syntax import TimedPattern
 from lsys_studio.lang.expr import (
+    MAX_EXPR_DEPTH,
     Expr,
     Var,
     args_children,
@@ -44,12 +46,13 @@ from lsys_studio.lang.lsystem_model import (
     Pattern,
     Production,
 )
+from lsys_studio.lang.lsys_fast_parser import FastParseError, fast_parse, window_text
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.commands import BY_NAME, MULTI_LETTER_NAMES
 from lsys_studio.music.theory import flat_spelling, parse_note_name
 
-__all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
+__all__ = ["parse_lsys", "parse_lsys_lark", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
 NOTE_LETTERS = frozenset("ABCDEFGabcdefg")
 _ACCIDENTALS = "#&@"
@@ -93,15 +96,16 @@ def _statement(holders: tuple[Tree, ...]) -> str | None:
     return f"the axiom of lsystem '{str(block.children[0]).rstrip('(')}'" if block is not None else "the axiom"
 
 
-def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program") -> Diagnostic:
-    """Turn a lark exception into our Diagnostic, with a message a composer can act on."""
+def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program", parse=None) -> Diagnostic:
+    """Turn a lark exception into our Diagnostic, with a message a composer can act on. ``parse`` re-parses
+    repaired text (lark's own parser unless given; :func:`_repair_parse` is as exact and linear)."""
     if isinstance(exc, UnexpectedCharacters):
         ch = src.expanded.splitlines()[exc.line - 1][exc.column - 1:exc.column] if exc.line > 0 else "?"
         if ch == "_":
             return src.diag("names may not start with '_'", exc.line, exc.column)
         return src.diag(f"unexpected character '{ch}'", exc.line, exc.column)
     if isinstance(exc, UnexpectedToken):
-        repair = find_repair(_parse, src.expanded, exc)
+        repair = find_repair(parse or _parse, src.expanded, exc)
         if repair is not None and repair.decisive:
             return repair_diagnostic(src, repair, _statement)
         tok = exc.token
@@ -586,8 +590,52 @@ def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | Non
     return build_composition(b, stmts, settings, seed)
 
 
+def _repair_parse(text: str) -> Tree:
+    """lark's tree for ``text``, or lark's exception at lark's place, in linear time: the fast parser, and
+    lark only on the window of text around where the fast parser stopped (see :func:`window_text`)."""
+    try:
+        return fast_parse(text, trees=True)[0]
+    except FastParseError as stop:
+        _parser().parse(window_text(text, stop.keep))  # raises the error the whole text would
+        return _parse(text)  # the window parsed: the fast parser refused valid text; lark decides
+
+
+def _syntax_tree(src: Source) -> Tree:
+    """The parse tree of the expanded text: the fast parser's, or, at a syntax error, lark's located message."""
+    try:
+        tree, depth = fast_parse(src.expanded)
+    except FastParseError as stop:
+        try:
+            _parser().parse(window_text(src.expanded, stop.keep))
+            tree = _parser().parse(src.expanded)  # the window parsed: lark decides on the whole text
+        except LarkError as exc:
+            raise SourceError(lark_error_to_diagnostic(src, exc, parse=_repair_parse)) from None
+        except RecursionError:
+            raise src.error("program nested too deeply", 1, 1) from None
+        depth = MAX_EXPR_DEPTH + 1
+    if depth > MAX_EXPR_DEPTH:  # lark's tree, so that the message names the same node
+        check_expr_depth(tree, src)
+    return tree
+
+
 def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
-    """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem."""
+    """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem.
+
+    The cyclic garbage collector is paused meanwhile: a large program makes hundreds of thousands of small
+    objects and no cycles, and the collector's passes over them made parsing super-linear."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        src = preprocess(text, name, folder)
+        return _Builder(src).build(_syntax_tree(src))
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def parse_lsys_lark(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
+    """The reference path: lark parses the whole text (what :func:`parse_lsys` did before the fast parser);
+    tests prove both give equal models and errors, benchmarks measure one beside the other."""
     src = preprocess(text, name, folder)
     try:
         tree = _parser().parse(src.expanded)

@@ -1,0 +1,598 @@
+"""A hand-written parser for ``.lsys`` text that builds exactly the tree lark builds from ``lsys.lark``.
+
+Lark's LALR parser with position propagation runs at tens of KB/s and grows super-linearly; this
+recursive-descent parser (one compiled regex per lexical context, the contexts lark's contextual
+lexer would use, precedence climbing for expressions) builds the same :class:`lark.Tree` and
+:class:`lark.Token` objects, with the same positions on statements, expressions and tokens, in one
+linear pass. It only accepts text: on anything it cannot parse it raises :class:`FastParseError`
+naming the top-level statement where it stopped, and :mod:`.lsys_parser` lets lark find and word the
+error on a window of the text (see :func:`window_text`), so every message stays lark's.
+"""
+
+from __future__ import annotations
+
+import re
+
+from lark import Token, Tree
+from lark.tree import Meta
+
+__all__ = ["fast_parse", "FastParseError", "window_text"]
+
+_WS = r"[ \t\f\r\n]*"
+_CALL_OPEN = r"(?:[A-Za-z][A-Za-z0-9_#&@]*|[+\-&^\\\/|!%.,~$*@?])\("
+_RUN = r"[A-Za-z][A-Za-z0-9_#&@]*"
+_SYMCHAR = r"[+\-&^\\\/|\[\]!%.,~$*@?']"
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_NAME = r"[A-Za-z_][A-Za-z0-9_]*"
+
+# Terminals in the order lark's lexer tries them (priority, then width): ARROW.3, then CALL_OPEN.2 before
+# TCOMMA.2 (so ',(' opens a call), then RUN, SYMCHAR and the one-character punctuation.
+_WORD = re.compile(_WS + rf"(?:(->)|({_CALL_OPEN})|(,)|({_RUN})|({_SYMCHAR})|([<>;():={{}}])|(\S))")
+_W_ARROW, _W_CALL, _W_TCOMMA, _W_RUN, _W_SYM, _W_PUNCT = 1, 2, 3, 4, 5, 6
+_OPERAND = re.compile(_WS + rf"(?:({_NUMBER})|(\"[^\"\n]*\")|({_NAME})|(\()|([-+!]))")
+_OPERATOR = re.compile(_WS + r"(?:(->)|(\|\||\||&&|&|==|!=|<=|>=|<|>|[-+*/%^]))")
+_PUNCT = re.compile(_WS + r"(?:(->)|([;:=(){}/,]))")
+_RUNONLY = re.compile(_WS + rf"({_RUN})")
+_NAMEONLY = re.compile(_WS + rf"({_NAME})")
+_NUMONLY = re.compile(_WS + rf"({_NUMBER})")
+_WSYM = re.compile(_WS + rf"(?:({_RUN})|({_SYMCHAR})|(;))")
+_STRATEGY = re.compile(_WS + r"((?:first|random|specific-random|specific)\b)")
+_MODE = re.compile(_WS + r"((?:all|final)\b)")
+_LSYS_NAME = re.compile(_WS + rf"(?:({_CALL_OPEN})|({_NAME}))")
+_END = re.compile(_WS + r"\Z")
+
+_OPS = {  # operator text -> (precedence level, lark token type)
+    "||": (0, "expr__OROP"), "|": (0, "expr__OROP"), "&&": (1, "expr__ANDOP"), "&": (1, "expr__ANDOP"),
+    "==": (2, "expr__EQOP"), "!=": (2, "expr__EQOP"), "<=": (3, "expr__RELOP"), ">=": (3, "expr__RELOP"),
+    "<": (3, "expr__RELOP"), ">": (3, "expr__RELOP"), "+": (4, "expr__ADDOP"), "-": (4, "expr__ADDOP"),
+    "*": (5, "expr__MULOP"), "/": (5, "expr__MULOP"), "%": (5, "expr__MULOP"),
+}
+_KEYWORDS = frozenset({"seed", "module", "equiv", "ignore", "resolve", "axiom", "set", "lsystem", "player",
+                       "interpret", "meter", "sections"})
+
+_new_str = str.__new__
+
+
+class FastParseError(Exception):
+    """The fast parser stopped: ``keep`` are the (start, end) ranges of the text lark needs to find the same
+    first error at the same place (the enclosing blocks' headers, and everything from the statement before
+    the one that failed onwards)."""
+
+    def __init__(self, keep: list[tuple[int, int]]):
+        super().__init__("syntax error")
+        self.keep = keep
+
+
+class _Fail(Exception):
+    pass
+
+
+def window_text(text: str, keep: list[tuple[int, int]]) -> str:
+    """``text`` with every character outside ``keep`` except newlines made a space: lark parses it to the
+    same first error at the same line and column as the whole text, in time proportional to what is kept."""
+    out: list[str] = []
+    at = 0
+    for start, end in keep:
+        if start > at:
+            gap = text[at:start]
+            out.append(re.sub(r"[^\n]", " ", gap))
+        out.append(text[start:end])
+        at = end
+    if at < len(text):
+        out.append(re.sub(r"[^\n]", " ", text[at:]))
+    return "".join(out)
+
+
+class _Parser:
+    __slots__ = ("text", "lpos", "line", "lstart", "depth", "starts", "headers")
+
+    def __init__(self, text: str):
+        self.text = text
+        self.lpos = 0  # the offset up to which line and lstart are known
+        self.line = 1
+        self.lstart = 0  # offset of the first character of the current line
+        self.depth = 0  # deepest expression (lark's check_expr_depth counting)
+        self.starts: list[int] = []  # first offset of each statement at the current block level
+        self.headers: list[tuple[int, int]] = []  # (start, end) of each enclosing 'lsystem ... {'
+
+    # ---- tokens and positions
+    def _tok(self, typ: str, s: int, e: int) -> Token:
+        text = self.text
+        if s != self.lpos:
+            lpos = self.lpos
+            nl = text.count("\n", lpos, s)
+            if nl:
+                self.line += nl
+                self.lstart = text.rfind("\n", lpos, s) + 1
+            self.lpos = s
+        value = text[s:e]
+        t = _new_str(Token, value)
+        t.type = typ
+        t.value = value
+        t.start_pos = s
+        t.end_pos = e
+        t.line = t.end_line = self.line
+        t.column = s - self.lstart + 1
+        t.end_column = e - self.lstart + 1
+        return t
+
+    @staticmethod
+    def _meta(first, last) -> Meta:
+        """A node's position from its first and last token or node (lark's propagate_positions)."""
+        m = Meta()
+        m.empty = False
+        m.line, m.column, m.start_pos = first.line, first.column, first.start_pos
+        m.end_line, m.end_column, m.end_pos = last.end_line, last.end_column, last.end_pos
+        return m
+
+    def _expect(self, pos: int, char: str, typ: str | None) -> tuple[Token | None, int]:
+        """The punctuation ``char`` at ``pos`` (a Token when it is kept in the tree), and the offset after it."""
+        m = _PUNCT.match(self.text, pos)
+        if m is None or m.group(m.lastindex) != char:
+            raise _Fail
+        s, e = m.span(m.lastindex)
+        return (self._tok(typ, s, e) if typ else None), e
+
+    def _punct(self, pos: int) -> tuple[str | None, int, int]:
+        m = _PUNCT.match(self.text, pos)
+        if m is None:
+            return None, pos, pos
+        s, e = m.span(m.lastindex)
+        return m.group(m.lastindex), s, e
+
+    # ---- expressions
+    def expr(self, pos: int) -> tuple[Tree, int]:
+        tree, pos, depth = self._binary(pos, 0)
+        if depth > self.depth:
+            self.depth = depth
+        return tree, pos
+
+    def _binary(self, pos: int, level: int) -> tuple[Tree, int, int]:
+        left, pos, depth = self._unary(pos)
+        text = self.text
+        while True:
+            m = _OPERATOR.match(text, pos)
+            if m is None or m.lastindex != 2:
+                return left, pos, depth
+            op = m.group(2)
+            if op == "^":  # only after an atom, handled in _unary
+                return left, pos, depth
+            lvl, typ = _OPS[op]
+            if lvl < level:
+                return left, pos, depth
+            s, e = m.span(2)
+            optok = self._tok(typ, s, e)
+            right, pos, d2 = self._binary(e, lvl + 1)
+            left = Tree("expr__binop", [left, optok, right], self._meta(left.meta, right.meta))
+            depth = (depth if depth > d2 else d2) + 1
+
+    def _unary(self, pos: int) -> tuple[Tree, int, int]:
+        """``UNOP* atom (^ UNOP* atom)*``, right-associative powers, built without recursion."""
+        text = self.text
+        chain: list[tuple[list[Token], Tree]] = []  # (unary operators before the atom, atom)
+        carets: list[Token] = []
+        while True:
+            unops: list[Token] = []
+            while True:
+                m = _OPERAND.match(text, pos)
+                if m is None:
+                    raise _Fail
+                k = m.lastindex
+                if k != 5:
+                    break
+                s, e = m.span(5)
+                unops.append(self._tok("expr__UNOP", s, e))
+                pos = e
+            atom, pos, depth_atom = self._atom(m, k)
+            chain.append((unops, atom, depth_atom))
+            m = _OPERATOR.match(text, pos)
+            if m is None or m.group(m.lastindex) != "^":
+                break
+            s, e = m.span(m.lastindex)
+            carets.append(self._tok("expr__POWOP", s, e))
+            pos = e
+        unops, acc, depth = chain[-1]
+        for i in range(len(chain) - 1, -1, -1):
+            unops = chain[i][0]
+            if i < len(chain) - 1:
+                atom, datom = chain[i][1], chain[i][2]
+                acc = Tree("expr__binop", [atom, carets[i], acc], self._meta(atom.meta, acc.meta))
+                depth = (datom if datom > depth else depth) + 1
+            for u in reversed(unops):
+                acc = Tree("expr__unop", [u, acc], self._meta(u, acc.meta))
+                depth += 1
+        return acc, pos, depth
+
+    def _atom(self, m: re.Match, k: int) -> tuple[Tree, int, int]:
+        s, e = m.span(k)
+        if k == 1:
+            tok = self._tok("NUMBER", s, e)
+            return Tree("expr__number", [tok], self._meta(tok, tok)), e, 0
+        if k == 3:
+            tok = self._tok("NAME", s, e)
+            what, ps, pe = self._punct(e)
+            if what != "(":
+                return Tree("expr__var", [tok], self._meta(tok, tok)), e, 0
+            lpar = self._tok("LPAR", ps, pe)
+            args, rpar, pos, depth = self._args(pe)
+            return Tree("expr__call", [tok, lpar, args, rpar], self._meta(tok, rpar)), pos, depth + 1
+        if k == 2:
+            tok = self._tok("STRING", s, e)
+            return Tree("expr__string", [tok], self._meta(tok, tok)), e, 0
+        # k == 4: a parenthesised expression
+        lpar = self._tok("LPAR", s, e)
+        inner, pos, depth = self._binary(e, 0)
+        what, ps, pe = self._punct(pos)
+        if what != ")":
+            raise _Fail
+        rpar = self._tok("RPAR", ps, pe)
+        return Tree("expr__atom", [lpar, inner, rpar], self._meta(lpar, rpar)), pe, depth + 1
+
+    def _args(self, pos: int) -> tuple[Tree | None, Token, int, int]:
+        """``[args] RPAR`` after an opening parenthesis: the args tree (None when empty) and the ')'."""
+        what, ps, pe = self._punct(pos)
+        if what == ")":
+            return None, self._tok("RPAR", ps, pe), pe, 0
+        children: list = []
+        depth = 0
+        while True:
+            e, pos, d = self._binary(pos, 0)
+            if d > depth:
+                depth = d
+            children.append(e)
+            what, ps, pe = self._punct(pos)
+            if what == ",":
+                children.append(self._tok("COMMA", ps, pe))
+                pos = pe
+                continue
+            if what == ")":
+                rpar = self._tok("RPAR", ps, pe)
+                if depth > self.depth:
+                    self.depth = depth
+                return Tree("args", children, self._meta(children[0].meta, children[-1].meta)), rpar, pe, depth
+            raise _Fail
+
+    # ---- words
+    def word(self, pos: int, first=None) -> tuple[list, int]:
+        """Items of a word from ``pos`` up to (not including) the first token that cannot continue it.
+        ``first`` is an already matched first item's regex match (statement starts)."""
+        text = self.text
+        items: list = []
+        stack: list[list] = []  # open groups: their children so far
+        cur = items
+        while True:
+            if first is not None:
+                m, first = first, None
+            else:
+                m = _WORD.match(text, pos)
+                if m is None:
+                    break
+            k = m.lastindex
+            if k == _W_RUN:
+                s, e = m.span(k)
+                cur.append(Tree("run", [self._tok("RUN", s, e)]))
+            elif k == _W_SYM:
+                s, e = m.span(k)
+                cur.append(Tree("sym", [self._tok("SYMCHAR", s, e)]))
+            elif k == _W_CALL:
+                s, e = m.span(k)
+                tok = self._tok("CALL_OPEN", s, e)
+                args, rpar, e, _d = self._args(e)
+                cur.append(Tree("call_module", [tok, args, rpar]))
+            elif k == _W_TCOMMA:
+                s, e = m.span(k)
+                cur.append(Tree("sym", [self._tok("TCOMMA", s, e)]))
+            elif k == _W_PUNCT:
+                c = m.group(k)
+                if c == "(":
+                    s, e = m.span(k)
+                    lpar = self._tok("LPAR", s, e)
+                    timed = self._timed(lpar, e)
+                    if timed is not None:
+                        cur.append(timed[0])
+                        pos = timed[1]
+                        continue
+                    group = [lpar]
+                    stack.append(cur)
+                    cur.append(group)  # replaced by the group tree when it closes
+                    cur = group
+                elif c == ")" and stack:
+                    s, e = m.span(k)
+                    cur.append(self._tok("RPAR", s, e))
+                    parent = stack.pop()
+                    parent[-1] = Tree("group", cur)
+                    cur = parent
+                else:
+                    break
+            else:
+                break
+            pos = e
+        if stack:
+            raise _Fail
+        return items, (m.start(m.lastindex) if m is not None else pos)
+
+    def _timed(self, lpar: Token, pos: int):
+        """``( module , expr )`` right after ``lpar``, or None when the group is not timed (nothing consumed
+        but line tracking, which only moves forward)."""
+        text = self.text
+        m = _WORD.match(text, pos)
+        if m is None or m.lastindex not in (_W_RUN, _W_SYM, _W_CALL, _W_TCOMMA):
+            return None
+        # look ahead without building: is the module directly followed by a ','?
+        k = m.lastindex
+        if k == _W_CALL:
+            # find the end of the call's arguments by parsing them (tokens are rebuilt if it is no timed module)
+            save = (self.lpos, self.line, self.lstart, self.depth)
+            s, e = m.span(k)
+            tok = self._tok("CALL_OPEN", s, e)
+            args, rpar, after, _d = self._args(e)
+            module = Tree("call_module", [tok, args, rpar])
+        else:
+            s, after = m.span(k)
+            module = None
+            save = None
+        m2 = _WORD.match(text, after)
+        if m2 is None or m2.lastindex != _W_TCOMMA:
+            if save is not None:
+                self.lpos, self.line, self.lstart, self.depth = save
+            return None
+        if module is None:
+            s, e = m.span(k)
+            typ = {_W_RUN: "RUN", _W_SYM: "SYMCHAR", _W_TCOMMA: "TCOMMA"}[k]
+            module = Tree("run" if k == _W_RUN else "sym", [self._tok(typ, s, e)])
+        s, e = m2.span(_W_TCOMMA)
+        comma = self._tok("TCOMMA", s, e)
+        age, pos = self.expr(e)
+        what, ps, pe = self._punct(pos)
+        if what != ")":
+            raise _Fail
+        rpar = self._tok("RPAR", ps, pe)
+        return Tree("timed", [lpar, module, comma, age, rpar]), pe
+
+    # ---- statements
+    def statements(self, pos: int, top: bool) -> tuple[list[Tree], int]:
+        text = self.text
+        stmts: list[Tree] = []
+        outer_starts = self.starts
+        self.starts = []
+        while True:
+            m = _WORD.match(text, pos)
+            if m is None:
+                if top and _END.match(text, pos):
+                    self.starts = outer_starts
+                    return stmts, len(text)
+                raise _Fail
+            k = m.lastindex
+            s = m.start(k)
+            if not top and k == _W_PUNCT and m.group(k) == "}":
+                self.starts = outer_starts
+                return stmts, s
+            self.starts.append(s)
+            first = self._tok("", s, s)  # the statement's line and column
+            if k == _W_RUN and m.group(k) in _KEYWORDS:
+                st, pos = self.keyword(m.group(k), first, m.end(k))
+            else:
+                st, pos = self.production(m, first)
+            stmts.append(st)
+
+    def _stmt(self, data: str, children: list, first: Token, last: Token) -> Tree:
+        return Tree(data, children, self._meta(first, last))
+
+    def _semi(self, pos: int) -> tuple[Token, int]:
+        return self._expect(pos, ";", "SEMI")
+
+    def keyword(self, kw: str, s: Token, pos: int) -> tuple[Tree, int]:
+        """The statement the keyword ``kw`` opens (``s``: an empty token where it starts)."""
+        text = self.text
+        if kw == "axiom":
+            _, pos = self._expect(pos, ":", None)
+            items, pos = self.word(pos)
+            if not items:
+                raise _Fail
+            semi, pos = self._semi(pos)
+            return self._stmt("axiom_stmt", [Tree("word", items), semi], s, semi), pos
+        if kw == "set":
+            m = _NAMEONLY.match(text, pos)
+            if m is None:
+                raise _Fail
+            name = self._tok("NAME", *m.span(1))
+            _, pos = self._expect(m.end(1), "=", None)
+            e, pos = self.expr(pos)
+            semi, pos = self._semi(pos)
+            return self._stmt("set_stmt", [name, e, semi], s, semi), pos
+        if kw == "seed":
+            e, pos = self.expr(pos)
+            semi, pos = self._semi(pos)
+            return self._stmt("seed_stmt", [e, semi], s, semi), pos
+        if kw == "module":
+            children: list = []
+            while True:
+                m = _NAMEONLY.match(text, pos)
+                if m is None:
+                    raise _Fail
+                children.append(self._tok("NAME", *m.span(1)))
+                what, ps, pe = self._punct(m.end(1))
+                if what == ",":
+                    children.append(self._tok("COMMA", ps, pe))
+                    pos = pe
+                    continue
+                if what == ";":
+                    semi = self._tok("SEMI", ps, pe)
+                    children.append(semi)
+                    return self._stmt("module_stmt", children, s, semi), pe
+                raise _Fail
+        if kw in ("equiv", "ignore"):
+            children = []
+            while True:
+                m = _WSYM.match(text, pos)
+                if m is None:
+                    raise _Fail
+                k = m.lastindex
+                if k == 3:
+                    if len(children) < (2 if kw == "equiv" else 1):
+                        raise _Fail
+                    semi = self._tok("SEMI", *m.span(3))
+                    children.append(semi)
+                    return self._stmt(f"{kw}_stmt", children, s, semi), m.end(3)
+                children.append(self._tok("RUN" if k == 1 else "SYMCHAR", *m.span(k)))
+                pos = m.end(k)
+        if kw in ("resolve", "interpret"):
+            m = (_STRATEGY if kw == "resolve" else _MODE).match(text, pos)
+            if m is None:
+                raise _Fail
+            tok = self._tok("STRATEGY" if kw == "resolve" else "INTERPRET_MODE", *m.span(1))
+            semi, pos = self._semi(m.end(1))
+            return self._stmt(f"{kw}_stmt", [tok, semi], s, semi), pos
+        if kw == "meter":
+            m = _NUMONLY.match(text, pos)
+            if m is None:
+                raise _Fail
+            num = self._tok("NUMBER", *m.span(1))
+            _, pos = self._expect(m.end(1), "/", None)
+            m = _NUMONLY.match(text, pos)
+            if m is None:
+                raise _Fail
+            den = self._tok("NUMBER", *m.span(1))
+            semi, pos = self._semi(m.end(1))
+            return self._stmt("meter_stmt", [num, den, semi], s, semi), pos
+        if kw == "sections":
+            _, pos = self._expect(pos, ":", None)
+            children = []
+            while True:
+                m = _RUNONLY.match(text, pos)
+                if m is None:
+                    break
+                children.append(self._tok("RUN", *m.span(1)))
+                pos = m.end(1)
+            if not children:
+                raise _Fail
+            semi, pos = self._semi(pos)
+            children.append(semi)
+            return self._stmt("sections_stmt", children, s, semi), pos
+        if kw == "player":
+            m = _NAMEONLY.match(text, pos)
+            if m is None:
+                raise _Fail
+            children = [self._tok("NAME", *m.span(1))]
+            pos = m.end(1)
+            what, ps, pe = self._punct(pos)
+            system = None
+            if what == ":":
+                m = _NAMEONLY.match(text, pe)
+                if m is None:
+                    raise _Fail
+                system = self._tok("NAME", *m.span(1))
+                pos = m.end(1)
+            children.append(system)
+            while True:
+                what, ps, pe = self._punct(pos)
+                if what == ";":
+                    semi = self._tok("SEMI", ps, pe)
+                    children.append(semi)
+                    return self._stmt("player_stmt", children, s, semi), pe
+                if what != ",":
+                    raise _Fail
+                children.append(self._tok("COMMA", ps, pe))
+                m = _NAMEONLY.match(text, pe)
+                if m is None:
+                    raise _Fail
+                children.append(self._tok("NAME", *m.span(1)))
+                e, pos = self.expr(m.end(1))
+                children.append(e)
+        # lsystem
+        m = _LSYS_NAME.match(text, pos)
+        if m is None:
+            raise _Fail
+        if m.lastindex == 1:
+            head = self._tok("CALL_OPEN", *m.span(1))
+            args, rpar, pos, _d = self._args(m.end(1))
+            children = [head, args, rpar]
+            data = "lsystem_args_stmt"
+        else:
+            children = [self._tok("NAME", *m.span(2))]
+            pos = m.end(2)
+            data = "lsystem_stmt"
+        _, pos = self._expect(pos, "{", None)
+        self.headers.append((s.start_pos, pos))
+        body, pos = self.statements(pos, False)
+        self.headers.pop()
+        m = _PUNCT.match(text, pos)
+        if m is None or m.group(m.lastindex) != "}":
+            raise _Fail
+        close = self._tok("RBRACE", *m.span(m.lastindex))
+        children.extend(body)
+        return self._stmt(data, children, s, close), m.end(m.lastindex)
+
+    def production(self, m: re.Match, s: Token) -> tuple[Tree, int]:
+        """A production or a development function ``module = expr;`` (the statement starts with a word)."""
+        items, pos = self.word(s.start_pos, m)
+        if not items:
+            raise _Fail
+        what, ps, pe = self._punct_word(pos)
+        if what == "=":
+            if len(items) != 1 or items[0].data not in ("run", "sym", "call_module"):
+                raise _Fail
+            e, pos = self.expr(pe)
+            semi, pos = self._semi(pos)
+            return self._stmt("devfn_stmt", [items[0], e, semi], s, semi), pos
+        words = [Tree("word", items)]
+        ops: list[Token] = []
+        while what in ("<", ">"):
+            if len(ops) == 2 or (ops and (ops[-1] == ">" or what == "<")):
+                raise _Fail
+            ops.append(self._tok("LT" if what == "<" else "GT", ps, pe))
+            more, pos = self.word(pe)
+            if not more:
+                raise _Fail
+            words.append(Tree("word", more))
+            what, ps, pe = self._punct_word(pos)
+        if not ops:
+            pred = Tree("pred_plain", words)
+        elif len(ops) == 2:
+            pred = Tree("pred_both", [words[0], ops[0], words[1], ops[1], words[2]])
+        else:
+            pred = Tree("pred_left" if ops[0] == "<" else "pred_right", [words[0], ops[0], words[1]])
+        cond = None
+        if what == ":":
+            cond, pos = self.expr(pe)
+            what, ps, pe = self._punct_word(pos)
+        if what != "->":
+            raise _Fail
+        arrow = self._tok("ARROW", ps, pe)
+        items, pos = self.word(pe)
+        succ = Tree("word", items) if items else None
+        what, ps, pe = self._punct_word(pos)
+        weight = None
+        if what == ":":
+            weight, pos = self.expr(pe)
+            what, ps, pe = self._punct_word(pos)
+        if what != ";":
+            raise _Fail
+        semi = self._tok("SEMI", ps, pe)
+        return self._stmt("production", [pred, cond, arrow, succ, weight, semi], s, semi), pe
+
+    def _punct_word(self, pos: int) -> tuple[str | None, int, int]:
+        """The token after a word: '<', '>', ':', '=', '->' or ';' (None for anything else)."""
+        m = _WORD.match(self.text, pos)
+        if m is None:
+            return None, pos, pos
+        k = m.lastindex
+        if k == _W_ARROW or k == _W_PUNCT:
+            s, e = m.span(k)
+            return m.group(k), s, e
+        return None, pos, pos
+
+
+def fast_parse(text: str, trees: bool = True) -> tuple[Tree, int]:
+    """The lark tree of ``lsys.lark`` for ``text`` and its deepest expression (as ``check_expr_depth``
+    counts); raises :class:`FastParseError` where the text is not a program."""
+    p = _Parser(text)
+    try:
+        stmts, _ = p.statements(0, True)
+    except (_Fail, RecursionError):
+        keep = list(p.headers)
+        starts = p.starts
+        start = starts[-2] if len(starts) >= 2 else (p.headers[-1][1] if p.headers else 0)
+        keep.append((start, len(text)))
+        raise FastParseError(keep) from None
+    return Tree("start", stmts), p.depth
