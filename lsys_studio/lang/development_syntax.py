@@ -241,6 +241,8 @@ def development_function(b, st: Tree, settings: dict[str, float]) -> Development
 
 def check_development_functions(b, model: LSystem) -> None:
     """Each g_A names a module of the program, with as many parameters as that module has, once."""
+    if not model.development:
+        return
     arities: dict[str, set[int]] = {}
     for t in model.axiom:
         arities.setdefault(t.name, set()).add(len(t.args or ()))

@@ -134,9 +134,11 @@ def check_expr_depth(tree: Tree, src: Source) -> None:
         stack.extend((ch, depth) for ch in node.children if isinstance(ch, Tree))
 
 
-def from_tree(node: Tree | Token) -> Expr:
+def from_tree(node: Tree | Token | Expr) -> Expr:
     """Convert a parse tree of ``expr.lark`` into an :class:`Expr` (iteration depth is bounded by the
-    preprocessor's nesting limit)."""
+    preprocessor's nesting limit); an Expr (the fast ``.lsys`` parser builds them directly) is itself."""
+    if isinstance(node, Expr):
+        return node
     if isinstance(node, Token):
         raise TypeError(f"unexpected token {node!r}")
     kind = _rule(node)

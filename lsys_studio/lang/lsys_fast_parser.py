@@ -16,6 +16,8 @@ import re
 from lark import Token, Tree
 from lark.tree import Meta
 
+from lsys_studio.lang.expr import Binary, Call, Num, Str, Unary, Var
+
 __all__ = ["fast_parse", "FastParseError", "window_text"]
 
 _WS = r"[ \t\f\r\n]*"
@@ -40,6 +42,9 @@ _STRATEGY = re.compile(_WS + r"((?:first|random|specific-random|specific)\b)")
 _MODE = re.compile(_WS + r"((?:all|final)\b)")
 _LSYS_NAME = re.compile(_WS + rf"(?:({_CALL_OPEN})|({_NAME}))")
 _END = re.compile(_WS + r"\Z")
+# Arguments that are numbers or names only, on one line, e.g. '1, x)' (a name followed by '(' is a call)
+_SIMPLE_ARGS = re.compile(rf"[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*(?:,[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*)*\)")
+_SIMPLE_ARG = re.compile(rf"[ \t,]*(?:({_NUMBER})|({_NAME}))")
 
 _OPS = {  # operator text -> (precedence level, lark token type)
     "||": (0, "expr__OROP"), "|": (0, "expr__OROP"), "&&": (1, "expr__ANDOP"), "&": (1, "expr__ANDOP"),
@@ -84,10 +89,11 @@ def window_text(text: str, keep: list[tuple[int, int]]) -> str:
 
 
 class _Parser:
-    __slots__ = ("text", "lpos", "line", "lstart", "depth", "starts", "headers")
+    __slots__ = ("text", "lpos", "line", "lstart", "depth", "starts", "headers", "trees")
 
-    def __init__(self, text: str):
+    def __init__(self, text: str, trees: bool):
         self.text = text
+        self.trees = trees  # lark's trees everywhere, or expressions as Expr nodes and bare word tokens
         self.lpos = 0  # the offset up to which line and lstart are known
         self.line = 1
         self.lstart = 0  # offset of the first character of the current line
@@ -116,6 +122,18 @@ class _Parser:
         t.end_column = e - self.lstart + 1
         return t
 
+    def _lc(self, s: int) -> tuple[int, int]:
+        """Line and column of offset ``s`` (at or after every position asked before)."""
+        if s != self.lpos:
+            text = self.text
+            lpos = self.lpos
+            nl = text.count("\n", lpos, s)
+            if nl:
+                self.line += nl
+                self.lstart = text.rfind("\n", lpos, s) + 1
+            self.lpos = s
+        return self.line, s - self.lstart + 1
+
     @staticmethod
     def _meta(first, last) -> Meta:
         """A node's position from its first and last token or node (lark's propagate_positions)."""
@@ -142,10 +160,139 @@ class _Parser:
 
     # ---- expressions
     def expr(self, pos: int) -> tuple[Tree, int]:
-        tree, pos, depth = self._binary(pos, 0)
+        if self.trees:
+            tree, pos, depth = self._binary(pos, 0)
+        else:
+            tree, pos, depth, _line, _col = self._xbinary(pos, 0)
         if depth > self.depth:
             self.depth = depth
         return tree, pos
+
+    # -- the same grammar building Expr nodes directly (what expr.from_tree makes of lark's trees)
+    def _xbinary(self, pos: int, level: int):
+        left, pos, depth, line, col = self._xunary(pos)
+        text = self.text
+        while True:
+            m = _OPERATOR.match(text, pos)
+            if m is None or m.lastindex != 2:
+                return left, pos, depth, line, col
+            op = m.group(2)
+            if op == "^":
+                return left, pos, depth, line, col
+            lvl = _OPS[op][0]
+            if lvl < level:
+                return left, pos, depth, line, col
+            right, pos, d2, _l, _c = self._xbinary(m.end(2), lvl + 1)
+            left = Binary(line, col, op, left, right)
+            depth = (depth if depth > d2 else d2) + 1
+
+    def _xunary(self, pos: int):
+        text = self.text
+        m = _OPERAND.match(text, pos)
+        if m is None:
+            raise _Fail
+        k = m.lastindex
+        if k != 5:  # the common case: an atom without unary operators, maybe no power
+            atom, pos, depth, line, col = self._xatom(m, k)
+            m = _OPERATOR.match(text, pos)
+            if m is None or m.group(m.lastindex) != "^":
+                return atom, pos, depth, line, col
+            chain: list = [([], atom, pos, depth, line, col)]
+            pos = m.end(m.lastindex)
+        else:
+            chain = []  # (unary operators before the atom, atom, offset after it, its depth, line, column)
+        while True:
+            unops: list = []
+            while True:
+                m = _OPERAND.match(text, pos)
+                if m is None:
+                    raise _Fail
+                k = m.lastindex
+                if k != 5:
+                    break
+                s = m.start(5)
+                unops.append((m.group(5), *self._lc(s)))
+                pos = s + 1
+            chain.append((unops, *self._xatom(m, k)))
+            pos = chain[-1][2]
+            m = _OPERATOR.match(text, pos)
+            if m is None or m.group(m.lastindex) != "^":
+                break
+            pos = m.end(m.lastindex)
+        last = len(chain) - 1
+        _u, acc, _p, depth, line, col = chain[last]
+        for i in range(last, -1, -1):
+            unops, atom, _p, datom, line, col = chain[i]
+            if i < last:
+                acc = Binary(line, col, "^", atom, acc)
+                depth = (datom if datom > depth else depth) + 1
+            for op, uline, ucol in reversed(unops):
+                acc = Unary(uline, ucol, op, acc)
+                depth += 1
+                line, col = uline, ucol
+        return acc, pos, depth, line, col
+
+    def _xatom(self, m: re.Match, k: int):
+        """(Expr, offset after it, depth, line, column where it starts, parentheses included)."""
+        s, e = m.span(k)
+        line, col = self._lc(s)
+        text = self.text
+        if k == 1:
+            return Num(line, col, float(text[s:e])), e, 0, line, col
+        if k == 3:
+            what, ps, pe = self._punct(e)
+            if what != "(":
+                return Var(line, col, text[s:e]), e, 0, line, col
+            args, pos, depth = self._xargs(pe)
+            return Call(line, col, text[s:e], tuple(args or ())), pos, depth + 1, line, col
+        if k == 2:
+            return Str(line, col, text[s + 1:e - 1]), e, 0, line, col
+        inner, pos, depth, _l, _c = self._xbinary(e, 0)
+        what, ps, pe = self._punct(pos)
+        if what != ")":
+            raise _Fail
+        return inner, pe, depth + 1, line, col
+
+    def _xargs(self, pos: int):
+        """``[args] RPAR``: the argument Exprs (None when there are none), the offset after ')', the depth."""
+        m = _SIMPLE_ARGS.match(self.text, pos)
+        if m is not None:  # numbers and names only, on one line: no expression parser needed
+            line, col0 = self._lc(pos)
+            col0 -= pos
+            args: list = []
+            for a in _SIMPLE_ARG.finditer(self.text, pos, m.end() - 1):
+                if a.lastindex == 1:
+                    args.append(Num(line, col0 + a.start(1), float(a.group(1))))
+                else:
+                    args.append(Var(line, col0 + a.start(2), a.group(2)))
+            return args, m.end(), 0
+        what, ps, pe = self._punct(pos)
+        if what == ")":
+            return None, pe, 0
+        args: list = []
+        depth = 0
+        while True:
+            e, pos, d, _l, _c = self._xbinary(pos, 0)
+            if d > depth:
+                depth = d
+            args.append(e)
+            what, ps, pe = self._punct(pos)
+            if what == ",":
+                pos = pe
+                continue
+            if what == ")":
+                if depth > self.depth:
+                    self.depth = depth
+                return args, pe, depth
+            raise _Fail
+
+    def _call_module(self, s: int, e: int) -> tuple[Tree, int]:
+        tok = self._tok("CALL_OPEN", s, e)
+        if self.trees:
+            args, rpar, e, _d = self._args(e)
+            return Tree("call_module", [tok, args, rpar]), e
+        args, e, _d = self._xargs(e)
+        return Tree("call_module", [tok, Tree("args", args) if args else None, None]), e
 
     def _binary(self, pos: int, level: int) -> tuple[Tree, int, int]:
         left, pos, depth = self._unary(pos)
@@ -255,10 +402,15 @@ class _Parser:
     # ---- words
     def word(self, pos: int, first=None) -> tuple[list, int]:
         """Items of a word from ``pos`` up to (not including) the first token that cannot continue it.
-        ``first`` is an already matched first item's regex match (statement starts)."""
+        ``first`` is an already matched first item's regex match (statement starts).
+
+        Without ``trees`` an item is a tuple ``(kind, text, line, column, args)`` (kind "run", "sym",
+        "call_module", "(" or ")"; groups flattened into their parentheses, as the model builder reads them)
+        or a ``timed`` tree."""
         text = self.text
+        trees = self.trees
         items: list = []
-        stack: list[list] = []  # open groups: their children so far
+        stack: list[list] = []  # open groups: their children so far (trees), or their '(' (tuples)
         cur = items
         while True:
             if first is not None:
@@ -268,40 +420,47 @@ class _Parser:
                 if m is None:
                     break
             k = m.lastindex
-            if k == _W_RUN:
-                s, e = m.span(k)
-                cur.append(Tree("run", [self._tok("RUN", s, e)]))
-            elif k == _W_SYM:
-                s, e = m.span(k)
-                cur.append(Tree("sym", [self._tok("SYMCHAR", s, e)]))
+            s, e = m.span(k)
+            if k == _W_RUN or k == _W_SYM or k == _W_TCOMMA:
+                if trees:
+                    tok = self._tok("RUN" if k == _W_RUN else ("SYMCHAR" if k == _W_SYM else "TCOMMA"), s, e)
+                    cur.append(Tree("run" if k == _W_RUN else "sym", [tok]))
+                else:
+                    cur.append(("run" if k == _W_RUN else "sym", text[s:e], *self._lc(s), None))
             elif k == _W_CALL:
-                s, e = m.span(k)
-                tok = self._tok("CALL_OPEN", s, e)
-                args, rpar, e, _d = self._args(e)
-                cur.append(Tree("call_module", [tok, args, rpar]))
-            elif k == _W_TCOMMA:
-                s, e = m.span(k)
-                cur.append(Tree("sym", [self._tok("TCOMMA", s, e)]))
+                if trees:
+                    node, e = self._call_module(s, e)
+                    cur.append(node)
+                else:
+                    line, col = self._lc(s)
+                    args, after, _d = self._xargs(e)
+                    cur.append(("call_module", text[s:e], line, col, tuple(args or ())))
+                    e = after
             elif k == _W_PUNCT:
                 c = m.group(k)
                 if c == "(":
-                    s, e = m.span(k)
-                    lpar = self._tok("LPAR", s, e)
-                    timed = self._timed(lpar, e)
+                    timed = self._timed(s, e)
                     if timed is not None:
                         cur.append(timed[0])
                         pos = timed[1]
                         continue
-                    group = [lpar]
-                    stack.append(cur)
-                    cur.append(group)  # replaced by the group tree when it closes
-                    cur = group
+                    if trees:
+                        group = [self._tok("LPAR", s, e)]
+                        stack.append(cur)
+                        cur.append(group)  # replaced by the group tree when it closes
+                        cur = group
+                    else:
+                        stack.append(cur)
+                        cur.append(("(", "(", *self._lc(s), None))
                 elif c == ")" and stack:
-                    s, e = m.span(k)
-                    cur.append(self._tok("RPAR", s, e))
-                    parent = stack.pop()
-                    parent[-1] = Tree("group", cur)
-                    cur = parent
+                    if trees:
+                        cur.append(self._tok("RPAR", s, e))
+                        parent = stack.pop()
+                        parent[-1] = Tree("group", cur)
+                        cur = parent
+                    else:
+                        stack.pop()
+                        cur.append((")", ")", *self._lc(s), None))
                 else:
                     break
             else:
@@ -311,35 +470,40 @@ class _Parser:
             raise _Fail
         return items, (m.start(m.lastindex) if m is not None else pos)
 
-    def _timed(self, lpar: Token, pos: int):
-        """``( module , expr )`` right after ``lpar``, or None when the group is not timed (nothing consumed
-        but line tracking, which only moves forward)."""
+    def _timed(self, ls: int, pos: int):
+        """``( module , expr )`` with its '(' at ``ls``, or None when the group is not timed (nothing
+        consumed; line tracking only moves forward, or is put back)."""
         text = self.text
         m = _WORD.match(text, pos)
         if m is None or m.lastindex not in (_W_RUN, _W_SYM, _W_CALL, _W_TCOMMA):
             return None
-        # look ahead without building: is the module directly followed by a ','?
         k = m.lastindex
-        if k == _W_CALL:
-            # find the end of the call's arguments by parsing them (tokens are rebuilt if it is no timed module)
+        s, after = m.span(k)
+        if k == _W_CALL:  # find the end of the call's arguments by parsing them (again later if not timed)
             save = (self.lpos, self.line, self.lstart, self.depth)
-            s, e = m.span(k)
-            tok = self._tok("CALL_OPEN", s, e)
-            args, rpar, after, _d = self._args(e)
-            module = Tree("call_module", [tok, args, rpar])
-        else:
-            s, after = m.span(k)
-            module = None
-            save = None
-        m2 = _WORD.match(text, after)
-        if m2 is None or m2.lastindex != _W_TCOMMA:
-            if save is not None:
+            module, after = self._call_module(s, after)
+            m2 = _WORD.match(text, after)
+            if m2 is None or m2.lastindex != _W_TCOMMA:
                 self.lpos, self.line, self.lstart, self.depth = save
-            return None
-        if module is None:
-            s, e = m.span(k)
-            typ = {_W_RUN: "RUN", _W_SYM: "SYMCHAR", _W_TCOMMA: "TCOMMA"}[k]
-            module = Tree("run" if k == _W_RUN else "sym", [self._tok(typ, s, e)])
+                return None
+            self.lpos, self.line, self.lstart, self.depth = save
+        else:
+            m2 = _WORD.match(text, after)
+            if m2 is None or m2.lastindex != _W_TCOMMA:
+                return None
+        lpar = self._tok("LPAR", ls, ls + 1)
+        if self.trees:
+            if k == _W_CALL:
+                module, after = self._call_module(s, m.end(k))
+            else:
+                typ = {_W_RUN: "RUN", _W_SYM: "SYMCHAR", _W_TCOMMA: "TCOMMA"}[k]
+                module = Tree("run" if k == _W_RUN else "sym", [self._tok(typ, s, after)])
+        elif k == _W_CALL:
+            line, col = self._lc(s)
+            args, _after, _d = self._xargs(m.end(k))
+            module = ("call_module", m.group(k), line, col, tuple(args or ()))
+        else:
+            module = ("run" if k == _W_RUN else "sym", m.group(k), *self._lc(s), None)
         s, e = m2.span(_W_TCOMMA)
         comma = self._tok("TCOMMA", s, e)
         age, pos = self.expr(e)
@@ -504,9 +668,8 @@ class _Parser:
         if m is None:
             raise _Fail
         if m.lastindex == 1:
-            head = self._tok("CALL_OPEN", *m.span(1))
-            args, rpar, pos, _d = self._args(m.end(1))
-            children = [head, args, rpar]
+            node, pos = self._call_module(*m.span(1))
+            children = node.children
             data = "lsystem_args_stmt"
         else:
             children = [self._tok("NAME", *m.span(2))]
@@ -530,8 +693,12 @@ class _Parser:
             raise _Fail
         what, ps, pe = self._punct_word(pos)
         if what == "=":
-            if len(items) != 1 or items[0].data not in ("run", "sym", "call_module"):
+            head = items[0]
+            if len(items) != 1 or (head[0] if type(head) is tuple else head.data) not in ("run", "sym", "call_module"):
                 raise _Fail
+            if type(head) is tuple:  # the development function's head as lark's tree: it is read as one
+                head = self._head_tree(head)
+                items = [head]
             e, pos = self.expr(pe)
             semi, pos = self._semi(pos)
             return self._stmt("devfn_stmt", [items[0], e, semi], s, semi), pos
@@ -571,6 +738,17 @@ class _Parser:
         semi = self._tok("SEMI", ps, pe)
         return self._stmt("production", [pred, cond, arrow, succ, weight, semi], s, semi), pe
 
+    @staticmethod
+    def _head_tree(item: tuple) -> Tree:
+        """A word item tuple as lark's module tree (a development function's head is read as a tree)."""
+        kind, text, line, col, args = item
+        tok = _new_str(Token, text)
+        tok.type = {"run": "RUN", "sym": "TCOMMA" if text == "," else "SYMCHAR"}.get(kind, "CALL_OPEN")
+        tok.value, tok.line, tok.column = text, line, col
+        if kind != "call_module":
+            return Tree(kind, [tok])
+        return Tree("call_module", [tok, Tree("args", list(args)) if args else None, None])
+
     def _punct_word(self, pos: int) -> tuple[str | None, int, int]:
         """The token after a word: '<', '>', ':', '=', '->' or ';' (None for anything else)."""
         m = _WORD.match(self.text, pos)
@@ -583,10 +761,15 @@ class _Parser:
         return None, pos, pos
 
 
-def fast_parse(text: str, trees: bool = True) -> tuple[Tree, int]:
+def fast_parse(text: str, trees: bool = False) -> tuple[Tree, int]:
     """The lark tree of ``lsys.lark`` for ``text`` and its deepest expression (as ``check_expr_depth``
-    counts); raises :class:`FastParseError` where the text is not a program."""
-    p = _Parser(text)
+    counts); raises :class:`FastParseError` where the text is not a program.
+
+    With ``trees`` the tree is lark's, node for node and position for position. Without, it is the same
+    down to words and expressions, but an expression is the :class:`~lsys_studio.lang.expr.Expr` that
+    ``expr.from_tree`` makes of lark's subtree, and a module without parameters is its bare token (what
+    the model builder reads of them), so that no object is made only to be taken apart."""
+    p = _Parser(text, trees)
     try:
         stmts, _ = p.statements(0, True)
     except (_Fail, RecursionError):

@@ -27,6 +27,7 @@ from lsys_studio.lang.development_syntax import TimedPattern
 from lsys_studio.lang.expr import (
     MAX_EXPR_DEPTH,
     Expr,
+    Num,
     Var,
     args_children,
     check_expr,
@@ -57,6 +58,8 @@ __all__ = ["parse_lsys", "parse_lsys_lark", "split_run", "NOTE_LETTERS", "lark_e
 NOTE_LETTERS = frozenset("ABCDEFGabcdefg")
 _ACCIDENTALS = "#&@"
 _WEIGHT_TOLERANCE = 1e-6
+#: The tokens a word's tree holds directly: lark's group parentheses.
+_BARE_TOKEN = {"LPAR": "(", "RPAR": ")"}
 
 _TERMINAL_TEXT = {
     "SEMI": "';'", "ARROW": "'->'", "LT": "'<'", "GT": "'>'", "COLON": "':'", "LPAR": "'('", "RPAR": "')'",
@@ -192,6 +195,16 @@ class _Builder:
         self.base_seed: int | None = None
         self.block: Token | None = None
         self.formals: tuple[str, ...] = ()  # an 'lsystem B(x) { }' block's parameters (development_syntax)
+        self._names: tuple[int, frozenset[str]] = (-1, frozenset())  # (len(declared), names one module)
+        self._runs: dict[tuple[str, bool], list[tuple[str, int]]] = {}  # runs read without a warning
+
+    def _module_names(self) -> frozenset[str]:
+        """Declared names and the interpreters' multi-letter commands, as a set: rebuilt only when
+        ``declared`` (which only grows) has grown, not for every run of letters."""
+        if self._names[0] != len(self.declared):
+            self._names = (len(self.declared), frozenset(self.declared) | _player_command_names())
+            self._runs = {}
+        return self._names[1]
 
     def block_builder(self, name_tok: Token, settings: dict[str, float], seed: int | None) -> _Builder:
         """A builder for the body of ``lsystem NAME { ... }``: it sees the file's modules, settings and seed."""
@@ -226,25 +239,37 @@ class _Builder:
             f"{hint or ' (settings: ' + ', '.join(KNOWN_SETTINGS) + ')'}", name_tok.line, name_tok.column,
             len(name), "warning"))
 
-    def _run_modules(self, tok: Token, with_params: bool) -> list[tuple[str, int]]:
-        text = str(tok)
-        declared = frozenset(self.declared) | _player_command_names()
+    def _run_modules(self, text: str, line: int, column: int, with_params: bool) -> list[tuple[str, int]]:
+        """The modules a run of letters ``text`` at (line, column) stands for, with their offsets, warning
+        where a reading may surprise; a run already read without a warning is looked up."""
+        declared = self._module_names()
+        known = self._runs.get((text, with_params))
+        if known is not None:
+            return known
+        warned = len(self.warnings)
+        parts = self._read_run(text, line, column, declared, with_params)
+        if len(self.warnings) == warned:
+            self._runs[(text, with_params)] = parts
+        return parts
+
+    def _read_run(self, text: str, line: int, column: int, declared: frozenset[str],
+                  with_params: bool) -> list[tuple[str, int]]:
         flat = flat_spelling(text) if text not in declared else None
         if flat:
             self.warnings.append(self.src.diag(
                 f"'{text}' is not a flat: 'b' is the note B, so it reads as {text[0]} b{text[2:]}; the flat is '&': "
-                f"write '{flat}'", tok.line, tok.column, len(text), "warning"))
+                f"write '{flat}'", line, column, len(text), "warning"))
         try:
             parts = split_run(text, declared)
         except ValueError as exc:
             msg, offset = exc.args
-            raise self.src.error(msg, tok.line, tok.column + offset, len(text)) from None
+            raise self.src.error(msg, line, column + offset, len(text)) from None
         if with_params and len(parts) > 1:
             last = parts[-1][0]
             raise self.src.error(
                 f"'{text}' is not a declared module name, so '{text}(' would read as "
                 f"{' '.join(p for p, _ in parts[:-1])} {last}(...); declare it with 'module {text};' "
-                f"or put spaces between the modules", tok.line, tok.column, len(text))
+                f"or put spaces between the modules", line, column, len(text))
         if len(parts) > 1:
             flats = [p for p, _ in parts if "&" in p]
             if flats:
@@ -252,17 +277,17 @@ class _Builder:
                 self.warnings.append(self.src.diag(
                     f"'{text}' reads as {' '.join(p for p, _ in parts)} ('{flats[0]}' is a flat note); "
                     f"for the turtle's pitch-down write spaces: '{spaced}'",
-                    tok.line, tok.column, len(text), "warning"))
+                    line, column, len(text), "warning"))
             lowers = [p for p, _ in parts if p.islower()]
             if len(lowers) >= 2 and any(p not in NOTE_LETTERS for p in lowers):
                 self.warnings.append(self.src.diag(
                     f"'{text}' is not declared, so it reads as {len(parts)} modules "
                     f"({' '.join(p for p, _ in parts)}); declare it with 'module {text};' if it is one name",
-                    tok.line, tok.column, len(text), "warning"))
+                    line, column, len(text), "warning"))
         elif text in ("F&", "f&"):
             self.warnings.append(self.src.diag(
                 f"'{text}' is the note {text[0]}-flat; for the turtle's F then pitch-down write '{text[0]} &'",
-                tok.line, tok.column, len(text), "warning"))
+                line, column, len(text), "warning"))
         return parts
 
     def word(self, tree: Tree | None, *, pattern: bool = False) -> list:
@@ -277,42 +302,39 @@ class _Builder:
             except StopIteration:
                 stack.pop()
                 continue
-            if isinstance(node, Token):  # group parentheses
-                if node.type.endswith("LPAR"):
-                    out.append((Pattern if pattern else ModuleTemplate)("(", None, node.line, node.column))
-                elif node.type.endswith("RPAR"):
-                    out.append((Pattern if pattern else ModuleTemplate)(")", None, node.line, node.column))
-                continue
-            kind = node.data
-            if kind == "group":
-                stack.append(iter(node.children))
-                continue
-            if kind == "timed":  # (A(x), age): thesis 8.2
-                inner = self.word(Tree("word", [node.children[1]]), pattern=pattern)
-                if len(inner) != 1:
-                    raise self.src.error("a timed module '(A, age)' holds one module before its age",
-                                         inner[1].line, inner[1].column)
-                age = from_tree(node.children[3])
-                out.append(TimedPattern(inner[0], age) if pattern else replace(inner[0], age=age))
-                continue
+            if type(node) is tuple:  # the fast parser's (kind, text, line, column, args)
+                kind, text, line, col, args = node
+            elif isinstance(node, Token):  # group parentheses
+                kind = _BARE_TOKEN.get(node.type)
+                if kind is None:
+                    continue
+                text, line, col, args = kind, node.line, node.column, None
+            else:
+                kind = node.data
+                if kind == "group":
+                    stack.append(iter(node.children))
+                    continue
+                if kind == "timed":  # (A(x), age): thesis 8.2
+                    inner = self.word(Tree("word", [node.children[1]]), pattern=pattern)
+                    if len(inner) != 1:
+                        raise self.src.error("a timed module '(A, age)' holds one module before its age",
+                                             inner[1].line, inner[1].column)
+                    age = from_tree(node.children[3])
+                    out.append(TimedPattern(inner[0], age) if pattern else replace(inner[0], age=age))
+                    continue
+                tok = node.children[0]
+                text, line, col = str(tok), tok.line, tok.column
+                args = tuple(from_tree(a) for a in args_children(node.children[1])) if kind == "call_module" \
+                    else None
             if kind == "run":
-                tok = node.children[0]
-                for name, off in self._run_modules(tok, False):
-                    out.append(self._make(name, None, tok.line, tok.column + off, pattern))
-            elif kind == "sym":
-                tok = node.children[0]
-                out.append(self._make(str(tok), None, tok.line, tok.column, pattern))
+                for name, off in self._run_modules(text, line, col, False):
+                    out.append(self._make(name, None, line, col + off, pattern))
             elif kind == "call_module":
-                tok, args_tree = node.children[0], node.children[1]
-                head = str(tok)[:-1]
-                head_tok = Token(tok.type, head, line=tok.line, column=tok.column)
-                if head[0].isalpha():
-                    parts = self._run_modules(head_tok, True)
-                    name = parts[0][0]
-                else:
-                    name = head
-                args = tuple(from_tree(a) for a in args_children(args_tree))
-                out.append(self._make(name, args, tok.line, tok.column, pattern))
+                head = text[:-1]
+                name = self._run_modules(head, line, col, True)[0][0] if head[0].isalpha() else head
+                out.append(self._make(name, args, line, col, pattern))
+            else:  # a symbol, or a group's '(' or ')'
+                out.append(self._make(text, None, line, col, pattern))
         if not pattern:
             self._check_brackets(out)
         return out
@@ -376,9 +398,12 @@ class _Builder:
                 axiom = self.word(st.children[0])
                 axiom_pos = (st.meta.line, st.meta.column)
                 axiom_span = self.span(st)
+                names = dict.fromkeys([*settings, *self.formals])
                 for m in axiom:
                     for a in m.args or ():
-                        check_expr(a, self.src, dict.fromkeys([*settings, *self.formals]), " in an axiom")
+                        if type(a) is Num and math.isfinite(a.value):
+                            continue  # what check_expr and fold_constant_parts would find: nothing
+                        check_expr(a, self.src, names, " in an axiom")
                         fold_constant_parts(a, self.src)
                 dev.check_timed_successor(self, axiom, dict.fromkeys([*settings, *self.formals]))
             elif kind == "seed_stmt":
@@ -509,6 +534,8 @@ class _Builder:
             return {(t.name, len(t.args) if t.args is not None else 0) for t in templates}
 
         plain = [p for p in productions if not (p.before or p.chord)]
+        if not plain:
+            return
         made = arities(axiom) | arities(t for p in productions if p.before or p.chord for t in p.successor)
         grew = True
         while grew:  # the (name, parameter count) pairs that can ever occur
@@ -602,9 +629,11 @@ def _repair_parse(text: str) -> Tree:
 
 def _syntax_tree(src: Source) -> Tree:
     """The parse tree of the expanded text: the fast parser's, or, at a syntax error, lark's located message."""
+    lark_made = False
     try:
         tree, depth = fast_parse(src.expanded)
     except FastParseError as stop:
+        lark_made = True
         try:
             _parser().parse(window_text(src.expanded, stop.keep))
             tree = _parser().parse(src.expanded)  # the window parsed: lark decides on the whole text
@@ -613,8 +642,8 @@ def _syntax_tree(src: Source) -> Tree:
         except RecursionError:
             raise src.error("program nested too deeply", 1, 1) from None
         depth = MAX_EXPR_DEPTH + 1
-    if depth > MAX_EXPR_DEPTH:  # lark's tree, so that the message names the same node
-        check_expr_depth(tree, src)
+    if depth > MAX_EXPR_DEPTH:  # on lark's tree (the fast parser's, node for node), for the same place
+        check_expr_depth(fast_parse(src.expanded, trees=True)[0] if not lark_made else tree, src)
     return tree
 
 

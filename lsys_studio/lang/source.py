@@ -93,29 +93,49 @@ class Source:
         return SourceError(self.diag(message, line, column, length, "error", expanded))
 
 
+_COMMENT_OR_STRING = re.compile(r'["/]')
+_STRING_END = re.compile(r'["\n]')
+
+
 def _strip_comments(src: Source) -> str:
-    """Replace comments by spaces (newlines kept) so positions do not move."""
+    """Replace comments by spaces (newlines kept) so positions do not move. A string runs to its closing
+    quote or the end of its line; the text between strings and comments is copied a chunk at a time."""
     text = src.text
+    if "/" not in text:
+        return text
     out: list[str] = []
     i, n = 0, len(text)
     line, col = 1, 1
     while i < n:
+        m = _COMMENT_OR_STRING.search(text, i)
+        k = m.start() if m is not None else n
+        if k > i:
+            seg = text[i:k]
+            out.append(seg)
+            nl = seg.count("\n")
+            if nl:
+                line += nl
+                col = len(seg) - seg.rfind("\n")
+            else:
+                col += len(seg)
+            i = k
+            if i >= n:
+                break
         c = text[i]
         if c == '"':
-            j = i + 1
-            while j < n and text[j] not in '"\n':
-                j += 1
+            e = _STRING_END.search(text, i + 1)
+            j = e.start() if e is not None else n
             out.append(text[i:j + 1])
             col += j + 1 - i
             i = j + 1
             continue
-        if c == "/" and i + 1 < n and text[i + 1] == "/":
+        if i + 1 < n and text[i + 1] == "/":
             j = text.find("\n", i)
             j = n if j < 0 else j
             out.append(" " * (j - i))
             i = j
             continue
-        if c == "/" and i + 1 < n and text[i + 1] == "*":
+        if i + 1 < n and text[i + 1] == "*":
             j = text.find("*/", i + 2)
             if j < 0:
                 raise src.error("unterminated block comment: '/*' has no closing '*/'", line, col, 2, expanded=False)
@@ -130,11 +150,7 @@ def _strip_comments(src: Source) -> str:
             i = j + 2
             continue
         out.append(c)
-        if c == "\n":
-            line += 1
-            col = 1
-        else:
-            col += 1
+        col += 1
         i += 1
     return "".join(out)
 
@@ -269,19 +285,25 @@ def _expand(src: Source, text: str, lineno: int, hidden: frozenset[str], depth: 
     return "".join(out), cols
 
 
+_BRACKET = re.compile(r"[(\[{)\]}]")
+
+
 def _check_nesting(src: Source, text: str) -> None:
-    depth, line, col = 0, 1, 0
-    for c in text:
-        col += 1
-        if c == "\n":
-            line += 1
-            col = 0
-        elif c in "([{":
+    """Refuse nesting deeper than MAX_NESTING at the opening bracket that goes too deep (a text with fewer
+    openings than that cannot, and is not scanned)."""
+    if text.count("(") + text.count("[") + text.count("{") <= MAX_NESTING:
+        return
+    depth = 0
+    for m in _BRACKET.finditer(text):
+        if m.group() in "([{":
             depth += 1
             if depth > MAX_NESTING:
+                at = m.start()
+                line = text.count("\n", 0, at) + 1
+                col = at - (text.rfind("\n", 0, at) + 1) + 1
                 raise src.error(f"nesting deeper than {MAX_NESTING} levels of '(', '[' or '{{'", line, col)
-        elif c in ")]}":
-            depth = max(0, depth - 1)
+        elif depth:
+            depth -= 1
 
 
 def preprocess(text: str, name: str = "<string>", folder: Path | None = None) -> Source:
