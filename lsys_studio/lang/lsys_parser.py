@@ -9,9 +9,11 @@ exceptions never escape.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import gc
 import math
+import threading
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -401,8 +403,8 @@ class _Builder:
                 names = dict.fromkeys([*settings, *self.formals])
                 for m in axiom:
                     for a in m.args or ():
-                        if type(a) is Num and math.isfinite(a.value):
-                            continue  # what check_expr and fold_constant_parts would find: nothing
+                        if _checked_leaf(a, names):
+                            continue
                         check_expr(a, self.src, names, " in an axiom")
                         fold_constant_parts(a, self.src)
                 dev.check_timed_successor(self, axiom, dict.fromkeys([*settings, *self.formals]))
@@ -510,6 +512,8 @@ class _Builder:
         successor = self.word(succ_tree) if succ_tree is not None else []
         for m in successor:
             for a in m.args or ():
+                if _checked_leaf(a, names):
+                    continue
                 check_expr(a, self.src, names, " in this production")
                 fold_constant_parts(a, self.src)
         dev.check_timed_successor(self, successor, names)
@@ -582,6 +586,13 @@ class _Builder:
                     f"{total:.6g}; they must sum to 1", first.line, first.column, len(first.strict.name))
 
 
+def _checked_leaf(e: Expr, names) -> bool:
+    """A finite number or a known name: ``check_expr`` and ``fold_constant_parts`` would find nothing in it
+    (most parameters of large programs are such leaves)."""
+    kind = type(e)
+    return (kind is Num and math.isfinite(e.value)) or (kind is Var and e.name in names)
+
+
 def _give_spans(b: _Builder, stmts, composition: dict) -> None:
     """Each ``lsystem`` block and player gets its statement's span, matched by name (tree edits splice there)."""
     spans = {}
@@ -647,19 +658,34 @@ def _syntax_tree(src: Source) -> Tree:
     return tree
 
 
-def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
-    """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem.
+_GC_LOCK = threading.Lock()
+_GC_HOLDERS = [0, False]  # parses running (any thread), and whether the collector was on before the first
 
-    The cyclic garbage collector is paused meanwhile: a large program makes hundreds of thousands of small
-    objects and no cycles, and the collector's passes over them made parsing super-linear."""
-    enabled = gc.isenabled()
-    gc.disable()
+
+@contextlib.contextmanager
+def _collector_paused():
+    """The cyclic garbage collector paused while any parse runs (it is one for the process; the studio checks
+    in several threads): a large program makes hundreds of thousands of small objects and no cycles, and the
+    collector's passes over them made parsing super-linear. It is back on when the last parse ends."""
+    with _GC_LOCK:
+        if _GC_HOLDERS[0] == 0:
+            _GC_HOLDERS[1] = gc.isenabled()
+            gc.disable()
+        _GC_HOLDERS[0] += 1
     try:
+        yield
+    finally:
+        with _GC_LOCK:
+            _GC_HOLDERS[0] -= 1
+            if _GC_HOLDERS[0] == 0 and _GC_HOLDERS[1]:
+                gc.enable()
+
+
+def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
+    """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem."""
+    with _collector_paused():
         src = preprocess(text, name, folder)
         return _Builder(src).build(_syntax_tree(src))
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def parse_lsys_lark(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:

@@ -10,6 +10,7 @@ message at the same place with the same caret.
 from __future__ import annotations
 
 import dataclasses
+import time
 from pathlib import Path
 
 import pytest
@@ -250,3 +251,41 @@ def test_the_window_keeps_lines_and_columns():
     window = window_text(text, [(10, len(text))])
     assert len(window) == len(text) and window.count("\n") == text.count("\n")
     assert window.startswith(" " * 9 + "\n") and window.endswith("G -> (H\n")
+
+
+def _productions(n: int, missing_semicolon_at: int | None = None) -> str:
+    lines = ["module " + ", ".join(f"P{k}" for k in range(n)) + ";", "axiom: P0(0);"]
+    lines += [f"P{k}(x) : x < {k} -> P{k}(x+1) [ + F(x) ] Q(x*2){'' if k == missing_semicolon_at else ';'}"
+              for k in range(n)]
+    return "\n".join(lines) + "\n"
+
+
+def test_a_missing_semicolon_is_worded_as_lark_words_it_with_lark_run_on_a_window():
+    text = _productions(300, missing_semicolon_at=150)
+    assert_same(text)
+    with pytest.raises(SourceError) as err:
+        parse_lsys(text, "p.lsys")
+    d = err.value.first
+    assert (d.line, d.message) == (153, "missing ';' at the end of the statement")
+    assert d.column == len(text.splitlines()[152]) + 1
+
+
+def test_errors_inside_lsystem_blocks_are_found_on_a_window_that_keeps_the_block_header():
+    body = "\n".join(f"  A{k} -> B;" for k in range(40))
+    for broken in ("  C -> (D;", "  C -> D E", "  C : -> D;", "  axiom: ;"):
+        assert_same(f"axiom: F;\nF -> G;\nlsystem m {{\n  axiom: C;\n{body}\n{broken}\n  D -> E;\n}}\nG -> F;\n")
+
+
+@pytest.mark.realtime
+def test_a_megabyte_program_missing_one_semicolon_is_located_within_seconds():
+    text = _productions(20_000, missing_semicolon_at=10_000)
+    assert len(text) > 1_000_000
+    _parser()  # lark's parser is built once a process (about a second), before the first error it words
+    started = time.monotonic()
+    with pytest.raises(SourceError) as err:
+        parse_lsys(text, "big.lsys")
+    took = time.monotonic() - started
+    d = err.value.first
+    assert (d.line, d.column) == (10_003, len(text.splitlines()[10_002]) + 1)
+    assert d.message == "missing ';' at the end of the statement"
+    assert took < 10, f"{took:.1f} s to the error (lark's path on the whole text took about 50 s)"
