@@ -13,8 +13,8 @@ import contextlib
 import functools
 import gc
 import math
-import threading
 import re
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -40,6 +40,7 @@ from lsys_studio.lang.expr import (
     is_constant,
     suggest,
 )
+from lsys_studio.lang.lsys_fast_parser import FastParseError, fast_parse, window_text
 from lsys_studio.lang.lsystem_model import (
     KNOWN_SETTINGS,
     RESOLVE_STRATEGIES,
@@ -49,7 +50,6 @@ from lsys_studio.lang.lsystem_model import (
     Pattern,
     Production,
 )
-from lsys_studio.lang.lsys_fast_parser import FastParseError, fast_parse, window_text
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.commands import BY_NAME, MULTI_LETTER_NAMES
