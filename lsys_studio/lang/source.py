@@ -57,15 +57,23 @@ class Source:
             return cmap[-1] + 1 + (column - len(cmap))
         return column
 
+    def _lines_of(self, text: str) -> list[str]:
+        """``text.split("\\n")``, split once per text (spans are asked for every statement)."""
+        cache = self.__dict__.setdefault("_split_cache", {})
+        lines = cache.get(id(text))
+        if lines is None or lines[0] is not text:
+            lines = cache[id(text)] = (text, text.split("\n"))
+        return lines[1]
+
     def _from_macro(self, line: int, column: int) -> bool:
         """The expanded character at (line, column) was written by a macro body, not by the composer."""
         cmap = self.colmaps[line - 1] if 1 <= line <= len(self.colmaps) else []
         if not cmap or not 1 <= column <= len(cmap):
             return False
         at = cmap[column - 1]
-        original = self.text.split("\n")[line - 1]
+        original = self._lines_of(self.text)[line - 1]
         shared = (column > 1 and cmap[column - 2] == at) or (column < len(cmap) and cmap[column] == at)
-        expanded = self.expanded.split("\n")[line - 1]
+        expanded = self._lines_of(self.expanded)[line - 1]
         return shared or at >= len(original) or original[at] != expanded[column - 1]
 
     def original_span(self, line: int, column: int, end_line: int, end_column: int) -> tuple[int, int, int, int]:
