@@ -421,6 +421,9 @@ class _Parser:
                     break
             k = m.lastindex
             s, e = m.span(k)
+            if k == _W_ARROW and not items and not stack:
+                # where a word starts, '->' cannot come (lark's lexer does not try it): it is the symbol '-'
+                k, e = _W_SYM, s + 1
             if k == _W_RUN or k == _W_SYM or k == _W_TCOMMA:
                 if trees:
                     tok = self._tok("RUN" if k == _W_RUN else ("SYMCHAR" if k == _W_SYM else "TCOMMA"), s, e)

@@ -289,3 +289,11 @@ def test_a_megabyte_program_missing_one_semicolon_is_located_within_seconds():
     assert (d.line, d.column) == (10_003, len(text.splitlines()[10_002]) + 1)
     assert d.message == "missing ';' at the end of the statement"
     assert took < 10, f"{took:.1f} s to the error (lark's path on the whole text took about 50 s)"
+
+
+@pytest.mark.parametrize("text", ["->e->quiv C D E;", "axiom: F;\nA <-> B -> C;", "->A -> B;", "A -> ->;",
+                                  "axiom: ->;", "A > -> B;", "(A, ->);", "axiom: (->);"])
+def test_where_a_word_starts_an_arrow_is_read_as_lark_reads_it(text):
+    """Found by the mutation test: lark's contextual lexer does not try '->' where a word starts, so there
+    '->' is the symbol '-' and then '>' (a right context at a statement's start)."""
+    assert_same(text)
