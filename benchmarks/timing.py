@@ -98,10 +98,18 @@ def measure_notes(duration_s: float, interval_s: float = 0.05, output=MidiOutput
         out.close()
         received = peers.finish(proc)
     deadline = {bytes(m.bytes()).hex(): d for d, m in plan}
-    pairs = sorted((deadline[h], t) for t, h in received if h in deadline)
+    first: dict[str, int] = {}  # each message's first arrival: a JACK cycle missed can deliver one twice
+    for t, h in received:
+        if h in deadline:
+            first.setdefault(h, t)
+    pairs = sorted((deadline[h], t) for h, t in first.items())
     errors = [(t - d) / 1e6 for d, t in pairs]
     times = [(d - t0) / 1e9 for d, _ in pairs]
+    MEASURE_DUPLICATES[name] = sum(h in deadline for _t, h in received) - len(first)
     return errors, times, realtime, len(plan) - len(pairs)
+
+
+MEASURE_DUPLICATES: dict[str, int] = {}  # receiver name -> messages that arrived more than once
 
 
 def drift_ms_per_minute(errors: list[float], times: list[float]) -> float:
@@ -198,8 +206,16 @@ def main() -> None:
         return
     period_ms = args.period / args.rate * 1000
     with jack_server(args.rate, args.period) as log:
+        def missed_so_far() -> int:  # clients that did not finish, the driver a period or more late
+            text = log.read_text(errors="replace")
+            return text.count("was not finished") + sum(
+                int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
+
+        before = missed_so_far()
         errors, times, realtime, lost = measure_notes(args.duration)
+        r_missed, before = missed_so_far() - before, missed_so_far()
         f_errors, f_times, _, f_lost = measure_notes(args.duration, output=JackMidiOutput, name="bench-frames")
+        f_missed = missed_so_far() - before
         jumps = [f"01:{2 * k + 2:02d}:00" for k in range(0 if args.notes_only else args.relocations)]
         lock25 = [] if args.notes_only else measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
         lock2997 = [] if args.notes_only else measure_lock("29.97df", "01:00:00;00", [j + ";02" for j in jumps])
@@ -224,7 +240,9 @@ def main() -> None:
     f_p50, f_p99 = statistics.quantiles(f_abs, n=100)[49], statistics.quantiles(f_abs, n=100)[98]
     f_drift = drift_ms_per_minute(f_errors, f_times)
     rows += [
-        ("frame-accurate JACK output", f"{len(f_errors)}", f"notes over {args.duration:g} s; {f_lost} lost",
+        ("frame-accurate JACK output", f"{len(f_errors)}", f"notes over {args.duration:g} s; {f_lost} lost, "
+         f"{MEASURE_DUPLICATES.get('bench-frames', 0)} arrived twice (rtmidi's: "
+         f"{MEASURE_DUPLICATES.get('bench-recv', 0)})",
          "ok" if f_lost == 0 else "MISSED (none lost)"),
         ("  |arrival error| p50", f"{f_p50:.3f} ms", f"{f_p50 / p50:.3f} x rtmidi's p50" if p50 else "", ""),
         ("  |arrival error| p99", f"{f_p99:.3f} ms", f"{f_p99 / p99:.3f} x rtmidi's p99" if p99 else "",
@@ -235,7 +253,8 @@ def main() -> None:
         ("  drift", f"{f_drift:+.4f} ms/min", "median of last tenth - first tenth",
          "ok" if abs(f_drift) < 0.1 else "MISSED (< 0.1 ms/min)"),
         ("scheduler thread", "SCHED_FIFO" if realtime else "normal", "real-time scheduling", ""),
-        ("JACK cycles missed by clients", f"{missed}", "xruns: the machine was starved of CPU", ""),
+        ("JACK cycles missed by clients", f"{missed}", f"xruns in the whole run: {r_missed} while rtmidi's path "
+         f"was measured, {f_missed} while the frame-accurate one was; a run with any is too loaded to judge", ""),
     ]
     for label, locks in (("25", lock25), ("29.97df", lock2997)):
         if locks:
