@@ -281,13 +281,17 @@ def test_a_megabyte_program_missing_one_semicolon_is_located_within_seconds():
     text = _productions(20_000, missing_semicolon_at=10_000)
     assert len(text) > 1_000_000
     _parser()  # lark's parser is built once a process (about a second), before the first error it words
-    started = time.monotonic()
+    started, cpu = time.monotonic(), time.process_time()
     with pytest.raises(SourceError) as err:
         parse_lsys(text, "big.lsys")
-    took = time.monotonic() - started
+    took, cpu = time.monotonic() - started, time.process_time() - cpu
     d = err.value.first
     assert (d.line, d.column) == (10_003, len(text.splitlines()[10_002]) + 1)
     assert d.message == "missing ';' at the end of the statement"
+    assert cpu < 10, f"{cpu:.1f} CPU s to the error (lark's path on the whole text took about 50 s)"
+    if took > 1.5 * cpu:  # the machine did not give this process its CPU: the wall time is not judged
+        print(f"\nwall time NOT judged: {took:.1f} s for {cpu:.1f} CPU s (the machine is too busy)")
+        return
     assert took < 10, f"{took:.1f} s to the error (lark's path on the whole text took about 50 s)"
 
 
