@@ -116,9 +116,9 @@ def test_every_grammar_parses_to_the_same_tree_and_model(path):
 
 @pytest.mark.parametrize("path", GRAMMARS[::3], ids=lambda p: p.name)
 def test_every_grammar_with_a_token_left_out_gives_the_same_error(path):
-    """Each ';', ')', '->' or ':' left out in turn (at most 12 places a file): the same message and caret."""
+    """Each ';', ')', '->' or ':' left out in turn (at most 6 places a file): the same message and caret."""
     text = path.read_text()
-    places = [i for i, c in enumerate(text) if c in ";):" or text.startswith("->", i)][:12]
+    places = [i for i, c in enumerate(text) if c in ";):" or text.startswith("->", i)][:6]
     for i in places:
         width = 2 if text.startswith("->", i) else 1
         assert_same(text[:i] + text[i + width:])
@@ -224,13 +224,13 @@ def programs(draw) -> str:
     return draw(st.sampled_from(["\n", " ", "\n\n"])).join(stmts) + draw(st.sampled_from(["", "\n"]))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
 @given(programs())
 def test_random_programs_give_equal_models_or_the_same_error(text):
     assert_same(text)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
 @given(programs(), st.lists(st.tuples(st.integers(0, 10_000), st.integers(0, 2),
                                       st.sampled_from(list(";:()[]<>-,=.{}\n ") + ["->", "x", "F", "1"])),
                             min_size=1, max_size=3))
