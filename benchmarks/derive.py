@@ -299,7 +299,8 @@ def main() -> None:
         n_algae = 24 if args.quick else 30
         algae = compile_model(parse_lsys(ALGAE), size_limit=50_000_000)
         ours(algae, 1)
-        t_ours, (w, produced) = best_of(lambda: ours(algae, n_algae), repeat)
+        t_first, _ = best_of(lambda: ours(algae, n_algae), 1)  # the first derivation pays fresh memory's faults
+        t_ours, (w, produced) = best_of(lambda: ours(algae, n_algae), 3)  # (milliseconds: best of 3 even --quick)
         t_ref, (_, produced_ref) = best_of(lambda: join_baseline(n_algae), repeat)
         assert produced == produced_ref
         rows.append(("D0L algae", len(w), produced / t_ours, produced_ref / t_ref, "str.join over a dict", 100.0,
@@ -339,6 +340,8 @@ def main() -> None:
             flag = "" if ratio >= target and (js is None or ours_rate / js >= 2.0) else "   BELOW TARGET"
             print(f"{name:34} {size:>11,} {ours_rate:>12,.0f} {ref_rate:>12,.0f} {ratio:>6.1f}x {target:>6.0f}x"
                   f" {js_text}  {ref_name}{flag}")
+        print(f"D0L algae, the first derivation in the process: {produced / t_first:,.0f} mod/s "
+              f"({produced / t_first / (produced_ref / t_ref):.0f}x the reference)")
         if ljs.why:
             print(f"lindenmayer.js 1.5.4: {ljs.why}")
         else:

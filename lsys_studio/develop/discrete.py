@@ -19,6 +19,7 @@ import numpy as np
 
 from lsys_studio.develop import vectorized as vec
 from lsys_studio.develop.columnar import MAX_WIDTH, Fallback, build_columnar
+from lsys_studio.develop.memory import keep_freed_memory
 from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
 from lsys_studio.develop.provenance import Trace
 from lsys_studio.develop.word import Alphabet, Module, Word
@@ -107,6 +108,7 @@ class CompiledLSystem:
         self._axiom_codes: str | None = None  # mu_0 codes, made once
         self._axiom_word: Word | None = None  # mu_0 itself, when its parameters are pure
         self._last: tuple | None = None  # (seed, n, mu_n, generator state after it) of the last derive()
+        self._d0l: tuple | None = None  # the generated D0L step (made the first time a D0L word is derived)
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         names = ["[", "]", "(", ")"]
         names += [m.name for m in model.axiom]
@@ -279,6 +281,10 @@ class CompiledLSystem:
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]:
         """Yield mu_0 ... mu_n."""
+        return self._derivation(n, seed)
+
+    def _derivation(self, n: int, seed: int | None, every: bool = True) -> Iterator[Word]:
+        """mu_0 ... mu_n (``every=False``: of a D0L system only mu_0 and mu_n are built)."""
         if n < 0:
             raise ValueError("the number of derivation steps must be >= 0")
         seed = seed if seed is not None else (self.model.seed if self.model.seed is not None else DEFAULT_SEED)
@@ -287,38 +293,92 @@ class CompiledLSystem:
         word = self.axiom_word()
         yield word
         if self.is_d0l:
-            yield from self._derivation_d0l(word, n)
+            yield from self._derivation_d0l(word, n, every)
             return
         for step in range(1, n + 1):
             word = self.step(word, step)
             yield word
 
-    def _derivation_d0l(self, axiom: Word, n: int) -> Iterator[Word]:
-        """mu_k = h^k(axiom) built from h^k of each symbol: h^k(s) = h^(k-1)(successor of s).
+    def _d0l_code(self):
+        """The D0L step on the images of the growing symbols, generated once: ``images(P)`` maps the tuple
+        h^k(s) of every symbol s with a production to h^(k+1)(s) (each the concatenation of its
+        successor's images, constant runs folded into literals) and ``sizes(L)`` does the same to their
+        lengths. Returns (growing codes, images, sizes)."""
+        if self._d0l is not None:
+            return self._d0l
+        growing = sorted(self._table)
+        at = {c: i for i, c in enumerate(growing)}
+        str_rows, int_rows = [], []
+        for c in growing:
+            terms: list[str] = []
+            run, const, refs = "", 0, []
+            for ch in self._table[c]:
+                t = ord(ch)
+                if t in at:
+                    if run:
+                        terms.append(repr(run))
+                        run = ""
+                    terms.append(f"P[{at[t]}]")
+                    refs.append(f"L[{at[t]}]")
+                else:
+                    run += ch
+                    const += 1
+            if run:
+                terms.append(repr(run))
+            if not terms:
+                str_rows.append("''")
+            elif len(terms) <= 2:
+                str_rows.append(" + ".join(terms))
+            else:  # one copy of the pieces, not one per +
+                str_rows.append(f"''.join(({', '.join(terms)}))")
+            int_rows.append(" + ".join([*refs, str(const)]))
+        src = (f"def images(P):\n    return ({', '.join(str_rows)},)\n"
+               f"def sizes(L):\n    return ({', '.join(int_rows)},)\n")
+        ns: dict = {"__builtins__": {}}
+        exec(compile(src, "<D0L step>", "exec"), ns)  # generated from the alphabet's codes only
+        self._d0l = (growing, ns["images"], ns["sizes"])
+        return self._d0l
+
+    def _derivation_d0l(self, axiom: Word, n: int, every: bool = True) -> Iterator[Word]:
+        """mu_k = h^k(axiom) built from h^k of each symbol: h^k(s) = h^(k-1)(successor of s), one
+        generated call a step (see :meth:`_d0l_code`).
 
         Each level costs one memory copy of the strings it builds, so a D0L derivation runs at the
-        speed of ``str.join`` on large pieces rather than module by module.
+        speed of ``str.join`` on large pieces rather than module by module. ``every=False`` yields only
+        mu_n (what :meth:`derive` needs: the words between are never built).
         """
-        growing = list(self._table)  # codes (ints) that have a production
-        succ = {c: [ord(ch) for ch in self._table[c]] for c in growing}
-        powers: dict[int, str] = {}  # h^(k)(symbol) for growing symbols; others map to themselves
-        lengths = {c: 1 for c in growing}
-        axiom_codes = [ord(ch) for ch in axiom.codes]
+        keep_freed_memory()  # the words are large strings made once a step: reuse their memory
+        growing, images, sizes = self._d0l_code()
+        at = {c: i for i, c in enumerate(growing)}
+        codes = axiom.codes
+        counts = [codes.count(chr(c)) for c in growing]
+        fixed = len(codes) - sum(counts)  # axiom modules without a production
+        single = at.get(ord(codes)) if len(codes) == 1 else None
+        powers = tuple(chr(c) for c in growing)
+        lengths = (1,) * len(growing)
+
+        def word_of(powers) -> str:
+            if single is not None:
+                return powers[single]
+            table = {chr(c): p for c, p in zip(growing, powers, strict=True)}
+            return "".join([table.get(ch, ch) for ch in codes])
+
         for step in range(1, n + 1):
-            new_lengths = {c: sum(lengths.get(t, 1) for t in succ[c]) for c in growing}
-            size = sum(new_lengths.get(c, 1) for c in axiom_codes)
+            new_lengths = sizes(lengths)
+            size = fixed + sum([k * m for k, m in zip(counts, new_lengths, strict=True)])
             if size > self.size_limit:  # mu_(step-1), at most the limit, tells which production grows most
-                raise self._limit_error(size, step, "".join([powers.get(c, chr(c)) for c in axiom_codes]).count)
-            if sum(new_lengths.values()) > 4 * size + 1_000_000:  # memo would dwarf the word: step plainly
-                word = Word(self.alphabet, "".join(powers.get(c, chr(c)) for c in axiom_codes) if powers
-                            else axiom.codes)
+                raise self._limit_error(size, step, word_of(powers).count)
+            if sum(new_lengths) > 4 * size + 1_000_000:  # memo would dwarf the word: step plainly
+                word = Word(self.alphabet, word_of(powers))
                 for k in range(step, n + 1):
                     word = self._step_d0l(word, k)
-                    yield word
+                    if every or k == n:
+                        yield word
                 return
-            powers = {c: "".join([powers.get(t, chr(t)) for t in succ[c]]) for c in growing}
+            powers = images(powers)
             lengths = new_lengths
-            yield Word(self.alphabet, "".join([powers.get(c, chr(c)) for c in axiom_codes]))
+            if every or step == n:
+                yield Word(self.alphabet, word_of(powers))
 
     def derive(self, n: int, seed: int | None = None) -> Word:
         """mu_n. The last word derived is kept with its seed and the generator's state after it, so deriving
@@ -334,7 +394,7 @@ class CompiledLSystem:
             for step in range(done + 1, n + 1):
                 word = self.step(word, step)
         else:
-            word = deque(self.derivation(n, seed), maxlen=1)[0]
+            word = deque(self._derivation(n, seed, every=False), maxlen=1)[0]
         self._last = (seed, n, word, self.env.rng.getstate())
         return word
 

@@ -10,12 +10,11 @@ per-cell path compiles. The result is the same system of equations, solved by th
 from __future__ import annotations
 
 import copy
-import ctypes
-import sys
 
 import numpy as np
 
 from lsys_studio.develop.cells.compile import Master
+from lsys_studio.develop.memory import keep_freed_memory
 from lsys_studio.lang.cell_check import TRUTH, lower
 from lsys_studio.lang.cell_model import ModuleDef
 from lsys_studio.lang.expr import Binary, Call, Unary, Var, subexpressions, to_python
@@ -37,28 +36,6 @@ _NUMPY = {
     "smoothstep": lambda lo, hi, x: (lambda u: u * u * (3 - 2 * u))(np.clip((x - lo) / (hi - lo), 0.0, 1.0)),
     "if": lambda c, x, y: np.where(c != 0, x, y),
 }
-
-
-_MALLOC_TUNED = False
-
-
-def _keep_freed_memory() -> None:
-    """Let glibc keep freed memory for reuse (once per process, when a grid first runs as arrays).
-
-    A 128 x 128 state array is 128 KiB, glibc's default threshold for serving an allocation with its own
-    ``mmap``: every temporary of every right-hand side was then mapped, page-faulted in and unmapped again,
-    which took more time than the arithmetic. Raising the mmap and trim thresholds keeps such blocks on the
-    heap; only memory use after large frees changes (it is returned to the system later)."""
-    global _MALLOC_TUNED
-    if _MALLOC_TUNED or not sys.platform.startswith("linux"):
-        return
-    _MALLOC_TUNED = True
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD: 32 MiB
-        libc.mallopt(-1, 128 << 20)  # M_TRIM_THRESHOLD: 128 MiB
-    except (OSError, AttributeError):
-        pass  # not glibc: nothing to tune
 
 
 def _wrap_pad(x: np.ndarray, r: int) -> np.ndarray:
@@ -107,7 +84,7 @@ class VectorGrid:
 
     def __init__(self, pool, master: Master, outer_names: dict[str, str]):
         self.pool, self.master = pool, master
-        _keep_freed_memory()
+        keep_freed_memory()
         h, w = pool.height, pool.width
         cells = [pool.sites[k] for k in range(w * h)]
         self.cells = cells
