@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lsys_studio.develop.cells.fused import FUSED_VALUES, advance, scaled_error, stage
+
 __all__ = ["Segment", "integrate", "locate", "sample_points", "OdeError"]
 
 # Dormand-Prince 5(4) tableau, error weights and dense-output polynomial (the standard RK45 numbers).
@@ -39,6 +41,9 @@ _P = np.array([
     [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
     [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
 ])
+_A_ROWS = np.zeros((6, 5))  # _A as one array for the compiled stage sums
+for _i, _row in enumerate(_A):
+    _A_ROWS[_i, :len(_row)] = _row
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _MAX_STEPS = 2_000  # accepted steps in one tick (the examples need at most 12): more is too stiff
 _MAX_STORED = 1 << 22  # numbers a segment may keep (7 per value per step, 32 MB): a big world gets fewer steps
@@ -115,6 +120,9 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
     t = t0
     k = np.empty((7, y.size))  # a fresh array after each accepted step: the segment keeps the old one
     tmp = np.empty(y.size)
+    big = y.size >= FUSED_VALUES
+    into = getattr(f, "into", None)  # f(t, y) written straight into a row of k: into(t, y, out)
+    stage_y = np.empty(y.size) if big else None  # the stage's argument (f keeps no reference to it)
     max_steps = max(16, min(_MAX_STEPS, _MAX_STORED // (7 * y.size)))
     max_tries = max(200, _MAX_WORK // (7 * y.size))  # Runge-Kutta steps tried, accepted or not
     tries = 0
@@ -134,20 +142,39 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
             step = t_new - t
             k[0] = fy
             for i in range(1, 6):
-                dy = k[0] * _A[i][0]
-                for j in range(1, i):  # dy = dy + k[j] * a, in place (the same roundings)
-                    np.multiply(k[j], _A[i][j], out=tmp)
-                    dy += tmp
-                dy *= step
-                dy += y
-                k[i] = f(t + _C[i] * step, dy)
+                if big:  # the same sums in one compiled pass (fused.py): the same roundings
+                    dy = stage_y
+                    stage(k, i, _A_ROWS[i], step, y, dy)
+                else:
+                    dy = k[0] * _A[i][0]
+                    for j in range(1, i):  # dy = dy + k[j] * a, in place (the same roundings)
+                        np.multiply(k[j], _A[i][j], out=tmp)
+                        dy += tmp
+                    dy *= step
+                    dy += y
+                if into is not None:
+                    into(t + _C[i] * step, dy, k[i])
+                else:
+                    k[i] = f(t + _C[i] * step, dy)
             y_new = _B @ k[:6]  # y + step * (B k), in place (the same roundings; fresh memory is slow to touch)
-            y_new *= step
-            y_new += y
-            f_new = np.asarray(f(t_new, y_new), dtype=float)
-            k[6] = f_new
-            if not np.all(np.isfinite(y_new)):
+            if big:
+                finite = advance(y_new, step, y)
+            else:
+                y_new *= step
+                y_new += y
+                finite = np.all(np.isfinite(y_new))
+            if into is not None:
+                into(t_new, y_new, k[6])
+                f_new = k[6]  # this k is kept by the segment once the step is accepted
+            else:
+                f_new = np.asarray(f(t_new, y_new), dtype=float)
+                k[6] = f_new
+            if not finite:
                 err = math.inf
+            elif big:
+                e = _E @ k
+                scaled_error(e, step, y, y_new, rtol, atol)
+                err = _norm(e)
             else:
                 scale = np.abs(y, out=tmp)  # atol + max(|y|, |y_new|) * rtol
                 np.maximum(scale, np.abs(y_new), out=scale)

@@ -88,7 +88,7 @@ class Rates:
                     parts.append(vec.rhs(t, y[k:k + vec.size], dt))
                     k += vec.size
                 if not n:
-                    return np.concatenate(parts)
+                    return parts[0] if len(parts) == 1 else np.concatenate(parts)
             for (lst, i), v in zip(layout, y[:n].tolist(), strict=True):
                 lst[i] = v
             out = np.zeros(n)
@@ -110,6 +110,13 @@ class Rates:
                             D[slot] = s[d]
             return np.concatenate([out, *parts]) if vectors else out
 
+        if vectors and not n and len(vectors) == 1:  # one grid: its derivatives written where they go
+            vector = vectors[0]
+
+            def into(t: float, y: np.ndarray, out: np.ndarray) -> None:
+                vector.rhs(t, y, dt, out)
+
+            f.into = into
         return f
 
     def _solve(self, t0: float, t1: float):

@@ -13,6 +13,7 @@ import copy
 
 import numpy as np
 
+from lsys_studio.develop.cells import fused
 from lsys_studio.develop.cells.compile import Master
 from lsys_studio.develop.memory import keep_freed_memory
 from lsys_studio.lang.cell_check import TRUTH, lower
@@ -99,6 +100,11 @@ class VectorGrid:
         self.calls = 0  # right-hand-side evaluations (for benchmarks)
         self._outer_names = dict(outer_names)
         self._f = self._generate(outer_names)
+        self._kernel, self._outer = None, ()  # the compiled right-hand side of a large grid (fused.py)
+        if h * w >= fused.FUSED_CELLS:
+            built = fused.rhs_kernel(master, pool, self.rated, outer_names)
+            if built is not None:
+                self._kernel, self._outer = built
         self._geom_fns: dict[str, object] = {}
         self._zero = np.zeros((h, w))  # the generated code adds it to make every result a grid; never written
 
@@ -209,12 +215,23 @@ class VectorGrid:
         self.S[self.rated] = y.reshape(len(self.rated), self.pool.height, self.pool.width)
         self.stale = True
 
-    def rhs(self, t: float, y: np.ndarray, dt: float) -> np.ndarray:
+    def rhs(self, t: float, y: np.ndarray, dt: float, out: np.ndarray | None = None) -> np.ndarray:
+        """d/dt of the rated slots at ``t`` for the state ``y`` (flat), into ``out`` when given."""
         self.calls += 1
         h, w = self.pool.height, self.pool.width
         Y = y.reshape(len(self.rated), h, w)
+        if self._kernel is not None:  # one pass over the cells, the numpy path's results (fused.py)
+            E = self.E
+            ev = np.array([E[i][j] for i, j in self._outer], dtype=float)
+            if out is None:
+                out = np.empty(self.size)
+            self._kernel(self.S, Y, t, dt, t - self.birth, ev, out.reshape(len(self.rated), h, w))
+            return out
         with np.errstate(all="ignore"):
             d = self._f(self.S, Y, t, dt, t - self.birth, self.E, self._zero)
+        if out is not None:
+            out[:] = d.reshape(-1)
+            return out
         return d.reshape(-1)
 
     def sync(self) -> None:
@@ -231,5 +248,5 @@ class VectorGrid:
         new = VectorGrid.__new__(VectorGrid)
         memo[id(self)] = new
         for k, v in self.__dict__.items():
-            setattr(new, k, v if k in ("master", "_f", "_where", "rated", "_geom_fns") else copy.deepcopy(v, memo))
+            setattr(new, k, v if k in ("master", "_f", "_where", "rated", "_geom_fns", "_kernel", "_outer") else copy.deepcopy(v, memo))
         return new
