@@ -2,7 +2,9 @@
 
 * Reaction-diffusion (Figure 9-4, ``grammars/cell_reaction_diffusion.cell``) on a 128 x 128 grid:
   ticks per second of the vectorised pool (the goal: at least 25, real time at the thesis's 40 ms
-  interval), and cell-updates per second beside the engine's own cell-by-cell path and a plain
+  interval; issue 13: at least 500), beside the numpy path as it was before issue 13 (no compiled kernels)
+  timed in the same run, the largest difference of the two paths' states after 500 ticks on 32 x 32 and
+  128 x 128, and cell-updates per second beside the engine's own cell-by-cell path and a plain
   pure-Python cell-by-cell Euler loop of the same equations (both on a smaller grid: they are slow).
 * Music: the sonata, the chord progression and its arpeggios playing together for ten minutes (1200
   beats at 120 bpm) rendered to events through the Development protocol (the goal: under 2 s), with
@@ -16,6 +18,7 @@ against, since the machine may be shared) and wall-clock time.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import random
 import sys
 import time
@@ -23,7 +26,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from lsys_studio.develop.cells import CellWorld  # noqa: E402
+import numpy as np  # noqa: E402
+
+from lsys_studio.develop.cells import CellWorld, fused, ode  # noqa: E402
+from lsys_studio.develop.cells.rates import Rates  # noqa: E402
+from lsys_studio.interpret.cell_grid import grid_state  # noqa: E402
 from lsys_studio.interpret.cell_music import cell_development
 from lsys_studio.interpret.select import perform  # noqa: E402
 from lsys_studio.lang.cell_parser import parse_cell  # noqa: E402
@@ -53,6 +60,17 @@ class Clock:
 
     def __exit__(self, *exc):
         self.cpu, self.wall = time.process_time() - self.c0, time.perf_counter() - self.w0
+
+
+@contextlib.contextmanager
+def numpy_path():
+    """Inside: grids run as numpy arrays as before issue 13 (no compiled kernels, no reused derivative)."""
+    saved = fused.FUSED_CELLS, ode.FUSED_VALUES, Rates.reuse_derivative
+    fused.FUSED_CELLS, ode.FUSED_VALUES, Rates.reuse_derivative = 1 << 60, 1 << 60, False
+    try:
+        yield
+    finally:
+        fused.FUSED_CELLS, ode.FUSED_VALUES, Rates.reuse_derivative = saved
 
 
 def time_world(model, ticks: int, **options) -> tuple[Clock, Clock, int]:
@@ -123,6 +141,22 @@ def main() -> None:
     print(f"  vectorised 128x128: built in {build.cpu:.2f} s; {ticks} ticks in {run.cpu:.2f} s CPU "
           f"({run.wall:.2f} s wall) = {rate:.0f} ticks/s (goal >= 500, issue 13: "
           f"{'ok' if rate >= 500 else 'MISSED'}); {fast:,.0f} cell-updates/s")
+    with numpy_path():
+        _rb, ref_run, _rn = time_world(rd_program(128), ticks)
+    print(f"  reference, the numpy path as before issue 13 (an array a operator, every segment evaluating f(t0, "
+          f"y0)), same run: {ticks / ref_run.cpu:.0f} ticks/s; compiled / numpy: {ref_run.cpu / run.cpu:.1f}x "
+          f"({run.evaluations / ticks:.2f} against {ref_run.evaluations / ticks:.2f} evaluations a tick)")
+    agree = 100 if args.quick else 500
+    for size in (32, 128):
+        final = {}
+        for label in ("compiled", "numpy"):
+            with numpy_path() if label == "numpy" else contextlib.nullcontext():
+                world = CellWorld(rd_program(size))
+                world.develop(agree + 0.5)
+                final[label] = grid_state(world, "ReactionDiffusion", ("a", "b"))
+        diff = max(float(np.abs(final["compiled"][k] - final["numpy"][k]).max()) for k in ("a", "b"))
+        print(f"  states after {agree} ticks, {size}x{size}, compiled against numpy: largest difference {diff:.3g} "
+              f"(bound 1e-12 relative; 0 is bit-identical)")
     _b, grun, _n = time_world(rd_program(128, guarded=True), ticks)
     print(f"  the same with a b >= 0 guard: {ticks / grun.cpu:.0f} ticks/s CPU ({grun.evaluations / ticks:.1f} "
           f"evaluations a tick)")

@@ -10,6 +10,8 @@ for operators and ``min``/``max``/``abs``/``clamp``/``linearstep``/``if``; the f
 Expressions with anything else, and grids that do not wrap round, keep the numpy path.
 
 Compiling a kernel takes a moment (numba), so only grids of at least :data:`FUSED_CELLS` cells use one.
+Nothing is cached on disk: numba's cache files are not safe to write from several processes at once (the
+test suite runs in parallel), so each process compiles what it uses, once.
 """
 
 from __future__ import annotations
@@ -31,32 +33,32 @@ FUSED_VALUES = 4096  # the integrator sums its stages in one compiled pass for a
 _JIT = {"error_model": "numpy", "boundscheck": False, "nogil": True}
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _max2(a, b):  # np.maximum: NaN wins
     return a if (a >= b or a != a) else b
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _min2(a, b):  # np.minimum: NaN wins
     return a if (a <= b or a != a) else b
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _clip(x, lo, hi):  # np.clip(x, lo, hi) = minimum(maximum(x, lo), hi)
     return _min2(_max2(x, lo), hi)
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _sqrt(x):
     return math.sqrt(x) if x >= 0 else math.nan
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _pow(x, y):
     return x ** y
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _pad(x, r):
     """``x`` (h x w) with ``r`` rows and columns wrapped round each side (r < h, r < w)."""
     h, w = x.shape
@@ -201,6 +203,7 @@ def rhs_kernel(master, pool, rated: list[int], outer_names: dict[str, str]):
           "_pow": _pow, "_fmod": math.fmod}
     exec(compile(src, "<cell kernel>", "exec"), ns)  # generated from the validated AST only
     try:
+        warm()
         kernel = numba.njit(**_JIT)(ns["_vk"])
         h, w = pool.height, pool.width
         kernel(np.zeros((master.nslots, h, w)), np.ones((len(rated), h, w)), 0.0, 1.0, 0.0,
@@ -210,31 +213,31 @@ def rhs_kernel(master, pool, rated: list[int], outer_names: dict[str, str]):
     return kernel, outer
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _stage1(k, a, step, y, out):
     for m in range(y.shape[0]):
         out[m] = (k[0, m] * a[0]) * step + y[m]
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _stage2(k, a, step, y, out):
     for m in range(y.shape[0]):
         out[m] = (k[0, m] * a[0] + k[1, m] * a[1]) * step + y[m]
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _stage3(k, a, step, y, out):
     for m in range(y.shape[0]):
         out[m] = (k[0, m] * a[0] + k[1, m] * a[1] + k[2, m] * a[2]) * step + y[m]
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _stage4(k, a, step, y, out):
     for m in range(y.shape[0]):
         out[m] = (k[0, m] * a[0] + k[1, m] * a[1] + k[2, m] * a[2] + k[3, m] * a[3]) * step + y[m]
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def _stage5(k, a, step, y, out):
     for m in range(y.shape[0]):
         out[m] = (k[0, m] * a[0] + k[1, m] * a[1] + k[2, m] * a[2] + k[3, m] * a[3] + k[4, m] * a[4]) * step + y[m]
@@ -249,7 +252,7 @@ def stage(k: np.ndarray, i: int, a: np.ndarray, step: float, y: np.ndarray, out:
     _STAGES[i](k, a, step, y, out)
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def advance(yn, step, y):
     """yn = yn * step + y (yn holds B k); whether every value is finite."""
     finite = True
@@ -261,8 +264,18 @@ def advance(yn, step, y):
     return finite
 
 
-@numba.njit(cache=True, **_JIT)
+@numba.njit(**_JIT)
 def scaled_error(e, step, y, yn, rtol, atol):
     """e = (e * step) / (max(|y|, |yn|) * rtol + atol), e holding E k: the step's scaled error estimate."""
     for m in range(y.shape[0]):
         e[m] = (e[m] * step) / (_max2(abs(y[m]), abs(yn[m])) * rtol + atol)
+
+
+def warm() -> None:
+    """Compile the integrator's kernels now (once a process), not inside the first tick that needs them."""
+    n = 8
+    k, y, out = np.ones((7, n)), np.ones(n), np.empty(n)
+    for i in range(1, 6):
+        stage(k, i, np.ones(5), 0.5, y, out)
+    advance(out, 0.5, y)
+    scaled_error(out, 0.5, y, y, 1e-9, 1e-12)

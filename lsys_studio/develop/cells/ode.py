@@ -65,6 +65,7 @@ class Segment:
     steps: list[tuple[float, float, np.ndarray, np.ndarray]] = field(default_factory=list)
     y1: np.ndarray | None = None
     last_h: float | None = None
+    f1: np.ndarray | None = None  # f(t1, y1), the last step's own last stage (first same as last)
 
     def __call__(self, t: float) -> np.ndarray:
         if not self.steps or t <= self.t0:
@@ -107,15 +108,17 @@ def _initial_step(f, t0, y0, f0, rtol, atol, span) -> float:
 
 
 def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.ndarray, t1: float, *,
-              rtol: float = 1e-9, atol: float = 1e-12, h: float | None = None) -> Segment:
-    """Solve dy/dt = f(t, y), y(t0) = y0, up to t1; ``h`` is a first step to try (from the last segment)."""
+              rtol: float = 1e-9, atol: float = 1e-12, h: float | None = None,
+              f0: np.ndarray | None = None) -> Segment:
+    """Solve dy/dt = f(t, y), y(t0) = y0, up to t1; ``h`` is a first step to try (from the last segment),
+    ``f0`` is f(t0, y0) when the caller has it (the last segment's ``f1``: the same values, not computed again)."""
     y = np.array(y0, dtype=float)
     seg = Segment(t0, t1, y.copy())
     span = t1 - t0
     if span <= 0 or y.size == 0:
         seg.y1 = y
         return seg
-    fy = np.asarray(f(t0, y), dtype=float)
+    fy = f0 if f0 is not None else np.asarray(f(t0, y), dtype=float)
     h_abs = min(h, span) if h else _initial_step(f, t0, y, fy, rtol, atol, span)
     t = t0
     k = np.empty((7, y.size))  # a fresh array after each accepted step: the segment keeps the old one
@@ -198,6 +201,7 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                        f"integration steps between {t0:g} and {t1:g} beats")
     seg.y1 = y
     seg.last_h = h_abs
+    seg.f1 = fy
     return seg
 
 

@@ -22,6 +22,10 @@ _SEGMENT = 1.0  # the rate equations are solved in pieces of at most this many b
 class Rates:
     """Assembling, solving and reading the world's rate equations; mixed into the world."""
 
+    #: a segment that starts where the last one ended, with nothing changed between, takes its f(t0, y0)
+    #: from that segment's last stage (the same numbers; off: evaluated again, for comparisons)
+    reuse_derivative = True
+
     def _ode_system(self):
         if not self._ode_dirty:
             return self._ode
@@ -63,6 +67,8 @@ class Rates:
 
     def _y0(self) -> np.ndarray:
         groups, layout, _watch, vectors = self._ode
+        if not layout and len(vectors) == 1:
+            return vectors[0].y()  # a fresh array already
         parts = [np.array([lst[i] for lst, i in layout], dtype=float)]
         parts.extend(v.y() for v in vectors)
         return np.concatenate(parts)
@@ -127,9 +133,14 @@ class Rates:
         seg = self._segment
         if seg is None or seg.t0 != t0 or seg.t1 != t1:
             y0 = self._y0()
+            f0 = None
+            last = self._fsal  # (t1, y1, f(t1, y1), the system, updates) of the segment before
+            if self.reuse_derivative and last is not None and last[0] == t0 and last[3] is ode and last[4] == self.updates and \
+                    np.array_equal(last[1], y0):
+                f0 = last[2]  # nothing changed since: f(t0, y0) is the one computed at its end
             try:
                 seg = integrate(self._rhs(groups, layout, vectors), t0, y0, t1, rtol=self.rtol, atol=self.atol,
-                                h=self._h)
+                                h=self._h, f0=f0)
             except (OdeError, *RUNTIME_ERRORS) as exc:
                 m = groups[0][0].master if groups else (vectors[0].master if vectors else None)
                 line, col = (m.defn.line, m.defn.column) if m is not None else (1, 1)

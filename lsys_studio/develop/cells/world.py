@@ -136,6 +136,7 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
         self._ode = None
         self._segment = None  # the rate equations' solution from the last update on (a Segment)
         self._h: float | None = None
+        self._fsal: tuple | None = None  # the last segment's end and its derivative (Rates._solve)
         self._inert = False
         self._finished = False
         self._burst = 0
@@ -209,6 +210,7 @@ class CellWorld(Lifecycle, Updates, ClockEvents, Rates, Playback):
             if seg is not None:
                 self._put(seg(t1))
                 self._h = seg.last_h
+                self._fsal = (t1, seg.y1, seg.f1, ode, self.updates) if seg.f1 is not None else None
                 self._segment = None
             self._burst = self._burst + 1 if t1 - t0 < _INSTANT else 0
             if self._burst > _MAX_BURST:
