@@ -5,7 +5,7 @@ The numpy path (:mod:`.vector`) makes a temporary array for every operator of ev
 integrator one for every term of every stage; on a 128 x 128 grid that memory traffic is most of a tick.
 Here each cell is computed once, from the same validated expressions, with the same operations in the same
 order (IEEE double, no reassociation, no fused multiply-add): the results are the numpy path's, bit for bit,
-for operators and ``min``/``max``/``abs``/``clamp``/``linearstep``/``if``; the functions ``sqrt``, ``exp``,
+for operators and ``min``/``max``/``abs``/``clamp``/``linearstep``; the functions ``sqrt``, ``exp``,
 ``sin`` and ``cos`` come from the C library rather than numpy's own loops and may differ in the last bit.
 Expressions with anything else, and grids that do not wrap round, keep the numpy path.
 
@@ -208,7 +208,7 @@ def rhs_kernel(master, pool, rated: list[int], outer_names: dict[str, str]):
         h, w = pool.height, pool.width
         kernel(np.zeros((master.nslots, h, w)), np.ones((len(rated), h, w)), 0.0, 1.0, 0.0,
                np.ones(len(outer)), np.empty((len(rated), h, w)))  # compile now, not inside a tick
-    except numba.core.errors.NumbaError:
+    except Exception:  # noqa: BLE001 - whatever numba cannot compile keeps the numpy path (same results)
         return None
     return kernel, outer
 

@@ -208,11 +208,18 @@ class VectorGrid:
         exec(compile(src, "<cell geom vector>", "exec"), ns)  # generated from the validated AST only
         return ns["_gf"]
 
+    def _rated_rows(self):
+        """The rated slots as a slice when they are consecutive (a view, one copy less), else the list."""
+        r = self.rated
+        if not r:
+            return r
+        return slice(r[0], r[-1] + 1) if r == list(range(r[0], r[0] + len(r))) else r
+
     def y(self) -> np.ndarray:
-        return self.S[self.rated].reshape(-1).copy()
+        return self.S[self._rated_rows()].reshape(-1).copy()
 
     def set_y(self, y: np.ndarray) -> None:
-        self.S[self.rated] = y.reshape(len(self.rated), self.pool.height, self.pool.width)
+        self.S[self._rated_rows()] = y.reshape(len(self.rated), self.pool.height, self.pool.width)
         self.stale = True
 
     def rhs(self, t: float, y: np.ndarray, dt: float, out: np.ndarray | None = None) -> np.ndarray:
