@@ -30,6 +30,8 @@ __all__ = ["FUSED_CELLS", "FUSED_VALUES", "advance", "rhs_kernel", "scaled_error
 FUSED_CELLS = 4096  # a grid this big (64 x 64) gets a compiled right-hand side
 FUSED_VALUES = 4096  # the integrator sums its stages in one compiled pass for at least this many values
 
+_KERNELS: dict[str, object] = {}  # generated source -> compiled kernel, the last few of this process
+_KEEP = 32
 _JIT = {"error_model": "numpy", "boundscheck": False, "nogil": True}
 
 
@@ -201,6 +203,9 @@ def rhs_kernel(master, pool, rated: list[int], outer_names: dict[str, str]):
     src = "\n".join(body) + "\n"
     ns = {"np": np, "_pad": _pad, "math": math, "abs": abs, "_max2": _max2, "_min2": _min2, "_clip": _clip, "_sqrt": _sqrt,
           "_pow": _pow, "_fmod": math.fmod}
+    kernel = _KERNELS.get(src)
+    if kernel is not None:  # the same equations compiled before in this process (any grid size)
+        return kernel, outer
     exec(compile(src, "<cell kernel>", "exec"), ns)  # generated from the validated AST only
     try:
         warm()
@@ -210,6 +215,9 @@ def rhs_kernel(master, pool, rated: list[int], outer_names: dict[str, str]):
                np.ones(len(outer)), np.empty((len(rated), h, w)))  # compile now, not inside a tick
     except Exception:  # noqa: BLE001 - whatever numba cannot compile keeps the numpy path (same results)
         return None
+    if len(_KERNELS) >= _KEEP:
+        _KERNELS.pop(next(iter(_KERNELS)))
+    _KERNELS[src] = kernel
     return kernel, outer
 
 

@@ -106,7 +106,7 @@ def test_every_cell_grammar_develops_the_same_states(paths, path):
 EXACT = ["max({x}, {y})", "min({x}, {y}, 0.5)", "abs({x})", "clamp({x}, -1, 1)", "linearstep(0, 4, {x})",
          "({x}) * ({y})", "({x}) - ({y})", "({x}) / (1 + ({y}) * ({y}))", "-({x})", "({x}) ^ 2"]
 LIBM = ["sqrt(abs({x}))", "exp(-abs({x}))", "sin({x})", "cos({x})"]
-LEAVES = ["a", "b", "a_n", "b_w", "a_e", "b_s", "0.25", "k", "time * 0.01"]
+LEAVES = ["a", "b", "c", "a_n", "b_w", "c_e", "a_s", "0.25", "k", "time * 0.01"]
 
 
 @st.composite
@@ -117,28 +117,32 @@ def expressions(draw, forms, depth=3):
     return form.format(x=draw(expressions(forms, depth - 1)), y=draw(expressions(forms, depth - 1)))
 
 
-def grid_program(ea: str, eb: str, wrap: str = "wrap") -> str:
+def grid_program(ea: str, eb: str, ec: str = "c", wrap: str = "wrap") -> str:
     return f"""
 system G(integer w, integer h) {{
     real k = 0.3;
     pool grid(w, h) vonneumann {wrap};
-    module R(real a, real b) {{
+    module R(real a, real b, real c) {{
         a = 1 + random(-0.5, 0.5);
         b = 1 + random(-0.5, 0.5);
+        c = 1 + random(-0.5, 0.5);
       rules:
-        (R(a_n, b_n))(R(a_w, b_w) me R(a_e, b_e))(R(a_s, b_s)) : TRUE :
+        (R(a_n, b_n, c_n))(R(a_w, b_w, c_w) me R(a_e, b_e, c_e))(R(a_s, b_s, c_s)) : TRUE :
             rate a = 0.05 * ({ea}) - 0.05 * a,
-            rate b = 0.05 * ({eb}) - 0.05 * b;
+            rate b = 0.05 * ({eb}) - 0.05 * b,
+            rate c = 0.05 * ({ec}) - 0.05 * c;
     }}
 }} R();
 system top() {{ }} G(6, 5);
 """
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
-@given(expressions(EXACT), expressions(EXACT + LIBM))
-def test_random_equations_agree(paths, ea, eb):
-    model = parse_cell(grid_program(ea, eb), "random.cell")
+@settings(max_examples=4, deadline=None, suppress_health_check=list(HealthCheck))
+@given(expressions(EXACT), expressions(EXACT), expressions(EXACT + LIBM))
+def test_random_equations_agree(paths, ea, eb, ec):
+    """Three random equations a program (one compilation each); bit for bit unless the C library's
+    sqrt/exp/sin/cos are used (then within the bound)."""
+    model = parse_cell(grid_program(ea, eb, ec), "random.cell")
     try:
         ref = paths(model, 6.5, False)
     except EvaluationError as exc:
@@ -148,14 +152,14 @@ def test_random_equations_agree(paths, ea, eb):
         return
     fast = paths(model, 6.5, True)
     assert fast._vectors and fast._vectors[0]._kernel is not None
-    if not any(f.split("(")[0] in eb for f in ("sqrt", "exp", "sin", "cos")):
+    if not any(f in ec for f in ("sqrt", "exp", "sin", "cos")):
         assert np.array_equal(fast._vectors[0].S, ref._vectors[0].S, equal_nan=True)
     assert close(states(fast), states(ref))
 
 
 def test_grids_without_a_scalar_form_keep_the_numpy_path(paths):
     for text in (grid_program("a_n + b", "b_w", wrap=""), grid_program("fmod(a_n, 2)", "b"),
-                 grid_program("smoothstep(0, 1, a_n)", "b")):
+                 grid_program("smoothstep(0, 1, a_n)", "b"), grid_program("a", "if(a_n > 1, b, 0)")):
         model = parse_cell(text, "g.cell")
         fast, ref = paths(model, 4.5, True), paths(model, 4.5, False)
         assert fast._vectors and fast._vectors[0]._kernel is None
