@@ -332,8 +332,8 @@ class CompiledLSystem:
             else:  # one copy of the pieces, not one per +
                 str_rows.append(f"''.join(({', '.join(terms)}))")
             int_rows.append(" + ".join([*refs, str(const)]))
-        src = (f"def images(P):\n    return ({', '.join(str_rows)},)\n"
-               f"def sizes(L):\n    return ({', '.join(int_rows)},)\n")
+        src = (f"def images(P):\n    return ({''.join(r + ', ' for r in str_rows)})\n"
+               f"def sizes(L):\n    return ({''.join(r + ', ' for r in int_rows)})\n")
         ns: dict = {"__builtins__": {}}
         exec(compile(src, "<D0L step>", "exec"), ns)  # generated from the alphabet's codes only
         self._d0l = (growing, ns["images"], ns["sizes"])

@@ -101,3 +101,9 @@ def test_derive_builds_only_the_last_word():
     words = list(compiled._derivation(10, None, every=False))
     assert [len(w) for w in words] == [1, 144]
     assert str(words[-1]) == step_by_step(compile_model(parse_lsys("axiom: A; A -> A B; B -> A;")), 10)[-1]
+
+
+def test_a_system_without_productions_keeps_its_axiom():
+    compiled = compile_model(parse_lsys("axiom: A B [ C ];"))
+    assert [str(w) for w in compiled.derivation(3)] == ["A B [ C ]"] * 4
+    assert str(compile_model(parse_lsys("axiom: A B [ C ];")).derive(5)) == "A B [ C ]"
