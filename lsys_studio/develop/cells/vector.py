@@ -10,12 +10,12 @@ per-cell path compiles. The result is the same system of equations, solved by th
 from __future__ import annotations
 
 import copy
-import ctypes
-import sys
 
 import numpy as np
 
+from lsys_studio.develop.cells import fused
 from lsys_studio.develop.cells.compile import Master
+from lsys_studio.develop.memory import keep_freed_memory
 from lsys_studio.lang.cell_check import TRUTH, lower
 from lsys_studio.lang.cell_model import ModuleDef
 from lsys_studio.lang.expr import Binary, Call, Unary, Var, subexpressions, to_python
@@ -37,28 +37,6 @@ _NUMPY = {
     "smoothstep": lambda lo, hi, x: (lambda u: u * u * (3 - 2 * u))(np.clip((x - lo) / (hi - lo), 0.0, 1.0)),
     "if": lambda c, x, y: np.where(c != 0, x, y),
 }
-
-
-_MALLOC_TUNED = False
-
-
-def _keep_freed_memory() -> None:
-    """Let glibc keep freed memory for reuse (once per process, when a grid first runs as arrays).
-
-    A 128 x 128 state array is 128 KiB, glibc's default threshold for serving an allocation with its own
-    ``mmap``: every temporary of every right-hand side was then mapped, page-faulted in and unmapped again,
-    which took more time than the arithmetic. Raising the mmap and trim thresholds keeps such blocks on the
-    heap; only memory use after large frees changes (it is returned to the system later)."""
-    global _MALLOC_TUNED
-    if _MALLOC_TUNED or not sys.platform.startswith("linux"):
-        return
-    _MALLOC_TUNED = True
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD: 32 MiB
-        libc.mallopt(-1, 128 << 20)  # M_TRIM_THRESHOLD: 128 MiB
-    except (OSError, AttributeError):
-        pass  # not glibc: nothing to tune
 
 
 def _wrap_pad(x: np.ndarray, r: int) -> np.ndarray:
@@ -107,7 +85,7 @@ class VectorGrid:
 
     def __init__(self, pool, master: Master, outer_names: dict[str, str]):
         self.pool, self.master = pool, master
-        _keep_freed_memory()
+        keep_freed_memory()
         h, w = pool.height, pool.width
         cells = [pool.sites[k] for k in range(w * h)]
         self.cells = cells
@@ -122,6 +100,11 @@ class VectorGrid:
         self.calls = 0  # right-hand-side evaluations (for benchmarks)
         self._outer_names = dict(outer_names)
         self._f = self._generate(outer_names)
+        self._kernel, self._outer = None, ()  # the compiled right-hand side of a large grid (fused.py)
+        if h * w >= fused.FUSED_CELLS:
+            built = fused.rhs_kernel(master, pool, self.rated, outer_names)
+            if built is not None:
+                self._kernel, self._outer = built
         self._geom_fns: dict[str, object] = {}
         self._zero = np.zeros((h, w))  # the generated code adds it to make every result a grid; never written
 
@@ -225,19 +208,37 @@ class VectorGrid:
         exec(compile(src, "<cell geom vector>", "exec"), ns)  # generated from the validated AST only
         return ns["_gf"]
 
+    def _rated_rows(self):
+        """The rated slots as a slice when they are consecutive (a view, one copy less), else the list."""
+        r = self.rated
+        if not r:
+            return r
+        return slice(r[0], r[-1] + 1) if r == list(range(r[0], r[0] + len(r))) else r
+
     def y(self) -> np.ndarray:
-        return self.S[self.rated].reshape(-1).copy()
+        return self.S[self._rated_rows()].reshape(-1).copy()
 
     def set_y(self, y: np.ndarray) -> None:
-        self.S[self.rated] = y.reshape(len(self.rated), self.pool.height, self.pool.width)
+        self.S[self._rated_rows()] = y.reshape(len(self.rated), self.pool.height, self.pool.width)
         self.stale = True
 
-    def rhs(self, t: float, y: np.ndarray, dt: float) -> np.ndarray:
+    def rhs(self, t: float, y: np.ndarray, dt: float, out: np.ndarray | None = None) -> np.ndarray:
+        """d/dt of the rated slots at ``t`` for the state ``y`` (flat), into ``out`` when given."""
         self.calls += 1
         h, w = self.pool.height, self.pool.width
         Y = y.reshape(len(self.rated), h, w)
+        if self._kernel is not None:  # one pass over the cells, the numpy path's results (fused.py)
+            E = self.E
+            ev = np.array([E[i][j] for i, j in self._outer], dtype=float)
+            if out is None:
+                out = np.empty(self.size)
+            self._kernel(self.S, Y, t, dt, t - self.birth, ev, out.reshape(len(self.rated), h, w))
+            return out
         with np.errstate(all="ignore"):
             d = self._f(self.S, Y, t, dt, t - self.birth, self.E, self._zero)
+        if out is not None:
+            out[:] = d.reshape(-1)
+            return out
         return d.reshape(-1)
 
     def sync(self) -> None:
@@ -254,5 +255,5 @@ class VectorGrid:
         new = VectorGrid.__new__(VectorGrid)
         memo[id(self)] = new
         for k, v in self.__dict__.items():
-            setattr(new, k, v if k in ("master", "_f", "_where", "rated", "_geom_fns") else copy.deepcopy(v, memo))
+            setattr(new, k, v if k in ("master", "_f", "_where", "rated", "_geom_fns", "_kernel", "_outer") else copy.deepcopy(v, memo))
         return new
