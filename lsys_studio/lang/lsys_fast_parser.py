@@ -42,6 +42,11 @@ _STRATEGY = re.compile(_WS + r"((?:first|random|specific-random|specific)\b)")
 _MODE = re.compile(_WS + r"((?:all|final)\b)")
 _LSYS_NAME = re.compile(_WS + rf"(?:({_CALL_OPEN})|({_NAME}))")
 _END = re.compile(_WS + r"\Z")
+# 'live NAME = SOURCE(...)': LIVE.2 outranks RUN where a statement starts ('live#' is LIVE then '#'), CALL_OPEN
+# outranks LIVE ('live(x) = 1;' is a development function); LIVE_KEY.3 outranks NAME where an argument starts
+_LIVE = re.compile(r"live\b")
+_CALL_ONLY = re.compile(_WS + rf"({_CALL_OPEN})")
+_LIVE_KEY = re.compile(_WS + r"((?:default|min|max|channel)\b(?!\s*\())")
 # Arguments that are numbers or names only, on one line, e.g. '1, x)' (a name followed by '(' is a call)
 _SIMPLE_ARGS = re.compile(rf"[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*(?:,[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*)*\)")
 _SIMPLE_ARG = re.compile(rf"[ \t,]*(?:({_NUMBER})|({_NAME}))")
@@ -538,6 +543,8 @@ class _Parser:
             first = self._tok("", s, s)  # the statement's line and column
             if k == _W_RUN and m.group(k) in _KEYWORDS:
                 st, pos = self.keyword(m.group(k), first, m.end(k))
+            elif k == _W_RUN and m.group(k).startswith("live") and _LIVE.match(text, s):
+                st, pos = self.live(first, s + 4)
             else:
                 st, pos = self.production(m, first)
             stmts.append(st)
@@ -688,6 +695,51 @@ class _Parser:
         close = self._tok("RBRACE", *m.span(m.lastindex))
         children.extend(body)
         return self._stmt(data, children, s, close), m.end(m.lastindex)
+
+    def live(self, s: Token, pos: int) -> tuple[Tree, int]:
+        """``live NAME = SOURCE([live_arg (, live_arg)*]);`` (lang/live_syntax.py reads it). Its arguments are
+        always lark's trees (the statement is rare; live_binding reads an argument's position from its meta)."""
+        text = self.text
+        children: list = [self._tok("LIVE", s.start_pos, pos)]
+        m = _NAMEONLY.match(text, pos)
+        if m is None:
+            raise _Fail
+        children.append(self._tok("NAME", *m.span(1)))
+        _, pos = self._expect(m.end(1), "=", None)
+        m = _CALL_ONLY.match(text, pos)
+        if m is None:
+            raise _Fail
+        children.append(self._tok("CALL_OPEN", *m.span(1)))
+        pos = m.end(1)
+        what, ps, pe = self._punct(pos)
+        if what == ")":
+            children += [None, self._tok("RPAR", ps, pe)]
+        else:
+            trees, self.trees = self.trees, True
+            try:
+                while True:
+                    m = _LIVE_KEY.match(text, pos)
+                    if m is not None:
+                        key = self._tok("LIVE_KEY", *m.span(1))
+                        e, pos = self.expr(m.end(1))
+                        children.append(Tree("live_kw", [key, e], self._meta(key, e.meta)))
+                    else:
+                        e, pos = self.expr(pos)
+                        children.append(Tree("live_pos", [e], self._meta(e.meta, e.meta)))
+                    what, ps, pe = self._punct(pos)
+                    if what == ",":
+                        children.append(self._tok("COMMA", ps, pe))
+                        pos = pe
+                        continue
+                    if what != ")":
+                        raise _Fail
+                    children.append(self._tok("RPAR", ps, pe))
+                    break
+            finally:
+                self.trees = trees
+        semi, pos = self._semi(pe)
+        children.append(semi)
+        return self._stmt("live_stmt", children, s, semi), pos
 
     def production(self, m: re.Match, s: Token) -> tuple[Tree, int]:
         """A production or a development function ``module = expr;`` (the statement starts with a word)."""

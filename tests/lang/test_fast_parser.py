@@ -176,7 +176,7 @@ def words(draw, depth: int = 0, allow_empty: bool = False) -> str:
 
 @st.composite
 def statements(draw, depth: int = 0) -> str:
-    kind = draw(st.integers(0, 13 if depth == 0 else 9))
+    kind = draw(st.integers(0, 15 if depth == 0 else 9))
     sp = draw(SPACE)
     if kind <= 2:
         pred = draw(words())
@@ -213,7 +213,21 @@ def statements(draw, depth: int = 0) -> str:
         return f"player p{draw(st.sampled_from(['', ': m']))}{''.join(opts)};"
     if kind == 12:
         return draw(st.sampled_from(["interpret all;", "interpret final;", "meter 3/4;", "meter 6 / 8;"]))
+    if kind == 14:
+        return draw(live_statements())
     return "axiom: (C E G) D;"
+
+
+@st.composite
+def live_statements(draw) -> str:
+    """``live NAME = SOURCE(...)``: positional and named arguments (keys also as names: 'min(1, 2)')."""
+    source = draw(st.sampled_from(["cc", "bend", "pressure", "velocity", "notes", "knob", "live"]))
+    args = draw(st.lists(st.one_of(expressions(1), st.builds(
+        lambda key, sp, e: f"{key}{sp}{e}", st.sampled_from(["default", "min", "max", "channel"]), SPACE,
+        expressions(1)), st.sampled_from(["min(1, 2)", "max", "default -1", "channel 2", "1 + min"])),
+        max_size=3))
+    name = draw(st.sampled_from(["t", "live", "tension", "x", "k"]))
+    return f"live {name}{draw(SPACE)}={draw(SPACE)}{source}({', '.join(args)});"
 
 
 @st.composite
@@ -293,6 +307,21 @@ def test_a_megabyte_program_missing_one_semicolon_is_located_within_seconds():
         print(f"\nwall time NOT judged: {took:.1f} s for {cpu:.1f} CPU s (the machine is too busy)")
         return
     assert took < 10, f"{took:.1f} s to the error (lark's path on the whole text took about 50 s)"
+
+
+@pytest.mark.parametrize("text", [
+    "live t = cc(1, default 0.5, min 0, max 1);\naxiom: A;", "live t = pressure();", "live(x) = 1;",
+    "live# -> F;", "lively -> F;", "live -> F;", "live_a -> B;", "live@x t = cc(1);", "live\u00e9 -> F;",
+    "axiom: A live;\nA live -> B;", "live live = cc(1);", "live t = ,(1);", "live t = cc(min(1, 2), max -1);",
+    "live t = cc(min);", "live t = cc(1,);", "live t = cc(min 1 max 2);", "live t = cc(default default);",
+    "live t=cc(channel\n(1));", "live\tt\n=\ncc(\n1\n, default\n 0.5\n)\n;", "live t = cc (1);",
+    "live t = 3;", "live t = cc(max", "lsystem m { live t = cc(1); axiom: C; }\nplayer p: m;",
+    "A -> B\nlive t = cc(1);", "live t = cc(\"s\");", "set top = 2;\nlive t = cc(1, max top * 2);\naxiom: A;",
+])
+def test_live_statements_parse_as_lark_parses_them(text):
+    """``live_stmt`` (lsys.lark, from the gesture branch): LIVE outranks RUN where a statement starts and
+    CALL_OPEN outranks LIVE; LIVE_KEY outranks NAME where an argument starts, unless '(' follows."""
+    assert_same(text)
 
 
 @pytest.mark.parametrize("text", ["->e->quiv C D E;", "axiom: F;\nA <-> B -> C;", "->A -> B;", "A -> ->;",
