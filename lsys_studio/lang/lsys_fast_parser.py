@@ -412,6 +412,8 @@ class _Parser:
         Without ``trees`` an item is a tuple ``(kind, text, line, column, args)`` (kind "run", "sym",
         "call_module", "(" or ")"; groups flattened into their parentheses, as the model builder reads them)
         or a ``timed`` tree."""
+        if not self.trees:
+            return self._word_items(pos, first)
         text = self.text
         trees = self.trees
         items: list = []
@@ -475,6 +477,69 @@ class _Parser:
                 break
             pos = e
         if stack:
+            raise _Fail
+        return items, (m.start(m.lastindex) if m is not None else pos)
+
+    def _word_items(self, pos: int, first) -> tuple[list, int]:
+        """:meth:`word` without ``trees`` (the model builder's path): the same items, with the line tracking
+        of :meth:`_lc` kept in locals between the calls that need it (a megabyte axiom is 400 000 items)."""
+        text = self.text
+        items: list = []
+        append = items.append
+        opened = 0  # open groups (their '(' and ')' are items of the flat list)
+        lpos, line, lstart = self.lpos, self.line, self.lstart
+        match = _WORD.match
+        count, rfind = text.count, text.rfind
+        while True:
+            if first is not None:
+                m, first = first, None
+            else:
+                m = match(text, pos)
+                if m is None:
+                    break
+            k = m.lastindex
+            s, e = m.span(k)
+            if k == _W_ARROW and not items and not opened:
+                # where a word starts, '->' cannot come (lark's lexer does not try it): it is the symbol '-'
+                k, e = _W_SYM, s + 1
+            if k == _W_CALL or k == _W_PUNCT:
+                if k == _W_PUNCT:
+                    c = m.group(k)
+                    if c == "(":
+                        self.lpos, self.line, self.lstart = lpos, line, lstart
+                        timed = self._timed(s, e)
+                        if timed is not None:
+                            lpos, line, lstart = self.lpos, self.line, self.lstart
+                            append(timed[0])
+                            pos = timed[1]
+                            continue
+                        lpos, line, lstart = self.lpos, self.line, self.lstart
+                        opened += 1
+                    elif c == ")" and opened:
+                        opened -= 1
+                    else:
+                        break
+            elif k != _W_RUN and k != _W_SYM and k != _W_TCOMMA:
+                break
+            if s != lpos:
+                nl = count("\n", lpos, s)
+                if nl:
+                    line += nl
+                    lstart = rfind("\n", lpos, s) + 1
+                lpos = s
+            if k == _W_CALL:
+                self.lpos, self.line, self.lstart = lpos, line, lstart
+                args, after, _d = self._xargs(e)
+                lpos, line, lstart = self.lpos, self.line, self.lstart
+                append(("call_module", text[s:e], line, s - lstart + 1, tuple(args or ())))
+                e = after
+            elif k == _W_PUNCT:
+                append((c, c, line, s - lstart + 1, None))
+            else:
+                append(("run" if k == _W_RUN else "sym", text[s:e], line, s - lstart + 1, None))
+            pos = e
+        self.lpos, self.line, self.lstart = lpos, line, lstart
+        if opened:
             raise _Fail
         return items, (m.start(m.lastindex) if m is not None else pos)
 
