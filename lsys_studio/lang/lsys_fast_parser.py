@@ -50,6 +50,7 @@ _LIVE_KEY = re.compile(_WS + r"((?:default|min|max|channel)\b(?!\s*\())")
 # Arguments that are numbers or names only, on one line, e.g. '1, x)' (a name followed by '(' is a call)
 _SIMPLE_ARGS = re.compile(rf"[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*(?:,[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*)*\)")
 _SIMPLE_ARG = re.compile(rf"[ \t,]*(?:({_NUMBER})|({_NAME}))")
+_ONE_ARG = re.compile(rf"[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*\)")  # the commonest: 'F(1)', 'A(x)'
 
 _OPS = {  # operator text -> (precedence level, lark token type)
     "||": (0, "expr__OROP"), "|": (0, "expr__OROP"), "&&": (1, "expr__ANDOP"), "&": (1, "expr__ANDOP"),
@@ -260,6 +261,14 @@ class _Parser:
 
     def _xargs(self, pos: int):
         """``[args] RPAR``: the argument Exprs (None when there are none), the offset after ')', the depth."""
+        m = _ONE_ARG.match(self.text, pos)
+        if m is not None:
+            k = m.lastindex
+            s = m.start(k)
+            line, col = self._lc(s)
+            if k == 1:
+                return [Num(line, col, float(m.group(1)))], m.end(), 0
+            return [Var(line, col, m.group(2))], m.end(), 0
         m = _SIMPLE_ARGS.match(self.text, pos)
         if m is not None:  # numbers and names only, on one line: no expression parser needed
             line, col0 = self._lc(pos)
