@@ -110,6 +110,14 @@ class LiveVoicing:
         """``(channel 1-16, pitch)`` of the keys held."""
         return set(self._open)
 
+    def release(self, at_s: Fraction, like: Buffer) -> list[Stamped]:
+        """Note-offs for every key held, at ``at_s`` (a loop's end: nothing sounds on past it); forgets them."""
+        deadline = like.deadline_ns(at_s)
+        out = [Stamped(float(at_s), deadline, mido.Message("note_off", channel=channel - 1, note=pitch, velocity=0))
+               for channel, pitch in sorted(self._open)]
+        self._open.clear()
+        return out
+
     def messages(self, buffer: Buffer) -> list[Stamped]:
         """The messages of ``buffer.items`` (sorted by time), ordered within each instant."""
         rows: list[tuple[float, int, int, mido.Message]] = []

@@ -20,6 +20,8 @@ API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
     c.play(); c.pause(); c.stop(); c.rewind(); c.step(); c.locate(beats)      # never block: posted
     c.set_sync("internal" | "mtc" | "clock" | "free", port=None)               # also while running
     c.set_range(start_beats, end_beats_or_None); c.set_interval(s); c.set_tempo(bpm_or_None)
+    c.set_loop(start_beats, end_beats) / c.set_loop(None)   # a cycle: wraps seamlessly, no note left hanging
+    c.set_metronome(on, count_in_bars=0, meter=None)        # clicks on the beats; a count-in before Play
     c.status -> Status(state, position_beats, position_seconds, load)
     c.perform(start_s, duration_s, real_s=None, at_ns=None) -> Buffer          # one interval, 3 stages
     c.render(progress=None) -> Performance                                     # offline, free run
@@ -27,11 +29,13 @@ API (the GUI's engine bridge and ``lsys-studio play`` use exactly this)::
     c.wait(timeout) -> bool  # until the transport rests (the piece ended, or stopped)
     c.close()                # silence every note, close sync ports
 
-States: ``stopped`` (also while waiting for sync), ``playing`` (internal clock or free run), ``locked``
-(to MTC or MIDI clock), ``freewheeling`` (timecode paused; coasting). Observer kinds: ``state`` (str),
+States: ``stopped``, ``waiting`` (Play pressed, chasing MTC or MIDI clock, and nothing has arrived yet),
+``playing`` (internal clock or free run), ``locked`` (to MTC or MIDI clock), ``freewheeling`` (timecode
+paused; coasting). Observer kinds: ``state`` (str),
 ``position`` ((beats, seconds)), ``events`` (list of events played), ``load`` (computation / interval),
 ``interval`` (seconds), ``relocated`` ((beats, seconds) after a locate or a jump of the sync source),
-``warning`` and ``error`` (text), ``end`` (beats where the piece or range ended).
+``warning`` and ``error`` (text), ``end`` (beats where the piece or range ended), ``looped`` (beats of the
+loop's start, at each wrap), ``count_in`` (seconds of count-in before the music starts).
 Positions are performance seconds: 0 is where the piece begins, which is timecode ``start_timecode``.
 Stop, pause, locate, a relocation, switching sync and ``close`` silence every sounding note.
 """
@@ -50,7 +54,8 @@ from lsys_studio.interpret.select import perform
 from lsys_studio.midi.scheduler import Scheduler
 from lsys_studio.midi.sync import ClockMaster, MtcMaster, SyncLinks
 from lsys_studio.music.events import Performance
-from lsys_studio.playback.buffer import Buffer, LiveVoicing
+from lsys_studio.playback.buffer import Buffer, LiveVoicing, Stamped
+from lsys_studio.playback.metronome import CLICK_S, Metronome
 from lsys_studio.playback.tevents import TDevelopment, TEvent, Timed, as_offset, performance_of
 from lsys_studio.playback.transport import CHASING, SYNC_SOURCES, Transport
 from lsys_studio.timing.smpte import FrameRate, Timecode
@@ -62,6 +67,8 @@ __all__ = ["SYNC_SOURCES", "AdaptiveInterval", "Conductor", "Status"]
 NOTIFY_EVERY_S = 0.02  # position / load / events notifications at most this often
 RENDER_INTERVAL_S = 4  # interval of the free-run ticker when rendering a tree of timed events offline
 RENDER_CHUNK_BEATS = 8.0  # progress is told after each stretch this long when rendering one development
+LATE_TOLERANCE_S = Fraction(1, 100)  # a message handed over later than its deadline by more is "late"
+MIN_LOOP_S = Fraction(1, 20)  # a shorter loop would wrap several times per interval: refused
 
 
 class Status(NamedTuple):
@@ -177,6 +184,11 @@ class Conductor(Transport):
         self._last_note = 0.0
         self._events_out: list = []
         self.realtime_lost = 0  # intervals computed too late for real time
+        self.late_ns = 0  # how late the latest real-time interval's first message was handed over
+        self._recent: list[Buffer] = []  # the last real-time buffers (what sounds now is in one of them)
+        self._loop: tuple[Fraction, Fraction] | None = None  # beats
+        self.metronome = Metronome()
+        self.loops = 0  # wraps since the last Play
 
     def _scheduler(self, output) -> Scheduler | None:
         if output is None:
@@ -251,9 +263,16 @@ class Conductor(Transport):
         buf = self._heard
         if buf is None or buf.at_ns is None or buf.real_s is None or not self._playing:
             return self._pos_s
+        now = self.clock.now_ns()
+        for older in reversed(self._recent):  # a loop's wrap: the buffer before it may still be sounding
+            if older.at_ns is not None and older.at_ns <= now:
+                if older is not buf and older.real_s:
+                    t = older.start_s + ns_to_seconds(now - older.at_ns) * (older.end_s - older.start_s) / older.real_s
+                    return min(max(t, older.start_s), older.end_s)
+                break
         span = buf.end_s - buf.start_s
         speed = span / buf.real_s if buf.real_s else Fraction(1)
-        t = buf.start_s + ns_to_seconds(self.clock.now_ns() - buf.at_ns) * speed
+        t = buf.start_s + ns_to_seconds(now - buf.at_ns) * speed
         return min(max(t, self._run_s), self._pos_s)
 
     # --- status -------------------------------------------------------------------------------------------
@@ -365,14 +384,80 @@ class Conductor(Transport):
     def _post_stage(self, buffer: Buffer, send: bool) -> None:
         if send or self.sinks:
             buffer.messages = self.voicing.messages(buffer)
-        if send and self.scheduler is not None and buffer.messages:
-            self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in buffer.messages])
+        clicks = self._clicks(buffer) if send else []
+        if send and self.scheduler is not None and (buffer.messages or clicks):
+            self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in (*buffer.messages, *clicks)])
+            if buffer.at_ns is not None and buffer.messages:
+                first = min(d for _, d, _ in buffer.messages if d is not None)
+                self.late_ns = max(self.late_ns, self.clock.now_ns() - first)
         until = buffer.deadline_ns(buffer.end_s)
         if send and until is not None and self.links.masters:
             self.links.post(until, self.beats_at(buffer.end_s), lambda b: buffer.deadline_ns(self.seconds_at(b)))
         for sink in list(self.sinks):
             sink(buffer)
         self._events_out.extend(buffer.events())
+
+    def _clicks(self, buffer: Buffer) -> list[Stamped]:
+        """The metronome's messages for a real-time interval (never for an offline one)."""
+        if not self.metronome.on or buffer.at_ns is None:
+            return []
+        out = []
+        for click in self.metronome.clicks(self.beats_at(buffer.start_s), self.beats_at(buffer.end_s),
+                                           self.seconds_at):
+            on, off = click.messages(self.metronome.channel)
+            out.append(Stamped(click.seconds, buffer.deadline_ns(click.seconds), on))
+            out.append(Stamped(click.seconds, buffer.deadline_ns(click.seconds + CLICK_S), off))
+        return out
+
+    def set_loop(self, start_beats: Number | None, end_beats: Number | None = None) -> None:
+        """Loop (cycle) ``[start_beats, end_beats)`` while playing on the internal clock; None: no loop."""
+        if start_beats is None:
+            self._post("loop", None, interrupt=False)
+            return
+        if end_beats is None or as_fraction(end_beats) <= as_fraction(start_beats):
+            raise UsageError(f"a loop must end after it starts, not {start_beats!r} to {end_beats!r} beats")
+        self._post("loop", (max(as_fraction(start_beats), Fraction(0)), as_fraction(end_beats)), interrupt=False)
+
+    def set_metronome(self, on: bool, count_in_bars: int = 0, meter=None) -> None:
+        """Clicks on every beat while playing (``on``); ``count_in_bars`` bars of clicks before Play starts
+        the music; ``meter`` (a :class:`~lsys_studio.music.meter.Meter`) accents the bars."""
+        self._post("metronome", Metronome(meter or self.metronome.meter, on=on, count_in_bars=count_in_bars),
+                   interrupt=False)
+
+    def _count_in(self, ticker: RealTimeTicker) -> None:
+        """(Play) the metronome's count-in: its clicks go out now and the music starts after them."""
+        beats = self.beats_at(self._pos_s)
+        beat_s = self.seconds_at(beats + 1) - self.seconds_at(beats)
+        clicks = self.metronome.count_in(beats, beat_s)
+        if not clicks or self.scheduler is None:
+            return
+        first = ticker.deadline_ns(self._pos_s)
+        ticker.delay(seconds_to_ns(beat_s * len(clicks)))
+        messages = []
+        for click in clicks:
+            on, off = click.messages(self.metronome.channel)
+            at = first + round(click.seconds * 1e9)
+            messages += [(at, on), (at + round(CLICK_S * 1e9), off)]
+        self.scheduler.schedule_many(messages)
+        self._notify("count_in", float(beat_s * len(clicks)))
+
+    def _do_loop(self, loop) -> None:
+        if loop is not None:
+            self.main.learn_to(loop[1])  # the tempo up to its end: its seconds are right
+        self._loop = loop
+
+    def _do_metronome(self, metronome: Metronome) -> None:
+        self.metronome = metronome
+
+    def _loop_s(self) -> tuple[Fraction, Fraction] | None:
+        """The loop in performance seconds (None: none, or the transport follows another clock)."""
+        if self._loop is None or self.sync_source in CHASING:
+            return None
+        start, end = self.seconds_at(self._loop[0]), self.seconds_at(self._loop[1])
+        stop_s = self._stop_s()
+        if stop_s is not None:
+            end = min(end, stop_s)
+        return (start, end) if end - start >= MIN_LOOP_S else None
 
     # --- offline -------------------------------------------------------------------------------------------
     def render(self, *, progress=None, title: str = "", interval_s: Number = RENDER_INTERVAL_S) -> Performance:
@@ -443,7 +528,7 @@ class Conductor(Transport):
                 if self._commands.empty():
                     ticker.start()  # woken by a command already handled: carry on
                 return
-            if self._state != "stopped":  # the timecode stopped: silence, wait for it to come back
+            if self._state not in ("stopped", "waiting"):  # the timecode stopped: silence, wait for it
                 self._silence()
                 self._set_state("stopped")
             self._pos_s = tick.start_s
@@ -464,18 +549,46 @@ class Conductor(Transport):
         if self._ended or (stop_s is not None and start >= stop_s and self.sync_source in CHASING):
             self._pos_s = end
             return
+        loop = self._loop_s()
+        at_ns = tick.deadline_ns
+        speed = as_fraction(tick.speed) if tick.speed > 0 else None
+        while loop is not None and start < loop[1] < end:  # the loop's end falls in this interval: wrap
+            buffer = self._perform_part(start, loop[1], at_ns, speed)
+            at_ns = buffer.deadline_ns(loop[1])
+            self._wrap(loop, buffer)
+            start, end = loop[0], loop[0] + (end - loop[1])
         last = stop_s is not None and end >= stop_s
         if last:
             end = max(stop_s, start)
-        real = None
-        if tick.deadline_ns is not None and tick.speed > 0:
-            real = (end - start) / as_fraction(tick.speed)
-        buffer = self.perform(start, end - start, real, tick.deadline_ns)
+        buffer = self._perform_part(start, end, at_ns, speed)
+        self._pos_s = end
+        if loop is not None and end == loop[1]:
+            self._wrap(loop, buffer)
+        elif last or self.root.finished():
+            self._finish(buffer)
+
+    def _perform_part(self, start: Fraction, end: Fraction, at_ns: int | None, speed: Fraction | None) -> Buffer:
+        real = None if at_ns is None or speed is None else (end - start) / speed
+        buffer = self.perform(start, end - start, real, at_ns)
         if real is not None:
             self._heard = buffer
-        self._pos_s = end
-        if last or self.root.finished():
-            self._finish(buffer)
+            self._recent = [*self._recent[-7:], buffer]
+        return buffer
+
+    def _wrap(self, loop: tuple[Fraction, Fraction], before: Buffer) -> None:
+        """At the loop's end: every held key ends there, the development goes back to the loop's start (its
+        controller state chased), and the ticker's time line carries on from there without a gap."""
+        released = self.voicing.release(loop[1], before)
+        if self.scheduler is not None and released:
+            self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in released])
+        self._chase = self.root.locate(loop[0])
+        self._ended = False
+        wrap = getattr(self._ticker, "wrap", None)
+        if wrap is not None:
+            wrap(loop[1], loop[0])
+        self._pos_s = self._run_s = loop[0]
+        self.loops += 1
+        self._notify("looped", float(self.beats_at(loop[0])))
 
     def _finish(self, buffer: Buffer) -> None:
         """The piece (or range) has ended: the last note-offs at their times, then rest (or keep chasing)."""
@@ -507,14 +620,24 @@ class Conductor(Transport):
         if now != before:
             self._ticker.interval_s = now
             self._notify("interval", float(now))
-        late = tick.late_ns > seconds_to_ns(self.lookahead_s)
+        # Late is what a listener hears: a message handed to the scheduler after its deadline. A wake-up
+        # later than the lookahead is not late music by itself (an interval whose first note is further in
+        # is still on time); the old check warned on it alone, so one stall of the thread at 1 % load gave
+        # "an interval started 104 ms late" with every note on time.
+        late_ns, self.late_ns = self.late_ns, 0
+        late = late_ns > seconds_to_ns(LATE_TOLERANCE_S)
         if self.adaptive.saturated or late:
             self.realtime_lost += 1
             if not self._warned:
                 self._warned = True
-                why = (f"computing {1000 * compute_s:.0f} ms of work per {1000 * float(now):.0f} ms interval "
-                       f"(the maximum)" if self.adaptive.saturated
-                       else f"an interval started {tick.late_ns / 1e6:.0f} ms late")
+                if self.adaptive.saturated:
+                    why = (f"computing {1000 * compute_s:.0f} ms of work per {1000 * float(now):.0f} ms interval "
+                           "(the maximum)")
+                elif compute_s * 1e9 >= late_ns:
+                    why = f"notes went out {late_ns / 1e6:.0f} ms late (computing one interval took {1000 * compute_s:.0f} ms)"
+                else:
+                    why = (f"notes went out {late_ns / 1e6:.0f} ms late: the engine's thread was held up "
+                           f"{tick.late_ns / 1e6:.0f} ms before it could compute (the machine is busy)")
                 self._notify("warning", f"cannot keep real time: {why}; the music is late")
         elif self._warned and now <= self.adaptive.target:
             self._warned = False

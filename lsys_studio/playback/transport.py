@@ -160,7 +160,8 @@ class Transport:
         if self._pos_s < self._start_s() or (stop_s is not None and self._pos_s >= stop_s):
             self._seek_start()
         self._playing, self._ended = True, False
-        self._roll()
+        self.loops = 0
+        self._roll(count_in=True)
 
     def _do_pause(self, _arg) -> None:
         heard = self._heard_s()
@@ -246,6 +247,7 @@ class Transport:
             self.scheduler.flush()
         self.voicing.reset()
         self._heard = None
+        self._recent = []
 
     def _halt(self, heard: Fraction | None = None) -> None:
         was = self._playing
@@ -272,10 +274,12 @@ class Transport:
         self._pos_s = self._run_s = seconds
         self._ended = False
         self._heard = None
+        self._recent = []
         self._notify("relocated", (float(self.beats_at(seconds)), float(seconds)))
 
-    def _roll(self) -> None:
-        """(Re)start the ticker of the sync source from the current position."""
+    def _roll(self, count_in: bool = False) -> None:
+        """(Re)start the ticker of the sync source from the current position (after the metronome's
+        count-in, with ``count_in``, on the internal clock)."""
         source = self.sync_source
         ticker = self._ticker
         self._run_s = self._pos_s
@@ -284,6 +288,8 @@ class Transport:
                 ticker = RealTimeTicker(self._pos_s, self.adaptive.current, self.lookahead_s, self.clock)
             ticker.interval_s = self.adaptive.current
             ticker.start(self._pos_s)
+            if count_in:
+                self._count_in(ticker)
             self._set_state("playing")
             self.links.start(self._pos_s, self.beats_at(self._pos_s), ticker.deadline_ns(self._pos_s))
         elif source == "free":
@@ -299,7 +305,7 @@ class Transport:
                     self._open_input()
                 ticker = MtcTicker(self.links.chaser, offset_s=self.start_timecode_s, interval_s=self.adaptive.current,
                                    lookahead_s=self.lookahead_s, clock=self.clock)
-            self._set_state("stopped")  # until the timecode is locked
+            self._set_state("waiting")  # until the timecode (or clock) is locked
         self._ticker = ticker
         self._warned = False
 

@@ -182,6 +182,10 @@ class FreeRunTicker:
         """Continue from ``start_s``."""
         self.position_s = as_fraction(start_s)
 
+    def wrap(self, from_s: Number, to_s: Number) -> None:
+        """A loop: performance time ``from_s`` becomes ``to_s`` (what is ahead of it moves along)."""
+        self.position_s -= as_fraction(from_s) - as_fraction(to_s)
+
 
 class RealTimeTicker:
     """The internal clock (sync mode i): interval after interval on the monotonic clock, absolute deadlines.
@@ -211,6 +215,20 @@ class RealTimeTicker:
     def stop(self) -> None:
         """Wake a ``next_tick`` blocked in another thread; it returns a ``stopped`` tick."""
         self._wake.set()
+
+    def delay(self, ns: int) -> None:
+        """Everything from now on sounds ``ns`` later (a count-in before the music)."""
+        if self._origin_ns is None:
+            self.start()
+        assert self._origin_ns is not None
+        self._origin_ns += int(ns)
+
+    def wrap(self, from_s: Number, to_s: Number) -> None:
+        """A loop: performance time ``from_s`` becomes ``to_s``, sounding when ``from_s`` would have: the
+        time line runs on seamlessly (deadlines stay absolute) and the position jumps back."""
+        shift = as_fraction(from_s) - as_fraction(to_s)
+        self._origin_s -= shift
+        self.position_s -= shift
 
     def deadline_ns(self, t_s: Number) -> int:
         """Monotonic ns at which performance time ``t_s`` sounds."""
