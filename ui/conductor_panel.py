@@ -1,6 +1,7 @@
 """The Conductor panel (thesis Figure 9-19): transport, time display, start/end/increment, a time bar
 that shows progress and locates on click, sync source (changeable while running), status and load,
-output and sync ports, tempo.
+output and sync ports, tempo; a loop (cycle) range -- dragged on the time bar or typed -- a metronome and
+a count-in of N bars.
 
 Times are shown and typed in the selected format — SMPTE (``hh:mm:ss:ff``), bars:beats:ticks, or
 seconds — converted through the piece's tempo map (:mod:`lsys_studio.timing`).
@@ -8,6 +9,7 @@ seconds — converted through the piece's tempo map (:mod:`lsys_studio.timing`).
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 
 from PySide6.QtCore import QRectF, QSize, Qt, Signal
@@ -19,6 +21,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QLineEdit,
     QSizePolicy,
+    QSpinBox,
     QStyle,
     QToolButton,
     QVBoxLayout,
@@ -37,13 +40,16 @@ __all__ = ["SYNTH_LABEL", "SYNTH_OUTPUT", "ConductorPanel", "TimeBar", "TimeForm
 
 SYNC_LABELS = {"internal": "Internal clock", "mtc": "MIDI Time Code", "clock": "MIDI clock", "free": "Free run"}
 FORMAT_LABELS = {"smpte": "SMPTE", "bbt": "Bars:beats:ticks", "seconds": "Seconds"}
-STATE_COLORS = {"stopped": "#607d8b", "playing": "#2e7d32", "locked": "#1565c0", "freewheeling": "#ef6c00"}
+STATE_COLORS = {"stopped": "#607d8b", "playing": "#2e7d32", "locked": "#1565c0", "freewheeling": "#ef6c00",
+                "waiting": "#8e24aa"}
 NO_OUTPUT = "no MIDI output"
 SYNTH_OUTPUT = "synth"  # the Output box's data for the built-in synthesiser
 SYNTH_LABEL = "Built-in synth"
 _PORT_TIPS = {True: "The MIDI port the music is played into",
               False: "Where MIDI Time Code or MIDI clock comes in (with Sync set to one of them)"}
 _STATE_TEXT = {"stopped": "STOPPED", "playing": "PLAYING", "locked": "LOCKED", "freewheeling": "FREE-WHEELING"}
+_WAITING_TEXT = {"mtc": "WAITING FOR TIMECODE", "clock": "WAITING FOR MIDI CLOCK"}
+DRAG_PX = 4  # a press that moves further on the time bar drags a loop; a shorter one is a click (locate)
 
 
 class TimeFormat:
@@ -79,9 +85,11 @@ class TimeFormat:
 
 
 class TimeBar(QWidget):
-    """Progress from start to end; a click (or drag) locates there (``locateRequested(beats)``)."""
+    """Progress from start to end; a click locates there (``locateRequested(beats)``); a drag sets the
+    loop over the beats it covers, snapped to whole beats (``loopRequested(start, end)``)."""
 
     locateRequested = Signal(float)
+    loopRequested = Signal(float, float)
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -89,10 +97,14 @@ class TimeBar(QWidget):
         self.position_beats = 0.0
         self.start_beats, self.end_beats = 0.0, None
         self.sections: list[tuple[float, str]] = []
+        self.loop: tuple[float, float] | None = None  # beats of the loop shown
+        self.loop_on = False
+        self._press_x: float | None = None
+        self._dragging = False
         self.setMinimumHeight(26)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
         self.setCursor(Qt.CursorShape.PointingHandCursor)
-        self.setToolTip("Click to locate")
+        self.setToolTip("Click to locate; drag to set the loop (cycle) range")
 
     def sizeHint(self) -> QSize:  # noqa: N802 - Qt's name
         return QSize(400, 28)
@@ -127,6 +139,19 @@ class TimeBar(QWidget):
         p.setPen(Qt.PenStyle.NoPen)
         p.setBrush(QColor("#81c784"))
         p.drawRoundedRect(done, 4, 4)
+        if self.loop is not None:  # the loop: a band over its beats, brackets at its ends
+            a, b = (self.x_at(v) for v in self.loop)
+            color = QColor("#f9a825" if self.loop_on else "#b0bec5")
+            band = QColor(color)
+            band.setAlpha(110)
+            p.setPen(Qt.PenStyle.NoPen)
+            p.setBrush(band)
+            p.drawRect(QRectF(a, r.top(), b - a, r.height()))
+            p.setPen(QPen(color.darker(140), 3))
+            for x, inward in ((a, 4), (b, -4)):
+                p.drawLine(round(x), round(r.top()), round(x), round(r.bottom()))
+                p.drawLine(round(x), round(r.top()), round(x + inward), round(r.top()))
+                p.drawLine(round(x), round(r.bottom()), round(x + inward), round(r.bottom()))
         p.setPen(QPen(QColor("#546e7a"), 1))
         for beats, _text in self.sections:
             x = self.x_at(beats)
@@ -141,13 +166,37 @@ class TimeBar(QWidget):
         p.drawLine(round(x), round(r.top()) - 3, round(x), round(r.bottom()) + 3)
         p.end()
 
+    def _dragged(self, x: float) -> tuple[float, float]:
+        """The loop a drag from the press to ``x`` covers, on whole beats (at least one)."""
+        assert self._press_x is not None
+        a, b = sorted((self.beats_at(self._press_x), self.beats_at(x)))
+        start, end = float(math.floor(a)), float(math.ceil(b))
+        if end - start < 1:
+            end = start + 1
+        return start, min(end, max(float(math.ceil(self.length_beats)), start + 1))
+
     def mousePressEvent(self, event) -> None:  # noqa: N802 - Qt's name
         if event.button() == Qt.MouseButton.LeftButton:
-            self.locateRequested.emit(self.beats_at(event.position().x()))
+            self._press_x, self._dragging = event.position().x(), False
 
     def mouseMoveEvent(self, event) -> None:  # noqa: N802 - Qt's name
-        if event.buttons() & Qt.MouseButton.LeftButton:
-            self.locateRequested.emit(self.beats_at(event.position().x()))
+        if self._press_x is None or not event.buttons() & Qt.MouseButton.LeftButton:
+            return
+        x = event.position().x()
+        if self._dragging or abs(x - self._press_x) > DRAG_PX:
+            self._dragging = True
+            self.loop, self.loop_on = self._dragged(x), True
+            self.update()
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        if event.button() != Qt.MouseButton.LeftButton or self._press_x is None:
+            return
+        x = event.position().x()
+        if self._dragging:
+            self.loopRequested.emit(*self._dragged(x))
+        else:
+            self.locateRequested.emit(self.beats_at(x))
+        self._press_x, self._dragging = None, False
 
 
 class ConductorPanel(QWidget):
@@ -182,6 +231,24 @@ class ConductorPanel(QWidget):
             b.setObjectName(f"transport-{name}")
             transport.addWidget(b)
             self.buttons[name] = b
+        self.loop_button = QToolButton()
+        self.loop_button.setText("Loop")
+        self.loop_button.setCheckable(True)
+        self.loop_button.setObjectName("transport-loop")
+        self.loop_button.setToolTip("Loop (cycle) the range dragged on the time bar or typed in Loop from/to")
+        self.metronome_button = QToolButton()
+        self.metronome_button.setText("Click")
+        self.metronome_button.setCheckable(True)
+        self.metronome_button.setObjectName("transport-metronome")
+        self.metronome_button.setToolTip("Metronome: a click on every beat (GM percussion, channel 10)")
+        self.count_in_box = QSpinBox()
+        self.count_in_box.setRange(0, 8)
+        self.count_in_box.setPrefix("count-in ")
+        self.count_in_box.setSuffix(" bars")
+        self.count_in_box.setSpecialValueText("no count-in")
+        self.count_in_box.setToolTip("Bars of clicks before the music starts when Play is pressed")
+        for widget in (self.loop_button, self.metronome_button, self.count_in_box):
+            transport.addWidget(widget)
         self.section_box = QComboBox()  # the piece's named sections: choosing one goes there
         self.section_box.setObjectName("transport-sections")
         self.section_box.setToolTip("Go to a section of the piece")
@@ -212,6 +279,11 @@ class ConductorPanel(QWidget):
 
         self.time_bar = TimeBar()
         self.start_edit, self.end_edit = QLineEdit(), QLineEdit()
+        self.loop_start_edit, self.loop_end_edit = QLineEdit(), QLineEdit()
+        self.loop_start_edit.setToolTip("Where the loop starts (the time format above)")
+        self.loop_end_edit.setToolTip("Where the loop ends and playback wraps to its start")
+        self.loop_start_edit.setObjectName("loop-start")
+        self.loop_end_edit.setObjectName("loop-end")
         self.start_edit.setToolTip("Where playback starts (and rewind returns to)")
         self.end_edit.setToolTip("Where playback stops; empty = the end of the piece")
         self.interval_box = QDoubleSpinBox()
@@ -241,10 +313,11 @@ class ConductorPanel(QWidget):
         self.refresh_button = QToolButton()
         self.refresh_button.setIcon(self.style().standardIcon(QStyle.StandardPixmap.SP_BrowserReload))
         self.refresh_button.setToolTip("Look for MIDI ports again")
-        for edit in (self.start_edit, self.end_edit):
+        for edit in (self.start_edit, self.end_edit, self.loop_start_edit, self.loop_end_edit):
             edit.setMaximumWidth(150)
         fields = QHBoxLayout()
         for label, widget, stretch in (("Start", self.start_edit, 0), ("End", self.end_edit, 0),
+                                       ("Loop from", self.loop_start_edit, 0), ("to", self.loop_end_edit, 0),
                                        ("Increment", self.interval_box, 0), ("Tempo", self.tempo_box, 0),
                                        ("Sync", self.sync_box, 0), ("from", self.sync_port_box, 1),
                                        ("Output", self.output_box, 1)):
@@ -289,6 +362,12 @@ class ConductorPanel(QWidget):
         b["step"].clicked.connect(bridge.step)
         self.time_bar.locateRequested.connect(bridge.locate)
         self.time_bar.locateRequested.connect(self._show_position)  # at once; the engine confirms
+        self.time_bar.loopRequested.connect(self.set_loop)
+        self.loop_button.toggled.connect(self._loop_toggled)
+        self.loop_start_edit.editingFinished.connect(self._loop_edited)
+        self.loop_end_edit.editingFinished.connect(self._loop_edited)
+        self.metronome_button.toggled.connect(self._metronome_changed)
+        self.count_in_box.valueChanged.connect(self._metronome_changed)
         self.section_box.activated.connect(self._section_chosen)
         self.format_box.currentIndexChanged.connect(self._format_changed)
         self.rate_box.currentIndexChanged.connect(self._format_changed)
@@ -331,6 +410,7 @@ class ConductorPanel(QWidget):
             self.tempo_box.blockSignals(False)
         self._refresh_fields()
         self._show_position(self.bridge.position_beats)
+        self._metronome_changed()  # the new piece's bars accent the clicks
 
     def _section_chosen(self, index: int) -> None:
         beats = self.section_box.itemData(index)
@@ -384,7 +464,8 @@ class ConductorPanel(QWidget):
     def _show_state(self, state: str) -> None:
         self.state = state
         color = STATE_COLORS.get(state, "#607d8b")
-        self.status_label.setText(_STATE_TEXT.get(state, state.upper()))
+        text = _WAITING_TEXT.get(self.bridge.sync_source, "WAITING") if state == "waiting" else None
+        self.status_label.setText(text or _STATE_TEXT.get(state, state.upper()))
         palette = self.status_label.palette()  # a palette, not a style sheet: no re-polish while playing
         palette.setColor(QPalette.ColorRole.Window, QColor(color))
         palette.setColor(QPalette.ColorRole.WindowText, QColor("white"))
@@ -411,10 +492,56 @@ class ConductorPanel(QWidget):
         self.start_edit.setText(self.fmt.format(start))
         self.end_edit.setText(self.fmt.format(end) if end is not None else "")
         self.end_edit.setPlaceholderText(f"end: {self.fmt.format(self.length_beats)}")
+        loop = self.time_bar.loop
+        self.loop_start_edit.setText("" if loop is None else self.fmt.format(loop[0]))
+        self.loop_end_edit.setText("" if loop is None else self.fmt.format(loop[1]))
+        self.loop_start_edit.setPlaceholderText("drag on the time bar")
+
+    # ---- the loop and the metronome
+    def set_loop(self, start: float, end: float, on: bool = True) -> None:
+        """Show and use the loop ``[start, end)`` beats (``on``: looping now)."""
+        self.time_bar.loop, self.time_bar.loop_on = (float(start), float(end)), on
+        self.loop_button.blockSignals(True)
+        self.loop_button.setChecked(on)
+        self.loop_button.blockSignals(False)
+        self.bridge.set_loop(float(start), float(end), on)
+        self.time_bar.update()
+        self._refresh_fields()
+
+    def _loop_toggled(self, on: bool) -> None:
+        loop = self.time_bar.loop
+        if loop is None:  # nothing dragged yet: the bar around the playhead
+            bar = float(self.fmt.meter.signature_at(self.bridge.position_beats).bar_length)
+            first = self.bridge.position_beats // bar * bar
+            loop = (first, first + bar)
+        self.set_loop(*loop, on=on)
+
+    def _loop_edited(self) -> None:
+        try:
+            start = self.fmt.parse(self.loop_start_edit.text())
+            end = self.fmt.parse(self.loop_end_edit.text())
+        except (LSysError, ValueError, ZeroDivisionError) as exc:
+            if self.loop_start_edit.text().strip() and self.loop_end_edit.text().strip():
+                self.bridge.message.emit("error", f"Conductor: loop: {exc}", None)
+                self._refresh_fields()
+            return
+        if end <= start:
+            self.bridge.message.emit("error", "Conductor: the loop must end after it starts", None)
+            self._refresh_fields()
+            return
+        if self.time_bar.loop != (start, end):
+            self.set_loop(start, end, on=True)
+
+    def _metronome_changed(self, *_args) -> None:
+        self.bridge.set_metronome(self.metronome_button.isChecked(), self.count_in_box.value(), self.fmt.meter)
 
     def clear_range(self) -> None:
-        """A new piece: no range on the time bar or in the fields (the bridge forgot it too)."""
+        """A new piece: no range or loop on the time bar or in the fields (the bridge forgot them too)."""
         self.time_bar.start_beats, self.time_bar.end_beats = 0.0, None
+        self.time_bar.loop, self.time_bar.loop_on = None, False
+        self.loop_button.blockSignals(True)
+        self.loop_button.setChecked(False)
+        self.loop_button.blockSignals(False)
         self.time_bar.update()
         self._refresh_fields()
 

@@ -135,6 +135,7 @@ class EngineBridge(QObject):
     message = Signal(str, str, object)  # severity, text, Diagnostic or None
     busyChanged = Signal(bool)
     ended = Signal(float)
+    looped = Signal(float)  # beats of the loop's start, at each wrap
 
     _engine_note = Signal(int, str, object)
 
@@ -152,6 +153,9 @@ class EngineBridge(QObject):
         self.sync_source, self.sync_port = "internal", None
         self.interval_s = interval_s
         self.range_beats: tuple[float, float | None] = (0.0, None)
+        self.loop_beats: tuple[float, float] | None = None  # the loop range (kept while looping is off)
+        self.looping = False
+        self.metronome: tuple[bool, int, object] = (False, 0, None)  # on, count-in bars, Meter
         self.tempo_bpm: float | None = None
         self.rolling = False
         self.options: dict = {}
@@ -237,6 +241,9 @@ class EngineBridge(QObject):
         conductor.add_observer(_Observer(self, generation))
         self._call(conductor, "set_interval", self.interval_s)
         self._call(conductor, "set_range", *self.range_beats)
+        if self.looping and self.loop_beats is not None:
+            conductor.set_loop(*self.loop_beats)
+        conductor.set_metronome(*self.metronome)
         conductor.set_sync(self.sync_source, self.sync_port)
         if position:
             conductor.locate(position)
@@ -309,6 +316,8 @@ class EngineBridge(QObject):
         self._call(self.conductor, "stop")
         self.range_beats = (0.0, None)
         self._call(self.conductor, "set_range", 0.0, None)
+        self.loop_beats, self.looping = None, False
+        self._call(self.conductor, "set_loop", None)
         self._call(self.conductor, "locate", 0.0)
         self.position_beats = self.position_seconds = 0.0
         self.state = "stopped"
@@ -318,6 +327,19 @@ class EngineBridge(QObject):
     def set_range(self, start_beats: float, end_beats: float | None) -> None:
         self.range_beats = (float(start_beats), end_beats)
         self._call(self.conductor, "set_range", float(start_beats), end_beats)
+
+    def set_loop(self, start_beats: float, end_beats: float, on: bool = True) -> None:
+        """Loop ``[start, end)`` beats while playing (``on``), or keep the range with looping off."""
+        self.loop_beats, self.looping = (float(start_beats), float(end_beats)), on
+        if on:
+            self._call(self.conductor, "set_loop", float(start_beats), float(end_beats))
+        else:
+            self._call(self.conductor, "set_loop", None)
+
+    def set_metronome(self, on: bool, count_in_bars: int = 0, meter=None) -> None:
+        """Clicks on the beats while playing; ``count_in_bars`` bars of them before Play starts the music."""
+        self.metronome = (bool(on), int(count_in_bars), meter)
+        self._call(self.conductor, "set_metronome", *self.metronome)
 
     def set_interval(self, seconds: float) -> None:
         self.interval_s = float(seconds)
@@ -501,6 +523,8 @@ class EngineBridge(QObject):
             self.rolling = False
             self._show_position()
             self.ended.emit(beats)
+        elif kind == "looped":
+            self.looped.emit(float(payload))
         elif kind in ("warning", "error"):
             self.message.emit(kind, str(payload), payload if isinstance(payload, Diagnostic) else None)
 

@@ -16,7 +16,15 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QSize, Qt, Signal
 from PySide6.QtGui import QPainter
-from PySide6.QtWidgets import QGraphicsItem, QLabel, QSizePolicy, QVBoxLayout, QWidget
+from PySide6.QtWidgets import (
+    QGraphicsItem,
+    QHBoxLayout,
+    QLabel,
+    QSizePolicy,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
 
 from lsys_studio.music.events import ControlChange, Note, Performance, PitchBend
 from lsys_studio.music.meter import format_bbt
@@ -104,6 +112,24 @@ class PianoRoll(QWidget):
         layout.setSpacing(2)
         self.view = pg.GraphicsLayoutWidget()
         layout.addWidget(self.view, 1)
+        self.collapsed: set[str] = set()  # lanes folded away by hand (they keep their content)
+        self.lane_buttons: dict[str, QToolButton] = {}
+        lane_bar = QHBoxLayout()
+        lane_bar.setContentsMargins(4, 0, 4, 0)
+        self.lane_label = QLabel("Lanes:")
+        lane_bar.addWidget(self.lane_label)
+        for title, _ccs, _range in LANES:
+            button = QToolButton()
+            button.setCheckable(True)
+            button.setChecked(True)
+            button.setAutoRaise(True)
+            button.setObjectName(f"lane-{title}")
+            button.setToolTip(f"Show or fold the {title} lane")
+            button.toggled.connect(lambda on, t=title: self.set_lane_collapsed(t, not on))
+            lane_bar.addWidget(button)
+            self.lane_buttons[title] = button
+        lane_bar.addStretch(1)
+        layout.addLayout(lane_bar)
         self.info = ElidedLabel("Click a note to see what made it.")
         layout.addWidget(self.info)
 
@@ -202,8 +228,16 @@ class PianoRoll(QWidget):
         """Only the controller lanes with something in them take room; the time axis goes under the lowest
         one shown (under the notes when none is)."""
         layout = self.view.ci.layout
-        shown = [title for title, plot in self.lanes.items()
-                 if any(i.getViewBox() is plot.getViewBox() for i in self._items)]
+        filled = [title for title, plot in self.lanes.items()
+                  if any(i.getViewBox() is plot.getViewBox() for i in self._items)]
+        for title, button in self.lane_buttons.items():  # a button for each lane with something in it
+            button.setVisible(title in filled)
+            button.blockSignals(True)
+            button.setChecked(title not in self.collapsed)
+            button.blockSignals(False)
+            button.setText(("▸ " if title in self.collapsed else "▾ ") + title)
+        self.lane_label.setVisible(bool(filled))
+        shown = [title for title in filled if title not in self.collapsed]
         for row, (title, plot) in enumerate(self.lanes.items(), start=1):
             on = title in shown
             plot.setVisible(on)
@@ -218,6 +252,13 @@ class PianoRoll(QWidget):
             self.notes_plot.showAxis("bottom")
             self.notes_plot.setLabel("bottom", "beats")
         self.shown_lanes = shown
+
+    def set_lane_collapsed(self, title: str, collapsed: bool) -> None:
+        """Fold the controller lane ``title`` away (its button stays, to unfold it) or show it again."""
+        if title not in self.lanes:
+            raise KeyError(f"no lane {title!r} (lanes: {', '.join(self.lanes)})")
+        (self.collapsed.add if collapsed else self.collapsed.discard)(title)
+        self._show_lanes()
 
     def _fit_note_heights(self) -> None:
         """Keep note bars at least MIN_NOTE_PX tall on screen, whatever the pitch range shown."""

@@ -1,0 +1,221 @@
+"""The transport as a composer uses it, in the real window under Xvfb, into a real JACK receiver: a loop
+dragged on the time bar (and typed) wraps with every note ended, the metronome and its count-in click on the
+beats, "waiting for timecode" while chasing nothing, controller lanes folded by hand, and the 50 ms GUI-thread
+watchdog while looping and while zooming the roll."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from PySide6.QtCore import QPoint, QPointF, Qt, QTimer
+
+from lsys_studio.playback.metronome import ACCENT_PITCH, BEAT_PITCH, CLICK_CHANNEL
+
+TRIO = "trio_players_11_6_2.lsys"
+
+
+def balanced(receiver) -> bool:
+    held: dict = {}
+    for m in receiver.messages():
+        key = (m.channel, getattr(m, "note", None))
+        if m.type == "note_on" and m.velocity:
+            held[key] = held.get(key, 0) + 1
+        elif m.type in ("note_on", "note_off"):
+            held[key] = held.get(key, 0) - 1
+    return all(n <= 0 for n in held.values())
+
+
+def drag(qtbot, widget, x0: float, x1: float) -> None:
+    y = widget.height() // 2
+    qtbot.mousePress(widget, Qt.MouseButton.LeftButton, pos=QPoint(round(x0), y))
+    for k in range(1, 9):
+        qtbot.mouseMove(widget, QPoint(round(x0 + (x1 - x0) * k / 8), y))
+    qtbot.mouseRelease(widget, Qt.MouseButton.LeftButton, pos=QPoint(round(x1), y))
+
+
+class Watchdog:
+    """Beats of a 5 ms timer on the GUI thread: the gaps, with how much of each this process waited for a CPU."""
+
+    def __init__(self, run_queue_wait) -> None:
+        self.wait, self.gaps, self.timer = run_queue_wait, [], QTimer()
+        self.timer.setInterval(5)
+        self.timer.timeout.connect(self._beat)
+
+    def _beat(self) -> None:
+        now, waited = time.monotonic(), self.wait()
+        self.gaps.append((now - self.last[0], waited - self.last[1]))
+        self.last = (now, waited)
+
+    def __enter__(self):
+        self.last = (time.monotonic(), self.wait())
+        self.timer.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.timer.stop()
+
+    def ours(self) -> list[float]:
+        """Gaps of 50 ms or more not explained by the machine keeping this process off the CPU."""
+        return [g for g, waited in self.gaps if g - waited >= 0.050]
+
+    def longest(self) -> float:
+        return max(g for g, _ in self.gaps)
+
+
+def watchdog_holds(run, run_queue_wait, tries: int = 3) -> None:
+    """Run ``run()`` under the watchdog until no gap is 50 ms; fail on a gap that was the window's own."""
+    for _ in range(tries):
+        with Watchdog(run_queue_wait) as dog:
+            run()
+        print(f"\nwatchdog: {len(dog.gaps)} beats, longest gap {1000 * dog.longest():.1f} ms, "
+              f"{sum(w for _, w in dog.gaps):.3f} s waiting for a CPU, own gaps >= 50 ms: {len(dog.ours())}")
+        assert not dog.ours(), f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms"
+        if dog.longest() < 0.050:
+            return
+    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * dog.longest():.1f} ms, "
+                "this process waiting for a CPU for most of it)", pytrace=False)
+
+
+@pytest.mark.realtime
+def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_keeps_up(
+        make_window, receiver, gui, qtbot, run_queue_wait, tmp_path):
+    window = make_window(gui.grammars / TRIO, receiver)
+    panel, bar = window.conductor, window.conductor.time_bar
+    window.bridge.set_tempo(240)  # a beat is 0.25 s
+    drag(qtbot, bar, bar.x_at(4.3), bar.x_at(5.7))  # snapped to whole beats: 4 to 6
+    assert bar.loop == (4.0, 6.0) and panel.loop_button.isChecked() and window.bridge.loop_beats == (4.0, 6.0)
+    assert panel.loop_start_edit.text() == panel.fmt.format(4.0) and panel.loop_end_edit.text() == panel.fmt.format(6.0)
+    wraps: list[float] = []
+    window.bridge.looped.connect(wraps.append)
+    one_pass = [(n.channel - 1, n.pitch) for n in gui.expected_notes(window, 4, 6)]
+
+    def run() -> None:
+        receiver.clear()
+        wraps.clear()
+        window.bridge.locate(4.0)
+        window.bridge.play()
+        qtbot.waitUntil(lambda: len(wraps) >= 6, timeout=20_000)
+        qtbot.wait(150)
+        window.bridge.stop()
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
+        qtbot.wait(300)
+
+    watchdog_holds(run, run_queue_wait)
+    ons = [(m.channel, m.note) for m in receiver.note_ons() if m.channel != CLICK_CHANNEL - 1]
+    assert ons[:6 * len(one_pass)] == one_pass * 6  # the same notes on every pass
+    assert balanced(receiver)  # every note-on has its note-off
+    assert 4.0 <= window.bridge.position_beats <= 6.0
+    panel.grab().save(str(tmp_path / "transport-loop.png"))
+    window.grab().save(str(tmp_path / "window-loop.png"))
+    print(f"\nscreenshots: {tmp_path}")
+
+
+def test_the_loop_typed_in_the_fields_and_the_loop_button(make_window, gui, qtbot):
+    window = make_window(gui.grammars / TRIO)
+    panel = window.conductor
+    panel.loop_start_edit.setText(panel.fmt.format(8.0))
+    panel.loop_end_edit.setText(panel.fmt.format(16.0))
+    panel.loop_end_edit.editingFinished.emit()
+    assert panel.time_bar.loop == (8.0, 16.0) and window.bridge.looping
+    qtbot.mouseClick(panel.loop_button, Qt.MouseButton.LeftButton)  # off: the range stays, greyed
+    assert not window.bridge.looping and panel.time_bar.loop == (8.0, 16.0) and not panel.time_bar.loop_on
+    window.bridge.conductor.sync()
+    assert window.bridge.conductor._loop is None
+    qtbot.mouseClick(panel.loop_button, Qt.MouseButton.LeftButton)
+    window.bridge.conductor.sync()
+    assert window.bridge.conductor._loop == (8, 16)
+    panel.loop_end_edit.setText(panel.fmt.format(6.0))  # before its start: refused, said
+    panel.loop_end_edit.editingFinished.emit()
+    assert panel.time_bar.loop == (8.0, 16.0)
+    assert any("loop must end after it starts" in text for _s, _t, text in window.messages.rows())
+
+
+@pytest.mark.realtime
+def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(make_window, receiver, gui, qtbot):
+    window = make_window(gui.grammars / TRIO, receiver)
+    panel = window.conductor
+    window.bridge.set_tempo(240)
+    panel.count_in_box.setValue(1)
+    qtbot.mouseClick(panel.metronome_button, Qt.MouseButton.LeftButton)
+    assert window.bridge.metronome[:2] == (True, 1)
+    stamps = []
+    receiver.clear()
+    window.bridge.set_range(0.0, 4.0)
+    window.bridge.locate(0.0)
+    window.bridge.play()
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=20_000)
+    qtbot.wait(300)
+    with receiver.lock:
+        stamps = [(t, m) for t, m in receiver.received]
+    clicks = [(t, m.note) for t, m in stamps if m.type == "note_on" and m.velocity and m.channel == CLICK_CHANNEL - 1]
+    assert [p for _, p in clicks] == [ACCENT_PITCH, BEAT_PITCH, BEAT_PITCH, BEAT_PITCH] * 2  # count-in, one bar
+    first_note = next(t for t, m in stamps if m.type == "note_on" and m.velocity and m.channel != CLICK_CHANNEL - 1)
+    beat_ns = 0.25e9
+    # on the beats: within 15 ms (a GUI test on a shared machine; tests/playback judges it to a JACK period)
+    assert max(abs(t - clicks[0][0] - k * beat_ns) for k, (t, _) in enumerate(clicks)) < 15e6
+    assert abs(first_note - clicks[0][0] - 4 * beat_ns) < 15e6  # the music after one bar of count-in
+    assert balanced(receiver)
+
+
+def test_play_chasing_timecode_with_nothing_arriving_says_waiting_for_timecode(make_window, gui, qtbot):
+    window = make_window(gui.grammars / TRIO)
+    panel = window.conductor
+    panel.sync_box.setCurrentIndex(panel.sync_box.findData("mtc"))
+    window.bridge.play()
+    qtbot.waitUntil(lambda: window.bridge.state == "waiting", timeout=5_000)
+    assert panel.status_label.text() == "WAITING FOR TIMECODE"
+    assert not panel.buttons["play"].isEnabled()  # the transport is on: it waits
+    window.bridge.stop()
+    qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
+    assert panel.status_label.text() == "STOPPED"
+    panel.sync_box.setCurrentIndex(panel.sync_box.findData("internal"))
+
+
+def test_controller_lanes_fold_by_hand_and_empty_ones_stay_hidden(make_window, gui, qtbot):
+    window = make_window(gui.grammars / TRIO)
+    roll = window.pianoroll
+    filled = list(roll.shown_lanes)
+    assert filled, "the trio has controller changes"
+    empty = [t for t in roll.lanes if t not in filled]
+    assert all(not roll.lane_buttons[t].isVisible() for t in empty)  # nothing to show: no room, no button
+    title = filled[0]
+    before = roll.notes_plot.getViewBox().height()
+    qtbot.mouseClick(roll.lane_buttons[title], Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: title not in roll.shown_lanes and not roll.lanes[title].isVisible(), timeout=2_000)
+    assert roll.lane_buttons[title].isVisible() and roll.lane_buttons[title].text().startswith("▸")
+    qtbot.waitUntil(lambda: roll.notes_plot.getViewBox().height() > before, timeout=2_000)  # the notes get the room
+    qtbot.mouseClick(roll.lane_buttons[title], Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: title in roll.shown_lanes and roll.lanes[title].isVisible(), timeout=2_000)
+
+
+@pytest.mark.realtime
+def test_the_gui_thread_keeps_up_while_zooming_the_roll(make_window, gui, qtbot, run_queue_wait):
+    window = make_window(gui.example_piece())
+    roll = window.pianoroll
+    vb = roll.notes_plot.getViewBox()
+    centre = roll.view.mapFromScene(vb.mapViewToScene(vb.viewRect().center()))
+
+    def run() -> None:
+        for k in range(24):  # in and out, time only, pitch only (Shift), both (Ctrl)
+            modifier = (Qt.KeyboardModifier.NoModifier, Qt.KeyboardModifier.ShiftModifier,
+                        Qt.KeyboardModifier.ControlModifier)[k % 3]
+            wheel(roll.view.viewport(), centre, 120 if k < 12 else -120, modifier)
+            qtbot.wait(15)
+        roll.zoom_to_fit()
+        qtbot.wait(50)
+
+    before = roll.visible_beats()
+    watchdog_holds(run, run_queue_wait)
+    assert roll.visible_beats() != before or roll.visible_beats()[1] >= window.bridge.performance.end_beats
+
+
+def wheel(widget, pos, delta: int, modifier) -> None:
+    from PySide6.QtGui import QWheelEvent
+    from PySide6.QtWidgets import QApplication
+
+    point = QPointF(pos)
+    event = QWheelEvent(point, QPointF(widget.mapToGlobal(pos)), QPoint(0, 0), QPoint(0, delta),
+                        Qt.MouseButton.NoButton, modifier, Qt.ScrollPhase.NoScrollPhase, False)
+    QApplication.sendEvent(widget, event)
