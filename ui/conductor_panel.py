@@ -247,6 +247,10 @@ class ConductorPanel(QWidget):
         self.count_in_box.setSuffix(" bars")
         self.count_in_box.setSpecialValueText("no count-in")
         self.count_in_box.setToolTip("Bars of clicks before the music starts when Play is pressed")
+        for button, color in ((self.loop_button, "#f9a825"), (self.metronome_button, "#43a047")):
+            button.setStyleSheet(f"QToolButton {{ padding: 2px 8px; border: 1px solid #b0bec5; border-radius: 3px; }}"
+                                 f"QToolButton:checked {{ background: {color}; color: white; border-color: {color}; "
+                                 "font-weight: bold; }")
         for widget in (self.loop_button, self.metronome_button, self.count_in_box):
             transport.addWidget(widget)
         self.section_box = QComboBox()  # the piece's named sections: choosing one goes there

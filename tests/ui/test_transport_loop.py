@@ -5,7 +5,9 @@ watchdog while looping and while zooming the roll."""
 
 from __future__ import annotations
 
+import os
 import time
+from pathlib import Path
 
 import pytest
 from PySide6.QtCore import QPoint, QPointF, Qt, QTimer
@@ -62,14 +64,17 @@ class Watchdog:
     def longest(self) -> float:
         return max(g for g, _ in self.gaps)
 
+    def report(self) -> None:
+        print(f"\nwatchdog: {len(self.gaps)} beats, longest gap {1000 * self.longest():.1f} ms, "
+              f"{sum(w for _, w in self.gaps):.3f} s waiting for a CPU, own gaps >= 50 ms: {len(self.ours())}")
+
 
 def watchdog_holds(run, run_queue_wait, tries: int = 3) -> None:
     """Run ``run()`` under the watchdog until no gap is 50 ms; fail on a gap that was the window's own."""
     for _ in range(tries):
         with Watchdog(run_queue_wait) as dog:
             run()
-        print(f"\nwatchdog: {len(dog.gaps)} beats, longest gap {1000 * dog.longest():.1f} ms, "
-              f"{sum(w for _, w in dog.gaps):.3f} s waiting for a CPU, own gaps >= 50 ms: {len(dog.ours())}")
+        dog.report()
         assert not dog.ours(), f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms"
         if dog.longest() < 0.050:
             return
@@ -79,7 +84,7 @@ def watchdog_holds(run, run_queue_wait, tries: int = 3) -> None:
 
 @pytest.mark.realtime
 def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_keeps_up(
-        make_window, receiver, gui, qtbot, run_queue_wait, tmp_path):
+        make_window, receiver, gui, qtbot, run_queue_wait, jack_server):
     window = make_window(gui.grammars / TRIO, receiver)
     panel, bar = window.conductor, window.conductor.time_bar
     window.bridge.set_tempo(240)  # a beat is 0.25 s
@@ -90,9 +95,11 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
     window.bridge.looped.connect(wraps.append)
     one_pass = [(n.channel - 1, n.pitch) for n in gui.expected_notes(window, 4, 6)]
 
-    def run() -> None:
+    def run() -> int:
+        """Six wraps of the loop; the JACK cycles missed meanwhile (a missed cycle loses its MIDI)."""
         receiver.clear()
         wraps.clear()
+        before = jack_server.xruns()
         window.bridge.locate(4.0)
         window.bridge.play()
         qtbot.waitUntil(lambda: len(wraps) >= 6, timeout=20_000)
@@ -100,15 +107,46 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
         window.bridge.stop()
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
         qtbot.wait(300)
+        return jack_server.xruns() - before
 
-    watchdog_holds(run, run_queue_wait)
-    ons = [(m.channel, m.note) for m in receiver.note_ons() if m.channel != CLICK_CHANNEL - 1]
-    assert ons[:6 * len(one_pass)] == one_pass * 6  # the same notes on every pass
-    assert balanced(receiver)  # every note-on has its note-off
-    assert 4.0 <= window.bridge.position_beats <= 6.0
-    panel.grab().save(str(tmp_path / "transport-loop.png"))
-    window.grab().save(str(tmp_path / "window-loop.png"))
-    print(f"\nscreenshots: {tmp_path}")
+    checked = kept_up = False
+    for _ in range(3):
+        with Watchdog(run_queue_wait) as dog:
+            missed = run()
+        dog.report()
+        assert not dog.ours(), f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms while looping"
+        assert 4.0 <= window.bridge.position_beats <= 6.0  # the playhead stayed in the loop
+        if not missed:
+            ons = [(m.channel, m.note) for m in receiver.note_ons() if m.channel != CLICK_CHANNEL - 1]
+            assert ons[:6 * len(one_pass)] == one_pass * 6  # the same notes on every pass
+            assert balanced(receiver)  # every note-on has its note-off
+            checked = True
+        kept_up = kept_up or dog.longest() < 0.050
+        if checked and kept_up:
+            return
+    assert checked, "JACK missed cycles in every run: what the receiver got says nothing"
+    pytest.fail(f"the machine was CPU-starved in all 3 runs (longest GUI gap {1000 * dog.longest():.1f} ms, "
+                "this process waiting for a CPU for most of it)", pytrace=False)
+
+
+def test_screenshots_of_the_transport_with_a_loop_set(make_window, gui, qtbot, tmp_path):
+    window = make_window(gui.grammars / TRIO)
+    window.resize(1500, 900)
+    panel, bar = window.conductor, window.conductor.time_bar
+    qtbot.wait(200)
+    drag(qtbot, bar, bar.x_at(8.2), bar.x_at(15.6))
+    assert bar.loop == (8.0, 16.0)
+    panel.count_in_box.setValue(2)
+    qtbot.mouseClick(panel.metronome_button, Qt.MouseButton.LeftButton)
+    window.bridge.locate(10.0)
+    qtbot.waitUntil(lambda: abs(bar.position_beats - 10.0) < 1e-6, timeout=3_000)
+    shots = Path(os.environ.get("LSYS_SHOTS", tmp_path))
+    panel.grab().save(str(shots / "transport-loop.png"))
+    qtbot.mouseClick(panel.loop_button, Qt.MouseButton.LeftButton)  # looping off: the range stays, greyed
+    qtbot.wait(50)
+    panel.grab().save(str(shots / "transport-loop-off.png"))
+    window.grab().save(str(shots / "window-loop.png"))
+    assert (shots / "transport-loop.png").stat().st_size > 0
 
 
 def test_the_loop_typed_in_the_fields_and_the_loop_button(make_window, gui, qtbot):
