@@ -580,6 +580,7 @@ class ConductorPanel(QWidget):
         self.settings.sync_source = source
         self.settings.sync_port = port or ""
         self.bridge.set_sync(source, port)
+        self._show_state(self.state)  # "waiting for timecode" becomes "... for MIDI clock" and back
 
     def _output_chosen(self, _index: int) -> None:
         name = self.output_box.currentData()

@@ -155,8 +155,8 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
         qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
 
         choose(conductor.sync_box, "mtc")  # no timecode yet: waiting, silent
-        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
-        assert conductor.status_label.text() == "STOPPED"
+        qtbot.waitUntil(lambda: window.bridge.state == "waiting", timeout=5_000)
+        assert conductor.status_label.text() == "WAITING FOR TIMECODE"
         qtbot.wait(200)
         receiver.clear()
         daw.send_mtc(2.0, 3.0)  # the DAW rolls from 00:00:02:00
@@ -167,7 +167,8 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
         qtbot.waitUntil(lambda: window.bridge.state in ("freewheeling", "stopped"), timeout=10_000)
 
         choose(conductor.sync_box, "clock")
-        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "waiting", timeout=5_000)
+        assert conductor.status_label.text() == "WAITING FOR MIDI CLOCK"
         receiver.clear()
         daw.send_clock(8)
         qtbot.waitUntil(lambda: window.bridge.state == "locked", timeout=5_000)
