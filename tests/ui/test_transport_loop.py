@@ -94,6 +94,9 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
     wraps: list[float] = []
     window.bridge.looped.connect(wraps.append)
     one_pass = [(n.channel - 1, n.pitch) for n in gui.expected_notes(window, 4, 6)]
+    positions: list[float] = []
+    shown: list[float] = []  # the playhead positions shown between the first wrap and Stop
+    window.bridge.positionChanged.connect(lambda beats, _s: positions.append(beats))
 
     def run() -> int:
         """Six wraps of the loop; the JACK cycles missed meanwhile (a missed cycle loses its MIDI)."""
@@ -102,8 +105,11 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
         before = jack_server.xruns()
         window.bridge.locate(4.0)
         window.bridge.play()
+        qtbot.waitUntil(lambda: len(wraps) >= 1, timeout=20_000)
+        positions.clear()
         qtbot.waitUntil(lambda: len(wraps) >= 6, timeout=20_000)
         qtbot.wait(150)
+        shown[:] = positions
         window.bridge.stop()
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
         qtbot.wait(300)
@@ -115,7 +121,7 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
             missed = run()
         dog.report()
         assert not dog.ours(), f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms while looping"
-        assert 4.0 <= window.bridge.position_beats <= 6.0  # the playhead stayed in the loop
+        assert shown and all(4.0 <= b <= 6.0 for b in shown), [b for b in shown if not 4 <= b <= 6]
         if not missed:
             ons = [(m.channel, m.note) for m in receiver.note_ons() if m.channel != CLICK_CHANNEL - 1]
             assert ons[:6 * len(one_pass)] == one_pass * 6  # the same notes on every pass
