@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
-from PySide6.QtCore import QRectF, QSize, Qt, Signal
+from PySide6.QtCore import QRectF, QSize, Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QFont, QFontDatabase, QPainter, QPalette, QPen
 from PySide6.QtWidgets import (
     QComboBox,
@@ -385,6 +385,7 @@ class ConductorPanel(QWidget):
         self.tempo_box.editingFinished.connect(lambda: bridge.set_tempo(self.tempo_box.value()))
         bridge.positionChanged.connect(lambda beats, _s: self._show_position(beats))
         bridge.stateChanged.connect(self._show_state)
+        bridge.countIn.connect(self._show_count_in)
         bridge.loadChanged.connect(self._show_load)
         bridge.performanceReady.connect(self.set_performance)
         bridge.portsListed.connect(self.fill_ports)
@@ -469,6 +470,8 @@ class ConductorPanel(QWidget):
         self.state = state
         color = STATE_COLORS.get(state, "#607d8b")
         text = _WAITING_TEXT.get(self.bridge.sync_source, "WAITING") if state == "waiting" else None
+        if state == "playing" and getattr(self, "_counting_in", 0):
+            text = "COUNT-IN"
         self.status_label.setText(text or _STATE_TEXT.get(state, state.upper()))
         palette = self.status_label.palette()  # a palette, not a style sheet: no re-polish while playing
         palette.setColor(QPalette.ColorRole.Window, QColor(color))
@@ -476,6 +479,17 @@ class ConductorPanel(QWidget):
         self.status_label.setPalette(palette)
         self.buttons["play"].setEnabled(state == "stopped")
         self.buttons["pause"].setEnabled(True)
+
+    def _show_count_in(self, seconds: float) -> None:
+        """Play began with a count-in: the status says so until the music starts."""
+        self.status_label.setText("COUNT-IN")
+        self._counting_in = getattr(self, "_counting_in", 0) + 1
+        QTimer.singleShot(round(1000 * seconds), self._count_in_over)
+
+    def _count_in_over(self) -> None:
+        self._counting_in -= 1
+        if not self._counting_in:
+            self._show_state(self.state)
 
     def _show_load(self, load: float) -> None:
         self.load = load

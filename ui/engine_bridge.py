@@ -136,6 +136,7 @@ class EngineBridge(QObject):
     busyChanged = Signal(bool)
     ended = Signal(float)
     looped = Signal(float)  # beats of the loop's start, at each wrap
+    countIn = Signal(float)  # seconds of the metronome's count-in that Play just began
 
     _engine_note = Signal(int, str, object)
 
@@ -525,6 +526,8 @@ class EngineBridge(QObject):
             self.ended.emit(beats)
         elif kind == "looped":
             self.looped.emit(float(payload))
+        elif kind == "count_in":
+            self.countIn.emit(float(payload))
         elif kind in ("warning", "error"):
             self.message.emit(kind, str(payload), payload if isinstance(payload, Diagnostic) else None)
 
