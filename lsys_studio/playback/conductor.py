@@ -442,8 +442,8 @@ class Conductor(Transport):
         self._notify("count_in", float(beat_s * len(clicks)))
 
     def _do_loop(self, loop) -> None:
-        if loop is not None:
-            self.main.learn_to(loop[1])  # the tempo up to its end: its seconds are right
+        if loop is not None and not self._playing:  # the tempo up to its end: its seconds are right (while
+            self.main.learn_to(loop[1])  # playing it is learnt on the way there: developing ahead would skip music)
         self._loop = loop
 
     def _do_metronome(self, metronome: Metronome) -> None:
@@ -582,6 +582,8 @@ class Conductor(Transport):
         if self.scheduler is not None and released:
             self.scheduler.schedule_many([(0 if d is None else d, m) for _, d, m in released])
         self._chase = self.root.locate(loop[0])
+        for leaf in self.root.leaves():  # the next wraps restore the development here at once
+            leaf.seeker.keep_here()
         self._ended = False
         wrap = getattr(self._ticker, "wrap", None)
         if wrap is not None:

@@ -113,6 +113,15 @@ class Seeker:
             self._marks.append(self.now)
             self._snaps.append((self.development.snapshot(), self.state.copy()))
 
+    def keep_here(self) -> None:
+        """Keep a snapshot where the development is now, off the grid too (a loop's start: each wrap then
+        restores it instead of developing from the snapshot before it)."""
+        if not self.keep or self.now in self._marks:
+            return
+        i = bisect.bisect_left(self._marks, self.now)
+        self._marks.insert(i, self.now)
+        self._snaps.insert(i, (self.development.snapshot(), self.state.copy()))
+
     def advance(self, t_beats: Number) -> list[Event]:
         """Develop forward to ``t_beats``: the events starting in [now, t_beats)."""
         t = as_fraction(t_beats)

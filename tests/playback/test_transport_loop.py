@@ -3,6 +3,7 @@ time: every interval is performed at once, and the clock says when it would have
 
 from __future__ import annotations
 
+import threading
 import time
 from fractions import Fraction
 
@@ -32,6 +33,22 @@ class StallClock(ManualClock):
         if deadline_ns == self.at_ns:
             self.advance(self.stall_ns)
         return done
+
+
+class GateClock(ManualClock):
+    """A manual clock that holds the worker at ``gate_ns`` until the test opens the gate: a command can then
+    be given "while playing" at a known place."""
+
+    def __init__(self, gate_ns: int) -> None:
+        super().__init__(0)
+        self.gate_ns = gate_ns
+        self.arrived, self.gate = threading.Event(), threading.Event()
+
+    def sleep_until(self, deadline_ns, wake=None) -> bool:
+        if deadline_ns >= self.gate_ns and not self.gate.is_set():
+            self.arrived.set()
+            self.gate.wait(10)
+        return super().sleep_until(deadline_ns, wake)
 
 
 class Seen:
@@ -160,3 +177,28 @@ def test_chasing_timecode_with_nothing_arriving_says_waiting_not_stopped(live):
     c.sync()
     assert c.status.state == "stopped"
     c.close()
+
+
+def test_a_loop_set_while_playing_skips_no_music_before_it_and_then_wraps(live):
+    clock = GateClock(gate_ns=1_200_000_000)  # held at beat 2 (100 bpm)
+    c, seen, scheduler = manual_conductor(live, clock)
+    c.play()
+    assert clock.arrived.wait(10)
+    c.set_loop(8, 10)  # ahead of the playhead
+    clock.gate.set()
+    deadline = time.monotonic() + 10
+    while len(seen.of("looped")) < 3 and time.monotonic() < deadline:
+        time.sleep(0.001)
+    with scheduler._lock:
+        kept = sorted(scheduler.kept)
+    c.close()
+    ons = [(m.channel, m.note) for _, _, m in kept if m.type == "note_on" and m.velocity]
+    reference = live.offline(live.GRAMMARS / TRIO)
+    order = sorted(reference.notes(), key=lambda n: n.start_beats)
+
+    def keys(a, b):
+        return [(n.channel - 1, n.pitch) for n in order if a <= n.start_beats < b]
+
+    first, again = keys(0, 10), keys(8, 10)
+    assert ons[:len(first)] == first  # every note up to the loop's end, none skipped by setting it
+    assert ons[len(first):len(first) + 2 * len(again)] == again * 2
