@@ -202,3 +202,16 @@ def test_a_loop_set_while_playing_skips_no_music_before_it_and_then_wraps(live):
     first, again = keys(0, 10), keys(8, 10)
     assert ons[:len(first)] == first  # every note up to the loop's end, none skipped by setting it
     assert ons[len(first):len(first) + 2 * len(again)] == again * 2
+
+
+def test_a_snapshot_kept_off_the_grid_gives_back_the_same_music(live):
+    from lsys_studio.playback.seek import Seeker
+
+    seeker = Seeker(live.development(live.GRAMMARS / TRIO))
+    seeker.seek(Fraction(5))
+    seeker.keep_here()
+    assert Fraction(5) in seeker.marks and list(seeker.marks) == sorted(seeker.marks)
+    first = [repr(e) for e in seeker.advance(9)]
+    seeker.seek(20)
+    seeker.seek(Fraction(5))  # restored from the snapshot at 5
+    assert [repr(e) for e in seeker.advance(9)] == first and first
