@@ -50,6 +50,7 @@ _PORT_TIPS = {True: "The MIDI port the music is played into",
 _STATE_TEXT = {"stopped": "STOPPED", "playing": "PLAYING", "locked": "LOCKED", "freewheeling": "FREE-WHEELING"}
 _WAITING_TEXT = {"mtc": "WAITING FOR TIMECODE", "clock": "WAITING FOR MIDI CLOCK"}
 DRAG_PX = 4  # a press that moves further on the time bar drags a loop; a shorter one is a click (locate)
+EDGE_PX = 5  # a drag that starts this close to a loop's bracket moves that end of the loop
 
 
 class TimeFormat:
@@ -86,7 +87,8 @@ class TimeFormat:
 
 class TimeBar(QWidget):
     """Progress from start to end; a click locates there (``locateRequested(beats)``); a drag sets the
-    loop over the beats it covers, snapped to whole beats (``loopRequested(start, end)``)."""
+    loop over the beats it covers, snapped to whole beats (``loopRequested(start, end)``); a drag from one of
+    the loop's brackets moves that end."""
 
     locateRequested = Signal(float)
     loopRequested = Signal(float, float)
@@ -101,6 +103,7 @@ class TimeBar(QWidget):
         self.loop_on = False
         self._press_x: float | None = None
         self._dragging = False
+        self._edge: int | None = None  # 0 or 1: the end of the loop a drag moves
         self.setMinimumHeight(26)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
         self.setCursor(Qt.CursorShape.PointingHandCursor)
@@ -175,9 +178,22 @@ class TimeBar(QWidget):
             end = start + 1
         return start, min(end, max(float(math.ceil(self.length_beats)), start + 1))
 
+    def _moved_edge(self, x: float) -> tuple[float, float]:
+        """The loop with the end being dragged at the whole beat nearest ``x`` (at least a beat long)."""
+        assert self.loop is not None and self._edge is not None
+        beat = float(round(self.beats_at(x)))
+        start, end = self.loop
+        if self._edge == 0:
+            return min(beat, end - 1), end
+        return start, max(beat, start + 1)
+
     def mousePressEvent(self, event) -> None:  # noqa: N802 - Qt's name
         if event.button() == Qt.MouseButton.LeftButton:
-            self._press_x, self._dragging = event.position().x(), False
+            x = event.position().x()
+            self._press_x, self._dragging, self._edge = x, False, None
+            if self.loop is not None:
+                near = [(abs(x - self.x_at(v)), k) for k, v in enumerate(self.loop) if abs(x - self.x_at(v)) <= EDGE_PX]
+                self._edge = min(near)[1] if near else None
 
     def mouseMoveEvent(self, event) -> None:  # noqa: N802 - Qt's name
         if self._press_x is None or not event.buttons() & Qt.MouseButton.LeftButton:
@@ -185,7 +201,8 @@ class TimeBar(QWidget):
         x = event.position().x()
         if self._dragging or abs(x - self._press_x) > DRAG_PX:
             self._dragging = True
-            self.loop, self.loop_on = self._dragged(x), True
+            self.loop = self._moved_edge(x) if self._edge is not None else self._dragged(x)
+            self.loop_on = True
             self.update()
 
     def mouseReleaseEvent(self, event) -> None:  # noqa: N802 - Qt's name
@@ -193,7 +210,7 @@ class TimeBar(QWidget):
             return
         x = event.position().x()
         if self._dragging:
-            self.loopRequested.emit(*self._dragged(x))
+            self.loopRequested.emit(*(self._moved_edge(x) if self._edge is not None else self._dragged(x)))
         else:
             self.locateRequested.emit(self.beats_at(x))
         self._press_x, self._dragging = None, False

@@ -162,6 +162,16 @@ def test_the_loop_typed_in_the_fields_and_the_loop_button(make_window, gui, qtbo
     panel.loop_end_edit.setText(panel.fmt.format(16.0))
     panel.loop_end_edit.editingFinished.emit()
     assert panel.time_bar.loop == (8.0, 16.0) and window.bridge.looping
+    bar = panel.time_bar
+    drag(qtbot, bar, bar.x_at(16.0), bar.x_at(19.8))  # from the end's bracket: the end moves, snapped
+    assert bar.loop == (8.0, 20.0) and window.bridge.loop_beats == (8.0, 20.0)
+    drag(qtbot, bar, bar.x_at(8.0), bar.x_at(25.0))  # the start cannot pass the end
+    assert bar.loop == (19.0, 20.0)
+    drag(qtbot, bar, bar.x_at(19.0), bar.x_at(8.0))
+    assert bar.loop == (8.0, 20.0)
+    panel.loop_end_edit.setText(panel.fmt.format(16.0))
+    panel.loop_end_edit.editingFinished.emit()
+    assert bar.loop == (8.0, 16.0)
     qtbot.mouseClick(panel.loop_button, Qt.MouseButton.LeftButton)  # off: the range stays, greyed
     assert not window.bridge.looping and panel.time_bar.loop == (8.0, 16.0) and not panel.time_bar.loop_on
     window.bridge.conductor.sync()
