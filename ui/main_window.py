@@ -227,6 +227,10 @@ class MainWindow(QMainWindow):
         a["stop"] = self._action(m, "Stop", self.bridge.stop, "Ctrl+.", S.SP_MediaStop)
         a["rewind"] = self._action(m, "Rewind", self.bridge.rewind, Qt.Key.Key_Home, S.SP_MediaSkipBackward)
         a["step"] = self._action(m, "Step one beat", self.bridge.step, "Ctrl+Right", S.SP_MediaSeekForward)
+        a["loop"] = self._action(m, "Loop", lambda: self.conductor.loop_button.toggle(), "Ctrl+L",
+                                 tip="Loop (cycle) the range dragged on the time bar")
+        a["metronome"] = self._action(m, "Metronome", lambda: self.conductor.metronome_button.toggle(), "Ctrl+K",
+                                      tip="A click on every beat while playing")
         a["fit"] = self._action(m, "Zoom to fit", self._zoom_to_fit, "Ctrl+0",
                                 tip="Show the whole piece in the piano roll (wheel: time; Shift+wheel: pitch)")
         a["follow"] = self._action(m, "Follow the playhead", self._toggle_follow)

@@ -176,9 +176,9 @@ def test_the_loop_typed_in_the_fields_and_the_loop_button(make_window, gui, qtbo
     assert not window.bridge.looping and panel.time_bar.loop == (8.0, 16.0) and not panel.time_bar.loop_on
     window.bridge.conductor.sync()
     assert window.bridge.conductor._loop is None
-    qtbot.mouseClick(panel.loop_button, Qt.MouseButton.LeftButton)
+    window.actions_["loop"].trigger()  # Transport > Loop (Ctrl+L) is the same button
     window.bridge.conductor.sync()
-    assert window.bridge.conductor._loop == (8, 16)
+    assert window.bridge.conductor._loop == (8, 16) and panel.loop_button.isChecked()
     panel.loop_end_edit.setText(panel.fmt.format(6.0))  # before its start: refused, said
     panel.loop_end_edit.editingFinished.emit()
     assert panel.time_bar.loop == (8.0, 16.0)
