@@ -253,18 +253,32 @@ def test_the_gui_thread_keeps_up_while_zooming_the_roll(make_window, gui, qtbot,
     vb = roll.notes_plot.getViewBox()
     centre = roll.view.mapFromScene(vb.mapViewToScene(vb.viewRect().center()))
 
+    spans: list[tuple[float, float]] = []
+
+    def span() -> tuple[float, float]:
+        (x0, x1), (y0, y1) = roll.visible_beats(), roll.visible_pitches()
+        return x1 - x0, y1 - y0
+
     def run() -> None:
-        for k in range(24):  # in and out, time only, pitch only (Shift), both (Ctrl)
+        roll.zoom_to_fit()
+        qtbot.wait(50)
+        spans.append(span())
+        for k in range(24):  # in, then out: time only, pitch only (Shift), both (Ctrl)
             modifier = (Qt.KeyboardModifier.NoModifier, Qt.KeyboardModifier.ShiftModifier,
                         Qt.KeyboardModifier.ControlModifier)[k % 3]
             wheel(roll.view.viewport(), centre, 120 if k < 12 else -120, modifier)
             qtbot.wait(15)
-        roll.zoom_to_fit()
-        qtbot.wait(50)
+            if k == 11:
+                spans.append(span())
 
-    before = roll.visible_beats()
+    # the window's first paints after opening (the whole roll at a new scale once) are not zooming: let them
+    # happen first (measured on a loaded machine: the first fit after opening 110-360 ms, later ones 10-45 ms)
+    qtbot.wait(300)
+    roll.zoom_to_fit()
+    qtbot.wait(300)
     watchdog_holds(run, run_queue_wait)
-    assert roll.visible_beats() != before or roll.visible_beats()[1] >= window.bridge.performance.end_beats
+    (beats0, pitches0), (beats1, pitches1) = spans[0], spans[1]
+    assert beats1 < 0.8 * beats0 and pitches1 < 0.8 * pitches0  # the wheel zoomed in time and in pitch
 
 
 def wheel(widget, pos, delta: int, modifier) -> None:
