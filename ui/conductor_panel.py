@@ -530,7 +530,7 @@ class ConductorPanel(QWidget):
         loop = self.time_bar.loop
         self.loop_start_edit.setText("" if loop is None else self.fmt.format(loop[0]))
         self.loop_end_edit.setText("" if loop is None else self.fmt.format(loop[1]))
-        self.loop_start_edit.setPlaceholderText("drag on the time bar")
+        self.loop_start_edit.setPlaceholderText("drag the bar")
 
     # ---- the loop and the metronome
     def set_loop(self, start: float, end: float, on: bool = True) -> None:

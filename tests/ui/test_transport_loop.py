@@ -152,6 +152,15 @@ def test_screenshots_of_the_transport_with_a_loop_set(make_window, gui, qtbot, t
     qtbot.wait(50)
     panel.grab().save(str(shots / "transport-loop-off.png"))
     window.grab().save(str(shots / "window-loop.png"))
+    qtbot.mouseClick(panel.loop_button, Qt.MouseButton.LeftButton)  # on again, and play: it wraps
+    wraps: list[float] = []
+    window.bridge.looped.connect(wraps.append)
+    window.bridge.play()
+    qtbot.waitUntil(lambda: len(wraps) >= 1, timeout=30_000)
+    qtbot.wait(700)
+    panel.grab().save(str(shots / "transport-looping.png"))
+    window.bridge.stop()
+    qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
     assert (shots / "transport-loop.png").stat().st_size > 0
 
 
@@ -215,13 +224,16 @@ def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(m
     assert balanced(receiver)
 
 
-def test_play_chasing_timecode_with_nothing_arriving_says_waiting_for_timecode(make_window, gui, qtbot):
+def test_play_chasing_timecode_with_nothing_arriving_says_waiting_for_timecode(make_window, gui, qtbot, tmp_path):
     window = make_window(gui.grammars / TRIO)
     panel = window.conductor
     panel.sync_box.setCurrentIndex(panel.sync_box.findData("mtc"))
     window.bridge.play()
     qtbot.waitUntil(lambda: window.bridge.state == "waiting", timeout=5_000)
     assert panel.status_label.text() == "WAITING FOR TIMECODE"
+    qtbot.wait(300)
+    assert window.bridge.state == "waiting" and panel.status_label.text() == "WAITING FOR TIMECODE"  # it stays
+    panel.grab().save(str(Path(os.environ.get("LSYS_SHOTS", tmp_path)) / "transport-waiting.png"))
     assert not panel.buttons["play"].isEnabled()  # the transport is on: it waits
     window.bridge.stop()
     qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=5_000)
