@@ -153,8 +153,9 @@ class ClockFollower:
                 dll.reset(t, dll.e2)  # the clock paused: start timing afresh, keep the tempo
             self._run = 1
         elif self._run == 1:
-            dll.reset(t, t - dll.t0)  # the first interval is a far better guess than any default
-            self._run, self._tempo_known = 2, True
+            if t > dll.t0:  # two pulses stamped together (a burst read late) give no interval: wait for one
+                dll.reset(t, t - dll.t0)  # the first interval is a far better guess than any default
+                self._run, self._tempo_known = 2, True
         else:
             dll.update(t, max(1, round((t - dll.t0) / dll.e2)))
             self._run += 1

@@ -114,3 +114,17 @@ def test_a_pause_in_the_clock_restarts_timing_but_keeps_the_tempo():
     assert 90 < follower.bpm < 150  # never the nonsense a 7-second "pulse interval" would give
     feed(follower, ClockGenerator(TempoMap([(0, 140)])).pulses(1, later + round(60e9 / 140), 9))
     assert follower.bpm == pytest.approx(140, rel=1e-3)
+
+
+def test_two_pulses_stamped_together_give_no_zero_period():
+    # a busy machine reads a burst of clock bytes late and stamps them alike; the follower must not take a
+    # zero interval as the period (that divided by zero in the MIDI reader thread on the next pulse)
+    follower = ClockFollower()
+    events = list(ClockGenerator().play(0, T0, 2))
+    start, first, *rest = events
+    follower.feed(start[1], start[0])
+    follower.feed(first[1], first[0])
+    follower.feed(rest[0][1], first[0])  # the second pulse, stamped with the first's time
+    feed(follower, rest[1:])
+    state, beats, bpm = follower.position(events[-1][0])
+    assert state == "playing" and bpm == pytest.approx(120, rel=0.01)
