@@ -19,6 +19,12 @@ the whole composition. With ``interpret final`` only the current word counts. Un
 (:mod:`lsys_studio.develop.timed`) nothing is concatenated: the events before a module are the onsets
 (notes born at the same instant form one chord) that happened before the module was born.
 
+**Call and response.** A program that binds ``live NAME = notes();`` (thesis 11.8,
+:mod:`lsys_studio.music.live`) takes the notes a musician plays on the live input as what was played before
+each step: the events before a module are the word's own to its left, preceded by the notes played before the
+beat the step starts at (onsets within 1/8 beat are one chord), not the earlier words'. So productions
+answer what is played. Offline nothing has been played.
+
 **Intervals.** ``set context_intervals = 1;`` matches by intervals instead: the pattern may be transposed
 by any number of semitones (pitch classes; registers ignored), and the successor's notes are transposed by
 the same amount, so a transposed theme still matches and answers in its own key.
@@ -207,6 +213,8 @@ class ContextLSystem:
         self.size_limit = limit
         self.alphabet = self.inner.alphabet
         self.env = self.inner.env
+        #: 'live NAME = notes(...)': the notes played on the input are the "played before" context
+        self.hears = next((b for b in model.live if b.source == "notes"), None)
         self._mark = self.alphabet.code(_MARK)
         keyed: dict[tuple, list[Production]] = {}
         for p in music:
@@ -263,7 +271,11 @@ class ContextLSystem:
         n = len(names)
         params = word.params if word.params is not None else [None] * n
         events, owner, starts = word_events(names, self.equivalents)
-        history = list(getattr(word, "before", ())) if self.concatenated else []
+        if self.hears is not None:  # call and response: what the musician played before this step's beat
+            live = self.env.live
+            history = live.played_events(self.memory, self.hears.channel) if live is not None else []
+        else:
+            history = list(getattr(word, "before", ())) if self.concatenated else []
         replaced: dict[int, tuple[int, list]] = {}
         i = 0
         while i < n:

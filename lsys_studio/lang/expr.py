@@ -18,6 +18,7 @@ from lsys_studio.lang.functions import CONSTANTS, FUNCTIONS, Env, FunctionError,
 from lsys_studio.lang.source import Source
 
 __all__ = [
+    "live_code",
     "Expr", "Num", "Str", "Var", "Unary", "Binary", "Call",
     "from_tree", "check_expr", "evaluate", "to_python", "runtime_namespace", "is_boolean",
     "fold_constant", "fold_constant_parts", "is_constant", "expr_text", "suggest",
@@ -134,9 +135,11 @@ def check_expr_depth(tree: Tree, src: Source) -> None:
         stack.extend((ch, depth) for ch in node.children if isinstance(ch, Tree))
 
 
-def from_tree(node: Tree | Token) -> Expr:
+def from_tree(node: Tree | Token | Expr) -> Expr:
     """Convert a parse tree of ``expr.lark`` into an :class:`Expr` (iteration depth is bounded by the
-    preprocessor's nesting limit)."""
+    preprocessor's nesting limit); an Expr (the fast ``.lsys`` parser builds them directly) is itself."""
+    if isinstance(node, Expr):
+        return node
     if isinstance(node, Token):
         raise TypeError(f"unexpected token {node!r}")
     kind = _rule(node)
@@ -272,6 +275,8 @@ def evaluate(expr: Expr, bindings: Mapping[str, float], env: Env | None = None, 
     if isinstance(expr, Var):
         if expr.name in bindings:
             return bindings[expr.name]
+        if env is not None and expr.name in env.live_defaults:
+            return env.live_value(expr.name, env.live_defaults[expr.name])
         return CONSTANTS[expr.name]
     if isinstance(expr, Str):
         return expr.value  # type: ignore[return-value]
@@ -393,6 +398,11 @@ def to_python(expr: Expr, names: Mapping[str, str]) -> str:
             args = ["_env", *args]
         return f"_f_{expr.name}({', '.join(args)})"
     raise TypeError(expr)
+
+
+def live_code(defaults: Mapping[str, float]) -> dict[str, str]:
+    """Generated code reading each bound live name where the development is (``Env.live_value``)."""
+    return {name: f"_env.live_value({name!r}, {float(d)!r})" for name, d in defaults.items()}
 
 
 def runtime_namespace(env: Env) -> dict[str, Callable | object]:

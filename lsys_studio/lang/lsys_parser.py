@@ -9,9 +9,12 @@ exceptions never escape.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import gc
 import math
 import re
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -24,7 +27,9 @@ from lsys_studio.lang import development_syntax as dev
 from lsys_studio.lang.composition_syntax import build_composition
 from lsys_studio.lang.development_syntax import TimedPattern
 from lsys_studio.lang.expr import (
+    MAX_EXPR_DEPTH,
     Expr,
+    Num,
     Var,
     args_children,
     check_expr,
@@ -35,6 +40,8 @@ from lsys_studio.lang.expr import (
     is_constant,
     suggest,
 )
+from lsys_studio.lang.live_syntax import check_live_names, live_binding
+from lsys_studio.lang.lsys_fast_parser import FastParseError, fast_parse, window_text
 from lsys_studio.lang.lsystem_model import (
     KNOWN_SETTINGS,
     RESOLVE_STRATEGIES,
@@ -47,13 +54,16 @@ from lsys_studio.lang.lsystem_model import (
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
 from lsys_studio.music.commands import BY_NAME, MULTI_LETTER_NAMES
+from lsys_studio.music.live import LiveBinding
 from lsys_studio.music.theory import flat_spelling, parse_note_name
 
-__all__ = ["parse_lsys", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
+__all__ = ["parse_lsys", "parse_lsys_lark", "split_run", "NOTE_LETTERS", "lark_error_to_diagnostic"]
 
 NOTE_LETTERS = frozenset("ABCDEFGabcdefg")
 _ACCIDENTALS = "#&@"
 _WEIGHT_TOLERANCE = 1e-6
+#: The tokens a word's tree holds directly: lark's group parentheses.
+_BARE_TOKEN = {"LPAR": "(", "RPAR": ")"}
 
 _TERMINAL_TEXT = {
     "SEMI": "';'", "ARROW": "'->'", "LT": "'<'", "GT": "'>'", "COLON": "':'", "LPAR": "'('", "RPAR": "')'",
@@ -93,15 +103,16 @@ def _statement(holders: tuple[Tree, ...]) -> str | None:
     return f"the axiom of lsystem '{str(block.children[0]).rstrip('(')}'" if block is not None else "the axiom"
 
 
-def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program") -> Diagnostic:
-    """Turn a lark exception into our Diagnostic, with a message a composer can act on."""
+def lark_error_to_diagnostic(src: Source, exc: LarkError, what: str = "program", parse=None) -> Diagnostic:
+    """Turn a lark exception into our Diagnostic, with a message a composer can act on. ``parse`` re-parses
+    repaired text (lark's own parser unless given; :func:`_repair_parse` is as exact and linear)."""
     if isinstance(exc, UnexpectedCharacters):
         ch = src.expanded.splitlines()[exc.line - 1][exc.column - 1:exc.column] if exc.line > 0 else "?"
         if ch == "_":
             return src.diag("names may not start with '_'", exc.line, exc.column)
         return src.diag(f"unexpected character '{ch}'", exc.line, exc.column)
     if isinstance(exc, UnexpectedToken):
-        repair = find_repair(_parse, src.expanded, exc)
+        repair = find_repair(parse or _parse, src.expanded, exc)
         if repair is not None and repair.decisive:
             return repair_diagnostic(src, repair, _statement)
         tok = exc.token
@@ -188,6 +199,17 @@ class _Builder:
         self.base_seed: int | None = None
         self.block: Token | None = None
         self.formals: tuple[str, ...] = ()  # an 'lsystem B(x) { }' block's parameters (development_syntax)
+        self.live: tuple[LiveBinding, ...] = ()  # the file's 'live' names (lang/live_syntax), seen in blocks too
+        self._names: tuple[int, frozenset[str]] = (-1, frozenset())  # (len(declared), names one module)
+        self._runs: dict[tuple[str, bool], list[tuple[str, int]]] = {}  # runs read without a warning
+
+    def _module_names(self) -> frozenset[str]:
+        """Declared names and the interpreters' multi-letter commands, as a set: rebuilt only when
+        ``declared`` (which only grows) has grown, not for every run of letters."""
+        if self._names[0] != len(self.declared):
+            self._names = (len(self.declared), frozenset(self.declared) | _player_command_names())
+            self._runs = {}
+        return self._names[1]
 
     def block_builder(self, name_tok: Token, settings: dict[str, float], seed: int | None) -> _Builder:
         """A builder for the body of ``lsystem NAME { ... }``: it sees the file's modules, settings and seed."""
@@ -197,6 +219,7 @@ class _Builder:
         sub.base_settings = dict(settings)
         sub.base_seed = seed
         sub.block = name_tok
+        sub.live = self.live
         return sub
 
     # ---- words
@@ -222,25 +245,37 @@ class _Builder:
             f"{hint or ' (settings: ' + ', '.join(KNOWN_SETTINGS) + ')'}", name_tok.line, name_tok.column,
             len(name), "warning"))
 
-    def _run_modules(self, tok: Token, with_params: bool) -> list[tuple[str, int]]:
-        text = str(tok)
-        declared = frozenset(self.declared) | _player_command_names()
+    def _run_modules(self, text: str, line: int, column: int, with_params: bool) -> list[tuple[str, int]]:
+        """The modules a run of letters ``text`` at (line, column) stands for, with their offsets, warning
+        where a reading may surprise; a run already read without a warning is looked up."""
+        declared = self._module_names()
+        known = self._runs.get((text, with_params))
+        if known is not None:
+            return known
+        warned = len(self.warnings)
+        parts = self._read_run(text, line, column, declared, with_params)
+        if len(self.warnings) == warned:
+            self._runs[(text, with_params)] = parts
+        return parts
+
+    def _read_run(self, text: str, line: int, column: int, declared: frozenset[str],
+                  with_params: bool) -> list[tuple[str, int]]:
         flat = flat_spelling(text) if text not in declared else None
         if flat:
             self.warnings.append(self.src.diag(
                 f"'{text}' is not a flat: 'b' is the note B, so it reads as {text[0]} b{text[2:]}; the flat is '&': "
-                f"write '{flat}'", tok.line, tok.column, len(text), "warning"))
+                f"write '{flat}'", line, column, len(text), "warning"))
         try:
             parts = split_run(text, declared)
         except ValueError as exc:
             msg, offset = exc.args
-            raise self.src.error(msg, tok.line, tok.column + offset, len(text)) from None
+            raise self.src.error(msg, line, column + offset, len(text)) from None
         if with_params and len(parts) > 1:
             last = parts[-1][0]
             raise self.src.error(
                 f"'{text}' is not a declared module name, so '{text}(' would read as "
                 f"{' '.join(p for p, _ in parts[:-1])} {last}(...); declare it with 'module {text};' "
-                f"or put spaces between the modules", tok.line, tok.column, len(text))
+                f"or put spaces between the modules", line, column, len(text))
         if len(parts) > 1:
             flats = [p for p, _ in parts if "&" in p]
             if flats:
@@ -248,17 +283,17 @@ class _Builder:
                 self.warnings.append(self.src.diag(
                     f"'{text}' reads as {' '.join(p for p, _ in parts)} ('{flats[0]}' is a flat note); "
                     f"for the turtle's pitch-down write spaces: '{spaced}'",
-                    tok.line, tok.column, len(text), "warning"))
+                    line, column, len(text), "warning"))
             lowers = [p for p, _ in parts if p.islower()]
             if len(lowers) >= 2 and any(p not in NOTE_LETTERS for p in lowers):
                 self.warnings.append(self.src.diag(
                     f"'{text}' is not declared, so it reads as {len(parts)} modules "
                     f"({' '.join(p for p, _ in parts)}); declare it with 'module {text};' if it is one name",
-                    tok.line, tok.column, len(text), "warning"))
+                    line, column, len(text), "warning"))
         elif text in ("F&", "f&"):
             self.warnings.append(self.src.diag(
                 f"'{text}' is the note {text[0]}-flat; for the turtle's F then pitch-down write '{text[0]} &'",
-                tok.line, tok.column, len(text), "warning"))
+                line, column, len(text), "warning"))
         return parts
 
     def word(self, tree: Tree | None, *, pattern: bool = False) -> list:
@@ -273,42 +308,39 @@ class _Builder:
             except StopIteration:
                 stack.pop()
                 continue
-            if isinstance(node, Token):  # group parentheses
-                if node.type.endswith("LPAR"):
-                    out.append((Pattern if pattern else ModuleTemplate)("(", None, node.line, node.column))
-                elif node.type.endswith("RPAR"):
-                    out.append((Pattern if pattern else ModuleTemplate)(")", None, node.line, node.column))
-                continue
-            kind = node.data
-            if kind == "group":
-                stack.append(iter(node.children))
-                continue
-            if kind == "timed":  # (A(x), age): thesis 8.2
-                inner = self.word(Tree("word", [node.children[1]]), pattern=pattern)
-                if len(inner) != 1:
-                    raise self.src.error("a timed module '(A, age)' holds one module before its age",
-                                         inner[1].line, inner[1].column)
-                age = from_tree(node.children[3])
-                out.append(TimedPattern(inner[0], age) if pattern else replace(inner[0], age=age))
-                continue
+            if type(node) is tuple:  # the fast parser's (kind, text, line, column, args)
+                kind, text, line, col, args = node
+            elif isinstance(node, Token):  # group parentheses
+                kind = _BARE_TOKEN.get(node.type)
+                if kind is None:
+                    continue
+                text, line, col, args = kind, node.line, node.column, None
+            else:
+                kind = node.data
+                if kind == "group":
+                    stack.append(iter(node.children))
+                    continue
+                if kind == "timed":  # (A(x), age): thesis 8.2
+                    inner = self.word(Tree("word", [node.children[1]]), pattern=pattern)
+                    if len(inner) != 1:
+                        raise self.src.error("a timed module '(A, age)' holds one module before its age",
+                                             inner[1].line, inner[1].column)
+                    age = from_tree(node.children[3])
+                    out.append(TimedPattern(inner[0], age) if pattern else replace(inner[0], age=age))
+                    continue
+                tok = node.children[0]
+                text, line, col = str(tok), tok.line, tok.column
+                args = tuple(from_tree(a) for a in args_children(node.children[1])) if kind == "call_module" \
+                    else None
             if kind == "run":
-                tok = node.children[0]
-                for name, off in self._run_modules(tok, False):
-                    out.append(self._make(name, None, tok.line, tok.column + off, pattern))
-            elif kind == "sym":
-                tok = node.children[0]
-                out.append(self._make(str(tok), None, tok.line, tok.column, pattern))
+                for name, off in self._run_modules(text, line, col, False):
+                    out.append(self._make(name, None, line, col + off, pattern))
             elif kind == "call_module":
-                tok, args_tree = node.children[0], node.children[1]
-                head = str(tok)[:-1]
-                head_tok = Token(tok.type, head, line=tok.line, column=tok.column)
-                if head[0].isalpha():
-                    parts = self._run_modules(head_tok, True)
-                    name = parts[0][0]
-                else:
-                    name = head
-                args = tuple(from_tree(a) for a in args_children(args_tree))
-                out.append(self._make(name, args, tok.line, tok.column, pattern))
+                head = text[:-1]
+                name = self._run_modules(head, line, col, True)[0][0] if head[0].isalpha() else head
+                out.append(self._make(name, args, line, col, pattern))
+            else:  # a symbol, or a group's '(' or ')'
+                out.append(self._make(text, None, line, col, pattern))
         if not pattern:
             self._check_brackets(out)
         return out
@@ -341,6 +373,28 @@ class _Builder:
                                      m.line, m.column)
 
     # ---- statements
+    def _live(self, stmts) -> None:
+        """The file's ``live`` statements (top level only; any order: they bind names for the whole file)."""
+        found = [st for st in stmts if st.data == "live_stmt"]
+        if not found:
+            return
+        if self.block is not None:
+            st = found[0]
+            raise self.src.error(f"'live' statements belong at the top level of the file, not inside lsystem "
+                                 f"'{self.block}'", st.meta.line, st.meta.column, 4)
+        settings = {}
+        for st in stmts:  # the constants the arguments may name
+            if st.data == "set_stmt":
+                e = from_tree(st.children[1])
+                check_expr(e, self.src, settings, "")
+                settings[str(st.children[0])] = fold_constant(e, self.src, f"set {st.children[0]}", settings)
+        bindings = [live_binding(st, self.src, settings) for st in found]
+        check_live_names(bindings, self.src, settings, "a 'set' name")
+        self.live = tuple(bindings)
+
+    def _live_names(self) -> tuple[str, ...]:
+        return tuple(b.name for b in self.live if b.source != "notes")
+
     def build(self, tree: Tree) -> LSystem:
         stmts = tree.children
         explicit: list[str] = []  # names from 'module' statements: the model keeps only these
@@ -351,6 +405,7 @@ class _Builder:
             elif st.data == "equiv_stmt":
                 self.declared.extend(str(t) for t in st.children if t.type == "RUN" and len(str(t)) > 1)
         self.declared.extend(n for n in dev.block_names(stmts) if len(n) > 1)
+        self._live(stmts)
         development = []
         blocks: list[tuple[str, LSystem]] = []
         axiom: list[ModuleTemplate] | None = None
@@ -372,9 +427,12 @@ class _Builder:
                 axiom = self.word(st.children[0])
                 axiom_pos = (st.meta.line, st.meta.column)
                 axiom_span = self.span(st)
+                names = dict.fromkeys([*settings, *self.formals, *self._live_names()])
                 for m in axiom:
                     for a in m.args or ():
-                        check_expr(a, self.src, dict.fromkeys([*settings, *self.formals]), " in an axiom")
+                        if _checked_leaf(a, names):
+                            continue
+                        check_expr(a, self.src, names, " in an axiom")
                         fold_constant_parts(a, self.src)
                 dev.check_timed_successor(self, axiom, dict.fromkeys([*settings, *self.formals]))
             elif kind == "seed_stmt":
@@ -439,7 +497,7 @@ class _Builder:
                         equiv=tuple(equiv), ignore=tuple(ignore), resolve=resolve, seed=seed,
                         settings=tuple(settings.items()), name=self.src.name, folder=self.src.folder,
                         warnings=tuple(self.warnings), source_text=self.src.text, development=tuple(development),
-                        axiom_span=axiom_span, sections=sections, **composition)
+                        axiom_span=axiom_span, sections=sections, live=self.live, **composition)
         dev.check_development_functions(self, model)
         return dev.link_subsystems(self, model) if self.block is None else model
 
@@ -472,7 +530,7 @@ class _Builder:
                     raise self.src.error(f"formal parameter '{name}' appears twice in this predecessor",
                                          p.line, p.column)
                 seen[name] = p
-        names = dict.fromkeys([*settings, *self.formals, *seen])
+        names = dict.fromkeys([*settings, *self.formals, *seen, *self._live_names()])
         condition = None
         if cond_tree is not None:
             condition = from_tree(cond_tree)
@@ -481,6 +539,8 @@ class _Builder:
         successor = self.word(succ_tree) if succ_tree is not None else []
         for m in successor:
             for a in m.args or ():
+                if _checked_leaf(a, names):
+                    continue
                 check_expr(a, self.src, names, " in this production")
                 fold_constant_parts(a, self.src)
         dev.check_timed_successor(self, successor, names)
@@ -505,6 +565,8 @@ class _Builder:
             return {(t.name, len(t.args) if t.args is not None else 0) for t in templates}
 
         plain = [p for p in productions if not (p.before or p.chord)]
+        if not plain:
+            return
         made = arities(axiom) | arities(t for p in productions if p.before or p.chord for t in p.successor)
         grew = True
         while grew:  # the (name, parameter count) pairs that can ever occur
@@ -551,6 +613,13 @@ class _Builder:
                     f"{total:.6g}; they must sum to 1", first.line, first.column, len(first.strict.name))
 
 
+def _checked_leaf(e: Expr, names) -> bool:
+    """A finite number or a known name: ``check_expr`` and ``fold_constant_parts`` would find nothing in it
+    (most parameters of large programs are such leaves)."""
+    kind = type(e)
+    return (kind is Num and math.isfinite(e.value)) or (kind is Var and e.name in names)
+
+
 def _give_spans(b: _Builder, stmts, composition: dict) -> None:
     """Each ``lsystem`` block and player gets its statement's span, matched by name (tree edits splice there)."""
     spans = {}
@@ -586,8 +655,69 @@ def _composition(b: _Builder, stmts, settings: dict[str, float], seed: int | Non
     return build_composition(b, stmts, settings, seed)
 
 
+def _repair_parse(text: str) -> Tree:
+    """lark's tree for ``text``, or lark's exception at lark's place, in linear time: the fast parser, and
+    lark only on the window of text around where the fast parser stopped (see :func:`window_text`)."""
+    try:
+        return fast_parse(text, trees=True)[0]
+    except FastParseError as stop:
+        _parser().parse(window_text(text, stop.keep))  # raises the error the whole text would
+        return _parse(text)  # the window parsed: the fast parser refused valid text; lark decides
+
+
+def _syntax_tree(src: Source) -> Tree:
+    """The parse tree of the expanded text: the fast parser's, or, at a syntax error, lark's located message."""
+    lark_made = False
+    try:
+        tree, depth = fast_parse(src.expanded)
+    except FastParseError as stop:
+        lark_made = True
+        try:
+            _parser().parse(window_text(src.expanded, stop.keep))
+            tree = _parser().parse(src.expanded)  # the window parsed: lark decides on the whole text
+        except LarkError as exc:
+            raise SourceError(lark_error_to_diagnostic(src, exc, parse=_repair_parse)) from None
+        except RecursionError:
+            raise src.error("program nested too deeply", 1, 1) from None
+        depth = MAX_EXPR_DEPTH + 1
+    if depth > MAX_EXPR_DEPTH:  # on lark's tree (the fast parser's, node for node), for the same place
+        check_expr_depth(fast_parse(src.expanded, trees=True)[0] if not lark_made else tree, src)
+    return tree
+
+
+_GC_LOCK = threading.Lock()
+_GC_HOLDERS = [0, False]  # parses running (any thread), and whether the collector was on before the first
+
+
+@contextlib.contextmanager
+def _collector_paused():
+    """The cyclic garbage collector paused while any parse runs (it is one for the process; the studio checks
+    in several threads): a large program makes hundreds of thousands of small objects and no cycles, and the
+    collector's passes over them made parsing super-linear. It is back on when the last parse ends."""
+    with _GC_LOCK:
+        if _GC_HOLDERS[0] == 0:
+            _GC_HOLDERS[1] = gc.isenabled()
+            gc.disable()
+        _GC_HOLDERS[0] += 1
+    try:
+        yield
+    finally:
+        with _GC_LOCK:
+            _GC_HOLDERS[0] -= 1
+            if _GC_HOLDERS[0] == 0 and _GC_HOLDERS[1]:
+                gc.enable()
+
+
 def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
     """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem."""
+    with _collector_paused():
+        src = preprocess(text, name, folder)
+        return _Builder(src).build(_syntax_tree(src))
+
+
+def parse_lsys_lark(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
+    """The reference path: lark parses the whole text (what :func:`parse_lsys` did before the fast parser);
+    tests prove both give equal models and errors, benchmarks measure one beside the other."""
     src = preprocess(text, name, folder)
     try:
         tree = _parser().parse(src.expanded)

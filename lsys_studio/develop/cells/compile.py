@@ -30,7 +30,7 @@ from lsys_studio.errors import Diagnostic, EvaluationError
 from lsys_studio.geometry import turtle_commands as turtle
 from lsys_studio.lang.cell_check import COMPONENTS, TRUTH, Resolver, lower, lower_vector, scope_vars
 from lsys_studio.lang.cell_model import ROOT, CellProgram, CellRef, Decl, GeomCmd, ModuleDef, Rule, SystemDef
-from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate
+from lsys_studio.lang.expr import Binary, Call, Expr, Var, evaluate, live_code
 from lsys_studio.lang.functions import Env
 from lsys_studio.music import commands as music
 
@@ -119,6 +119,7 @@ class Master:
     sounding: bool = False
     turtle_geom: bool = False
     music_geom: bool = False
+    reads_live: bool = False  # a rule or the geom reads a live name (never run as numpy arrays)
     key: float = 0.0
     position: tuple[int, int, int] | None = None
     order2: dict[int, int] = field(default_factory=dict)  # slot of x -> slot holding dx/dt
@@ -187,6 +188,7 @@ class _Compiler:
         self.program = program
         self.r = Resolver(program)
         self.gen = Gen(program, env)
+        self.env = env
         self.masters: dict[tuple[str, ...], Master] = {}
         self.commands: dict[str, CommandMaster] = {}
 
@@ -246,6 +248,7 @@ class _Compiler:
     # ---- names
     def names_for(self, m: Master, *, own: bool = True) -> Names:
         names = Names()
+        names.code.update(live_code(self.env.live_defaults))  # bound live names, read where the world is
         system_path = m.path[:-1] if isinstance(m.defn, ModuleDef) else m.path
         outer = scope_vars(self.r, system_path if own else system_path[:-1])
         for name, (typ, owner) in outer.items():
@@ -330,6 +333,10 @@ class _Compiler:
                             if r.kind != "false")
         m.geom = self.geom(d.geom, names)
         self._classify_geom(m)
+        live = set(self.env.live_defaults)
+        exprs = [*(a for g in d.geom for a in g.args or ()), *(r.predicate for r in d.rules),
+                 *(c.expr for r in d.rules for c in r.calcs)]
+        m.reads_live = bool(live) and any(isinstance(x, Var) and x.name in live for x in walk(*exprs))
 
     def _classify_geom(self, m: Master) -> None:
         for g in m.defn.geom:
@@ -375,6 +382,7 @@ class _Compiler:
             ctx, dims = self.context(rule, system_path, names)
         pred_l = lower(rule.predicate, names.types)
         used, impure, eq = deps(pred_l, frozenset(names.continuous | names.rate_vars))
+        impure = impure or bool(used & set(self.env.live_defaults))  # a live input changes between updates
         continuous = bool(used & names.continuous) or bool(used & names.rate_vars)
         ode = bool(used & names.rate_vars)
         pred_code = py(pred_l, names)
@@ -408,8 +416,8 @@ class _Compiler:
             slots = self._slots_of(m, c.target)
             code = value_code(c.expr, typ if typ in ("vector", "string") else "real",
                                rate_names if c.order else names)
-            _u, imp, _e = deps(c.expr)
-            calc_impure = calc_impure or imp
+            used_c, imp, _e = deps(c.expr)
+            calc_impure = calc_impure or imp or bool(used_c & set(self.env.live_defaults))
             uses_d = "D[" in "".join(code)
             if typ == "vector":
                 fn = self.gen.expr_fn("(" + ", ".join(code) + ")", "calc")
