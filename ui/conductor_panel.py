@@ -49,7 +49,7 @@ SYNTH_LABEL = "Built-in synth"
 _PORT_TIPS = {True: "The MIDI port the music is played into",
               False: "Where MIDI Time Code or MIDI clock comes in (with Sync set to one of them)"}
 _STATE_TEXT = {"stopped": "STOPPED", "playing": "PLAYING", "locked": "LOCKED", "freewheeling": "FREE-WHEELING"}
-_WAITING_TEXT = {"mtc": "WAITING FOR TIMECODE", "clock": "WAITING FOR MIDI CLOCK"}
+_WAITING_TEXT = {"mtc": "WAITING FOR TIMECODE", "clock": "WAITING FOR MIDI CLOCK", "link": "WAITING FOR LINK"}
 DRAG_PX = 4  # a press that moves further on the time bar drags a loop; a shorter one is a click (locate)
 EDGE_PX = 5  # a drag that starts this close to a loop's bracket moves that end of the loop
 

@@ -40,7 +40,7 @@ def test_the_studio_follows_a_link_peer(make_window, receiver, gui, qtbot, realt
         try:
             assert peer.stdout.readline().strip() == "ready"
             qtbot.waitUntil(lambda: window.bridge.link.numPeers() >= 1, timeout=15_000)
-            assert window.bridge.state == "stopped"  # waits for the session to play
+            assert window.bridge.state == "waiting"  # waits for the session to play (WAITING FOR LINK)
             peer.stdin.write("go\n")
             peer.stdin.flush()
             qtbot.waitUntil(lambda: window.bridge.state == "locked", timeout=10_000)
