@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -129,9 +129,9 @@ def write_frames(model, spec: FrameSpec, source: str | None = None,
                 renderer.face_on()
                 grid_seen = True
             if spec.azimuth is not None:
-                renderer.view.camera.azimuth = spec.azimuth
+                renderer.set_camera(replace(renderer.camera, azimuth=spec.azimuth))
             if spec.elevation is not None:
-                renderer.view.camera.elevation = spec.elevation
+                renderer.set_camera(replace(renderer.camera, elevation=spec.elevation))
             rgb = renderer.render()[..., :3]
             path = folder / f"frame_{k:05d}.png"
             write_png(path, rgb / 255.0)

@@ -10,10 +10,11 @@ them to files. The orbit camera is vispy's TurntableCamera.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["SceneRenderer", "geometry_arrays", "frame_bounds", "offscreen_canvas", "release_egl"]
+__all__ = ["SceneRenderer", "Camera", "geometry_arrays", "frame_bounds", "offscreen_canvas", "release_egl"]
 
 BACKGROUND = "#101418"
 FRAME_MARGIN = 1.1  # the camera frames the grown form's bounding box with this much room
@@ -92,6 +93,36 @@ def release_egl(canvas) -> None:
     egl.eglMakeCurrent(_egl._EGL_DISPLAY, egl.EGL_NO_SURFACE, egl.EGL_NO_SURFACE, egl.EGL_NO_CONTEXT)
 
 
+@dataclass(frozen=True)
+class Camera:
+    """The turntable camera's state as plain values, so the GUI thread can keep it while a render thread
+    owns the vispy camera (``scale_factor`` None: vispy's own until something is framed)."""
+
+    azimuth: float = 20.0
+    elevation: float = 15.0
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale_factor: float | None = None
+
+    def fitted(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> Camera:
+        """Framing the box ``bounds``."""
+        if bounds is None:
+            return self
+        lo, hi = bounds
+        return replace(self, center=tuple(float(x) for x in (lo + hi) / 2),
+                       scale_factor=float(max(np.max(hi - lo), 1e-3) * FRAME_MARGIN))
+
+    def face_on(self) -> Camera:
+        """Looking straight at the x-y plane (a grid seen as the thesis's figures show it)."""
+        return replace(self, azimuth=90.0, elevation=0.0)  # (+y up: azimuth 90 faces -z)
+
+    def orbited(self, azimuth_deg: float, elevation_deg: float) -> Camera:
+        return replace(self, azimuth=self.azimuth + azimuth_deg,
+                       elevation=max(-90.0, min(90.0, self.elevation + elevation_deg)))
+
+    def zoomed(self, factor: float) -> Camera:
+        return self if self.scale_factor is None else replace(self, scale_factor=self.scale_factor * factor)
+
+
 class SceneRenderer:
     """A canvas, its turntable camera and the visuals of one frame; ``load(frame)`` then ``render()``."""
 
@@ -109,6 +140,16 @@ class SceneRenderer:
         self.images: list = []  # one Image visual per grid pool, reused from frame to frame
         self._places: list = []  # each image's (scale, translate)
         self.lines.visible = self.markers.visible = self.cells.visible = False
+        self.camera = Camera()
+        self.set_camera(self.camera)
+
+    def set_camera(self, camera: Camera) -> None:
+        """Put the vispy camera in the state ``camera``."""
+        cam = self.view.camera
+        cam.azimuth, cam.elevation, cam.center = camera.azimuth, camera.elevation, camera.center
+        if camera.scale_factor is not None:
+            cam.scale_factor = camera.scale_factor
+        self.camera = camera
 
     def load(self, frame) -> None:
         """Put ``frame`` (a turtle Geometry or a CellScene; None draws nothing) in the scene."""
@@ -145,15 +186,11 @@ class SceneRenderer:
 
     def fit(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> None:
         """Frame the box ``bounds`` with the camera."""
-        if bounds is None:
-            return
-        lo, hi = bounds
-        self.view.camera.center = tuple((lo + hi) / 2)
-        self.view.camera.scale_factor = float(max(np.max(hi - lo), 1e-3) * FRAME_MARGIN)
+        self.set_camera(self.camera.fitted(bounds))
 
     def face_on(self) -> None:
         """Look straight at the x-y plane (a grid seen as the thesis's figures show it)."""
-        self.view.camera.azimuth, self.view.camera.elevation = 90.0, 0.0  # (+y up: azimuth 90 faces -z)
+        self.set_camera(self.camera.face_on())
 
     def resize(self, size: tuple[int, int]) -> None:
         if tuple(self.canvas.size) != tuple(size):
@@ -169,12 +206,10 @@ class SceneRenderer:
         return rgba
 
     def orbit(self, azimuth_deg: float, elevation_deg: float) -> None:
-        cam = self.view.camera
-        cam.azimuth = cam.azimuth + azimuth_deg
-        cam.elevation = max(-90.0, min(90.0, cam.elevation + elevation_deg))
+        self.set_camera(self.camera.orbited(azimuth_deg, elevation_deg))
 
     def zoom(self, factor: float) -> None:
-        self.view.camera.scale_factor = self.view.camera.scale_factor * factor
+        self.set_camera(self.camera.zoomed(factor))
 
     def close(self) -> None:
         native = self.canvas.native
