@@ -2,17 +2,20 @@
 
 The view's grabbed image changes between two positions of the piece and shows the grid's own colours
 (compared with the engine's per-cell reading of the same world); the GUI thread stays within 50 ms while
-the grid animates (the watchdog of test_playback, CPU starvation by other work left out).
+the grid animates (a watchdog on the GUI thread; each gap split into the thread's own work and the time
+the machine's load kept this process off the CPUs).
 """
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QTimer
+from PySide6.QtCore import Qt, QTimer
 
 from lsys_studio.interpret.cell_grid import grid_colours
 from lsys_studio.interpret.select import development_for
@@ -82,46 +85,70 @@ def test_the_grid_is_drawn_and_changes_as_it_plays(rd_window, qtbot, artifacts_d
     assert spread > 5 > grid_in_image(early).std(axis=(0, 1)).mean(), spread  # a pattern from a uniform start
 
 
-@pytest.mark.xfail(reason="issue 21, open: the median frame is 6-18 ms but some frames take 100-600 ms on the "
-                   "GUI thread (llvmpipe under load; cause not found yet): gaps of 70-200 ms not explained by "
-                   "CPU starvation were measured", strict=False)
-def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, run_queue_wait):
-    window, view = rd_window, rd_window.view3d
-    window.bridge.set_range(0.0, 48.0)  # 6 s at the program's 480 bpm
+def _thread_times(tid: int) -> tuple[float, float]:
+    """(seconds on a CPU, seconds runnable but waiting for one) of one thread of this process so far."""
+    fields = Path(f"/proc/self/task/{tid}/schedstat").read_text().split()
+    return int(fields[0]) / 1e9, int(fields[1]) / 1e9
 
-    def run() -> tuple[list[tuple[float, float]], int]:
-        gaps: list[tuple[float, float]] = []
-        last = [time.monotonic(), run_queue_wait()]
+
+@pytest.mark.realtime
+def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, run_queue_wait):
+    """A 5 ms watchdog timer on the GUI thread while 6 s of the 128 x 128 grid play. Each gap between its
+    beats is split into the GUI thread's own CPU time, the time it waited for a CPU, and the time the
+    process's other threads waited for one (a thread holding the GIL while the kernel runs other work
+    keeps the GUI thread waiting too). The GUI thread must never work 50 ms at a stretch (whatever the
+    load), no gap may exceed 50 ms beyond what the machine's load explains, and in a run at light load
+    (no gap explained by load) the longest gap is under 50 ms. Frames render in the view's own thread."""
+    window, view = rd_window, rd_window.view3d
+    assert view.threaded, "frames render on the GUI thread (no EGL here)"
+    window.bridge.set_range(0.0, 48.0)  # 6 s at the program's 480 bpm
+    gui = threading.get_native_id()
+
+    def run() -> tuple[list[tuple[float, float, float, float]], int, int, int]:
+        """Play the range once: the gaps (seconds, GUI CPU, GUI waiting, all threads waiting), frames drawn."""
+        gaps: list[tuple[float, float, float, float]] = []
+        last = [time.monotonic(), *_thread_times(gui), run_queue_wait()]
 
         def beat() -> None:
-            now, waited = time.monotonic(), run_queue_wait()
-            gaps.append((now - last[0], waited - last[1]))
-            last[:] = now, waited
+            now, (cpu, waited), everyone = time.monotonic(), _thread_times(gui), run_queue_wait()
+            gaps.append((now - last[0], cpu - last[1], waited - last[2], everyone - last[3]))
+            last[:] = now, cpu, waited, everyone
 
         watchdog = QTimer()
         watchdog.setInterval(5)
+        watchdog.setTimerType(Qt.TimerType.PreciseTimer)
         watchdog.timeout.connect(beat)
         window.bridge.locate(0.0)
         qtbot.wait(100)
-        renders = view.renders
-        last[:] = time.monotonic(), run_queue_wait()
+        renders, dropped = view.renders, view.dropped
+        last[:] = time.monotonic(), *_thread_times(gui), run_queue_wait()
         watchdog.start()
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
-        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=20_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=60_000)
         watchdog.stop()
-        return gaps, view.renders - renders
+        return gaps, view.renders - renders, view.dropped - dropped, len(gaps)
 
     tries = 3
-    for _ in range(tries):
-        gaps, frames = run()
-        longest = max(g for g, _ in gaps)
-        ours = [g for g, waited in gaps if g - waited >= 0.050]
-        print(f"\n128 x 128 grid: {frames} frames drawn, median frame {np.median(view.frame_ms):.1f} ms (longest {max(view.frame_ms):.1f}), "
-              f"longest GUI gap {1000 * longest:.1f} ms, {sum(w for _, w in gaps):.3f} s waiting for a CPU")
+    for k in range(tries):
+        load = os.getloadavg()[0]
+        gaps, frames, dropped, beats = run()
+        frame_ms = view.frame_ms[-frames:] if frames else [0.0]
+        longest = max(g for g, *_ in gaps)
+        busiest = max(cpu for _g, cpu, *_ in gaps)
+        unexplained = max(g - everyone for g, _cpu, _w, everyone in gaps)
+        slow = [(g, cpu, w) for g, cpu, w, _e in gaps if g >= 0.050]
+        print(f"\nrun {k + 1}, load average {load:.1f} on {os.cpu_count()} CPUs: {frames} frames drawn "
+              f"({dropped} dropped), render thread median {np.median(frame_ms):.1f} ms, longest "
+              f"{max(frame_ms):.1f} ms; {beats} watchdog beats, longest gap {1000 * longest:.1f} ms, "
+              f"{len(slow)} gaps >= 50 ms (GUI thread working {1000 * sum(c for _, c, _ in slow):.0f} ms and "
+              f"waiting for a CPU {1000 * sum(w for *_, w in slow):.0f} ms of their "
+              f"{1000 * sum(g for g, *_ in slow):.0f} ms); most GUI CPU in one gap {1000 * busiest:.1f} ms")
         assert frames >= 16, "the grid did not animate"
-        assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (not by the machine's load)"
+        assert busiest < 0.050, f"the GUI thread worked {1000 * busiest:.1f} ms without returning to its loop"
+        assert unexplained < 0.050, (f"the GUI thread was blocked {1000 * unexplained:.1f} ms beyond what "
+                                     "the machine's load explains")
         if longest < 0.050:
             return
-    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms)",
-                pytrace=False)
+    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms, "
+                f"load average {os.getloadavg()[0]:.1f})", pytrace=False)
