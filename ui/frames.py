@@ -125,7 +125,7 @@ def write_frames(model, spec: FrameSpec, source: str | None = None,
                 if bounds is not None:
                     renderer.fit(bounds)
                     framed = True
-            if not grid_seen and getattr(frame, "grids", ()):
+            if not grid_seen and hasattr(frame, "flat") and frame.flat():  # pools face on, as in the thesis
                 renderer.face_on()
                 grid_seen = True
             if spec.azimuth is not None:

@@ -3,7 +3,7 @@
 One :class:`SceneRenderer` draws either a turtle Geometry (lines, cylinder axes, primitives as points) or a
 cell :class:`~lsys_studio.interpret.cell_scene.CellScene` (its turtle geometry, every grid pool as a
 textured square of one texel per cell, nearest-filtered so each cell is a flat square of its colour,
-spatial cells as points). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
+spatial cells as glyphs sized in world units, the systems' regions as grey outlines). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
 them to files. The orbit camera is vispy's TurntableCamera.
 """
 
@@ -54,6 +54,9 @@ def frame_bounds(frame) -> tuple[np.ndarray, np.ndarray] | None:
             pts.append(np.array([[x, y, z], [x + w * g.cell, y - h * g.cell, z]]))
         if frame.points is not None:
             pts.append(frame.points.positions)
+        for r in frame.outlines():
+            x0, y0, x1, y1 = r.rect()
+            pts.append(np.array([[x0, y0, r.corner[2]], [x1, y1, r.corner[2]]]))
     pts = np.concatenate(pts)
     if not len(pts):
         return None
@@ -123,6 +126,21 @@ class Camera:
         return self if self.scale_factor is None else replace(self, scale_factor=self.scale_factor * factor)
 
 
+def _outline_segments(regions) -> tuple[np.ndarray, np.ndarray]:
+    """The squares of ``regions`` as line segments (8 vertices each) and their colours: grey, lighter
+    the deeper the system (the thesis's figures shade systems grey)."""
+    seg, col = [], []
+    for r in regions:
+        x0, y0, x1, y1 = r.rect()
+        z = r.corner[2]
+        corners = [(x0, y1, z), (x1, y1, z), (x1, y0, z), (x0, y0, z)]
+        for k in range(4):
+            seg += [corners[k], corners[(k + 1) % 4]]
+        grey = min(0.45 + 0.12 * r.depth, 0.9)
+        col += [(grey, grey, grey, 1.0)] * 8
+    return np.array(seg, float), np.array(col, float)
+
+
 class SceneRenderer:
     """A canvas, its turntable camera and the visuals of one frame; ``load(frame)`` then ``render()``."""
 
@@ -135,11 +153,13 @@ class SceneRenderer:
         self.lines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
                                         parent=self.view.scene)
         self.markers = scene.visuals.Markers(parent=self.view.scene)
-        self.cells = scene.visuals.Markers(parent=self.view.scene)
+        self.cells = scene.visuals.Markers(scaling="scene", parent=self.view.scene)  # sizes in world units
+        self.outlines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
+                                           parent=self.view.scene)
         self.axes = scene.visuals.XYZAxis(parent=self.view.scene)
         self.images: list = []  # one Image visual per grid pool, reused from frame to frame
         self._places: list = []  # each image's (scale, translate)
-        self.lines.visible = self.markers.visible = self.cells.visible = False
+        self.lines.visible = self.markers.visible = self.cells.visible = self.outlines.visible = False
         self.camera = Camera()
         self.set_camera(self.camera)
 
@@ -181,8 +201,15 @@ class SceneRenderer:
                     self._places[k] = place
         self.cells.visible = points is not None and len(points.positions) > 0
         if self.cells.visible:
-            self.cells.set_data(points.positions, face_color=points.colours, size=10, edge_width=0)
-        self.axes.visible = not grids  # the axes would cross a grid's squares
+            sizes = points.sizes if points.sizes is not None else np.full(len(points.positions), 0.2)
+            self.cells.set_data(points.positions, face_color=points.colours, size=np.maximum(sizes, 1e-6),
+                                edge_width=0, symbol=list(points.symbols) or "disc")
+        regions = frame.outlines() if _is_scene(frame) else ()
+        self.outlines.visible = bool(regions)
+        if regions:
+            seg, col = _outline_segments(regions)
+            self.outlines.set_data(pos=seg, color=col, connect="segments", width=1)
+        self.axes.visible = not grids and not regions  # the axes would cross the cells' squares
 
     def fit(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> None:
         """Frame the box ``bounds`` with the camera."""

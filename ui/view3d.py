@@ -147,8 +147,8 @@ class View3D(QWidget):
         self.image = None
         self._framed = False
         if track is not None and not track.empty:
-            if any(hasattr(f, "grids") and f.grids for _s, f in track.frames[:1]):
-                self.camera = self.camera.face_on()  # a grid is seen face on first, as the thesis draws it
+            if any(hasattr(f, "flat") and f.flat() for _s, f in track.frames[:1]):
+                self.camera = self.camera.face_on()  # pools are seen face on first, as the thesis draws them
             self.set_position(0.0)
         self.update()
 
