@@ -3,7 +3,7 @@
 One :class:`SceneRenderer` draws either a turtle Geometry (lines, cylinder axes, primitives as points) or a
 cell :class:`~lsys_studio.interpret.cell_scene.CellScene` (its turtle geometry, every grid pool as a
 textured square of one texel per cell, nearest-filtered so each cell is a flat square of its colour,
-spatial cells as glyphs sized in world units, the systems' regions as grey outlines). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
+spatial cells as glyphs sized in world units, the systems' regions as grey outlines with their names). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
 them to files. The orbit camera is vispy's TurntableCamera.
 """
 
@@ -18,6 +18,7 @@ __all__ = ["SceneRenderer", "Camera", "geometry_arrays", "frame_bounds", "offscr
 
 BACKGROUND = "#101418"
 FRAME_MARGIN = 1.1  # the camera frames the grown form's bounding box with this much room
+MAX_LABELS = 24  # at most this many systems are named in the view (the shallowest)
 
 
 def geometry_arrays(geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -156,10 +157,13 @@ class SceneRenderer:
         self.cells = scene.visuals.Markers(scaling="scene", parent=self.view.scene)  # sizes in world units
         self.outlines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
                                            parent=self.view.scene)
+        self.labels = scene.visuals.Text("", color=(0.75, 0.78, 0.8, 1), font_size=7, anchor_x="left",
+                                         anchor_y="bottom", parent=self.view.scene)  # the outlined systems' names
         self.axes = scene.visuals.XYZAxis(parent=self.view.scene)
         self.images: list = []  # one Image visual per grid pool, reused from frame to frame
         self._places: list = []  # each image's (scale, translate)
         self.lines.visible = self.markers.visible = self.cells.visible = self.outlines.visible = False
+        self.labels.visible = False
         self.camera = Camera()
         self.set_camera(self.camera)
 
@@ -209,6 +213,12 @@ class SceneRenderer:
         if regions:
             seg, col = _outline_segments(regions)
             self.outlines.set_data(pos=seg, color=col, connect="segments", width=1)
+        named = sorted(regions, key=lambda r: r.depth)[:MAX_LABELS]
+        self.labels.visible = bool(named)
+        if named:
+            self.labels.text = [r.system.rsplit("::", 1)[-1] for r in named]
+            self.labels.pos = np.array([(r.corner[0] + 0.015 * r.side, r.corner[1] - 0.015 * r.side, r.corner[2])
+                                        for r in named], float)
         self.axes.visible = not grids and not regions  # the axes would cross the cells' squares
 
     def fit(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> None:

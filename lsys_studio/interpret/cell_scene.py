@@ -293,11 +293,12 @@ def cell_scene(world, t: float, turtle=None) -> CellScene:
                     stack.append((child, np.array([x0, y0, z]), s, depth + 1, me))
             elif isinstance(sub, ListPool):
                 total = sum(_natural(ch) for ch in kids) * 1.1 or 1.0
-                scale = side / total
+                room = side * (1.0 - _STRIP) if plain else side  # the strip of plain cells kept free
+                scale = room / total
                 sides = [_natural(ch) * scale for ch in kids]
                 used = sum(sides) + 0.1 * sum(sides[:-1])  # the row of squares, a tenth of each between
-                x = corner[0] + (side - used) / 2  # centred, above the strip of plain cells
-                top = corner[1] - max(0.0, side - max(sides, default=0.0) - _STRIP * side) / 2
+                x = corner[0] + (side - used) / 2  # centred in the room above the strip
+                top = corner[1] - (room - max(sides, default=0.0)) / 2
                 for ch, s in zip(kids, sides, strict=True):
                     stack.append((ch, np.array([x, top, z]), s, depth + 1, me))
                     x += s * 1.1

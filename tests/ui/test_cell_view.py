@@ -152,3 +152,33 @@ def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtb
             return
     pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms, "
                 f"load average {os.getloadavg()[0]:.1f})", pytrace=False)
+
+
+@pytest.mark.parametrize("name", ["cell_spatial_swarm", "cell_sonata"])
+def test_spatial_pools_and_the_hierarchy_are_drawn_in_the_view(make_window, gui, qtbot, artifacts_dir, name):
+    """The swarm's spatial pool as glyphs of several sizes and colours; the sonata's systems inside systems
+    as nested outlines; both seen face on, as the thesis's figures draw them."""
+    window = make_window(PROGRAM.parent / f"{name}.cell", develop_timeout=90_000)
+    window.docks["view3d"].show()
+    view = window.view3d
+    qtbot.waitUntil(lambda: view.track is not None and not view.track.empty and view.image is not None,
+                    timeout=60_000)
+    beats = 40.0
+    window.bridge.locate(beats)
+    qtbot.waitUntil(lambda: view.current is view.track.at(beats), timeout=10_000)
+    image = view.grab_image()
+    assert image.save(str(artifacts_dir / f"ui-panel-view3d-{name.removeprefix('cell_')}.png"))
+    rgb = image_rgb(image)
+    ink = np.abs(rgb - BACKGROUND).sum(axis=2) > 30
+    assert (view.camera.azimuth, view.camera.elevation) == (90.0, 0.0)
+    scene = view.current
+    if name == "cell_spatial_swarm":
+        assert len(set(np.round(scene.points.sizes, 6))) > 6
+        colours = {tuple(c) for c in (rgb[ink] // 32)}
+        assert len(colours) >= 4 and 0.02 < ink.mean() < 0.5, (len(colours), ink.mean())
+    else:
+        outlined = scene.outlines()
+        assert len(outlined) >= 3
+        rows = np.flatnonzero(ink.mean(axis=1) > 0.3)  # the outlines' horizontal edges: long rows of ink
+        edges = np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
+        assert len(edges) >= len(outlined), (len(edges), len(outlined))  # nested: each its own bottom edge
