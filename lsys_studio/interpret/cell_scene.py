@@ -237,14 +237,7 @@ def cell_scene(world, t: float, turtle=None) -> CellScene:
         per_cell_cmds.setdefault(id(cell), []).append((name, args))
     per_cell = {k: _colour(v) for k, v in per_cell_cmds.items()}
     settings = TurtleSettings.from_program(world.program.settings_dict)
-    glyphs = {id(ch) for c in world.systems() if isinstance(c.sub, SpatialPool) for ch in c.sub}
-    cmds = [c for c in cmds if id(c[0]) not in glyphs]  # a spatial pool's cells draw as glyphs, not turtles
-    geometry = None
-    if cmds:
-        word, ids = cell_word(world, t, cmds=cmds)
-        if turtle is None:
-            turtle = Turtle(settings)
-        geometry = turtle.interpret(word, ids=ids)
+    glyphs: set[int] = set()  # the cells of spatial pools (found by the layout walk below)
     grids: list[GridLayer] = []
     regions: list[Region] = []
     points, colours, sizes, symbols = [], [], [], []
@@ -283,6 +276,7 @@ def cell_scene(world, t: float, turtle=None) -> CellScene:
                         y, x = divmod(k, sub.width)
                         stack.append((child, np.array([corner[0] + x * cs, corner[1] - y * cs, z]), cs, depth + 1, me))
             elif isinstance(sub, SpatialPool):
+                glyphs.update(id(ch) for ch in sub)
                 unit = side / _natural(c)
                 centre = np.array([corner[0] + side / 2, corner[1] - side / 2, z])
                 at = {id(ch): centre + np.asarray(SpatialPool.position(ch), float) * unit for ch in sub}
@@ -308,6 +302,13 @@ def cell_scene(world, t: float, turtle=None) -> CellScene:
                     for k, ch in enumerate(plain):
                         dot(np.array([corner[0] + (k + 0.5) * step, corner[1] - side + band / 2, z]), ch,
                             min(0.8 * band, 0.8 * step), 1.0)
+    cmds = [c for c in cmds if id(c[0]) not in glyphs]  # a spatial pool's cells draw as glyphs, not turtles
+    geometry = None
+    if cmds:
+        word, ids = cell_word(world, t, cmds=cmds)
+        if turtle is None:
+            turtle = Turtle(settings)
+        geometry = turtle.interpret(word, ids=ids)
     pts = PointLayer(np.array(points, float).reshape(-1, 3), np.array(colours, float).reshape(-1, 4),
                      np.array(sizes, float), tuple(symbols)) if points else None
     return CellScene(float(t), geometry, tuple(reversed(grids)), pts, tuple(regions))
