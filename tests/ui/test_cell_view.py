@@ -50,7 +50,7 @@ def shown(window, qtbot, beats: float) -> np.ndarray:
 
 @pytest.fixture
 def rd_window(make_window, gui, qtbot):
-    window = make_window(PROGRAM, develop_timeout=90_000)
+    window = make_window(PROGRAM, develop_timeout=240_000)  # 12 s of CPU: minutes on a loaded machine
     window.docks["view3d"].show()
     view = window.view3d
     qtbot.waitUntil(lambda: view.track is not None and not view.track.empty and view.image is not None,
