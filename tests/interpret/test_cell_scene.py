@@ -5,11 +5,14 @@ systems inside systems laid out as nested squares."""
 from __future__ import annotations
 
 import numpy as np
+from support.paths import REPO
 
 from lsys_studio.develop.cells import CellWorld
 from lsys_studio.interpret.cell_grid import grid_colours
 from lsys_studio.interpret.cell_scene import cell_scene, cell_scene_track
+from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.cell_parser import parse_cell
+from lsys_studio.lang.loader import load
 
 
 def world(text: str) -> CellWorld:
@@ -121,10 +124,6 @@ def test_systems_inside_systems_lie_inside_their_parents_and_apart_from_their_si
 
 
 def test_the_sonatas_sections_are_nested_regions():
-    from lsys_studio.interpret.select import development_for
-    from lsys_studio.lang.loader import load
-    from support.paths import REPO
-
     dev = development_for(load(REPO / "grammars" / "cell_sonata.cell"))
     for t in (1.0, 30.0, 60.0):
         scene = cell_scene(dev, t)
@@ -136,10 +135,6 @@ def test_the_sonatas_sections_are_nested_regions():
 
 
 def test_the_swarm_example_draws_glyphs_of_changing_sizes():
-    from lsys_studio.interpret.select import development_for
-    from lsys_studio.lang.loader import load
-    from support.paths import REPO
-
     dev = development_for(load(REPO / "grammars" / "cell_spatial_swarm.cell"))
     first = cell_scene(dev, 0.0).points
     later = cell_scene(dev, 40.0).points
