@@ -147,7 +147,7 @@ class _Builder:
                 else gm.music21_instrument(info.program, info.channel, name))
         inst.partId, inst.instrumentId = p.id, f"{p.id}-I1"  # stable ids: the same score, the same file
         p.insert(0, inst)
-        self._keys = self.drum_keys.setdefault(p.id, []) if part.is_drums else []
+        self._keys = self.drum_keys.setdefault(str(p.id), []) if part.is_drums else []
         keys = {k.measure: k.event for k in part.keys if isinstance(k.event, KeySignature)}
         flats = False
         tempos = _by_measure(score.tempos) if conductor else {}
