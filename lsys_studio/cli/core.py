@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from lsys_studio.cli.render import DEMO_PIECE, render_default
+from lsys_studio.develop.budget import MAX_DERIVATION_WORK, STEP_COST
 from lsys_studio.develop.engines import compile_model
 from lsys_studio.develop.timed import timed_word_text
 from lsys_studio.develop.word import DIGITS, MAX_DIGITS
@@ -37,6 +38,9 @@ def register(sub) -> None:
     p.add_argument("--all", action="store_true", help="print every word mu_0 ... mu_N, one per line")
     p.add_argument("--max-modules", type=int, default=None, metavar="N",
                    help="word size limit in modules (default 10,000,000)")
+    p.add_argument("--max-work", type=int, default=None, metavar="N",
+                   help=f"derivation budget: each step costs the modules of its word, at least {STEP_COST:,} "
+                        f"(default {MAX_DERIVATION_WORK:,})")
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="timed L-systems: print the word at global time T with each module's age")
     p.add_argument("--digits", type=int, default=DIGITS, metavar="N",
@@ -97,15 +101,17 @@ def cmd_derive(args) -> int:
     digits = args.digits
     if not 1 <= digits <= MAX_DIGITS:
         raise UsageError(f"--digits must be a whole number from 1 to {MAX_DIGITS}")
+    if args.max_work is not None and args.max_work < STEP_COST:
+        raise UsageError(f"--max-work must be at least {STEP_COST:,} (one step)")
     if args.time is not None:
         if args.time < 0:
             raise UsageError("--time must be 0 or more")
         if args.n is not None or args.all:
             raise UsageError("--time gives the word at a time; it does not combine with -n or --all")
-        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules, digits) + "\n")
+        sys.stdout.write(timed_word_text(model, args.time, args.seed, args.max_modules, digits, args.max_work) + "\n")
         return 0
     n = steps_of(model, args.n)
-    compiled = compile_model(model, args.max_modules)
+    compiled = compile_model(model, args.max_modules, args.max_work)
     out = sys.stdout
     if args.all:
         for word in compiled.derivation(n, args.seed):

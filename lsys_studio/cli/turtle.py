@@ -13,6 +13,7 @@ from pathlib import Path
 
 from lsys_studio.cli import plural
 from lsys_studio.cli.core import steps_of
+from lsys_studio.develop.budget import MAX_DERIVATION_WORK, STEP_COST
 from lsys_studio.develop.engines import derive
 from lsys_studio.errors import UsageError
 from lsys_studio.export.atomic import check_paths, output_group
@@ -36,6 +37,9 @@ def _common(p) -> None:
     p.add_argument("--time", type=float, default=None, metavar="T",
                    help="a timed system's word at global time T (development functions applied)")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the program's 'seed')")
+    p.add_argument("--max-work", type=int, default=None, metavar="N",
+                   help=f"derivation budget: each step costs the modules of its word, at least {STEP_COST:,} "
+                        f"(default {MAX_DERIVATION_WORK:,})")
     p.add_argument("--angle", type=float, default=None, help="override the program's turning angle (degrees)")
     p.add_argument("--length", type=float, default=None, help="override the program's step length")
     p.add_argument("-o", "--output", required=True, metavar="PATH", help="the file to write")
@@ -75,7 +79,9 @@ def turtle_geometry(args, links: bool = False):
         anim = TurtleAnimation(model, turtle, seed=args.seed)
         return model, anim.frame(args.time, links=links), f"time {args.time:g}"
     n = steps_of(model, args.n)
-    word = derive(model, n, args.seed)
+    if args.max_work is not None and args.max_work < STEP_COST:
+        raise UsageError(f"--max-work must be at least {STEP_COST:,} (one step)")
+    word = derive(model, n, args.seed, work_limit=args.max_work)
     return model, turtle.interpret(word, links=links), f"derivation {n} ({plural(len(word), 'module')})"
 
 

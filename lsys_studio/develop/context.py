@@ -31,6 +31,7 @@ from bisect import bisect_right
 from collections import deque
 from collections.abc import Iterator, Sequence
 
+from lsys_studio.develop.budget import CONTEXT_MODULE_COST, WorkBudget, bounded
 from lsys_studio.develop.discrete import _diag, compile_lsystem
 from lsys_studio.develop.provenance import Trace
 from lsys_studio.develop.word import Module, Word
@@ -187,7 +188,8 @@ class ContextLSystem:
     chord-now and played-before productions replace what they match. Same interface as
     :class:`~lsys_studio.develop.discrete.CompiledLSystem` (``derivation``, ``derive``, ``step``)."""
 
-    def __init__(self, model: LSystem, size_limit: int | None = None):
+    def __init__(self, model: LSystem, size_limit: int | None = None, work_limit: int | None = None):
+        self.work_limit = work_limit  # the derivation budget (develop/budget.py); None: its default
         self.model = model
         self.equivalents = model.equivalents
         self.intervals = bool(model.settings_dict.get(INTERVALS_SETTING, 0))
@@ -234,7 +236,11 @@ class ContextLSystem:
         return ContextWord(w.alphabet, w.codes, w.params)
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]:
-        """Yield mu_0 ... mu_n; "before" carries across words unless the program says ``interpret final``."""
+        """Yield mu_0 ... mu_n; "before" carries across words unless the program says ``interpret final``.
+        Within the derivation budget (a count of steps beyond it is refused at once)."""
+        return bounded(self._derivation(n, seed), WorkBudget(self.model, n, self.work_limit, CONTEXT_MODULE_COST))
+
+    def _derivation(self, n: int, seed: int | None) -> Iterator[Word]:
         gen = self.inner.derivation(0, seed)  # seeds the shared generator
         next(gen)
         gen.close()
@@ -453,5 +459,6 @@ def _group_end(names: Sequence[str], i: int) -> int:
     return i
 
 
-def compile_with_context(model: LSystem, size_limit: int | None = None) -> ContextLSystem:
-    return ContextLSystem(model, size_limit)
+def compile_with_context(model: LSystem, size_limit: int | None = None,
+                         work_limit: int | None = None) -> ContextLSystem:
+    return ContextLSystem(model, size_limit, work_limit)

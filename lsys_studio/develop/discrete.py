@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lsys_studio.develop import vectorized as vec
+from lsys_studio.develop.budget import WorkBudget, bounded
 from lsys_studio.develop.columnar import MAX_WIDTH, Fallback, build_columnar
 from lsys_studio.develop.parametric_codegen import LimitExceeded, generate_step
 from lsys_studio.develop.provenance import Trace
@@ -102,8 +103,9 @@ def _uses_keyed(expr: Expr) -> bool:
 class CompiledLSystem:
     """An LSystem ready to derive; create with :func:`compile_lsystem`."""
 
-    def __init__(self, model: LSystem, size_limit: int | None = None):
+    def __init__(self, model: LSystem, size_limit: int | None = None, work_limit: int | None = None):
         self.model = model
+        self.work_limit = work_limit  # the derivation budget (develop/budget.py); None: its default
         self._axiom_codes: str | None = None  # mu_0 codes, made once
         self._axiom_word: Word | None = None  # mu_0 itself, when its parameters are pure
         self._last: tuple | None = None  # (seed, n, mu_n, generator state after it) of the last derive()
@@ -278,9 +280,12 @@ class CompiledLSystem:
         return word
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[Word]:
-        """Yield mu_0 ... mu_n."""
+        """Yield mu_0 ... mu_n, within the derivation budget (a count of steps beyond it is refused at once)."""
         if n < 0:
             raise ValueError("the number of derivation steps must be >= 0")
+        return bounded(self._derivation(n, seed), WorkBudget(self.model, n, self.work_limit))
+
+    def _derivation(self, n: int, seed: int | None) -> Iterator[Word]:
         seed = seed if seed is not None else (self.model.seed if self.model.seed is not None else DEFAULT_SEED)
         self.env.rng = random.Random(seed)
         self.env.seed = seed
@@ -323,19 +328,24 @@ class CompiledLSystem:
     def derive(self, n: int, seed: int | None = None) -> Word:
         """mu_n. The last word derived is kept with its seed and the generator's state after it, so deriving
         it again returns it and deriving further with the same seed continues from it (same words and draws
-        as a fresh derivation: the generator is the only state a step reads besides the word)."""
+        as a fresh derivation: the generator is the only state a step reads besides the word; the budget
+        spent on the way is kept too)."""
         seed = seed if seed is not None else (self.model.seed if self.model.seed is not None else DEFAULT_SEED)
         last = self._last
+        budget = WorkBudget(self.model, n, self.work_limit)
         if last is not None and last[0] == seed and (last[1] == n or (last[1] < n and not self.is_d0l)):
-            _, done, word, state = last
+            _, done, word, state, budget.spent = last
             self.env.rng = random.Random()
             self.env.rng.setstate(state)
             self.env.seed = seed
             for step in range(done + 1, n + 1):
                 word = self.step(word, step)
+                budget.spend_step(step, len(word))
         else:
-            word = deque(self.derivation(n, seed), maxlen=1)[0]
-        self._last = (seed, n, word, self.env.rng.getstate())
+            if n < 0:
+                raise ValueError("the number of derivation steps must be >= 0")
+            word = deque(bounded(self._derivation(n, seed), budget), maxlen=1)[0]
+        self._last = (seed, n, word, self.env.rng.getstate(), budget.spent)
         return word
 
     def step(self, word: Word, step: int = 0) -> Word:
@@ -701,5 +711,5 @@ def _diag(model: LSystem, message: str, line: int = 0, column: int = 0):
     return Diagnostic(message, model.name, max(1, line), max(1, column), source_line)
 
 
-def compile_lsystem(model: LSystem, size_limit: int | None = None) -> CompiledLSystem:
-    return CompiledLSystem(model, size_limit)
+def compile_lsystem(model: LSystem, size_limit: int | None = None, work_limit: int | None = None) -> CompiledLSystem:
+    return CompiledLSystem(model, size_limit, work_limit)

@@ -35,46 +35,49 @@ class RewritingSystem(Protocol):
 Engine = CompiledLSystem | ContextLSystem | HierarchicalLSystem
 
 
-def compile_model(model: LSystem, size_limit: int | None = None) -> Engine:
-    """The discrete rewriting engine that develops ``model`` (see the module docstring for the order)."""
+def compile_model(model: LSystem, size_limit: int | None = None, work_limit: int | None = None) -> Engine:
+    """The discrete rewriting engine that develops ``model`` (see the module docstring for the order).
+    ``size_limit`` bounds one word (modules), ``work_limit`` a whole derivation (:mod:`.budget`)."""
     if model.is_hierarchical:
-        return compile_hierarchical(model, size_limit)
+        return compile_hierarchical(model, size_limit, work_limit)
     if model.has_music_context:
-        return compile_with_context(model, size_limit)
-    return compile_lsystem(model, size_limit)
+        return compile_with_context(model, size_limit, work_limit)
+    return compile_lsystem(model, size_limit, work_limit)
 
 
-def timed_system(model: LSystem, size_limit: int | None = None) -> TimedSystem:
+def timed_system(model: LSystem, size_limit: int | None = None, work_limit: int | None = None) -> TimedSystem:
     """The timed system (thesis 8.2, 8.5): the word at any time ``t`` and incremental development."""
-    return TimedSystem(model, size_limit)
+    return TimedSystem(model, size_limit, work_limit=work_limit)
 
 
-_COMPILED: OrderedDict[tuple[int, int | None], tuple[LSystem, Engine]] = OrderedDict()
+_COMPILED: OrderedDict[tuple[int, int | None, int | None], tuple[LSystem, Engine]] = OrderedDict()
 _LOCK = threading.RLock()
 _KEEP = 4  # compiled engines kept for derive() (models are frozen data: the same object, the same engine)
 
 
-def _compiled(model: LSystem, size_limit: int | None) -> Engine:
-    """The engine compiled for this very model object and limit, kept for the last few models."""
-    key = (id(model), size_limit)
+def _compiled(model: LSystem, size_limit: int | None, work_limit: int | None) -> Engine:
+    """The engine compiled for this very model object and limits, kept for the last few models."""
+    key = (id(model), size_limit, work_limit)
     hit = _COMPILED.get(key)
     if hit is not None and hit[0] is model:
         _COMPILED.move_to_end(key)
         return hit[1]
-    engine = compile_model(model, size_limit)
+    engine = compile_model(model, size_limit, work_limit)
     _COMPILED[key] = (model, engine)
     while len(_COMPILED) > _KEEP:
         _COMPILED.popitem(last=False)
     return engine
 
 
-def derive(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None) -> Word:
+def derive(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None,
+           work_limit: int | None = None) -> Word:
     """The word mu_n after ``n`` parallel rewriting steps from the axiom. Called again on the same model,
     it reuses the compiled engine (and what that engine keeps: the axiom word, the last word derived)."""
     with _LOCK:  # a kept engine is shared: one derivation at a time (its generator is its state)
-        return _compiled(model, size_limit).derive(n, seed)
+        return _compiled(model, size_limit, work_limit).derive(n, seed)
 
 
-def derivation(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None) -> list[Word]:
+def derivation(model: LSystem, n: int, seed: int | None = None, size_limit: int | None = None,
+               work_limit: int | None = None) -> list[Word]:
     """The developmental sequence mu_0 ... mu_n as a list of words."""
-    return list(compile_model(model, size_limit).derivation(n, seed))
+    return list(compile_model(model, size_limit, work_limit).derivation(n, seed))

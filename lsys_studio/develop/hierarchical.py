@@ -29,6 +29,7 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
+from lsys_studio.develop.budget import HIERARCHICAL_MODULE_COST, WorkBudget, bounded
 from lsys_studio.develop.context import compile_with_context
 from lsys_studio.develop.discrete import _diag, compile_lsystem
 from lsys_studio.develop.provenance import Maker, Trace
@@ -127,7 +128,8 @@ class HierarchicalLSystem:
     """Same interface as :class:`~lsys_studio.develop.discrete.CompiledLSystem`: ``axiom_word``, ``step``,
     ``derivation``, ``derive``, ``env``; words are :class:`HierarchicalWord` (flattened for playing)."""
 
-    def __init__(self, model: LSystem, size_limit: int | None = None):
+    def __init__(self, model: LSystem, size_limit: int | None = None, work_limit: int | None = None):
+        self.work_limit = work_limit  # the derivation budget (develop/budget.py); None: its default
         self.model = model
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         self.blocks = dict(model.subsystems)
@@ -365,6 +367,12 @@ class HierarchicalLSystem:
         return self._origins(word, None)
 
     def derivation(self, n: int, seed: int | None = None) -> Iterator[HierarchicalWord]:
+        """Yield mu_0 ... mu_n (flattened), within the derivation budget (a count of steps beyond it is
+        refused at once)."""
+        return bounded(self._derivation(n, seed),
+                       WorkBudget(self.model, n, self.work_limit, HIERARCHICAL_MODULE_COST))
+
+    def _derivation(self, n: int, seed: int | None) -> Iterator[HierarchicalWord]:
         gen = self.top.engine.derivation(0, seed)  # seeds the generator every level draws from
         next(gen)
         gen.close()
@@ -390,6 +398,7 @@ class HierarchicalLSystem:
         return out
 
 
-def compile_hierarchical(model: LSystem, size_limit: int | None = None) -> HierarchicalLSystem:
-    return HierarchicalLSystem(model, size_limit)
+def compile_hierarchical(model: LSystem, size_limit: int | None = None,
+                         work_limit: int | None = None) -> HierarchicalLSystem:
+    return HierarchicalLSystem(model, size_limit, work_limit)
 

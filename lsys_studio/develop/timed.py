@@ -29,6 +29,7 @@ from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from lsys_studio.develop.budget import WorkBudget
 from lsys_studio.develop.context import INTERVALS_SETTING, match_events, sound_token, transpose_name
 from lsys_studio.develop.discrete import _diag, _uses_keyed
 from lsys_studio.develop.timed_state import TimedState
@@ -84,8 +85,10 @@ class _Unit:
 class TimedSystem:
     """A timed L-system compiled for development; see the module docstring."""
 
-    def __init__(self, model: LSystem, size_limit: int | None = None, epsilon: float = EPSILON):
+    def __init__(self, model: LSystem, size_limit: int | None = None, epsilon: float = EPSILON,
+                 work_limit: int | None = None):
         self.model = model
+        self.work_limit = work_limit  # word_at's budget (develop/budget.py); None: its default
         self.size_limit = size_limit if size_limit is not None else model.size_limit
         self.epsilon = float(epsilon)
         names = ["[", "]", "(", ")", *(t.name for t in model.axiom)]
@@ -297,9 +300,10 @@ class TimedSystem:
         if not (math.isfinite(t) and t >= 0):
             raise ValueError(f"global time must be a finite number >= 0, not {t!r}")
         self.env.rng = random.Random(self.seed_of(seed))
+        budget = WorkBudget(self.model, None, self.work_limit)
         if self.has_context:  # what was played before depends on the whole past: develop it in time order
             state = self.state(seed)
-            state.advance(t)
+            state.advance(t, budget)
             return state.word()
         limit = t - self.epsilon
         out: list[tuple] = []
@@ -311,7 +315,10 @@ class TimedSystem:
                 children = self.rewrite(m)
                 stack.extend(reversed(children))
                 work += 1
-                if len(stack) + len(out) > self.size_limit or work > 50 * self.size_limit:
+                if work == 1024:  # the budget counted in batches (a call per rewrite would cost 5 %)
+                    budget.spend_rewrites(work, m[4])
+                    work = 0
+                if len(stack) + len(out) > self.size_limit:
                     raise self.limit_error(len(stack) + len(out), m[4])
             else:
                 out.append(m)
@@ -323,7 +330,7 @@ class TimedSystem:
 
 
 def timed_word_text(model: LSystem, t: float, seed: int | None = None, size_limit: int | None = None,
-                    digits: int = DIGITS) -> str:
+                    digits: int = DIGITS, work_limit: int | None = None) -> str:
     """The text ``lsys-studio derive FILE --time T`` prints: the word at time ``t`` with each timed module's age
     (numbers to ``digits`` significant digits)."""
-    return TimedSystem(model, size_limit).word_at(t, seed).text(digits)
+    return TimedSystem(model, size_limit, work_limit=work_limit).word_at(t, seed).text(digits)

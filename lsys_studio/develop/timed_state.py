@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from lsys_studio.develop.budget import WorkBudget
 from lsys_studio.develop.context import sound_token
 from lsys_studio.develop.discrete import _diag
 from lsys_studio.develop.timed_word import TimedWord
@@ -133,8 +134,9 @@ class TimedState:
         return len(self.code)
 
     # ---- development
-    def advance(self, t: float) -> list[Birth]:
-        """Develop to global time ``t`` (>= the current time); returns the modules born on the way."""
+    def advance(self, t: float, budget: WorkBudget | None = None) -> list[Birth]:
+        """Develop to global time ``t`` (>= the current time); returns the modules born on the way.
+        With ``budget`` the rewrites are spent from it (``derive --time``; playback bounds the piece)."""
         if not (math.isfinite(t) and t >= 0):
             raise ValueError(f"global time must be a finite number >= 0, not {t!r}")
         if t < self.now - self.system.epsilon:
@@ -148,7 +150,10 @@ class TimedState:
                     due = (self.death <= self.next_change + eps) & (self.death < limit)
                 else:
                     due = self.death < limit
-                self._pass(np.flatnonzero(due), self.next_change)
+                rows = np.flatnonzero(due)
+                if budget is not None:
+                    budget.spend_rewrites(len(rows), self.next_change)
+                self._pass(rows, self.next_change)
                 self.next_change = float(self.death.min()) if len(self.death) else math.inf
                 if len(self._open[1]) and self._open[1].min() < self.next_change:
                     self._close(self.next_change)

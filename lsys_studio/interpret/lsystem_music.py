@@ -15,7 +15,6 @@ A file without ``player`` statements is a one-player composition of its main L-s
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -27,7 +26,7 @@ from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
-from lsys_studio.lang.source import preprocess
+from lsys_studio.lang.source import setting_error
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     MAX_BPM,
@@ -336,10 +335,7 @@ def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
                f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
                f"{_STEP_COST}); play fewer steps, or "
                f"cut it with 'set beats' / --beats")
-    located = _setting_error(model, "steps", message).first
-    if located.line == 1 and not located.source_line:
-        located = Diagnostic(message, model.name, 1, 1, (model.source_text.splitlines() or [""])[0])
-    return GrowthLimitError(located)
+    return GrowthLimitError(_setting_error(model, "steps", message).first)
 
 
 def _cut(events: list[Event], stop: float) -> list[Event]:
@@ -355,20 +351,8 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
 
 
 def _setting_error(model: LSystem, key: str, message: str) -> SourceError:
-    """A SourceError at the file's own ``set KEY`` statement in force (the last outside any ``lsystem`` block)."""
-    src = preprocess(model.source_text, model.name, model.folder)  # comments gone, columns mapped back
-    statement = re.compile(rf"[{{}}]|\bset\s+{re.escape(key)}\b[^;]*;?")
-    depth, found = 0, None
-    for number, line in enumerate(src.expanded.split("\n"), 1):
-        for m in statement.finditer(line):
-            if m.group() in "{}":
-                depth += 1 if m.group() == "{" else -1
-            elif depth == 0:  # the statement's first and last columns in the text as written
-                first, last = src.original_column(number, m.start() + 1), src.original_column(number, m.end())
-                found = number, first, last - first + 1
-    if found is None:
-        return SourceError(Diagnostic(message, model.name))
-    return SourceError(src.diag(message, *found, expanded=False))
+    """A SourceError at the file's own ``set KEY`` statement in force, else at its first line."""
+    return setting_error(model.source_text, model.name, model.folder, key, message)
 
 
 def _start_of(e: Event) -> float:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from lsys_studio.errors import Diagnostic, SourceError
 
-__all__ = ["Source", "Macro", "preprocess", "MAX_NESTING"]
+__all__ = ["Source", "Macro", "preprocess", "setting_error", "MAX_NESTING"]
 
 MAX_NESTING = 128  # deepest ( / [ / { nesting accepted; deeper input is refused before parsing
 MAX_MACRO_OUTPUT = 100_000  # characters all macro expansions of a program may write (a "macro bomb" doubles)
@@ -320,3 +320,31 @@ def preprocess(text: str, name: str = "<string>", folder: Path | None = None) ->
     src.colmaps = colmaps
     _check_nesting(src, src.expanded)
     return src
+
+
+def setting_error(text: str, name: str, folder: Path | None, key: str, message: str,
+                  fallback: str | None = None) -> SourceError:
+    """An error at the program's own ``set KEY`` statement in force (the last outside any block), else at its
+    ``FALLBACK:`` statement (``axiom``, say) when given, else at its first line: where a limit that the
+    setting (or the command line) chose is reported."""
+    src = preprocess(text, name, folder)  # comments gone, columns mapped back
+    found = _statement(src, rf"\bset\s+{re.escape(key)}\b[^;]*;?")
+    if found is None and fallback is not None:
+        found = _statement(src, rf"\b{re.escape(fallback)}\s*:[^;]*;?")
+    if found is None:
+        return SourceError(Diagnostic(message, name, 1, 1, (text.splitlines() or [""])[0]))
+    return SourceError(src.diag(message, *found, expanded=False))
+
+
+def _statement(src: Source, pattern: str) -> tuple[int, int, int] | None:
+    """(line, first column, length) in the text as written of the last match of ``pattern`` outside blocks."""
+    statement = re.compile(rf"[{{}}]|{pattern}")
+    depth, found = 0, None
+    for number, line in enumerate(src.expanded.split("\n"), 1):
+        for m in statement.finditer(line):
+            if m.group() in "{}":
+                depth += 1 if m.group() == "{" else -1
+            elif depth == 0:
+                first, last = src.original_column(number, m.start() + 1), src.original_column(number, m.end())
+                found = number, first, last - first + 1
+    return found

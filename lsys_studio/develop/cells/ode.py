@@ -118,11 +118,15 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
     max_steps = max(16, min(_MAX_STEPS, _MAX_STORED // (7 * y.size)))
     max_tries = max(200, _MAX_WORK // (7 * y.size))  # Runge-Kutta steps tried, accepted or not
     tries = 0
-    for _ in range(max_steps):
+    too_stiff = (f"the rate equations are too stiff (or too erratic) to follow: more than {max_steps:,} "
+                 f"integration steps between {t0:g} and {t1:g} beats")
+    for accepted in range(max_steps):
         if t >= t1:
             break
         min_step = 10 * abs(math.nextafter(t, math.inf) - t)
         while True:
+            if t1 - t > h_abs * _reach(max_steps - accepted):
+                raise OdeError(too_stiff)  # the steps left cannot reach t1 growing as fast as allowed: say so now
             tries += 1
             if tries > max_tries:
                 raise OdeError(f"the rate equations are too stiff (or too erratic) to follow: {max_tries:,} "
@@ -167,11 +171,18 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 break
             h_abs *= max(_MIN_FACTOR, _SAFETY * err ** -0.2) if math.isfinite(err) else _MIN_FACTOR
     else:
-        raise OdeError(f"the rate equations are too stiff (or too erratic) to follow: more than {max_steps:,} "
-                       f"integration steps between {t0:g} and {t1:g} beats")
+        raise OdeError(too_stiff)
     seg.y1 = y
     seg.last_h = h_abs
     return seg
+
+
+def _reach(steps: int) -> float:
+    """How far ``steps`` more steps can go, in units of the size about to be tried: an accepted step grows
+    the size by at most ``_MAX_FACTOR`` and a rejected one shrinks it, so 1 + F + F^2 + ... + F^(steps-1)."""
+    if steps * math.log10(_MAX_FACTOR) > 300:
+        return math.inf
+    return (_MAX_FACTOR ** steps - 1) / (_MAX_FACTOR - 1)
 
 
 def sample_points(t0: float, t1: float, resolution: float) -> list[float]:
