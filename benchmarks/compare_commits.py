@@ -289,10 +289,20 @@ def _ten_minutes(api, minutes: float = 10.0):
     return ev.Performance(tuple(events), title="ten minutes, four players", players=tuple(infos))
 
 
+def _scratch() -> str:
+    """A folder for a run's files, removed when the run ends."""
+    folder = tempfile.TemporaryDirectory(prefix="lsys-compare-")
+    _SCRATCH.append(folder)
+    return folder.name
+
+
+_SCRATCH: list[tempfile.TemporaryDirectory] = []
+
+
 @workload("export-midi", "render.py: a ten-minute four-player piece (9 600 notes) written as MIDI, 5 times")
 def _midi(api):
     perf = _ten_minutes(api)
-    out = tempfile.mkdtemp(prefix="lsys-compare-")
+    out = _scratch()
 
     def body(p):
         for k in range(5):
@@ -304,7 +314,7 @@ def _midi(api):
 @workload("export-musicxml", "render.py: a two-minute four-player piece written as MusicXML")
 def _xml(api):
     perf = _ten_minutes(api, 2.0)
-    out = tempfile.mkdtemp(prefix="lsys-compare-")
+    out = _scratch()
     return (lambda: perf), (lambda p: api.write_musicxml(p, os.path.join(out, "x.musicxml")) and None)
 
 

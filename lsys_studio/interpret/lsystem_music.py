@@ -279,10 +279,15 @@ class LSystemComposition:
         if k > last or (self.limit_beats is not None and self._start >= self.limit_beats):
             self._finish()
             return
+        if k == 0 and self.limit_beats is None and (last + 1) * _STEP_COST > MAX_PIECE_MODULES:
+            # every step reads at least _STEP_COST: without a beat limit to cut it, the piece cannot fit
+            raise _piece_limit_error(self.model, f"at least {(last + 1) * _STEP_COST:,} modules read", last)
         if self.interpret == "final":
             for s in self._systems.values():
                 for i in range(k, last + 1):
                     self._word(s, i)
+                    if i < last:  # the steps derived but not played count too (the last one is spent below)
+                        self._spend(i, 0)
             k = last
         else:
             for s in self._systems.values():

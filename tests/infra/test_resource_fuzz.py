@@ -1,18 +1,22 @@
 """Issue 20 acceptance: a resource-limit fuzz. Each hostile input (macro depth, settings, operator chains,
-nesting, data files, archives) runs as a child ``lsys-studio`` under an address-space cap of 2 GB
-(``RLIMIT_AS``) and a CPU cap; every run must end within 10 s of CPU time (and a generous wall clock,
-since the suite shares the machine), exit 0, 1 or 2, print no traceback, and locate its message
-(``file:line:col``) whenever the fault is in a program text."""
+nesting, data files, archives) runs as an ``lsys-studio`` command under an address-space cap of 2 GB
+(``RLIMIT_AS``) and a CPU cap; every run must end within 10 s of CPU time, exit 0, 1 or 2, print no traceback,
+and locate its message (``file:line:col``) whenever the fault is in a program text.
+
+The runs are forks of one interpreter that imported the command line once (tests/support/cli_forkserver.py):
+the CPU judged is the fork's own plus that start-up, as a fresh ``lsys-studio`` process would spend, without
+paying the start-up 54 times. Time is judged by CPU only: a run that makes no CPU progress for IDLE_SECONDS is
+blocked (a FIFO) and killed; a busy machine makes a run wait, not fail."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import resource
 import struct
 import subprocess
 import sys
-import time
 import zipfile
 from pathlib import Path
 
@@ -21,7 +25,8 @@ from support.paths import REPO
 
 AS_LIMIT = 2 * 1024 ** 3
 CPU_SECONDS = 10
-WALL_SECONDS = 60  # the CPU cap is the bound; this only catches a child that blocks (a FIFO) or sleeps
+IDLE_SECONDS = 30  # no CPU progress for this long: the run is blocked (a FIFO, a sleep), not slow
+WALL_SECONDS = 600  # only the harness's own runaway checks below; the fuzz runs are judged by CPU
 
 
 def _limits() -> None:  # pragma: no cover - runs in the child
@@ -114,15 +119,31 @@ def _archives(folder: Path) -> list[tuple[str, list[str]]]:
             for name in ("bomb.mxl", "bogus.mid", "div0.mid", "track.mid", "notzip.mxl")]
 
 
-def _run(args: list[str], cwd: Path) -> tuple[int, str, float, float]:
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    started = time.monotonic()
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    p = subprocess.run([sys.executable, "-m", "lsys_studio.cli", *args], cwd=cwd, env=env, preexec_fn=_limits,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=WALL_SECONDS)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return p.returncode, p.stderr.decode(errors="replace"), cpu, time.monotonic() - started
+class ForkServer:
+    """The child interpreter that runs each command in a fresh fork under the caps (see the module docstring)."""
+
+    def __init__(self) -> None:
+        env = {**os.environ, "PYTHONPATH": str(REPO)}
+        self.proc = subprocess.Popen([sys.executable, str(REPO / "tests" / "support" / "cli_forkserver.py"),
+                                      str(AS_LIMIT), str(CPU_SECONDS), str(IDLE_SECONDS)], env=env,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        self.startup_cpu = json.loads(self.proc.stdout.readline())["startup_cpu"]
+
+    def run(self, args: list[str], cwd: Path, stderr: Path) -> dict:
+        self.proc.stdin.write(json.dumps({"args": args, "cwd": str(cwd), "stderr": str(stderr)}) + "\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait(WALL_SECONDS)
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = ForkServer()
+    yield s
+    s.close()
 
 
 def _command(cmd: str, path: Path) -> list[str]:
@@ -157,14 +178,19 @@ def fuzz_runs(tmp_path_factory) -> dict[str, tuple[list[str], bool]]:
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_a_hostile_input_ends_bounded_with_a_clean_message(fuzz_runs, case):
+def test_a_hostile_input_ends_bounded_with_a_clean_message(fuzz_runs, server, case, tmp_path):
     args, in_text = fuzz_runs[case]
-    code, err, cpu, wall = _run(args, Path(args[-1]).parent if args[0] != "markov" else Path(args[2]).parent)
-    print(f"\n{case}: exit {code}, {cpu:.1f} s CPU, {wall:.1f} s wall")
+    cwd = Path(args[-1]).parent if args[0] != "markov" else Path(args[2]).parent
+    got = server.run(args, cwd, tmp_path / "stderr.txt")
+    code, err = got["code"], (tmp_path / "stderr.txt").read_text(errors="replace")
+    cpu = got["cpu"] + server.startup_cpu  # what a fresh process would spend: its start-up and the command
+    print(f"\n{case}: exit {code}, {cpu:.1f} s CPU ({got['cpu']:.1f} s after start-up), {got['wall']:.1f} s wall")
+    assert not got["blocked"], f"no CPU progress for {IDLE_SECONDS} s: blocked; {err[-300:]}"
     assert code in (0, 1, 2), f"exit {code} after {cpu:.1f} s CPU: {err[-300:]}"
     assert "Traceback" not in err, err[-600:]
     assert cpu <= CPU_SECONDS
-    assert len(err) < 4000, f"a {len(err):,}-character message"
+    message = "".join(line for line in err.splitlines(True) if not line.startswith("render: "))
+    assert len(message) < 4000, f"a {len(message):,}-character message"  # progress lines (every 0.5 s) not counted
     if code != 0 and in_text:
         assert re.search(r"\.(lsys|cell):\d+:\d+: error: ", err), f"message not located: {err[-300:]}"
     elif code != 0:
