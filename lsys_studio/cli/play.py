@@ -2,7 +2,7 @@
 
 ``lsys-studio ports`` prints the outputs and inputs as ``play`` accepts them (for JACK ``client:port``).
 
-``lsys-studio play FILE [FILE@OFFSET ...] [--port NAME] [--sync internal|mtc|clock|free] [--sync-in PORT]
+``lsys-studio play FILE [FILE@OFFSET ...] [--port NAME] [--sync internal|mtc|clock|link|free] [--link] [--sync-in PORT]
 [--mtc-out PORT --fps 25] [--clock-out PORT] [--start SMPTE] [--duration D]`` with render's development
 options (``--steps``, ``--beats``, ``--seed``, ``--interpret``, ``--max-modules``). Several files play
 together, each from its own offset (``piece.lsys@00:00:04:00``, SMPTE, thesis 9.6.2). ``--start`` is the
@@ -26,6 +26,7 @@ from fractions import Fraction
 from lsys_studio.cli import plural
 from lsys_studio.cli.render import foresee_growth
 from lsys_studio.devices.jack_output import open_midi_output  # frame-accurate on JACK, rtmidi on ALSA
+from lsys_studio.devices.link_session import open_link
 from lsys_studio.devices.midi_ports import (
     MidiInput,
     MidiPortError,
@@ -38,6 +39,7 @@ from lsys_studio.interpret.select import development_for
 from lsys_studio.lang.loader import load
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES
 from lsys_studio.music.events import Note
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.playback.conductor import SYNC_SOURCES, Conductor
 from lsys_studio.playback.tevents import TDevelopment, TSynchro, as_offset
 from lsys_studio.timing.smpte import FrameRate
@@ -99,13 +101,17 @@ def cmd_ports(args) -> int:
 def _developments(args):
     """The TEvent to play: one development, or several together each at its own offset."""
     parts = []
+    args.live = None
     for argument in args.files:
         path, offset = split_offset(argument)
         if not os.path.exists(path):
             raise UsageError(f"no such file: {path}")
         model = load(path)
+        live = None
+        if model.live and args.live is None:  # the first program binding live names listens to the input
+            live = args.live = LiveInputs(model.live)
         dev = development_for(model, steps=args.steps, beats=args.beats, seed=args.seed,
-                              interpret=args.interpret, size_limit=args.max_modules)
+                              interpret=args.interpret, size_limit=args.max_modules, live=live)
         foresee_growth(model, dev, args.max_modules)
         parts.append(TDevelopment(dev, offset, name=os.path.splitext(os.path.basename(path))[0]))
     return parts[0] if len(parts) == 1 and parts[0].offset_s == 0 else TSynchro(parts)
@@ -142,6 +148,8 @@ def cmd_play(args) -> int:
         raise UsageError("--sync-in needs --sync mtc or --sync clock")
     if args.mtc_out and args.sync != "internal":
         raise UsageError(f"--mtc-out runs on the internal clock: it cannot be used with --sync {args.sync}")
+    if args.link and args.sync != "internal":
+        raise UsageError(f"--link leads the Link session on the internal clock: it cannot be used with --sync {args.sync}")
     if args.clock_out and args.sync in ("clock", "free"):
         raise UsageError(f"--clock-out cannot be used with --sync {args.sync}")
     sync_in = _resolve(args.sync_in, "input", "--sync-in") if args.sync_in else None
@@ -167,12 +175,28 @@ def cmd_play(args) -> int:
                 outputs.append(clock)
         except MidiPortError as exc:
             raise UsageError(str(exc)) from None
+        try:  # Link: followed with --sync link, led (its tempo, start and stop) with --link
+            session = open_link() if args.sync == "link" or args.link else None
+        except MidiPortError as exc:
+            raise UsageError(str(exc)) from None
+        if session is not None:
+            outputs.append(_LinkLeave(session))
         conductor = Conductor(root, output=out, start_timecode=start, mtc_rate=rate, mtc_out=mtc,
-                              clock_out=clock, midi_input=MidiInput)
+                              clock_out=clock, midi_input=MidiInput, link=session, live=args.live)
         return _play(conductor, args, duration, sync_in, out, api)
     finally:
         for o in dict.fromkeys(outputs):
             o.close()
+
+
+class _LinkLeave:
+    """Leaves the Link session when play ends (closed with the outputs)."""
+
+    def __init__(self, session) -> None:
+        self.session = session
+
+    def close(self) -> None:
+        self.session.enabled = False
 
 
 def _synth(args):
@@ -199,13 +223,25 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
     try:
         if duration is not None:
             conductor.set_range(0, duration, seconds=True)
-        chasing = args.sync in ("mtc", "clock")
+        chasing = args.sync in ("mtc", "clock", "link")
         if chasing:
             conductor.prepare()  # index now, so a DAW's locate is answered at once
         conductor.set_sync(args.sync, sync_in)
+        if conductor.live is not None:
+            try:
+                name = conductor.open_live(_resolve(args.live_in, "input", "--live-in") if args.live_in else None)
+            except MidiPortError as exc:
+                raise UsageError(str(exc)) from None
+            print(f"play: live names {', '.join(conductor.live.bindings)} listen to {name}", file=sys.stderr,
+                  flush=True)
+        elif args.live_in or args.take:
+            raise UsageError("--live-in and --take need a program that binds live names ('live x = cc(1);')")
         conductor.play()
         where = f"into {out.name} ({api})"
-        if chasing:
+        if args.sync == "link":
+            print(f"play: waiting for the Ableton Link session to play; playing {where} from its next bar",
+                  file=sys.stderr, flush=True)
+        elif chasing:
             source = sync_in or f"{api} input '{conductor.links.VIRTUAL_INPUT}'"
             print(f"play: waiting for {args.sync.upper()} from {source}; playing {where}; the piece begins at "
                   f"{conductor.timecode(0).format(subframes=False)}", file=sys.stderr, flush=True)
@@ -222,6 +258,10 @@ def _play(conductor, args, duration, sync_in, out, api: str) -> int:
         print("play: stopped; all notes off", file=sys.stderr, flush=True)
         raise
     finally:
+        if args.take and conductor.live is not None:
+            end = conductor.save_take(args.take)
+            print(f"play: the take (to beat {end:g}) is in {args.take}; 'lsys-studio render --take' plays it again",
+                  file=sys.stderr, flush=True)
         conductor.close()
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous)
@@ -247,9 +287,16 @@ def register(sub) -> None:
                    help="where the built-in synthesiser plays: JACK when a server runs, else PulseAudio/PipeWire, "
                         "else ALSA (auto, the default; $LSYS_AUDIO)")
     p.add_argument("--sync", choices=SYNC_SOURCES, default="internal",
-                   help="internal clock (default), chase MTC, follow MIDI clock, or free run (as fast as possible)")
+                   help="internal clock (default), chase MTC, follow MIDI clock, follow the Ableton Link session "
+                        "(tempo, beat phase, start/stop; from its next bar), or free run (as fast as possible)")
+    p.add_argument("--link", action="store_true", help="lead the Ableton Link session on the internal clock: "
+                   "its tempo, start and stop follow the piece")
     p.add_argument("--sync-in", metavar="PORT", help="MIDI input to chase (default: a virtual input "
                    "'LSys Studio sync in')")
+    p.add_argument("--live-in", metavar="PORT", help="MIDI input the program's live names listen to (default: "
+                   "a virtual input 'LSys Studio live')")
+    p.add_argument("--take", metavar="TAKE.json", help="record what arrives on the live input to TAKE.json "
+                   "(render --take plays it again)")
     p.add_argument("--mtc-out", metavar="PORT", help="send MIDI Time Code to PORT (a DAW can follow)")
     p.add_argument("--fps", default="25", help="MTC frame rate: 24, 25, 29.97df, 29.97 or 30 (default 25)")
     p.add_argument("--clock-out", metavar="PORT", help="send MIDI clock (24 per quarter note) to PORT")

@@ -26,7 +26,7 @@ from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
-from lsys_studio.lang.source import setting_error
+from lsys_studio.lang.source import setting_error as source_setting_error
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     MAX_BPM,
@@ -38,6 +38,7 @@ from lsys_studio.music.events import (
     Tempo,
     meter_events,
 )
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["LSystemComposition", "MARKER_STEPS", "is_turtle_program"]
@@ -98,12 +99,14 @@ class LSystemComposition:
     ``steps`` (default: the file's ``set steps``, else 1), ``beats`` (cut the piece there), ``seed``
     (overrides every L-system's seed), ``interpret`` ("all" or "final"; default: the file's), ``markers``
     (a section marker at each step; default: the file's ``set markers``, else on up to MARKER_STEPS steps),
-    ``provenance`` (each note's ``source`` names the production that made its module; else "step k").
+    ``provenance`` (each note's ``source`` names the production that made its module; else "step k"),
+    ``live`` (the :class:`~lsys_studio.music.live.LiveInputs` the file's ``live`` names read: each step k
+    reads them at the beat where it starts; None: their defaults).
     """
 
     def __init__(self, model: LSystem, *, steps: int | None = None, beats: float | None = None,
                  seed: int | None = None, interpret: str | None = None, markers: bool | None = None,
-                 size_limit: int | None = None, provenance: bool = True):
+                 size_limit: int | None = None, provenance: bool = True, live: LiveInputs | None = None):
         settings = model.settings_dict
         self.model = model
         self.title = model.title
@@ -126,13 +129,13 @@ class LSystemComposition:
             (model.system(p.system).sections for p in model.players if model.system(p.system).sections), ())
         self.bpm = float(settings.get("bpm", DEFAULT_BPM))
         if not MIN_BPM <= self.bpm <= MAX_BPM:  # what a MIDI file can hold (music.events.Tempo)
-            raise _setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
+            raise setting_error(model, "bpm", f"set bpm = {self.bpm:g}: the tempo must be between {MIN_BPM:g} and {MAX_BPM:g} "
                                  "beats per minute")
         self.meter = model.meter or (4, 4)
         try:
             self.meter_events = meter_events(*self.meter, float(settings.get("pickup", 0.0)))
         except ValueError as exc:
-            raise _setting_error(model, "pickup", f"set pickup: {exc}") from None
+            raise setting_error(model, "pickup", f"set pickup: {exc}") from None
         self.seed = seed
         self.size_limit = size_limit
         self.provenance = provenance
@@ -158,6 +161,9 @@ class LSystemComposition:
                 sub = model.system(v.system)
                 own = seed if seed is not None else (sub.seed if sub.seed is not None else DEFAULT_SEED)
                 self._systems[v.system] = _System(sub, compile_model(sub, size_limit), own)
+        self.live = live if live is not None and live.bindings else None
+        for s in self._systems.values():
+            s.compiled.env.live = self.live
         self.reset()
 
     # ---- the Development protocol
@@ -194,7 +200,11 @@ class LSystemComposition:
         return self._now
 
     @property
-    def end_beats(self) -> float:
+    def end_beats(self) -> float | None:
+        if not self._done and self.live is not None and not self.live.fixed:
+            # live inputs still arriving: the steps ahead are not known yet (developing them now would
+            # read the inputs before they arrive); the piece ends where 'set beats' says, or when stopped
+            return self.limit_beats
         while not self._done:
             self._play_step()
         return self._end
@@ -282,6 +292,8 @@ class LSystemComposition:
         if k == 0 and self.limit_beats is None and (last + 1) * _STEP_COST > MAX_PIECE_MODULES:
             # every step reads at least _STEP_COST: without a beat limit to cut it, the piece cannot fit
             raise _piece_limit_error(self.model, f"at least {(last + 1) * _STEP_COST:,} modules read", last)
+        if self.live is not None:
+            self.live.at(self._start)  # the step's inputs: what arrived before the beat it starts
         if self.interpret == "final":
             for s in self._systems.values():
                 for i in range(k, last + 1):
@@ -340,7 +352,7 @@ def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
                f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
                f"{_STEP_COST}); play fewer steps, or "
                f"cut it with 'set beats' / --beats")
-    return GrowthLimitError(_setting_error(model, "steps", message).first)
+    return GrowthLimitError(setting_error(model, "steps", message).first)
 
 
 def _cut(events: list[Event], stop: float) -> list[Event]:
@@ -355,9 +367,9 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
     return out
 
 
-def _setting_error(model: LSystem, key: str, message: str) -> SourceError:
+def setting_error(model: LSystem, key: str, message: str) -> SourceError:
     """A SourceError at the file's own ``set KEY`` statement in force, else at its first line."""
-    return setting_error(model.source_text, model.name, model.folder, key, message)
+    return source_setting_error(model.source_text, model.name, model.folder, key, message)
 
 
 def _start_of(e: Event) -> float:

@@ -14,7 +14,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
 from lsys_studio.errors import Diagnostic, SourceError, UsageError
-from lsys_studio.lang.cell_check import check_program
+from lsys_studio.lang.cell_check import BUILTINS, TRUTH, check_program
 from lsys_studio.lang.cell_model import (
     MIN_SPACING,
     NEIGHBOURHOODS,
@@ -48,10 +48,11 @@ from lsys_studio.lang.expr import (
     from_tree,
     suggest,
 )
+from lsys_studio.lang.live_syntax import check_live_names, live_binding
 from lsys_studio.lang.lsystem_model import SETTING_SYNONYMS, PlayerSpec
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import OPERATORS, describe_expected, find_repair, repair_diagnostic
-from lsys_studio.music.events import MAX_BPM, MIN_BPM
+from lsys_studio.music.events import MAX_BPM, MIN_BPM, meter_events
 
 __all__ = ["parse_cell"]
 
@@ -515,15 +516,19 @@ class _Builder:
         cells = tuple(str(t) for t in binds.children if isinstance(t, Token) and t.type != "COLON") \
             if binds is not None else ()
         fields = player_options(self.src, option_pairs(rest), settings)
-        return PlayerSpec(str(name_tok), None, line=name_tok.line, column=name_tok.column, cells=cells, **fields)
+        return PlayerSpec(str(name_tok), None, line=name_tok.line, column=name_tok.column, cells=cells,
+                          span=self._span(tree), **fields)
 
     def program(self, tree: Tree, name: str, folder: Path | None, system: str | None) -> CellProgram:
         settings: dict[str, float] = {}
         items = []
         player_trees = []
+        live_trees = []
         for it in tree.children:
             if isinstance(it, Tree) and it.data == "player_stmt":
                 player_trees.append(it)
+            elif isinstance(it, Tree) and it.data == "live_stmt":
+                live_trees.append(it)
             elif isinstance(it, Tree) and it.data == "set_stmt":
                 name_tok, value_tree, _semi = it.children
                 key = str(name_tok)
@@ -540,6 +545,11 @@ class _Builder:
                                          f"not finer than MIDI can time), not {value:g}", e.line, e.column)
                 if key == "bpm" and not MIN_BPM <= value <= MAX_BPM:
                     raise self.src.error(f"'bpm' must lie in {MIN_BPM:g}..{MAX_BPM:g}", e.line, e.column)
+                if key == "pickup":
+                    try:
+                        meter_events(4, 4, float(value))
+                    except ValueError as exc:
+                        raise self.src.error(f"set pickup: {exc}", e.line, e.column) from None
                 if key == "seed" and not float(value).is_integer():
                     raise self.src.error("the seed must be a whole number", e.line, e.column)
                 settings[key] = float(value)
@@ -551,7 +561,11 @@ class _Builder:
             names = ", ".join(s.name for s in root.systems) or "none"
             raise UsageError(f"{name}: no top-level system '{system}' (systems: {names})")
         players = _check_players([self.player(t, settings) for t in player_trees], root, self.src)
-        return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text, players)
+        live = [live_binding(t, self.src, {}) for t in live_trees]
+        check_live_names(live, self.src, dict.fromkeys([*TRUTH, *BUILTINS, *(d.name for d in root.definitions)]),
+                         "a built-in or a definition")
+        return CellProgram(root, system, tuple(settings.items()), name, folder, (), self.src.text, players,
+                           tuple(live))
 
 
 def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
@@ -571,7 +585,7 @@ def parse_cell(text: str, name: str = "<string>", folder: Path | None = None, *,
     program = builder.program(tree, name, folder, system)
     warnings = check_program(program, src)
     return CellProgram(program.root, program.top, program.settings, name, folder,
-                       tuple(builder.warnings) + tuple(warnings), text, program.players)
+                       tuple(builder.warnings) + tuple(warnings), text, program.players, program.live)
 
 
 def _check_players(players: list[PlayerSpec], root: SystemDef, src: Source) -> tuple[PlayerSpec, ...]:
