@@ -15,7 +15,6 @@ A file without ``player`` statements is a one-player composition of its main L-s
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -27,7 +26,7 @@ from lsys_studio.geometry.turtle_commands import SETTINGS as TURTLE_SETTINGS
 from lsys_studio.interpret.player import Player
 from lsys_studio.lang.functions import DEFAULT_SEED
 from lsys_studio.lang.lsystem_model import INTERPRET_MODES, LSystem, PlayerSpec
-from lsys_studio.lang.source import preprocess
+from lsys_studio.lang.source import setting_error as source_setting_error
 from lsys_studio.music.events import (
     DRUM_CHANNEL,
     MAX_BPM,
@@ -290,12 +289,17 @@ class LSystemComposition:
         if k > last or (self.limit_beats is not None and self._start >= self.limit_beats):
             self._finish()
             return
+        if k == 0 and self.limit_beats is None and (last + 1) * _STEP_COST > MAX_PIECE_MODULES:
+            # every step reads at least _STEP_COST: without a beat limit to cut it, the piece cannot fit
+            raise _piece_limit_error(self.model, f"at least {(last + 1) * _STEP_COST:,} modules read", last)
         if self.live is not None:
             self.live.at(self._start)  # the step's inputs: what arrived before the beat it starts
         if self.interpret == "final":
             for s in self._systems.values():
                 for i in range(k, last + 1):
                     self._word(s, i)
+                    if i < last:  # the steps derived but not played count too (the last one is spent below)
+                        self._spend(i, 0)
             k = last
         else:
             for s in self._systems.values():
@@ -348,10 +352,7 @@ def _piece_limit_error(model: LSystem, what: str, k: int) -> GrowthLimitError:
                f"{MAX_PIECE_EVENTS:,} events and read {MAX_PIECE_MODULES:,} modules, a step counting as "
                f"{_STEP_COST}); play fewer steps, or "
                f"cut it with 'set beats' / --beats")
-    located = setting_error(model, "steps", message).first
-    if located.line == 1 and not located.source_line:
-        located = Diagnostic(message, model.name, 1, 1, (model.source_text.splitlines() or [""])[0])
-    return GrowthLimitError(located)
+    return GrowthLimitError(setting_error(model, "steps", message).first)
 
 
 def _cut(events: list[Event], stop: float) -> list[Event]:
@@ -367,20 +368,8 @@ def _cut(events: list[Event], stop: float) -> list[Event]:
 
 
 def setting_error(model: LSystem, key: str, message: str) -> SourceError:
-    """A SourceError at the file's own ``set KEY`` statement in force (the last outside any ``lsystem`` block)."""
-    src = preprocess(model.source_text, model.name, model.folder)  # comments gone, columns mapped back
-    statement = re.compile(rf"[{{}}]|\bset\s+{re.escape(key)}\b[^;]*;?")
-    depth, found = 0, None
-    for number, line in enumerate(src.expanded.split("\n"), 1):
-        for m in statement.finditer(line):
-            if m.group() in "{}":
-                depth += 1 if m.group() == "{" else -1
-            elif depth == 0:  # the statement's first and last columns in the text as written
-                first, last = src.original_column(number, m.start() + 1), src.original_column(number, m.end())
-                found = number, first, last - first + 1
-    if found is None:
-        return SourceError(Diagnostic(message, model.name))
-    return SourceError(src.diag(message, *found, expanded=False))
+    """A SourceError at the file's own ``set KEY`` statement in force, else at its first line."""
+    return source_setting_error(model.source_text, model.name, model.folder, key, message)
 
 
 def _start_of(e: Event) -> float:
