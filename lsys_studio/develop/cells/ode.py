@@ -46,7 +46,8 @@ for _i, _row in enumerate(_A):
     _A_ROWS[_i, :len(_row)] = _row
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _MAX_STEPS = 2_000  # accepted steps in one tick (the examples need at most 12): more is too stiff
-_MAX_STORED = 1 << 22  # numbers a segment may keep (7 per value per step, 32 MB): a big world gets fewer steps
+_MAX_STORED = 1 << 22  # numbers a segment keeps for its dense output (7 per value per step, 32 MB); the steps
+# past it keep only their times and sizes and are computed again when read (Segment._replay): never a failure
 _MAX_WORK = 1 << 24  # values computed by the right-hand sides in one segment (rejected tries count too)
 
 
@@ -57,7 +58,8 @@ class OdeError(ArithmeticError):
 @dataclass
 class Segment:
     """The solution on [t0, t1]: steps (t_start, h, y_start, K) with y(t) = y_start + h (K^T P) [x, x^2,
-    x^3, x^4] (the product is formed the first time a step is read inside)."""
+    x^3, x^4] (the product is formed the first time a step is read inside). Past the memory budget a step is
+    kept as (t_start, h, None, None) and replayed from ``resume`` by the same arithmetic when read."""
 
     t0: float
     t1: float
@@ -66,6 +68,9 @@ class Segment:
     y1: np.ndarray | None = None
     last_h: float | None = None
     f1: np.ndarray | None = None  # f(t1, y1), the last step's own last stage (first same as last)
+    resume: tuple[int, np.ndarray, np.ndarray] | None = None  # (index, y, f) at the first step kept light
+    stepper: Callable | None = None  # _Stepper of the integration, for the light steps
+    _cursor: tuple | None = None  # (index, y, f, K) of the light step replayed last: reads move forward
 
     def __call__(self, t: float) -> np.ndarray:
         if not self.steps or t <= self.t0:
@@ -81,12 +86,78 @@ class Segment:
                 hi = mid - 1
         entry = self.steps[lo]
         ts, h, y, k = entry[:4]
-        q = entry[4] if len(entry) > 4 else None
-        if q is None:  # form the dense-output matrix the first time this step is read
+        if y is None:  # a light step: replayed, its matrix not kept
+            y, k = self._replay(lo)
             q = k.T @ _P
-            self.steps[lo] = (ts, h, y, k, q)
+        else:
+            q = entry[4] if len(entry) > 4 else None
+            if q is None:  # form the dense-output matrix the first time this step is read
+                q = k.T @ _P
+                self.steps[lo] = (ts, h, y, k, q)
         x = (t - ts) / h
         return y + h * (q @ np.array([x, x * x, x ** 3, x ** 4]))
+
+
+    def _replay(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """(y_start, K) of light step ``index``, recomputed from the nearest replayed or resume state by the
+        steps' own sizes and the integration's own arithmetic (so the same numbers, bit for bit)."""
+        cur = self._cursor
+        if cur is None or cur[0] > index:
+            i, y, fy = self.resume
+            cur = (i, y, fy, None)
+        i, y, fy, k = cur
+        while k is None or i < index:
+            if k is not None:  # move on one step: the stages of step i give y and f at its end
+                y, fy, i = self._y_end, k[6], i + 1
+            ts, h = self.steps[i][:2]
+            t_new = self.steps[i + 1][0] if i + 1 < len(self.steps) else self.t1
+            k = np.empty((7, y.size))
+            self._y_end, _finite = self.stepper(ts, h, t_new, y, fy, k)
+        self._cursor = (i, y, fy, k)
+        return y, k
+
+
+class _Stepper:
+    """One Runge-Kutta step of size h from (t, y) with f(t, y) = fy: fills the 7 stages into k and returns
+    (y_new, finite). The one place the stage sums are formed, for integrate and for replaying light steps."""
+
+    def __init__(self, f, n: int):
+        self.f = f
+        self.into = getattr(f, "into", None)  # f(t, y) written straight into a row of k: into(t, y, out)
+        self.big = n >= FUSED_VALUES
+        self.tmp = np.empty(n)
+        self.stage_y = np.empty(n) if self.big else None  # the stage's argument (f keeps no reference to it)
+
+    def __call__(self, t: float, step: float, t_new: float, y: np.ndarray, fy: np.ndarray, k: np.ndarray):
+        big, into, f, tmp = self.big, self.into, self.f, self.tmp
+        k[0] = fy
+        for i in range(1, 6):
+            if big:  # the same sums in one compiled pass (fused.py): the same roundings
+                dy = self.stage_y
+                stage(k, i, _A_ROWS[i], step, y, dy)
+            else:
+                dy = k[0] * _A[i][0]
+                for j in range(1, i):  # dy = dy + k[j] * a, in place (the same roundings)
+                    np.multiply(k[j], _A[i][j], out=tmp)
+                    dy += tmp
+                dy *= step
+                dy += y
+            if into is not None:
+                into(t + _C[i] * step, dy, k[i])
+            else:
+                k[i] = f(t + _C[i] * step, dy)
+        y_new = _B @ k[:6]  # y + step * (B k), in place (the same roundings; fresh memory is slow to touch)
+        if big:
+            finite = advance(y_new, step, y)
+        else:
+            y_new *= step
+            y_new += y
+            finite = np.all(np.isfinite(y_new))
+        if into is not None:
+            into(t_new, y_new, k[6])
+        else:
+            k[6] = np.asarray(f(t_new, y_new), dtype=float)
+        return y_new, finite
 
 
 def _norm(x: np.ndarray) -> float:
@@ -121,12 +192,12 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
     fy = f0 if f0 is not None else np.asarray(f(t0, y), dtype=float)
     h_abs = min(h, span) if h else _initial_step(f, t0, y, fy, rtol, atol, span)
     t = t0
-    k = np.empty((7, y.size))  # a fresh array after each accepted step: the segment keeps the old one
+    k = np.empty((7, y.size))  # a fresh array after each accepted step the segment keeps
     tmp = np.empty(y.size)
     big = y.size >= FUSED_VALUES
-    into = getattr(f, "into", None)  # f(t, y) written straight into a row of k: into(t, y, out)
-    stage_y = np.empty(y.size) if big else None  # the stage's argument (f keeps no reference to it)
-    max_steps = max(16, min(_MAX_STEPS, _MAX_STORED // (7 * y.size)))
+    stepper = _Stepper(f, y.size)
+    stored, stored_max = 0, _MAX_STORED // (7 * y.size)  # steps kept whole (dense output); then light ones
+    max_steps = _MAX_STEPS
     max_tries = max(200, _MAX_WORK // (7 * y.size))  # Runge-Kutta steps tried, accepted or not
     tries = 0
     for _ in range(max_steps):
@@ -143,35 +214,8 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
             step = min(h_abs, t1 - t)
             t_new = t + step if t1 - t > h_abs else t1
             step = t_new - t
-            k[0] = fy
-            for i in range(1, 6):
-                if big:  # the same sums in one compiled pass (fused.py): the same roundings
-                    dy = stage_y
-                    stage(k, i, _A_ROWS[i], step, y, dy)
-                else:
-                    dy = k[0] * _A[i][0]
-                    for j in range(1, i):  # dy = dy + k[j] * a, in place (the same roundings)
-                        np.multiply(k[j], _A[i][j], out=tmp)
-                        dy += tmp
-                    dy *= step
-                    dy += y
-                if into is not None:
-                    into(t + _C[i] * step, dy, k[i])
-                else:
-                    k[i] = f(t + _C[i] * step, dy)
-            y_new = _B @ k[:6]  # y + step * (B k), in place (the same roundings; fresh memory is slow to touch)
-            if big:
-                finite = advance(y_new, step, y)
-            else:
-                y_new *= step
-                y_new += y
-                finite = np.all(np.isfinite(y_new))
-            if into is not None:
-                into(t_new, y_new, k[6])
-                f_new = k[6]  # this k is kept by the segment once the step is accepted
-            else:
-                f_new = np.asarray(f(t_new, y_new), dtype=float)
-                k[6] = f_new
+            y_new, finite = stepper(t, step, t_new, y, fy, k)
+            f_new = k[6]  # this k is kept by the segment once the step is accepted
             if not finite:
                 err = math.inf
             elif big:
@@ -189,8 +233,15 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 err = _norm(e)
             if err < 1:
                 factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err ** -0.2)
-                seg.steps.append((t, step, y, k))
-                k = np.empty_like(k)
+                if stored < stored_max:
+                    seg.steps.append((t, step, y, k))
+                    stored += 1
+                    k = np.empty_like(k)
+                else:  # past the memory budget: only where the step is, replayed when read
+                    if seg.resume is None:
+                        seg.resume, seg.stepper = (len(seg.steps), y, fy), stepper
+                    seg.steps.append((t, step, None, None))
+                    f_new = f_new.copy()  # k is used again for the next step
                 t, y, fy = t_new, y_new, f_new
                 if step >= h_abs * 0.999:  # a step cut short to land on t1 says nothing about h
                     h_abs *= factor
