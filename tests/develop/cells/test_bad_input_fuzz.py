@@ -29,7 +29,8 @@ BEATS = 3.0
 LIMITS = {"cell": {"pool_limit": 300, "max_cells": 1200, "timestep": 0.25},
           "lsys": {"size_limit": 3000, "steps": 6}}
 SMALLER = {"cell_reaction_diffusion.cell": ("(128, 128)", "(8, 8)")}  # within the limits above, so it grows
-CASES_PER_FILE = 220  # token-level mutants of each example (model-level ones are a quarter of this)
+CASES_PER_FILE = 36  # token-level mutants of each example (model-level ones a quarter, nested an eighth): 220
+# took 9 min on 2 busy cores and one example alone passed the 300 s timeout (the worker killed)
 
 _TOKEN = re.compile(r"\d+\.\d*(?:[eE][-+]?\d+)?|\.\d+|\d+(?:[eE][-+]?\d+)?|[A-Za-z_][A-Za-z_0-9]*|::|->|&&|\|\||"
                     r"[<>!=]=|//[^\n]*|/\*.*?\*/|\s+|.", re.S)
