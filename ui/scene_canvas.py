@@ -3,20 +3,22 @@
 One :class:`SceneRenderer` draws either a turtle Geometry (lines, cylinder axes, primitives as points) or a
 cell :class:`~lsys_studio.interpret.cell_scene.CellScene` (its turtle geometry, every grid pool as a
 textured square of one texel per cell, nearest-filtered so each cell is a flat square of its colour,
-spatial cells as points). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
+spatial cells as glyphs sized in world units, the systems' regions as grey outlines with their names). The studio's 3D view shows its frames as images; ``lsys-studio frames`` writes
 them to files. The orbit camera is vispy's TurntableCamera.
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["SceneRenderer", "geometry_arrays", "frame_bounds", "offscreen_canvas", "release_egl"]
+__all__ = ["SceneRenderer", "Camera", "geometry_arrays", "frame_bounds", "offscreen_canvas", "release_egl"]
 
 BACKGROUND = "#101418"
 FRAME_MARGIN = 1.1  # the camera frames the grown form's bounding box with this much room
+MAX_LABELS = 24  # at most this many systems are named in the view (the shallowest)
 
 
 def geometry_arrays(geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -53,6 +55,9 @@ def frame_bounds(frame) -> tuple[np.ndarray, np.ndarray] | None:
             pts.append(np.array([[x, y, z], [x + w * g.cell, y - h * g.cell, z]]))
         if frame.points is not None:
             pts.append(frame.points.positions)
+        for r in frame.outlines():
+            x0, y0, x1, y1 = r.rect()
+            pts.append(np.array([[x0, y0, r.corner[2]], [x1, y1, r.corner[2]]]))
     pts = np.concatenate(pts)
     if not len(pts):
         return None
@@ -92,6 +97,51 @@ def release_egl(canvas) -> None:
     egl.eglMakeCurrent(_egl._EGL_DISPLAY, egl.EGL_NO_SURFACE, egl.EGL_NO_SURFACE, egl.EGL_NO_CONTEXT)
 
 
+@dataclass(frozen=True)
+class Camera:
+    """The turntable camera's state as plain values, so the GUI thread can keep it while a render thread
+    owns the vispy camera (``scale_factor`` None: vispy's own until something is framed)."""
+
+    azimuth: float = 20.0
+    elevation: float = 15.0
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale_factor: float | None = None
+
+    def fitted(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> Camera:
+        """Framing the box ``bounds``."""
+        if bounds is None:
+            return self
+        lo, hi = bounds
+        return replace(self, center=tuple(float(x) for x in (lo + hi) / 2),
+                       scale_factor=float(max(np.max(hi - lo), 1e-3) * FRAME_MARGIN))
+
+    def face_on(self) -> Camera:
+        """Looking straight at the x-y plane (a grid seen as the thesis's figures show it)."""
+        return replace(self, azimuth=90.0, elevation=0.0)  # (+y up: azimuth 90 faces -z)
+
+    def orbited(self, azimuth_deg: float, elevation_deg: float) -> Camera:
+        return replace(self, azimuth=self.azimuth + azimuth_deg,
+                       elevation=max(-90.0, min(90.0, self.elevation + elevation_deg)))
+
+    def zoomed(self, factor: float) -> Camera:
+        return self if self.scale_factor is None else replace(self, scale_factor=self.scale_factor * factor)
+
+
+def _outline_segments(regions) -> tuple[np.ndarray, np.ndarray]:
+    """The squares of ``regions`` as line segments (8 vertices each) and their colours: grey, lighter
+    the deeper the system (the thesis's figures shade systems grey)."""
+    seg, col = [], []
+    for r in regions:
+        x0, y0, x1, y1 = r.rect()
+        z = r.corner[2]
+        corners = [(x0, y1, z), (x1, y1, z), (x1, y0, z), (x0, y0, z)]
+        for k in range(4):
+            seg += [corners[k], corners[(k + 1) % 4]]
+        grey = min(0.45 + 0.12 * r.depth, 0.9)
+        col += [(grey, grey, grey, 1.0)] * 8
+    return np.array(seg, float), np.array(col, float)
+
+
 class SceneRenderer:
     """A canvas, its turntable camera and the visuals of one frame; ``load(frame)`` then ``render()``."""
 
@@ -104,11 +154,26 @@ class SceneRenderer:
         self.lines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
                                         parent=self.view.scene)
         self.markers = scene.visuals.Markers(parent=self.view.scene)
-        self.cells = scene.visuals.Markers(parent=self.view.scene)
+        self.cells = scene.visuals.Markers(scaling="scene", parent=self.view.scene)  # sizes in world units
+        self.outlines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
+                                           parent=self.view.scene)
+        self.labels = scene.visuals.Text("", color=(0.75, 0.78, 0.8, 1), font_size=7, anchor_x="left",
+                                         anchor_y="bottom", parent=self.view.scene)  # the outlined systems' names
         self.axes = scene.visuals.XYZAxis(parent=self.view.scene)
         self.images: list = []  # one Image visual per grid pool, reused from frame to frame
         self._places: list = []  # each image's (scale, translate)
-        self.lines.visible = self.markers.visible = self.cells.visible = False
+        self.lines.visible = self.markers.visible = self.cells.visible = self.outlines.visible = False
+        self.labels.visible = False
+        self.camera = Camera()
+        self.set_camera(self.camera)
+
+    def set_camera(self, camera: Camera) -> None:
+        """Put the vispy camera in the state ``camera``."""
+        cam = self.view.camera
+        cam.azimuth, cam.elevation, cam.center = camera.azimuth, camera.elevation, camera.center
+        if camera.scale_factor is not None:
+            cam.scale_factor = camera.scale_factor
+        self.camera = camera
 
     def load(self, frame) -> None:
         """Put ``frame`` (a turtle Geometry or a CellScene; None draws nothing) in the scene."""
@@ -140,20 +205,29 @@ class SceneRenderer:
                     self._places[k] = place
         self.cells.visible = points is not None and len(points.positions) > 0
         if self.cells.visible:
-            self.cells.set_data(points.positions, face_color=points.colours, size=10, edge_width=0)
-        self.axes.visible = not grids  # the axes would cross a grid's squares
+            sizes = points.sizes if points.sizes is not None else np.full(len(points.positions), 0.2)
+            self.cells.set_data(points.positions, face_color=points.colours, size=np.maximum(sizes, 1e-6),
+                                edge_width=0, symbol=list(points.symbols) or "disc")
+        regions = frame.outlines() if _is_scene(frame) else ()
+        self.outlines.visible = bool(regions)
+        if regions:
+            seg, col = _outline_segments(regions)
+            self.outlines.set_data(pos=seg, color=col, connect="segments", width=1)
+        named = sorted(regions, key=lambda r: r.depth)[:MAX_LABELS]
+        self.labels.visible = bool(named)
+        if named:
+            self.labels.text = [r.system.rsplit("::", 1)[-1] for r in named]
+            self.labels.pos = np.array([(r.corner[0] + 0.015 * r.side, r.corner[1] - 0.015 * r.side, r.corner[2])
+                                        for r in named], float)
+        self.axes.visible = not grids and not regions  # the axes would cross the cells' squares
 
     def fit(self, bounds: tuple[np.ndarray, np.ndarray] | None) -> None:
         """Frame the box ``bounds`` with the camera."""
-        if bounds is None:
-            return
-        lo, hi = bounds
-        self.view.camera.center = tuple((lo + hi) / 2)
-        self.view.camera.scale_factor = float(max(np.max(hi - lo), 1e-3) * FRAME_MARGIN)
+        self.set_camera(self.camera.fitted(bounds))
 
     def face_on(self) -> None:
         """Look straight at the x-y plane (a grid seen as the thesis's figures show it)."""
-        self.view.camera.azimuth, self.view.camera.elevation = 90.0, 0.0  # (+y up: azimuth 90 faces -z)
+        self.set_camera(self.camera.face_on())
 
     def resize(self, size: tuple[int, int]) -> None:
         if tuple(self.canvas.size) != tuple(size):
@@ -169,12 +243,10 @@ class SceneRenderer:
         return rgba
 
     def orbit(self, azimuth_deg: float, elevation_deg: float) -> None:
-        cam = self.view.camera
-        cam.azimuth = cam.azimuth + azimuth_deg
-        cam.elevation = max(-90.0, min(90.0, cam.elevation + elevation_deg))
+        self.set_camera(self.camera.orbited(azimuth_deg, elevation_deg))
 
     def zoom(self, factor: float) -> None:
-        self.view.camera.scale_factor = self.view.camera.scale_factor * factor
+        self.set_camera(self.camera.zoomed(factor))
 
     def close(self) -> None:
         native = self.canvas.native

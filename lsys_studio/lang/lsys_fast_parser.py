@@ -269,7 +269,7 @@ class _Parser:
         what, ps, pe = self._punct(pos)
         if what == ")":
             return None, pe, 0
-        args: list = []
+        args = []
         depth = 0
         while True:
             e, pos, d, _l, _c = self._xbinary(pos, 0)

@@ -2,17 +2,20 @@
 
 The view's grabbed image changes between two positions of the piece and shows the grid's own colours
 (compared with the engine's per-cell reading of the same world); the GUI thread stays within 50 ms while
-the grid animates (the watchdog of test_playback, CPU starvation by other work left out).
+the grid animates (a watchdog on the GUI thread; each gap split into the thread's own work and the time
+the machine's load kept this process off the CPUs).
 """
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QTimer
+from PySide6.QtCore import Qt, QTimer
 
 from lsys_studio.interpret.cell_grid import grid_colours
 from lsys_studio.interpret.select import development_for
@@ -50,7 +53,7 @@ def shown(window, qtbot, beats: float) -> np.ndarray:
 
 @pytest.fixture
 def rd_window(make_window, gui, qtbot):
-    window = make_window(PROGRAM, develop_timeout=90_000)
+    window = make_window(PROGRAM, develop_timeout=240_000)  # 12 s of CPU: minutes on a loaded machine
     window.docks["view3d"].show()
     view = window.view3d
     qtbot.waitUntil(lambda: view.track is not None and not view.track.empty and view.image is not None,
@@ -85,46 +88,123 @@ def test_the_grid_is_drawn_and_changes_as_it_plays(rd_window, qtbot, artifacts_d
     assert spread > 5 > grid_in_image(early).std(axis=(0, 1)).mean(), spread  # a pattern from a uniform start
 
 
-@pytest.mark.xfail(reason="issue 21, open: the median frame is 6-18 ms but some frames take 100-600 ms on the "
-                   "GUI thread (llvmpipe under load; cause not found yet): gaps of 70-200 ms not explained by "
-                   "CPU starvation were measured", strict=False)
-def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, run_queue_wait):
-    window, view = rd_window, rd_window.view3d
-    window.bridge.set_range(0.0, 48.0)  # 6 s at the program's 480 bpm
+def _thread_times(tid: int) -> tuple[float, float]:
+    """(seconds on a CPU, seconds runnable but waiting for one) of one thread of this process so far."""
+    fields = Path(f"/proc/self/task/{tid}/schedstat").read_text().split()
+    return int(fields[0]) / 1e9, int(fields[1]) / 1e9
 
-    def run() -> tuple[list[tuple[float, float]], int]:
-        gaps: list[tuple[float, float]] = []
-        last = [time.monotonic(), run_queue_wait()]
+
+def _x_server() -> int | None:
+    """The pid of the Xvfb this test run started (the GUI thread waits for it when it paints)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            name, rest = stat.read_text().split(")", 1)[0].split("(", 1)[1], stat.read_text().rsplit(")", 1)[1]
+        except (OSError, IndexError):
+            continue
+        if name == "Xvfb" and int(rest.split()[1]) == os.getpid():
+            return int(stat.parent.name)
+    return None
+
+
+@pytest.mark.realtime
+def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, run_queue_wait):
+    """A 5 ms watchdog timer on the GUI thread while 6 s of the 128 x 128 grid play. Each gap between its
+    beats is split into the GUI thread's own CPU time, the time it waited for a CPU, and the time the
+    process's other threads waited for one (a thread holding the GIL while the kernel runs other work
+    keeps the GUI thread waiting too), and the time the X server waited for one (painting waits for it).
+    The GUI thread must never work 50 ms at a stretch (whatever the load), and in one of three runs the
+    longest gap is under 50 ms (a run with a longer gap is played again; the failure says how much of
+    each run's gaps the measured CPU waits explain). Frames render in the view's own thread."""
+    window, view = rd_window, rd_window.view3d
+    assert view.threaded, "frames render on the GUI thread (no EGL here)"
+    window.bridge.set_range(0.0, 48.0)  # 6 s at the program's 480 bpm
+    gui = threading.get_native_id()
+    x_server = _x_server()
+    assert x_server is not None, "no Xvfb started by this test run"
+
+    def machine_wait() -> float:
+        """Seconds this process's threads and the X server's have waited for a CPU so far."""
+        return run_queue_wait() + run_queue_wait(x_server)
+
+    def run() -> tuple[list[tuple[float, float, float, float]], int, int, int]:
+        """Play the range once: the gaps (seconds, GUI CPU, GUI waiting, all threads waiting), frames drawn."""
+        gaps: list[tuple[float, float, float, float]] = []
+        last = [time.monotonic(), *_thread_times(gui), machine_wait()]
 
         def beat() -> None:
-            now, waited = time.monotonic(), run_queue_wait()
-            gaps.append((now - last[0], waited - last[1]))
-            last[:] = now, waited
+            now, (cpu, waited), everyone = time.monotonic(), _thread_times(gui), machine_wait()
+            gaps.append((now - last[0], cpu - last[1], waited - last[2], everyone - last[3]))
+            last[:] = now, cpu, waited, everyone
 
         watchdog = QTimer()
         watchdog.setInterval(5)
+        watchdog.setTimerType(Qt.TimerType.PreciseTimer)
         watchdog.timeout.connect(beat)
         window.bridge.locate(0.0)
         qtbot.wait(100)
-        renders = view.renders
-        last[:] = time.monotonic(), run_queue_wait()
+        renders, dropped = view.renders, view.dropped
+        last[:] = time.monotonic(), *_thread_times(gui), machine_wait()
         watchdog.start()
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
-        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=20_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=60_000)
         watchdog.stop()
-        return gaps, view.renders - renders
+        return gaps, view.renders - renders, view.dropped - dropped, len(gaps)
 
-    tries = 3
-    for _ in range(tries):
-        gaps, frames = run()
-        longest = max(g for g, _ in gaps)
-        ours = [g for g, waited in gaps if g - waited >= 0.050]
-        print(f"\n128 x 128 grid: {frames} frames drawn, median frame {np.median(view.frame_ms):.1f} ms (longest {max(view.frame_ms):.1f}), "
-              f"longest GUI gap {1000 * longest:.1f} ms, {sum(w for _, w in gaps):.3f} s waiting for a CPU")
+    tries, beyond = 3, []
+    for k in range(tries):
+        load = os.getloadavg()[0]
+        gaps, frames, dropped, beats = run()
+        frame_ms = view.frame_ms[-frames:] if frames else [0.0]
+        longest = max(g for g, *_ in gaps)
+        busiest = max(cpu for _g, cpu, *_ in gaps)
+        unexplained = max(g - everyone for g, _cpu, _w, everyone in gaps)
+        explained = sum(min(g, everyone) for g, _c, _w, everyone in gaps if g >= 0.050)
+        slow = [(g, cpu, w) for g, cpu, w, _e in gaps if g >= 0.050]
+        print(f"\nrun {k + 1}, load average {load:.1f} on {os.cpu_count()} CPUs: {frames} frames drawn "
+              f"({dropped} dropped), render thread median {np.median(frame_ms):.1f} ms, longest "
+              f"{max(frame_ms):.1f} ms; {beats} watchdog beats, longest gap {1000 * longest:.1f} ms, "
+              f"{len(slow)} gaps >= 50 ms (GUI thread working {1000 * sum(c for _, c, _ in slow):.0f} ms and "
+              f"waiting for a CPU {1000 * sum(w for *_, w in slow):.0f} ms of their "
+              f"{1000 * sum(g for g, *_ in slow):.0f} ms, {1000 * explained:.0f} ms explained by the process's "
+              f"and the X server's CPU waits); most GUI CPU in one gap {1000 * busiest:.1f} ms, longest gap "
+              f"beyond the machine's load {1000 * max(unexplained, 0):.1f} ms")
         assert frames >= 16, "the grid did not animate"
-        assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (not by the machine's load)"
+        assert busiest < 0.050, f"the GUI thread worked {1000 * busiest:.1f} ms without returning to its loop"
         if longest < 0.050:
             return
-    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms)",
+        beyond.append(unexplained)  # a run with a long gap says nothing at light load: played again
+    pytest.fail(f"no run at light load in {tries}: every run had a GUI gap over 50 ms (the last "
+                f"{1000 * longest:.1f} ms; beyond the measured CPU waits of the process and the X server: "
+                f"{', '.join(f'{1000 * b:.0f}' for b in beyond)} ms; load average {os.getloadavg()[0]:.1f})",
                 pytrace=False)
+
+
+@pytest.mark.parametrize("name", ["cell_spatial_swarm", "cell_sonata"])
+def test_spatial_pools_and_the_hierarchy_are_drawn_in_the_view(make_window, gui, qtbot, artifacts_dir, name):
+    """The swarm's spatial pool as glyphs of several sizes and colours; the sonata's systems inside systems
+    as nested outlines; both seen face on, as the thesis's figures draw them."""
+    window = make_window(PROGRAM.parent / f"{name}.cell", develop_timeout=90_000)
+    window.docks["view3d"].show()
+    view = window.view3d
+    qtbot.waitUntil(lambda: view.track is not None and not view.track.empty and view.image is not None,
+                    timeout=60_000)
+    beats = 40.0
+    window.bridge.locate(beats)
+    qtbot.waitUntil(lambda: view.current is view.track.at(beats), timeout=10_000)
+    image = view.grab_image()
+    assert image.save(str(artifacts_dir / f"ui-panel-view3d-{name.removeprefix('cell_')}.png"))
+    rgb = image_rgb(image)
+    ink = np.abs(rgb - BACKGROUND).sum(axis=2) > 30
+    assert (view.camera.azimuth, view.camera.elevation) == (90.0, 0.0)
+    scene = view.current
+    if name == "cell_spatial_swarm":
+        assert len(set(np.round(scene.points.sizes, 6))) > 6
+        colours = {tuple(c) for c in (rgb[ink] // 32)}
+        assert len(colours) >= 4 and 0.02 < ink.mean() < 0.5, (len(colours), ink.mean())
+    else:
+        outlined = scene.outlines()
+        assert len(outlined) >= 3
+        rows = np.flatnonzero(ink.mean(axis=1) > 0.3)  # the outlines' horizontal edges: long rows of ink
+        edges = np.split(rows, np.flatnonzero(np.diff(rows) > 1) + 1)
+        assert len(edges) >= len(outlined), (len(edges), len(outlined))  # nested: each its own bottom edge
