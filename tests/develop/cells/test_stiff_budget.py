@@ -1,5 +1,5 @@
-"""Issue 20 §4: equations too stiff to follow fail fast. A big grid may keep few integration steps a tick (its
-memory cap), so once the steps left cannot reach the end of the tick even growing as fast as the integrator
+"""Issue 20 §4: equations too stiff to follow fail fast. A big grid may try few integration steps a tick (its
+work budget), so once the steps left cannot reach the end of the tick even growing as fast as the integrator
 allows, it says "too stiff" at once instead of trying hundreds of steps it cannot accept (a stiff 250 x 250
 reaction-diffusion grid evaluated its equations 272 times before its error; main took 35 s on a loaded machine)."""
 
@@ -27,10 +27,12 @@ class Counted:
 
 
 def test_a_stiff_big_system_is_refused_after_a_few_evaluations():
-    f = Counted(9e15)  # 125 000 values: the two of each cell of a 250 x 250 grid; 16 steps a tick allowed
-    with pytest.raises(OdeError, match="too stiff .* more than 16 integration steps between 0 and 1 beats"):
+    f = Counted(9e15)  # 125 000 values: the two of each cell of a 250 x 250 grid; 200 tries a tick allowed
+    with pytest.raises(OdeError, match="too stiff .* more than 200 integration steps between 0 and 1 beats"):
         integrate(f, 0.0, np.full(125_000, 4.0), 1.0)
-    assert f.calls <= 10  # main: 110
+    # the tries budget bounds it (7 evaluations a try); the dense-output memory cap no longer cuts the steps to
+    # 16 (it replays steps past it instead: tests/develop/cells/test_rates_memory_budget.py)
+    assert f.calls <= 7 * 200 + 2
 
 
 @pytest.mark.parametrize("rate", [1.0, 50.0, 200.0])
@@ -50,5 +52,5 @@ def test_a_stiff_250_by_250_grid_stops_with_the_located_message():
         world.develop(3.5)
     d = err.value.first
     assert (d.file, d.line, d.column) == ("rd.cell", 36, 12)
-    assert "too stiff (or too erratic) to follow: more than 16 integration steps between 0 and 1 beats" in d.message
+    assert "too stiff (or too erratic) to follow: more than 200 integration steps between 0 and 1 beats" in d.message
     assert "'ReactionDiffusion::R'" in d.message
