@@ -115,6 +115,7 @@ class MainWindow(QMainWindow):
         self._dock("Conductor", self.conductor, Qt.DockWidgetArea.TopDockWidgetArea, "conductor")
         self.live_strip = LiveStrip()  # the program's live names, when it binds any (hidden otherwise)
         self._dock("Live controls", self.live_strip, Qt.DockWidgetArea.TopDockWidgetArea, "live")
+        self.docks["live"].setVisible(False)  # shown by _live_bindings when the program binds a live name
         self.tree = CellTree()
         self.library = LibraryPanel()
         self._dock("Gene splicer", splitter_with_library(self.tree, self.library),

@@ -460,9 +460,10 @@ class CompiledLSystem:
             out_c, out_p = self._generated(codes, params, left, right, self.size_limit, self.env.rng.random, n)
         except LimitExceeded as exc:
             raise self._limit_error(exc.args[0], step, word.codes.count) from None
-        except RUNTIME_ERRORS:
+        except RUNTIME_ERRORS as exc:
             self._step_general(word, step)  # raises the error with the production and module named
-            raise
+            # the interpreter did not fail where the generated step did: still a clean error, never a traceback
+            raise EvaluationError(_diag(self.model, f"{exc} (in derivation step {step})", 0, 0)) from None
         return Word(self.alphabet, "".join(out_c), out_p if self.parametric else None)
 
     def _limit_error(self, size: int, step: int, count=None) -> GrowthLimitError:

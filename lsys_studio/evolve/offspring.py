@@ -282,13 +282,14 @@ class RenderPool:
     """Worker processes that develop children with a time limit each (``workers``: default all cores).
 
     ``workers=0`` develops in the calling process (no hard kill; the cooperative time check still stops a
-    child between steps). A worker still busy ``_WALL_FACTOR`` times the (CPU) time limit plus ``grace_seconds``
+    child between steps). A worker still busy ``wall_factor`` times the (CPU) time limit plus ``grace_seconds``
     of wall time after it began is killed. Use as a
     context manager, or call :meth:`close`."""
 
-    def __init__(self, workers: int | None = None, *, grace_seconds: float = _GRACE_SECONDS):
+    def __init__(self, workers: int | None = None, *, grace_seconds: float = _GRACE_SECONDS,
+                 wall_factor: float = _WALL_FACTOR):
         self.workers = (os.cpu_count() or 1) if workers is None else workers
-        self.grace_seconds = grace_seconds
+        self.grace_seconds, self.wall_factor = grace_seconds, wall_factor
         if self.workers < 0:
             raise UsageError("the number of workers must be 0 or more")
         self._pool: list[_Worker] = []
@@ -330,7 +331,7 @@ class RenderPool:
         results: list[Phenotype | None] = [None] * len(tasks)
         queue = list(range(len(tasks)))
         queue.reverse()
-        hard = options.time_limit * _WALL_FACTOR + self.grace_seconds
+        hard = options.time_limit * self.wall_factor + self.grace_seconds
         while len(self._pool) < min(self.workers, len(tasks)):
             self._pool.append(self._spawn())
         while queue or any(w.job is not None for w in self._pool):

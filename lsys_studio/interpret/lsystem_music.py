@@ -277,7 +277,7 @@ class LSystemComposition:
         """Count a step's events and modules against the piece's budget: the size limit bounds one word,
         this bounds the piece (``set steps = 1000000000`` of ``C -> C`` would fill memory for ever)."""
         self._events_made += events
-        self._modules_read += _STEP_COST + sum(len(s.word) for s in self._systems.values())
+        self._modules_read += _STEP_COST + sum(len(s.word) for s in self._systems.values() if s.word is not None)
         if self._events_made > MAX_PIECE_EVENTS:
             raise _piece_limit_error(self.model, f"{self._events_made:,} events", k)
         if self._modules_read > MAX_PIECE_MODULES:

@@ -113,7 +113,8 @@ def test_a_germinal_genotype_that_does_not_develop_is_refused(tmp_path, pool):
         Population(germ, pool=pool, options=RenderOptions(size_limit=1000)).breed()
 
 
-SLOW = RenderTask("set steps = 100000000;\naxiom: F;\nF -> G;\nG -> F;\n", name="slow.lsys")
+# 90 000 steps of 100 parametric modules: within the derivation budget, far beyond 0.3 s of CPU
+SLOW = RenderTask("set steps = 90000;\naxiom: " + "A(0) " * 100 + ";\nA(x) -> A(x + 1);\n", name="slow.lsys")
 # one derivation step of four million parametric modules: seconds of work without a step boundary
 HUGE = RenderTask("set steps = 1;\naxiom: " + "A(0) " * 1000 + ";\nA(x) -> " + "A(x + 1) " * 4000 + ";\n",
                   name="huge.lsys")
@@ -134,13 +135,13 @@ def test_in_a_worker_the_time_limit_stops_a_child_even_inside_one_long_step(pool
 
 def test_a_worker_that_does_not_stop_is_killed_and_replaced():
     ok = RenderTask("axiom: C E G;\n", name="ok.lsys")
-    with RenderPool(1, grace_seconds=0.1) as p:
+    with RenderPool(1, grace_seconds=0.1, wall_factor=1) as p:
         p.map([ok], RenderOptions())  # started and warm: only the child's own time counts below
         # without its alarm the worker notices the limit only after the long step: the pool kills it
         out = p.map([HUGE, ok], RenderOptions(time_limit=0.2, size_limit=10_000_000, music=False, form=False,
                                                 alarm=False))
         assert p.killed == 1 and out[0].reason == "time limit: stopped after 0.2 s (the worker was killed)"
-        assert out[0].seconds < 0.2 * 10 + 0.1 + 1.0  # wall seconds: killed at ten times the CPU limit
+        assert out[0].seconds < 0.2 + 0.1 + 1.0  # wall seconds: killed at the limit (wall_factor=1) + grace
         assert out[1].ok  # the next child ran in a fresh worker
 
 

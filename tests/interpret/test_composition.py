@@ -180,7 +180,7 @@ def test_each_note_names_its_player_and_step():
 @pytest.mark.parametrize("text, line, column, message", [
     ("axiom: C;\nplayer p, chanel 2;\n", 2, 11,
      "unknown player option 'chanel'; did you mean 'channel'? (options: channel, program, transpose, velocity, "
-     "volume, pan)"),
+     "volume, pan, mute, solo)"),
     ("axiom: C;\nplayer p, program \"Violn\";\n", 2, 19,
      "unknown General MIDI program \"Violn\"; did you mean 'Violin'? (write a GM name such as \"Flute\" or a "
      "number 1-128)"),

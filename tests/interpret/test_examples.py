@@ -41,6 +41,7 @@ SILENT_EXAMPLES = {  # examples that make no notes, and why
     "cell_grow.cell": "geometry: cells divide until the pool limit",
     "cell_oscillator.cell": "a controller curve (volume), no notes",
     "cell_reaction_diffusion.cell": "a grid of concentrations, drawn, not played",
+    "cell_spatial_swarm.cell": "a spatial pool of glyphs, drawn by the 3D view and `frames`, not played",
     "cell_sub_lsystem.cell": "the word of its sub-L-system, traced",
     "cell_legged_figure.cell": "figures drawn by the turtle (F is the turtle's, not a note)",
     "hilbert_11_2.lsys": "a turtle program, heard through sonify",

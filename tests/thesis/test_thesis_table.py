@@ -11,7 +11,9 @@ PAGE = (ROOT / "docs" / "thesis.md").read_text()
 NOT_THESIS_RESULTS = {"turtle_plant_3d.lsys",  # our own 3-D plant (sections 6.3-6.4 as a whole), no worked result
                       "expressive_phrase.lsys",  # issue 15's example of dynamics, articulation and a ramp
                       # issue 19's live inputs: 11.8 imagines the conductor's gestures, it works no example
-                      "live_gesture.lsys", "live_call_response.lsys"}
+                      "live_gesture.lsys", "live_call_response.lsys",
+                      # issue 21's spatial pool (9.2.3.1, Figure 9-3): the thesis prints no such program
+                      "cell_spatial_swarm.cell"}
 
 
 def rows() -> list[list[str]]:

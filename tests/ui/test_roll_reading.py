@@ -91,7 +91,9 @@ def test_empty_controller_lanes_take_no_room_and_pitches_are_named_on_hover(make
     stems = next(i for i in roll._items if i.getViewBox() is roll.lanes["velocity"].getViewBox())
     notes = window.bridge.performance.notes()
     assert list(stems.opts["height"]) == [n.velocity for n in notes]
-    assert roll.notes_plot.getViewBox().height() > 0.55 * roll.view.height()  # the notes have the room (was 45 %)
+    # the notes have the room: the one lane shown takes its share (a stretch of 1 to 5, axes apart), the empty ones none (was 45 % of it)
+    notes_h, lane_h = roll.notes_plot.getViewBox().height(), roll.lanes["velocity"].getViewBox().height()
+    assert notes_h > 3 * lane_h and notes_h > 0.5 * roll.view.height(), (notes_h, lane_h, roll.view.height())
     assert roll.lanes["velocity"].getAxis("bottom").isVisible()
     vb = roll.notes_plot.getViewBox()
     pos = roll.view.mapFromScene(vb.mapViewToScene(QPointF(sum(roll.visible_beats()) / 2, 69)))
