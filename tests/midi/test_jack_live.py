@@ -12,6 +12,7 @@ import time
 
 import mido
 import pytest
+from support.jack_fixtures import receiver_judged
 
 from lsys_studio.devices.midi_ports import MidiInput, MidiOutput, MidiPortError, list_ports
 from lsys_studio.midi.clock import ClockFollower, ClockGenerator
@@ -132,9 +133,10 @@ def test_no_sounding_note_after_random_flushes_during_playback(jack_peers, attem
     assert len(received) > 500
 
 
-def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server, jack_peers):
+def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server, jack_peers, request):
     jp = jack_peers
     events: list[str] = []
+    before = jack_server.xruns()
     with jp.peer("receive", "lsys-flaky") as first:
         out = MidiOutput("lsys-flaky:in", watch_interval_s=0.05,
                          on_lost=lambda n: events.append("lost"), on_restored=lambda n: events.append("restored"))
@@ -158,7 +160,8 @@ def test_lost_port_is_reported_and_reopened_when_it_returns(jack_server, jack_pe
         time.sleep(0.1)
         out.close()
         received = jp.finish(second)
-    assert [h for _, h in received] == ["903e40", "803e40"]
+    if receiver_judged(request.node.nodeid, jack_server.xruns() - before, "the two messages after the return"):
+        assert [h for _, h in received] == ["903e40", "803e40"]
 
 
 class Expected:
@@ -230,7 +233,7 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, realtime, rate_label,
     realtime.judge(lambda: jack_peers.chase_daw(f"daw-{rate_label}", plan), content, timing, tries=4)
 
 
-def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cleanly):
+def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cleanly, request):
     jp = jack_peers  # its encoder (the DAW's) is written apart from lsys_studio.midi
     import timecode as pypi_timecode
 
@@ -254,9 +257,13 @@ def test_mtc_master_output_matches_an_independent_encoder(jack_peers, attempt_cl
     tc = pypi_timecode.Timecode("29.97", "00:00:59;20")
     expected = [jp.full_frame(tc, "29.97df")]
     expected += [jp.quarter_frame(k % 8, tc + 2 * (k // 8), "29.97df") for k in range(80)]
-    assert got == expected, f"{missed} JACK cycles missed"
-    times = [t for t, _ in received[1:]]
-    assert abs((times[-1] - times[0]) - 79 * 1e9 * 1001 / 120000) < 2e6
+    # what LSys Studio sends, always: its generator's messages against the independent encoder
+    sent = [gen.full_frame(start)] + [m for _, m in gen.quarter_frames(start, 0, count=80)]
+    assert [bytes(m) for m in sent] == expected
+    if receiver_judged(request.node.nodeid, missed, "the timecode received"):
+        assert got == expected
+        times = [t for t, _ in received[1:]]
+        assert abs((times[-1] - times[0]) - 79 * 1e9 * 1001 / 120000) < 2e6
 
 
 def play_clock():
@@ -273,6 +280,7 @@ def play_clock():
     return follower.position()
 
 
-def test_midi_clock_round_trip_through_jack(attempt_cleanly):
+def test_midi_clock_round_trip_through_jack(attempt_cleanly, request):
     position, missed = attempt_cleanly(play_clock)
-    assert position == ("stopped", 6.0, pytest.approx(132, rel=0.003)), f"{missed} JACK cycles missed"
+    if receiver_judged(request.node.nodeid, missed, "the clock followed through JACK"):
+        assert position == ("stopped", 6.0, pytest.approx(132, rel=0.003))

@@ -153,6 +153,18 @@ def realtime(jack_server, request) -> RealTime:
     return RealTime(jack_server, request.node.nodeid)
 
 
+def receiver_judged(nodeid: str, missed: int, what: str) -> bool:
+    """Whether what a JACK receiver got can be judged: only when JACK missed no cycle during the run (a missed
+    cycle loses that cycle's MIDI at the receiver whatever the code under test sent). Otherwise the session
+    summary lists ``what`` as not judged, and the caller checks only what does not depend on the receiver."""
+    if missed == 0:
+        return True
+    note = f"{nodeid}: {what} NOT judged: JACK missed {missed} cycles in the run - the machine did not keep time"
+    _TIMING_NOT_JUDGED.append(note)
+    print(f"\n{note}")
+    return False
+
+
 @pytest.fixture
 def wallclock(request) -> RealTime:
     """:class:`RealTime` for code that keeps time without JACK: timing is judged only on a run in which a

@@ -10,6 +10,7 @@ from collections import Counter
 
 import pytest
 from PySide6.QtCore import QPoint, Qt, QTimer
+from support.jack_fixtures import receiver_judged
 
 from lsys_studio.music.events import TimeSignature
 
@@ -138,9 +139,10 @@ def choose(box, data) -> None:
     box.setCurrentIndex(index)
 
 
-def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbot):
+def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbot, jack_server, request):
     window = make_window(gui.data / "tour.lsys", receiver)
     conductor = window.conductor
+    before = jack_server.xruns()
     daw = Daw()
     try:
         window.bridge.refresh_ports()
@@ -184,7 +186,8 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=10_000)
         assert window.bridge.position_beats == pytest.approx(window.bridge.performance.end_beats)
         qtbot.wait(300)
-        assert balanced(receiver)
+        if receiver_judged(request.node.nodeid, jack_server.xruns() - before, "every note-on ended at the receiver"):
+            assert balanced(receiver)
     finally:
         window.bridge.stop()
         daw.close()
@@ -192,7 +195,7 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
 
 @pytest.mark.parametrize("piece", ["example", "tour"])
 def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece,
-                                                                     run_queue_wait):
+                                                                     run_queue_wait, jack_server, request):
     path = gui.example_piece() if piece == "example" else gui.data / "tour.lsys"
     window = make_window(path, receiver)
     window.docks["view3d"].show()
@@ -213,6 +216,7 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
         watchdog.setInterval(5)
         watchdog.timeout.connect(beat)
         receiver.received.clear()
+        before = jack_server.xruns()
         window.bridge.locate(0.0)
         last[:] = time.monotonic(), run_queue_wait()
         watchdog.start()
@@ -220,7 +224,8 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
         qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
         watchdog.stop()
-        assert len(receiver.note_ons()) == len(gui.expected_notes(window, 0, end)) > 0
+        if receiver_judged(request.node.nodeid, jack_server.xruns() - before, "the count of notes received"):
+            assert len(receiver.note_ons()) == len(gui.expected_notes(window, 0, end)) > 0
         assert window.pianoroll.position_beats == pytest.approx(end)  # the playhead followed to the end
         return gaps
 

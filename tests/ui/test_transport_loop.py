@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from PySide6.QtCore import QPoint, QPointF, Qt, QTimer
+from support.jack_fixtures import receiver_judged
 
 from lsys_studio.playback.metronome import ACCENT_PITCH, BEAT_PITCH, CLICK_CHANNEL
 
@@ -84,7 +85,7 @@ def watchdog_holds(run, run_queue_wait, tries: int = 3) -> None:
 
 @pytest.mark.realtime
 def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_keeps_up(
-        make_window, receiver, gui, qtbot, run_queue_wait, jack_server):
+        make_window, receiver, gui, qtbot, run_queue_wait, jack_server, request):
     window = make_window(gui.grammars / TRIO, receiver)
     panel, bar = window.conductor, window.conductor.time_bar
     window.bridge.set_tempo(240)  # a beat is 0.25 s
@@ -130,7 +131,8 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
         kept_up = kept_up or dog.longest() < 0.050
         if checked and kept_up:
             return
-    assert checked, "JACK missed cycles in every run: what the receiver got says nothing"
+    if not checked:
+        receiver_judged(request.node.nodeid, missed, "the notes received on every pass and their note-offs")
     pytest.fail(f"the machine was CPU-starved in all 3 runs (longest GUI gap {1000 * dog.longest():.1f} ms, "
                 "this process waiting for a CPU for most of it)", pytrace=False)
 
@@ -195,7 +197,8 @@ def test_the_loop_typed_in_the_fields_and_the_loop_button(make_window, gui, qtbo
 
 
 @pytest.mark.realtime
-def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(make_window, receiver, gui, qtbot):
+def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(make_window, receiver, gui, qtbot,
+                                                                                jack_server, request):
     window = make_window(gui.grammars / TRIO, receiver)
     panel = window.conductor
     window.bridge.set_tempo(240)
@@ -204,6 +207,7 @@ def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(m
     assert window.bridge.metronome[:2] == (True, 1)
     stamps = []
     receiver.clear()
+    before = jack_server.xruns()
     window.bridge.set_range(0.0, 4.0)
     window.bridge.locate(0.0)
     window.bridge.play()
@@ -215,6 +219,8 @@ def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(m
     with receiver.lock:
         stamps = [(t, m) for t, m in receiver.received]
     clicks = [(t, m.note) for t, m in stamps if m.type == "note_on" and m.velocity and m.channel == CLICK_CHANNEL - 1]
+    if not receiver_judged(request.node.nodeid, jack_server.xruns() - before, "the clicks and notes received"):
+        return
     assert [p for _, p in clicks] == [ACCENT_PITCH, BEAT_PITCH, BEAT_PITCH, BEAT_PITCH] * 2  # count-in, one bar
     first_note = next(t for t, m in stamps if m.type == "note_on" and m.velocity and m.channel != CLICK_CHANNEL - 1)
     beat_ns = 0.25e9
