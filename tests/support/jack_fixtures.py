@@ -10,6 +10,7 @@ as, so it is loaded by path and handed out as the ``jack_peers`` fixture.
 from __future__ import annotations
 
 import importlib.util
+import os
 import subprocess
 import sys
 import time
@@ -27,6 +28,12 @@ def jack_peers():
     return module
 
 
+def tries_allowed(tries: int) -> int:
+    """At most ``LSYS_REALTIME_TRIES`` (default 2) runs of a real-time test: on a machine where JACK misses
+    cycles in every run (a loaded laptop, a VM) more runs only make the suite longer."""
+    return max(1, min(tries, int(os.environ.get("LSYS_REALTIME_TRIES", "2"))))
+
+
 @pytest.fixture
 def attempt_cleanly(jack_server):
     """``attempt_cleanly(fn, tries=4)``: run ``fn()`` until no JACK client missed a cycle; (result, missed).
@@ -39,6 +46,7 @@ def attempt_cleanly(jack_server):
         return jack_server.xruns()
 
     def attempt(fn, tries: int = 4):
+        tries = tries_allowed(tries)
         for i in range(tries):
             before = missed()
             result = fn()
@@ -123,6 +131,7 @@ class RealTime:
     STALL_MS = 5.0  # a 1 ms sleep in this process that overslept more than this: the OS did not keep time
 
     def judge(self, run, content, timing, tries: int = 3):
+        tries = tries_allowed(tries)
         lost, stall = 0, 0.0
         for _ in range(tries):
             before = self._xruns()

@@ -12,6 +12,7 @@ from pathlib import Path
 import mido
 import pytest
 
+from support.jack_fixtures import tries_allowed
 from support.paths import REPO
 
 REPO = REPO
@@ -150,6 +151,7 @@ def jack_retry(jack_server):
         return jack_server.xruns()
 
     def attempt(run, check, tries: int = 3):
+        tries = tries_allowed(tries)
         for i in range(tries):
             before = missed()
             result = run()

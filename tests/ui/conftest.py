@@ -14,6 +14,7 @@ from pathlib import Path
 
 import mido
 import pytest
+from support.jack_fixtures import tries_allowed
 from support.paths import REPO
 
 REPO = REPO
@@ -136,7 +137,7 @@ class Gui:
         """Play from the start to ``end_beats`` into ``receiver``; the note-ons received. A play during which
         JACK missed cycles can lose MIDI at the receiver whatever the studio did, so it is played again (up to
         ``tries`` times); the last play's notes are returned when JACK never kept time."""
-        for _ in range(tries):
+        for _ in range(tries_allowed(tries)):
             before = self.jack_server.xruns() if self.jack_server is not None else 0
             got = self._play_once(window, receiver, end_beats, timeout_s)
             if self.jack_server is None or self.jack_server.xruns() == before:
