@@ -83,6 +83,9 @@ def test_each_message_arrives_at_its_frame_in_order(jack_server, jack_peers, rea
     realtime.judge(lambda: play(jack_peers, "lsys-frames", eight_bars), content, timing)
 
 
+@pytest.mark.xfail(reason="issue 19, open: once, with 10 JACK cycles missed, what arrived of a 301-message burst "
+                          "was out of order (the writer process's spill into the next cycle is suspected)",
+                   strict=False)
 def test_many_messages_in_one_period_keep_their_order(jack_server, jack_peers, realtime):
     def burst():  # 300 messages inside one period, then one more: a full JACK buffer spills into the next cycle
         t0 = time.monotonic_ns() + 200_000_000

@@ -113,6 +113,7 @@ class Gui:
 
     def __init__(self, qtbot, jack_server=None) -> None:
         self.qtbot, self.jack_server = qtbot, jack_server
+        self.last_missed = 0  # JACK cycles missed during the last play_and_collect
 
     @staticmethod
     def example_piece() -> Path:
@@ -140,7 +141,8 @@ class Gui:
         for _ in range(tries_allowed(tries)):
             before = self.jack_server.xruns() if self.jack_server is not None else 0
             got = self._play_once(window, receiver, end_beats, timeout_s)
-            if self.jack_server is None or self.jack_server.xruns() == before:
+            self.last_missed = self.jack_server.xruns() - before if self.jack_server is not None else 0
+            if self.last_missed == 0:
                 return got
         return got
 
