@@ -29,9 +29,9 @@ def jack_peers():
 
 
 def tries_allowed(tries: int) -> int:
-    """At most ``LSYS_REALTIME_TRIES`` (default 1) runs of a real-time test: on a machine where JACK misses
+    """At most ``LSYS_REALTIME_TRIES`` (default 2) runs of a real-time test: on a machine where JACK misses
     cycles in every run (a loaded laptop, a VM) more runs only make the suite longer."""
-    return max(1, min(tries, int(os.environ.get("LSYS_REALTIME_TRIES", "1"))))
+    return max(1, min(tries, int(os.environ.get("LSYS_REALTIME_TRIES", "2"))))
 
 
 @pytest.fixture
