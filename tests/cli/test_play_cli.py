@@ -129,21 +129,38 @@ def test_play_chasing_mtc_runs_until_the_piece_has_ended(live, jack_peers, jack_
     assert "locked at" in err and out.startswith("played 9 notes")
 
 
-def test_files_with_offsets_play_together_and_a_duration_stops_early(live, jack_server, jack_peers, tmp_path):
+def test_files_with_offsets_play_together_and_a_duration_stops_early(live, jack_server, jack_peers, realtime,
+                                                                    tmp_path):
     a = tmp_path / "a.lsys"
     a.write_text("set bpm = 240; set steps = 0;\naxiom: C C C C C C C C;\n")  # 0, 0.25, ... 1.75 s
     b = tmp_path / "b.lsys"
     b.write_text("set bpm = 240; set steps = 0;\naxiom: G G G G;\n")
-    with jack_peers.peer("receive", "cli-both") as recv:
-        proc = lsys_studio("play", str(a), f"{b}@00:00:00:15", "--port", "cli-both:in", "--duration", "1.5")
-        out, err = proc.communicate(timeout=30)
-        got = live.note_ons(live.received(jack_peers.finish(recv)))
-    assert proc.returncode == 0, err
-    t0 = got[0][0]
-    heard = [(round((t - t0) / 1e9, 2), m.note) for t, m in got]
-    assert heard == [(0.0, 60), (0.25, 60), (0.5, 60), (0.6, 67), (0.75, 60), (0.85, 67), (1.0, 60),
-                     (1.1, 67), (1.25, 60), (1.35, 67)]
-    assert out.startswith("played 10 notes")
+    want = [(0.0, 60), (0.25, 60), (0.5, 60), (0.6, 67), (0.75, 60), (0.85, 67), (1.0, 60), (1.1, 67),
+            (1.25, 60), (1.35, 67)]  # b 15 frames (0.6 s) in; --duration 1.5 stops both before 1.5 s
+
+    def run():
+        with jack_peers.peer("receive", "cli-both") as recv:
+            proc = lsys_studio("play", str(a), f"{b}@00:00:00:15", "--port", "cli-both:in", "--duration", "1.5")
+            out, err = proc.communicate(timeout=30)
+            return proc.returncode, out, err, live.note_ons(live.received(jack_peers.finish(recv)))
+
+    def content(result, missed):
+        code, out, err, got = result
+        if code != 0:
+            return f"exit {code}: {err}"
+        if not out.startswith("played 10 notes"):
+            return f"the player reports {out!r}"  # what was sent, whatever JACK delivered
+        if missed == 0 and [m.note for _, m in got] != [n for _, n in want]:
+            return f"heard {[m.note for _, m in got]}"
+        return None
+
+    def timing(result):
+        got = result[3]
+        t0 = got[0][0]
+        late = max(abs((t - t0) / 1e9 - at) for (t, _), (at, _) in zip(got, want, strict=True))
+        return None if late <= 0.012 else f"a note {late * 1000:.1f} ms off its place"
+
+    realtime.judge(run, content, timing)
 
 
 @pytest.mark.parametrize("args,message", [

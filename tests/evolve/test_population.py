@@ -118,6 +118,8 @@ SLOW = RenderTask("set steps = 90000;\naxiom: " + "A(0) " * 100 + ";\nA(x) -> A(
 # one derivation step of four million parametric modules: seconds of work without a step boundary
 HUGE = RenderTask("set steps = 1;\naxiom: " + "A(0) " * 1000 + ";\nA(x) -> " + "A(x + 1) " * 4000 + ";\n",
                   name="huge.lsys")
+HUGER = RenderTask("set steps = 1;\naxiom: " + "A(0) " * 2000 + ";\nA(x) -> " + "A(x + 1) " * 4000 + ";\n",
+                   name="huger.lsys")
 
 
 def test_a_runaway_child_is_stopped_at_the_time_limit(pool):
@@ -138,10 +140,11 @@ def test_a_worker_that_does_not_stop_is_killed_and_replaced():
     with RenderPool(1, grace_seconds=0.1, wall_factor=1) as p:
         p.map([ok], RenderOptions())  # started and warm: only the child's own time counts below
         # without its alarm the worker notices the limit only after the long step: the pool kills it
-        out = p.map([HUGE, ok], RenderOptions(time_limit=0.2, size_limit=10_000_000, music=False, form=False,
-                                                alarm=False))
-        assert p.killed == 1 and out[0].reason == "time limit: stopped after 0.2 s (the worker was killed)"
-        assert out[0].seconds < 0.2 + 0.1 + 1.0  # wall seconds: killed at the limit (wall_factor=1) + grace
+        # its one step (8 M modules) alone takes about 0.45 s here, well past the kill at 0.1 + 0.1 s
+        out = p.map([HUGER, ok], RenderOptions(time_limit=0.1, size_limit=10_000_000, music=False, form=False,
+                                                 alarm=False))
+        assert p.killed == 1 and out[0].reason == "time limit: stopped after 0.1 s (the worker was killed)"
+        assert out[0].seconds < 0.1 + 0.1 + 1.0  # wall seconds: killed at the limit (wall_factor=1) + grace
         assert out[1].ok  # the next child ran in a fresh worker
 
 
