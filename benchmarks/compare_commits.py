@@ -4,16 +4,19 @@ gets more than 5 % slower" across a change of layout).
 Each workload (below) is the heart of one of benchmarks/*.py, written once against whichever API the checkout
 has (the engine's faces moved in issue 12: ``model.derive`` became ``develop.engines.derive``, ...). A run is a
 fresh interpreter with the checkout first on ``sys.path``; it times the workload body by its own CPU time
-(``time.process_time``, after the imports and one warm-up call), prints it with a fingerprint of what it
-computed, and the parent checks that both checkouts computed the same thing. The two checkouts run in turn,
+(``time.process_time``, after the imports and the setup), prints it with a fingerprint of what it
+computed, and the parent checks that both checkouts computed the same thing. ``--repeat R`` (R > 1) runs one
+warm-up body and then R more in the same interpreter and reports the least CPU time of the R: on a loaded
+machine other processes only ever add time to a run (cache and core sharing), so the best of R is the
+tightest figure of the work itself; the hash seed of every run is pinned (PYTHONHASHSEED=0). The two checkouts run in turn,
 so the ratio new/old of each pair is measured under the same load; the table gives the median of the pairs'
 ratios and their spread (min-max), which says how noisy the machine was.
 
 Both checkouts read the same program texts: the ``grammars/`` of the first (the reference) checkout.
 
-    python benchmarks/compare_commits.py OLD_CHECKOUT NEW_CHECKOUT [-n 5] [--only derive-algae,...]
+    python benchmarks/compare_commits.py OLD_CHECKOUT NEW_CHECKOUT [-n 5] [--repeat 1] [--only derive-algae,...]
     python benchmarks/compare_commits.py --list
-    python benchmarks/compare_commits.py --child WORKLOAD     (one run in this interpreter, JSON on stdout)
+    python benchmarks/compare_commits.py --child WORKLOAD [--repeat R]   (one run here, JSON on stdout)
 """
 
 from __future__ import annotations
@@ -396,28 +399,37 @@ def _evolve(api):
 # ------------------------------------------------------------------ one run, in a child interpreter
 
 
-def child(name: str) -> None:
+def child(name: str, repeat: int = 1) -> None:
+    """One run: the body once (``repeat`` 1), or a warm-up body and then the least CPU time of ``repeat``."""
     api = Api()
     setup, body = WORKLOADS[name][1](api)
     state = setup()
-    c0, w0 = time.process_time(), time.perf_counter()
-    result = body(state)
-    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    if repeat > 1:
+        body(state)
+    times = []
+    for _ in range(repeat):
+        c0, w0 = time.process_time(), time.perf_counter()
+        result = body(state)
+        times.append((time.process_time() - c0, time.perf_counter() - w0))
+    cpu, wall = min(times)
     print(json.dumps({"cpu": cpu, "wall": wall, "check": repr(result)[:200]}))
 
 
-def run_once(checkout: Path, name: str, grammars: Path, timeout: float) -> dict:
+def run_once(checkout: Path, name: str, grammars: Path, timeout: float, repeat: int = 1) -> dict:
     env = dict(os.environ, PYTHONPATH=str(checkout), LSYS_BENCH_GRAMMARS=str(grammars), PYTHONHASHSEED="0")
-    proc = subprocess.run([sys.executable, __file__, "--child", name], env=env, capture_output=True, text=True,
-                          timeout=timeout, cwd=tempfile.gettempdir())
+    proc = subprocess.run([sys.executable, __file__, "--child", name, "--repeat", str(repeat)], env=env,
+                          capture_output=True, text=True, timeout=timeout * max(1, repeat),
+                          cwd=tempfile.gettempdir())
     if proc.returncode != 0:
         raise RuntimeError(f"{name} on {checkout}: exit {proc.returncode}\n{proc.stderr[-2000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def compare(old: Path, new: Path, names: list[str], runs: int, timeout: float, warmup: bool = True) -> int:
+def compare(old: Path, new: Path, names: list[str], runs: int, timeout: float, warmup: bool = True,
+            repeat: int = 1) -> int:
     grammars = old / "grammars"
-    print(f"old: {old}\nnew: {new}\n{runs} pairs each, CPU seconds of the workload body (median), "
+    best = f", each the best of {repeat} bodies in one interpreter" if repeat > 1 else ""
+    print(f"old: {old}\nnew: {new}\n{runs} pairs each{best}, CPU seconds of the workload body (median), "
           f"ratio new/old pair by pair: median [min-max]")
     print(f"{'workload':22} {'old s':>8} {'new s':>8} {'ratio':>7}  {'spread':13}  verdict")
     slower = 0
@@ -429,7 +441,7 @@ def compare(old: Path, new: Path, names: list[str], runs: int, timeout: float, w
         pairs = []
         for k in range(runs):
             order = (old, new) if k % 2 == 0 else (new, old)
-            got = {c: run_once(c, name, grammars, timeout) for c in order}
+            got = {c: run_once(c, name, grammars, timeout, repeat) for c in order}
             if got[old]["check"] != got[new]["check"]:
                 differs[name] = (got[old]["check"], got[new]["check"])
             pairs.append((got[old]["cpu"], got[new]["cpu"]))
@@ -451,6 +463,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("old", nargs="?", type=Path, help="the reference checkout")
     ap.add_argument("new", nargs="?", type=Path, help="the checkout compared with it")
     ap.add_argument("-n", "--runs", type=int, default=5, help="pairs of runs per workload (default 5)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="bodies per run after a warm-up one; the run reports the least CPU time (default 1)")
     ap.add_argument("--only", default="", help="comma-separated workload names (default: all)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds one run may take")
     ap.add_argument("--no-warmup", action="store_true", help="no warm-up pair before the counted ones")
@@ -458,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--child", metavar="WORKLOAD", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        child(args.child)
+        child(args.child, max(1, args.repeat))
         return 0
     if args.list:
         for name, (where, _fn) in WORKLOADS.items():
@@ -470,7 +484,8 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in WORKLOADS]
     if unknown:
         ap.error(f"unknown workload(s): {', '.join(unknown)}")
-    return compare(args.old.resolve(), args.new.resolve(), names, args.runs, args.timeout, not args.no_warmup)
+    return compare(args.old.resolve(), args.new.resolve(), names, args.runs, args.timeout, not args.no_warmup,
+                   max(1, args.repeat))
 
 
 if __name__ == "__main__":
