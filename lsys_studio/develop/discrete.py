@@ -294,6 +294,9 @@ class CompiledLSystem:
         seed = seed if seed is not None else (self.model.seed if self.model.seed is not None else DEFAULT_SEED)
         self.env.rng = random.Random(seed)
         self.env.seed = seed
+        # every step makes its word's strings and arrays anew: glibc then keeps the freed blocks for the next
+        # step instead of trimming the heap and page-faulting them in again (a context step: 2x its CPU)
+        keep_freed_memory()
         word = self.axiom_word()
         yield word
         if self.is_d0l:
@@ -351,7 +354,6 @@ class CompiledLSystem:
         speed of ``str.join`` on large pieces rather than module by module. ``every=False`` yields only
         mu_n (what :meth:`derive` needs: the words between are never built).
         """
-        keep_freed_memory()  # the words are large strings made once a step: reuse their memory
         growing, images, sizes = self._d0l_code()
         at = {c: i for i, c in enumerate(growing)}
         codes = axiom.codes
