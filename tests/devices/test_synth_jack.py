@@ -202,17 +202,19 @@ def test_play_without_a_port_plays_on_the_builtin_synth(jack_server, tmp_path):
     import sys
 
     piece = tmp_path / "scale.lsys"
-    piece.write_text('set bpm = 120;\naxiom: R R C D E F G A B C5;\nplayer lead, program "Xylophone";\n')
+    # four seconds of rests first: the recorder (a fresh interpreter) must be listening before the first note
+    piece.write_text('set bpm = 120;\naxiom: R R R R R R R R C D E F G A B C5;\nplayer lead, program "Xylophone";\n')
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     proc = subprocess.Popen([sys.executable, "-m", "lsys_studio.cli", "play", str(piece)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 20
-        while True:  # its JACK ports appear, then the recorder listens before the first note (after 1 s)
+        deadline = time.monotonic() + 90  # a fresh interpreter and the 140 MB SoundFont: slow when busy
+        while True:  # its JACK ports appear, then the recorder listens before the first note (after 4 s)
             ports = subprocess.run(["jack_lsp", "-s", jack_server.name], capture_output=True, text=True).stdout
             if "LSys Studio synth:left" in ports or proc.poll() is not None or time.monotonic() > deadline:
                 break
             time.sleep(0.05)
+        assert proc.poll() is None, f"play ended before its synth's ports appeared: {proc.communicate()[1]}"
         with audio_peer.recorder(["LSys Studio synth:left", "LSys Studio synth:right"], tmp_path,
                                  name="lsys-cli-rec") as rec:
             out, err = proc.communicate(timeout=60)

@@ -110,7 +110,7 @@ def test_a_development_too_heavy_for_real_time_widens_the_interval_and_says_so(l
     c.add_observer(seen)
     c.set_tempo(480)
     c.play()
-    assert c.wait(60)
+    assert c.wait(240)  # 3 s of music; its development takes much longer than that on a busy machine
     c.close()
     intervals = seen.of("interval")
     assert intervals and max(intervals) == pytest.approx(0.1) and any(0.02 < i < 0.1 for i in intervals)

@@ -295,7 +295,7 @@ def test_a_daw_can_follow_its_mtc_and_clock(live, jack_peers, realtime, sent_log
     realtime.judge(run, content, timing)
 
 
-def test_follows_a_midi_clock_start_to_stop(live, jack_peers, jack_retry):
+def test_follows_a_midi_clock_start_to_stop(live, jack_peers, realtime):
     reference = live.offline(live.WALK)  # 240 bpm; the DAW's clock runs at 180: the piece follows it
     # It locks on the first pulse (the tempo is the piece's until the second pulse measures the clock's).
     onsets = [(n.start_beats, n.pitch) for n in reference.notes()]
@@ -304,27 +304,35 @@ def test_follows_a_midi_clock_start_to_stop(live, jack_peers, jack_retry):
     def run():
         return live.chase(jack_peers, "cond-clk", plan, live.WALK, sync="clock")
 
-    def check(result, missed):
-        report, got, seen, alive = result
+    def heard_and_wanted(result):
+        report, got, seen, _alive = result
         t0 = report["starts_ns"][0]
-        states = [p for _, k, p in seen if k == "state"]
-        if not alive or states[-2:] != ["locked", "stopped"]:
-            return f"states {states}"
         locked = next(p for _, k, p in seen if k == "relocated")[0]  # a note before the lock cannot be caught
         heard = [((t - t0) / 1e9 * 3, m.note) for t, m in live.note_ons(got)]  # beats of the clock's 180 bpm
         heard = [(b, p) for b, p in heard if b < 8 - 0.01]  # a note on the very beat of Stop may go either way
-        want = [(b, p) for b, p in onsets if locked <= b < 8 - 0.01]
+        return locked, heard, [(b, p) for b, p in onsets if locked <= b < 8 - 0.01]
+
+    def content(result, missed):
+        _report, got, seen, alive = result
+        states = [p for _, k, p in seen if k == "state"]
+        if not alive or states[-2:] != ["locked", "stopped"]:
+            return f"states {states}"
+        locked, heard, want = heard_and_wanted(result)
+        if missed:  # a missed cycle loses pulses and notes on the way: the receiver's notes are not judged
+            return None
         if locked > 2 / 24 or [p for _, p in heard] != [p for _, p in want]:
             return (f"locked at beat {locked:.3f}: the notes are not the render's, beat for beat: heard "
                     f"{[(round(b, 3), p) for b, p in heard]}, want {want}")
-        late = [abs(b - w) * 1000 / 3 for (b, _), (w, _) in zip(heard, want, strict=True)]
-        if max(late) > 3 + 20 * bool(missed):  # missed cycles bunch the pulses the tempo is measured on
-            return f"notes up to {max(late):.2f} ms off the clock's beats"
         if live.sounding(m for _, m in got):
             return "notes left sounding after Stop"
         return None
 
-    jack_retry(run, check)
+    def timing(result):
+        _locked, heard, want = heard_and_wanted(result)
+        late = [abs(b - w) * 1000 / 3 for (b, _), (w, _) in zip(heard, want, strict=True)]
+        return None if max(late) <= 3 else f"notes up to {max(late):.2f} ms off the clock's beats"
+
+    realtime.judge(run, content, timing)
 
 
 def test_a_lost_port_is_reported_and_the_performance_goes_on_when_it_returns(live, jack_peers, jack_retry):

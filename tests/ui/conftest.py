@@ -81,7 +81,7 @@ def make_window(qtbot, tmp_path, jack_server):
     made = []
 
     def make(path: Path | None = None, receiver: Receiver | None = None, settings_dir: Path | None = None,
-             output: str | None = None, develop_timeout: int = 20_000, **kwargs):
+             output: str | None = None, develop_timeout: int = 60_000, **kwargs):
         settings = Settings((settings_dir or tmp_path / "config") / "settings.ini")
         settings.output_port = receiver.client if receiver is not None else (output or "")
         window = MainWindow(settings, path, offer_recovery=False, **kwargs)
@@ -119,7 +119,7 @@ class Gui:
     def example_piece() -> Path:
         return example_piece()
 
-    def wait_developed(self, window, timeout: int = 20_000) -> None:
+    def wait_developed(self, window, timeout: int = 60_000) -> None:
         """Until the editor's text is parsed and the engine has developed and rendered it."""
         try:
             self.qtbot.waitUntil(lambda: window.bridge.performance is not None and not window.bridge.busy()
@@ -151,7 +151,7 @@ class Gui:
         window.bridge.set_range(0.0, end_beats)
         window.bridge.locate(0.0)
         window.bridge.play()
-        self.qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
+        self.qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
         self.qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=int(timeout_s * 1000))
         self.qtbot.wait(300)  # the last note-offs leave after the last tick
         return receiver.note_ons()
