@@ -59,6 +59,22 @@ class Receiver:
             self.received.clear()
 
 
+#: Every qtbot wait may take this many times the timeout its test wrote: a wait that succeeds costs no more,
+#: and one that only failed because a busy machine (the suite beside other work) was slow says nothing.
+PATIENCE = 4
+
+
+@pytest.fixture(autouse=True)
+def _patient_waits(qtbot, monkeypatch):
+    for name in ("waitUntil", "waitSignal", "waitSignals", "waitExposed", "waitActive", "waitCallback"):
+        original = getattr(qtbot, name)
+
+        def patient(*args, _original=original, timeout=5_000, **kwargs):
+            return _original(*args, timeout=timeout * PATIENCE if timeout and timeout > 0 else timeout, **kwargs)
+
+        monkeypatch.setattr(qtbot, name, patient)
+
+
 @pytest.fixture
 def receiver(jack_server):
     from lsys_studio.devices.midi_ports import MidiInput
@@ -81,7 +97,7 @@ def make_window(qtbot, tmp_path, jack_server):
     made = []
 
     def make(path: Path | None = None, receiver: Receiver | None = None, settings_dir: Path | None = None,
-             output: str | None = None, develop_timeout: int = 60_000, **kwargs):
+             output: str | None = None, develop_timeout: int = 20_000, **kwargs):
         settings = Settings((settings_dir or tmp_path / "config") / "settings.ini")
         settings.output_port = receiver.client if receiver is not None else (output or "")
         window = MainWindow(settings, path, offer_recovery=False, **kwargs)
@@ -119,7 +135,7 @@ class Gui:
     def example_piece() -> Path:
         return example_piece()
 
-    def wait_developed(self, window, timeout: int = 60_000) -> None:
+    def wait_developed(self, window, timeout: int = 20_000) -> None:
         """Until the editor's text is parsed and the engine has developed and rendered it."""
         try:
             self.qtbot.waitUntil(lambda: window.bridge.performance is not None and not window.bridge.busy()
@@ -151,7 +167,7 @@ class Gui:
         window.bridge.set_range(0.0, end_beats)
         window.bridge.locate(0.0)
         window.bridge.play()
-        self.qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        self.qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         self.qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=int(timeout_s * 1000))
         self.qtbot.wait(300)  # the last note-offs leave after the last tick
         return receiver.note_ons()

@@ -40,7 +40,7 @@ def test_two_bars_through_the_builtin_synth_are_heard_on_its_ports(make_window, 
         window.bridge.set_range(0.0, end)
         window.bridge.locate(0.0)
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
         qtbot.wait(300)
         # every player panned hard left at half volume: the synth's channels say so and the left is louder
@@ -49,7 +49,7 @@ def test_two_bars_through_the_builtin_synth_are_heard_on_its_ports(make_window, 
             window.bridge.set_mix(player, ChannelMix(volume=0.5, pan=-1.0))
         window.bridge.locate(0.0)
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         panned_from = time.monotonic_ns()
         qtbot.wait(1500)
         panned_to = time.monotonic_ns()
@@ -63,7 +63,7 @@ def test_two_bars_through_the_builtin_synth_are_heard_on_its_ports(make_window, 
             window.bridge.set_mix(player, ChannelMix(mute=True))
         window.bridge.locate(0.0)
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         qtbot.wait(1500)
         muted_from = time.monotonic_ns()
         qtbot.wait(800)
@@ -88,7 +88,7 @@ def test_a_missing_soundfont_is_said_with_its_fix_and_the_studio_works_on(make_w
     assert len(rows) == 1 and "fluid-soundfont-gm" in rows[0][2] and "Soundfont" in rows[0][2], rows
     assert window.bridge.output is None
     window.bridge.play()  # silent, but the transport runs
-    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
     window.bridge.stop()
     window.editor.setPlainText(window.document.text.replace("C -> E;", "C -> E G;"))  # still edits and develops
     gui.wait_settled(window)

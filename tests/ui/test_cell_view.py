@@ -67,7 +67,7 @@ def test_the_grid_is_drawn_and_changes_as_it_plays(rd_window, qtbot, artifacts_d
     end = view.track.frames[-1][0]  # the piece is silent: the view samples its first stretch
     window.bridge.set_range(0.0, 4.0)
     window.bridge.play()
-    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
     qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=20_000)
     assert view.current.time > 0  # the view followed the Conductor
     early = shown(window, qtbot, 2.0)

@@ -101,7 +101,7 @@ def test_clicking_the_time_bar_locates_and_play_continues_from_there(make_window
     receiver.clear()
     window.bridge.set_range(0.0, 14.0)
     window.bridge.play()
-    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
     qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=20_000)
     qtbot.wait(300)
     expected = gui.expected_notes(window, located, 14.0)
@@ -159,7 +159,7 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
                     if daw.name in (conductor.sync_port_box.itemData(i) or ""))
         choose(conductor.sync_port_box, port)
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
 
         choose(conductor.sync_box, "mtc")  # no timecode yet: waiting, silent
@@ -183,7 +183,7 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
         qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
 
         choose(conductor.sync_box, "internal")
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         receiver.clear()
         qtbot.waitUntil(lambda: len(receiver.note_ons()) >= 2, timeout=5_000)
         assert conductor.status_label.text() == "PLAYING"
@@ -230,7 +230,7 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
         last[:] = time.monotonic(), run_queue_wait()
         watchdog.start()
         window.bridge.play()
-        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+        qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
         qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=30_000)
         watchdog.stop()
         if receiver_judged(request.node.nodeid, jack_server.xruns() - before, "the count of notes received"):

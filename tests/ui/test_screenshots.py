@@ -58,7 +58,7 @@ def test_screenshot_of_the_sonata_with_every_panel_populated(make_window, receiv
     window = make_window(gui.example_piece(), receiver)
     populated(window, gui, qtbot, 30.0)
     window.bridge.play()
-    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
     qtbot.wait(1500)
     shoot(window, qtbot, artifacts_dir, "main-window-sonata")
     window.bridge.stop()

@@ -213,7 +213,7 @@ def test_the_metronome_counts_in_a_bar_and_clicks_every_beat_into_the_receiver(m
     window.bridge.set_range(0.0, 4.0)
     window.bridge.locate(0.0)
     window.bridge.play()
-    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=30_000)
+    qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
     qtbot.waitUntil(lambda: panel.status_label.text() == "COUNT-IN", timeout=1_000)
     qtbot.waitUntil(lambda: panel.status_label.text() == "PLAYING", timeout=3_000)  # a bar (1 s), then the music
     qtbot.waitUntil(lambda: window.bridge.state == "stopped", timeout=20_000)
