@@ -14,12 +14,30 @@ and a message whose deadline has passed is written at once, after the ones befor
 before the cancel, still go out at once (so no note started from the ring can hang, and nothing due
 before a stop is lost); everything else stale is dropped.
 
+What a missed JACK cycle does (measured on jackd2 1.9.21, dummy driver, a writer and a receiver client
+logging every cycle): a MIDI port has ONE buffer; the receiver reads it when it runs, after the writer in
+the same cycle. In JACK's default asynchronous mode the server does not wait for a late client: it starts
+the next cycle (after a timeout, "client was not finished"), and then (a) the writer may be run twice at
+once, for the same cycle or for two cycles in a row, before the receiver gets the CPU: the second run's
+clear_buffer wipes what the first wrote (lost at the receiver); (b) the receiver may be run twice for one
+cycle and read the same buffer twice (a duplicate); (c) a receiver that is late by a whole cycle (a Python
+receiver's garbage collection did it) is overtaken and reads only the newer buffer. Nothing in JACK tells
+the writer whether the receiver read its buffer. So this writer leaves a re-run cycle's buffer as it
+is (a), and never drops or reorders a message (a message whose cycle JACK skipped goes at the first frame
+of the next cycle it gets); (b) and (c) are the receiver's and JACK's: in synchronous mode (``jackd -S``),
+where the server waits for the whole graph before the next cycle, a late client makes the cycle late but
+nothing is lost (measured: 0 lost where the asynchronous server lost 5 in 60 s). The writer's process
+keeps its collector off the JACK thread's path (``gc.freeze``), libjack runs its process thread SCHED_FIFO
+and the pipe reader asks for SCHED_FIFO too (:attr:`JackMidiOutput.scheduling` says what it got).
+
 :func:`open_midi_output` is where players choose an output: this one on JACK (``$LSYS_JACK_OUTPUT=rtmidi``
 keeps rtmidi's), a :class:`MidiOutput` on ALSA.
 """
 
 from __future__ import annotations
 
+import array
+import gc
 import json
 import os
 import struct
@@ -43,6 +61,7 @@ from lsys_studio.devices.midi_ports import (
     resolve_port,
 )
 from lsys_studio.errors import MidiPortError
+from lsys_studio.midi.scheduler import _try_realtime
 
 try:
     import jack
@@ -58,6 +77,7 @@ LEAD_NS = 50_000_000  # messages reach the ring this long before their deadline 
 RING_BYTES = 1 << 18  # 256 KiB: about 16 000 short messages, far more than LEAD_NS ever holds
 FULL_WAIT_S = 2.0  # how long a writer waits for room in a full ring before it gives up (JACK stopped)
 DRAIN_S = 0.5  # how long close() lets the ring empty (the note-offs of a flush) before it leaves JACK
+MAX_NOTED = 1_000_000  # messages whose cycle is kept for cycle_report() (4-8 MB at most)
 _HEADER = struct.Struct("<qBBH")  # deadline ns (0: now), epoch (mod 256), 1 if a note-off, length
 _OFF = 1
 
@@ -78,6 +98,13 @@ def open_midi_output(name: str | None = None, *, virtual: bool = False):
     return MidiOutput(name, virtual=virtual)
 
 
+def _policy() -> str:
+    """The calling thread's scheduling, e.g. "SCHED_FIFO 5" (libjack makes its process thread real-time)."""
+    policy = os.sched_getscheduler(0)
+    name = {os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR"}.get(policy, "normal")
+    return f"{name} {os.sched_getparam(0).sched_priority}" if name != "normal" else name
+
+
 def _is_off(data: bytes) -> bool:
     status = data[0] & 0xF0 if data else 0
     return status == 0x80 or (status == 0x90 and len(data) > 2 and data[2] == 0)
@@ -95,15 +122,18 @@ class RingWriter:
 
     def __init__(self, name: str | None = None, *, virtual: bool = False, client_name: str = CLIENT_NAME,
                  on_lost: Callable[[str], None] | None = None, on_restored: Callable[[str], None] | None = None,
-                 watch_interval_s: float = 0.5, lead_ns: int = LEAD_NS) -> None:
+                 watch_interval_s: float = 0.5, lead_ns: int = LEAD_NS, log_cycles: bool = False) -> None:
         if (name is None) == (not virtual):
             raise MidiPortError("give a port name, or virtual=True for a virtual port")
         if jack is None:
             raise MidiPortError(f"frame-accurate JACK output needs libjack: {_IMPORT_PROBLEM}")
         self.lead_ns = lead_ns
+        self.log_cycles = log_cycles  # keep every cycle run and each message's cycle (cycle_report; benchmarks)
         self.virtual = virtual
         self.on_lost, self.on_restored = on_lost, on_restored
         self.dropped = 0  # messages given up because the ring stayed full (JACK stopped processing)
+        self.retriggered = self.skipped = 0  # cycles JACK ran us twice for, cycles it never ran us for
+        self.jack_thread: str | None = None  # the process callback thread's scheduling, seen in its first cycle
         self._written = 0  # records put in the ring (writer side)
         self._consumed = 0  # records taken out of it (process callback)
         self._epoch = 0  # raised by cancel(): records of an older epoch are stale
@@ -126,6 +156,8 @@ class RingWriter:
             except jack.JackError:
                 pass  # not locked in memory: still correct, only a page fault could delay a cycle
             self._next: tuple[int, int, int, bytes] | None = None  # a record read, not yet due
+            self._last_lft: int | None = None  # the frame time of the last cycle we were run for
+            self._written_in = array.array("L")  # the cycle (frame time) each message was written in
             self._port = self._client.midi_outports.register(name or client_name if virtual else "out")
             self._client.set_process_callback(self._process)
             self._client.activate()
@@ -148,7 +180,27 @@ class RingWriter:
 
     # --- the real-time side ---------------------------------------------------------------------------
     def _process(self, frames: int) -> None:
-        """JACK's process callback: write this cycle's messages at their frames (reads the ring only)."""
+        """JACK's process callback: write this cycle's messages at their frames (reads the ring only).
+
+        After a missed cycle JACK may run a late client twice for one cycle, and a MIDI port has one buffer that
+        the receiver reads when it runs next (module docstring, "What a missed JACK cycle does"): a call for a
+        cycle already written leaves its buffer as it is (clearing it lost what the receiver had not read yet).
+        """
+        client = self._client
+        lft = client.last_frame_time
+        previous = self._last_lft
+        if previous is None:
+            self.jack_thread = _policy()
+        if self.log_cycles and len(self._ran) < MAX_NOTED:
+            self._ran.append(lft)
+        if previous is not None:
+            step = (lft - previous) & 0xFFFFFFFF
+            if step == 0:
+                self.retriggered += 1  # the same cycle again: its buffer was written, the receiver may not
+                return  # have read it yet; clearing it would lose what it holds
+            if frames < step < 1 << 31:
+                self.skipped += step // frames - 1  # cycles JACK never ran us for
+        self._last_lft = lft
         port = self._port
         port.clear_buffer()
         ring = self._ring
@@ -156,7 +208,7 @@ class RingWriter:
         if record is None and ring.read_space < _HEADER.size:
             return
         nspf = self._ns_per_frame
-        start = time.monotonic_ns() - round(self._client.frames_since_cycle_start * nspf)
+        start = time.monotonic_ns() - round(client.frames_since_cycle_start * nspf)
         end = start + frames * nspf
         last = 0  # JACK wants a cycle's events in time order
         while True:
@@ -186,7 +238,17 @@ class RingWriter:
                 break  # this cycle's buffer is full: it goes first in the next one
             record = None
             self._consumed += 1
+            if self.log_cycles and len(self._written_in) < MAX_NOTED:
+                self._written_in.append(lft)  # the cycle each message went out in, for cycle_report()
         self._next = record
+
+    def cycle_report(self) -> dict:
+        """What JACK did to this writer's cycles: how many it ran twice, how many it never ran us for; with
+        ``log_cycles`` also every cycle run (JACK frame times) and the cycle each message was written in."""
+        report = {"retriggered": self.retriggered, "skipped": self.skipped, "written": self._consumed}
+        if self.log_cycles:
+            report.update(ran=list(self._ran), written_in=list(self._written_in))
+        return report
 
     # --- the sending side (scheduler thread) -----------------------------------------------------------
     def send_at(self, deadline_ns: int | None, message: object) -> bool:
@@ -298,6 +360,7 @@ class RingWriter:
 
 _CMD = struct.Struct("<cq")  # b"R" + deadline ns (0: now) then a u16 length and the bytes, or b"C" + cancel time
 _LEN = struct.Struct("<H")
+PIPE_PRIORITY = 1  # SCHED_FIFO priority of the writer's pipe reader: as the scheduler's, below JACK's thread
 START_S = 20.0  # how long opening the port (starting the writer process) may take
 
 
@@ -311,7 +374,7 @@ class JackMidiOutput:
 
     def __init__(self, name: str | None = None, *, virtual: bool = False, client_name: str = CLIENT_NAME,
                  on_lost: Callable[[str], None] | None = None, on_restored: Callable[[str], None] | None = None,
-                 watch_interval_s: float = 0.5, lead_ns: int = LEAD_NS) -> None:
+                 watch_interval_s: float = 0.5, lead_ns: int = LEAD_NS, log_cycles: bool = False) -> None:
         if (name is None) == (not virtual):
             raise MidiPortError("give a port name, or virtual=True for a virtual port")
         if jack is None:
@@ -319,6 +382,8 @@ class JackMidiOutput:
         self.lead_ns, self.virtual = lead_ns, virtual
         self.on_lost, self.on_restored = on_lost, on_restored
         self.dropped = 0  # messages the writer gave up because its ring stayed full (JACK stopped processing)
+        self.scheduling: dict[str, str] = {}  # the writer's threads: "jack" (process callback), "pipe"
+        self.cycles: dict | None = None  # after close(): RingWriter.cycle_report() (what JACK did to the cycles)
         self._written = 0  # records sent to the writer
         self._consumed = 0  # records the writer has written to JACK (as it last said)
         self._lock = threading.Lock()
@@ -327,7 +392,7 @@ class JackMidiOutput:
         root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
         args = json.dumps({"name": name, "virtual": virtual, "client_name": client_name,
-                           "watch_interval_s": watch_interval_s})
+                           "watch_interval_s": watch_interval_s, "log_cycles": log_cycles})
         self._proc = subprocess.Popen([sys.executable, "-m", "lsys_studio.devices.jack_output", args],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, bufsize=0)
         assert self._proc.stdin is not None and self._proc.stdout is not None
@@ -357,6 +422,11 @@ class JackMidiOutput:
                 self._consumed = int(rest)
             elif word == "dropped":
                 self.dropped = int(rest)
+            elif word == "scheduling":
+                key, _, value = rest.partition("=")
+                self.scheduling[key] = value
+            elif word == "cycles":
+                self.cycles = json.loads(rest)
             elif word in ("lost", "restored"):
                 self.connected = word == "restored"
                 callback = self.on_restored if self.connected else self.on_lost
@@ -460,18 +530,24 @@ def _writer_main(argv: list[str]) -> int:
     options = json.loads(argv[0])
     try:
         writer = RingWriter(options["name"], virtual=options["virtual"], client_name=options["client_name"],
-                            watch_interval_s=options["watch_interval_s"],
+                            watch_interval_s=options["watch_interval_s"], log_cycles=options["log_cycles"],
                             on_lost=lambda _n: say("lost"), on_restored=lambda _n: say("restored"))
     except MidiPortError as exc:
         say("error " + str(exc).replace("\n", "\\n"))
         return 1
+    pipe_realtime = _try_realtime(PIPE_PRIORITY)  # the hand-over from the pipe to the ring runs before busy work
+    gc.freeze()  # what exists now is never scanned again: a collection in a JACK cycle stays microseconds long
     say(f"ready {writer.name}")
+    say(f"scheduling pipe={'SCHED_FIFO ' + str(PIPE_PRIORITY) if pipe_realtime else 'normal'}")
     done = threading.Event()
 
     def report() -> None:
-        told = (-1, -1)
+        told, said_thread = (-1, -1), False
         while not done.wait(0.005):
             now = (writer._consumed, writer.dropped)
+            if writer.jack_thread is not None and not said_thread:
+                say(f"scheduling jack={writer.jack_thread}")
+                said_thread = True
             if now != told:
                 if now[1] != told[1]:
                     say(f"dropped {now[1]}")
@@ -498,6 +574,7 @@ def _writer_main(argv: list[str]) -> int:
         done.set()
         reporter.join(1)
         say(f"consumed {writer._consumed}")
+        say("cycles " + json.dumps(writer.cycle_report()))
     return 0
 
 

@@ -5,7 +5,7 @@ cycle (sub-millisecond), on this machine's monotonic clock in nanoseconds. The D
 ``lsys_studio.midi`` (labels from PyPI ``timecode``, nibbles packed by hand), so the chaser is tested
 against a second implementation, not against itself.
 
-    python jack_peer.py receive NAME            # prints "ready"; records until stdin closes; prints JSON
+    python jack_peer.py receive NAME [--cycles] # prints "ready"; records until stdin closes; prints JSON
     python jack_peer.py daw NAME PLAN_JSON      # prints "ready"; on "go" plays the plan; prints JSON
 
 The same file drives them (``peer``, ``finish``, ``chase_daw``) for the tests and the benchmark, which
@@ -22,7 +22,9 @@ broken device: a SysEx without its F7, random bytes). :class:`Timeline` gives th
 
 from __future__ import annotations
 
+import array
 import bisect
+import gc
 import json
 import random
 import subprocess
@@ -57,22 +59,46 @@ class Peer:
         print("ready", flush=True)
 
 
-def receive(name: str) -> None:
+def receive(name: str, cycles: bool = False) -> None:
+    """Record what arrives on ``NAME:in`` until stdin closes; print it as JSON ``[[t_ns, hex], ...]``, or with
+    ``cycles`` as ``{"events": ..., "cycles": [[frame_time, start_ns], ...], "rereads": n}`` (every cycle run).
+
+    A cycle JACK runs this client for twice (after a missed cycle) whose input is unchanged is the same
+    buffer read again: it is not recorded twice (``rereads`` counts them). The collector is off while
+    recording, so a collection never makes this receiver miss a cycle (measured: it did, and lost messages).
+    """
     peer = Peer(name)
     port = peer.client.midi_inports.register("in")
     events: list[tuple[int, bytes]] = []
+    ran = array.array("q")  # frame time, start ns of every cycle run (twice for a cycle run twice)
+    last: list = [None, None]  # the frame time of the last cycle read and what it held
+    rereads = [0]
 
     @peer.client.set_process_callback
     def process(frames: int) -> None:
-        start = None
-        for offset, data in port.incoming_midi_events():
-            start = peer.cycle_start_ns() if start is None else start
-            events.append((start + round(offset * peer.ns_per_frame), bytes(data)))
+        start = peer.cycle_start_ns()
+        lft = peer.client.last_frame_time
+        if cycles:
+            ran.extend((lft, start))
+        got = [(offset, bytes(data)) for offset, data in port.incoming_midi_events()]
+        if lft == last[0] and got == last[1]:
+            rereads[0] += bool(got)
+            return
+        last[0], last[1] = lft, got
+        for offset, data in got:
+            events.append((start + round(offset * peer.ns_per_frame), data))
 
+    gc.disable()
     peer.start()
     sys.stdin.read()  # until the test closes our stdin
     peer.client.deactivate()
-    print(json.dumps([[t, d.hex()] for t, d in events]), flush=True)
+    gc.enable()
+    recorded = [[t, d.hex()] for t, d in events]
+    if cycles:
+        pairs = [[ran[i], ran[i + 1]] for i in range(0, len(ran), 2)]
+        print(json.dumps({"events": recorded, "cycles": pairs, "rereads": rereads[0]}), flush=True)
+    else:
+        print(json.dumps(recorded), flush=True)
     peer.client.close()
 
 
@@ -284,6 +310,6 @@ def chase_daw(name: str, plan: list[dict], sample_s: float | None = 0.005, linge
 
 if __name__ == "__main__":
     if sys.argv[1] == "receive":
-        receive(sys.argv[2])
+        receive(sys.argv[2], cycles="--cycles" in sys.argv[3:])
     else:
         daw(sys.argv[2], json.loads(sys.argv[3]))
