@@ -23,6 +23,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -105,10 +106,39 @@ def _clear_stale_jack_registry() -> None:
             pass
 
 
-@pytest.fixture(scope="session")
-def jack_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[JackServer]:
+@contextmanager
+def _jackd(log: Path, name: str, rate: int, period: int, *server_options: str) -> Iterator[JackServer]:
+    """A private ``jackd -d dummy`` named ``name`` (with ``server_options``, e.g. ``-S``), once it takes clients."""
     jackd = _require("jackd")
     jack_lsp = _require("jack_lsp")
+    with log.open("wb") as out:
+        proc = subprocess.Popen(
+            [jackd, "-n", name, *server_options, "-d", "dummy", "-r", str(rate), "-p", str(period)],
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            preexec_fn=_die_with_parent,
+        )
+    try:
+        deadline = time.monotonic() + 15
+        while True:
+            if proc.poll() is not None:
+                pytest.fail(f"jackd exited with {proc.returncode}:\n{_tail(log)}", pytrace=False)
+            probe = subprocess.run([jack_lsp, "-s", name], capture_output=True, timeout=10)
+            if probe.returncode == 0:
+                break
+            if time.monotonic() > deadline:
+                pytest.fail(f"jackd '{name}' accepted no client within 15 s:\n{_tail(log)}", pytrace=False)
+            time.sleep(0.1)
+        yield JackServer(name=name, sample_rate=rate, period=period, log=log)
+    finally:
+        _stop(proc)
+        for sem in Path("/dev/shm").glob(f"jack_sem.*_{name}_*"):  # jackd2 leaves its clients' semaphores
+            sem.unlink(missing_ok=True)
+
+
+@pytest.fixture(scope="session")
+def jack_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[JackServer]:
     name, rate, period = f"lsys-test-{os.getpid()}", 48000, 64
     _clear_stale_jack_registry()
     log = tmp_path_factory.mktemp("jack") / "jackd.log"
@@ -116,32 +146,18 @@ def jack_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[JackServer
         mp.setenv("JACK_DEFAULT_SERVER", name)
         mp.setenv("JACK_NO_AUDIO_RESERVATION", "1")
         mp.setenv("JACK_NO_START_SERVER", "1")  # a client must never spawn a stray server of its own
-        with log.open("wb") as out:
-            proc = subprocess.Popen(
-                [jackd, "-n", name, "-d", "dummy", "-r", str(rate), "-p", str(period)],
-                stdin=subprocess.DEVNULL,
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                preexec_fn=_die_with_parent,
-            )
-        try:
-            deadline = time.monotonic() + 15
-            while True:
-                if proc.poll() is not None:
-                    pytest.fail(f"jackd exited with {proc.returncode}:\n{_tail(log)}", pytrace=False)
-                probe = subprocess.run([jack_lsp, "-s", name], capture_output=True, timeout=10)
-                if probe.returncode == 0:
-                    break
-                if time.monotonic() > deadline:
-                    pytest.fail(
-                        f"jackd '{name}' accepted no client within 15 s:\n{_tail(log)}", pytrace=False
-                    )
-                time.sleep(0.1)
-            yield JackServer(name=name, sample_rate=rate, period=period, log=log)
-        finally:
-            _stop(proc)
-            for sem in Path("/dev/shm").glob(f"jack_sem.*_{name}_*"):  # jackd2 leaves its clients' semaphores
-                sem.unlink(missing_ok=True)
+        with _jackd(log, name, rate, period) as server:
+            yield server
+
+
+@pytest.fixture
+def jack_sync_server(jack_server: JackServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[JackServer]:
+    """A second dummy server in synchronous mode (``jackd -S``: it waits for every client before the next
+    cycle, so a late client makes a cycle late instead of losing its MIDI), the default server for this test."""
+    name = f"lsys-sync-{os.getpid()}"
+    with _jackd(tmp_path / "jackd-sync.log", name, jack_server.sample_rate, jack_server.period, "-S") as server:
+        monkeypatch.setenv("JACK_DEFAULT_SERVER", name)
+        yield server
 
 
 @pytest.fixture(scope="session")

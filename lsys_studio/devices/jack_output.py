@@ -24,9 +24,11 @@ cycle and read the same buffer twice (a duplicate); (c) a receiver that is late 
 receiver's garbage collection did it) is overtaken and reads only the newer buffer. Nothing in JACK tells
 the writer whether the receiver read its buffer. So this writer leaves a re-run cycle's buffer as it
 is (a), and never drops or reorders a message (a message whose cycle JACK skipped goes at the first frame
-of the next cycle it gets); (b) and (c) are the receiver's and JACK's: in synchronous mode (``jackd -S``),
-where the server waits for the whole graph before the next cycle, a late client makes the cycle late but
-nothing is lost (measured: 0 lost where the asynchronous server lost 5 in 60 s). The writer's process
+of the next cycle it gets); (b) and (c) are the receiver's and JACK's. In synchronous mode (``jackd -S``),
+where the server waits for the whole graph before the next cycle, a late client makes the cycle late and
+nothing is lost (measured with two plain clients: 0 lost in 40 s where the asynchronous server lost 5 in
+60 s). tests/devices/test_jack_delivery.py checks both; benchmarks/timing.py puts each loss down to the
+writer (never written) or to JACK (written in a cycle the receiver never read). The writer's process
 keeps its collector off the JACK thread's path (``gc.freeze``), libjack runs its process thread SCHED_FIFO
 and the pipe reader asks for SCHED_FIFO too (:attr:`JackMidiOutput.scheduling` says what it got).
 
@@ -157,7 +159,9 @@ class RingWriter:
                 pass  # not locked in memory: still correct, only a page fault could delay a cycle
             self._next: tuple[int, int, int, bytes] | None = None  # a record read, not yet due
             self._last_lft: int | None = None  # the frame time of the last cycle we were run for
-            self._written_in = array.array("L")  # the cycle (frame time) each message was written in
+            self._written_in = array.array("L")  # the cycle (frame time) each message was written in (log_cycles)
+            self._ran = array.array("L")  # every cycle we were run for, twice if run twice (log_cycles)
+            self._period = self._client.blocksize
             self._port = self._client.midi_outports.register(name or client_name if virtual else "out")
             self._client.set_process_callback(self._process)
             self._client.activate()
@@ -245,7 +249,8 @@ class RingWriter:
     def cycle_report(self) -> dict:
         """What JACK did to this writer's cycles: how many it ran twice, how many it never ran us for; with
         ``log_cycles`` also every cycle run (JACK frame times) and the cycle each message was written in."""
-        report = {"retriggered": self.retriggered, "skipped": self.skipped, "written": self._consumed}
+        report = {"retriggered": self.retriggered, "skipped": self.skipped, "written": self._consumed,
+                  "period": self._period}
         if self.log_cycles:
             report.update(ran=list(self._ran), written_in=list(self._written_in))
         return report

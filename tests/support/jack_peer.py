@@ -238,6 +238,63 @@ def daw(name: str, plan: list[dict]) -> None:
 
 # --- driving the peers from the tests (fixture ``jack_peers``) and from benchmarks/timing.py -----------
 
+
+def delivery(plan: list, received: dict, writer: dict, period_ns: float) -> dict:
+    """What became of each message of ``plan`` ((deadline ns, bytes-like), unique messages) sent through the
+    frame-accurate output with ``log_cycles`` (``writer``: its cycle_report) into ``receive --cycles``.
+
+    ``lost``: sent, never received (exact: messages are unique); of them ``by_writer`` the writer never wrote
+    and ``in_jack`` it wrote in a cycle the receiver did not read. ``duplicates``: extra arrivals;
+    ``in_order``: first arrivals in the order sent. ``kept``/``missed``: |arrival - deadline| in ns of the
+    messages whose deadline falls in a cycle JACK kept (the receiver's cycle holding the deadline and the one
+    before it were each run once, by the writer and the receiver) / in one it missed (run twice, skipped by
+    either, or a gap between the receiver's cycles, where the driver woke late). ``lost_in_unread_cycles``:
+    lost messages the writer wrote in a cycle the receiver never ran (JACK's, by construction).
+    """
+    sent = [bytes(m.bytes() if hasattr(m, "bytes") else m).hex() for _, m in plan]
+    first: dict[str, int] = {}
+    order: list[str] = []
+    for t, h in received["events"]:
+        if h not in first:
+            first[h] = t
+            order.append(h)
+    wanted = set(sent)
+    arrived = [h for h in order if h in wanted]
+    lost = [h for h in sent if h not in first]
+    written = writer.get("written", 0)
+    cycles = sorted(received["cycles"], key=lambda c: c[1])  # by start (a re-run may stamp a hair earlier)
+    starts = [start for _, start in cycles]
+    r_runs: dict[int, int] = {}
+    for lft, _ in cycles:
+        r_runs[lft] = r_runs.get(lft, 0) + 1
+    w_runs: dict[int, int] = {}
+    for lft in writer.get("ran", []):
+        w_runs[lft] = w_runs.get(lft, 0) + 1
+    period_frames = writer.get("period")
+    kept, missed = [], []
+    for (deadline, _), h in zip(plan, sent, strict=True):
+        if h not in first:
+            continue
+        error = abs(first[h] - deadline)
+        i = bisect.bisect_right(starts, deadline) - 1
+        ok = 0 < i and deadline < starts[i] + period_ns
+        if ok:
+            lft, before = cycles[i][0], cycles[i - 1][0]
+            step = (lft - before) & 0xFFFFFFFF
+            ok = (r_runs.get(lft) == 1 and r_runs.get(before) == 1 and w_runs.get(lft) == 1
+                  and w_runs.get(before) == 1 and (period_frames is None or step == period_frames))
+        (kept if ok else missed).append(error)
+    index = {h: k for k, h in enumerate(sent)}
+    written_in = writer.get("written_in", [])
+    by_writer = max(0, len(sent) - written)
+    return {"sent": len(sent), "lost": len(lost), "by_writer": by_writer, "in_jack": len(lost) - by_writer,
+            "lost_in_unread_cycles": sum(index[h] < len(written_in) and written_in[index[h]] not in r_runs
+                                         for h in lost),
+            "duplicates": sum(h in wanted for _, h in received["events"]) - len(arrived),
+            "in_order": arrived == [h for h in sent if h in first], "kept": kept, "missed": missed,
+            "rereads": received.get("rereads", 0)}
+
+
 PEER = Path(__file__)
 
 
