@@ -112,6 +112,59 @@ def measure_notes(duration_s: float, interval_s: float = 0.05, output=MidiOutput
 MEASURE_DUPLICATES: dict[str, int] = {}  # receiver name -> messages that arrived more than once
 
 
+def measure_frames(duration_s: float, period_ns: float, interval_s: float = 0.05,
+                   name: str = "bench-frames") -> tuple[dict, list[float], list[float], dict, dict]:
+    """The frame-accurate JackMidiOutput, with every JACK cycle logged by the writer and the receiver:
+    (jack_peer.delivery's report, signed errors ms and times s of the messages that arrived, the writer's
+    cycle report, its threads' scheduling)."""
+    with peers.peer("receive", name, "--cycles") as proc:
+        out = JackMidiOutput(f"{name}:in", log_cycles=True)
+        sched = Scheduler(out).start()
+        t0 = time.monotonic_ns() + 500_000_000
+        plan = []
+        for k in range(int(duration_s / interval_s)):  # unique (type, note, velocity), as measure_notes
+            t = t0 + round(k * interval_s * 1e9)
+            plan.append((t, mido.Message("note_on", note=k % 60, velocity=1 + k % 127)))
+            plan.append((t + round(interval_s * 0.5e9), mido.Message("note_off", note=k % 60, velocity=k % 127)))
+        for i in range(0, len(plan), 200):
+            while plan[i][0] - time.monotonic_ns() > 1_000_000_000:
+                time.sleep(0.1)
+            sched.schedule_many(plan[i:i + 200])
+        time.sleep(max(0.0, (plan[-1][0] - time.monotonic_ns()) / 1e9) + 0.3)
+        sched.close()
+        out.close()
+        received = peers.finish(proc)
+    report = peers.delivery(plan, received, out.cycles or {}, period_ns)
+    first: dict[str, int] = {}
+    for t, h in received["events"]:
+        first.setdefault(h, t)
+    pairs = sorted((d, first[bytes(m.bytes()).hex()]) for d, m in plan if bytes(m.bytes()).hex() in first)
+    return (report, [(t - d) / 1e6 for d, t in pairs], [(d - t0) / 1e9 for d, _ in pairs], out.cycles or {},
+            out.scheduling)
+
+
+@contextmanager
+def sync_server(rate: int, period: int):
+    """A second dummy server in synchronous mode (``jackd -S``), the default one while in use."""
+    name = f"lsys-bench-sync-{os.getpid()}"
+    before = os.environ["JACK_DEFAULT_SERVER"]
+    proc = subprocess.Popen([shutil.which("jackd"), "-n", name, "-S", "-d", "dummy", "-r", str(rate), "-p",
+                             str(period)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 15
+        while subprocess.run(["jack_lsp", "-s", name], capture_output=True).returncode != 0:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                sys.exit("jackd -S did not start")
+            time.sleep(0.1)
+        os.environ["JACK_DEFAULT_SERVER"] = name
+        yield
+    finally:
+        os.environ["JACK_DEFAULT_SERVER"] = before
+        proc.terminate()
+        proc.wait(10)
+
+
 def drift_ms_per_minute(errors: list[float], times: list[float]) -> float:
     """Median error of the last tenth of the run minus that of the first tenth, per minute of run.
 
@@ -185,6 +238,39 @@ def measure_relocation(seeks: int) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def frame_rows(report, errors, times, cycles, scheduling, duration, p50, p99, worst, title):
+    """The frame-accurate path's rows, beside rtmidi's figures of the same run (p50, p99, worst)."""
+    def q(values, k):
+        return statistics.quantiles(values, n=100)[k] if len(values) > 1 else (values[0] if values else 0.0)
+
+    every = [abs(e) for e in errors]
+    kept = [e / 1e6 for e in report["kept"]]
+    missed = [e / 1e6 for e in report["missed"]]
+    f_p50, f_p99 = q(every, 49), q(every, 98)
+    drift = drift_ms_per_minute(errors, times)
+    return [
+        (title, f"{report['sent']}", f"messages over {duration:g} s; {report['lost']} lost: "
+         f"{report['by_writer']} never written by the writer, {report['in_jack']} written in a cycle JACK did "
+         f"not deliver ({report['lost_in_unread_cycles']} in cycles the receiver never ran); "
+         f"{report['duplicates']} arrived twice, {report['rereads']} cycles re-read; in order: "
+         f"{report['in_order']}", "ok" if report["lost"] == 0 else "MISSED (none lost)"),
+        ("  |arrival error| p50", f"{f_p50:.3f} ms", f"{f_p50 / p50:.3f} x rtmidi's p50" if p50 else "", ""),
+        ("  |arrival error| p99", f"{f_p99:.3f} ms", f"{f_p99 / p99:.3f} x rtmidi's p99" if p99 else "",
+         "ok" if f_p99 <= 0.1 else "MISSED (<= 0.1 ms)"),
+        ("  |arrival error| max, cycles JACK kept", f"{max(kept, default=0):.3f} ms",
+         f"{len(kept)} messages; {max(kept, default=0) / worst:.3f} x rtmidi's max (all cycles)",
+         "ok" if max(kept, default=0) <= 0.2 else "MISSED (<= 0.2 ms)"),
+        ("  |arrival error| max, cycles JACK missed", f"{max(missed, default=0):.3f} ms",
+         f"{len(missed)} messages whose cycle JACK ran twice, skipped, or started late", ""),
+        ("  arrival error min", f"{min(errors, default=0):.3f} ms",
+         "signed: the two clients' estimates of a cycle's start differ by some µs", ""),
+        ("  drift", f"{drift:+.4f} ms/min", "median of last tenth - first tenth",
+         "ok" if abs(drift) < 0.1 else "MISSED (< 0.1 ms/min)"),
+        ("  writer's cycles", f"{cycles.get('retriggered', 0)} re-run", f"{cycles.get('skipped', 0)} skipped; "
+         f"threads: JACK {scheduling.get('jack', '?')}, pipe {scheduling.get('pipe', '?')}", ""),
+    ]
+
+
 def print_rows(rows) -> None:
     widths = [max(len(r[i]) for r in rows) for i in range(4)]
     for r in rows:
@@ -200,6 +286,7 @@ def main() -> None:
     parser.add_argument("--seeks", type=int, default=50, help="random relocations per ten-minute piece")
     parser.add_argument("--relocation-only", action="store_true", help="only the relocation rows (no JACK)")
     parser.add_argument("--notes-only", action="store_true", help="only the note rows (no MTC, no relocation)")
+    parser.add_argument("--sync", action="store_true", help="the frame-accurate path once more on a jackd -S")
     args = parser.parse_args()
     if args.relocation_only:
         print_rows(measure_relocation(args.seeks))
@@ -214,7 +301,7 @@ def main() -> None:
         before = missed_so_far()
         errors, times, realtime, lost = measure_notes(args.duration)
         r_missed, before = missed_so_far() - before, missed_so_far()
-        f_errors, f_times, _, f_lost = measure_notes(args.duration, output=JackMidiOutput, name="bench-frames")
+        frames, f_errors, f_times, f_cycles, f_sched = measure_frames(args.duration, period_ms * 1e6)
         f_missed = missed_so_far() - before
         jumps = [f"01:{2 * k + 2:02d}:00" for k in range(0 if args.notes_only else args.relocations)]
         lock25 = [] if args.notes_only else measure_lock("25", "01:00:00:00", [j + ":00" for j in jumps])
@@ -222,6 +309,9 @@ def main() -> None:
         text = log.read_text(errors="replace")  # clients that did not finish, the driver a period or more late
         missed = text.count("was not finished") + sum(
             int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
+        if args.sync:
+            with sync_server(args.rate, args.period):
+                sync = measure_frames(args.duration, period_ms * 1e6, name="bench-frames-sync")
     p50, p99 = statistics.quantiles(errors, n=100)[49], statistics.quantiles(errors, n=100)[98]
     drift = drift_ms_per_minute(errors, times)
     rows = [
@@ -236,22 +326,11 @@ def main() -> None:
         ("drift", f"{drift:+.4f} ms/min", "median of last tenth - first tenth",
          "ok" if abs(drift) < 1 else "MISSED (< 1 ms/min)"),
     ]
-    f_abs = [abs(e) for e in f_errors]
-    f_p50, f_p99 = statistics.quantiles(f_abs, n=100)[49], statistics.quantiles(f_abs, n=100)[98]
-    f_drift = drift_ms_per_minute(f_errors, f_times)
+    rows += frame_rows(frames, f_errors, f_times, f_cycles, f_sched, args.duration, p50, p99, max(errors),
+                       "frame-accurate JACK output")
+    if args.sync:
+        rows += frame_rows(*sync, args.duration, p50, p99, max(errors), "frame-accurate, jackd -S server")
     rows += [
-        ("frame-accurate JACK output", f"{len(f_errors)}", f"notes over {args.duration:g} s; {f_lost} lost, "
-         f"{MEASURE_DUPLICATES.get('bench-frames', 0)} arrived twice (rtmidi's: "
-         f"{MEASURE_DUPLICATES.get('bench-recv', 0)})",
-         "ok" if f_lost == 0 else "MISSED (none lost)"),
-        ("  |arrival error| p50", f"{f_p50:.3f} ms", f"{f_p50 / p50:.3f} x rtmidi's p50" if p50 else "", ""),
-        ("  |arrival error| p99", f"{f_p99:.3f} ms", f"{f_p99 / p99:.3f} x rtmidi's p99" if p99 else "",
-         "ok" if f_p99 <= 0.1 else "MISSED (<= 0.1 ms)"),
-        ("  |arrival error| max", f"{max(f_abs):.3f} ms", f"{max(f_abs) / max(errors):.3f} x rtmidi's max",
-         "ok" if max(f_abs) <= 0.2 else "MISSED (<= 0.2 ms)"),
-        ("  arrival error min", f"{min(f_errors):.3f} ms", "signed: the two clients' estimates of a cycle's start differ by some µs", ""),
-        ("  drift", f"{f_drift:+.4f} ms/min", "median of last tenth - first tenth",
-         "ok" if abs(f_drift) < 0.1 else "MISSED (< 0.1 ms/min)"),
         ("scheduler thread", "SCHED_FIFO" if realtime else "normal", "real-time scheduling", ""),
         ("JACK cycles missed by clients", f"{missed}", f"xruns in the whole run: {r_missed} while rtmidi's path "
          f"was measured, {f_missed} while the frame-accurate one was; a run with any is too loaded to judge", ""),

@@ -44,10 +44,20 @@ from lsys_studio.develop.timed_word import (
 )
 from lsys_studio.develop.word import DIGITS, Alphabet, Module
 from lsys_studio.errors import EvaluationError, GrowthLimitError
-from lsys_studio.lang.expr import Num, evaluate, is_boolean, runtime_namespace, to_python
+from lsys_studio.lang.expr import (
+    Num,
+    Var,
+    evaluate,
+    is_boolean,
+    live_code,
+    runtime_namespace,
+    subexpressions,
+    to_python,
+)
 from lsys_studio.lang.functions import DEFAULT_SEED, RUNTIME_ERRORS, Env
 from lsys_studio.lang.lsystem_model import LSystem, Production
 from lsys_studio.lang.vector_expr import compile_vector, vectorizable
+from lsys_studio.music.live import LiveInputs
 
 __all__ = ["TimedSystem", "TimedWord", "TimedModule", "timed_word_text", "EPSILON", "mix_key"]
 
@@ -86,7 +96,7 @@ class TimedSystem:
     """A timed L-system compiled for development; see the module docstring."""
 
     def __init__(self, model: LSystem, size_limit: int | None = None, epsilon: float = EPSILON,
-                 work_limit: int | None = None):
+                 work_limit: int | None = None, live: LiveInputs | None = None):
         self.model = model
         self.work_limit = work_limit  # word_at's budget (develop/budget.py); None: its default
         self.size_limit = size_limit if size_limit is not None else model.size_limit
@@ -99,10 +109,12 @@ class TimedSystem:
                       for k in range(1, 12)]
         self.alphabet = Alphabet(names)
         self.code = {n: i for i, n in enumerate(self.alphabet.names)}
-        self.env = Env(folder=model.folder)
+        # a bound 'live' name is read where the development is: a module rewritten at time t reads what
+        # arrived before t (live.at(t)); offline, or with nothing connected, its default
+        self.env = Env(folder=model.folder, live_defaults=model.live_defaults,
+                       live=live if live is not None and live.bindings else None)
         self._ns = runtime_namespace(self.env)
-        # a timed system reads each 'live' name as its default (live values reach compositions and cells)
-        self.settings = {**model.live_defaults, **model.settings_dict}
+        self.settings = {k: v for k, v in model.settings_dict.items() if k not in model.live_defaults}
         self.equivalents = model.equivalents
         self._beta: dict[tuple[int, int], float] = {}
         self.units: dict[tuple[int, int], list[_Unit]] = {}
@@ -115,6 +127,7 @@ class TimedSystem:
     def _fn(self, prod: Production, body, tag: str):
         formals = {name: f"v{i}" for i, name in enumerate(prod.formal_names())}
         names = {k: repr(float(v)) for k, v in self.settings.items()}
+        names.update(live_code(self.env.live_defaults))
         names.update(formals)
         src = f"def {tag}({', '.join(['_mkey', *formals.values()])}):\n    return {body(names)}\n"
         ns = dict(self._ns)
@@ -140,7 +153,7 @@ class TimedSystem:
             if first.condition is not None:
                 c = first.condition
                 cond = self._fn(first, lambda names, c=c: to_python(c, names), "_cond")
-                if vectorizable(c):
+                if vectorizable(c) and not self._reads_live(c):
                     cond_vec = compile_vector([c], formals, self.settings, "_vcond")
             compiled = []
             for p in members:
@@ -154,7 +167,7 @@ class TimedSystem:
             before = tuple(tuple(sound_token(q.name, self.equivalents) for q in ev) for ev in first.before)
             unit = _Unit(key[0], key[1], cond, cond_vec, compiled, cum, first, before,
                          sound_token(first.strict.name, self.equivalents) if before else None,
-                         uses_env=not all(vectorizable(e) for e in exprs),
+                         uses_env=not all(vectorizable(e) for e in exprs) or self._reads_live(*exprs),
                          keyed=any(_uses_keyed(e) for e in exprs))
             self.units.setdefault(key, []).append(unit)
         if self.settings.get("context_intervals"):  # a transposed theme: its note answers for the pattern's
@@ -183,13 +196,23 @@ class TimedSystem:
 
         exprs = [a for t in p.successor for a in (t.args or ())] + [t.age for t in p.successor if t.age is not None]
         vector = None
-        if all(vectorizable(e) for e in exprs):
+        if all(vectorizable(e) for e in exprs) and not self._reads_live(*exprs):
             flat = [a for t in p.successor for a in (t.args or ())]
             flat += [t.age if t.age is not None else Num(0, 0, 0.0) for t in p.successor]
             vector = compile_vector(flat, formals, self.settings, "_vsucc")
         return _Member(p.weight if p.weight is not None else 1.0, tuple(self.code[t.name] for t in p.successor),
                        tuple(len(t.args) if t.args is not None else -1 for t in p.successor),
                        self._fn(p, body, "_succ"), vector, p)
+
+    def settings_now(self) -> dict[str, float]:
+        """The settings, with each bound live name's value where the development is (its default offline)."""
+        env = self.env
+        return {**self.settings, **{n: env.live_value(n, d) for n, d in env.live_defaults.items()}}
+
+    def _reads_live(self, *exprs) -> bool:
+        """Whether any of ``exprs`` reads a bound live name (then it is evaluated module by module, at its time)."""
+        live = self.env.live_defaults
+        return bool(live) and any(isinstance(e, Var) and e.name in live for e in subexpressions(*exprs))
 
     # ---- ages and deaths
     def terminal_age(self, code: int, arity: int) -> float:
@@ -220,6 +243,8 @@ class TimedSystem:
     def axiom_modules(self, seed: int | None = None) -> list[tuple]:
         """The axiom's modules at global time 0 (8.5.2.1: birth ages evaluated at time 0)."""
         root = mix_key(self.seed_of(seed) & _MASK)
+        if self.env.live is not None:
+            self.env.live.at(0.0)
         out = []
         for i, t in enumerate(self.model.axiom):
             params = None if t.args is None else tuple(float(evaluate(a, self.settings, self.env)) for a in t.args)
@@ -241,6 +266,9 @@ class TimedSystem:
         arity = len(params) if params else 0
         vals = params or ()
         t = death
+        live = self.env.live
+        if live is not None:
+            live.at(t)  # its children are born at t: they read what arrived before t
         for u in self.units.get((code, arity), ()):
             if u.uses_env:
                 self.env.rng.seed(key)

@@ -441,8 +441,9 @@ class TimedState:
                 continue
             fn = self._dev_fns.get(code)
             if fn is None:
-                fn = compile_vector([g.expr], (*g.params, g.age, g.terminal), self.system.settings, "_g")
-                self._dev_fns[code] = fn
+                fn = compile_vector([g.expr], (*g.params, g.age, g.terminal), self.system.settings_now(), "_g")
+                if not self.system.env.live_defaults:  # bound live names: their values now, compiled afresh
+                    self._dev_fns[code] = fn
             arity = len(g.params)
             beta = self.system.terminal_age(code, arity)
             try:

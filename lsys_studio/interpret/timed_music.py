@@ -7,6 +7,9 @@ note from its birth to its death (note-on at birth, note-off at death); ``.`` so
 pitch for its life; other modules are player commands (``vol``, ``chan``, lower-case notes, ``[`` ``]``
 ...) run at their birth, with the parameters their development function gives at that age (8.2.1).
 A module that never dies sounds until the end of the piece (``set beats = 16;`` or ``beats=``).
+Bound ``live`` names (``live=``, a :class:`~lsys_studio.music.live.LiveInputs`) are read where the
+development is: a module rewritten at beat b reads what arrived before b, in conditions, parameters and
+birth ages (offline: the defaults).
 Each ``player`` statement is a voice (``player drums: kit, channel 10;``): it plays its timed L-system (an
 ``lsystem`` block, or the file's main one) with its own state, track and part; all develop in one time.
 """
@@ -23,6 +26,7 @@ from lsys_studio.interpret.player import Player
 from lsys_studio.lang.expr import evaluate
 from lsys_studio.lang.lsystem_model import LSystem, PlayerSpec
 from lsys_studio.music.events import DRUM_CHANNEL, Event, Note, PlayerInfo, Tempo, meter_events
+from lsys_studio.music.live import LiveInputs
 from lsys_studio.timing.tempo import DEFAULT_BPM
 
 __all__ = ["TimedDevelopment", "LENGTH_SETTING"]
@@ -33,9 +37,10 @@ LENGTH_SETTING = "beats"
 class _Voice:
     """One player and the timed system it plays (its own development state)."""
 
-    def __init__(self, model: LSystem, spec: PlayerSpec, channel: int, size_limit: int | None):
+    def __init__(self, model: LSystem, spec: PlayerSpec, channel: int, size_limit: int | None,
+                 live: LiveInputs | None):
         self.spec = spec
-        self.system = TimedSystem(model, size_limit)
+        self.system = TimedSystem(model, size_limit, live=live)
         self.player = Player(spec.name, channel=channel, program=spec.program or 0, transpose=spec.transpose,
                              velocity=spec.velocity, aliases=model.equivalents, file=model.name,
                              bpm=float(model.settings_dict.get("bpm", DEFAULT_BPM)))
@@ -50,8 +55,9 @@ class TimedDevelopment:
     """:class:`~lsys_studio.develop.protocol.Development` of a timed L-system (see the module docstring)."""
 
     def __init__(self, model: LSystem, *, beats: float | None = None, seed: int | None = None,
-                 size_limit: int | None = None, **_options):
+                 size_limit: int | None = None, live: LiveInputs | None = None, **_options):
         self.model = model
+        self.live = live if live is not None and live.bindings else None
         self.title = model.title
         self.seed = seed
         settings = model.settings_dict
@@ -73,7 +79,7 @@ class TimedDevelopment:
                 raise UsageError(f"player '{spec.name}' plays lsystem '{spec.system}', which is not timed: in a "
                                  f"timed composition every lsystem gives its modules ages, '(A, age)'")
             channel = spec.channel if spec.channel is not None else (1 if len(specs) == 1 else next(free, 1))
-            self._voices.append(_Voice(sub, spec, channel, size_limit))
+            self._voices.append(_Voice(sub, spec, channel, size_limit, self.live))
         first = self._voices[0]
         self.system, self.player, self.spec = first.system, first.player, first.spec
         self.reset()
@@ -113,7 +119,7 @@ class TimedDevelopment:
             params = b.params
             g = system.development.get(code)
             if g is not None and params:
-                params = self._developed(system, g, code, params, b.age0)
+                params = self._developed(system, g, code, params, b.age0, b.time)
             return p.command(b.name, params or (), at_beats=b.time)
         if tok is None:
             return []
@@ -127,8 +133,10 @@ class TimedDevelopment:
         held = p.note_on(b.time)
         return [e for e in p.note_off(held, end) if isinstance(e, Note)]
 
-    def _developed(self, system, g, code: int, params: tuple, age: float) -> tuple:
+    def _developed(self, system, g, code: int, params: tuple, age: float, at: float) -> tuple:
         arity = len(g.params)
+        if system.env.live is not None:
+            system.env.live.at(at)  # a command's parameters at its birth read what arrived before it
         bindings = dict(system.settings)
         bindings.update(zip(g.params, params, strict=False))
         bindings[g.age] = age

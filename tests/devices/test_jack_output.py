@@ -84,10 +84,11 @@ def test_each_message_arrives_at_its_frame_in_order(jack_server, jack_peers, rea
     realtime.judge(lambda: play(jack_peers, "lsys-frames", eight_bars), content, timing)
 
 
-@pytest.mark.xfail(reason="issue 19, open: once, with 10 JACK cycles missed, what arrived of a 301-message burst "
-                          "was out of order (the writer process's spill into the next cycle is suspected)",
-                   strict=False)
 def test_many_messages_in_one_period_keep_their_order(jack_server, jack_peers, realtime):
+    """301 messages inside one period, more than a JACK MIDI buffer holds: they spill into the next cycles,
+    in order. (It once failed after missed cycles: a receiver run twice for one cycle recorded the same buffer
+    twice, which read as a reordering; the receiver now records a re-read buffer once, and a writer run twice
+    for one cycle leaves its buffer as it is.)"""
     def burst():  # 300 messages inside one period, then one more: a full JACK buffer spills into the next cycle
         t0 = time.monotonic_ns() + 200_000_000
         plan = [(t0 + k * 1000, mido.Message("control_change", channel=k % 16, control=k % 120, value=k % 128))
@@ -97,12 +98,13 @@ def test_many_messages_in_one_period_keep_their_order(jack_server, jack_peers, r
     def content(result, missed):
         plan, received = result
         sent = [bytes(m.bytes()).hex() for _, m in plan]
-        got = [h for _, h in received][:len(sent)]
-        if missed == 0 and got != sent:  # all 301 fall in one or two cycles: a missed cycle loses them
-            return "the burst arrived changed or out of order"
-        arrived = [h for _, h in received if h in set(sent)]  # a missed cycle loses messages, never reorders
-        if missed and arrived != [h for h in sent if h in set(arrived)]:
+        wanted = set(sent)
+        mine = [h for _, h in received if h in wanted]
+        arrived = list(dict.fromkeys(mine))  # first arrivals; a missed cycle can lose one, never reorder
+        if arrived != [h for h in sent if h in set(arrived)]:
             return "what arrived of the burst is out of order"
+        if missed == 0 and (arrived != sent or len(mine) != len(sent)):  # all 301 fall in a dozen cycles
+            return f"{len(sent) - len(arrived)} of the burst lost, {len(mine) - len(arrived)} arrived twice"
         return None
 
     realtime.judge(lambda: play(jack_peers, "lsys-burst", burst), content, lambda result: None)

@@ -29,6 +29,17 @@ x -> x EN C4;
 G5 -> ; C4 -> ;
 """
 
+#: The same gesture in a timed L-system (thesis 8.2): a module lives half a beat, its successor is chosen
+#: at its death by what arrived before it.
+TIMED_GESTURE = """live high = cc(1, default 0, min 0, max 1);
+set bpm = 120; set beats = 10;
+axiom: (x, 0);
+(x, 0.5) : high > 0.5 -> (G5, 0) (x, 0);
+(x, 0.5) -> (C4, 0) (x, 0);
+(G5, 0.5) -> ;
+(C4, 0.5) -> ;
+"""
+
 #: Silent until the call (the C major chord, then D) has been played; then it answers A5 F5, a step long.
 CALL = """live call = notes();
 set bpm = 120; set steps = 8; set step_beats = 2;
@@ -84,12 +95,14 @@ def _ons(pairs):
     return [(t, m) for t, m in pairs if m.type == "note_on" and m.velocity]
 
 
+@pytest.mark.parametrize("program", [GESTURE, TIMED_GESTURE], ids=["lsystem", "timed"])
 def test_controller_moves_steer_what_plays_within_one_step_and_the_take_renders_the_same(
-        jack_peers, realtime, sent_log, tmp_path):
+        jack_peers, realtime, sent_log, tmp_path, program):
     plan = [{"silence": 1.2}, {"raw": ["b0017f"]}, {"silence": 1.5}, {"raw": ["b00100"]}, {"silence": 1.0}]
+    name = "gesture" if program is GESTURE else "timed-gesture"
 
     def run():
-        return _perform(jack_peers, sent_log, "gesture", GESTURE, plan, tmp_path)
+        return _perform(jack_peers, sent_log, name, program, plan, tmp_path)
 
     def content(result, missed):
         sent, report, _got, rendered = result
