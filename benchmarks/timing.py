@@ -6,12 +6,15 @@ sending MTC. Prints a table beside the reference measured in the same run: the J
 (the Conductor's seek: restore the nearest snapshot, develop the rest) is timed on ten-minute pieces,
 beside the reference of rendering the whole piece offline in the same run.
 
-    python benchmarks/timing.py [--duration 60] [--rate 48000] [--period 64] [--relocations 6]
+    python benchmarks/timing.py [--duration 60] [--rate 48000] [--period 64] [--relocations 6] [--sync]
     python benchmarks/timing.py --relocation-only [--seeks 50]
 
 Targets (issue 6): p99 arrival error <= one period + 1 ms; drift < 1 ms per minute; relocation to any
 point of a ten-minute piece < 250 ms. The frame-accurate JACK output (issue 19), measured in the same run
-beside rtmidi's path: |arrival error| p99 <= 0.1 ms and max <= 0.2 ms, drift < 0.1 ms/min, none lost.
+beside rtmidi's path: |arrival error| p99 <= 0.1 ms and max <= 0.2 ms (judged over the cycles JACK kept; the
+cycles it missed are reported apart), drift < 0.1 ms/min, none lost (counted exactly from the writer's and the
+receiver's logs of every JACK cycle, each loss put down to the writer or to JACK). ``--sync`` measures it once
+more on a synchronous server (``jackd -S``).
 """
 
 from __future__ import annotations
