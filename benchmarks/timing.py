@@ -151,9 +151,9 @@ def sync_server(rate: int, period: int):
     """A second dummy server in synchronous mode (``jackd -S``), the default one while in use."""
     name = f"lsys-bench-sync-{os.getpid()}"
     before = os.environ["JACK_DEFAULT_SERVER"]
+    log = tempfile.NamedTemporaryFile(prefix="jackd-sync-", suffix=".log", delete=False)
     proc = subprocess.Popen([shutil.which("jackd"), "-n", name, "-S", "-d", "dummy", "-r", str(rate), "-p",
-                             str(period)], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL)
+                             str(period)], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 15
         while subprocess.run(["jack_lsp", "-s", name], capture_output=True).returncode != 0:
@@ -161,11 +161,12 @@ def sync_server(rate: int, period: int):
                 sys.exit("jackd -S did not start")
             time.sleep(0.1)
         os.environ["JACK_DEFAULT_SERVER"] = name
-        yield
+        yield Path(log.name)
     finally:
         os.environ["JACK_DEFAULT_SERVER"] = before
         proc.terminate()
         proc.wait(10)
+        log.close()
 
 
 def drift_ms_per_minute(errors: list[float], times: list[float]) -> float:
@@ -313,8 +314,11 @@ def main() -> None:
         missed = text.count("was not finished") + sum(
             int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
         if args.sync:
-            with sync_server(args.rate, args.period):
+            with sync_server(args.rate, args.period) as sync_log:
                 sync = measure_frames(args.duration, period_ms * 1e6, name="bench-frames-sync")
+                text = sync_log.read_text(errors="replace")
+                sync_missed = text.count("was not finished") + sum(
+                    int(us) >= period_ms * 1000 for us in re.findall(r"Process XRun = (\d+) usec", text))
     p50, p99 = statistics.quantiles(errors, n=100)[49], statistics.quantiles(errors, n=100)[98]
     drift = drift_ms_per_minute(errors, times)
     rows = [
@@ -333,6 +337,7 @@ def main() -> None:
                        "frame-accurate JACK output")
     if args.sync:
         rows += frame_rows(*sync, args.duration, p50, p99, max(errors), "frame-accurate, jackd -S server")
+        rows.append(("  JACK cycles missed (-S server)", f"{sync_missed}", "the driver a period or more late", ""))
     rows += [
         ("scheduler thread", "SCHED_FIFO" if realtime else "normal", "real-time scheduling", ""),
         ("JACK cycles missed by clients", f"{missed}", f"xruns in the whole run: {r_missed} while rtmidi's path "

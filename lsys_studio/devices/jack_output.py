@@ -30,7 +30,9 @@ nothing is lost (measured with two plain clients: 0 lost in 40 s where the async
 60 s). tests/devices/test_jack_delivery.py checks both; benchmarks/timing.py puts each loss down to the
 writer (never written) or to JACK (written in a cycle the receiver never read). The writer's process
 keeps its collector off the JACK thread's path (``gc.freeze``), libjack runs its process thread SCHED_FIFO
-and the pipe reader asks for SCHED_FIFO too (:attr:`JackMidiOutput.scheduling` says what it got).
+and its other threads (pipe reader, reporter, port watcher) ask for SCHED_FIFO 1, so none of them is
+preempted while it holds the GIL the JACK thread waits for (:attr:`JackMidiOutput.scheduling` says what
+they got).
 
 :func:`open_midi_output` is where players choose an output: this one on JACK (``$LSYS_JACK_OUTPUT=rtmidi``
 keeps rtmidi's), a :class:`MidiOutput` on ALSA.
@@ -325,6 +327,7 @@ class RingWriter:
         return self.connected
 
     def _watch(self, interval_s: float) -> None:
+        _try_realtime(PIPE_PRIORITY)  # it takes the GIL: never preempted holding it (see _writer_main)
         while not self._stop.wait(interval_s):
             try:
                 self.check()
@@ -387,7 +390,7 @@ class JackMidiOutput:
         self.lead_ns, self.virtual = lead_ns, virtual
         self.on_lost, self.on_restored = on_lost, on_restored
         self.dropped = 0  # messages the writer gave up because its ring stayed full (JACK stopped processing)
-        self.scheduling: dict[str, str] = {}  # the writer's threads: "jack" (process callback), "pipe"
+        self.scheduling: dict[str, str] = {}  # the writer's threads: "jack" (process callback), "pipe", "reporter"
         self.cycles: dict | None = None  # after close(): RingWriter.cycle_report() (what JACK did to the cycles)
         self._written = 0  # records sent to the writer
         self._consumed = 0  # records the writer has written to JACK (as it last said)
@@ -547,6 +550,9 @@ def _writer_main(argv: list[str]) -> int:
     done = threading.Event()
 
     def report() -> None:
+        # every thread that can hold the GIL runs SCHED_FIFO where allowed: one preempted by a busy normal
+        # process while holding the GIL would keep the JACK thread waiting for it (a priority inversion)
+        say(f"scheduling reporter={'SCHED_FIFO ' + str(PIPE_PRIORITY) if _try_realtime(PIPE_PRIORITY) else 'normal'}")
         told, said_thread = (-1, -1), False
         while not done.wait(0.005):
             now = (writer._consumed, writer.dropped)
