@@ -262,7 +262,8 @@ def frame_rows(report, errors, times, cycles, scheduling, duration, p50, p99, wo
         ("  |arrival error| p99", f"{f_p99:.3f} ms", f"{f_p99 / p99:.3f} x rtmidi's p99" if p99 else "",
          "ok" if f_p99 <= 0.1 else "MISSED (<= 0.1 ms)"),
         ("  |arrival error| max, cycles JACK kept", f"{max(kept, default=0):.3f} ms",
-         f"{len(kept)} messages; {max(kept, default=0) / worst:.3f} x rtmidi's max (all cycles)",
+         f"{len(kept)} messages; {max(kept, default=0) / worst:.3f} x rtmidi's max (all cycles); the worst "
+         f"written {report['kept_worst_written_late']} cycles after its own",
          "ok" if max(kept, default=0) <= 0.2 else "MISSED (<= 0.2 ms)"),
         ("  |arrival error| max, cycles JACK missed", f"{max(missed, default=0):.3f} ms",
          f"{len(missed)} messages whose cycle JACK ran twice, skipped, or started late", ""),

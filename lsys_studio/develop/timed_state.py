@@ -442,7 +442,7 @@ class TimedState:
             fn = self._dev_fns.get(code)
             if fn is None:
                 fn = compile_vector([g.expr], (*g.params, g.age, g.terminal), self.system.settings_now(), "_g")
-                if not self.system.env.live_defaults:  # bound live names: their values now, compiled afresh
+                if self.system.env.live is None:  # live inputs: the bound names' values now, compiled afresh
                     self._dev_fns[code] = fn
             arity = len(g.params)
             beta = self.system.terminal_age(code, arity)

@@ -247,9 +247,11 @@ def delivery(plan: list, received: dict, writer: dict, period_ns: float) -> dict
     and ``in_jack`` it wrote in a cycle the receiver did not read. ``duplicates``: extra arrivals;
     ``in_order``: first arrivals in the order sent. ``kept``/``missed``: |arrival - deadline| in ns of the
     messages whose deadline falls in a cycle JACK kept (the receiver's cycle holding the deadline and the one
-    before it were each run once, by the writer and the receiver) / in one it missed (run twice, skipped by
-    either, or a gap between the receiver's cycles, where the driver woke late). ``lost_in_unread_cycles``:
+    before it were each run once, by the writer and the receiver, and it began a period after the one before
+    and a period before the one after, within half a period) / in one it missed (run twice, skipped by either,
+    started late, or a gap between the receiver's cycles, where the driver woke late). ``lost_in_unread_cycles``:
     lost messages the writer wrote in a cycle the receiver never ran (JACK's, by construction).
+    ``kept_worst_written_late``: the worst of ``kept`` was written this many cycles after its own (0: in it).
     """
     sent = [bytes(m.bytes() if hasattr(m, "bytes") else m).hex() for _, m in plan]
     first: dict[str, int] = {}
@@ -272,27 +274,33 @@ def delivery(plan: list, received: dict, writer: dict, period_ns: float) -> dict
         w_runs[lft] = w_runs.get(lft, 0) + 1
     period_frames = writer.get("period")
     kept, missed = [], []
+    index = {h: k for k, h in enumerate(sent)}
+    written_in = writer.get("written_in", [])
+    worst = (-1, None)  # the worst error in a kept cycle, and how many cycles after its own it was written
     for (deadline, _), h in zip(plan, sent, strict=True):
         if h not in first:
             continue
         error = abs(first[h] - deadline)
         i = bisect.bisect_right(starts, deadline) - 1
-        ok = 0 < i and deadline < starts[i] + period_ns
+        ok = 0 < i < len(starts) - 1 and deadline < starts[i] + period_ns
+        ok = ok and all(abs(b - a - period_ns) < period_ns / 2  # the cycles around it a period apart
+                        for a, b in ((starts[i - 1], starts[i]), (starts[i], starts[i + 1])))
         if ok:
             lft, before = cycles[i][0], cycles[i - 1][0]
             step = (lft - before) & 0xFFFFFFFF
             ok = (r_runs.get(lft) == 1 and r_runs.get(before) == 1 and w_runs.get(lft) == 1
                   and w_runs.get(before) == 1 and (period_frames is None or step == period_frames))
+            if ok and error > worst[0] and index[h] < len(written_in) and period_frames:
+                late = ((written_in[index[h]] - lft + (1 << 31)) & 0xFFFFFFFF) - (1 << 31)
+                worst = (error, late / period_frames)
         (kept if ok else missed).append(error)
-    index = {h: k for k, h in enumerate(sent)}
-    written_in = writer.get("written_in", [])
     by_writer = max(0, len(sent) - written)
     return {"sent": len(sent), "lost": len(lost), "by_writer": by_writer, "in_jack": len(lost) - by_writer,
             "lost_in_unread_cycles": sum(index[h] < len(written_in) and written_in[index[h]] not in r_runs
                                          for h in lost),
             "duplicates": sum(h in wanted for _, h in received["events"]) - len(arrived),
             "in_order": arrived == [h for h in sent if h in first], "kept": kept, "missed": missed,
-            "rereads": received.get("rereads", 0)}
+            "rereads": received.get("rereads", 0), "kept_worst_written_late": worst[1]}
 
 
 PEER = Path(__file__)
