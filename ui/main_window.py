@@ -7,7 +7,6 @@ step on the document's undo stack; everything the engine does arrives through th
 
 from __future__ import annotations
 
-import gc
 import time
 from pathlib import Path
 
@@ -35,6 +34,7 @@ from .engine_bridge import EngineBridge
 from .live_strip import LiveStrip
 from .messages import MessagesPanel
 from .players_panel import PlayersPanel
+from .responsive import GcPolicy
 from .settings import Settings, evolved_folder
 from .view3d import View3D
 
@@ -57,6 +57,7 @@ class MainWindow(QMainWindow):
         super().__init__()
         self.settings = settings or Settings()
         self.document = Document(self.settings, self)
+        self.gc_policy = GcPolicy(self)  # before any thread starts: the GIL's switch interval, the collector
         self.bridge = EngineBridge(self, interval_s=self.settings.interval_ms / 1000)
         self.checker = LiveChecker(self)
         self._developed: str | None = None
@@ -167,7 +168,7 @@ class MainWindow(QMainWindow):
         self._pending_performance = performance
         if self.pianoroll is not None:
             self.pianoroll.set_performance(performance)
-        gc.freeze()
+        self.gc_policy.piece_ready()
 
     def _busy_changed(self, busy: bool) -> None:
         """The engine is idle again: the development said in the status bar is over (done or failed)."""
@@ -290,10 +291,8 @@ class MainWindow(QMainWindow):
         self.players.mixChanged.connect(bridge.set_mix)
         self.messages.locate.connect(self._locate_in_editor)
 
-    # The cyclic garbage collector stops every thread while it scans; over the heap of Qt, pyqtgraph and a
-    # developed piece a full pass takes 100-200 ms. Each time a piece is ready the heap so far is frozen
-    # (gc.freeze: long-lived objects are no longer scanned; reference counting still frees them), and
-    # while the transport rolls the collector is off (it runs again, and catches up, once stopped).
+    # Garbage collection and the GIL's switch interval: ui/responsive.py (a full collection stops every
+    # thread for 100-330 ms over a played grid, so the studio runs one only when a piece is ready).
 
     # ---- document <-> editor <-> engine
     def _editor_changed(self) -> None:
@@ -334,10 +333,6 @@ class MainWindow(QMainWindow):
 
     def _state_changed(self, state: str) -> None:
         playing = state in ("playing", "locked", "freewheeling")
-        if playing:  # no cyclic collection pauses while the music plays; reference counting still frees
-            gc.disable()
-        elif not gc.isenabled():
-            gc.enable()
         icon = QStyle.StandardPixmap.SP_MediaPause if playing else QStyle.StandardPixmap.SP_MediaPlay
         self.actions_["play_pause"].setIcon(self.style().standardIcon(icon))
         silent = " — no output, nothing is heard" if playing and self.bridge.output is None else ""
@@ -622,7 +617,7 @@ class MainWindow(QMainWindow):
         self.view3d.release()
         if self.evolution is not None:
             self.evolution.close()
-        gc.enable()
+        self.gc_policy.close()
         event.accept()
 
     # ---- tools and help

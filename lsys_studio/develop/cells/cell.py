@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from copy import deepcopy
 from enum import IntEnum
+from operator import attrgetter
 
 __all__ = ["Status", "Cell", "StatusError"]
 
@@ -100,10 +101,42 @@ class Cell:
         return f"<cell {self.name}#{self.uid} {self.status.name.lower()}>"
 
     def __deepcopy__(self, memo):
+        """A world's snapshot copies every cell (16 384 in a 128 x 128 grid): its slots are copied by
+        :func:`_copy` (the same result as ``deepcopy``, memo included, without its general machinery for
+        the plain numbers and lists most slots hold); the master is shared."""
         new = Cell.__new__(Cell)
         memo[id(self)] = new
-
-        for k in Cell.__slots__:
-            v = getattr(self, k)
-            setattr(new, k, v if k == "master" else deepcopy(v, memo))
+        new.master = self.master
+        for k, v in zip(_COPIED, _values(self), strict=True):
+            setattr(new, k, v if type(v) in _ATOMIC else _copy(v, memo))
         return new
+
+
+_ATOMIC = frozenset({int, float, bool, str, type(None), Status})  # what deepcopy returns as itself
+_COPIED = tuple(k for k in Cell.__slots__ if k != "master")
+_values = attrgetter(*_COPIED)  # every copied slot's value in one call
+
+
+def _copy(v, memo: dict):
+    """``deepcopy(v, memo)``, quicker for numbers and lists and tuples (a list is entered in the memo
+    before its items are copied, a tuple whose items are all their own copies is itself, as deepcopy
+    does); anything else goes to deepcopy. The originals outlive the copy (they are the world being
+    snapshotted), so deepcopy's keep-alive list is not needed for them."""
+    t = type(v)
+    if t in _ATOMIC:
+        return v
+    if t is list:
+        y = memo.get(id(v))
+        if y is None:
+            y = memo[id(v)] = []
+            y.extend([x if type(x) in _ATOMIC else _copy(x, memo) for x in v])
+        return y
+    if t is tuple:
+        y = memo.get(id(v))
+        if y is None:
+            items = [x if type(x) in _ATOMIC else _copy(x, memo) for x in v]
+            y = v if all(a is b for a, b in zip(items, v, strict=True)) else tuple(items)
+            if y is not v:
+                memo[id(v)] = y
+        return y
+    return deepcopy(v, memo)
