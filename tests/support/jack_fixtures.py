@@ -174,6 +174,28 @@ def receiver_judged(nodeid: str, missed: int, what: str) -> bool:
     return False
 
 
+EXCUSED_WAIT_S = 0.005  # a GUI gap in which this process waited longer than this for a CPU says nothing of it
+
+
+def gui_gaps_kept(nodeid: str, gaps, limit_s: float = 0.050) -> str | None:
+    """The timing rule of a GUI-thread watchdog: ``gaps`` as (seconds, seconds this process's threads waited for
+    a CPU meanwhile). A gap of ``limit_s`` or more during which the process was run (waited under
+    ``EXCUSED_WAIT_S``) is the window's: the problem is returned. A long gap during which the machine kept the
+    process waiting is not judged, and said so in the session summary, never passed silently."""
+    long = [(g, w) for g, w in gaps if g >= limit_s]
+    judged = [g for g, w in long if w < EXCUSED_WAIT_S]
+    if judged:
+        return (f"the GUI thread's longest gap was {1000 * max(judged):.1f} ms while this process was not kept "
+                "waiting for a CPU")
+    if long:
+        g, w = max(long)
+        note = (f"{nodeid}: {len(long)} GUI gaps of {1000 * limit_s:.0f} ms or more NOT judged: this process was "
+                f"waiting for a CPU in each (the longest {1000 * g:.0f} ms, {1000 * w:.0f} ms of waits)")
+        _TIMING_NOT_JUDGED.append(note)
+        print(f"\n{note}")
+    return None
+
+
 @pytest.fixture
 def wallclock(request) -> RealTime:
     """:class:`RealTime` for code that keeps time without JACK: timing is judged only on a run in which a

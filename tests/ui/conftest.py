@@ -204,3 +204,27 @@ def _run_queue_wait(pid: int | str = "self") -> float:
 def run_queue_wait():
     """``run_queue_wait(pid="self")``: seconds a process's threads have waited for a CPU so far."""
     return _run_queue_wait
+
+
+def _x_server() -> int | None:
+    """The pid of the Xvfb this test run started (the GUI thread waits for it when it paints)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+            name, rest = text.split(")", 1)[0].split("(", 1)[1], text.rsplit(")", 1)[1]
+        except (OSError, IndexError):
+            continue
+        if name == "Xvfb" and int(rest.split()[1]) == os.getpid():
+            return int(stat.parent.name)
+    return None
+
+
+@pytest.fixture
+def machine_wait(qapp):
+    """``machine_wait()``: seconds this process's threads and the X server this run started have waited for a
+    CPU so far (the GUI thread waits for the X server when it paints: a starved X server is the machine's load
+    too, not the window's)."""
+    x_server = _x_server()
+    assert x_server is not None, "no Xvfb started by this test run"
+    return lambda: _run_queue_wait() + _run_queue_wait(x_server)
+

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt, QTimer
+from support.jack_fixtures import gui_gaps_kept
 
 from lsys_studio.interpret.cell_grid import grid_colours
 from lsys_studio.interpret.select import development_for
@@ -94,39 +95,22 @@ def _thread_times(tid: int) -> tuple[float, float]:
     return int(fields[0]) / 1e9, int(fields[1]) / 1e9
 
 
-def _x_server() -> int | None:
-    """The pid of the Xvfb this test run started (the GUI thread waits for it when it paints)."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            name, rest = stat.read_text().split(")", 1)[0].split("(", 1)[1], stat.read_text().rsplit(")", 1)[1]
-        except (OSError, IndexError):
-            continue
-        if name == "Xvfb" and int(rest.split()[1]) == os.getpid():
-            return int(stat.parent.name)
-    return None
-
-
 @pytest.mark.realtime
-@pytest.mark.xfail(reason="issue 21, open: the render left the GUI thread, but gaps of 400-500 ms beyond the measured "
-                          "CPU waits remain even at load 0.7 (cause not found)", strict=False)
-def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, run_queue_wait):
+def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, machine_wait, wallclock):
     """A 5 ms watchdog timer on the GUI thread while 6 s of the 128 x 128 grid play. Each gap between its
     beats is split into the GUI thread's own CPU time, the time it waited for a CPU, and the time the
     process's other threads waited for one (a thread holding the GIL while the kernel runs other work
     keeps the GUI thread waiting too), and the time the X server waited for one (painting waits for it).
-    The GUI thread must never work 50 ms at a stretch (whatever the load), and in one of three runs the
-    longest gap is under 50 ms (a run with a longer gap is played again; the failure says how much of
-    each run's gaps the measured CPU waits explain). Frames render in the view's own thread."""
+    On every run the grid animates, the GUI thread never works 50 ms at a stretch, and no gap is longer
+    than 50 ms beyond those measured CPU waits (the 400-500 ms gaps of issue 21 were the GIL held by full
+    garbage collections over the Conductor's seek snapshots: ui/responsive.py); the longest gap is judged
+    under 50 ms on a run in which the machine kept time (a stall probe; a gap in which this process or the
+    X server waited for a CPU is reported as not judged).
+    Frames render in the view's own thread."""
     window, view = rd_window, rd_window.view3d
     assert view.threaded, "frames render on the GUI thread (no EGL here)"
     window.bridge.set_range(0.0, 48.0)  # 6 s at the program's 480 bpm
     gui = threading.get_native_id()
-    x_server = _x_server()
-    assert x_server is not None, "no Xvfb started by this test run"
-
-    def machine_wait() -> float:
-        """Seconds this process's threads and the X server's have waited for a CPU so far."""
-        return run_queue_wait() + run_queue_wait(x_server)
 
     def run() -> tuple[list[tuple[float, float, float, float]], int, int, int]:
         """Play the range once: the gaps (seconds, GUI CPU, GUI waiting, all threads waiting), frames drawn."""
@@ -153,17 +137,19 @@ def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtb
         watchdog.stop()
         return gaps, view.renders - renders, view.dropped - dropped, len(gaps)
 
-    tries, beyond = 3, []
-    for k in range(tries):
-        load = os.getloadavg()[0]
-        gaps, frames, dropped, beats = run()
+    runs = 0
+
+    def animated(result, _lost) -> str | None:
+        nonlocal runs
+        runs += 1
+        gaps, frames, dropped, beats = result
         frame_ms = view.frame_ms[-frames:] if frames else [0.0]
         longest = max(g for g, *_ in gaps)
         busiest = max(cpu for _g, cpu, *_ in gaps)
         unexplained = max(g - everyone for g, _cpu, _w, everyone in gaps)
         explained = sum(min(g, everyone) for g, _c, _w, everyone in gaps if g >= 0.050)
         slow = [(g, cpu, w) for g, cpu, w, _e in gaps if g >= 0.050]
-        print(f"\nrun {k + 1}, load average {load:.1f} on {os.cpu_count()} CPUs: {frames} frames drawn "
+        print(f"\nrun {runs}, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs: {frames} frames drawn "
               f"({dropped} dropped), render thread median {np.median(frame_ms):.1f} ms, longest "
               f"{max(frame_ms):.1f} ms; {beats} watchdog beats, longest gap {1000 * longest:.1f} ms, "
               f"{len(slow)} gaps >= 50 ms (GUI thread working {1000 * sum(c for _, c, _ in slow):.0f} ms and "
@@ -171,15 +157,18 @@ def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtb
               f"{1000 * sum(g for g, *_ in slow):.0f} ms, {1000 * explained:.0f} ms explained by the process's "
               f"and the X server's CPU waits); most GUI CPU in one gap {1000 * busiest:.1f} ms, longest gap "
               f"beyond the machine's load {1000 * max(unexplained, 0):.1f} ms")
-        assert frames >= 16, "the grid did not animate"
-        assert busiest < 0.050, f"the GUI thread worked {1000 * busiest:.1f} ms without returning to its loop"
-        if longest < 0.050:
-            return
-        beyond.append(unexplained)  # a run with a long gap says nothing at light load: played again
-    pytest.fail(f"no run at light load in {tries}: every run had a GUI gap over 50 ms (the last "
-                f"{1000 * longest:.1f} ms; beyond the measured CPU waits of the process and the X server: "
-                f"{', '.join(f'{1000 * b:.0f}' for b in beyond)} ms; load average {os.getloadavg()[0]:.1f})",
-                pytrace=False)
+        if frames < 16:
+            return f"the grid did not animate ({frames} frames drawn)"
+        if busiest >= 0.050:
+            return f"the GUI thread worked {1000 * busiest:.1f} ms without returning to its loop"
+        if unexplained >= 0.050:
+            return f"a GUI gap was {1000 * unexplained:.1f} ms longer than the measured CPU waits"
+        return None
+
+    def kept_up(result) -> str | None:
+        return gui_gaps_kept(wallclock.nodeid, [(g, everyone) for g, _cpu, _w, everyone in result[0]])
+
+    wallclock.judge(run, animated, kept_up)
 
 
 @pytest.mark.parametrize("name", ["cell_spatial_swarm", "cell_sonata"])

@@ -10,7 +10,7 @@ from collections import Counter
 
 import pytest
 from PySide6.QtCore import QPoint, Qt, QTimer
-from support.jack_fixtures import receiver_judged, tries_allowed
+from support.jack_fixtures import gui_gaps_kept, receiver_judged
 
 from lsys_studio.music.events import TimeSignature
 
@@ -200,11 +200,13 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
 
 
 @pytest.mark.parametrize("piece", ["example", "tour"])
-@pytest.mark.xfail(reason="issue 17, open: GUI-thread gaps of 100-200 ms not explained by the machine's load were "
-                          "seen on a quiet machine (the GIL held by the playback and render threads is suspected)",
-                   strict=False)
 def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece,
-                                                                     run_queue_wait, jack_server, request):
+                                                                     machine_wait, jack_server, request, realtime):
+    """A 5 ms timer on the GUI thread while the piece plays (the 3D view open). On every run no gap may be
+    the window's own (longer than 50 ms beyond what the kernel says this process and the X server waited for a CPU: the
+    GIL held by a full garbage collection on the Conductor's thread was that, ui/responsive.py); on a run
+    where the machine kept time (a stall probe, no JACK cycle missed) no gap is 50 ms while this process
+    was running (a gap it spent waiting for a CPU is reported as not judged)."""
     path = gui.example_piece() if piece == "example" else gui.data / "tour.lsys"
     window = make_window(path, receiver)
     window.docks["view3d"].show()
@@ -214,10 +216,10 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
     def run() -> list[tuple[float, float]]:
         """Play the range once; the GUI thread's gaps as (seconds, of which the process waited for a CPU)."""
         gaps: list[tuple[float, float]] = []
-        last = [time.monotonic(), run_queue_wait()]
+        last = [time.monotonic(), machine_wait()]
 
         def beat() -> None:
-            now, waited = time.monotonic(), run_queue_wait()
+            now, waited = time.monotonic(), machine_wait()
             gaps.append((now - last[0], waited - last[1]))
             last[:] = now, waited
 
@@ -227,7 +229,7 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
         receiver.received.clear()
         before = jack_server.xruns()
         window.bridge.locate(0.0)
-        last[:] = time.monotonic(), run_queue_wait()
+        last[:] = time.monotonic(), machine_wait()
         watchdog.start()
         window.bridge.play()
         qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=5_000)
@@ -239,16 +241,15 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
         return gaps
 
     # A gap is the window's fault unless the kernel says this process's threads were kept off the CPU
-    # for that long by other work on the machine (then the run says nothing about the window: retried).
-    tries = tries_allowed(3)
-    for _ in range(tries):
-        gaps = run()
+    # for that long by other work on the machine (then the run says nothing about the window's timing).
+    def own_gaps(gaps, _lost) -> str | None:
         longest = max(g for g, _ in gaps)
         ours = [g for g, waited in gaps if g - waited >= 0.050]
         print(f"\n{path.name}: {len(gaps)} watchdog beats, longest gap {1000 * longest:.1f} ms, "
               f"{sum(w for _, w in gaps):.3f} s waiting for a CPU")
-        assert not ours, f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (not by the machine's load)"
-        if longest < 0.050:
-            return
-    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * longest:.1f} ms, "
-                "this process's threads waiting for a CPU for most of it)", pytrace=False)
+        return f"the GUI thread was blocked for {1000 * max(ours):.1f} ms (not by the machine's load)" if ours else None
+
+    def kept_up(gaps) -> str | None:
+        return gui_gaps_kept(request.node.nodeid, gaps)
+
+    realtime.judge(run, own_gaps, kept_up)

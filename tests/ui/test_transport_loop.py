@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from PySide6.QtCore import QPoint, QPointF, Qt, QTimer
-from support.jack_fixtures import receiver_judged, tries_allowed
+from support.jack_fixtures import gui_gaps_kept, receiver_judged
 
 from lsys_studio.playback.metronome import ACCENT_PITCH, BEAT_PITCH, CLICK_CHANNEL
 
@@ -38,10 +38,11 @@ def drag(qtbot, widget, x0: float, x1: float) -> None:
 
 
 class Watchdog:
-    """Beats of a 5 ms timer on the GUI thread: the gaps, with how much of each this process waited for a CPU."""
+    """Beats of a 5 ms timer on the GUI thread: the gaps, with how much of each this process (and the X server)
+    waited for a CPU (``machine_wait``)."""
 
-    def __init__(self, run_queue_wait) -> None:
-        self.wait, self.gaps, self.timer = run_queue_wait, [], QTimer()
+    def __init__(self, machine_wait) -> None:
+        self.wait, self.gaps, self.timer = machine_wait, [], QTimer()
         self.timer.setInterval(5)
         self.timer.timeout.connect(self._beat)
 
@@ -70,24 +71,31 @@ class Watchdog:
               f"{sum(w for _, w in self.gaps):.3f} s waiting for a CPU, own gaps >= 50 ms: {len(self.ours())}")
 
 
-def watchdog_holds(run, run_queue_wait, tries: int = 3) -> None:
-    """Run ``run()`` under the watchdog until no gap is 50 ms; fail on a gap that was the window's own."""
-    for _ in range(tries_allowed(tries)):
-        with Watchdog(run_queue_wait) as dog:
-            run()
+def watchdog_holds(run, machine_wait, judge, tries: int = 3):
+    """Run ``run()`` under the watchdog (``judge``: the ``realtime``/``wallclock`` fixture). Every run fails at
+    once on a gap that was the window's own (50 ms beyond this process's measured CPU waits); on a run where
+    the machine kept time no gap is 50 ms while this process was running (``gui_gaps_kept``; gaps it spent
+    waiting for a CPU are reported as not judged). The last run's result."""
+
+    def watched():
+        with Watchdog(machine_wait) as dog:
+            result = run()
         dog.report()
-        assert not dog.ours(), f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms"
-        if dog.longest() < 0.050:
-            return
-    pytest.fail(f"the machine was CPU-starved in all {tries} runs (longest GUI gap {1000 * dog.longest():.1f} ms, "
-                "this process waiting for a CPU for most of it)", pytrace=False)
+        return dog, result
+
+    def own_gaps(watched_run, _lost) -> str | None:
+        dog = watched_run[0]
+        return f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms" if dog.ours() else None
+
+    def kept_up(watched_run) -> str | None:
+        return gui_gaps_kept(judge.nodeid, watched_run[0].gaps)
+
+    return judge.judge(watched, own_gaps, kept_up, tries)[1]
 
 
 @pytest.mark.realtime
-@pytest.mark.xfail(reason="issue 17, open: the GUI thread was once blocked 119 ms while looping on a quiet machine "
-                          "(the same unexplained gaps as while playing)", strict=False)
 def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_keeps_up(
-        make_window, receiver, gui, qtbot, run_queue_wait, jack_server, request):
+        make_window, receiver, gui, qtbot, machine_wait, jack_server, request, realtime):
     window = make_window(gui.grammars / TRIO, receiver)
     panel, bar = window.conductor, window.conductor.time_bar
     window.bridge.set_tempo(240)  # a beat is 0.25 s
@@ -118,25 +126,21 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
         qtbot.wait(300)
         return jack_server.xruns() - before
 
-    checked = kept_up = False
-    for _ in range(3):
-        with Watchdog(run_queue_wait) as dog:
-            missed = run()
-        dog.report()
-        assert not dog.ours(), f"the GUI thread was blocked for {1000 * max(dog.ours()):.1f} ms while looping"
+    judged: list[bool] = []  # whether a run's notes could be judged (JACK missed no cycle)
+
+    def checked_run() -> int:
+        missed = run()
         assert shown and all(4.0 <= b <= 6.0 for b in shown), [b for b in shown if not 4 <= b <= 6]
         if not missed:
             ons = [(m.channel, m.note) for m in receiver.note_ons() if m.channel != CLICK_CHANNEL - 1]
             assert ons[:6 * len(one_pass)] == one_pass * 6  # the same notes on every pass
             assert balanced(receiver)  # every note-on has its note-off
-            checked = True
-        kept_up = kept_up or dog.longest() < 0.050
-        if checked and kept_up:
-            return
-    if not checked:
-        receiver_judged(request.node.nodeid, missed, "the notes received on every pass and their note-offs")
-    pytest.fail(f"the machine was CPU-starved in all 3 runs (longest GUI gap {1000 * dog.longest():.1f} ms, "
-                "this process waiting for a CPU for most of it)", pytrace=False)
+        judged.append(not missed)
+        return missed
+
+    watchdog_holds(checked_run, machine_wait, realtime)
+    if not any(judged):
+        receiver_judged(request.node.nodeid, 1, "the notes received on every pass and their note-offs")
 
 
 def test_screenshots_of_the_transport_with_a_loop_set(make_window, gui, qtbot, tmp_path):
@@ -267,8 +271,7 @@ def test_controller_lanes_fold_by_hand_and_empty_ones_stay_hidden(make_window, g
 
 
 @pytest.mark.realtime
-@pytest.mark.xfail(reason="issue 17, open: a zoom blocked the GUI thread 104 ms on a quiet machine", strict=False)
-def test_the_gui_thread_keeps_up_while_zooming_the_roll(make_window, gui, qtbot, run_queue_wait):
+def test_the_gui_thread_keeps_up_while_zooming_the_roll(make_window, gui, qtbot, machine_wait, wallclock):
     window = make_window(gui.example_piece())
     roll = window.pianoroll
     vb = roll.notes_plot.getViewBox()
@@ -297,7 +300,7 @@ def test_the_gui_thread_keeps_up_while_zooming_the_roll(make_window, gui, qtbot,
     qtbot.wait(300)
     roll.zoom_to_fit()
     qtbot.wait(300)
-    watchdog_holds(run, run_queue_wait)
+    watchdog_holds(run, machine_wait, wallclock)
     (beats0, pitches0), (beats1, pitches1) = spans[0], spans[1]
     assert beats1 < 0.8 * beats0 and pitches1 < 0.8 * pitches0  # the wheel zoomed in time and in pitch
 
