@@ -15,7 +15,7 @@ the GUI thread waiting for it, beside the machine's own load:
 * **the switch interval**: a thread that wants the GIL waits until the holder has run for
   ``sys.getswitchinterval()`` (5 ms by default). The GUI thread takes it again for every event it hands
   to Python, so beside a thread computing in Python (the Conductor copying a world, the render thread
-  preparing a scene) each repaint waited up to 5 ms many times over. The studio uses 1 ms.
+  preparing a scene) each repaint waited up to 5 ms many times over. The studio uses 0.5 ms.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from PySide6.QtCore import QObject, QTimer
 
 __all__ = ["GcPolicy", "SWITCH_INTERVAL_S", "VALVE_GEN1_PASSES"]
 
-SWITCH_INTERVAL_S = 0.001  # how long a thread keeps the GIL when another asks for it
+SWITCH_INTERVAL_S = 0.0005  # how long a thread keeps the GIL when another asks for it
 VALVE_GEN1_PASSES = 200  # young collections since the last full one (~1.4 M objects) before one is forced
 VALVE_CHECK_MS = 2_000
 _NEVER = 2 ** 30  # a generation-2 threshold no count reaches

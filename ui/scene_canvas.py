@@ -158,7 +158,8 @@ class SceneRenderer:
         self.outlines = scene.visuals.Line(pos=np.zeros((2, 3)), connect="segments", color=(1, 1, 1, 1),
                                            parent=self.view.scene)
         self.labels = scene.visuals.Text("", color=(0.75, 0.78, 0.8, 1), font_size=7, anchor_x="left",
-                                         anchor_y="bottom", parent=self.view.scene)  # the outlined systems' names
+                                         anchor_y="bottom", method="gpu", parent=self.view.scene)  # the outlined systems' names
+        # (glyphs made on the GPU: vispy's CPU distance field holds the GIL ~18 ms a glyph, in the render thread)
         self.axes = scene.visuals.XYZAxis(parent=self.view.scene)
         self.images: list = []  # one Image visual per grid pool, reused from frame to frame
         self._places: list = []  # each image's (scale, translate)
