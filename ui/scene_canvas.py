@@ -142,6 +142,9 @@ def _outline_segments(regions) -> tuple[np.ndarray, np.ndarray]:
     return np.array(seg, float), np.array(col, float)
 
 
+_GLYPHS = "".join(chr(c) for c in range(32, 127))  # what a system's name is written with: drawn once at start
+
+
 class SceneRenderer:
     """A canvas, its turntable camera and the visuals of one frame; ``load(frame)`` then ``render()``."""
 
@@ -163,10 +166,33 @@ class SceneRenderer:
         self.axes = scene.visuals.XYZAxis(parent=self.view.scene)
         self.images: list = []  # one Image visual per grid pool, reused from frame to frame
         self._places: list = []  # each image's (scale, translate)
-        self.lines.visible = self.markers.visible = self.cells.visible = self.outlines.visible = False
-        self.labels.visible = False
+        self._warm_up()
         self.camera = Camera()
         self.set_camera(self.camera)
+
+    def _warm_up(self) -> None:
+        """Draw every kind of visual once, hidden from no one (the canvas is new): vispy builds a visual's
+        shader programs (a regular expression over each shader's source that holds the GIL some 50 ms) and a
+        label's glyphs the first time they are drawn, and that first time would otherwise fall when a piece
+        starts playing. Nothing of it stays: every visual is hidden again, the labels emptied."""
+        from vispy import scene
+
+        dot, seg = np.zeros((1, 3), np.float32), np.zeros((2, 3), np.float32)
+        grey = np.full((1, 4), 0.5, np.float32)
+        self.lines.set_data(pos=seg, color=(1, 1, 1, 1), connect="segments", width=2)
+        self.markers.set_data(dot, face_color=grey, size=8, edge_width=0)
+        self.cells.set_data(dot, face_color=grey, size=np.full(1, 0.2), edge_width=0, symbol="disc")
+        self.outlines.set_data(pos=seg, color=(1, 1, 1, 1), connect="segments", width=1)
+        self.labels.text = [_GLYPHS]
+        self.labels.pos = dot.astype(float)
+        self.images.append(scene.visuals.Image(np.zeros((1, 1, 3), np.uint8), interpolation="nearest",
+                                               clim=(0, 255), parent=self.view.scene))
+        self._places.append(None)
+        self.canvas.render(alpha=True)
+        release_egl(self.canvas)
+        self.lines.visible = self.markers.visible = self.cells.visible = self.outlines.visible = False
+        self.labels.visible = self.images[0].visible = False
+        self.labels.text = ""
 
     def set_camera(self, camera: Camera) -> None:
         """Put the vispy camera in the state ``camera``."""
