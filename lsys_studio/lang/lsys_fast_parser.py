@@ -17,8 +17,10 @@ from lark import Token, Tree
 from lark.tree import Meta
 
 from lsys_studio.lang.expr import Binary, Call, Num, Str, Unary, Var
+from lsys_studio.lang.functions import CONSTANTS
+from lsys_studio.lang.lsystem_model import ModuleTemplate
 
-__all__ = ["fast_parse", "FastParseError", "window_text"]
+__all__ = ["fast_parse", "FastParseError", "window_text", "Checked"]
 
 _WS = r"[ \t\f\r\n]*"
 _CALL_OPEN = r"(?:[A-Za-z][A-Za-z0-9_#&@]*|[+\-&^\\\/|!%.,~$*@?])\("
@@ -31,6 +33,10 @@ _NAME = r"[A-Za-z_][A-Za-z0-9_]*"
 # TCOMMA.2 (so ',(' opens a call), then RUN, SYMCHAR and the one-character punctuation.
 _WORD = re.compile(_WS + rf"(?:(->)|({_CALL_OPEN})|(,)|({_RUN})|({_SYMCHAR})|([<>;():={{}}])|(\S))")
 _W_ARROW, _W_CALL, _W_TCOMMA, _W_RUN, _W_SYM, _W_PUNCT = 1, 2, 3, 4, 5, 6
+# The same for the model builder's words, with a call of one number or name ('F(1)', 'A(x)') as one match
+_XWORD = re.compile(_WS + rf"(?:(->)|({_CALL_OPEN})(?:[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*(\)))?|(,)|({_RUN})|"
+                    rf"({_SYMCHAR})|([<>;():={{}}])|(\S))")
+_X_ARROW, _X_CALL, _X_NUM, _X_NAME, _X_ARG_END, _X_TCOMMA, _X_RUN, _X_SYM, _X_PUNCT = range(1, 10)
 _OPERAND = re.compile(_WS + rf"(?:({_NUMBER})|(\"[^\"\n]*\")|({_NAME})|(\()|([-+!]))")
 _OPERATOR = re.compile(_WS + r"(?:(->)|(\|\||\||&&|&|==|!=|<=|>=|<|>|[-+*/%^]))")
 _PUNCT = re.compile(_WS + r"(?:(->)|([;:=(){}/,]))")
@@ -51,6 +57,8 @@ _LIVE_KEY = re.compile(_WS + r"((?:default|min|max|channel)\b(?!\s*\())")
 _SIMPLE_ARGS = re.compile(rf"[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*(?:,[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*)*\)")
 _SIMPLE_ARG = re.compile(rf"[ \t,]*(?:({_NUMBER})|({_NAME}))")
 _ONE_ARG = re.compile(rf"[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*\)")  # the commonest: 'F(1)', 'A(x)'
+_INF = float("inf")
+_MT = ModuleTemplate
 
 _OPS = {  # operator text -> (precedence level, lark token type)
     "||": (0, "expr__OROP"), "|": (0, "expr__OROP"), "&&": (1, "expr__ANDOP"), "&": (1, "expr__ANDOP"),
@@ -62,6 +70,13 @@ _KEYWORDS = frozenset({"seed", "module", "equiv", "ignore", "resolve", "axiom", 
                        "interpret", "meter", "sections"})
 
 _new_str = str.__new__
+
+
+def _constlike(e) -> bool:
+    """A number, a signed number or a named constant: an operator over such operands only is a constant
+    sub-expression the builder folds (``fold_constant_parts``), so the expression is not left unchecked."""
+    t = type(e)
+    return t is Num or (t is Unary and type(e.operand) is Num) or (t is Var and e.name in CONSTANTS)
 
 
 class FastParseError(Exception):
@@ -95,7 +110,8 @@ def window_text(text: str, keep: list[tuple[int, int]]) -> str:
 
 
 class _Parser:
-    __slots__ = ("text", "lpos", "line", "lstart", "depth", "starts", "headers", "trees")
+    __slots__ = ("text", "lpos", "line", "lstart", "depth", "starts", "headers", "trees", "xnames", "xdirty",
+                 "wpure", "wbalanced")
 
     def __init__(self, text: str, trees: bool):
         self.text = text
@@ -106,6 +122,15 @@ class _Parser:
         self.depth = 0  # deepest expression (lark's check_expr_depth counting)
         self.starts: list[int] = []  # first offset of each statement at the current block level
         self.headers: list[tuple[int, int]] = []  # (start, end) of each enclosing 'lsystem ... {'
+        # What the model builder need not check again (see :class:`Checked`): the names the expressions read
+        # since a caller reset the list, and whether any part may fail a check or a fold (a call, a string,
+        # a number too large, a constant sub-expression other than a signed number)
+        self.xnames: list[str] = []
+        self.xdirty = False
+        # the last word read as templates: all its modules made (no run to split, no timed module), and
+        # its '[' ']' balanced
+        self.wpure = True
+        self.wbalanced = True
 
     # ---- tokens and positions
     def _tok(self, typ: str, s: int, e: int) -> Token:
@@ -189,6 +214,8 @@ class _Parser:
             if lvl < level:
                 return left, pos, depth, line, col
             right, pos, d2, _l, _c = self._xbinary(m.end(2), lvl + 1)
+            if _constlike(left) and _constlike(right):
+                self.xdirty = True
             left = Binary(line, col, op, left, right)
             depth = (depth if depth > d2 else d2) + 1
 
@@ -230,9 +257,13 @@ class _Parser:
         for i in range(last, -1, -1):
             unops, atom, _p, datom, line, col = chain[i]
             if i < last:
+                if _constlike(atom) and _constlike(acc):
+                    self.xdirty = True
                 acc = Binary(line, col, "^", atom, acc)
                 depth = (datom if datom > depth else depth) + 1
             for op, uline, ucol in reversed(unops):
+                if type(acc) is not Num and _constlike(acc):
+                    self.xdirty = True
                 acc = Unary(uline, ucol, op, acc)
                 depth += 1
                 line, col = uline, ucol
@@ -244,14 +275,20 @@ class _Parser:
         line, col = self._lc(s)
         text = self.text
         if k == 1:
-            return Num(line, col, float(text[s:e])), e, 0, line, col
+            v = float(text[s:e])
+            if v == _INF:
+                self.xdirty = True
+            return Num(line, col, v), e, 0, line, col
         if k == 3:
             what, ps, pe = self._punct(e)
             if what != "(":
+                self.xnames.append(text[s:e])
                 return Var(line, col, text[s:e]), e, 0, line, col
+            self.xdirty = True
             args, pos, depth = self._xargs(pe)
             return Call(line, col, text[s:e], tuple(args or ())), pos, depth + 1, line, col
         if k == 2:
+            self.xdirty = True
             return Str(line, col, text[s + 1:e - 1]), e, 0, line, col
         inner, pos, depth, _l, _c = self._xbinary(e, 0)
         what, ps, pe = self._punct(pos)
@@ -267,17 +304,26 @@ class _Parser:
             s = m.start(k)
             line, col = self._lc(s)
             if k == 1:
-                return [Num(line, col, float(m.group(1)))], m.end(), 0
+                v = float(m.group(1))
+                if v == _INF:
+                    self.xdirty = True
+                return [Num(line, col, v)], m.end(), 0
+            self.xnames.append(m.group(2))
             return [Var(line, col, m.group(2))], m.end(), 0
         m = _SIMPLE_ARGS.match(self.text, pos)
         if m is not None:  # numbers and names only, on one line: no expression parser needed
             line, col0 = self._lc(pos)
             col0 -= pos
             args: list = []
+            names = self.xnames
             for a in _SIMPLE_ARG.finditer(self.text, pos, m.end() - 1):
                 if a.lastindex == 1:
-                    args.append(Num(line, col0 + a.start(1), float(a.group(1))))
+                    v = float(a.group(1))
+                    if v == _INF:
+                        self.xdirty = True
+                    args.append(Num(line, col0 + a.start(1), v))
                 else:
+                    names.append(a.group(2))
                     args.append(Var(line, col0 + a.start(2), a.group(2)))
             return args, m.end(), 0
         what, ps, pe = self._punct(pos)
@@ -414,15 +460,17 @@ class _Parser:
             raise _Fail
 
     # ---- words
-    def word(self, pos: int, first=None) -> tuple[list, int]:
+    def word(self, pos: int, first=None, templates: bool = False) -> tuple[list, int]:
         """Items of a word from ``pos`` up to (not including) the first token that cannot continue it.
         ``first`` is an already matched first item's regex match (statement starts).
 
         Without ``trees`` an item is a tuple ``(kind, text, line, column, args)`` (kind "run", "sym",
         "call_module", "(" or ")"; groups flattened into their parentheses, as the model builder reads them)
-        or a ``timed`` tree."""
+        or a ``timed`` tree. With ``templates`` (axioms and successors) a module whose reading needs no
+        declared names (a symbol, a group's parenthesis, one letter, a call of one letter or symbol) is its
+        :class:`ModuleTemplate` already; ``wpure`` and ``wbalanced`` then tell the builder what is left."""
         if not self.trees:
-            return self._word_items(pos, first)
+            return self._word_items(pos, first, templates)
         text = self.text
         trees = self.trees
         items: list = []
@@ -489,68 +537,129 @@ class _Parser:
             raise _Fail
         return items, (m.start(m.lastindex) if m is not None else pos)
 
-    def _word_items(self, pos: int, first) -> tuple[list, int]:
-        """:meth:`word` without ``trees`` (the model builder's path): the same items, with the line tracking
-        of :meth:`_lc` kept in locals between the calls that need it (a megabyte axiom is 400 000 items)."""
+    def _word_items(self, pos: int, first, templates: bool = False) -> tuple[list, int]:
+        """:meth:`word` without ``trees`` (the model builder's path): the same items, read by one regex
+        iterator (a call with one number or name in its parentheses is one match), with the line tracking
+        in locals (a megabyte axiom is 400 000 items): the line changes only past the next newline."""
         text = self.text
         items: list = []
         append = items.append
         opened = 0  # open groups (their '(' and ')' are items of the flat list)
+        if first is not None:
+            pos = first.start(first.lastindex)
         lpos, line, lstart = self.lpos, self.line, self.lstart
-        match = _WORD.match
-        count, rfind = text.count, text.rfind
-        while True:
-            if first is not None:
-                m, first = first, None
-            else:
-                m = match(text, pos)
-                if m is None:
+        if pos > lpos:
+            nl = self.text.count("\n", lpos, pos)
+            if nl:
+                line += nl
+                lstart = text.rfind("\n", lpos, pos) + 1
+            lpos = pos
+        find = text.find
+        nl = find("\n", lpos)
+        if nl < 0:
+            nl = len(text)
+        pure = True
+        brackets = 0  # '[' open, or -1 once a ']' came without one
+        stop = None  # where the word ends: the offset of the token that cannot continue it
+        while stop is None:
+            m = None
+            for m in _XWORD.finditer(text, pos):
+                k = m.lastindex
+                s = m.start(k) if k != _X_ARG_END else m.start(_X_CALL)
+                if s > nl:  # past a newline: find the line
+                    line += text.count("\n", nl, s)
+                    lstart = text.rfind("\n", nl, s) + 1
+                    nl = find("\n", s)
+                    if nl < 0:
+                        nl = len(text)
+                if k == _X_ARG_END:  # 'F(1)', 'A(x)'
+                    head = m.group(_X_CALL)
+                    if m.start(_X_NUM) >= 0:
+                        v = float(m.group(_X_NUM))
+                        if v == _INF:
+                            self.xdirty = True
+                        arg = Num(line, m.start(_X_NUM) - lstart + 1, v)
+                    else:
+                        self.xnames.append(m.group(_X_NAME))
+                        arg = Var(line, m.start(_X_NAME) - lstart + 1, m.group(_X_NAME))
+                    if templates and len(head) == 2:
+                        append(_MT(head[0], (arg,), line, s - lstart + 1))
+                    else:
+                        append(("call_module", head, line, s - lstart + 1, (arg,)))
+                        pure = False
+                    continue
+                if k == _X_RUN or k == _X_SYM or k == _X_TCOMMA:
+                    if not templates:
+                        append(("run" if k == _X_RUN else "sym", m.group(k), line, s - lstart + 1, None))
+                    elif k == _X_RUN and m.end(k) - s > 1:  # split by the declared names: the builder reads it
+                        append(("run", m.group(k), line, s - lstart + 1, None))
+                        pure = False
+                    else:
+                        c = m.group(k)
+                        if k == _X_SYM and brackets >= 0:
+                            if c == "[":
+                                brackets += 1
+                            elif c == "]":
+                                brackets -= 1
+                        append(_MT(c, None, line, s - lstart + 1))
+                    continue
+                if k == _X_ARROW:
+                    if items or opened:
+                        stop = s
+                        break
+                    # where a word starts, '->' cannot come (lark's lexer does not try it): it is the symbol '-'
+                    append(_MT("-", None, line, s - lstart + 1) if templates else
+                           ("sym", "-", line, s - lstart + 1, None))
+                    pos = s + 1
                     break
-            k = m.lastindex
-            s, e = m.span(k)
-            if k == _W_ARROW and not items and not opened:
-                # where a word starts, '->' cannot come (lark's lexer does not try it): it is the symbol '-'
-                k, e = _W_SYM, s + 1
-            if k == _W_CALL or k == _W_PUNCT:
-                if k == _W_PUNCT:
+                if k == _X_CALL:  # its place before its arguments move the line tracking on
+                    mline, mcol = line, s - lstart + 1
+                    self.lpos, self.line, self.lstart = s, line, lstart
+                    args, pos, _d = self._xargs(m.end(k))
+                    lpos, line, lstart = self.lpos, self.line, self.lstart
+                    head = m.group(k)
+                    if templates and len(head) == 2:  # 'F(', '+(': the module is its one letter or symbol
+                        append(_MT(head[0], tuple(args or ()), mline, mcol))
+                    else:
+                        append(("call_module", head, mline, mcol, tuple(args or ())))
+                        pure = False
+                    nl = find("\n", lpos)
+                    if nl < 0:
+                        nl = len(text)
+                    break
+                if k == _X_PUNCT:
                     c = m.group(k)
                     if c == "(":
-                        self.lpos, self.line, self.lstart = lpos, line, lstart
-                        timed = self._timed(s, e)
+                        self.lpos, self.line, self.lstart = s, line, lstart
+                        timed = self._timed(s, m.end(k))
                         if timed is not None:
-                            lpos, line, lstart = self.lpos, self.line, self.lstart
                             append(timed[0])
+                            pure = False
                             pos = timed[1]
-                            continue
+                            lpos, line, lstart = self.lpos, self.line, self.lstart
+                            nl = find("\n", lpos)
+                            if nl < 0:
+                                nl = len(text)
+                            break
                         lpos, line, lstart = self.lpos, self.line, self.lstart
                         opened += 1
                     elif c == ")" and opened:
                         opened -= 1
                     else:
+                        stop = s
                         break
-            elif k != _W_RUN and k != _W_SYM and k != _W_TCOMMA:
+                    append(_MT(c, None, line, s - lstart + 1) if templates else (c, c, line, s - lstart + 1, None))
+                    continue
+                stop = s  # anything else ends the word
                 break
-            if s != lpos:
-                nl = count("\n", lpos, s)
-                if nl:
-                    line += nl
-                    lstart = rfind("\n", lpos, s) + 1
-                lpos = s
-            if k == _W_CALL:
-                self.lpos, self.line, self.lstart = lpos, line, lstart
-                args, after, _d = self._xargs(e)
-                lpos, line, lstart = self.lpos, self.line, self.lstart
-                append(("call_module", text[s:e], line, s - lstart + 1, tuple(args or ())))
-                e = after
-            elif k == _W_PUNCT:
-                append((c, c, line, s - lstart + 1, None))
-            else:
-                append(("run" if k == _W_RUN else "sym", text[s:e], line, s - lstart + 1, None))
-            pos = e
-        self.lpos, self.line, self.lstart = lpos, line, lstart
+            else:  # only white space is left
+                stop = m.end() if m is not None else pos
+        self.lpos, self.line, self.lstart = lstart, line, lstart  # the line's start: its line is known
         if opened:
             raise _Fail
-        return items, (m.start(m.lastindex) if m is not None else pos)
+        self.wpure = pure
+        self.wbalanced = brackets == 0
+        return items, stop
 
     def _timed(self, ls: int, pos: int):
         """``( module , expr )`` with its '(' at ``ls``, or None when the group is not timed (nothing
@@ -614,13 +723,14 @@ class _Parser:
                 self.starts = outer_starts
                 return stmts, s
             self.starts.append(s)
-            first = self._tok("", s, s)  # the statement's line and column
             if k == _W_RUN and m.group(k) in _KEYWORDS:
-                st, pos = self.keyword(m.group(k), first, m.end(k))
+                st, pos = self.keyword(m.group(k), self._tok("", s, s), m.end(k))
             elif k == _W_RUN and m.group(k).startswith("live") and _LIVE.match(text, s):
-                st, pos = self.live(first, s + 4)
+                st, pos = self.live(self._tok("", s, s), s + 4)
+            elif not self.trees:
+                st, pos = self._xproduction(m, s)
             else:
-                st, pos = self.production(m, first)
+                st, pos = self.production(m, self._tok("", s, s))  # the empty token: where it starts
             stmts.append(st)
 
     def _stmt(self, data: str, children: list, first: Token, last: Token) -> Tree:
@@ -634,11 +744,15 @@ class _Parser:
         text = self.text
         if kw == "axiom":
             _, pos = self._expect(pos, ":", None)
-            items, pos = self.word(pos)
+            self.xnames, self.xdirty = [], False
+            items, pos = self.word(pos, None, True)
             if not items:
                 raise _Fail
+            word = Tree("word", items)
+            if not self.trees:
+                word.checked = Checked(self)
             semi, pos = self._semi(pos)
-            return self._stmt("axiom_stmt", [Tree("word", items), semi], s, semi), pos
+            return self._stmt("axiom_stmt", [word, semi], s, semi), pos
         if kw == "set":
             m = _NAMEONLY.match(text, pos)
             if m is None:
@@ -867,6 +981,66 @@ class _Parser:
         semi = self._tok("SEMI", ps, pe)
         return self._stmt("production", [pred, cond, arrow, succ, weight, semi], s, semi), pe
 
+    def _xproduction(self, m: re.Match, s: int) -> tuple[Tree, int]:
+        """:meth:`production` for the model builder: no tokens (the builder reads none of a production's),
+        the successor's modules made where they can be, and what the builder need not check again."""
+        line, col = self._lc(s)
+        save = (self.lpos, self.line, self.lstart, self.depth)
+        items, pos = self._word_items(s, m)
+        if not items:
+            raise _Fail
+        what, ps, pe = self._punct_word(pos)
+        if what == "=":  # a development function: read again as the trees it is read from
+            self.lpos, self.line, self.lstart, self.depth = save
+            return self.production(m, self._tok("", s, s))
+        words = [Tree("word", items)]
+        ops: list[str] = []
+        while what in ("<", ">"):
+            if len(ops) == 2 or (ops and (ops[-1] == ">" or what == "<")):
+                raise _Fail
+            ops.append(what)
+            more, pos = self._word_items(pe, None)
+            if not more:
+                raise _Fail
+            words.append(Tree("word", more))
+            what, ps, pe = self._punct_word(pos)
+        if not ops:
+            pred = Tree("pred_plain", words)
+        elif len(ops) == 2:
+            pred = Tree("pred_both", [words[0], None, words[1], None, words[2]])
+        else:
+            pred = Tree("pred_left" if ops[0] == "<" else "pred_right", [words[0], None, words[1]])
+        cond = cond_checked = None
+        if what == ":":
+            self.xnames, self.xdirty = [], False
+            cond, pos = self.expr(pe)
+            cond_checked = Checked(self)
+            what, ps, pe = self._punct_word(pos)
+        if what != "->":
+            raise _Fail
+        self.xnames, self.xdirty = [], False
+        items, pos = self._word_items(pe, None, True)
+        succ = None
+        if items:
+            succ = Tree("word", items)
+            succ.checked = Checked(self)
+        what, ps, pe = self._punct_word(pos)
+        weight = None
+        if what == ":":
+            weight, pos = self.expr(pe)
+            what, ps, pe = self._punct_word(pos)
+        if what != ";":
+            raise _Fail
+        meta = Meta()
+        meta.empty = False
+        meta.line, meta.column, meta.start_pos = line, col, s
+        meta.end_line, meta.end_column = self._lc(ps)
+        meta.end_column += 1
+        meta.end_pos = pe
+        st = Tree("production", [pred, cond, None, succ, weight, None], meta)
+        st.cond_checked = cond_checked
+        return st, pe
+
     @staticmethod
     def _head_tree(item: tuple) -> Tree:
         """A word item tuple as lark's module tree (a development function's head is read as a tree)."""
@@ -888,6 +1062,30 @@ class _Parser:
             s, e = m.span(k)
             return m.group(k), s, e
         return None, pos, pos
+
+
+class Checked:
+    """What the parser saw of a word's parameters or of an expression, so that the builder can leave out
+    checks that would find nothing: ``names`` the names read, ``dirty`` whether anything else could fail
+    a check or a fold; ``pure`` and ``balanced`` (words read as templates) as :attr:`_Parser.wpure` and
+    :attr:`_Parser.wbalanced`."""
+
+    __slots__ = ("names", "dirty", "pure", "balanced")
+
+    def __init__(self, p: _Parser):
+        self.names = p.xnames
+        self.dirty = p.xdirty
+        self.pure = p.wpure
+        self.balanced = p.wbalanced
+
+    def clean(self, known, constants=CONSTANTS) -> bool:
+        """Every name read is in ``known`` or a constant and nothing else could fail."""
+        if self.dirty:
+            return False
+        for n in self.names:
+            if n not in known and n not in constants:
+                return False
+        return True
 
 
 def fast_parse(text: str, trees: bool = False) -> tuple[Tree, int]:

@@ -300,6 +300,11 @@ class _Builder:
         """Templates (or patterns) for a ``word`` subtree; groups become '(' and ')' modules."""
         if tree is None:
             return []
+        checked = getattr(tree, "checked", None)  # the fast parser made every module (lsys_fast_parser)
+        if checked is not None and checked.pure:
+            if not checked.balanced:
+                self._check_brackets(tree.children)
+            return tree.children
         out: list = []
         stack: list = [iter(tree.children)]
         while stack:
@@ -307,6 +312,9 @@ class _Builder:
                 node = next(stack[-1])
             except StopIteration:
                 stack.pop()
+                continue
+            if type(node) is ModuleTemplate:  # made by the fast parser: needed no declared names
+                out.append(node)
                 continue
             if type(node) is tuple:  # the fast parser's (kind, text, line, column, args)
                 kind, text, line, col, args = node
@@ -428,12 +436,13 @@ class _Builder:
                 axiom_pos = (st.meta.line, st.meta.column)
                 axiom_span = self.span(st)
                 names = dict.fromkeys([*settings, *self.formals, *self._live_names()])
-                for m in axiom:
-                    for a in m.args or ():
-                        if _checked_leaf(a, names):
-                            continue
-                        check_expr(a, self.src, names, " in an axiom")
-                        fold_constant_parts(a, self.src)
+                if not _clean(st.children[0], "checked", names):
+                    for m in axiom:
+                        for a in m.args or ():
+                            if _checked_leaf(a, names):
+                                continue
+                            check_expr(a, self.src, names, " in an axiom")
+                            fold_constant_parts(a, self.src)
                 dev.check_timed_successor(self, axiom, dict.fromkeys([*settings, *self.formals]))
             elif kind == "seed_stmt":
                 e = from_tree(st.children[0])
@@ -534,15 +543,17 @@ class _Builder:
         condition = None
         if cond_tree is not None:
             condition = from_tree(cond_tree)
-            check_expr(condition, self.src, names, " in this production")
-            fold_constant_parts(condition, self.src)
+            if not _clean(st, "cond_checked", names):
+                check_expr(condition, self.src, names, " in this production")
+                fold_constant_parts(condition, self.src)
         successor = self.word(succ_tree) if succ_tree is not None else []
-        for m in successor:
-            for a in m.args or ():
-                if _checked_leaf(a, names):
-                    continue
-                check_expr(a, self.src, names, " in this production")
-                fold_constant_parts(a, self.src)
+        if not _clean(succ_tree, "checked", names):
+            for m in successor:
+                for a in m.args or ():
+                    if _checked_leaf(a, names):
+                        continue
+                    check_expr(a, self.src, names, " in this production")
+                    fold_constant_parts(a, self.src)
         dev.check_timed_successor(self, successor, names)
         weight = None
         if weight_tree is not None:
@@ -611,6 +622,13 @@ class _Builder:
                 raise self.src.error(
                     f"the weights of the {len(weighted)} productions for '{first.strict.name}' sum to "
                     f"{total:.6g}; they must sum to 1", first.line, first.column, len(first.strict.name))
+
+
+def _clean(node, attr: str, names) -> bool:
+    """The fast parser saw that checking and folding what ``node`` holds would find nothing
+    (:class:`~lsys_studio.lang.lsys_fast_parser.Checked`); False where it did not look (lark's trees)."""
+    checked = getattr(node, attr, None)
+    return checked is not None and checked.clean(names)
 
 
 def _checked_leaf(e: Expr, names) -> bool:
