@@ -20,7 +20,7 @@ from lsys_studio.lang.expr import Binary, Call, Num, Str, Unary, Var
 from lsys_studio.lang.functions import CONSTANTS
 from lsys_studio.lang.lsystem_model import ModuleTemplate
 
-__all__ = ["fast_parse", "FastParseError", "window_text", "Checked"]
+__all__ = ["fast_parse", "fast_parse_records", "FastParseError", "window_text", "Checked"]
 
 _WS = r"[ \t\f\r\n]*"
 _CALL_OPEN = r"(?:[A-Za-z][A-Za-z0-9_#&@]*|[+\-&^\\\/|!%.,~$*@?])\("
@@ -111,7 +111,7 @@ def window_text(text: str, keep: list[tuple[int, int]]) -> str:
 
 class _Parser:
     __slots__ = ("text", "lpos", "line", "lstart", "depth", "starts", "headers", "trees", "xnames", "xdirty",
-                 "wpure", "wbalanced")
+                 "wpure", "wbalanced", "reuse", "records")
 
     def __init__(self, text: str, trees: bool):
         self.text = text
@@ -131,6 +131,10 @@ class _Parser:
         # its '[' ']' balanced
         self.wpure = True
         self.wbalanced = True
+        # top-level statements already read from the same text at the same place (see fast_parse), and
+        # those read now: (start, end, tree, deepest expression)
+        self.reuse: dict[int, tuple[int, Tree, int]] = {}
+        self.records: list[tuple[int, int, Tree, int]] = []
 
     # ---- tokens and positions
     def _tok(self, typ: str, s: int, e: int) -> Token:
@@ -723,6 +727,18 @@ class _Parser:
                 self.starts = outer_starts
                 return stmts, s
             self.starts.append(s)
+            if top:
+                known = self.reuse.get(s)
+                if known is not None:  # the same statement text at the same line and column
+                    end, st, depth = known
+                    self._lc(end)
+                    if depth > self.depth:
+                        self.depth = depth
+                    self.records.append((s, end, st, depth))
+                    stmts.append(st)
+                    pos = end
+                    continue
+                outer_depth, self.depth = self.depth, 0
             if k == _W_RUN and m.group(k) in _KEYWORDS:
                 st, pos = self.keyword(m.group(k), self._tok("", s, s), m.end(k))
             elif k == _W_RUN and m.group(k).startswith("live") and _LIVE.match(text, s):
@@ -732,6 +748,10 @@ class _Parser:
             else:
                 st, pos = self.production(m, self._tok("", s, s))  # the empty token: where it starts
             stmts.append(st)
+            if top:
+                self.records.append((s, pos, st, self.depth))
+                if outer_depth > self.depth:
+                    self.depth = outer_depth
 
     def _stmt(self, data: str, children: list, first: Token, last: Token) -> Tree:
         return Tree(data, children, self._meta(first, last))
@@ -1088,15 +1108,29 @@ class Checked:
         return True
 
 
-def fast_parse(text: str, trees: bool = False) -> tuple[Tree, int]:
+def fast_parse(text: str, trees: bool = False,
+               reuse: dict[int, tuple[int, Tree, int]] | None = None) -> tuple[Tree, int]:
     """The lark tree of ``lsys.lark`` for ``text`` and its deepest expression (as ``check_expr_depth``
     counts); raises :class:`FastParseError` where the text is not a program.
 
     With ``trees`` the tree is lark's, node for node and position for position. Without, it is the same
     down to words and expressions, but an expression is the :class:`~lsys_studio.lang.expr.Expr` that
     ``expr.from_tree`` makes of lark's subtree, and a module without parameters is its bare token (what
-    the model builder reads of them), so that no object is made only to be taken apart."""
+    the model builder reads of them), so that no object is made only to be taken apart.
+
+    ``reuse`` maps the offset of a top-level statement to (its end, its tree, its deepest expression) read
+    before from the same text at the same line and column (lsys_parser finds them by comparing lines): a
+    statement's tree depends on nothing else, so where the parser comes to one it takes it as it is.
+    :func:`fast_parse_records` also gives the statements read, for the next parse to reuse."""
+    return fast_parse_records(text, trees, reuse)[:2]
+
+
+def fast_parse_records(text: str, trees: bool = False, reuse: dict[int, tuple[int, Tree, int]] | None = None
+                       ) -> tuple[Tree, int, list[tuple[int, int, Tree, int]]]:
+    """:func:`fast_parse`, and the top-level statements read: (start, end, tree, deepest expression)."""
     p = _Parser(text, trees)
+    if reuse:
+        p.reuse = reuse
     try:
         stmts, _ = p.statements(0, True)
     except (_Fail, RecursionError):
@@ -1105,4 +1139,4 @@ def fast_parse(text: str, trees: bool = False) -> tuple[Tree, int]:
         start = starts[-2] if len(starts) >= 2 else (p.headers[-1][1] if p.headers else 0)
         keep.append((start, len(text)))
         raise FastParseError(keep) from None
-    return Tree("start", stmts), p.depth
+    return Tree("start", stmts), p.depth, p.records

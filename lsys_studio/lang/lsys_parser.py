@@ -9,9 +9,11 @@ exceptions never escape.
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import functools
 import gc
+import itertools
 import math
 import re
 import threading
@@ -41,7 +43,7 @@ from lsys_studio.lang.expr import (
     suggest,
 )
 from lsys_studio.lang.live_syntax import check_live_names, live_binding
-from lsys_studio.lang.lsys_fast_parser import FastParseError, fast_parse, window_text
+from lsys_studio.lang.lsys_fast_parser import FastParseError, fast_parse, fast_parse_records, window_text
 from lsys_studio.lang.lsystem_model import (
     KNOWN_SETTINGS,
     RESOLVE_STRATEGIES,
@@ -202,6 +204,7 @@ class _Builder:
         self.live: tuple[LiveBinding, ...] = ()  # the file's 'live' names (lang/live_syntax), seen in blocks too
         self._names: tuple[int, frozenset[str]] = (-1, frozenset())  # (len(declared), names one module)
         self._runs: dict[tuple[str, bool], list[tuple[str, int]]] = {}  # runs read without a warning
+        self.memo: _Memo | None = None  # productions built by the last parse of this file (top level only)
 
     def _module_names(self) -> frozenset[str]:
         """Declared names and the interpreters' multi-letter commands, as a set: rebuilt only when
@@ -471,7 +474,8 @@ class _Builder:
                     raise self.src.error("a second 'sections' statement", st.meta.line, st.meta.column, 8)
                 sections = tuple(str(t) for t in st.children if isinstance(t, Token) and t.type == "RUN")
             elif kind == "production":
-                productions.append(self.production(st, settings))
+                productions.append(self.production(st, settings) if self.memo is None else
+                                   self._production_again(st, settings))
             elif kind == "devfn_stmt":
                 development.append(dev.development_function(self, st, settings))
             elif kind == "lsystem_args_stmt":
@@ -568,6 +572,27 @@ class _Builder:
                           condition=condition, weight=weight, line=st.meta.line, column=st.meta.column,
                           terminal_age=terminal, before=before, chord=chord, span=self.span(st))
 
+    def _production_again(self, st: Tree, settings: dict[str, float]) -> Production:
+        """:meth:`production`, or the Production (and its warnings) the last parse built from this same tree
+        object (a statement the parser reused) in the same context: settings, formals, live names and
+        declared module names."""
+        memo = self.memo
+        if memo.declared_same is None:
+            declared = self._module_names()
+            memo.declared_same = memo.declared == declared
+            memo.declared = declared
+        ctx = (tuple(settings.items()), self.formals, self._live_names())
+        old = memo.before.get(id(st))
+        if old is not None and old[0] is st and memo.declared_same and old[1] == ctx:
+            prod, warns = old[2], old[3]
+            self.warnings.extend(warns)
+        else:
+            n = len(self.warnings)
+            prod = self.production(st, settings)
+            warns = tuple(self.warnings[n:])
+        memo.now[id(st)] = (st, ctx, prod, warns)
+        return prod
+
     def _warn_never_applying(self, axiom: list[ModuleTemplate], productions: list[Production]) -> None:
         """Warn at a production whose predecessor (or context) has a parameter count no module of that name
         can have: modules come only from this system's axiom and the successors of productions that can
@@ -603,6 +628,8 @@ class _Builder:
                     break
 
     def _check_weights(self, productions: list[Production]) -> None:
+        if all(p.weight is None for p in productions):  # no weights: no group to check (keys cost)
+            return
         groups: dict[tuple, list[Production]] = {}
         for p in productions:
             groups.setdefault(p.group_key(), []).append(p)
@@ -683,11 +710,13 @@ def _repair_parse(text: str) -> Tree:
         return _parse(text)  # the window parsed: the fast parser refused valid text; lark decides
 
 
-def _syntax_tree(src: Source) -> Tree:
-    """The parse tree of the expanded text: the fast parser's, or, at a syntax error, lark's located message."""
+def _syntax_tree(src: Source, reuse: dict | None = None) -> tuple[Tree, list | None]:
+    """The parse tree of the expanded text: the fast parser's, or, at a syntax error, lark's located message;
+    and the fast parser's top-level statements (None when lark made the tree)."""
     lark_made = False
+    records = None
     try:
-        tree, depth = fast_parse(src.expanded)
+        tree, depth, records = fast_parse_records(src.expanded, reuse=reuse)
     except FastParseError as stop:
         lark_made = True
         try:
@@ -700,7 +729,66 @@ def _syntax_tree(src: Source) -> Tree:
         depth = MAX_EXPR_DEPTH + 1
     if depth > MAX_EXPR_DEPTH:  # on lark's tree (the fast parser's, node for node), for the same place
         check_expr_depth(fast_parse(src.expanded, trees=True)[0] if not lark_made else tree, src)
-    return tree
+    return tree, records
+
+
+class _Memo:
+    """The productions of the last parse of a file, by tree (``before``), and those of this one (``now``)."""
+
+    __slots__ = ("before", "now", "declared", "declared_same")
+
+    def __init__(self, last: _Last | None):
+        self.before = last.productions if last is not None else {}
+        self.now: dict[int, tuple] = {}
+        self.declared = last.declared if last is not None else None
+        self.declared_same: bool | None = None
+
+
+class _Last:
+    """What the last successful parse of a file leaves for the next (the studio re-checks on every edit): its
+    expanded lines, their column maps and offsets, its top-level statements and productions."""
+
+    __slots__ = ("lines", "colmaps", "starts", "records", "productions", "declared")
+
+    def __init__(self, src: Source, records: list, memo: _Memo):
+        self.lines = src.expanded.split("\n")
+        self.colmaps = src.colmaps
+        self.starts = list(itertools.accumulate((len(line) + 1 for line in self.lines), initial=0))
+        self.records = records
+        self.productions = memo.now
+        self.declared = memo.declared
+
+
+_LAST: dict[tuple[str, Path | None], _Last] = {}  # by (name, folder); the few files parsed last
+_LAST_KEEP = 4
+_LAST_LOCK = threading.Lock()
+
+
+def _reuse_map(src: Source, last: _Last) -> dict[int, tuple[int, Tree, int]]:
+    """The last parse's top-level statements that lie on lines the same now (same text, same number, no
+    macro expansion on them), by their offset in the new expanded text: the fast parser reuses them."""
+    lines = src.expanded.split("\n")
+    old = last.lines
+    same_count = len(lines) == len(old)
+    changed = [0]  # changed lines before each line
+    count = 0
+    colmaps, old_maps = src.colmaps, last.colmaps
+    for i, (a, b) in enumerate(zip(old, lines)):
+        if a != b or (i < len(colmaps) and colmaps[i]) or (i < len(old_maps) and old_maps[i]):
+            if not same_count:
+                break
+            count += 1
+        changed.append(count)
+    reach = len(changed) - 1  # lines compared
+    starts = list(itertools.accumulate((len(line) + 1 for line in lines[:reach]), initial=0))
+    old_starts = last.starts
+    out = {}
+    for s, e, tree, depth in last.records:
+        l0 = bisect.bisect_right(old_starts, s) - 1
+        l1 = bisect.bisect_right(old_starts, e - 1) - 1
+        if l1 < reach and changed[l1 + 1] == changed[l0]:
+            out[starts[l0] + s - old_starts[l0]] = (starts[l1] + e - old_starts[l1], tree, depth)
+    return out
 
 
 _GC_LOCK = threading.Lock()
@@ -730,7 +818,21 @@ def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) ->
     """Parse and check an ``.lsys`` program; raises :class:`SourceError` for any problem."""
     with _collector_paused():
         src = preprocess(text, name, folder)
-        return _Builder(src).build(_syntax_tree(src))
+        key = (name, folder)
+        last = _LAST.get(key)
+        tree, records = _syntax_tree(src, _reuse_map(src, last) if last is not None else None)
+        builder = _Builder(src)
+        if records is not None:
+            builder.memo = _Memo(last)
+        model = builder.build(tree)
+        if records is not None:
+            last = _Last(src, records, builder.memo)
+            with _LAST_LOCK:  # the studio checks in several threads
+                _LAST.pop(key, None)
+                while len(_LAST) >= _LAST_KEEP:
+                    _LAST.pop(next(iter(_LAST)))
+                _LAST[key] = last
+        return model
 
 
 def parse_lsys_lark(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:

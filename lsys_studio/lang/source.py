@@ -296,10 +296,44 @@ def _expand(src: Source, text: str, lineno: int, hidden: frozenset[str], depth: 
 _BRACKET = re.compile(r"[(\[{)\]}]")
 
 
+_NOT_BRACKET = re.compile(r"[^(\[{)\]}\n]+")
+_ONE_KIND = str.maketrans("[{]}", "(())")
+
+
+def _line_brackets(brackets: str) -> tuple[int, int]:
+    """(unmatched closings, unmatched openings) of one line's brackets (all written '(' ')'); as many passes
+    as the line nests deep (the caller has seen it opens at most MAX_NESTING)."""
+    rest = brackets
+    while "()" in rest:
+        rest = rest.replace("()", "")
+    closes = rest.count(")")
+    return closes, len(rest) - closes
+
+
+def _nesting_within_limit(text: str) -> bool:
+    """True when no point of ``text`` is nested deeper than MAX_NESTING, decided line by line (a line's
+    brackets, reduced, are ``)^a (^b``: from depth d it ends at max(d - a, 0) + b and cannot go beyond d
+    plus its openings); False where that bound is passed and the exact scan must decide."""
+    depth = 0
+    seen: dict[str, tuple[int, int]] = {}
+    for line in _NOT_BRACKET.sub("", text).translate(_ONE_KIND).split("\n"):
+        if not line:
+            continue
+        if depth + line.count("(") > MAX_NESTING:
+            return False
+        known = seen.get(line)
+        if known is None:
+            known = seen[line] = _line_brackets(line)
+        closes, left = known
+        depth = max(depth - closes, 0) + left
+    return True
+
+
 def _check_nesting(src: Source, text: str) -> None:
     """Refuse nesting deeper than MAX_NESTING at the opening bracket that goes too deep (a text with fewer
-    openings than that cannot, and is not scanned)."""
-    if text.count("(") + text.count("[") + text.count("{") <= MAX_NESTING:
+    openings than that cannot, and is not scanned; one whose lines cannot is not scanned bracket by
+    bracket)."""
+    if text.count("(") + text.count("[") + text.count("{") <= MAX_NESTING or _nesting_within_limit(text):
         return
     depth = 0
     for m in _BRACKET.finditer(text):

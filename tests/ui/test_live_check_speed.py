@@ -25,8 +25,6 @@ def five_thousand_lines() -> str:
 
 
 @pytest.mark.realtime
-@pytest.mark.xfail(reason="issue 13, open: the fast parser checks a 5 000-line program in about 1.1 s, not 0.5 s",
-                   strict=False)
 def test_a_keystroke_in_a_5000_line_program_is_checked_within_half_a_second(qtbot, monkeypatch):
     text = five_thousand_lines()
     spent: list[tuple[float, float]] = []  # (wall, worker CPU) of each check: the real parser, measured
@@ -67,5 +65,7 @@ def test_a_keystroke_in_a_5000_line_program_is_checked_within_half_a_second(qtbo
         print(f"\nreal time NOT judged: the check took {wall:.2f} s for {cpu:.2f} s of CPU (the machine is too "
               f"busy); {took:.2f} s from the keystroke to the answer")
         return
+    print(f"\nchecked {took:.3f} s after the keystroke ({DEBOUNCE_MS} ms of it the debounce, the re-check "
+          f"{wall:.3f} s wall, {cpu:.3f} s CPU; the first check of the file {spent[0][0]:.3f} s wall)")
     assert took < 0.5, (f"checked {took:.2f} s after the keystroke ({DEBOUNCE_MS} ms of it the debounce, "
                         f"{cpu:.2f} s the parse)")
