@@ -11,6 +11,7 @@ error on a window of the text (see :func:`window_text`), so every message stays 
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 from lark import Token, Tree
@@ -48,6 +49,8 @@ _STRATEGY = re.compile(_WS + r"((?:first|random|specific-random|specific)\b)")
 _MODE = re.compile(_WS + r"((?:all|final)\b)")
 _LSYS_NAME = re.compile(_WS + rf"(?:({_CALL_OPEN})|({_NAME}))")
 _END = re.compile(_WS + r"\Z")
+_CALL_AFTER = re.compile(_WS + r"\(")  # a name then '(' (after white space): a call
+_WS_CHARS = " \t\f\r\n"
 # 'live NAME = SOURCE(...)': LIVE.2 outranks RUN where a statement starts ('live#' is LIVE then '#'), CALL_OPEN
 # outranks LIVE ('live(x) = 1;' is a development function); LIVE_KEY.3 outranks NAME where an argument starts
 _LIVE = re.compile(r"live\b")
@@ -58,7 +61,51 @@ _SIMPLE_ARGS = re.compile(rf"[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*(?:,[ \t]*(?:{_NUM
 _SIMPLE_ARG = re.compile(rf"[ \t,]*(?:({_NUMBER})|({_NAME}))")
 _ONE_ARG = re.compile(rf"[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*\)")  # the commonest: 'F(1)', 'A(x)'
 _INF = float("inf")
-_MT = ModuleTemplate
+_MT_SLOTS = tuple(ModuleTemplate.__dict__[f].__set__ for f in ("name", "args", "line", "column", "age"))
+assert [f.name for f in dataclasses.fields(ModuleTemplate)] == ["name", "args", "line", "column", "age"]
+
+
+def _MT(name: str, args, line: int, column: int, _new=object.__new__, _slots=_MT_SLOTS) -> ModuleTemplate:
+    """``ModuleTemplate(name, args, line, column)``, its slots filled directly (a frozen dataclass's
+    ``__init__`` sets each through ``object.__setattr__``: half the cost of a megabyte axiom's modules)."""
+    m = _new(ModuleTemplate)
+    set_name, set_args, set_line, set_column, set_age = _slots
+    set_name(m, name)
+    set_args(m, args)
+    set_line(m, line)
+    set_column(m, column)
+    set_age(m, None)
+    return m
+
+
+def _slot_setters(cls, names: str) -> tuple:
+    fields = names.split()
+    assert [f.name for f in dataclasses.fields(cls)] == fields, f"{cls.__name__}'s fields changed"
+    return tuple(getattr(cls, f).__set__ for f in fields)  # (line and column: slots of Expr)
+
+
+_NUM_SLOTS = _slot_setters(Num, "line column value")
+_VAR_SLOTS = _slot_setters(Var, "line column name")
+
+
+def _num(line: int, column: int, value: float, _new=object.__new__, _slots=_NUM_SLOTS) -> Num:
+    """``Num(line, column, value)``, filled as :func:`_MT` fills a template (axioms hold many numbers)."""
+    e = _new(Num)
+    set_line, set_column, set_value = _slots
+    set_line(e, line)
+    set_column(e, column)
+    set_value(e, value)
+    return e
+
+
+def _var(line: int, column: int, name: str, _new=object.__new__, _slots=_VAR_SLOTS) -> Var:
+    """``Var(line, column, name)``, filled as :func:`_num` fills a number."""
+    e = _new(Var)
+    set_line, set_column, set_name = _slots
+    set_line(e, line)
+    set_column(e, column)
+    set_name(e, name)
+    return e
 
 _OPS = {  # operator text -> (precedence level, lark token type)
     "||": (0, "expr__OROP"), "|": (0, "expr__OROP"), "&&": (1, "expr__ANDOP"), "&": (1, "expr__ANDOP"),
@@ -128,7 +175,7 @@ class _Parser:
         self.xnames: list[str] = []
         self.xdirty = False
         # the last word read as templates: all its modules made (no run to split, no timed module), and
-        # its '[' ']' balanced
+        # its '[' ']' balanced with no timed module in it (the runs left to split make no brackets)
         self.wpure = True
         self.wbalanced = True
         # top-level statements already read from the same text at the same place (see fast_parse), and
@@ -198,26 +245,24 @@ class _Parser:
         if self.trees:
             tree, pos, depth = self._binary(pos, 0)
         else:
-            tree, pos, depth, _line, _col = self._xbinary(pos, 0)
+            tree, pos, depth, _line, _col, _m = self._xbinary(pos, 0)
         if depth > self.depth:
             self.depth = depth
         return tree, pos
 
     # -- the same grammar building Expr nodes directly (what expr.from_tree makes of lark's trees)
     def _xbinary(self, pos: int, level: int):
-        left, pos, depth, line, col = self._xunary(pos)
-        text = self.text
+        """(Expr, offset after it, depth, line, column, the ``_OPERATOR`` match after it or None): each
+        level hands the operator it stopped at to the one above, so no operator is matched twice."""
+        left, pos, depth, line, col, m = self._xunary(pos)
         while True:
-            m = _OPERATOR.match(text, pos)
-            if m is None or m.lastindex != 2:
-                return left, pos, depth, line, col
+            if m is None or m.lastindex != 2:  # (a '^' was taken by _xunary)
+                return left, pos, depth, line, col, m
             op = m.group(2)
-            if op == "^":
-                return left, pos, depth, line, col
             lvl = _OPS[op][0]
             if lvl < level:
-                return left, pos, depth, line, col
-            right, pos, d2, _l, _c = self._xbinary(m.end(2), lvl + 1)
+                return left, pos, depth, line, col, m
+            right, pos, d2, _l, _c, m = self._xbinary(m.end(2), lvl + 1)
             if _constlike(left) and _constlike(right):
                 self.xdirty = True
             left = Binary(line, col, op, left, right)
@@ -233,7 +278,7 @@ class _Parser:
             atom, pos, depth, line, col = self._xatom(m, k)
             m = _OPERATOR.match(text, pos)
             if m is None or m.group(m.lastindex) != "^":
-                return atom, pos, depth, line, col
+                return atom, pos, depth, line, col, m
             chain: list = [([], atom, pos, depth, line, col)]
             pos = m.end(m.lastindex)
         else:
@@ -271,7 +316,7 @@ class _Parser:
                 acc = Unary(uline, ucol, op, acc)
                 depth += 1
                 line, col = uline, ucol
-        return acc, pos, depth, line, col
+        return acc, pos, depth, line, col, m
 
     def _xatom(self, m: re.Match, k: int):
         """(Expr, offset after it, depth, line, column where it starts, parentheses included)."""
@@ -282,19 +327,23 @@ class _Parser:
             v = float(text[s:e])
             if v == _INF:
                 self.xdirty = True
-            return Num(line, col, v), e, 0, line, col
+            return _num(line, col, v), e, 0, line, col
         if k == 3:
-            what, ps, pe = self._punct(e)
-            if what != "(":
+            after = text[e:e + 1]
+            if after == "(":
+                pe = e + 1
+            elif after and after in _WS_CHARS and (call := _CALL_AFTER.match(text, e)) is not None:
+                pe = call.end()
+            else:
                 self.xnames.append(text[s:e])
-                return Var(line, col, text[s:e]), e, 0, line, col
+                return _var(line, col, text[s:e]), e, 0, line, col
             self.xdirty = True
             args, pos, depth = self._xargs(pe)
             return Call(line, col, text[s:e], tuple(args or ())), pos, depth + 1, line, col
         if k == 2:
             self.xdirty = True
             return Str(line, col, text[s + 1:e - 1]), e, 0, line, col
-        inner, pos, depth, _l, _c = self._xbinary(e, 0)
+        inner, pos, depth, _l, _c, _m = self._xbinary(e, 0)
         what, ps, pe = self._punct(pos)
         if what != ")":
             raise _Fail
@@ -311,9 +360,9 @@ class _Parser:
                 v = float(m.group(1))
                 if v == _INF:
                     self.xdirty = True
-                return [Num(line, col, v)], m.end(), 0
+                return [_num(line, col, v)], m.end(), 0
             self.xnames.append(m.group(2))
-            return [Var(line, col, m.group(2))], m.end(), 0
+            return [_var(line, col, m.group(2))], m.end(), 0
         m = _SIMPLE_ARGS.match(self.text, pos)
         if m is not None:  # numbers and names only, on one line: no expression parser needed
             line, col0 = self._lc(pos)
@@ -325,10 +374,10 @@ class _Parser:
                     v = float(a.group(1))
                     if v == _INF:
                         self.xdirty = True
-                    args.append(Num(line, col0 + a.start(1), v))
+                    args.append(_num(line, col0 + a.start(1), v))
                 else:
                     names.append(a.group(2))
-                    args.append(Var(line, col0 + a.start(2), a.group(2)))
+                    args.append(_var(line, col0 + a.start(2), a.group(2)))
             return args, m.end(), 0
         what, ps, pe = self._punct(pos)
         if what == ")":
@@ -336,7 +385,7 @@ class _Parser:
         args = []
         depth = 0
         while True:
-            e, pos, d, _l, _c = self._xbinary(pos, 0)
+            e, pos, d, _l, _c, _m = self._xbinary(pos, 0)
             if d > depth:
                 depth = d
             args.append(e)
@@ -582,10 +631,10 @@ class _Parser:
                         v = float(m.group(_X_NUM))
                         if v == _INF:
                             self.xdirty = True
-                        arg = Num(line, m.start(_X_NUM) - lstart + 1, v)
+                        arg = _num(line, m.start(_X_NUM) - lstart + 1, v)
                     else:
                         self.xnames.append(m.group(_X_NAME))
-                        arg = Var(line, m.start(_X_NAME) - lstart + 1, m.group(_X_NAME))
+                        arg = _var(line, m.start(_X_NAME) - lstart + 1, m.group(_X_NAME))
                     if templates and len(head) == 2:
                         append(_MT(head[0], (arg,), line, s - lstart + 1))
                     else:
@@ -639,6 +688,7 @@ class _Parser:
                         if timed is not None:
                             append(timed[0])
                             pure = False
+                            brackets = -1  # its module may be a bracket: the builder checks them all
                             pos = timed[1]
                             lpos, line, lstart = self.lpos, self.line, self.lstart
                             nl = find("\n", lpos)

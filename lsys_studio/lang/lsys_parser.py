@@ -352,7 +352,7 @@ class _Builder:
                 out.append(self._make(name, args, line, col, pattern))
             else:  # a symbol, or a group's '(' or ')'
                 out.append(self._make(text, None, line, col, pattern))
-        if not pattern:
+        if not pattern and not (checked is not None and checked.balanced):  # (runs and calls make no brackets)
             self._check_brackets(out)
         return out
 
@@ -773,7 +773,7 @@ def _reuse_map(src: Source, last: _Last) -> dict[int, tuple[int, Tree, int]]:
     changed = [0]  # changed lines before each line
     count = 0
     colmaps, old_maps = src.colmaps, last.colmaps
-    for i, (a, b) in enumerate(zip(old, lines)):
+    for i, (a, b) in enumerate(zip(old, lines, strict=False)):
         if a != b or (i < len(colmaps) and colmaps[i]) or (i < len(old_maps) and old_maps[i]):
             if not same_count:
                 break

@@ -124,3 +124,18 @@ def test_the_line_by_line_nesting_check_never_passes_what_the_bracket_scan_refus
             raise AssertionError("a line opening no more than the limit was refused")
     finally:
         source.MAX_NESTING = old
+
+
+def test_the_fast_parser_fills_every_field_of_a_module_template():
+    """The parser fills a ModuleTemplate's slots itself (lsys_fast_parser._MT): a field added to the class
+    must be added there too."""
+    import dataclasses
+
+    from lsys_studio.lang.expr import Num
+    from lsys_studio.lang.lsys_fast_parser import _MT
+    from lsys_studio.lang.lsystem_model import ModuleTemplate
+
+    assert [f.name for f in dataclasses.fields(ModuleTemplate)] == ["name", "args", "line", "column", "age"]
+    made = _MT("F", (Num(1, 3, 2.0),), 1, 1)
+    assert made == ModuleTemplate("F", (Num(1, 3, 2.0),), 1, 1) and made.age is None
+    assert hash(made) == hash(ModuleTemplate("F", (Num(1, 3, 2.0),), 1, 1))
