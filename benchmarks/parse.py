@@ -8,6 +8,8 @@ builder; they differ in how the text becomes a tree. Targets: at least 1 MB/s, a
 KB at 20 000 productions within 1.5x of that at 1 000.
 
 Times are CPU seconds of this process (best of ``--repeat``), so other work on a shared machine counts less.
+Every row parses from nothing; the re-check row (a keystroke in the 5 000-production program) parses the
+text after the keystroke once its version before was parsed, as the studio does.
 Run: ``python benchmarks/parse.py`` (``--quick``: smaller sizes and no lark on the largest).
 """
 
@@ -21,6 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lsys_studio.errors import SourceError  # noqa: E402
+from lsys_studio.lang import lsys_parser  # noqa: E402
 from lsys_studio.lang.lsys_parser import parse_lsys, parse_lsys_lark  # noqa: E402
 
 
@@ -50,10 +53,13 @@ def markov_program(pieces: int = 60) -> str | None:
     return learn([str(p) for p in paths], 2, part=1).to_lsys()
 
 
-def cpu(fn, text: str, repeat: int) -> tuple[float, str]:
-    """Best CPU time of ``repeat`` runs, and what came out (ok, or the first line of the error)."""
+def cpu(fn, text: str, repeat: int, fresh: bool = True) -> tuple[float, str]:
+    """Best CPU time of ``repeat`` runs, and what came out (ok, or the first line of the error). ``fresh``:
+    each run parses from nothing (what the file's last parse left for the next is forgotten first)."""
     best, what = float("inf"), ""
     for _ in range(repeat):
+        if fresh:
+            lsys_parser._LAST.clear()
         t0 = time.process_time()
         try:
             fn(text, "bench.lsys")
@@ -98,6 +104,17 @@ def main() -> None:
             print("Markov program: music21 is not installed; row skipped")
         else:
             row(f"Markov, 60 chorales ({len(text.splitlines()):,} lines)", text, args.repeat, True)
+    n = sizes[1]
+    text = productions(n)
+    edited = text.replace("P17(x) : x < 17", "P17(x) : x < 18", 1)
+    fresh, _ = cpu(parse_lsys, edited, args.repeat)
+    again = float("inf")
+    for _ in range(args.repeat):  # the studio's re-check after a keystroke: the file's last parse reused
+        lsys_parser._LAST.clear()
+        parse_lsys(text, "bench.lsys")
+        again = min(again, cpu(parse_lsys, edited, 1, fresh=False)[0])
+    print(f"{n:,} productions, one keystroke re-checked: {again:.3f} s (a fresh parse of the same text "
+          f"{fresh:.3f} s, {fresh / again:.1f}x)")
     ratio = per_kb[sizes[-1]] / per_kb[sizes[0]]
     print(f"linearity: time per KB at {sizes[-1]:,} productions / at {sizes[0]:,} = {ratio:.2f} "
           f"(target <= 1.5: {'met' if ratio <= 1.5 else 'NOT met'})")
