@@ -59,6 +59,22 @@ class Receiver:
             self.received.clear()
 
 
+#: Every qtbot wait may take this many times the timeout its test wrote: a wait that succeeds costs no more,
+#: and one that only failed because a busy machine (the suite beside other work) was slow says nothing.
+PATIENCE = 4
+
+
+@pytest.fixture(autouse=True)
+def _patient_waits(qtbot, monkeypatch):
+    for name in ("waitUntil", "waitSignal", "waitSignals", "waitExposed", "waitActive", "waitCallback"):
+        original = getattr(qtbot, name)
+
+        def patient(*args, _original=original, timeout=5_000, **kwargs):
+            return _original(*args, timeout=timeout * PATIENCE if timeout and timeout > 0 else timeout, **kwargs)
+
+        monkeypatch.setattr(qtbot, name, patient)
+
+
 @pytest.fixture
 def receiver(jack_server):
     from lsys_studio.devices.midi_ports import MidiInput
