@@ -820,7 +820,7 @@ class _Parser:
                 raise _Fail
             word = Tree("word", items)
             if not self.trees:
-                word.checked = Checked(self)
+                word.checked = self._checked()
             semi, pos = self._semi(pos)
             return self._stmt("axiom_stmt", [word, semi], s, semi), pos
         if kw == "set":
@@ -1051,6 +1051,12 @@ class _Parser:
         semi = self._tok("SEMI", ps, pe)
         return self._stmt("production", [pred, cond, arrow, succ, weight, semi], s, semi), pe
 
+    def _checked(self) -> Checked:
+        """What the expressions read since the last reset (the list handed over: later reads go to a new one)."""
+        checked = Checked(self)
+        self.xnames, self.xdirty = [], False
+        return checked
+
     def _xproduction(self, m: re.Match, s: int) -> tuple[Tree, int]:
         """:meth:`production` for the model builder: no tokens (the builder reads none of a production's),
         the successor's modules made where they can be, and what the builder need not check again."""
@@ -1084,7 +1090,7 @@ class _Parser:
         if what == ":":
             self.xnames, self.xdirty = [], False
             cond, pos = self.expr(pe)
-            cond_checked = Checked(self)
+            cond_checked = self._checked()
             what, ps, pe = self._punct_word(pos)
         if what != "->":
             raise _Fail
@@ -1093,7 +1099,7 @@ class _Parser:
         succ = None
         if items:
             succ = Tree("word", items)
-            succ.checked = Checked(self)
+            succ.checked = self._checked()
         what, ps, pe = self._punct_word(pos)
         weight = None
         if what == ":":
