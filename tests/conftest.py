@@ -219,3 +219,20 @@ def pytest_runtest_teardown(item: pytest.Item) -> None:
                     "GUI tests need the Xvfb screen (use the qapp/qtbot fixtures, or a child process)",
                     pytrace=False)
 
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """A test process that has not exited two minutes after its session ended is stuck in some thread's or
+    library's teardown (seen once after a 3D-view test): print every thread's stack, so the hang is found,
+    and exit with the session's own status instead of holding CI until its time limit."""
+    import faulthandler
+    import threading
+
+    def stuck() -> None:
+        time.sleep(120)
+        print("\npytest: the process did not exit 120 s after the session ended; its threads:", file=sys.stderr,
+              flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        os._exit(int(exitstatus))
+
+    threading.Thread(target=stuck, name="exit-watchdog", daemon=True).start()
