@@ -47,7 +47,7 @@ __all__ = ["LSystemComposition", "MARKER_STEPS", "is_turtle_program"]
 #: and modules read by the players, over all its derivation steps.
 MAX_PIECE_EVENTS = 150_000
 MAX_PIECE_MODULES = 1_500_000
-_STEP_COST = 30  # a derivation step costs as much as reading this many modules (a one-module word too)
+_STEP_COST = 10  # a derivation step costs as much as reading this many modules (a one-module word too)
 #: Up to this many steps, each step boundary gets a section marker unless the file says ``set markers = 0``.
 MARKER_STEPS = 16
 #: Notes name the production that made them (see :mod:`lsys_studio.develop.provenance`) while words stay

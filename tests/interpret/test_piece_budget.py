@@ -25,11 +25,11 @@ def test_a_billion_steps_are_refused_at_once_at_set_steps(rule, interpret):
     assert time.process_time() - began < 1.0
     d = err.value.first
     assert (d.file, d.line, d.column) == ("forever.lsys", 1, 1) and d.length == len("set steps = 1000000000;")
-    assert "the piece is too large: at least 30,000,000,030 modules read by derivation step 1000000000" in d.message
+    assert "the piece is too large: at least 10,000,000,010 modules read by derivation step 1000000000" in d.message
 
 
 @pytest.mark.parametrize("axiom, rule, what, step", [("C " * 100, "C -> C;", "150,100 events", 1500),
-                                                     ("X " * 1000, "X -> X;", "1,500,710 modules read", 1456)])
+                                                     ("X " * 1000, "X -> X;", "1,500,860 modules read", 1485)])
 def test_steps_that_fit_stop_where_the_piece_budget_is_spent(axiom, rule, what, step):
     model = parse_lsys(f"set steps = 10000;\naxiom: {axiom};\n{rule}\n", "long.lsys")
     with pytest.raises(GrowthLimitError) as err:
@@ -41,7 +41,7 @@ def test_interpret_final_counts_the_steps_it_derives_without_playing():
     model = parse_lsys("set steps = 10000;\ninterpret final;\naxiom: " + "X " * 1000 + ";\nX -> X;\n", "final.lsys")
     with pytest.raises(GrowthLimitError) as err:
         perform(LSystemComposition(model, beats=None))
-    assert "modules read by derivation step 1456 " in err.value.first.message
+    assert "modules read by derivation step 1485 " in err.value.first.message
 
 
 def test_a_piece_within_the_budget_plays_whole():
