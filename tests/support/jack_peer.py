@@ -5,7 +5,7 @@ cycle (sub-millisecond), on this machine's monotonic clock in nanoseconds. The D
 ``lsys_studio.midi`` (labels from PyPI ``timecode``, nibbles packed by hand), so the chaser is tested
 against a second implementation, not against itself.
 
-    python jack_peer.py receive NAME            # prints "ready"; records until stdin closes; prints JSON
+    python jack_peer.py receive NAME [--cycles] # prints "ready"; records until stdin closes; prints JSON
     python jack_peer.py daw NAME PLAN_JSON      # prints "ready"; on "go" plays the plan; prints JSON
 
 The same file drives them (``peer``, ``finish``, ``chase_daw``) for the tests and the benchmark, which
@@ -22,7 +22,9 @@ broken device: a SysEx without its F7, random bytes). :class:`Timeline` gives th
 
 from __future__ import annotations
 
+import array
 import bisect
+import gc
 import json
 import random
 import subprocess
@@ -57,22 +59,46 @@ class Peer:
         print("ready", flush=True)
 
 
-def receive(name: str) -> None:
+def receive(name: str, cycles: bool = False) -> None:
+    """Record what arrives on ``NAME:in`` until stdin closes; print it as JSON ``[[t_ns, hex], ...]``, or with
+    ``cycles`` as ``{"events": ..., "cycles": [[frame_time, start_ns], ...], "rereads": n}`` (every cycle run).
+
+    A cycle JACK runs this client for twice (after a missed cycle) whose input is unchanged is the same
+    buffer read again: it is not recorded twice (``rereads`` counts them). The collector is off while
+    recording, so a collection never makes this receiver miss a cycle (measured: it did, and lost messages).
+    """
     peer = Peer(name)
     port = peer.client.midi_inports.register("in")
     events: list[tuple[int, bytes]] = []
+    ran = array.array("q")  # frame time, start ns of every cycle run (twice for a cycle run twice)
+    last: list = [None, None]  # the frame time of the last cycle read and what it held
+    rereads = [0]
 
     @peer.client.set_process_callback
     def process(frames: int) -> None:
-        start = None
-        for offset, data in port.incoming_midi_events():
-            start = peer.cycle_start_ns() if start is None else start
-            events.append((start + round(offset * peer.ns_per_frame), bytes(data)))
+        start = peer.cycle_start_ns()
+        lft = peer.client.last_frame_time
+        if cycles:
+            ran.extend((lft, start))
+        got = [(offset, bytes(data)) for offset, data in port.incoming_midi_events()]
+        if lft == last[0] and got == last[1]:
+            rereads[0] += bool(got)
+            return
+        last[0], last[1] = lft, got
+        for offset, data in got:
+            events.append((start + round(offset * peer.ns_per_frame), data))
 
+    gc.disable()
     peer.start()
     sys.stdin.read()  # until the test closes our stdin
     peer.client.deactivate()
-    print(json.dumps([[t, d.hex()] for t, d in events]), flush=True)
+    gc.enable()
+    recorded = [[t, d.hex()] for t, d in events]
+    if cycles:
+        pairs = [[ran[i], ran[i + 1]] for i in range(0, len(ran), 2)]
+        print(json.dumps({"events": recorded, "cycles": pairs, "rereads": rereads[0]}), flush=True)
+    else:
+        print(json.dumps(recorded), flush=True)
     peer.client.close()
 
 
@@ -212,6 +238,71 @@ def daw(name: str, plan: list[dict]) -> None:
 
 # --- driving the peers from the tests (fixture ``jack_peers``) and from benchmarks/timing.py -----------
 
+
+def delivery(plan: list, received: dict, writer: dict, period_ns: float) -> dict:
+    """What became of each message of ``plan`` ((deadline ns, bytes-like), unique messages) sent through the
+    frame-accurate output with ``log_cycles`` (``writer``: its cycle_report) into ``receive --cycles``.
+
+    ``lost``: sent, never received (exact: messages are unique); of them ``by_writer`` the writer never wrote
+    and ``in_jack`` it wrote in a cycle the receiver did not read. ``duplicates``: extra arrivals;
+    ``in_order``: first arrivals in the order sent. ``kept``/``missed``: |arrival - deadline| in ns of the
+    messages whose deadline falls in a cycle JACK kept (the receiver's cycle holding the deadline and the one
+    before it were each run once, by the writer and the receiver, and it began a period after the one before
+    and a period before the one after, within half a period) / in one it missed (run twice, skipped by either,
+    started late, or a gap between the receiver's cycles, where the driver woke late). ``lost_in_unread_cycles``:
+    lost messages the writer wrote in a cycle the receiver never ran (JACK's, by construction).
+    ``kept_worst_written_late``: the worst of ``kept`` was written this many cycles after its own (0: in it).
+    """
+    sent = [bytes(m.bytes() if hasattr(m, "bytes") else m).hex() for _, m in plan]
+    first: dict[str, int] = {}
+    order: list[str] = []
+    for t, h in received["events"]:
+        if h not in first:
+            first[h] = t
+            order.append(h)
+    wanted = set(sent)
+    arrived = [h for h in order if h in wanted]
+    lost = [h for h in sent if h not in first]
+    written = writer.get("written", 0)
+    cycles = sorted(received["cycles"], key=lambda c: c[1])  # by start (a re-run may stamp a hair earlier)
+    starts = [start for _, start in cycles]
+    r_runs: dict[int, int] = {}
+    for lft, _ in cycles:
+        r_runs[lft] = r_runs.get(lft, 0) + 1
+    w_runs: dict[int, int] = {}
+    for lft in writer.get("ran", []):
+        w_runs[lft] = w_runs.get(lft, 0) + 1
+    period_frames = writer.get("period")
+    kept, missed = [], []
+    index = {h: k for k, h in enumerate(sent)}
+    written_in = writer.get("written_in", [])
+    worst = (-1, None)  # the worst error in a kept cycle, and how many cycles after its own it was written
+    for (deadline, _), h in zip(plan, sent, strict=True):
+        if h not in first:
+            continue
+        error = abs(first[h] - deadline)
+        i = bisect.bisect_right(starts, deadline) - 1
+        ok = 0 < i < len(starts) - 1 and deadline < starts[i] + period_ns
+        ok = ok and all(abs(b - a - period_ns) < period_ns / 2  # the cycles around it a period apart
+                        for a, b in ((starts[i - 1], starts[i]), (starts[i], starts[i + 1])))
+        if ok:
+            lft, before = cycles[i][0], cycles[i - 1][0]
+            step = (lft - before) & 0xFFFFFFFF
+            ok = (r_runs.get(lft) == 1 and r_runs.get(before) == 1 and w_runs.get(lft) == 1
+                  and w_runs.get(before) == 1 and (period_frames is None or step == period_frames))
+            if ok and error > worst[0] and index[h] < len(written_in) and period_frames:
+                late = ((written_in[index[h]] - lft + (1 << 31)) & 0xFFFFFFFF) - (1 << 31)
+                worst = (error, late / period_frames)
+        (kept if ok else missed).append(error)
+    by_writer = max(0, len(sent) - written)
+    return {"sent": len(sent), "lost": len(lost), "by_writer": by_writer, "in_jack": len(lost) - by_writer,
+            "lost_in_unread_cycles": sum(index[h] < len(written_in) and written_in[index[h]] not in r_runs
+                                         for h in lost),
+            "duplicates": sum(h in wanted for _, h in received["events"]) - len(arrived),
+            "in_order": arrived == [h for h in sent if h in first], "kept": kept, "missed": missed,
+            "rereads": received.get("rereads", 0), "kept_worst_written_late": worst[1]}
+
+
 PEER = Path(__file__)
 
 
@@ -284,6 +375,6 @@ def chase_daw(name: str, plan: list[dict], sample_s: float | None = 0.005, linge
 
 if __name__ == "__main__":
     if sys.argv[1] == "receive":
-        receive(sys.argv[2])
+        receive(sys.argv[2], cycles="--cycles" in sys.argv[3:])
     else:
         daw(sys.argv[2], json.loads(sys.argv[3]))
