@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from lsys_studio.develop.budget import WorkBudget
 from lsys_studio.develop.context import INTERVALS_SETTING, match_events, sound_token, transpose_name
 from lsys_studio.develop.discrete import _diag, _uses_keyed
+from lsys_studio.develop.memory import keep_freed_memory
 from lsys_studio.develop.timed_state import TimedState
 from lsys_studio.develop.timed_word import (
     _MASK,
@@ -97,6 +98,7 @@ class TimedSystem:
 
     def __init__(self, model: LSystem, size_limit: int | None = None, epsilon: float = EPSILON,
                  work_limit: int | None = None, live: LiveInputs | None = None):
+        keep_freed_memory()  # its states copy and free many small lists a frame: keep the heap, not re-fault it
         self.model = model
         self.work_limit = work_limit  # word_at's budget (develop/budget.py); None: its default
         self.size_limit = size_limit if size_limit is not None else model.size_limit
