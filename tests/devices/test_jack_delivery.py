@@ -89,8 +89,10 @@ def test_the_writer_loses_nothing_on_the_default_server(jack_server, jack_peers,
               f"{missed} JACK cycles missed; writer threads {out.scheduling}")
         if report["by_writer"]:
             return f"the writer never wrote {report['by_writer']} of {report['sent']} messages"
-        if not report["in_order"]:
-            return "what arrived is out of order"
+        # a missed cycle can run the receiver late or twice: arrival order is JACK's then, not the writer's
+        # (the synchronous server's test above judges the order on every run)
+        if missed == 0 and not report["in_order"]:
+            return "what arrived is out of order though JACK missed no cycle"
         if missed == 0 and (report["lost"] or report["duplicates"]):
             return f"{report['lost']} lost, {report['duplicates']} twice though JACK missed no cycle"
         return None

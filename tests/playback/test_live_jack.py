@@ -139,7 +139,9 @@ def test_a_phrase_played_into_the_input_is_answered(jack_peers, realtime, sent_l
     def content(result, missed):
         sent, _report, _got, rendered = result
         pitches = [m.note for _t, m in _ons(sent)]
-        if not pitches or pitches[:2] != [81, 77] or set(pitches) != {81, 77}:
+        # a missed JACK cycle can lose part of the call on its way in; the take (what the input got) rendered
+        # again must still give exactly what was sent, answer or none
+        if (missed == 0 or pitches) and (not pitches or pitches[:2] != [81, 77] or set(pitches) != {81, 77}):
             return f"the call was not answered A5 F5: {pitches}"
         if [(m.note, m.velocity) for _t, m in _ons(sent)] != rendered:
             return f"the take renders to other notes: sent {pitches}, rendered {[p for p, _v in rendered]}"
