@@ -4,8 +4,6 @@ field (spans, warnings included) or the same error at the same place."""
 
 from __future__ import annotations
 
-import time
-
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -60,16 +58,11 @@ def test_a_keystroke_reuses_every_other_production_and_changes_only_its_own():
     lsys_parser._LAST.clear()
     before = parse_lsys(text, "big.lsys")
     edited = text.replace("P17(x) : x < 17", "P17(x) : x < 18", 1)
-    started = time.process_time()
     after = parse_lsys(edited, "big.lsys")
-    again = time.process_time() - started
     assert after.productions[17].condition.right.value == 18
     assert after.productions[16] is before.productions[16] and after.productions[18] is before.productions[18]
     assert after.productions[17] is not before.productions[17]
-    assert model_difference(_fresh(edited, "big.lsys"), after) is None
-    started = time.process_time()
-    _fresh(edited, "big.lsys")
-    assert again < time.process_time() - started  # the reuse is what made it cheaper (same run)
+    assert model_difference(_fresh(edited, "big.lsys"), after) is None  # (its speed: benchmarks/parse.py)
 
 
 def test_a_line_added_above_reuses_nothing_below_and_stays_exact():
