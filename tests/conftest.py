@@ -228,6 +228,9 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     import faulthandler
     import threading
 
+    if hasattr(session.config, "workerinput"):
+        return  # an xdist worker waits for its controller after its session: only the controller is watched
+
     def stuck() -> None:
         time.sleep(120)
         print("\npytest: the process did not exit 120 s after the session ended; its threads:", file=sys.stderr,
