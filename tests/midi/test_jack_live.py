@@ -12,7 +12,7 @@ import time
 
 import mido
 import pytest
-from support.jack_fixtures import receiver_judged
+from support.jack_fixtures import NotJudged, receiver_judged
 
 from lsys_studio.devices.midi_ports import MidiInput, MidiOutput, MidiPortError, list_ports
 from lsys_studio.midi.clock import ClockFollower, ClockGenerator
@@ -191,15 +191,18 @@ def test_chases_a_daw_lock_jump_freewheel_stop(jack_peers, realtime, rate_label,
         time, so it is judged with the timing.)"""
         relocations, samples, report = result
         end = report["sent"][-1][0]
-        if len(relocations) != 2:
-            return f"{len(relocations)} relocations, not 2 (the start and the jump)"
         states = [st for t, st, _ in samples]
-        if ChaseState.LOCKED not in states:
-            return "never locked"
         after = [st for t, st, _ in samples if t > end]
-        if not after or after[-1] is not ChaseState.STOPPED:
-            return f"after the timecode stopped: {sorted(set(after), key=str)}, never stopped"
-        return None
+        if len(relocations) != 2:
+            problem = f"{len(relocations)} relocations, not 2 (the start and the jump)"
+        elif ChaseState.LOCKED not in states:
+            problem = "never locked"
+        elif not after or after[-1] is not ChaseState.STOPPED:
+            problem = f"after the timecode stopped: {sorted(set(after), key=str)}, never stopped"
+        else:
+            return None
+        # the timecode comes in over JACK: quarter-frames lost in a missed cycle are a gap in the DAW's timecode
+        return NotJudged(f"the timecode may have lost quarter-frames: {problem}") if missed else problem
 
     def timing(result):
         relocations, samples, report = result

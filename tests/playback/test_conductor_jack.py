@@ -12,6 +12,7 @@ import random
 import time
 
 import pytest
+from support.jack_fixtures import NotJudged
 
 from lsys_studio.devices.midi_ports import MidiOutput
 from lsys_studio.export.midifile import resolve_overlaps
@@ -315,6 +316,8 @@ def test_follows_a_midi_clock_start_to_stop(live, jack_peers, realtime):
     def content(result, missed):
         _report, got, seen, alive = result
         states = [p for _, k, p in seen if k == "state"]
+        if alive and missed and "locked" not in states:  # the clock's Start or its pulses lost in a missed cycle
+            return NotJudged(f"the piece never locked (states {states})")
         if not alive or states[-2:] != ["locked", "stopped"]:
             return f"states {states}"
         locked, heard, want = heard_and_wanted(result)

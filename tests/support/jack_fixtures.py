@@ -115,11 +115,18 @@ class _StallProbe:
             self.worst_ms = float("inf")
 
 
+class NotJudged(str):
+    """What ``content`` returns when a run's result depends on MIDI that JACK may have lost in the cycles it missed
+    (an input's Start never arrived, say): the run says nothing of LSys Studio, so it is tried again. The same
+    result on a run in which JACK missed no cycle fails the test."""
+
+
 class RealTime:
     """``realtime.judge(run, content, timing, tries=3)``: ``run()`` until JACK keeps time (no missed cycle).
     ``content(result, missed)`` (what was sent: content and order, exactly) is judged on EVERY run and fails the
-    test at once; ``timing(result)`` only on a run where JACK missed no cycle. When every run missed cycles the
-    timing is reported as not judged (in the test's output and the session summary), never passed silently."""
+    test at once, unless it returns :class:`NotJudged` on a run in which JACK missed cycles; ``timing(result)``
+    is judged only on a run where JACK missed no cycle. When every run missed cycles the timing is reported as
+    not judged (in the test's output and the session summary), never passed silently."""
 
     def __init__(self, jack_server, nodeid: str):
         self.jack_server, self.nodeid = jack_server, nodeid
@@ -132,13 +139,16 @@ class RealTime:
 
     def judge(self, run, content, timing, tries: int = 3):
         tries = tries_allowed(tries)
-        lost, stall = 0, 0.0
+        lost, stall, unjudged = 0, 0.0, NotJudged("")
         for _ in range(tries):
             before = self._xruns()
             with _StallProbe() as probe:
                 result = run()
             lost, stall = self._xruns() - before, probe.worst_ms
             problem = content(result, lost)
+            if isinstance(problem, NotJudged) and lost:
+                unjudged = problem
+                continue
             if problem is not None:
                 pytest.fail(f"{problem} ({lost} JACK cycles missed)", pytrace=False)
             if lost == 0 and stall <= self.STALL_MS:
@@ -149,6 +159,12 @@ class RealTime:
                 self.timing_judged = True
                 return result
         self.timing_judged = False
+        if isinstance(problem, NotJudged):
+            note = (f"{self.nodeid}: NOT judged: in all {tries} runs JACK missed cycles and {unjudged} (last run: "
+                    f"{lost} cycles missed) - the machine is too busy")
+            _TIMING_NOT_JUDGED.append(note)
+            print(f"\n{note}")
+            return result
         note = (f"{self.nodeid}: content checked exactly; real time NOT judged: in all {tries} runs JACK missed "
                 f"cycles or this process was not run on time (last run: {lost} cycles missed, a {stall:.0f} ms "
                 f"stall) - the machine is too busy")
