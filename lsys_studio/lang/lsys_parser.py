@@ -799,7 +799,13 @@ _GC_HOLDERS = [0, False]  # parses running (any thread), and whether the collect
 def _collector_paused():
     """The cyclic garbage collector paused while any parse runs (it is one for the process; the studio checks
     in several threads): a large program makes hundreds of thousands of small objects and no cycles, and the
-    collector's passes over them made parsing super-linear. It is back on when the last parse ends."""
+    collector's passes over them made parsing super-linear. It is back on when the last parse ends.
+
+    Then, where nothing is frozen (``gc.freeze``: the studio's GcPolicy freezes what lives), what the parse
+    made is put in the oldest generation at once (a freeze and an unfreeze: two list splices), where the
+    young collections that would scan the model only to move it there (about 8 % of a large parse) leave it:
+    the model lives as long as the caller keeps it, and a full collection scans it as before. The caller's
+    own young objects move with it; nothing is frozen afterwards."""
     with _GC_LOCK:
         if _GC_HOLDERS[0] == 0:
             _GC_HOLDERS[1] = gc.isenabled()
@@ -811,6 +817,9 @@ def _collector_paused():
         with _GC_LOCK:
             _GC_HOLDERS[0] -= 1
             if _GC_HOLDERS[0] == 0 and _GC_HOLDERS[1]:
+                if gc.get_freeze_count() == 0:
+                    gc.freeze()
+                    gc.unfreeze()
                 gc.enable()
 
 

@@ -302,7 +302,7 @@ _ONE_KIND = str.maketrans("[{]}", "(())")
 
 def _line_brackets(brackets: str) -> tuple[int, int]:
     """(unmatched closings, unmatched openings) of one line's brackets (all written '(' ')'); as many passes
-    as the line nests deep (the caller has seen it opens at most MAX_NESTING)."""
+    as the line nests deep (the caller has seen it nests at most MAX_NESTING deep)."""
     rest = brackets
     while "()" in rest:
         rest = rest.replace("()", "")
@@ -310,17 +310,42 @@ def _line_brackets(brackets: str) -> tuple[int, int]:
     return closes, len(rest) - closes
 
 
+def _line_peaks(brackets: str) -> tuple[int, int]:
+    """(M, P) of one line's brackets (all written '(' ')'): entered at depth d, the exact scan (a ')' at depth
+    0 closes nothing) reaches at most max(d + M, P) on the line, M the highest prefix balance and P the
+    highest rise above an earlier low."""
+    bal = low = top = rise = 0
+    for c in brackets:
+        if c == "(":
+            bal += 1
+            if bal > top:
+                top = bal
+            if bal - low > rise:
+                rise = bal - low
+        else:
+            bal -= 1
+            if bal < low:
+                low = bal
+    return top, rise
+
+
 def _nesting_within_limit(text: str) -> bool:
     """True when no point of ``text`` is nested deeper than MAX_NESTING, decided line by line (a line's
-    brackets, reduced, are ``)^a (^b``: from depth d it ends at max(d - a, 0) + b and cannot go beyond d
-    plus its openings); False where that bound is passed and the exact scan must decide."""
+    brackets, reduced, are ``)^a (^b``: from depth d it ends at max(d - a, 0) + b; it cannot go beyond d
+    plus its openings, and where that bound is passed its peaks (:func:`_line_peaks`) tell exactly); False
+    where the limit is passed and the exact scan must find where."""
     depth = 0
     seen: dict[str, tuple[int, int]] = {}
+    peaks: dict[str, tuple[int, int]] = {}
     for line in _NOT_BRACKET.sub("", text).translate(_ONE_KIND).split("\n"):
         if not line:
             continue
         if depth + line.count("(") > MAX_NESTING:
-            return False
+            known = peaks.get(line)
+            if known is None:
+                known = peaks[line] = _line_peaks(line)
+            if depth + known[0] > MAX_NESTING or known[1] > MAX_NESTING:
+                return False
         known = seen.get(line)
         if known is None:
             known = seen[line] = _line_brackets(line)
