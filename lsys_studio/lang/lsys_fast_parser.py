@@ -19,7 +19,7 @@ from lark.tree import Meta
 
 from lsys_studio.lang.expr import Binary, Call, Num, Str, Unary, Var
 from lsys_studio.lang.functions import CONSTANTS
-from lsys_studio.lang.lsystem_model import ModuleTemplate
+from lsys_studio.lang.lsystem_model import ModuleTemplate, new_template
 
 __all__ = ["fast_parse", "fast_parse_records", "FastParseError", "window_text", "Checked"]
 
@@ -29,15 +29,19 @@ _RUN = r"[A-Za-z][A-Za-z0-9_#&@]*"
 _SYMCHAR = r"[+\-&^\\\/|\[\]!%.,~$*@?']"
 _NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _NAME = r"[A-Za-z_][A-Za-z0-9_]*"
+_RUN_P = r"[A-Za-z][A-Za-z0-9_#&@]*+"  # possessive: a match never ends inside a run or a name
+_NAME_P = r"[A-Za-z_][A-Za-z0-9_]*+"
+_SYMCHAR_NP = r"[+\-&^\\\/|\[\]!%.,~$*@?']"  # (SYMCHAR has no '(' or ')')
 
 # Terminals in the order lark's lexer tries them (priority, then width): ARROW.3, then CALL_OPEN.2 before
 # TCOMMA.2 (so ',(' opens a call), then RUN, SYMCHAR and the one-character punctuation.
 _WORD = re.compile(_WS + rf"(?:(->)|({_CALL_OPEN})|(,)|({_RUN})|({_SYMCHAR})|([<>;():={{}}])|(\S))")
 _W_ARROW, _W_CALL, _W_TCOMMA, _W_RUN, _W_SYM, _W_PUNCT = 1, 2, 3, 4, 5, 6
-# The same for the model builder's words, with a call of one number or name ('F(1)', 'A(x)') as one match
-_XWORD = re.compile(_WS + rf"(?:(->)|({_CALL_OPEN})(?:[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*(\)))?|(,)|({_RUN})|"
-                    rf"({_SYMCHAR})|([<>;():={{}}])|(\S))")
-_X_ARROW, _X_CALL, _X_NUM, _X_NAME, _X_ARG_END, _X_TCOMMA, _X_RUN, _X_SYM, _X_PUNCT = range(1, 10)
+# The same for the model builder's words, with a call of one number or name ('F(1)', 'A(x)') as one match, and a
+# call whose arguments are simple expressions on its line ('A(3, 4)', 'P(x+1)': _S_EXPR below) as another
+_XWORD = None  # (compiled below, after _S_EXPR)
+_X_ARROW, _X_CALL, _X_NUM, _X_NAME, _X_ARG_END, _X_LIST, _X_LIST_END, _X_TCOMMA, _X_RUN, _X_SYM, _X_PUNCT = \
+    range(1, 12)
 _OPERAND = re.compile(_WS + rf"(?:({_NUMBER})|(\"[^\"\n]*\")|({_NAME})|(\()|([-+!]))")
 _OPERATOR = re.compile(_WS + r"(?:(->)|(\|\||\||&&|&|==|!=|<=|>=|<|>|[-+*/%^]))")
 _PUNCT = re.compile(_WS + r"(?:(->)|([;:=(){}/,]))")
@@ -48,6 +52,9 @@ _WSYM = re.compile(_WS + rf"(?:({_RUN})|({_SYMCHAR})|(;))")
 _STRATEGY = re.compile(_WS + r"((?:first|random|specific-random|specific)\b)")
 _MODE = re.compile(_WS + r"((?:all|final)\b)")
 _LSYS_NAME = re.compile(_WS + rf"(?:({_CALL_OPEN})|({_NAME}))")
+# 'module A, B, ...;' after its keyword (the model builder's path: one match for thousands of names)
+_MODULE_LIST = re.compile(rf"{_WS}({_NAME_P}(?:{_WS},{_WS}{_NAME_P})*){_WS};")
+_NAME_RE = re.compile(_NAME)
 _END = re.compile(_WS + r"\Z")
 _CALL_AFTER = re.compile(_WS + r"\(")  # a name then '(' (after white space): a call
 _WS_CHARS = " \t\f\r\n"
@@ -56,26 +63,42 @@ _WS_CHARS = " \t\f\r\n"
 _LIVE = re.compile(r"live\b")
 _CALL_ONLY = re.compile(_WS + rf"({_CALL_OPEN})")
 _LIVE_KEY = re.compile(_WS + r"((?:default|min|max|channel)\b(?!\s*\())")
-# Arguments that are numbers or names only, on one line, e.g. '1, x)' (a name followed by '(' is a call)
-_SIMPLE_ARGS = re.compile(rf"[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*(?:,[ \t]*(?:{_NUMBER}|{_NAME})[ \t]*)*\)")
-_SIMPLE_ARG = re.compile(rf"[ \t,]*(?:({_NUMBER})|({_NAME}))")
 _ONE_ARG = re.compile(rf"[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*\)")  # the commonest: 'F(1)', 'A(x)'
 _INF = float("inf")
-_MT_SLOTS = tuple(ModuleTemplate.__dict__[f].__set__ for f in ("name", "args", "line", "column", "age"))
-assert [f.name for f in dataclasses.fields(ModuleTemplate)] == ["name", "args", "line", "column", "age"]
-
-
-def _MT(name: str, args, line: int, column: int, _new=object.__new__, _slots=_MT_SLOTS) -> ModuleTemplate:
-    """``ModuleTemplate(name, args, line, column)``, its slots filled directly (a frozen dataclass's
-    ``__init__`` sets each through ``object.__setattr__``: half the cost of a megabyte axiom's modules)."""
-    m = _new(ModuleTemplate)
-    set_name, set_args, set_line, set_column, set_age = _slots
-    set_name(m, name)
-    set_args(m, args)
-    set_line(m, line)
-    set_column(m, column)
-    set_age(m, None)
-    return m
+_DIGITS = frozenset("0123456789.")
+# A simple expression: numbers and names (no call: no '(' after a name) joined by binary operators other
+# than '^', on one line (its tokens' columns are offsets from the line's start). The operands are atomic, so
+# a match never ends inside a number or a name; where an operator follows the match the expression goes on
+# in a way the simple form does not cover, and the general parser reads it.
+_S_OPERAND = rf"(?>{_NUMBER}|{_NAME_P}(?![ \t\f\r\n]*\())"
+_S_OP = r"(?:\|\||\||&&|&|==|!=|<=|>=|<|>|-(?!>)|[+*/%])"
+_S_EXPR = rf"{_S_OPERAND}(?:[ \t]*{_S_OP}[ \t]*{_S_OPERAND})*"
+_SIMPLE_EXPR = re.compile(rf"[ \t\f\r\n]*({_S_EXPR})")
+# a call's arguments when every one is simple: up to and including the ')'
+_SIMPLE_LIST = re.compile(rf"[ \t]*(({_S_EXPR})(?:[ \t]*,[ \t]*{_S_EXPR})*)[ \t]*\)")
+# the tokens of simple expressions: (white space before, number, name, operator, comma)
+_S_TOKEN = re.compile(rf"([ \t]*)(?:({_NUMBER})|({_NAME})|({_S_OP})|(,))")
+# A production on one line in its commonest form, in one match: one module as the predecessor (a run, or a call
+# of names), a simple condition, a successor of runs, symbols other than '(' ')' and calls of simple arguments,
+# and a simple weight. The successor's items are read again by _PS_ITEM: white space before; a run or symbol
+# and, where it is a call, its '(' and either one argument of one or two operands (with the white space around
+# each part) or its simple arguments and the white space after them; or a bracket or "'". Anything else
+# (contexts, groups, timed modules, several lines, a general expression) is read by the general path.
+_S_ARGS = rf"[ \t]*(?:{_S_EXPR}(?:[ \t]*,[ \t]*{_S_EXPR})*)?"
+_CALLSYM = r"[+\-&^\\\/|!%.,~$*@?]"  # the symbols CALL_OPEN takes ('[', ']' and "'" take no parameters)
+_PS_ITEM = re.compile(
+    rf"([ \t]*)(?:({_RUN_P}|{_CALLSYM})(?:(\()(?:([ \t]*)({_S_OPERAND})([ \t]*)(?:({_S_OP})([ \t]*)({_S_OPERAND})"
+    rf"([ \t]*))?\)|({_S_ARGS})([ \t]*)\)))?|([\[\]']))")
+_PRODUCTION = re.compile(
+    rf"({_RUN_P})(?:\(([ \t]*{_NAME_P}[ \t]*(?:,[ \t]*{_NAME_P}[ \t]*)*)\))?"
+    rf"[ \t]*(?::[ \t]*({_S_EXPR})[ \t]*)?->"
+    rf"((?:[ \t]*(?:(?:{_RUN_P}|{_CALLSYM})(?:\({_S_ARGS}[ \t]*\))?|[\[\]']))*)"
+    rf"[ \t]*(?::[ \t]*({_S_EXPR})[ \t]*)?;")
+_PARAM = re.compile(rf"[ \t,]*({_NAME})")
+_XWORD = re.compile(_WS + rf"(?:(->)|({_CALL_OPEN})(?:[ \t]*(?:({_NUMBER})|({_NAME}))[ \t]*(\))|"
+                    rf"[ \t]*({_S_EXPR}(?:[ \t]*,[ \t]*{_S_EXPR})*)[ \t]*(\)))?|(,)|({_RUN})|({_SYMCHAR})|"
+                    rf"([<>;():={{}}])|(\S))")
+_MT = new_template  # (the name the word readers use)
 
 
 def _slot_setters(cls, names: str) -> tuple:
@@ -84,6 +107,7 @@ def _slot_setters(cls, names: str) -> tuple:
     return tuple(getattr(cls, f).__set__ for f in fields)  # (line and column: slots of Expr)
 
 
+_BIN_SLOTS = _slot_setters(Binary, "line column op left right")
 _NUM_SLOTS = _slot_setters(Num, "line column value")
 _VAR_SLOTS = _slot_setters(Var, "line column name")
 
@@ -95,6 +119,18 @@ def _num(line: int, column: int, value: float, _new=object.__new__, _slots=_NUM_
     set_line(e, line)
     set_column(e, column)
     set_value(e, value)
+    return e
+
+
+def _bin(line: int, column: int, op: str, left, right, _new=object.__new__, _slots=_BIN_SLOTS) -> Binary:
+    """``Binary(line, column, op, left, right)``, filled as :func:`_num` fills a number."""
+    e = _new(Binary)
+    set_line, set_column, set_op, set_left, set_right = _slots
+    set_line(e, line)
+    set_column(e, column)
+    set_op(e, op)
+    set_left(e, left)
+    set_right(e, right)
     return e
 
 
@@ -124,6 +160,74 @@ def _constlike(e) -> bool:
     sub-expression the builder folds (``fold_constant_parts``), so the expression is not left unchecked."""
     t = type(e)
     return t is Num or (t is Unary and type(e.operand) is Num) or (t is Var and e.name in CONSTANTS)
+
+
+def _simple_exprs(p, tokens: list, line: int, col: int) -> tuple[list, int]:
+    """The Exprs of simple expressions separated by commas (``_S_TOKEN`` tuples, the first at column ``col``
+    of ``line`` less its white space), and the deepest: the trees :meth:`_Parser._xbinary` builds, with the
+    same names and dirt recorded on ``p``."""
+    operands: list = []  # per expression: atoms and operators alternating
+    exprs: list = []
+    depth = 0
+    names = p.xnames
+    for ws, num, name, op, comma in tokens:
+        col += len(ws)
+        if num:
+            v = float(num)
+            if v == _INF:
+                p.xdirty = True
+            operands.append(_num(line, col, v))
+            col += len(num)
+        elif name:
+            names.append(name)
+            operands.append(_var(line, col, name))
+            col += len(name)
+        elif op:
+            operands.append(op)
+            col += len(op)
+        else:
+            e, d = _climb(p, operands)
+            exprs.append(e)
+            if d > depth:
+                depth = d
+            operands = []
+            col += 1
+    e, d = _climb(p, operands)
+    exprs.append(e)
+    return exprs, (d if d > depth else depth)
+
+
+def _climb(p, items: list) -> tuple:
+    """The Expr of ``items`` (atom, operator, atom, ...) by precedence, left-associative, and its depth."""
+    if len(items) == 1:
+        return items[0], 0
+    if len(items) == 3:
+        left, op, right = items
+        if _constlike(left) and _constlike(right):
+            p.xdirty = True
+        return _bin(left.line, left.column, op, left, right), 1
+    at = [0]
+
+    def level(lvl: int):
+        i = at[0]
+        left, depth = items[i], 0
+        i += 1
+        while i < len(items):
+            op = items[i]
+            olvl = _OPS[op][0]
+            if olvl < lvl:
+                break
+            at[0] = i + 1
+            right, d2 = level(olvl + 1)
+            i = at[0]
+            if _constlike(left) and _constlike(right):
+                p.xdirty = True
+            left = _bin(left.line, left.column, op, left, right)
+            depth = (depth if depth > d2 else d2) + 1
+        at[0] = i
+        return left, depth
+
+    return level(0)
 
 
 class FastParseError(Exception):
@@ -245,12 +349,27 @@ class _Parser:
         if self.trees:
             tree, pos, depth = self._binary(pos, 0)
         else:
-            tree, pos, depth, _line, _col, _m = self._xbinary(pos, 0)
+            tree, pos, depth, _line, _col, _m = self._xsimple(pos) or self._xbinary(pos, 0)
         if depth > self.depth:
             self.depth = depth
         return tree, pos
 
     # -- the same grammar building Expr nodes directly (what expr.from_tree makes of lark's trees)
+    def _xsimple(self, pos: int):
+        """:meth:`_xbinary` at level 0 for a simple expression (``_SIMPLE_EXPR``) in one match and one token
+        scan, or None where the expression is not simple (nothing recorded)."""
+        text = self.text
+        m = _SIMPLE_EXPR.match(text, pos)
+        if m is None:
+            return None
+        s, e = m.span(1)
+        after = _OPERATOR.match(text, e)
+        if after is not None and after.lastindex == 2:
+            return None
+        line, col = self._lc(s)
+        exprs, depth = _simple_exprs(self, _S_TOKEN.findall(text, s, e), line, col)
+        return exprs[0], e, depth, line, col, after
+
     def _xbinary(self, pos: int, level: int):
         """(Expr, offset after it, depth, line, column, the ``_OPERATOR`` match after it or None): each
         level hands the operator it stopped at to the one above, so no operator is matched twice."""
@@ -265,7 +384,7 @@ class _Parser:
             right, pos, d2, _l, _c, m = self._xbinary(m.end(2), lvl + 1)
             if _constlike(left) and _constlike(right):
                 self.xdirty = True
-            left = Binary(line, col, op, left, right)
+            left = _bin(line, col, op, left, right)
             depth = (depth if depth > d2 else d2) + 1
 
     def _xunary(self, pos: int):
@@ -363,22 +482,14 @@ class _Parser:
                 return [_num(line, col, v)], m.end(), 0
             self.xnames.append(m.group(2))
             return [_var(line, col, m.group(2))], m.end(), 0
-        m = _SIMPLE_ARGS.match(self.text, pos)
-        if m is not None:  # numbers and names only, on one line: no expression parser needed
-            line, col0 = self._lc(pos)
-            col0 -= pos
-            args: list = []
-            names = self.xnames
-            for a in _SIMPLE_ARG.finditer(self.text, pos, m.end() - 1):
-                if a.lastindex == 1:
-                    v = float(a.group(1))
-                    if v == _INF:
-                        self.xdirty = True
-                    args.append(_num(line, col0 + a.start(1), v))
-                else:
-                    names.append(a.group(2))
-                    args.append(_var(line, col0 + a.start(2), a.group(2)))
-            return args, m.end(), 0
+        m = _SIMPLE_LIST.match(self.text, pos)
+        if m is not None:  # simple expressions only, on one line: one token scan
+            s, e = m.span(1)
+            line, col = self._lc(s)
+            args, depth = _simple_exprs(self, _S_TOKEN.findall(self.text, s, e), line, col)
+            if depth > self.depth:
+                self.depth = depth
+            return args, m.end(), depth
         what, ps, pe = self._punct(pos)
         if what == ")":
             return None, pe, 0
@@ -618,7 +729,7 @@ class _Parser:
             m = None
             for m in _XWORD.finditer(text, pos):
                 k = m.lastindex
-                s = m.start(k) if k != _X_ARG_END else m.start(_X_CALL)
+                s = m.start(k) if k != _X_ARG_END and k != _X_LIST_END else m.start(_X_CALL)
                 if s > nl:  # past a newline: find the line
                     line += text.count("\n", nl, s)
                     lstart = text.rfind("\n", nl, s) + 1
@@ -639,6 +750,19 @@ class _Parser:
                         append(_MT(head[0], (arg,), line, s - lstart + 1))
                     else:
                         append(("call_module", head, line, s - lstart + 1, (arg,)))
+                        pure = False
+                    continue
+                if k == _X_LIST_END:  # 'A(3, 4)', 'P(x+1)': simple arguments, on this line
+                    head = m.group(_X_CALL)
+                    ls = m.start(_X_LIST)
+                    args, depth = _simple_exprs(self, _S_TOKEN.findall(text, ls, m.end(_X_LIST)), line,
+                                                ls - lstart + 1)
+                    if depth > self.depth:
+                        self.depth = depth
+                    if templates and len(head) == 2:
+                        append(_MT(head[0], tuple(args), line, s - lstart + 1))
+                    else:
+                        append(("call_module", head, line, s - lstart + 1, tuple(args)))
                         pure = False
                     continue
                 if k == _X_RUN or k == _X_SYM or k == _X_TCOMMA:
@@ -837,6 +961,18 @@ class _Parser:
             semi, pos = self._semi(pos)
             return self._stmt("seed_stmt", [e, semi], s, semi), pos
         if kw == "module":
+            if not self.trees:
+                m = _MODULE_LIST.match(text, pos)
+                if m is not None:  # the builder reads the names' text only: bare NAME tokens
+                    children = []
+                    for name in _NAME_RE.findall(text, *m.span(1)):
+                        t = _new_str(Token, name)
+                        t.type = "NAME"
+                        t.value = name
+                        children.append(t)
+                    semi = self._tok("SEMI", m.end() - 1, m.end())
+                    children.append(semi)
+                    return self._stmt("module_stmt", children, s, semi), m.end()
             children: list = []
             while True:
                 m = _NAMEONLY.match(text, pos)
@@ -1060,6 +1196,9 @@ class _Parser:
     def _xproduction(self, m: re.Match, s: int) -> tuple[Tree, int]:
         """:meth:`production` for the model builder: no tokens (the builder reads none of a production's),
         the successor's modules made where they can be, and what the builder need not check again."""
+        f = _PRODUCTION.match(self.text, s)
+        if f is not None:
+            return self._xproduction_line(f, s)
         line, col = self._lc(s)
         save = (self.lpos, self.line, self.lstart, self.depth)
         items, pos = self._word_items(s, m)
@@ -1114,6 +1253,124 @@ class _Parser:
         meta.end_column += 1
         meta.end_pos = pe
         st = Tree("production", [pred, cond, None, succ, weight, None], meta)
+        st.cond_checked = cond_checked
+        return st, pe
+
+    def _xproduction_line(self, f: re.Match, s: int) -> tuple[Tree, int]:
+        """:meth:`_xproduction` of a production ``_PRODUCTION`` matched (one line, its commonest form): the
+        same tree, the same names and dirt recorded, from one match and a scan of its successor's items."""
+        text = self.text
+        line, col = self._lc(s)
+        lstart = s - col + 1
+        head, params = f.group(1, 2)
+        if params is None:
+            pred = ("run", head, line, col, None)
+        else:
+            ps = f.start(2)
+            if params.isidentifier():  # one name, no white space
+                args = (_var(line, ps - lstart + 1, params),)
+            else:
+                args = tuple([_var(line, a.start(1) - lstart + 1, a.group(1)) for a in _PARAM.finditer(text, *f.span(2))])
+            pred = ("call_module", head + "(", line, col, args)
+        depth = 0
+        cond = cond_checked = None
+        cs, ce = f.span(3)
+        if cs >= 0:
+            self.xnames, self.xdirty = [], False
+            self.wpure, self.wbalanced = params is None, True  # (what the predecessor's word left)
+            exprs, depth = _simple_exprs(self, _S_TOKEN.findall(text, cs, ce), line, cs - lstart + 1)
+            cond = exprs[0]
+            cond_checked = self._checked()
+        self.xnames, self.xdirty = [], False
+        items: list = []
+        append = items.append
+        pure = True
+        brackets = 0  # as _word_items counts them
+        c = f.start(4) - lstart + 1  # the column the next item's white space starts at
+        names = self.xnames
+        for ws, head, lpar, w1, a1, w2, op, w3, a2, w4, lst, tws, psym in _PS_ITEM.findall(text, *f.span(4)):
+            c += len(ws)
+            if lpar:
+                ac = c + len(head) + 1
+                if a1:  # one argument: an operand, or two joined by an operator
+                    c1 = ac + len(w1)
+                    if a1[0] in _DIGITS:
+                        v = float(a1)
+                        if v == _INF:
+                            self.xdirty = True
+                        x = _num(line, c1, v)
+                    else:
+                        names.append(a1)
+                        x = _var(line, c1, a1)
+                    if op:
+                        c2 = c1 + len(a1) + len(w2) + len(op) + len(w3)
+                        if a2[0] in _DIGITS:
+                            v = float(a2)
+                            if v == _INF:
+                                self.xdirty = True
+                            y = _num(line, c2, v)
+                        else:
+                            names.append(a2)
+                            y = _var(line, c2, a2)
+                        if _constlike(x) and _constlike(y):
+                            self.xdirty = True
+                        exprs = (_bin(line, c1, op, x, y),)
+                        if depth < 1:
+                            depth = 1
+                        end = c2 + len(a2) + len(w4) + 1
+                    else:
+                        exprs = (x,)
+                        end = c1 + len(a1) + len(w2) + 1
+                else:
+                    if lst.strip(" \t"):
+                        exprs, d = _simple_exprs(self, _S_TOKEN.findall(lst), line, ac)
+                        if d > depth:
+                            depth = d
+                        exprs = tuple(exprs)
+                    else:
+                        exprs = ()
+                    end = ac + len(lst) + len(tws) + 1
+                if len(head) == 1:
+                    append(_MT(head, exprs, line, c))
+                else:
+                    append(("call_module", head + "(", line, c, exprs))
+                    pure = False
+                c = end
+            elif psym:
+                if brackets >= 0:
+                    if psym == "[":
+                        brackets += 1
+                    elif psym == "]":
+                        brackets -= 1
+                append(_MT(psym, None, line, c))
+                c += 1
+            elif len(head) > 1:  # a run the builder splits by the declared names
+                append(("run", head, line, c, None))
+                pure = False
+                c += len(head)
+            else:
+                append(_MT(head, None, line, c))
+                c += 1
+        self.wpure, self.wbalanced = pure, brackets == 0
+        succ = None
+        if items:
+            succ = Tree("word", items)
+            succ.checked = self._checked()
+        weight = None
+        ws_, we = f.span(5)
+        if ws_ >= 0:
+            exprs, d = _simple_exprs(self, _S_TOKEN.findall(text, ws_, we), line, ws_ - lstart + 1)
+            weight = exprs[0]
+            if d > depth:
+                depth = d
+        if depth > self.depth:
+            self.depth = depth
+        pe = f.end()
+        meta = Meta()
+        meta.empty = False
+        meta.line, meta.column, meta.start_pos = line, col, s
+        meta.end_line, meta.end_column, meta.end_pos = line, pe - lstart + 1, pe
+        st = Tree("production", [Tree("pred_plain", [Tree("word", [pred])]), cond, None, succ, weight, None], meta)
         st.cond_checked = cond_checked
         return st, pe
 

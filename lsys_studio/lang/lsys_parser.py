@@ -52,6 +52,9 @@ from lsys_studio.lang.lsystem_model import (
     ModuleTemplate,
     Pattern,
     Production,
+    new_pattern,
+    new_production,
+    new_template,
 )
 from lsys_studio.lang.source import Source, preprocess
 from lsys_studio.lang.syntax_errors import describe_expected, find_repair, repair_diagnostic
@@ -229,7 +232,11 @@ class _Builder:
     def span(self, tree: Tree) -> tuple:
         """Where a statement is in the original text (for tree edits), or () inside a macro expansion."""
         m = tree.meta
-        return self.src.original_span(m.line, m.column, m.end_line, m.end_column)
+        maps = self.src.colmaps
+        line, end_line = m.line, m.end_line
+        if (line > len(maps) or not maps[line - 1]) and (end_line > len(maps) or not maps[end_line - 1]):
+            return (line, m.column, end_line, m.end_column)  # no macro on its lines: the same columns
+        return self.src.original_span(line, m.column, end_line, m.end_column)
 
     def _pos(self, node) -> tuple[int, int]:
         if isinstance(node, Token):
@@ -358,14 +365,14 @@ class _Builder:
 
     def _make(self, name: str, args: tuple[Expr, ...] | None, line: int, col: int, pattern: bool):
         if not pattern:
-            return ModuleTemplate(name, args, line, col)
+            return new_template(name, args, line, col)
         params: list[str] = []
         for a in args or ():
             if not isinstance(a, Var):
                 raise self.src.error("formal parameters in a predecessor must be names, like A(x, y)",
                                      a.line, a.column)
             params.append(a.name)
-        return Pattern(name, tuple(params) if args is not None else None, line, col)
+        return new_pattern(name, tuple(params) if args is not None else None, line, col)
 
     def _check_brackets(self, modules: list[ModuleTemplate]) -> None:
         for open_, close, what in (("[", "]", "branch"), ("(", ")", "chord")):
@@ -514,8 +521,75 @@ class _Builder:
         dev.check_development_functions(self, model)
         return dev.link_subsystems(self, model) if self.block is None else model
 
+    def _one_pattern(self, pred: Tree) -> Pattern | None:
+        """The predecessor's Pattern where it is one run of one module or one call of distinct names, as the
+        fast parser gives it (``music_predecessor`` makes it the strict predecessor and nothing else); None
+        for anything else, and where a check would fail (the general path words the error)."""
+        if pred.data != "pred_plain":
+            return None
+        items = pred.children[0].children
+        if len(items) != 1 or type(items[0]) is not tuple:
+            return None
+        kind, text, line, col, args = items[0]
+        if kind == "run":
+            parts = self._run_modules(text, line, col, False)
+            if len(parts) != 1:
+                return None
+            return new_pattern(parts[0][0], None, line, col)
+        if kind != "call_module":
+            return None
+        params = []
+        for a in args:
+            if type(a) is not Var or a.name in params:
+                return None
+            params.append(a.name)
+        head = text[:-1]
+        name = self._run_modules(head, line, col, True)[0][0] if head[0].isalpha() else head
+        if name in ("(", ")", dev.BAR):
+            return None
+        return new_pattern(name, tuple(params), line, col)
+
     def production(self, st: Tree, settings: dict[str, float]) -> Production:
         pred, cond_tree, _arrow, succ_tree, weight_tree, _semi = st.children
+        strict = self._one_pattern(pred)
+        if strict is not None:
+            left = right = ()
+            chord = before = ()
+            terminal = None
+            seen = dict.fromkeys(strict.params or ())
+        else:
+            left, right, strict, chord, before, terminal, seen = self._predecessor(pred, settings)
+        names = dict.fromkeys([*settings, *self.formals, *seen, *self._live_names()])
+        condition = None
+        if cond_tree is not None:
+            condition = from_tree(cond_tree)
+            if not _clean(st, "cond_checked", names):
+                check_expr(condition, self.src, names, " in this production")
+                fold_constant_parts(condition, self.src)
+        successor = self.word(succ_tree) if succ_tree is not None else []
+        if not _clean(succ_tree, "checked", names):
+            for m in successor:
+                for a in m.args or ():
+                    if _checked_leaf(a, names):
+                        continue
+                    check_expr(a, self.src, names, " in this production")
+                    fold_constant_parts(a, self.src)
+        dev.check_timed_successor(self, successor, names)
+        weight = None
+        if weight_tree is not None:
+            we = from_tree(weight_tree)
+            check_expr(we, self.src, names, " in a weight")
+            if not is_constant(we, settings):
+                raise self.src.error("a production weight must be a constant number", we.line, we.column)
+            weight = fold_constant(we, self.src, "weight", settings)
+            if not (0 < weight <= 1):
+                raise self.src.error(f"a production weight must be in (0, 1], not {weight:g}", we.line, we.column)
+        m = st.meta
+        return new_production(strict, tuple(successor), tuple(left), tuple(right), condition, weight, m.line,
+                              m.column, terminal, before, chord, self.span(st))
+
+    def _predecessor(self, pred: Tree, settings: dict[str, float]) -> tuple:
+        """(left, right, strict, chord, before, terminal age, formal names) of any predecessor."""
         words = [c for c in pred.children if isinstance(c, Tree)]
         parts = [self.word(w, pattern=True) for w in words]
         left: list[Pattern] = []
@@ -543,34 +617,7 @@ class _Builder:
                     raise self.src.error(f"formal parameter '{name}' appears twice in this predecessor",
                                          p.line, p.column)
                 seen[name] = p
-        names = dict.fromkeys([*settings, *self.formals, *seen, *self._live_names()])
-        condition = None
-        if cond_tree is not None:
-            condition = from_tree(cond_tree)
-            if not _clean(st, "cond_checked", names):
-                check_expr(condition, self.src, names, " in this production")
-                fold_constant_parts(condition, self.src)
-        successor = self.word(succ_tree) if succ_tree is not None else []
-        if not _clean(succ_tree, "checked", names):
-            for m in successor:
-                for a in m.args or ():
-                    if _checked_leaf(a, names):
-                        continue
-                    check_expr(a, self.src, names, " in this production")
-                    fold_constant_parts(a, self.src)
-        dev.check_timed_successor(self, successor, names)
-        weight = None
-        if weight_tree is not None:
-            we = from_tree(weight_tree)
-            check_expr(we, self.src, names, " in a weight")
-            if not is_constant(we, settings):
-                raise self.src.error("a production weight must be a constant number", we.line, we.column)
-            weight = fold_constant(we, self.src, "weight", settings)
-            if not (0 < weight <= 1):
-                raise self.src.error(f"a production weight must be in (0, 1], not {weight:g}", we.line, we.column)
-        return Production(strict=strict, successor=tuple(successor), left=tuple(left), right=tuple(right),
-                          condition=condition, weight=weight, line=st.meta.line, column=st.meta.column,
-                          terminal_age=terminal, before=before, chord=chord, span=self.span(st))
+        return left, right, strict, chord, before, terminal, seen
 
     def _production_again(self, st: Tree, settings: dict[str, float]) -> Production:
         """:meth:`production`, or the Production (and its warnings) the last parse built from this same tree

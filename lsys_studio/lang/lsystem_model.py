@@ -8,7 +8,7 @@ a program that parses to the same model.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import ClassVar
 
@@ -17,7 +17,7 @@ from lsys_studio.lang.expr import Expr, expr_text
 from lsys_studio.lang.program import ProgramKind, program_steps, program_title
 from lsys_studio.music.live import LiveBinding
 
-__all__ = ["ModuleTemplate", "Pattern", "Production", "LSystem", "PlayerSpec", "silenced_players", "DevelopmentFunction",
+__all__ = ["ModuleTemplate", "Pattern", "Production", "new_template", "new_pattern", "new_production", "LSystem", "PlayerSpec", "silenced_players", "DevelopmentFunction",
            "RESOLVE_STRATEGIES", "INTERPRET_MODES", "module_text"]
 
 RESOLVE_STRATEGIES = ("first", "random", "specific", "specific-random")
@@ -122,6 +122,78 @@ class Production:
         succ = word_text(self.successor)
         weight = f" : {self.weight!r}" if self.weight is not None else ""
         return f"{pred}{cond} -> {succ}{weight};".replace("->  ", "-> ").replace("-> ;", "->;")
+
+
+# Constructors for the parser, which makes hundreds of thousands of these (a megabyte axiom: 300 000
+# templates). A frozen dataclass's __init__ sets each field through object.__setattr__; a twin class with the
+# same slots and a plain __init__ is filled at the interpreter's slot-store speed and then becomes the frozen
+# class (the same layout, so CPython allows the __class__ change) before anyone sees it: an object equal,
+# field for field, to what the dataclass's own __init__ makes.
+class _TemplateTwin:
+    __slots__ = ("name", "args", "line", "column", "age")
+
+    def __init__(self, name, args, line, column):
+        self.name = name
+        self.args = args
+        self.line = line
+        self.column = column
+        self.age = None
+
+
+class _PatternTwin:
+    __slots__ = ("name", "params", "line", "column")
+
+    def __init__(self, name, params, line, column):
+        self.name = name
+        self.params = params
+        self.line = line
+        self.column = column
+
+
+class _ProductionTwin:
+    __slots__ = ("strict", "successor", "left", "right", "condition", "weight", "line", "column", "terminal_age",
+                 "before", "chord", "span")
+
+    def __init__(self, strict, successor, left, right, condition, weight, line, column, terminal_age, before,
+                 chord, span):
+        self.strict = strict
+        self.successor = successor
+        self.left = left
+        self.right = right
+        self.condition = condition
+        self.weight = weight
+        self.line = line
+        self.column = column
+        self.terminal_age = terminal_age
+        self.before = before
+        self.chord = chord
+        self.span = span
+
+
+for _cls, _twin in ((ModuleTemplate, _TemplateTwin), (Pattern, _PatternTwin), (Production, _ProductionTwin)):
+    assert tuple(f.name for f in fields(_cls)) == _twin.__slots__, f"{_cls.__name__}'s fields changed"
+
+
+def new_template(name: str, args, line: int, column: int, _twin=_TemplateTwin, _cls=ModuleTemplate) -> ModuleTemplate:
+    """``ModuleTemplate(name, args, line, column)``, made fast (see the twins above)."""
+    m = _twin(name, args, line, column)
+    m.__class__ = _cls
+    return m
+
+
+def new_pattern(name: str, params, line: int, column: int, _twin=_PatternTwin, _cls=Pattern) -> Pattern:
+    """``Pattern(name, params, line, column)``, made fast."""
+    p = _twin(name, params, line, column)
+    p.__class__ = _cls
+    return p
+
+
+def new_production(strict, successor, left, right, condition, weight, line, column, terminal_age, before, chord,
+                   span, _twin=_ProductionTwin, _cls=Production) -> Production:
+    """``Production(...)`` with every field given in order, made fast."""
+    p = _twin(strict, successor, left, right, condition, weight, line, column, terminal_age, before, chord, span)
+    p.__class__ = _cls
+    return p
 
 
 def module_text(name: str, args_text: list[str] | None) -> str:

@@ -330,3 +330,51 @@ def test_where_a_word_starts_an_arrow_is_read_as_lark_reads_it(text):
     """Found by the mutation test: lark's contextual lexer does not try '->' where a word starts, so there
     '->' is the symbol '-' and then '>' (a right context at a statement's start)."""
     assert_same(text)
+
+
+# The one-line productions the fast parser reads in one match (lsys_fast_parser._PRODUCTION), and near misses
+OPERANDS = ["x", "y", "k", "pi", "q", "_a", "x1", "0", "1", "2.5", ".5", "1e3", "3.", "1e999", "7E-2", "1e"]
+SIMPLE_OPS = ["+", "-", "*", "/", "%", "<", ">", "<=", ">=", "==", "!=", "&&", "||", "&", "|"] * 3 + ["^", "->"]
+TIGHT = st.sampled_from(["", " ", "\t", "  "])
+
+
+@st.composite
+def simple_expressions(draw) -> str:
+    parts = [draw(st.sampled_from(OPERANDS))]
+    for _ in range(draw(st.integers(0, 3))):
+        parts += [draw(TIGHT), draw(st.sampled_from(SIMPLE_OPS)), draw(TIGHT), draw(st.sampled_from(OPERANDS))]
+    if draw(st.integers(0, 30)) == 0:  # something the simple form does not cover
+        parts.insert(draw(st.integers(0, len(parts))), draw(st.sampled_from(["-", "(", ")", "sin(", "!", "\n"])))
+    return "".join(parts)
+
+
+@st.composite
+def one_line_productions(draw) -> str:
+    head = draw(st.sampled_from(["A", "F", "P17", "Ab", "C#4", "e&", "absN", "ab", "g_A"] * 3 + ["+", "[", "("]))
+    if draw(st.booleans()):
+        params = draw(st.lists(st.sampled_from(["x", "y", "k", "pi", "x1"] * 4 + ["1", "x+1"]), max_size=3))
+        head += "(" + draw(st.sampled_from([",", ", ", " , "])).join(params) + draw(TIGHT) + ")"
+    cond = f"{draw(TIGHT)}:{draw(TIGHT)}{draw(simple_expressions())}" if draw(st.booleans()) else ""
+    items = []
+    for _ in range(draw(st.integers(0, 6))):
+        kind = draw(st.integers(0, 3))
+        if kind == 0:
+            items.append(draw(st.sampled_from(NAMES)))
+        elif kind == 1:
+            items.append(draw(st.sampled_from(SYMBOLS + ["'"])))
+        else:
+            args = draw(st.lists(simple_expressions(), max_size=3 if kind == 2 else 1))
+            name = draw(st.sampled_from(["F", "A", "P17", "Q", "+", "-", ",", "[", "'", "absN", "B"]))
+            items.append(f"{name}({draw(TIGHT)}{(draw(TIGHT) + ',' + draw(TIGHT)).join(args)}{draw(TIGHT)})")
+    succ = "".join(draw(TIGHT) + (" " if i else "") + it for i, it in enumerate(items))
+    weight = f"{draw(TIGHT)}:{draw(TIGHT)}{draw(simple_expressions())}" if draw(st.integers(0, 3)) == 0 else ""
+    return f"{head}{cond}{draw(TIGHT)}->{succ}{weight}{draw(TIGHT)};"
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.lists(one_line_productions(), min_size=1, max_size=4), st.booleans())
+def test_one_line_productions_read_in_one_match_equal_lark(lines, declared):
+    """The fast parser's one-match production (and the builder's one-module predecessor) against lark's path:
+    models, warnings and errors equal, with and without the multi-letter names declared."""
+    head = "module P17, Ab, absN, ab, g_A;\n" if declared else ""
+    assert_same(head + "set k = 2;\naxiom: F(1) A(2, 3);\n" + "\n".join(lines) + "\n")
