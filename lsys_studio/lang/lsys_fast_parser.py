@@ -19,7 +19,7 @@ from lark.tree import Meta
 
 from lsys_studio.lang.expr import Binary, Call, Num, Str, Unary, Var
 from lsys_studio.lang.functions import CONSTANTS
-from lsys_studio.lang.lsystem_model import ModuleTemplate, new_template
+from lsys_studio.lang.lsystem_model import new_template
 
 __all__ = ["fast_parse", "fast_parse_records", "FastParseError", "window_text", "Checked"]
 
@@ -170,7 +170,7 @@ def _simple_exprs(p, tokens: list, line: int, col: int) -> tuple[list, int]:
     exprs: list = []
     depth = 0
     names = p.xnames
-    for ws, num, name, op, comma in tokens:
+    for ws, num, name, op, _comma in tokens:
         col += len(ws)
         if num:
             v = float(num)
