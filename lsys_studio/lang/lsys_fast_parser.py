@@ -24,7 +24,7 @@ from lsys_studio.lang.lsystem_model import new_template
 __all__ = ["fast_parse", "fast_parse_records", "FastParseError", "window_text", "Checked"]
 
 _WS = r"[ \t\f\r\n]*"
-_CALL_OPEN = r"(?:[A-Za-z][A-Za-z0-9_#&@]*|[+\-&^\\\/|!%.,~$*@?])\("
+_CALL_OPEN = r"(?:[A-Za-z][A-Za-z0-9_#&@]*+|[+\-&^\\\/|!%.,~$*@?])\("  # (possessive: '(' ends a run)
 _RUN = r"[A-Za-z][A-Za-z0-9_#&@]*"
 _SYMCHAR = r"[+\-&^\\\/|\[\]!%.,~$*@?']"
 _NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
@@ -729,6 +729,23 @@ class _Parser:
             m = None
             for m in _XWORD.finditer(text, pos):
                 k = m.lastindex
+                if templates and (k == _X_SYM or k == _X_RUN or k == _X_TCOMMA):  # the commonest first
+                    s, e = m.span(k)
+                    if s > nl:
+                        line += text.count("\n", nl, s)
+                        lstart = text.rfind("\n", nl, s) + 1
+                        nl = find("\n", s)
+                        if nl < 0:
+                            nl = len(text)
+                    if e - s == 1:  # a symbol, a ',' or one letter: its module
+                        c = text[s]
+                        if brackets >= 0 and (c == "[" or c == "]"):
+                            brackets += 1 if c == "[" else -1
+                        append(_MT(c, None, line, s - lstart + 1))
+                    else:  # split by the declared names: the builder reads it
+                        append(("run", text[s:e], line, s - lstart + 1, None))
+                        pure = False
+                    continue
                 s = m.start(k) if k != _X_ARG_END and k != _X_LIST_END else m.start(_X_CALL)
                 if s > nl:  # past a newline: find the line
                     line += text.count("\n", nl, s)
@@ -1283,12 +1300,41 @@ class _Parser:
             cond_checked = self._checked()
         self.xnames, self.xdirty = [], False
         items: list = []
-        append = items.append
-        pure = True
-        brackets = 0  # as _word_items counts them
         c = f.start(4) - lstart + 1  # the column the next item's white space starts at
+        pure, brackets, d = self._line_items(f.start(4), f.end(4), line, c, items, True, 0)
+        if d > depth:
+            depth = d
+        self.wpure, self.wbalanced = pure, brackets == 0
+        succ = None
+        if items:
+            succ = Tree("word", items)
+            succ.checked = self._checked()
+        weight = None
+        ws_, we = f.span(5)
+        if ws_ >= 0:
+            exprs, d = _simple_exprs(self, _S_TOKEN.findall(text, ws_, we), line, ws_ - lstart + 1)
+            weight = exprs[0]
+            if d > depth:
+                depth = d
+        if depth > self.depth:
+            self.depth = depth
+        pe = f.end()
+        meta = Meta()
+        meta.empty = False
+        meta.line, meta.column, meta.start_pos = line, col, s
+        meta.end_line, meta.end_column, meta.end_pos = line, pe - lstart + 1, pe
+        st = Tree("production", [Tree("pred_plain", [Tree("word", [pred])]), cond, None, succ, weight, None], meta)
+        st.cond_checked = cond_checked
+        return st, pe
+
+    def _line_items(self, start: int, end: int, line: int, c: int, items: list, pure: bool, brackets: int):
+        """Append to ``items`` the word items ``_PS_ITEM`` reads from ``start`` to ``end`` on ``line`` (``c``: the
+        column at ``start``), made as :meth:`_word_items` makes them with ``templates``; (pure, brackets, the
+        deepest argument) after them, ``brackets`` counted on as _word_items counts them."""
+        append = items.append
+        depth = 0
         names = self.xnames
-        for ws, head, lpar, w1, a1, w2, op, w3, a2, w4, lst, tws, psym in _PS_ITEM.findall(text, *f.span(4)):
+        for ws, head, lpar, w1, a1, w2, op, w3, a2, w4, lst, tws, psym in _PS_ITEM.findall(self.text, start, end):
             c += len(ws)
             if lpar:
                 ac = c + len(head) + 1
@@ -1351,28 +1397,7 @@ class _Parser:
             else:
                 append(_MT(head, None, line, c))
                 c += 1
-        self.wpure, self.wbalanced = pure, brackets == 0
-        succ = None
-        if items:
-            succ = Tree("word", items)
-            succ.checked = self._checked()
-        weight = None
-        ws_, we = f.span(5)
-        if ws_ >= 0:
-            exprs, d = _simple_exprs(self, _S_TOKEN.findall(text, ws_, we), line, ws_ - lstart + 1)
-            weight = exprs[0]
-            if d > depth:
-                depth = d
-        if depth > self.depth:
-            self.depth = depth
-        pe = f.end()
-        meta = Meta()
-        meta.empty = False
-        meta.line, meta.column, meta.start_pos = line, col, s
-        meta.end_line, meta.end_column, meta.end_pos = line, pe - lstart + 1, pe
-        st = Tree("production", [Tree("pred_plain", [Tree("word", [pred])]), cond, None, succ, weight, None], meta)
-        st.cond_checked = cond_checked
-        return st, pe
+        return pure, brackets, depth
 
     @staticmethod
     def _head_tree(item: tuple) -> Tree:
