@@ -75,6 +75,22 @@ def _patient_waits(qtbot, monkeypatch):
         monkeypatch.setattr(qtbot, name, patient)
 
 
+#: The windows ``make_window`` opened and nobody has closed yet.
+_OPEN_WINDOWS: list = []
+
+
+def _close_windows() -> None:
+    """Close every window ``make_window`` opened (marked clean first: a dirty one would ask to save)."""
+    from PySide6.QtCore import QCoreApplication, QEvent
+
+    while _OPEN_WINDOWS:
+        window = _OPEN_WINDOWS.pop()
+        window.document.undo_stack.setClean()
+        window.close()
+        window.deleteLater()
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)  # no GL context outlives its X server
+
+
 @pytest.fixture
 def receiver(jack_server):
     from lsys_studio.devices.midi_ports import MidiInput
@@ -85,6 +101,10 @@ def receiver(jack_server):
     try:
         yield rx
     finally:
+        # A test names make_window first, so pytest would close this receiver while the window still plays into
+        # it: closing a JACK port amid another client's port changes met libjack's port-list race (a segfault
+        # in a suite run at load 3, cf. jackaudio/jack2#216). The windows go first, then the receiver.
+        _close_windows()
         rx.port.close()
 
 
@@ -93,8 +113,6 @@ def make_window(qtbot, tmp_path, jack_server):
     """``make_window(path, output=receiver)`` -> a shown MainWindow with its piece developed."""
     from ui.main_window import MainWindow
     from ui.settings import Settings
-
-    made = []
 
     def make(path: Path | None = None, receiver: Receiver | None = None, settings_dir: Path | None = None,
              output: str | None = None, develop_timeout: int = 20_000, **kwargs):
@@ -105,20 +123,14 @@ def make_window(qtbot, tmp_path, jack_server):
         # window asks whether to save (a modal question nobody answers)
         window.show()
         qtbot.waitExposed(window)
-        made.append(window)
+        _OPEN_WINDOWS.append(window)
         Gui(qtbot).wait_developed(window, develop_timeout)
         if receiver is not None:
             qtbot.waitUntil(lambda: receiver.client in window.bridge.output_name, timeout=10_000)
         return window
 
     yield make
-    from PySide6.QtCore import QCoreApplication, QEvent
-
-    for window in made:
-        window.document.undo_stack.setClean()
-        window.close()
-        window.deleteLater()
-    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)  # no GL context outlives its X server
+    _close_windows()
 
 
 class Gui:
