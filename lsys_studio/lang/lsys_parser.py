@@ -67,6 +67,8 @@ __all__ = ["parse_lsys", "parse_lsys_lark", "split_run", "NOTE_LETTERS", "lark_e
 NOTE_LETTERS = frozenset("ABCDEFGabcdefg")
 _ACCIDENTALS = "#&@"
 _WEIGHT_TOLERANCE = 1e-6
+#: The item types of a word the fast parser read as templates and (kind, text, line, column, args) items only
+_FLAT_ITEMS = frozenset({ModuleTemplate, tuple})
 #: The tokens a word's tree holds directly: lark's group parentheses.
 _BARE_TOKEN = {"LPAR": "(", "RPAR": ")"}
 
@@ -205,6 +207,7 @@ class _Builder:
         self.block: Token | None = None
         self.formals: tuple[str, ...] = ()  # an 'lsystem B(x) { }' block's parameters (development_syntax)
         self.live: tuple[LiveBinding, ...] = ()  # the file's 'live' names (lang/live_syntax), seen in blocks too
+        self._live_known: tuple = (None, ())  # (live, its names): see _live_names
         self._names: tuple[int, frozenset[str]] = (-1, frozenset())  # (len(declared), names one module)
         self._runs: dict[tuple[str, bool], list[tuple[str, int]]] = {}  # runs read without a warning
         self.memo: _Memo | None = None  # productions built by the last parse of this file (top level only)
@@ -315,6 +318,8 @@ class _Builder:
             if not checked.balanced:
                 self._check_brackets(tree.children)
             return tree.children
+        if checked is not None and not pattern and set(map(type, tree.children)) <= _FLAT_ITEMS:
+            return self._flat_word(tree.children, checked.balanced)
         out: list = []
         stack: list = [iter(tree.children)]
         while stack:
@@ -360,6 +365,29 @@ class _Builder:
             else:  # a symbol, or a group's '(' or ')'
                 out.append(self._make(text, None, line, col, pattern))
         if not pattern and not (checked is not None and checked.balanced):  # (runs and calls make no brackets)
+            self._check_brackets(out)
+        return out
+
+    def _flat_word(self, items: list, balanced: bool) -> list[ModuleTemplate]:
+        """:meth:`word` of a word the fast parser read as templates and items only (no timed module): the
+        runs and multi-letter calls left to split by the declared names."""
+        out: list = []
+        append = out.append
+        for node in items:
+            if type(node) is ModuleTemplate:
+                append(node)
+                continue
+            kind, text, line, col, args = node
+            if kind == "run":
+                for name, off in self._run_modules(text, line, col, False):
+                    append(new_template(name, None, line, col + off))
+            elif kind == "call_module":
+                head = text[:-1]
+                name = self._run_modules(head, line, col, True)[0][0] if head[0].isalpha() else head
+                append(new_template(name, args, line, col))
+            else:  # a symbol, or a group's '(' or ')'
+                append(new_template(text, None, line, col))
+        if not balanced:
             self._check_brackets(out)
         return out
 
@@ -411,7 +439,12 @@ class _Builder:
         self.live = tuple(bindings)
 
     def _live_names(self) -> tuple[str, ...]:
-        return tuple(b.name for b in self.live if b.source != "notes")
+        """The live names expressions may read (asked for every production: kept while ``live`` is the same)."""
+        live = self.live
+        known = self._live_known
+        if known[0] is not live:
+            known = self._live_known = (live, tuple(b.name for b in live if b.source != "notes"))
+        return known[1]
 
     def build(self, tree: Tree) -> LSystem:
         stmts = tree.children
