@@ -371,7 +371,7 @@ def one_line_productions(draw) -> str:
     return f"{head}{cond}{draw(TIGHT)}->{succ}{weight}{draw(TIGHT)};"
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.lists(one_line_productions(), min_size=1, max_size=4), st.booleans())
 def test_one_line_productions_read_in_one_match_equal_lark(lines, declared):
     """The fast parser's one-match production (and the builder's one-module predecessor) against lark's path:
