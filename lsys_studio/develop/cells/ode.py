@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lsys_studio.develop.cells.fused import FUSED_VALUES, advance, scaled_error, stage
+from lsys_studio.develop.cells import fused
+from lsys_studio.develop.cells.fused import FUSED_VALUES
 
 __all__ = ["Segment", "integrate", "locate", "sample_points", "OdeError"]
 
@@ -127,6 +128,7 @@ class _Stepper:
         self.big = n >= FUSED_VALUES
         self.tmp = np.empty(n)
         self.stage_y = np.empty(n) if self.big else None  # the stage's argument (f keeps no reference to it)
+        self.compiled = fused.kernels() if self.big else None  # the compiled stage sums (numba: only when big)
 
     def __call__(self, t: float, step: float, t_new: float, y: np.ndarray, fy: np.ndarray, k: np.ndarray):
         big, into, f, tmp = self.big, self.into, self.f, self.tmp
@@ -134,7 +136,7 @@ class _Stepper:
         for i in range(1, 6):
             if big:  # the same sums in one compiled pass (fused.py): the same roundings
                 dy = self.stage_y
-                stage(k, i, _A_ROWS[i], step, y, dy)
+                self.compiled.stage(k, i, _A_ROWS[i], step, y, dy)
             else:
                 dy = k[0] * _A[i][0]
                 for j in range(1, i):  # dy = dy + k[j] * a, in place (the same roundings)
@@ -148,7 +150,7 @@ class _Stepper:
                 k[i] = f(t + _C[i] * step, dy)
         y_new = _B @ k[:6]  # y + step * (B k), in place (the same roundings; fresh memory is slow to touch)
         if big:
-            finite = advance(y_new, step, y)
+            finite = self.compiled.advance(y_new, step, y)
         else:
             y_new *= step
             y_new += y
@@ -196,6 +198,7 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
     tmp = np.empty(y.size)
     big = y.size >= FUSED_VALUES
     stepper = _Stepper(f, y.size)
+    compiled = stepper.compiled
     stored, stored_max = 0, _MAX_STORED // (7 * y.size)  # steps kept whole (dense output); then light ones
     max_steps = _MAX_STEPS
     max_tries = max(200, _MAX_WORK // (7 * y.size))  # Runge-Kutta steps tried, accepted or not
@@ -224,7 +227,7 @@ def integrate(f: Callable[[float, np.ndarray], np.ndarray], t0: float, y0: np.nd
                 err = math.inf
             elif big:
                 e = _E @ k
-                scaled_error(e, step, y, y_new, rtol, atol)
+                compiled.scaled_error(e, step, y, y_new, rtol, atol)
                 err = _norm(e)
             else:
                 scale = np.abs(y, out=tmp)  # atol + max(|y|, |y_new|) * rtol
