@@ -18,6 +18,7 @@ finds the transient, absorbing and recurrent states (ergodic: exactly one recurr
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import struct
@@ -26,10 +27,12 @@ from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import mido
 
+from lsys_studio import cache
 from lsys_studio.errors import UsageError
 from lsys_studio.music.theory import DURATIONS, midi_to_name, parse_note_name
 
@@ -102,7 +105,7 @@ def melodies_from(source, *, part: str | int | None = None, durations: bool = Fa
         if path.suffix.lower() in _MIDI_EXT:
             return _from_midi(path, part, durations)
         if path.exists():
-            return _from_music21(_parse_file(path), text, part, durations)
+            return _from_score_file(path, text, part, durations)
         return _from_music21(_parse_corpus(text), text, part, durations)
     return [_from_list(source, durations)]
 
@@ -144,6 +147,60 @@ def _check_size(path: Path) -> None:
                                  f"{MAX_SCORE_BYTES:,}")
     except (OSError, zipfile.BadZipFile) as exc:
         raise UsageError(f"cannot read {path}: {exc}") from None
+
+
+def _from_score_file(path: Path, name: str, part, durations: bool) -> list[Melody]:
+    """The melodies of a MusicXML (or other music21) file, read once: they are kept in the per-user cache
+    (:mod:`lsys_studio.cache`) under a hash of the file's bytes, the part asked for, ``durations``, music21's
+    version and this reader's code, so the same file is not parsed again (a score takes music21 0.3-0.6 s)
+    and a changed one always is, whatever its modification time."""
+    _check_size(path)
+    where = cache.folder("melodies")
+    try:
+        data = path.read_bytes() if where is not None else b""
+    except OSError as exc:
+        raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
+    entry = None
+    if where is not None:
+        entry = where / f"{cache.digest(data, repr(part), str(durations), *_reader_version())}.json"
+        got = _cached_melodies(cache.read(entry), name)
+        if got is not None:
+            return got
+    melodies = _from_music21(_parse_file(path), name, part, durations)
+    if entry is not None and where is not None:
+        rows = [{"tokens": list(m.tokens), "starts": sorted(m.phrase_starts),
+                 "label": m.source[len(name):] if m.source.startswith(name) else None} for m in melodies]
+        if all(r["label"] is not None for r in rows) and cache.write(entry, json.dumps(rows).encode()):
+            cache.prune(where, "*.json")
+    return melodies
+
+
+def _cached_melodies(data: bytes | None, name: str) -> list[Melody] | None:
+    """The melodies of a cache entry (labelled for ``name``), or None when there is none or it is not one."""
+    if data is None:
+        return None
+    try:
+        rows = json.loads(data)
+        return [Melody(tuple(str(t) for t in r["tokens"]), frozenset(int(i) for i in r["starts"]),
+                       name + str(r["label"])) for r in rows]
+    except (ValueError, TypeError, KeyError):
+        return None  # damaged: read the file again
+
+
+def _reader_version() -> tuple[str, ...]:
+    """What the melodies of a score file depend on besides its bytes: music21's version and the code of this
+    module and of the note names it uses (read once a process)."""
+    if not _READER:
+        try:
+            m21 = version("music21")
+        except PackageNotFoundError:
+            m21 = "?"
+        here = Path(__file__).resolve()
+        _READER.extend((m21, (here.parent / "theory.py").read_text(), here.read_text()))
+    return tuple(_READER)
+
+
+_READER: list[str] = []
 
 
 def _parse_file(path: Path):
