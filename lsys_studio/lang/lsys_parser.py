@@ -812,6 +812,20 @@ def _collector_paused():
             _GC_HOLDERS[0] -= 1
             if _GC_HOLDERS[0] == 0 and _GC_HOLDERS[1]:
                 gc.enable()
+                _scan_what_the_parse_made()
+
+
+_SCAN_AFTER = 50_000  # objects made while the collector was paused that are scanned when it comes back
+
+
+def _scan_what_the_parse_made() -> None:
+    """The collection a large parse's objects would trigger anyway, done once, as the parse ends: left to the
+    collector, they are scanned young, then again as they age, and then in the full collection their number
+    sets off (one 10 000-module axiom: 78 + 78 + 99 ms), inside whatever runs next (a timed system's first
+    frames). The full one only when the collector would do it too (the new objects over a quarter of the old)."""
+    young = gc.get_count()[0]
+    if young > _SCAN_AFTER:
+        gc.collect(2 if young * 4 > len(gc.get_objects(generation=2)) else 1)
 
 
 def parse_lsys(text: str, name: str = "<string>", folder: Path | None = None) -> LSystem:
