@@ -463,12 +463,18 @@ def _beam(elements: list[Element], span: MeasureSpan) -> list[Element]:
 _MARK_ORDER = ("staccato", "tenuto", "accent", "slur-start", "slur-stop")
 
 
-def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID
-                ) -> tuple[NotatedMeasure, ...]:
-    """One player's notes as measures of voices (voice 1 filled with rests throughout)."""
+def _note_triplets(lay: _Layout, notes: Sequence[Note]) -> set[int]:
+    """The triplet regions of a part's notes (their starts and written ends)."""
+    return _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats, n.start_beats + n.notated_beats)))
+
+
+def notate_part(notes: Sequence[Note], measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID,
+                triplets: set[int] | None = None) -> tuple[NotatedMeasure, ...]:
+    """One player's notes as measures of voices (voice 1 filled with rests throughout); ``triplets``: the
+    notes' triplet regions when the caller has them (:func:`notate` shares them with :func:`dynamics_of`)."""
     lay = _Layout(measures, grid)
-    triplets = _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats,
-                                                                         n.start_beats + n.notated_beats)))
+    if triplets is None:
+        triplets = _note_triplets(lay, notes)
     marks: dict[int, set[str]] = {}
     voices = _assign_voices(_quantise(notes, lay, triplets, marks), grid.max_voices) or [[]]
     per_measure: list[dict[int, list[Element]]] = [{} for _ in measures]
@@ -496,19 +502,20 @@ def _merge(intervals: list[tuple[int, int]]) -> list[tuple[int, int]]:
     return out
 
 
-def dynamics_of(events: Sequence, measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID
-                ) -> tuple[tuple[Placed, ...], tuple[Wedge, ...]]:
+def dynamics_of(events: Sequence, measures: Sequence[MeasureSpan], grid: Grid = DEFAULT_GRID,
+                triplets: set[int] | None = None) -> tuple[tuple[Placed, ...], tuple[Wedge, ...]]:
     """Dynamic marks and hairpins of one player's events: a mark at the first note and wherever the
     loudness (velocity x expression, :func:`~lsys_studio.music.dynamics.loudness`) moves to another
     mark; a run of at least :data:`MIN_RAMP_NOTES` onsets each louder (softer) than the one before,
     ending at another mark, is a crescendo (diminuendo) hairpin with the mark it reaches at its end.
-    Accented notes do not count (an accent is not a change of dynamic)."""
+    Accented notes do not count (an accent is not a change of dynamic). ``triplets``: the triplet regions
+    of the events' notes when the caller has them."""
     notes = [e for e in events if isinstance(e, Note)]
     if not notes:
         return (), ()
     lay = _Layout(measures, grid)
-    triplets = _choose_triplet_regions(lay, (b for n in notes for b in (n.start_beats,
-                                                                         n.start_beats + n.notated_beats)))
+    if triplets is None:
+        triplets = _note_triplets(lay, notes)
     snap, _step = _quantiser(lay, triplets)
     expression: dict[int, list[tuple[float, int]]] = {}
     for e in events:
@@ -621,7 +628,8 @@ def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
         pitches = [n.pitch for n in notes]
         info = performance.player_info(name)
         low, high = min(pitches, default=None), max(pitches, default=None)
-        dynamics, wedges = dynamics_of(events, measures, grid)
+        triplets = _note_triplets(lay, notes)  # one choice for the dynamics and the notes (the same notes)
+        dynamics, wedges = dynamics_of(events, measures, grid, triplets)
         clef = clef_for(info, low, high)
         if clef == "grand":
             upper = [n for n in notes if n.pitch >= GRAND_STAFF_SPLIT]
@@ -631,8 +639,8 @@ def notate(performance: Performance, grid: Grid = DEFAULT_GRID) -> NotatedScore:
             parts.append(NotatedPart(info, notate_part(lower, measures, grid), keys, low,
                                      GRAND_STAFF_SPLIT - 1, (), (), "bass", 2))
             continue
-        parts.append(NotatedPart(info, notate_part(notes, measures, grid), keys, low, high, dynamics, wedges,
-                                 clef))
+        parts.append(NotatedPart(info, notate_part(notes, measures, grid, triplets), keys, low, high, dynamics,
+                                 wedges, clef))
     return NotatedScore(performance.title, performance.composer, grid, measures, tuple(parts),
                         _last_per_place(_place([t for t in performance.of_type(Tempo) if t.ramp != "ramp"], lay,
                                                at_barline=False)),
