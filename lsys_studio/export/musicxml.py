@@ -314,6 +314,39 @@ def _set_instrument(note_el: ET.Element, ident: str) -> None:
     note_el.insert(at, ET.Element("instrument", id=ident))
 
 
+_INDEXED: list[type] = []  # the SpannerBundle subclass below, made once music21 is imported
+
+
+def _indexed_spanners(score: stream.Score) -> Any:
+    """The score's spanners (slurs, hairpins, staff groups) as a music21 ``SpannerBundle`` that finds the
+    spanners of a note in one look-up: music21's own scans every spanner for every note it writes (109 000
+    membership tests for a two-minute four-part piece with 48 hairpins and slurs, growing with the square
+    of the length). Same answers in the same order; the index is dropped whenever music21 changes the bundle
+    (it clears the bundle's cache then)."""
+    if not _INDEXED:
+        from music21 import spanner  # lazy: music21 takes about a second to import; only this needs it
+
+        class IndexedSpanners(spanner.SpannerBundle):
+            def getBySpannedElement(self, spannedElement: Any) -> Any:
+                index = self._cache.get("lsys-studio-index")
+                if index is None:
+                    index = {}
+                    for sp in self._storage:  # in storage order, each spanner once per element: as music21
+                        for e in sp.getSpannedElements():
+                            found = index.setdefault(id(e), [])
+                            if not found or found[-1] is not sp:
+                                found.append(sp)
+                    self._cache["lsys-studio-index"] = index
+                key = f"lsys-studio-{id(spannedElement)}"
+                got = self._cache.get(key)
+                if got is None:
+                    got = self._cache[key] = self.__class__(index.get(id(spannedElement), []))
+                return got
+
+        _INDEXED.append(IndexedSpanners)
+    return _INDEXED[0](list(score.spannerBundle))
+
+
 def to_music21(performance: Performance, grid: Grid = DEFAULT_GRID) -> stream.Score:
     """The notation passes plus :func:`score_to_music21`."""
     return score_to_music21(notate(performance, grid))
@@ -330,6 +363,7 @@ def write_musicxml(performance: Performance, path: str | os.PathLike, grid: Grid
         builder = _Builder()
         score = score_to_music21(notated, builder)
         exporter = ScoreExporter(score, makeNotation=False)
+        exporter.spannerBundle = _indexed_spanners(score)
         root = exporter.parse()
         for part_id, keys in builder.drum_keys.items():
             _drum_kit(root, part_id, keys)
