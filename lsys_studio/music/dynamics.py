@@ -8,6 +8,8 @@ expression 127 is mf, at expression 64 it is p.
 
 from __future__ import annotations
 
+import functools
+
 __all__ = ["DYNAMIC_MARKS", "mark_for", "velocity_for", "loudness"]
 
 #: (mark, velocity), softest first.
@@ -17,6 +19,7 @@ DYNAMIC_MARKS: tuple[tuple[str, int], ...] = (
 _VALUES = dict(DYNAMIC_MARKS)
 
 
+@functools.lru_cache(maxsize=4096)  # a piece has few distinct loudnesses; the notation pass asks for each note
 def mark_for(velocity: float) -> str:
     """The mark written for a (possibly expression-scaled) velocity 0-127."""
     return min(DYNAMIC_MARKS, key=lambda m: (abs(m[1] - velocity), m[1]))[0]
