@@ -21,7 +21,7 @@ from lsys_studio import cache
 
 __all__ = ["JIT", "RHS_SIGNATURE", "advance", "scaled_error", "stage"]
 
-#: written to the user's cache folder when there is one, else compiled in each process as before
+#: numba caches their machine code (beside this file, in __pycache__, as numba does) unless the cache is off
 CACHE = cache.folder("cell-kernels") is not None
 JIT = {"error_model": "numpy", "boundscheck": False, "nogil": True}
 _F1, _F2, _F3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
