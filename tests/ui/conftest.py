@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 import os
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -148,6 +149,21 @@ class Gui:
     def wait_settled(self, window, timeout: int = 20_000) -> None:
         """Until the latest text is checked and the engine has developed it."""
         self.qtbot.waitUntil(lambda: not window.checker.pending() and not window.bridge.busy(), timeout=timeout)
+
+    def wait_idle(self, quiet_s: float = 0.004, span_ms: int = 25, timeout_s: float = 30.0) -> float:
+        """Until the GUI thread is idle: two ``span_ms`` stretches of its event loop in a row in which it
+        worked (thread CPU time) under ``quiet_s``. The GUI-thread CPU seconds that took.
+        A developed piece is laid out and painted lazily, in the event loop's next turns (the docks sized for
+        the 3D view, the roll's lanes shown or hidden: 50-75 ms of GUI CPU, two whole-window paints): a
+        watchdog started at once charges that to what it watches (issue 17: the loop's 114-465 ms "at Play")."""
+        start, deadline, quiet = time.thread_time(), time.monotonic() + timeout_s, 0
+        while quiet < 2:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the GUI thread never went idle in {timeout_s:.0f} s")
+            before = time.thread_time()
+            self.qtbot.wait(span_ms)
+            quiet = quiet + 1 if time.thread_time() - before < quiet_s else 0
+        return time.thread_time() - start
 
     def play_and_collect(self, window, receiver: Receiver, end_beats: float, timeout_s: float = 30,
                          tries: int = 3) -> list:

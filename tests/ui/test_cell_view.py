@@ -99,7 +99,7 @@ def _thread_times(tid: int) -> tuple[float, float]:
 @pytest.mark.xfail(reason="issue 21, open: the garbage collector and the 3D view's first draw no longer block the GUI "
                           "(gaps beyond the CPU waits 77-211 ms -> 16-23 ms on the helper's runs), but the lead's "
                           "quiet run (load 1.4) saw one gap 53.2 ms beyond them", strict=False)
-def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtbot, machine_wait, wallclock):
+def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, gui, qtbot, machine_wait, wallclock):
     """A 5 ms watchdog timer on the GUI thread while 6 s of the 128 x 128 grid play. Each gap between its
     beats is split into the GUI thread's own CPU time, the time it waited for a CPU, and the time the
     process's other threads waited for one (a thread holding the GIL while the kernel runs other work
@@ -113,15 +113,15 @@ def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtb
     window, view = rd_window, rd_window.view3d
     assert view.threaded, "frames render on the GUI thread (no EGL here)"
     window.bridge.set_range(0.0, 48.0)  # 6 s at the program's 480 bpm
-    gui = threading.get_native_id()
+    gui_thread = threading.get_native_id()
 
     def run() -> tuple[list[tuple[float, float, float, float]], int, int, int]:
         """Play the range once: the gaps (seconds, GUI CPU, GUI waiting, all threads waiting), frames drawn."""
         gaps: list[tuple[float, float, float, float]] = []
-        last = [time.monotonic(), *_thread_times(gui), machine_wait()]
+        last = [time.monotonic(), *_thread_times(gui_thread), machine_wait()]
 
         def beat() -> None:
-            now, (cpu, waited), everyone = time.monotonic(), _thread_times(gui), machine_wait()
+            now, (cpu, waited), everyone = time.monotonic(), _thread_times(gui_thread), machine_wait()
             gaps.append((now - last[0], cpu - last[1], waited - last[2], everyone - last[3]))
             last[:] = now, cpu, waited, everyone
 
@@ -130,9 +130,9 @@ def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, qtb
         watchdog.setTimerType(Qt.TimerType.PreciseTimer)
         watchdog.timeout.connect(beat)
         window.bridge.locate(0.0)
-        qtbot.wait(100)
+        gui.wait_idle()  # the view's first draw at the new place, and the window's layout after loading
         renders, dropped = view.renders, view.dropped
-        last[:] = time.monotonic(), *_thread_times(gui), machine_wait()
+        last[:] = time.monotonic(), *_thread_times(gui_thread), machine_wait()
         watchdog.start()
         window.bridge.play()
         qtbot.waitUntil(lambda: window.bridge.state == "playing", timeout=20_000)

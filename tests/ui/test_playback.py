@@ -219,6 +219,8 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
     window.docks["view3d"].show()
     end = min(window.bridge.performance.end_beats, 16.0)
     window.bridge.set_range(0.0, end)
+    settling = gui.wait_idle()  # the piece's layout and the view's first draw are the load's, not playing's
+    print(f"\nthe window settled after loading in {1000 * settling:.0f} ms of GUI-thread CPU")
 
     def run() -> list[tuple[float, float]]:
         """Play the range once; the GUI thread's gaps as (seconds, of which the process waited for a CPU)."""

@@ -142,6 +142,8 @@ def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_
         judged.append(not missed)
         return missed
 
+    settling = gui.wait_idle()  # the piece's layout and first paints are the load's, not the loop's
+    print(f"\nthe window settled after loading in {1000 * settling:.0f} ms of GUI-thread CPU")
     watchdog_holds(checked_run, machine_wait, realtime)
     if not any(judged):
         receiver_judged(request.node.nodeid, 1, "the notes received on every pass and their note-offs")
