@@ -86,6 +86,25 @@ class TimeFormat:
         return float(self.tempo.beats_at(seconds))
 
 
+class SteadyLabel(QLabel):
+    """A label whose changing text does not lay the window out again: a QLabel's new text asks its parents for a
+    new layout unless its size is fixed, and the time display changed 30 times a second while playing (every
+    change laid out the whole main window's docks). Its size is fixed, and grows (never shrinks) when a text
+    needs more room."""
+
+    def __init__(self, min_width: int) -> None:
+        super().__init__()
+        self._room = QSize(min_width, 0)
+        self.setFixedWidth(min_width)
+
+    def setText(self, text: str) -> None:  # noqa: N802 - Qt's name
+        super().setText(text)
+        hint = self.sizeHint()
+        if hint.width() > self._room.width() or hint.height() > self._room.height():
+            self._room = self._room.expandedTo(hint)
+            self.setFixedSize(self._room)
+
+
 class TimeBar(QWidget):
     """Progress from start to end; a click locates there (``locateRequested(beats)``); a drag sets the
     loop over the beats it covers, snapped to whole beats (``loopRequested(start, end)``); a drag from one of
@@ -278,13 +297,12 @@ class ConductorPanel(QWidget):
         # wide enough for its longest entry: a fixed width cut "exposition (1:1:000)" to "expositic"
         self.section_box.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToContents)
         transport.addWidget(self.section_box)
-        self.time_label = QLabel()
+        self.time_label = SteadyLabel(170)
         font = QFontDatabase.systemFont(QFontDatabase.SystemFont.FixedFont)
         font.setPointSize(18)
         font.setWeight(QFont.Weight.Bold)
         self.time_label.setFont(font)
         self.time_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.time_label.setMinimumWidth(170)
         self.time_label.setStyleSheet("background:#263238; color:#b9f6ca; padding:2px 8px; border-radius:4px;")
         self.format_box = QComboBox()
         for kind in TIME_FORMATS:
@@ -348,17 +366,15 @@ class ConductorPanel(QWidget):
             fields.addSpacing(6)
         fields.addWidget(self.refresh_button)
 
-        self.status_label = QLabel()
+        self.status_label = SteadyLabel(150)
         self.status_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.status_label.setMinimumWidth(150)
         self.status_label.setAutoFillBackground(True)
         bold = self.status_label.font()
         bold.setBold(True)
         self.status_label.setFont(bold)
         self.status_label.setMargin(6)
         self.status_label.setToolTip("Conductor status: stopped, playing, locked to sync, or free-wheeling")
-        self.load_label = QLabel()
-        self.load_label.setMinimumWidth(150)
+        self.load_label = SteadyLabel(150)
         transport.addSpacing(12)
         transport.addWidget(self.status_label)
         transport.addWidget(self.load_label)
