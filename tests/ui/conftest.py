@@ -251,6 +251,37 @@ def _x_server() -> int | None:
     return None
 
 
+class _QueueWaits:
+    """:func:`_run_queue_wait` for a watchdog that asks 200 times a second, on the GUI thread it watches: each
+    thread's schedstat file stays open and is read again in place (globbing and opening them every beat cost the
+    GUI thread 1.4 ms of CPU per beat, over a quarter of a CPU at 5 ms beats)."""
+
+    def __init__(self, *pids: int | str) -> None:
+        self.tasks = [f"/proc/{pid}/task" for pid in pids]
+        self.files: dict[str, int] = {}
+
+    def __call__(self) -> float:
+        total = 0
+        for tasks in self.tasks:
+            for tid in os.listdir(tasks):
+                key = f"{tasks}/{tid}"
+                try:
+                    fd = self.files.get(key)
+                    if fd is None:
+                        fd = self.files[key] = os.open(f"{key}/schedstat", os.O_RDONLY)
+                    total += int(os.pread(fd, 128, 0).split()[1])
+                except (OSError, IndexError, ValueError):  # a thread that just ended
+                    fd = self.files.pop(key, None)
+                    if fd is not None:
+                        os.close(fd)
+        return total / 1e9
+
+    def close(self) -> None:
+        for fd in self.files.values():
+            os.close(fd)
+        self.files.clear()
+
+
 @pytest.fixture
 def machine_wait(qapp):
     """``machine_wait()``: seconds this process's threads and the X server this run started have waited for a
@@ -258,5 +289,7 @@ def machine_wait(qapp):
     too, not the window's)."""
     x_server = _x_server()
     assert x_server is not None, "no Xvfb started by this test run"
-    return lambda: _run_queue_wait() + _run_queue_wait(x_server)
+    waits = _QueueWaits("self", x_server)
+    yield waits
+    waits.close()
 
