@@ -96,9 +96,6 @@ def _thread_times(tid: int) -> tuple[float, float]:
 
 
 @pytest.mark.realtime
-@pytest.mark.xfail(reason="issue 21, open: the garbage collector and the 3D view's first draw no longer block the GUI "
-                          "(gaps beyond the CPU waits 77-211 ms -> 16-23 ms on the helper's runs), but the lead's "
-                          "quiet run (load 1.4) saw one gap 53.2 ms beyond them", strict=False)
 def test_the_gui_thread_stays_within_50ms_while_the_grid_animates(rd_window, gui, qtbot, machine_wait, wallclock):
     """A 5 ms watchdog timer on the GUI thread while 6 s of the 128 x 128 grid play. Each gap between its
     beats is split into the GUI thread's own CPU time, the time it waited for a CPU, and the time the

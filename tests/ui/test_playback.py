@@ -199,14 +199,7 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
         daw.close()
 
 
-@pytest.mark.parametrize("piece", [
-    pytest.param("example", marks=pytest.mark.xfail(
-        reason="issue 17, open: the GIL causes are fixed (ui/responsive.py; the 3D view warmed up) and the tour "
-               "holds, but the sonata example still shows a 115-145 ms GUI gap beyond the measured CPU waits in "
-               "about one run in two at load 9-11 (not yet measured which thread holds the GIL then)", strict=False)),
-    pytest.param("tour", marks=pytest.mark.xfail(
-        reason="issue 17, open: passed on the helper's runs, but the lead's quiet run (load 1.0-1.4) saw a "
-               "117.5 ms gap not explained by CPU waits", strict=False))])
+@pytest.mark.parametrize("piece", ["example", "tour"])
 def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece,
                                                                      machine_wait, jack_server, request, realtime):
     """A 5 ms timer on the GUI thread while the piece plays (the 3D view open). On every run no gap may be

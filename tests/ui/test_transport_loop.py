@@ -94,10 +94,6 @@ def watchdog_holds(run, machine_wait, judge, tries: int = 3):
 
 
 @pytest.mark.realtime
-@pytest.mark.xfail(reason="issue 17, open: at Play the window lays the piano roll out again (its plots resized: "
-                          "70-160 ms of GUI-thread CPU and waits for the X server, measured at load 10), a 114-465 ms "
-                          "gap beyond the CPU waits in two runs of five; the GIL causes are fixed (ui/responsive.py)",
-                   strict=False)
 def test_a_loop_dragged_on_the_time_bar_wraps_with_every_note_ended_and_the_gui_keeps_up(
         make_window, receiver, gui, qtbot, machine_wait, jack_server, request, realtime):
     window = make_window(gui.grammars / TRIO, receiver)
