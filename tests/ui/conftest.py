@@ -166,7 +166,7 @@ class Gui:
         """Until the GUI thread is idle: two ``span_ms`` stretches of its event loop in a row in which it
         worked (thread CPU time) under ``quiet_s``. The GUI-thread CPU seconds that took.
         A developed piece is laid out and painted lazily, in the event loop's next turns (the docks sized for
-        the 3D view, the roll's lanes shown or hidden: 50-75 ms of GUI CPU, two whole-window paints): a
+        the 3D view, the roll's lanes shown or hidden, two whole-window paints: 62 and 73 ms of GUI CPU at load 9): a
         watchdog started at once charges that to what it watches (issue 17: the loop's 114-465 ms "at Play")."""
         start, deadline, quiet = time.thread_time(), time.monotonic() + timeout_s, 0
         while quiet < 2:
