@@ -201,12 +201,16 @@ class Scheduler:
                 self.pump()
 
     # --- silencing -----------------------------------------------------------------------------------
-    def flush(self) -> None:
+    def flush(self, due_first: bool = False) -> None:
         """Drop every queued message, then silence: note-offs for sounding notes, CC 123 on used channels.
 
-        Call it on stop, pause and locate; a later :meth:`schedule` starts afresh.
+        Call it on stop, pause and locate; a later :meth:`schedule` starts afresh. ``due_first`` sends what
+        is already due before dropping the rest: a sync output's late thread must not lose the clock pulses
+        and quarter-frames of time that has passed, or a follower counting them stops behind the piece.
         """
         with self._lock:
+            if due_first:
+                self.pump()
             self._queue.clear()
             if self._lead():
                 self.output.cancel()  # type: ignore[attr-defined]  # what it holds for later goes too

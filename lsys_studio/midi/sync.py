@@ -189,9 +189,9 @@ class SyncLinks:
         return [m for m in (self.mtc, self.clock) if m is not None]
 
     def flush(self) -> None:
-        """Drop every queued sync message (before a stop, locate or restart)."""
+        """Drop every queued sync message not yet due (before a stop, locate or restart); what is due goes."""
         for master in self.masters:
-            master.scheduler.flush()
+            master.scheduler.flush(due_first=True)
 
     def post(self, until_ns: int, end_beats: Fraction, deadline: Callable[[Fraction], int | None]) -> None:
         """One interval: MTC due before ``until_ns``, clock pulses before ``end_beats`` (``deadline(beats)``)."""

@@ -64,6 +64,21 @@ def test_flush_drops_the_queue_and_silences_sounding_notes():
                     ("control_change", 2, 123), ("control_change", 9, 123)]
 
 
+def test_a_flush_may_send_what_is_due_before_dropping_the_rest():
+    """A sync output whose thread is late still sends the pulses of time that has passed (a follower counts them)."""
+    clock = ManualClock(0)
+    out = Recorder(clock)
+    sched = Scheduler(out, clock=clock)
+    pulses = [(t, mido.Message("clock")) for t in range(0, 100, 10)]
+    sched.schedule_many(pulses)
+    clock.advance(45)  # the thread has not run: pulses at 0..40 are due and unsent
+    sched.flush(due_first=True)
+    assert [t for t, _ in out.sent] == [45] * 5 and sched.pending() == 0
+    sched.schedule_many(pulses)
+    sched.flush()  # by default, nothing queued goes
+    assert len(out.sent) == 5
+
+
 def test_note_on_with_velocity_zero_ends_a_note():
     clock = ManualClock(0)
     sched = Scheduler(Recorder(clock), clock=clock)
