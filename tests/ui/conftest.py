@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 import os
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -161,6 +162,21 @@ class Gui:
         """Until the latest text is checked and the engine has developed it."""
         self.qtbot.waitUntil(lambda: not window.checker.pending() and not window.bridge.busy(), timeout=timeout)
 
+    def wait_idle(self, quiet_s: float = 0.004, span_ms: int = 25, timeout_s: float = 30.0) -> float:
+        """Until the GUI thread is idle: two ``span_ms`` stretches of its event loop in a row in which it
+        worked (thread CPU time) under ``quiet_s``. The GUI-thread CPU seconds that took.
+        A developed piece is laid out and painted lazily, in the event loop's next turns (the docks sized for
+        the 3D view, the roll's lanes shown or hidden, two whole-window paints: 62 and 73 ms of GUI CPU at load 9): a
+        watchdog started at once charges that to what it watches (issue 17: the loop's 114-465 ms "at Play")."""
+        start, deadline, quiet = time.thread_time(), time.monotonic() + timeout_s, 0
+        while quiet < 2:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the GUI thread never went idle in {timeout_s:.0f} s")
+            before = time.thread_time()
+            self.qtbot.wait(span_ms)
+            quiet = quiet + 1 if time.thread_time() - before < quiet_s else 0
+        return time.thread_time() - start
+
     def play_and_collect(self, window, receiver: Receiver, end_beats: float, timeout_s: float = 30,
                          tries: int = 3) -> list:
         """Play from the start to ``end_beats`` into ``receiver``; the note-ons received. A play during which
@@ -247,6 +263,37 @@ def _x_server() -> int | None:
     return None
 
 
+class _QueueWaits:
+    """:func:`_run_queue_wait` for a watchdog that asks 200 times a second, on the GUI thread it watches: each
+    thread's schedstat file stays open and is read again in place (globbing and opening them every beat cost the
+    GUI thread 1.4 ms of CPU per beat, over a quarter of a CPU at 5 ms beats)."""
+
+    def __init__(self, *pids: int | str) -> None:
+        self.tasks = [f"/proc/{pid}/task" for pid in pids]
+        self.files: dict[str, int] = {}
+
+    def __call__(self) -> float:
+        total = 0
+        for tasks in self.tasks:
+            for tid in os.listdir(tasks):
+                key = f"{tasks}/{tid}"
+                try:
+                    fd = self.files.get(key)
+                    if fd is None:
+                        fd = self.files[key] = os.open(f"{key}/schedstat", os.O_RDONLY)
+                    total += int(os.pread(fd, 128, 0).split()[1])
+                except (OSError, IndexError, ValueError):  # a thread that just ended
+                    fd = self.files.pop(key, None)
+                    if fd is not None:
+                        os.close(fd)
+        return total / 1e9
+
+    def close(self) -> None:
+        for fd in self.files.values():
+            os.close(fd)
+        self.files.clear()
+
+
 @pytest.fixture
 def machine_wait(qapp):
     """``machine_wait()``: seconds this process's threads and the X server this run started have waited for a
@@ -254,5 +301,7 @@ def machine_wait(qapp):
     too, not the window's)."""
     x_server = _x_server()
     assert x_server is not None, "no Xvfb started by this test run"
-    return lambda: _run_queue_wait() + _run_queue_wait(x_server)
+    waits = _QueueWaits("self", x_server)
+    yield waits
+    waits.close()
 
