@@ -201,12 +201,12 @@ def test_the_sync_source_switches_while_playing(make_window, receiver, gui, qtbo
 
 @pytest.mark.parametrize("piece", [
     pytest.param("example", marks=pytest.mark.xfail(
-        reason="issue 17, open: the GIL causes are fixed (ui/responsive.py; the 3D view warmed up) and the tour "
-               "holds, but the sonata example still shows a 115-145 ms GUI gap beyond the measured CPU waits in "
-               "about one run in two at load 9-11 (not yet measured which thread holds the GIL then)", strict=False)),
-    pytest.param("tour", marks=pytest.mark.xfail(
-        reason="issue 17, open: passed on the helper's runs, but the lead's quiet run (load 1.0-1.4) saw a "
-               "117.5 ms gap not explained by CPU waits", strict=False))])
+        reason="issue 17, open: after the idle start and the steady Conductor labels it failed 1 run in 3 at load 7 "
+               "(95.4 ms beyond the CPU waits; 101 ms in a traced run): the GUI thread's own work in one gap, 61 ms "
+               "of its CPU - a display tick (22 ms of CPU: the roll paging on with the playhead, the 3D view's "
+               "frame) then a whole-window repaint (23 ms of CPU) - not another thread holding the GIL",
+        strict=False)),
+    "tour"])
 def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window, receiver, gui, qtbot, piece,
                                                                      machine_wait, jack_server, request, realtime):
     """A 5 ms timer on the GUI thread while the piece plays (the 3D view open). On every run no gap may be
@@ -219,6 +219,8 @@ def test_the_gui_thread_never_blocks_longer_than_50ms_while_playing(make_window,
     window.docks["view3d"].show()
     end = min(window.bridge.performance.end_beats, 16.0)
     window.bridge.set_range(0.0, end)
+    settling = gui.wait_idle()  # the piece's layout and the view's first draw are the load's, not playing's
+    print(f"\nthe window settled after loading in {1000 * settling:.0f} ms of GUI-thread CPU")
 
     def run() -> list[tuple[float, float]]:
         """Play the range once; the GUI thread's gaps as (seconds, of which the process waited for a CPU)."""
