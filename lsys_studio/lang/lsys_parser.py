@@ -883,9 +883,11 @@ def _collector_paused():
 
     Then, where nothing is frozen (``gc.freeze``: the studio's GcPolicy freezes what lives), what the parse
     made is put in the oldest generation at once (a freeze and an unfreeze: two list splices), where the
-    young collections that would scan the model only to move it there (about 8 % of a large parse) leave it:
-    the model lives as long as the caller keeps it, and a full collection scans it as before. The caller's
-    own young objects move with it; nothing is frozen afterwards."""
+    young collections that would scan the model only to move it there (about 8 % of a large parse, and the
+    collections in whatever runs next: see :func:`_scan_what_the_parse_made`) leave it: the model lives as
+    long as the caller keeps it, and a full collection scans it as before. The caller's own young objects
+    move with it; nothing is frozen afterwards. Where something is frozen, a large parse's objects are
+    scanned once as it ends instead."""
     with _GC_LOCK:
         if _GC_HOLDERS[0] == 0:
             _GC_HOLDERS[1] = gc.isenabled()
@@ -897,11 +899,13 @@ def _collector_paused():
         with _GC_LOCK:
             _GC_HOLDERS[0] -= 1
             if _GC_HOLDERS[0] == 0 and _GC_HOLDERS[1]:
-                if gc.get_freeze_count() == 0:
+                moved = gc.get_freeze_count() == 0
+                if moved:
                     gc.freeze()
                     gc.unfreeze()
                 gc.enable()
-                _scan_what_the_parse_made()
+                if not moved:
+                    _scan_what_the_parse_made()
 
 
 _SCAN_AFTER = 50_000  # objects made while the collector was paused that are scanned when it comes back
