@@ -981,15 +981,15 @@ class _Parser:
             if not self.trees:
                 m = _MODULE_LIST.match(text, pos)
                 if m is not None:  # the builder reads the names' text only: bare NAME tokens
-                    children = []
+                    names: list = []
                     for name in _NAME_RE.findall(text, *m.span(1)):
                         t = _new_str(Token, name)
                         t.type = "NAME"
                         t.value = name
-                        children.append(t)
+                        names.append(t)
                     semi = self._tok("SEMI", m.end() - 1, m.end())
-                    children.append(semi)
-                    return self._stmt("module_stmt", children, s, semi), m.end()
+                    names.append(semi)
+                    return self._stmt("module_stmt", names, s, semi), m.end()
             children: list = []
             while True:
                 m = _NAMEONLY.match(text, pos)
