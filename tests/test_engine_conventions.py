@@ -19,6 +19,7 @@ LAZY_ALLOWED = ("music21", "ui")
 LAZY_SITES = {
     ("evolve/worker.py", "lsys_studio.evolve.offspring"),  # after the parent-death signal is set
     ("cli/play.py", "lsys_studio.devices.synth"),  # loads libfluidsynth, needed only without --port
+    ("develop/cells/fused.py", "lsys_studio.develop.cells"),  # kernels: numba (0.4 s), only for large grids
 }
 
 
