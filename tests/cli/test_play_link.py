@@ -66,5 +66,5 @@ def test_play_follows_a_link_peer(live, jack_server, jack_peers, tmp_path, reque
     ons = [m.note for _t, m in live.note_ons(got)]
     assert len(ons) >= 4
     if receiver_judged(request.node.nodeid, jack_server.xruns() - before, "the notes received in order"):
-        assert ons == [60, 62, 64, 65, 67, 69, 71, 72, 60, 62, 64, 65, 67, 69, 71, 72][:len(ons)]
+        assert ons == ([60, 62, 64, 65, 67, 69, 71, 60] * 2)[:len(ons)]  # every C of the axiom is C4
         assert live.sounding(m for _t, m in got) == 0  # stopped with the session: nothing left sounding
