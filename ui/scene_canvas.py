@@ -9,6 +9,7 @@ them to files. The orbit camera is vispy's TurntableCamera.
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass, replace
 
@@ -188,7 +189,10 @@ class SceneRenderer:
         self.images.append(scene.visuals.Image(np.zeros((1, 1, 3), np.uint8), interpolation="nearest",
                                                clim=(0, 255), parent=self.view.scene))
         self._places.append(None)
-        self.canvas.render(alpha=True)
+        try:
+            self.canvas.render(alpha=True)
+        except RuntimeError as err:  # only a head start: a later draw builds what this one did not
+            logging.getLogger(__name__).warning("3D view: the warm-up draw failed (%s)", err)
         release_egl(self.canvas)
         self.lines.visible = self.markers.visible = self.cells.visible = self.outlines.visible = False
         self.labels.visible = self.images[0].visible = False

@@ -22,6 +22,9 @@ from dataclasses import dataclass, field, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 
+# numba before any child's time limit: a limit firing inside numba's own lazy import (a grid's first compiled
+# pass) left it half-made for every later child ("module 'numba' has no attribute 'core'")
+import numba  # noqa: F401
 import numpy as np
 
 from lsys_studio.develop.engines import compile_model
